@@ -1,1 +1,28 @@
+//! # musculoplan
+//!
+//! Sensor-less motion planning for musculoskeletal (wire-driven) arms by
+//! *muscular internal force feedforward control* with end-point trajectory
+//! shaping (Matsutani, Tahara, Kino; `shared/paper.md`). A constant tension
+//! `v = (I − W(θd)⁺W(θd)) k_e` makes the goal a stable equilibrium of a
+//! potential field; choosing `k_e` well shapes the path taken to it.
+//!
+//! ## A tour of the layout
+//! Pure numerics, no I/O, one module per concept of the paper:
+//! - [`arm`]: two-link kinematics and dynamics (Eqs. 6–9, Table 1);
+//! - [`muscles`]: the six wires, lengths `q(θ)` and moment arms `W(θ)`
+//!   (Eqs. 1–3, Table 2 as reconstructed in design.md §2);
+//! - [`internal_force`]: the null-space projector and `v = N k_e`
+//!   (Eqs. 4–5, 10–12);
+//! - [`potential`]: the potential field `P(θ)` and its stability (Eq. 14);
+//! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26).
+//!
+//! Errors: [`error`] (model errors with structured fields, and the one
+//! client-facing error with its wire code).
+#![warn(missing_docs)]
 
+pub mod arm;
+pub mod error;
+pub mod internal_force;
+pub mod muscles;
+pub mod potential;
+pub mod trajectory;

@@ -1,1 +1,448 @@
-pub fn placeholder() {}
+//! Wire types of the musculoplan v1 contract (design.md §7).
+//!
+//! This crate has no HTTP or numerics dependency so that any client (a lab
+//! tool, the controller PC's bridge) can depend on it alone. Field names are
+//! fixed: extend, never rename. Requests reject unknown fields so that a typo
+//! never silently falls back to a default. Units are SI: metres, radians,
+//! seconds, newtons, newton-metres.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// A planning request: the arm, start and goal, and the paper's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "samples": 4, "arrival_time": 0.5, "v_max": 500.0, "simulate": {"duration": 3.0, "dt": 0.01}}))]
+pub struct PlanRequest {
+    /// Arm and muscle arrangement; omitted → the paper's arm (Table 1) and
+    /// the default arrangement (design.md §2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arm: Option<ArmSpec>,
+    /// Initial end-point position `x0` [m].
+    pub start: [f64; 2],
+    /// Desired end-point position `xf` [m].
+    pub goal: [f64; 2],
+    /// `shaped` (the paper's proposed method) or `conventional` (PTP, Eq. 28).
+    #[serde(default)]
+    pub method: Method,
+    /// Arrival time `T` of the desired cubic path, Eq. (22) [s].
+    #[serde(default = "default_arrival_time")]
+    #[schema(default = 0.5, minimum = 0.001, maximum = 60.0)]
+    pub arrival_time: f64,
+    /// Number `n` of end-point samples on the desired path, Eq. (23).
+    #[serde(default = "default_samples")]
+    #[schema(default = 4, minimum = 1, maximum = 1000)]
+    pub samples: u32,
+    /// Upper bound on each internal force, Eq. (20) [N]: one number or six.
+    #[serde(default = "default_v_max")]
+    pub v_max: Bound,
+    /// Lower bound (pretension) on each internal force [N]: one number or six.
+    #[serde(default = "default_v_min")]
+    pub v_min: Bound,
+    /// Solver for the shaped method.
+    #[serde(default)]
+    pub solver: Solver,
+    /// Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_e: Option<[f64; 6]>,
+    /// Forward simulation: omitted → defaults (5 s, 1 ms), `false` → none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simulate: Option<Simulate>,
+    /// Task-space potential grid; omitted → none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub potential: Option<GridSpec>,
+}
+
+fn default_arrival_time() -> f64 {
+    0.5
+}
+fn default_samples() -> u32 {
+    4
+}
+fn default_v_max() -> Bound {
+    Bound::Scalar(500.0)
+}
+fn default_v_min() -> Bound {
+    Bound::Scalar(0.0)
+}
+
+impl PlanRequest {
+    /// A request with every default, from `start` to `goal`.
+    pub fn new(start: [f64; 2], goal: [f64; 2]) -> Self {
+        PlanRequest {
+            arm: None,
+            start,
+            goal,
+            method: Method::default(),
+            arrival_time: default_arrival_time(),
+            samples: default_samples(),
+            v_max: default_v_max(),
+            v_min: default_v_min(),
+            solver: Solver::default(),
+            k_e: None,
+            simulate: None,
+            potential: None,
+        }
+    }
+}
+
+/// Planning method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Optimise `k_e` to match the computed torques (Eqs. 15–21).
+    #[default]
+    Shaped,
+    /// Use `k_e` as given (PTP control, Eq. 28).
+    Conventional,
+}
+
+/// Optimiser for the shaped method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// Second-order cone program (global optimum with a duality certificate).
+    #[default]
+    Socp,
+    /// The paper's augmented Lagrangian with Nelder–Mead.
+    NelderMead,
+}
+
+/// A tension bound: the same for every muscle, or one per muscle (m1..m6).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum Bound {
+    /// The same bound for all six muscles [N].
+    Scalar(f64),
+    /// One bound per muscle, m1..m6 [N].
+    PerMuscle([f64; 6]),
+}
+
+impl Bound {
+    /// The bound of each muscle.
+    pub fn per_muscle(&self) -> [f64; 6] {
+        match *self {
+            Bound::Scalar(b) => [b; 6],
+            Bound::PerMuscle(b) => b,
+        }
+    }
+}
+
+/// Arm parameters and muscle arrangement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSpec {
+    /// Link 1 and link 2 (Table 1); omitted → the paper's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub links: Option<[LinkSpec; 2]>,
+    /// Exactly six muscles m1..m6; omitted → the default arrangement.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub muscles: Option<Vec<MuscleSpec>>,
+    /// Inverse-kinematics branch; omitted → `positive` (θ2 > 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elbow: Option<Elbow>,
+}
+
+/// One link (Table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSpec {
+    /// Mass [kg].
+    pub mass: f64,
+    /// Length [m].
+    pub length: f64,
+    /// Distance of the centre of gravity from the proximal joint [m].
+    pub com: f64,
+    /// Moment of inertia about the centre of gravity [kg m²].
+    pub inertia: f64,
+    /// Joint viscosity [N m s/rad].
+    pub viscosity: f64,
+}
+
+/// One straight-line muscle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleSpec {
+    /// Display name (`m1`..`m6`).
+    pub name: String,
+    /// Proximal attachment.
+    pub origin: AttachmentSpec,
+    /// Distal attachment.
+    pub insertion: AttachmentSpec,
+}
+
+/// A point fixed on a body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AttachmentSpec {
+    /// 0 = base, 1 = link 1 (frame at the shoulder), 2 = link 2 (frame at the elbow).
+    #[schema(minimum = 0, maximum = 2)]
+    pub body: u8,
+    /// `[along, perpendicular]` in the body's frame [m].
+    pub at: [f64; 2],
+}
+
+/// Elbow branch of the inverse kinematics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Elbow {
+    /// θ2 > 0 (the paper's workspace).
+    #[default]
+    Positive,
+    /// θ2 < 0.
+    Negative,
+}
+
+/// `simulate`: `true`/`false`, or options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum Simulate {
+    /// `true` → default options; `false` → no simulation.
+    Enabled(bool),
+    /// Explicit options.
+    Options(SimulateOptions),
+}
+
+/// Simulation options (design.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateOptions {
+    /// Horizon [s], at most 60.
+    #[serde(default = "default_duration")]
+    #[schema(default = 5.0, minimum = 0.001, maximum = 60.0)]
+    pub duration: f64,
+    /// Output step [s], at least 1e-4; at most 100 000 output samples.
+    #[serde(default = "default_dt")]
+    #[schema(default = 0.001, minimum = 0.0001)]
+    pub dt: f64,
+    /// Integrator.
+    #[serde(default)]
+    pub integrator: IntegratorKind,
+}
+
+fn default_duration() -> f64 {
+    5.0
+}
+fn default_dt() -> f64 {
+    0.001
+}
+
+impl Default for SimulateOptions {
+    fn default() -> Self {
+        SimulateOptions {
+            duration: default_duration(),
+            dt: default_dt(),
+            integrator: IntegratorKind::default(),
+        }
+    }
+}
+
+/// ODE integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Adaptive Dormand–Prince 5(4) with dense output.
+    #[default]
+    Dp45,
+    /// Fixed-step classical Runge–Kutta (step 0.1 ms), for comparison.
+    Rk4,
+}
+
+/// A task-space grid for the potential field.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    /// `[x_min, x_max]` [m].
+    pub x: [f64; 2],
+    /// `[y_min, y_max]` [m].
+    pub y: [f64; 2],
+    /// `[nx, ny]` points; `nx·ny` ≤ 1 000 000.
+    pub resolution: [u32; 2],
+}
+
+/// The planner's answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlanResponse {
+    /// The method used.
+    pub method: Method,
+    /// Minimum-norm arbitrary vector giving `tension` [N].
+    pub k_e: [f64; 6],
+    /// Internal force `v = N(θd) k_e` = the constant tension command (Eqs. 5, 11) [N].
+    pub tension: [f64; 6],
+    /// `θd` [rad].
+    pub goal_joint: [f64; 2],
+    /// `θ(0)` [rad].
+    pub start_joint: [f64; 2],
+    /// Optimiser report.
+    pub optimizer: OptimizerReport,
+    /// The desired path samples and their torques.
+    pub desired: DesiredReport,
+    /// Stability of the goal under `tension`.
+    pub stability: StabilityReport,
+    /// Simulated motion, if requested.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simulation: Option<SimulationReport>,
+    /// Path metrics, with the simulation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metrics: Option<Metrics>,
+    /// Potential grid, if requested.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub potential: Option<PotentialGrid>,
+}
+
+/// What the optimiser did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct OptimizerReport {
+    /// `socp`, `nelder_mead` or `none`.
+    pub solver: String,
+    /// `f(k_e)` of Eq. (17) at the answer [N m].
+    pub objective: f64,
+    /// Solver status (`optimal`, ...; `given` for the conventional method).
+    pub status: String,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Objective evaluations (Nelder–Mead).
+    #[serde(default)]
+    pub evaluations: u32,
+    /// Largest violation of `v_min ≤ v ≤ v_max` [N].
+    pub max_violation: f64,
+    /// Duality gap (SOCP).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap: Option<f64>,
+    /// Wall time of the solve [s].
+    pub solve_seconds: f64,
+}
+
+/// The desired path samples (Eq. 23) and torques (Eq. 26).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DesiredReport {
+    /// `t_i = iT/n` [s].
+    pub t: Vec<f64>,
+    /// `x_i` [m].
+    pub points: Vec<[f64; 2]>,
+    /// `θ_d(t_i)` [rad].
+    pub joint: Vec<[f64; 2]>,
+    /// `τ_d(x_i)` [N m].
+    pub torques: Vec<[f64; 2]>,
+    /// `W(θ_i) v` [N m].
+    pub achieved_torques: Vec<[f64; 2]>,
+}
+
+/// Local shape of the potential at the goal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StabilityReport {
+    /// `∇²P(θd)` [N m/rad].
+    pub hessian: [[f64; 2]; 2],
+    /// Its eigenvalues, ascending.
+    pub eigenvalues: [f64; 2],
+    /// Whether the goal is a strict local minimum of P.
+    pub stable: bool,
+}
+
+/// A simulated motion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SimulationReport {
+    /// Sample times [s].
+    pub t: Vec<f64>,
+    /// Joint angles [rad].
+    pub theta: Vec<[f64; 2]>,
+    /// End-point positions [m].
+    pub x: Vec<[f64; 2]>,
+}
+
+/// Path metrics (design.md §5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Metrics {
+    /// `|x(end) − xf|` [m].
+    pub final_error: f64,
+    /// 5% settling time [s]; `null` if it never settles within the horizon.
+    pub settling_time: Option<f64>,
+    /// Largest distance from the straight segment `x0 → xf` [m].
+    pub max_deviation: f64,
+    /// RMS distance to the desired path [m].
+    pub rms_path_error: f64,
+    /// Peak end-point speed [m/s].
+    pub peak_speed: f64,
+    /// Whether it settled and ended within 1 mm of the goal.
+    pub converged: bool,
+}
+
+/// Task-space potential grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PotentialGrid {
+    /// Column coordinates [m].
+    pub x: Vec<f64>,
+    /// Row coordinates [m].
+    pub y: Vec<f64>,
+    /// `values[row][col]` = P at (x[col], y[row]) [J]; `null` if unreachable.
+    pub values: Vec<Vec<Option<f64>>>,
+}
+
+/// Error body of every failed request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({"error": {"code": "unreachable", "field": "goal", "message": "point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m"}}))]
+pub struct ErrorBody {
+    /// The error.
+    pub error: ErrorDetail,
+}
+
+/// Machine-readable error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ErrorDetail {
+    /// Error class: `invalid_json`, `out_of_range`, `not_finite`, `unreachable`,
+    /// `singular`, `invalid_arrangement`, `infeasible`, `solver_failed`, ...
+    pub code: String,
+    /// The request field at fault (`goal`, `arm.muscles[2]`, ...), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// Human-readable reason.
+    pub message: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_request_takes_the_paper_defaults() {
+        let r: PlanRequest =
+            serde_json::from_str(r#"{"start":[0.2,0.4],"goal":[-0.2,0.2]}"#).unwrap();
+        assert_eq!(r, PlanRequest::new([0.2, 0.4], [-0.2, 0.2]));
+        assert_eq!((r.arrival_time, r.samples), (0.5, 4));
+        assert_eq!(r.v_max.per_muscle(), [500.0; 6]);
+        assert_eq!(r.method, Method::Shaped);
+        assert_eq!(r.solver, Solver::Socp);
+    }
+
+    #[test]
+    fn unknown_fields_are_rejected() {
+        let e =
+            serde_json::from_str::<PlanRequest>(r#"{"start":[0,0.3],"goal":[0,0.4],"sample":4}"#)
+                .unwrap_err();
+        assert!(e.to_string().contains("unknown field `sample`"), "{e}");
+    }
+
+    #[test]
+    fn bounds_and_simulate_accept_both_forms() {
+        let r: PlanRequest = serde_json::from_str(
+            r#"{"start":[0,0.3],"goal":[0,0.4],"v_max":[1,2,3,4,5,6],"simulate":false,"solver":"nelder_mead"}"#,
+        )
+        .unwrap();
+        assert_eq!(r.v_max, Bound::PerMuscle([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]));
+        assert_eq!(r.simulate, Some(Simulate::Enabled(false)));
+        assert_eq!(r.solver, Solver::NelderMead);
+        let r: PlanRequest =
+            serde_json::from_str(r#"{"start":[0,0.3],"goal":[0,0.4],"simulate":{"dt":0.01}}"#)
+                .unwrap();
+        assert_eq!(
+            r.simulate,
+            Some(Simulate::Options(SimulateOptions {
+                dt: 0.01,
+                ..SimulateOptions::default()
+            }))
+        );
+        // Round trip.
+        let back: PlanRequest = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert_eq!(back, r);
+    }
+}

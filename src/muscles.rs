@@ -1,0 +1,423 @@
+//! The six straight-line muscles (paper Fig. 1, Eqs. 1–3) and the default
+//! arrangement reconstructed from Table 2 (design.md §2).
+//!
+//! A muscle runs from an *origin* on a proximal body to an *insertion* on a
+//! distal body; bodies are 0 = base, 1 = link 1 (frame at the shoulder,
+//! rotated by θ1), 2 = link 2 (frame at the elbow, rotated by θ1 + θ2).
+//! Its length is `q_j = |insertion − origin|` (Eq. 1) and its tension pulls
+//! the two points together, so the joint torque is `τ = W α` with
+//! `W = −(∂q/∂θ)ᵀ` (Eqs. 2–3).
+
+use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
+
+use crate::arm::Arm;
+use crate::error::ModelError;
+
+/// `W(θ)`: 2 joints × 6 muscles.
+pub type Matrix2x6 = SMatrix<f64, 2, 6>;
+
+/// Shortest muscle we accept [m]: a zero-length wire has no pull direction.
+pub const MIN_LENGTH: f64 = 1e-4;
+
+/// Largest attachment coordinate we accept [m]; anything larger is a unit
+/// mistake (millimetres sent as metres), not a rig.
+pub const MAX_COORDINATE: f64 = 10.0;
+
+/// The rigid bodies a muscle can attach to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Body {
+    /// The fixed base (world frame).
+    Base = 0,
+    /// Link 1 (upper arm).
+    Link1 = 1,
+    /// Link 2 (forearm).
+    Link2 = 2,
+}
+
+impl Body {
+    /// From the wire's body number.
+    pub fn from_index(index: u8) -> Option<Body> {
+        match index {
+            0 => Some(Body::Base),
+            1 => Some(Body::Link1),
+            2 => Some(Body::Link2),
+            _ => None,
+        }
+    }
+}
+
+/// A point fixed on a body, `[along, perpendicular]` in the body's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attachment {
+    /// The body the point is fixed on.
+    pub body: Body,
+    /// Coordinates in that body's frame [m].
+    pub at: Vector2<f64>,
+}
+
+/// One muscle (wire).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Muscle {
+    /// Display name (`m1`..`m6` by default).
+    pub name: String,
+    /// Proximal attachment.
+    pub origin: Attachment,
+    /// Distal attachment.
+    pub insertion: Attachment,
+}
+
+/// The six muscles, in the order m1..m6 of Fig. 1: shoulder flexor/extensor,
+/// elbow flexor/extensor, biarticular flexor/extensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arrangement {
+    /// m1..m6.
+    pub muscles: [Muscle; 6],
+}
+
+/// The bodies each muscle must span (origin body, insertion body).
+pub const ROLES: [(Body, Body); 6] = [
+    (Body::Base, Body::Link1),
+    (Body::Base, Body::Link1),
+    (Body::Link1, Body::Link2),
+    (Body::Link1, Body::Link2),
+    (Body::Base, Body::Link2),
+    (Body::Base, Body::Link2),
+];
+
+/// `perp(r)`: `r` rotated by +90°, i.e. `∂(R(φ) r)/∂φ` for a point `r`
+/// rotating about the origin.
+fn perp(r: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-r[1], r[0])
+}
+
+/// World position of a point on a body, together with its first
+/// derivatives `∂p/∂θ_k` (columns) and second derivatives.
+struct PointKinematics {
+    p: Vector2<f64>,
+    d: [Vector2<f64>; 2],
+    dd: [[Vector2<f64>; 2]; 2],
+}
+
+/// Whether muscle `m` crosses joint `k` (0 = shoulder, 1 = elbow): only
+/// then does `q` depend on `θ_k`. Joints it does not cross move both ends
+/// rigidly together, so their entries are exactly zero (not round-off).
+fn crosses(m: &Muscle, k: usize) -> bool {
+    (m.origin.body as usize) <= k && k < (m.insertion.body as usize)
+}
+
+fn point_kinematics(arm: &Arm, a: &Attachment, theta: &Vector2<f64>) -> PointKinematics {
+    let zero = Vector2::zeros();
+    match a.body {
+        Body::Base => PointKinematics {
+            p: a.at,
+            d: [zero; 2],
+            dd: [[zero; 2]; 2],
+        },
+        Body::Link1 => {
+            let (s, c) = theta[0].sin_cos();
+            let p = Matrix2::new(c, -s, s, c) * a.at;
+            // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
+            PointKinematics {
+                p,
+                d: [perp(p), zero],
+                dd: [[-p, zero], [zero, zero]],
+            }
+        }
+        Body::Link2 => {
+            let (s, c) = (theta[0] + theta[1]).sin_cos();
+            let e = arm.elbow(theta);
+            let rel = Matrix2::new(c, -s, s, c) * a.at;
+            let p = e + rel;
+            // θ1 rotates the point about the shoulder, θ2 about the elbow;
+            // every second derivative is −(p − centre) of the inner rotation.
+            PointKinematics {
+                p,
+                d: [perp(p), perp(rel)],
+                dd: [[-p, -rel], [-rel, -rel]],
+            }
+        }
+    }
+}
+
+impl Arrangement {
+    /// The default arrangement: design.md §2's reconstruction of Table 2
+    /// (`a` = 120 mm, `d` = 20 mm, `h` = 50 mm, `s` = 10 mm). `l1` is the
+    /// length of link 1 (the elbow muscles' origin sits `a` back from the
+    /// elbow).
+    pub fn paper(l1: f64) -> Self {
+        let (a, d, h, s) = (0.120, 0.020, 0.050, 0.010);
+        let m = |name: &str, ob, o: [f64; 2], ib, i: [f64; 2]| Muscle {
+            name: name.to_string(),
+            origin: Attachment {
+                body: ob,
+                at: Vector2::from(o),
+            },
+            insertion: Attachment {
+                body: ib,
+                at: Vector2::from(i),
+            },
+        };
+        use Body::{Base, Link1, Link2};
+        Arrangement {
+            muscles: [
+                m("m1", Base, [-a, -d], Link1, [d, s]),
+                m("m2", Base, [a, -d], Link1, [d, -s]),
+                m("m3", Link1, [l1 - a, -s], Link2, [d, s]),
+                m("m4", Link1, [l1 - a, -s], Link2, [-d, -s]),
+                m("m5", Base, [-h, s], Link2, [h, d]),
+                m("m6", Base, [h, s], Link2, [-h, d]),
+            ],
+        }
+    }
+
+    /// Static checks: finite coordinates of a sane size, and each muscle
+    /// spanning the bodies of its role (Fig. 1). Pose-dependent checks
+    /// (non-zero length, moment-arm signs) are [`Arrangement::check_pose`].
+    pub fn validate(&self) -> Result<(), ModelError> {
+        for (j, (muscle, &(ob, ib))) in self.muscles.iter().zip(ROLES.iter()).enumerate() {
+            for (what, att) in [("origin", &muscle.origin), ("insertion", &muscle.insertion)] {
+                if !att
+                    .at
+                    .iter()
+                    .all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE)
+                {
+                    return Err(ModelError::InvalidMuscle {
+                        muscle: j,
+                        reason: format!(
+                            "{what} coordinates must be finite and within ±{MAX_COORDINATE} m"
+                        ),
+                    });
+                }
+            }
+            if muscle.origin.body != ob || muscle.insertion.body != ib {
+                return Err(ModelError::InvalidMuscle {
+                    muscle: j,
+                    reason: format!(
+                        "must run from body {} to body {} (got {} to {})",
+                        ob as u8, ib as u8, muscle.origin.body as u8, muscle.insertion.body as u8
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that no muscle has (near) zero length at `theta`, where its
+    /// pull direction and hence `W` would be undefined.
+    pub fn check_pose(&self, arm: &Arm, theta: &Vector2<f64>) -> Result<(), ModelError> {
+        let q = self.lengths(arm, theta);
+        match q.iter().position(|&l| l < MIN_LENGTH) {
+            Some(j) => Err(ModelError::InvalidMuscle {
+                muscle: j,
+                reason: format!(
+                    "has length {:.2e} m at θ = [{:.4}, {:.4}] (its attachment points meet)",
+                    q[j], theta[0], theta[1]
+                ),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Muscle lengths `q = g(θ)`, Eq. (1).
+    pub fn lengths(&self, arm: &Arm, theta: &Vector2<f64>) -> Vector6<f64> {
+        Vector6::from_fn(|j, _| {
+            let m = &self.muscles[j];
+            (point_kinematics(arm, &m.insertion, theta).p
+                - point_kinematics(arm, &m.origin, theta).p)
+                .norm()
+        })
+    }
+
+    /// Moment-arm matrix `W(θ) = −(∂q/∂θ)ᵀ` of Eq. (2), so that `τ = Wα`
+    /// (Eq. 3). Column `j` is muscle j's moment arm about each joint: the
+    /// (negated) projection of the insertion's velocity relative to the
+    /// origin onto the unit pull direction.
+    pub fn moment_arms(&self, arm: &Arm, theta: &Vector2<f64>) -> Matrix2x6 {
+        let mut w = Matrix2x6::zeros();
+        for (j, m) in self.muscles.iter().enumerate() {
+            let o = point_kinematics(arm, &m.origin, theta);
+            let i = point_kinematics(arm, &m.insertion, theta);
+            let r = i.p - o.p;
+            let q = r.norm();
+            if q < MIN_LENGTH {
+                // No pull direction: the muscle exerts no torque (pose
+                // checks refuse such poses before planning).
+                continue;
+            }
+            let u = r / q;
+            for k in (0..2).filter(|&k| crosses(m, k)) {
+                w[(k, j)] = -u.dot(&(i.d[k] - o.d[k]));
+            }
+        }
+        w
+    }
+
+    /// Hessians `∇²q_j(θ)` of each muscle length (exact second derivative
+    /// of `|r(θ)|`): `(r_k·r_l − (u·r_k)(u·r_l))/q + u·r_kl`.
+    pub fn length_hessians(&self, arm: &Arm, theta: &Vector2<f64>) -> [Matrix2<f64>; 6] {
+        std::array::from_fn(|j| {
+            let m = &self.muscles[j];
+            let o = point_kinematics(arm, &m.origin, theta);
+            let i = point_kinematics(arm, &m.insertion, theta);
+            let r = i.p - o.p;
+            let q = r.norm();
+            if q < MIN_LENGTH {
+                return Matrix2::zeros();
+            }
+            let u = r / q;
+            let rk = [i.d[0] - o.d[0], i.d[1] - o.d[1]];
+            Matrix2::from_fn(|k, l| {
+                if !(crosses(m, k) && crosses(m, l)) {
+                    return 0.0;
+                }
+                let rkl = i.dd[k][l] - o.dd[k][l];
+                (rk[k].dot(&rk[l]) - u.dot(&rk[k]) * u.dot(&rk[l])) / q + u.dot(&rkl)
+            })
+        })
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::arm::ElbowBranch;
+
+    /// Joint poses covering the paper's workspace: the Fig. 4 segment and the
+    /// disc of radius 0.15 m around [−0.2, 0.3] (design.md §2).
+    pub(crate) fn workspace_poses(arm: &Arm) -> Vec<Vector2<f64>> {
+        let mut pts = Vec::new();
+        for i in 0..=40 {
+            let s = i as f64 / 40.0;
+            pts.push(Vector2::new(0.2, 0.4) + s * Vector2::new(-0.4, -0.2));
+        }
+        for ri in 0..=6 {
+            for ai in 0..24 {
+                let r = 0.15 * ri as f64 / 6.0;
+                let a = std::f64::consts::TAU * ai as f64 / 24.0;
+                pts.push(Vector2::new(-0.2 + r * a.cos(), 0.3 + r * a.sin()));
+            }
+        }
+        pts.iter()
+            .map(|x| arm.inverse(x, ElbowBranch::Positive).unwrap())
+            .collect()
+    }
+
+    fn random_poses() -> Vec<Vector2<f64>> {
+        // A fixed low-discrepancy sweep over both joints.
+        (0..200)
+            .map(|k| {
+                let a = (k as f64 * 0.618_033_988_75).fract();
+                let b = (k as f64 * 0.754_877_666_2).fract();
+                Vector2::new(-3.1 + 6.2 * a, -2.8 + 5.6 * b)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn analytic_w_matches_central_differences_of_q() {
+        let arm = Arm::paper();
+        let mus = Arrangement::paper(arm.links[0].length);
+        let h = 1e-6;
+        for th in random_poses() {
+            let w = mus.moment_arms(&arm, &th);
+            for k in 0..2 {
+                let mut e = Vector2::zeros();
+                e[k] = h;
+                let fd = -(mus.lengths(&arm, &(th + e)) - mus.lengths(&arm, &(th - e))) / (2.0 * h);
+                for j in 0..6 {
+                    let err = (fd[j] - w[(k, j)]).abs();
+                    assert!(
+                        err <= 1e-7 * w[(k, j)].abs().max(1e-3),
+                        "θ={th:?} k={k} j={j}: {} vs {}",
+                        fd[j],
+                        w[(k, j)]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn analytic_hessians_match_finite_differences_of_w() {
+        let arm = Arm::paper();
+        let mus = Arrangement::paper(arm.links[0].length);
+        let h = 1e-6;
+        for th in random_poses() {
+            let hs = mus.length_hessians(&arm, &th);
+            for l in 0..2 {
+                let mut e = Vector2::zeros();
+                e[l] = h;
+                let dw = -(mus.moment_arms(&arm, &(th + e)) - mus.moment_arms(&arm, &(th - e)))
+                    / (2.0 * h);
+                for j in 0..6 {
+                    for k in 0..2 {
+                        assert!((dw[(k, j)] - hs[j][(k, l)]).abs() < 1e-6, "θ={th:?}");
+                    }
+                    assert_eq!(hs[j][(0, 1)], hs[j][(1, 0)]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn default_moment_arms_keep_their_signs_over_the_paper_workspace() {
+        let arm = Arm::paper();
+        let mus = Arrangement::paper(arm.links[0].length);
+        let mut smallest = f64::INFINITY;
+        for th in workspace_poses(&arm) {
+            let w = mus.moment_arms(&arm, &th);
+            for j in 0..6 {
+                let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+                let spans = [ROLES[j].0 == Body::Base, ROLES[j].1 == Body::Link2];
+                for (k, &crosses) in spans.iter().enumerate() {
+                    if crosses {
+                        assert!(
+                            sign * w[(k, j)] >= 6e-3,
+                            "m{} joint {} at {th:?}: {}",
+                            j + 1,
+                            k + 1,
+                            w[(k, j)]
+                        );
+                        smallest = smallest.min(sign * w[(k, j)]);
+                    } else {
+                        assert_eq!(w[(k, j)], 0.0, "m{} must not act on joint {}", j + 1, k + 1);
+                    }
+                }
+            }
+        }
+        assert!(
+            smallest < 0.02,
+            "the sweep should reach the small arms: {smallest}"
+        );
+    }
+
+    #[test]
+    fn validation_rejects_wrong_bodies_and_bad_numbers() {
+        let arm = Arm::paper();
+        let mut mus = Arrangement::paper(arm.links[0].length);
+        mus.muscles[2].origin.body = Body::Base;
+        let err = mus.validate().unwrap_err();
+        assert!(
+            matches!(err, ModelError::InvalidMuscle { muscle: 2, .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains("m3"));
+        let mut mus = Arrangement::paper(arm.links[0].length);
+        mus.muscles[5].insertion.at[1] = f64::INFINITY;
+        assert!(matches!(
+            mus.validate(),
+            Err(ModelError::InvalidMuscle { muscle: 5, .. })
+        ));
+    }
+
+    #[test]
+    fn zero_length_muscle_is_refused_at_the_pose() {
+        let arm = Arm::paper();
+        let mut mus = Arrangement::paper(arm.links[0].length);
+        // Put m1's origin where its insertion is at θ1 = 0.
+        mus.muscles[0].origin.at = mus.muscles[0].insertion.at;
+        let err = mus.check_pose(&arm, &Vector2::new(0.0, 1.0)).unwrap_err();
+        assert!(matches!(err, ModelError::InvalidMuscle { muscle: 0, .. }));
+        assert!(mus.check_pose(&arm, &Vector2::new(0.5, 1.0)).is_ok());
+    }
+}
