@@ -92,6 +92,25 @@ pub enum ErrorCode {
     SimulationFailed,
     /// A requested feature is not available.
     NotImplemented,
+    /// The body is well-formed JSON but not of the request's shape (unknown
+    /// field, wrong type, missing field); `field` is the path.
+    InvalidRequest,
+    /// The request body exceeds the server's limit.
+    PayloadTooLarge,
+    /// The body is not declared as `application/json`.
+    UnsupportedMediaType,
+    /// No route matches the path, or a named resource does not exist.
+    NotFound,
+    /// The route exists but not for this HTTP method.
+    MethodNotAllowed,
+    /// The client took too long to send its request.
+    RequestTimeout,
+    /// The worker pool and its queue are full; retry later.
+    Overloaded,
+    /// The computation did not finish within the server's time limit.
+    Timeout,
+    /// An unexpected server fault (details are logged, never returned).
+    Internal,
 }
 
 impl ErrorCode {
@@ -108,6 +127,15 @@ impl ErrorCode {
             ErrorCode::SolverFailed => "solver_failed",
             ErrorCode::SimulationFailed => "simulation_failed",
             ErrorCode::NotImplemented => "not_implemented",
+            ErrorCode::InvalidRequest => "invalid_request",
+            ErrorCode::PayloadTooLarge => "payload_too_large",
+            ErrorCode::UnsupportedMediaType => "unsupported_media_type",
+            ErrorCode::NotFound => "not_found",
+            ErrorCode::MethodNotAllowed => "method_not_allowed",
+            ErrorCode::RequestTimeout => "request_timeout",
+            ErrorCode::Overloaded => "overloaded",
+            ErrorCode::Timeout => "timeout",
+            ErrorCode::Internal => "internal",
         }
     }
 }

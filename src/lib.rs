@@ -22,7 +22,10 @@
 
 pub mod arm;
 pub mod error;
+pub mod http;
 pub mod internal_force;
 pub mod muscles;
+pub mod planner;
 pub mod potential;
+pub mod scenarios;
 pub mod trajectory;

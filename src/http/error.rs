@@ -1,0 +1,211 @@
+//! Error responses: the one mapping [`ErrorCode`] → HTTP status, and the
+//! guards that keep every error body the JSON object of design.md §7.
+//!
+//! Server faults (a panic, a worker that died) are logged with their
+//! details and answered with a bare `internal` error: internals are never
+//! shown to clients.
+
+use std::any::Any;
+
+use axum::Json;
+use axum::body::Body;
+use axum::extract::{Request, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+
+use crate::error::{Error, ErrorCode};
+
+/// Seconds a client should wait before retrying an overloaded server.
+pub const RETRY_AFTER_SECONDS: u32 = 1;
+
+/// The HTTP status of each error class. Exhaustive on purpose: a new
+/// [`ErrorCode`] does not compile until it has a status here.
+pub fn status_of(code: ErrorCode) -> StatusCode {
+    match code {
+        ErrorCode::InvalidJson => StatusCode::BAD_REQUEST,
+        ErrorCode::InvalidRequest
+        | ErrorCode::OutOfRange
+        | ErrorCode::NotFinite
+        | ErrorCode::Unreachable
+        | ErrorCode::Singular
+        | ErrorCode::InvalidArrangement
+        | ErrorCode::Infeasible
+        // A solver or integrator failing on a well-formed request is a
+        // property of that request (ill-conditioned, too stiff): retrying
+        // does not help, so it is the client's 422, not a server fault.
+        | ErrorCode::SolverFailed
+        | ErrorCode::SimulationFailed => StatusCode::UNPROCESSABLE_ENTITY,
+        ErrorCode::NotImplemented => StatusCode::NOT_IMPLEMENTED,
+        ErrorCode::PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+        ErrorCode::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        ErrorCode::NotFound => StatusCode::NOT_FOUND,
+        ErrorCode::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+        ErrorCode::RequestTimeout => StatusCode::REQUEST_TIMEOUT,
+        ErrorCode::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
+        ErrorCode::Timeout => StatusCode::GATEWAY_TIMEOUT,
+        ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+    }
+}
+
+/// An error as an HTTP response.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ApiError(pub Error);
+
+impl ApiError {
+    /// An error without a field.
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
+        ApiError(Error {
+            code,
+            field: None,
+            message: message.into(),
+        })
+    }
+
+    /// A server fault: `detail` goes to the log, the client sees a generic message.
+    pub fn internal(detail: impl std::fmt::Display) -> Self {
+        tracing::error!(%detail, "internal error");
+        Self::new(ErrorCode::Internal, "internal server error")
+    }
+}
+
+impl From<Error> for ApiError {
+    fn from(e: Error) -> Self {
+        ApiError(e)
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = status_of(self.0.code);
+        let mut response = (status, Json(self.0.to_body())).into_response();
+        if self.0.code == ErrorCode::Overloaded {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));
+        }
+        response
+    }
+}
+
+/// Fallback for paths no route matches.
+pub async fn not_found(request: Request) -> ApiError {
+    ApiError::new(
+        ErrorCode::NotFound,
+        format!("no route for {} {}", request.method(), request.uri().path()),
+    )
+}
+
+/// [`tower_http::catch_panic`] handler: log the payload, answer a bare 500.
+pub fn panic_response(payload: Box<dyn Any + Send + 'static>) -> Response {
+    let detail = payload
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| payload.downcast_ref::<&str>().copied())
+        .unwrap_or("non-string panic payload");
+    ApiError::internal(format_args!("handler panicked: {detail}")).into_response()
+}
+
+/// Middleware: an error response whose body is not JSON (axum's empty 405,
+/// tower-http's plain-text 413 or empty 408, ...) is replaced by the error
+/// object for its status. Headers such as `Allow` are kept.
+pub async fn json_errors(State(body_limit): State<usize>, request: Request, next: Next) -> Response {
+    let method = request.method().clone();
+    let path = request.uri().path().to_owned();
+    let response = next.run(request).await;
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|ct| ct.starts_with("application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return response;
+    }
+    let (code, message) = match status {
+        StatusCode::NOT_FOUND => (ErrorCode::NotFound, format!("no route for {method} {path}")),
+        StatusCode::METHOD_NOT_ALLOWED => (
+            ErrorCode::MethodNotAllowed,
+            format!("{path} does not accept {method}"),
+        ),
+        StatusCode::PAYLOAD_TOO_LARGE => (
+            ErrorCode::PayloadTooLarge,
+            format!("request body exceeds the limit of {body_limit} bytes"),
+        ),
+        StatusCode::REQUEST_TIMEOUT => (
+            ErrorCode::RequestTimeout,
+            "the request was not completed in time".to_owned(),
+        ),
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => (
+            ErrorCode::UnsupportedMediaType,
+            "expected a body with Content-Type: application/json".to_owned(),
+        ),
+        StatusCode::SERVICE_UNAVAILABLE => (
+            ErrorCode::Overloaded,
+            "the server is busy; retry later".to_owned(),
+        ),
+        StatusCode::GATEWAY_TIMEOUT => (
+            ErrorCode::Timeout,
+            "the computation did not finish in time".to_owned(),
+        ),
+        s if s.is_server_error() => {
+            tracing::error!(status = s.as_u16(), "non-JSON server error replaced");
+            (ErrorCode::Internal, "internal server error".to_owned())
+        }
+        s => (
+            ErrorCode::InvalidRequest,
+            s.canonical_reason().unwrap_or("invalid request").to_owned(),
+        ),
+    };
+    let body = ApiError::new(code, message).0.to_body();
+    let (mut parts, _) = response.into_parts();
+    parts.headers.remove(header::CONTENT_LENGTH);
+    parts.headers.remove(header::CONTENT_ENCODING);
+    parts.headers.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    // `status` stays what the inner layer chose; only the body changes.
+    let bytes = serde_json::to_vec(&body).unwrap_or_default();
+    Response::from_parts(parts, Body::from(bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overloaded_carries_retry_after_and_the_error_object() {
+        let r = ApiError::new(ErrorCode::Overloaded, "busy").into_response();
+        assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
+        assert_eq!(r.headers()[header::RETRY_AFTER], "1");
+        assert_eq!(r.headers()[header::CONTENT_TYPE], "application/json");
+    }
+
+    #[test]
+    fn client_errors_are_4xx_and_faults_5xx() {
+        use ErrorCode::*;
+        for c in [
+            InvalidJson,
+            InvalidRequest,
+            OutOfRange,
+            NotFinite,
+            Unreachable,
+            Singular,
+            InvalidArrangement,
+            Infeasible,
+            SolverFailed,
+            SimulationFailed,
+            PayloadTooLarge,
+            UnsupportedMediaType,
+            NotFound,
+            MethodNotAllowed,
+            RequestTimeout,
+        ] {
+            assert!(status_of(c).is_client_error(), "{c}");
+        }
+        for c in [NotImplemented, Overloaded, Timeout, Internal] {
+            assert!(status_of(c).is_server_error(), "{c}");
+        }
+    }
+}

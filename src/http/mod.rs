@@ -1,0 +1,312 @@
+//! The HTTP service: the v1 wire contract (design.md §7) over axum.
+//!
+//! One module per resource ([`plan`], [`batch`], [`potential`],
+//! [`scenarios`], [`health`], [`metrics`]), plus the plumbing every route
+//! shares:
+//! - [`error`]: the one place that maps an [`ErrorCode`](crate::error::ErrorCode)
+//!   to an HTTP status, and the catch-all that turns any non-JSON error
+//!   response (axum's 404/405, tower-http's 408/413) into the error object;
+//! - [`json`]: the request-body extractor (415 / 413 / 400 / 422 with the
+//!   field path, never axum's plain-text rejections);
+//! - [`pool`]: the bounded blocking worker pool — CPU work never runs on the
+//!   async runtime; a full queue answers 503 with `Retry-After`, a slow
+//!   computation 504;
+//! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
+//!   `openapi.yaml`) and the embedded Swagger UI at `/docs`.
+
+pub mod batch;
+pub mod error;
+pub mod health;
+pub mod json;
+pub mod metrics;
+pub mod openapi;
+pub mod plan;
+pub mod pool;
+pub mod potential;
+pub mod scenarios;
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::num::NonZeroUsize;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{HeaderName, Method, Request, StatusCode};
+use tokio::net::TcpListener;
+use tower::ServiceBuilder;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::{Any, CorsLayer};
+use tower_http::limit::RequestBodyLimitLayer;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use tracing::Level;
+
+pub use pool::{Pool, PoolError, PoolStats};
+
+/// Header carrying the request id (set when absent, echoed in the response).
+pub const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
+
+/// Time a client gets, beyond the compute limit, to send its body and read
+/// the answer before the connection-level timeout (408) fires. The compute
+/// limit itself answers 504 from the pool.
+const TRANSFER_SLACK: Duration = Duration::from_secs(10);
+
+/// Log output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    #[default]
+    Text,
+    /// One JSON object per line (for log shippers).
+    Json,
+}
+
+/// `musculoplan serve`: flags, each with an environment fallback.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, env = "MUSCULOPLAN_LISTEN", default_value = "127.0.0.1:8080")]
+    pub listen: SocketAddr,
+    /// Compute workers (concurrent plans); default: the number of cores.
+    #[arg(long, env = "MUSCULOPLAN_WORKERS")]
+    pub workers: Option<NonZeroUsize>,
+    /// Requests that may wait for a worker before the server answers 503.
+    #[arg(long, env = "MUSCULOPLAN_QUEUE", default_value_t = Config::DEFAULT_QUEUE)]
+    pub queue: usize,
+    /// Compute time limit per request, queueing included (504 beyond it) [ms].
+    #[arg(long = "timeout-ms", env = "MUSCULOPLAN_TIMEOUT_MS", default_value_t = 30_000,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub timeout_ms: u64,
+    /// Largest accepted request body (413 beyond it) [bytes].
+    #[arg(long, env = "MUSCULOPLAN_BODY_LIMIT", default_value_t = Config::DEFAULT_BODY_LIMIT)]
+    pub body_limit: usize,
+    /// Log format (the filter is `RUST_LOG`, default `info`).
+    #[arg(long, env = "MUSCULOPLAN_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
+
+/// Service limits, independent of how they were configured.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Config {
+    /// Compute workers (≥ 1).
+    pub workers: usize,
+    /// Waiting slots behind the workers (0 = none: a busy pool answers 503).
+    pub queue: usize,
+    /// Compute limit per request, queueing included.
+    pub compute_timeout: Duration,
+    /// Largest request body [bytes].
+    pub body_limit: usize,
+}
+
+impl Config {
+    /// Default queue length: enough for a lab's burst of scripted requests.
+    pub const DEFAULT_QUEUE: usize = 64;
+    /// Default body limit: a 64-request batch with custom arms fits easily.
+    pub const DEFAULT_BODY_LIMIT: usize = 1 << 20;
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            workers: default_workers(),
+            queue: Self::DEFAULT_QUEUE,
+            compute_timeout: Duration::from_secs(30),
+            body_limit: Self::DEFAULT_BODY_LIMIT,
+        }
+    }
+}
+
+impl From<&ServeArgs> for Config {
+    fn from(args: &ServeArgs) -> Self {
+        Config {
+            workers: args.workers.map_or_else(default_workers, NonZeroUsize::get),
+            queue: args.queue,
+            compute_timeout: Duration::from_millis(args.timeout_ms),
+            body_limit: args.body_limit,
+        }
+    }
+}
+
+fn default_workers() -> usize {
+    std::thread::available_parallelism().map_or(1, NonZeroUsize::get)
+}
+
+/// Shared state of every handler: cheap to clone.
+#[derive(Clone)]
+pub struct AppState {
+    inner: Arc<StateInner>,
+}
+
+struct StateInner {
+    config: Config,
+    pool: Pool,
+    draining: AtomicBool,
+}
+
+impl AppState {
+    /// A fresh service state (its own worker pool) for `config`.
+    pub fn new(config: Config) -> Self {
+        let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
+        AppState {
+            inner: Arc::new(StateInner {
+                config,
+                pool,
+                draining: AtomicBool::new(false),
+            }),
+        }
+    }
+
+    /// The limits in force.
+    pub fn config(&self) -> &Config {
+        &self.inner.config
+    }
+
+    /// The compute pool (tests occupy it to provoke 503/504 deterministically).
+    pub fn pool(&self) -> &Pool {
+        &self.inner.pool
+    }
+
+    /// Mark the service as shutting down: `/readyz` answers 503 from now on
+    /// so that a load balancer stops sending work while in-flight requests finish.
+    pub fn start_draining(&self) {
+        self.inner.draining.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether [`AppState::start_draining`] was called.
+    pub fn is_draining(&self) -> bool {
+        self.inner.draining.load(Ordering::SeqCst)
+    }
+}
+
+/// The service: every route of [`openapi::routes`], the docs, and the
+/// middleware stack (outermost first): request id → trace → metrics → CORS →
+/// gzip → JSON errors → panic guard → transfer timeout → body limit.
+pub fn app(state: AppState) -> Router {
+    let limit = state.config().body_limit;
+    let transfer_timeout = state.config().compute_timeout + TRANSFER_SLACK;
+    let (api_routes, _) = openapi::routes().split_for_parts();
+    // The document is served by `openapi::openapi_json` (documented like
+    // every route); the UI, embedded in the binary, only points at it.
+    let docs = utoipa_swagger_ui::SwaggerUi::new("/docs")
+        .config(utoipa_swagger_ui::Config::from("/openapi.json"));
+
+    let middleware = ServiceBuilder::new()
+        .layer(SetRequestIdLayer::new(REQUEST_ID, MakeRequestUuid))
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(|req: &Request<_>| {
+                    let id = req
+                        .headers()
+                        .get(REQUEST_ID)
+                        .and_then(|v| v.to_str().ok())
+                        .unwrap_or("-");
+                    tracing::info_span!("request", method = %req.method(), uri = %req.uri(), request_id = %id)
+                })
+                .on_response(DefaultOnResponse::new().level(Level::INFO)),
+        )
+        .layer(PropagateRequestIdLayer::new(REQUEST_ID))
+        .layer(axum::middleware::from_fn(metrics::track))
+        .layer(
+            CorsLayer::new()
+                .allow_origin(Any)
+                .allow_methods([Method::GET, Method::POST])
+                .allow_headers(Any)
+                .expose_headers([REQUEST_ID, axum::http::header::RETRY_AFTER]),
+        )
+        .layer(CompressionLayer::new())
+        .layer(axum::middleware::from_fn_with_state(
+            limit,
+            error::json_errors,
+        ))
+        .layer(CatchPanicLayer::custom(error::panic_response))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            transfer_timeout,
+        ))
+        .layer(RequestBodyLimitLayer::new(limit))
+        .layer(DefaultBodyLimit::max(limit));
+
+    api_routes
+        .merge(docs)
+        .fallback(error::not_found)
+        .layer(middleware)
+        .with_state(state)
+}
+
+/// Run the service on `listener` until `shutdown` resolves, then stop
+/// accepting, let in-flight requests finish, and return.
+pub async fn run(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let upkeep = tokio::spawn(metrics::upkeep());
+    let router = app(state.clone());
+    let drain = state.clone();
+    let result = axum::serve(listener, router)
+        .with_graceful_shutdown(async move {
+            shutdown.await;
+            drain.start_draining();
+            tracing::info!("shutting down: finishing in-flight requests");
+        })
+        .await;
+    upkeep.abort();
+    result
+}
+
+/// `musculoplan serve`: log setup, bind, serve until SIGINT/SIGTERM.
+pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
+    init_tracing(args.log_format);
+    let config = Config::from(&args);
+    let listener = TcpListener::bind(args.listen).await?;
+    tracing::info!(
+        addr = %listener.local_addr()?,
+        workers = config.workers,
+        queue = config.queue,
+        timeout_ms = config.compute_timeout.as_millis() as u64,
+        body_limit = config.body_limit,
+        "musculoplan listening (docs at /docs)"
+    );
+    run(listener, AppState::new(config), shutdown_signal()).await
+}
+
+fn init_tracing(format: LogFormat) {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt().with_env_filter(filter);
+    // `try_init`: a second server in the same process (tests) keeps the first subscriber.
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().try_init(),
+    };
+}
+
+/// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM (`docker stop`).
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            // No SIGINT handler available: rely on SIGTERM alone.
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut sig) => {
+                sig.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = term => {},
+    }
+}

@@ -1,0 +1,47 @@
+//! `POST /v1/plan`: one plan, the v1 wire contract (design.md §7).
+
+use axum::Json;
+use axum::extract::State;
+use musculoplan_api::{PlanRequest, PlanResponse};
+
+use super::AppState;
+use super::error::ApiError;
+use super::json::ApiJson;
+use super::openapi::JsonBodyErrors;
+
+/// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
+/// (Eqs. 10–14) and, for `method: shaped`, shapes the path towards the
+/// cubic desired path (Eqs. 15–26); optionally simulated and with a
+/// potential grid.
+#[utoipa::path(
+    post,
+    path = "/v1/plan",
+    tag = "planning",
+    request_body(
+        content = PlanRequest,
+        description = "Only `start` and `goal` are required; every other field has the paper's default.",
+        examples(
+            ("fig4" = (summary = "Fig. 4 of the paper, shaped", value = json!({
+                "start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "shaped",
+                "arrival_time": 0.5, "samples": 4, "v_max": 500.0,
+                "simulate": {"duration": 3.0, "dt": 0.01}}))),
+            ("conventional" = (summary = "Conventional PTP control, k_e = 50·1 (Eq. 28), no simulation", value = json!({
+                "start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional", "simulate": false})))
+        )
+    ),
+    responses(
+        (status = 200, description = "The plan", body = PlanResponse),
+        JsonBodyErrors,
+    )
+)]
+pub async fn plan(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Json<PlanResponse>, ApiError> {
+    let response = state
+        .pool()
+        .run(1, move || crate::planner::plan(&request))
+        .await
+        .map_err(crate::error::Error::from)??;
+    Ok(Json(response))
+}

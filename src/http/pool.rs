@@ -1,0 +1,342 @@
+//! The bounded compute pool. CPU work (a plan solves a cone program and
+//! integrates an ODE; a potential grid evaluates up to 10⁶ poses) never runs
+//! on the async runtime: it goes to tokio's blocking threads, gated by two
+//! semaphores.
+//!
+//! - `running` has one permit per worker: at most `workers` jobs compute at
+//!   once, so the CPU is never oversubscribed however many requests arrive.
+//! - `admitted` has `workers + queue` permits, taken with `try_acquire`: a
+//!   job that finds no permit is refused at once (503 + `Retry-After`)
+//!   instead of queueing without bound.
+//!
+//! Both permits move into the blocking closure, so they are released when
+//! the computation really ends — not when its request times out (504) or
+//! its client goes away. A timed-out job keeps its worker busy until it
+//! finishes (the numerics cannot be interrupted); new requests see that as
+//! back-pressure rather than piling more work onto busy cores.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use serde::Serialize;
+use tokio::sync::Semaphore;
+use utoipa::ToSchema;
+
+use crate::error::{Error, ErrorCode};
+
+/// Why a job did not produce its value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PoolError {
+    /// Every worker is busy and the queue is full.
+    #[error("all {workers} workers are busy and the queue of {queue} is full; retry later")]
+    Overloaded {
+        /// Workers of the pool.
+        workers: usize,
+        /// Queue slots of the pool.
+        queue: usize,
+    },
+    /// Waiting plus computing took longer than the limit.
+    #[error("the computation did not finish within {limit_ms} ms")]
+    Timeout {
+        /// The limit [ms].
+        limit_ms: u128,
+    },
+    /// The job panicked (a bug; the payload is logged by the caller).
+    #[error("the computation failed unexpectedly")]
+    Panicked,
+}
+
+impl From<PoolError> for Error {
+    fn from(e: PoolError) -> Self {
+        let code = match e {
+            PoolError::Overloaded { .. } => ErrorCode::Overloaded,
+            PoolError::Timeout { .. } => ErrorCode::Timeout,
+            PoolError::Panicked => ErrorCode::Internal,
+        };
+        Error {
+            code,
+            field: None,
+            message: e.to_string(),
+        }
+    }
+}
+
+/// A snapshot of the pool's occupancy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+pub struct PoolStats {
+    /// Workers (jobs that may compute at once).
+    pub workers: usize,
+    /// Queue slots behind the workers.
+    pub queue: usize,
+    /// Worker permits held by computing jobs.
+    pub busy: usize,
+    /// Jobs admitted and waiting for a worker.
+    pub queued: usize,
+}
+
+/// The bounded pool; cheap to clone (shared).
+#[derive(Debug, Clone)]
+pub struct Pool {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    workers: usize,
+    queue: usize,
+    timeout: Duration,
+    admitted: Arc<Semaphore>,
+    running: Arc<Semaphore>,
+    busy: AtomicUsize,
+    queued: AtomicUsize,
+}
+
+/// Which occupancy counter a [`Held`] guard holds.
+#[derive(Debug, Clone, Copy)]
+enum Slot {
+    Queued,
+    Busy,
+}
+
+/// Adds `n` to a counter and takes it off again when dropped, so that a job
+/// abandoned at any await point (timeout, client gone) is uncounted.
+struct Held {
+    pool: Arc<Inner>,
+    slot: Slot,
+    n: usize,
+}
+
+impl Held {
+    fn new(pool: &Arc<Inner>, slot: Slot, n: usize) -> Self {
+        pool.counter(slot).fetch_add(n, Ordering::SeqCst);
+        pool.publish();
+        Held {
+            pool: Arc::clone(pool),
+            slot,
+            n,
+        }
+    }
+}
+
+impl Drop for Held {
+    fn drop(&mut self) {
+        self.pool.counter(self.slot).fetch_sub(self.n, Ordering::SeqCst);
+        self.pool.publish();
+    }
+}
+
+impl Inner {
+    fn counter(&self, slot: Slot) -> &AtomicUsize {
+        match slot {
+            Slot::Queued => &self.queued,
+            Slot::Busy => &self.busy,
+        }
+    }
+
+    fn publish(&self) {
+        metrics::gauge!("musculoplan_pool_queued").set(self.queued.load(Ordering::SeqCst) as f64);
+        metrics::gauge!("musculoplan_pool_busy").set(self.busy.load(Ordering::SeqCst) as f64);
+    }
+}
+
+impl Pool {
+    /// A pool of `workers` (at least 1) compute slots and `queue` waiting
+    /// slots; a job's wait plus compute is limited to `timeout`.
+    pub fn new(workers: usize, queue: usize, timeout: Duration) -> Self {
+        let workers = workers.max(1);
+        metrics::gauge!("musculoplan_pool_workers").set(workers as f64);
+        metrics::gauge!("musculoplan_pool_queue_capacity").set(queue as f64);
+        Pool {
+            inner: Arc::new(Inner {
+                workers,
+                queue,
+                timeout,
+                admitted: Arc::new(Semaphore::new(workers + queue)),
+                running: Arc::new(Semaphore::new(workers)),
+                busy: AtomicUsize::new(0),
+                queued: AtomicUsize::new(0),
+            }),
+        }
+    }
+
+    /// Current occupancy.
+    pub fn stats(&self) -> PoolStats {
+        PoolStats {
+            workers: self.inner.workers,
+            queue: self.inner.queue,
+            busy: self.inner.busy.load(Ordering::SeqCst),
+            queued: self.inner.queued.load(Ordering::SeqCst),
+        }
+    }
+
+    /// Whether a job of weight 1 would be admitted now.
+    pub fn has_capacity(&self) -> bool {
+        self.inner.admitted.available_permits() > 0
+    }
+
+    /// Run `job` on a blocking thread once a worker is free. `weight` is
+    /// the number of workers the job occupies (clamped to `1..=workers`):
+    /// a batch that computes its plans in parallel takes several.
+    ///
+    /// Errors: [`PoolError::Overloaded`] at once when the job cannot even
+    /// queue; [`PoolError::Timeout`] when waiting plus computing exceeds the
+    /// limit (the job still runs to completion, holding its worker);
+    /// [`PoolError::Panicked`] if the job panicked.
+    pub async fn run<T, F>(&self, weight: usize, job: F) -> Result<T, PoolError>
+    where
+        T: Send + 'static,
+        F: FnOnce() -> T + Send + 'static,
+    {
+        let inner = &self.inner;
+        let weight = weight.clamp(1, inner.workers) as u32;
+        let admitted = match inner.admitted.clone().try_acquire_many_owned(weight) {
+            Ok(permit) => permit,
+            Err(_) => {
+                metrics::counter!("musculoplan_pool_rejections_total").increment(1);
+                return Err(PoolError::Overloaded {
+                    workers: inner.workers,
+                    queue: inner.queue,
+                });
+            }
+        };
+        let work = async {
+            let queued = Held::new(inner, Slot::Queued, 1);
+            let running = inner
+                .running
+                .clone()
+                .acquire_many_owned(weight)
+                .await
+                .map_err(|_| PoolError::Panicked)?; // never closed
+            drop(queued);
+            let busy = Held::new(inner, Slot::Busy, weight as usize);
+            let handle = tokio::task::spawn_blocking(move || {
+                let _held = (admitted, running, busy);
+                job()
+            });
+            handle.await.map_err(|e| {
+                tracing::error!(error = %e, "compute job failed");
+                PoolError::Panicked
+            })
+        };
+        match tokio::time::timeout(inner.timeout, work).await {
+            Ok(result) => result,
+            Err(_) => {
+                metrics::counter!("musculoplan_pool_timeouts_total").increment(1);
+                Err(PoolError::Timeout {
+                    limit_ms: inner.timeout.as_millis(),
+                })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::mpsc;
+
+    /// Occupy one worker until the returned sender is dropped or sent to.
+    async fn occupy(pool: &Pool) -> (mpsc::Sender<()>, tokio::task::JoinHandle<Result<(), PoolError>>) {
+        let (tx, rx) = mpsc::channel::<()>();
+        let p = pool.clone();
+        let job = tokio::spawn(async move {
+            p.run(1, move || {
+                let _ = rx.recv();
+            })
+            .await
+        });
+        while pool.stats().busy == 0 {
+            tokio::task::yield_now().await;
+        }
+        (tx, job)
+    }
+
+    #[tokio::test]
+    async fn runs_jobs_and_returns_their_values() {
+        let pool = Pool::new(2, 0, Duration::from_secs(60));
+        let v = pool.run(1, || (1..=10).sum::<u32>()).await.unwrap();
+        assert_eq!(v, 55);
+        assert_eq!(pool.stats().busy, 0);
+    }
+
+    #[tokio::test]
+    async fn a_full_pool_refuses_at_once_and_recovers() {
+        let pool = Pool::new(1, 0, Duration::from_secs(60));
+        let (tx, job) = occupy(&pool).await;
+        assert!(!pool.has_capacity());
+        assert_eq!(
+            pool.run(1, || ()).await,
+            Err(PoolError::Overloaded {
+                workers: 1,
+                queue: 0
+            })
+        );
+        tx.send(()).unwrap();
+        job.await.unwrap().unwrap();
+        assert_eq!(pool.run(1, || 7).await, Ok(7));
+    }
+
+    #[tokio::test]
+    async fn queued_jobs_wait_for_a_worker() {
+        let pool = Pool::new(1, 1, Duration::from_secs(60));
+        let (tx, job) = occupy(&pool).await;
+        let p = pool.clone();
+        let waiting = tokio::spawn(async move { p.run(1, || 3).await });
+        while pool.stats().queued == 0 {
+            tokio::task::yield_now().await;
+        }
+        // Queue (1) and worker (1) full: a third job is refused.
+        assert!(matches!(
+            pool.run(1, || 0).await,
+            Err(PoolError::Overloaded { .. })
+        ));
+        tx.send(()).unwrap();
+        job.await.unwrap().unwrap();
+        assert_eq!(waiting.await.unwrap(), Ok(3));
+        assert_eq!(pool.stats(), PoolStats { workers: 1, queue: 1, busy: 0, queued: 0 });
+    }
+
+    #[tokio::test]
+    async fn a_queued_job_times_out_and_is_uncounted() {
+        let pool = Pool::new(1, 1, Duration::from_millis(20));
+        let (tx, job) = occupy(&pool).await;
+        // The worker is held for longer than the limit: the queued job must time out.
+        assert_eq!(
+            pool.run(1, || ()).await,
+            Err(PoolError::Timeout { limit_ms: 20 })
+        );
+        assert_eq!(pool.stats().queued, 0);
+        // The occupying job timed out too, but still holds its worker.
+        assert_eq!(job.await.unwrap(), Err(PoolError::Timeout { limit_ms: 20 }));
+        assert_eq!(pool.stats().busy, 1);
+        tx.send(()).unwrap();
+        while pool.stats().busy != 0 {
+            tokio::task::yield_now().await;
+        }
+        assert!(pool.has_capacity());
+    }
+
+    #[tokio::test]
+    async fn a_panicking_job_is_an_error_and_frees_its_worker() {
+        let pool = Pool::new(1, 0, Duration::from_secs(60));
+        let r: Result<(), _> = pool.run(1, || panic!("boom")).await;
+        assert_eq!(r, Err(PoolError::Panicked));
+        assert_eq!(pool.run(1, || 1).await, Ok(1));
+    }
+
+    #[tokio::test]
+    async fn weight_takes_several_workers() {
+        let pool = Pool::new(2, 0, Duration::from_secs(60));
+        let (tx, job) = occupy(&pool).await;
+        // One of two workers busy, no queue: a weight-2 job cannot be admitted.
+        assert!(matches!(
+            pool.run(2, || ()).await,
+            Err(PoolError::Overloaded { .. })
+        ));
+        tx.send(()).unwrap();
+        job.await.unwrap().unwrap();
+        assert_eq!(pool.run(5, || 2).await, Ok(2)); // clamped to 2
+    }
+}

@@ -1,0 +1,41 @@
+//! `POST /v1/potential`: the task-space potential grid alone (Eq. 14).
+
+use axum::Json;
+use axum::extract::State;
+use musculoplan_api::{PlanRequest, PotentialGrid};
+
+use super::AppState;
+use super::error::ApiError;
+use super::json::ApiJson;
+use super::openapi::JsonBodyErrors;
+
+/// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
+/// `θ = IK(x, y)`; unreachable cells are `null`. The request is a plan
+/// request whose `potential` field is required; `v` is the tension the
+/// plan would command. Nothing is simulated.
+#[utoipa::path(
+    post,
+    path = "/v1/potential",
+    tag = "planning",
+    request_body(
+        content = PlanRequest,
+        description = "A plan request with `potential` set (422 naming `potential` otherwise).",
+        example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional",
+                         "potential": {"x": [-0.45, 0.45], "y": [0.0, 0.55], "resolution": [91, 56]}})
+    ),
+    responses(
+        (status = 200, description = "The grid: `values[row][col]` = P at (x[col], y[row]) [J]", body = PotentialGrid),
+        JsonBodyErrors,
+    )
+)]
+pub async fn potential(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Json<PotentialGrid>, ApiError> {
+    let grid = state
+        .pool()
+        .run(1, move || crate::planner::potential(&request))
+        .await
+        .map_err(crate::error::Error::from)??;
+    Ok(Json(grid))
+}

@@ -1,0 +1,79 @@
+//! `GET /v1/defaults`, `GET /v1/scenarios`, `GET /v1/scenarios/{name}`:
+//! what a client needs to build its first request.
+
+use axum::Json;
+use axum::extract::Path;
+use musculoplan_api::{ArmSpec, PlanRequest};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::error::ApiError;
+use super::openapi::NotFoundError;
+use crate::error::{Error, ErrorCode};
+
+/// One paper preset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Scenario {
+    /// Preset name (`fig4`, `table3-a` .. `table3-h`).
+    pub name: String,
+    /// The request, ready to `POST /v1/plan`.
+    pub request: PlanRequest,
+}
+
+/// Every paper preset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ScenarioList {
+    /// In the paper's order: Fig. 4, then Table 3 A..H.
+    pub scenarios: Vec<Scenario>,
+}
+
+/// The default arm (Table 1) and muscle arrangement (design.md §2), exactly
+/// as a request's `arm` field would carry them: edit and send back.
+#[utoipa::path(
+    get,
+    path = "/v1/defaults",
+    tag = "presets",
+    responses((status = 200, description = "The default `arm`", body = ArmSpec))
+)]
+pub async fn defaults() -> Json<ArmSpec> {
+    Json(crate::planner::defaults())
+}
+
+/// The paper's scenarios (design.md §6).
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios",
+    tag = "presets",
+    responses((status = 200, description = "All presets", body = ScenarioList))
+)]
+pub async fn list() -> Json<ScenarioList> {
+    Json(ScenarioList {
+        scenarios: crate::scenarios::all()
+            .into_iter()
+            .map(|(name, request)| Scenario { name, request })
+            .collect(),
+    })
+}
+
+/// One scenario's request, ready to `POST /v1/plan`.
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{name}",
+    tag = "presets",
+    params(("name" = String, Path, description = "Preset name", example = "fig4")),
+    responses(
+        (status = 200, description = "The preset's plan request", body = PlanRequest),
+        NotFoundError,
+    )
+)]
+pub async fn get(Path(name): Path<String>) -> Result<Json<PlanRequest>, ApiError> {
+    crate::scenarios::get(&name).map(Json).ok_or_else(|| {
+        let known: Vec<String> = crate::scenarios::all().into_iter().map(|(n, _)| n).collect();
+        Error::field(
+            ErrorCode::NotFound,
+            "name",
+            format!("no scenario `{name}`; known: {}", known.join(", ")),
+        )
+        .into()
+    })
+}
