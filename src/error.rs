@@ -74,6 +74,8 @@ pub enum ModelError {
 pub enum ErrorCode {
     /// The body is not JSON, or not of the request's shape.
     InvalidJson,
+    /// Well-formed JSON of the wrong shape (unknown field, wrong type).
+    InvalidRequest,
     /// A field has a value outside its documented range.
     OutOfRange,
     /// A number is NaN or infinite.
@@ -99,6 +101,7 @@ impl ErrorCode {
     pub fn as_str(self) -> &'static str {
         match self {
             ErrorCode::InvalidJson => "invalid_json",
+            ErrorCode::InvalidRequest => "invalid_request",
             ErrorCode::OutOfRange => "out_of_range",
             ErrorCode::NotFinite => "not_finite",
             ErrorCode::Unreachable => "unreachable",
@@ -152,6 +155,12 @@ impl Error {
         Error::field(code, field, err.to_string())
     }
 
+    /// Prefixes the message with what was being done.
+    pub fn with_context(mut self, context: &str) -> Self {
+        self.message = format!("{context}: {}", self.message);
+        self
+    }
+
     /// The wire form of this error (design.md §7).
     pub fn to_body(&self) -> musculoplan_api::ErrorBody {
         musculoplan_api::ErrorBody {
@@ -162,4 +171,34 @@ impl Error {
             },
         }
     }
+}
+
+/// Decodes a JSON document into a wire type, reporting the field path of a
+/// shape error (`arm.muscles[2].origin.body: invalid type ...`).
+///
+/// Syntax errors (not JSON at all, truncated) are [`ErrorCode::InvalidJson`]
+/// with no field; well-formed JSON of the wrong shape (unknown field, wrong
+/// type, missing field) is [`ErrorCode::InvalidRequest`] with the path.
+pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Error> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let result: Result<T, _> = serde_path_to_error::deserialize(&mut de);
+    let value = result.map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let code = match inner.classify() {
+            serde_json::error::Category::Data => ErrorCode::InvalidRequest,
+            _ => ErrorCode::InvalidJson,
+        };
+        Error {
+            code,
+            field: (path != "." && code == ErrorCode::InvalidRequest).then_some(path),
+            message: inner.to_string(),
+        }
+    })?;
+    de.end().map_err(|e| Error {
+        code: ErrorCode::InvalidJson,
+        field: None,
+        message: e.to_string(),
+    })?;
+    Ok(value)
 }

@@ -24,5 +24,7 @@ pub mod arm;
 pub mod error;
 pub mod internal_force;
 pub mod muscles;
+pub mod planner;
 pub mod potential;
+pub mod scenarios;
 pub mod trajectory;

@@ -1,1 +1,104 @@
-fn main() {}
+//! The `musculoplan` command: the planner on the command line (same JSON as
+//! the HTTP API, design.md §7).
+
+use std::io::Read;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use musculoplan::error::{Error, decode_json};
+use musculoplan::{planner, scenarios};
+use musculoplan_api::PlanRequest;
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Sensor-less trajectory shaping for musculoskeletal arms"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Plan one request (a file, or standard input) and print the response.
+    Plan {
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Print the default arm (links, six muscles, elbow branch) as a request carries it.
+    Defaults,
+    /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
+    Scenarios {
+        /// Preset name; all presets if omitted.
+        name: Option<String>,
+    },
+}
+
+/// Reads a request document from a file or standard input.
+fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
+    match file {
+        Some(path) => std::fs::read(path).map_err(|e| format!("{}: {e}", path.display())),
+        None => {
+            let mut buf = Vec::new();
+            std::io::stdin()
+                .read_to_end(&mut buf)
+                .map_err(|e| format!("standard input: {e}"))?;
+            Ok(buf)
+        }
+    }
+}
+
+fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
+    match serde_json::to_string_pretty(value) {
+        Ok(s) => {
+            println!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("musculoplan: cannot encode the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A request error: the same body as HTTP's, on standard output, exit 2.
+fn fail(err: &Error) -> ExitCode {
+    print_json(&err.to_body());
+    ExitCode::from(2)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Plan { file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
+                Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Defaults => print_json(&planner::defaults()),
+        Command::Scenarios { name: None } => {
+            let all: serde_json::Map<String, serde_json::Value> = scenarios::all()
+                .into_iter()
+                .map(|(n, r)| (n, serde_json::to_value(r).unwrap_or_default()))
+                .collect();
+            print_json(&all)
+        }
+        Command::Scenarios { name: Some(name) } => match scenarios::get(&name) {
+            Some(r) => print_json(&r),
+            None => {
+                eprintln!("musculoplan: no scenario `{name}`; try `musculoplan scenarios`");
+                ExitCode::FAILURE
+            }
+        },
+    }
+}

@@ -1,0 +1,489 @@
+//! The planning pipeline: a v1 request in, a v1 response out.
+//!
+//! This is the only module that knows both the wire types and the numerics:
+//! it validates the request (naming the offending field), builds the model,
+//! and runs internal force, optimiser, stability, simulation and potential
+//! grid. It does no I/O, so the CLI and the HTTP layer share it unchanged.
+
+use musculoplan_api::{
+    ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, LinkSpec, Method, MuscleSpec,
+    OptimizerReport, PlanRequest, PlanResponse, PotentialGrid, StabilityReport,
+};
+use nalgebra::{Vector2, Vector6};
+use rayon::prelude::*;
+
+use crate::arm::{Arm, ElbowBranch, Link};
+use crate::error::{Error, ErrorCode};
+use crate::internal_force::{NullSpace, conventional_k_e};
+use crate::muscles::{Arrangement, Attachment, Body, Muscle};
+use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
+use crate::trajectory::{CubicPath, Sample};
+
+/// Largest `samples` (`n` of Eq. 23) a request may ask for.
+pub const MAX_SAMPLES: u32 = 1000;
+/// Longest arrival time `T` [s].
+pub const MAX_ARRIVAL_TIME: f64 = 60.0;
+/// Largest tension bound accepted [N]: far above any wire rig, it only
+/// catches unit mistakes and keeps the optimiser well scaled.
+pub const MAX_TENSION: f64 = 1e6;
+
+/// The arm, its muscles and the IK branch of one request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// Links (Table 1).
+    pub arm: Arm,
+    /// Muscle arrangement (Table 2 / design.md §2).
+    pub muscles: Arrangement,
+    /// Inverse-kinematics branch.
+    pub branch: ElbowBranch,
+}
+
+impl Model {
+    /// The paper's arm with the default arrangement.
+    pub fn paper() -> Self {
+        let arm = Arm::paper();
+        Model {
+            muscles: Arrangement::paper(arm.links[0].length),
+            arm,
+            branch: ElbowBranch::Positive,
+        }
+    }
+
+    /// The model a request describes (defaults for whatever it omits).
+    pub fn from_spec(spec: Option<&ArmSpec>) -> Result<Self, Error> {
+        let mut model = Model::paper();
+        let Some(spec) = spec else {
+            return Ok(model);
+        };
+        if let Some(links) = &spec.links {
+            model.arm.links = links.map(|l| Link {
+                mass: l.mass,
+                length: l.length,
+                com: l.com,
+                inertia: l.inertia,
+                viscosity: l.viscosity,
+            });
+            model.arm.validate().map_err(|e| {
+                let field = match &e {
+                    crate::error::ModelError::InvalidLink {
+                        link, parameter, ..
+                    } => {
+                        format!("arm.links[{link}].{parameter}")
+                    }
+                    _ => "arm.links".to_string(),
+                };
+                Error::model(field, &e)
+            })?;
+            // The default elbow origin sits `a` back from the elbow: follow
+            // the link length the request gives.
+            model.muscles = Arrangement::paper(model.arm.links[0].length);
+        }
+        if let Some(muscles) = &spec.muscles {
+            model.muscles = arrangement_from_spec(muscles)?;
+        }
+        model.branch = match spec.elbow.unwrap_or_default() {
+            Elbow::Positive => ElbowBranch::Positive,
+            Elbow::Negative => ElbowBranch::Negative,
+        };
+        Ok(model)
+    }
+
+    /// This model as a request would carry it.
+    pub fn to_spec(&self) -> ArmSpec {
+        let att = |a: &Attachment| AttachmentSpec {
+            body: a.body as u8,
+            at: [a.at[0], a.at[1]],
+        };
+        ArmSpec {
+            links: Some(self.arm.links.map(|l| LinkSpec {
+                mass: l.mass,
+                length: l.length,
+                com: l.com,
+                inertia: l.inertia,
+                viscosity: l.viscosity,
+            })),
+            muscles: Some(
+                self.muscles
+                    .muscles
+                    .iter()
+                    .map(|m| MuscleSpec {
+                        name: m.name.clone(),
+                        origin: att(&m.origin),
+                        insertion: att(&m.insertion),
+                    })
+                    .collect(),
+            ),
+            elbow: Some(match self.branch {
+                ElbowBranch::Positive => Elbow::Positive,
+                ElbowBranch::Negative => Elbow::Negative,
+            }),
+        }
+    }
+}
+
+fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
+    if muscles.len() != 6 {
+        return Err(Error::field(
+            ErrorCode::InvalidArrangement,
+            "arm.muscles",
+            format!(
+                "exactly six muscles m1..m6 are required, got {}",
+                muscles.len()
+            ),
+        ));
+    }
+    let att = |j: usize, end: &str, a: &AttachmentSpec| {
+        let body = Body::from_index(a.body).ok_or_else(|| {
+            Error::field(
+                ErrorCode::InvalidArrangement,
+                format!("arm.muscles[{j}].{end}.body"),
+                format!(
+                    "body must be 0 (base), 1 (link 1) or 2 (link 2), got {}",
+                    a.body
+                ),
+            )
+        })?;
+        Ok(Attachment {
+            body,
+            at: Vector2::from(a.at),
+        })
+    };
+    let mut out = Vec::with_capacity(6);
+    for (j, m) in muscles.iter().enumerate() {
+        out.push(Muscle {
+            name: m.name.clone(),
+            origin: att(j, "origin", &m.origin)?,
+            insertion: att(j, "insertion", &m.insertion)?,
+        });
+    }
+    let arrangement = Arrangement {
+        muscles: out.try_into().map_err(|_| {
+            Error::field(ErrorCode::InvalidArrangement, "arm.muscles", "six muscles")
+        })?,
+    };
+    arrangement.validate().map_err(|e| {
+        let field = match &e {
+            crate::error::ModelError::InvalidMuscle { muscle, .. } => {
+                format!("arm.muscles[{muscle}]")
+            }
+            _ => "arm.muscles".to_string(),
+        };
+        Error::model(field, &e)
+    })?;
+    Ok(arrangement)
+}
+
+/// The default arm (links, six muscles, elbow branch) exactly as a request
+/// would carry it.
+pub fn defaults() -> ArmSpec {
+    Model::paper().to_spec()
+}
+
+fn finite(field: &str, values: &[f64]) -> Result<(), Error> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::field(
+            ErrorCode::NotFinite,
+            field,
+            "must be finite numbers",
+        ))
+    }
+}
+
+fn out_of_range(field: &str, message: String) -> Error {
+    Error::field(ErrorCode::OutOfRange, field, message)
+}
+
+/// A request after validation, with its model and the goal's null space.
+struct Setup {
+    model: Model,
+    theta0: Vector2<f64>,
+    theta_d: Vector2<f64>,
+    null_space: NullSpace,
+    path: CubicPath,
+    lower: Vector6<f64>,
+    upper: Vector6<f64>,
+}
+
+/// Checks the request and builds the model; every failure names its field.
+fn setup(req: &PlanRequest) -> Result<Setup, Error> {
+    finite("start", &req.start)?;
+    finite("goal", &req.goal)?;
+    if !(req.arrival_time.is_finite()) {
+        return Err(Error::field(
+            ErrorCode::NotFinite,
+            "arrival_time",
+            "must be a finite number",
+        ));
+    }
+    if !(req.arrival_time > 0.0 && req.arrival_time <= MAX_ARRIVAL_TIME) {
+        return Err(out_of_range(
+            "arrival_time",
+            format!(
+                "must be in (0, {MAX_ARRIVAL_TIME}] s, got {}",
+                req.arrival_time
+            ),
+        ));
+    }
+    if !(1..=MAX_SAMPLES).contains(&req.samples) {
+        return Err(out_of_range(
+            "samples",
+            format!("must be in 1..={MAX_SAMPLES}, got {}", req.samples),
+        ));
+    }
+    let upper = req.v_max.per_muscle();
+    let lower = req.v_min.per_muscle();
+    finite("v_max", &upper)?;
+    finite("v_min", &lower)?;
+    for j in 0..6 {
+        if !(upper[j] > 0.0 && upper[j] <= MAX_TENSION) {
+            return Err(out_of_range(
+                "v_max",
+                format!(
+                    "m{} bound must be in (0, {MAX_TENSION}] N, got {}",
+                    j + 1,
+                    upper[j]
+                ),
+            ));
+        }
+        if lower[j] < 0.0 {
+            return Err(out_of_range(
+                "v_min",
+                format!(
+                    "m{} bound must be ≥ 0 N (muscles only pull), got {}",
+                    j + 1,
+                    lower[j]
+                ),
+            ));
+        }
+        if lower[j] > upper[j] {
+            return Err(out_of_range(
+                "v_min",
+                format!(
+                    "m{}: v_min = {} N exceeds v_max = {} N",
+                    j + 1,
+                    lower[j],
+                    upper[j]
+                ),
+            ));
+        }
+    }
+    if let Some(k) = &req.k_e {
+        finite("k_e", k)?;
+    }
+    let model = Model::from_spec(req.arm.as_ref())?;
+    let (arm, muscles) = (&model.arm, &model.muscles);
+    let start = Vector2::from(req.start);
+    let goal = Vector2::from(req.goal);
+    let theta0 = arm
+        .inverse(&start, model.branch)
+        .map_err(|e| Error::model("start", &e))?;
+    let theta_d = arm
+        .inverse(&goal, model.branch)
+        .map_err(|e| Error::model("goal", &e))?;
+    let pose_field = |name: &str, e: &crate::error::ModelError| {
+        let field = match e {
+            crate::error::ModelError::InvalidMuscle { muscle, .. } => {
+                format!("arm.muscles[{muscle}]")
+            }
+            _ => name.to_string(),
+        };
+        Error::model(field, e)
+    };
+    muscles
+        .check_pose(arm, &theta0)
+        .map_err(|e| pose_field("start", &e))?;
+    muscles
+        .check_pose(arm, &theta_d)
+        .map_err(|e| pose_field("goal", &e))?;
+    let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta_d), &theta_d)
+        .map_err(|e| Error::model("goal", &e))?;
+    Ok(Setup {
+        path: CubicPath {
+            start,
+            goal,
+            arrival_time: req.arrival_time,
+        },
+        model,
+        theta0,
+        theta_d,
+        null_space,
+        lower: Vector6::from(lower),
+        upper: Vector6::from(upper),
+    })
+}
+
+/// Validates a potential grid spec.
+fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> {
+    finite("potential.x", &spec.x)?;
+    finite("potential.y", &spec.y)?;
+    for (name, r) in [("potential.x", spec.x), ("potential.y", spec.y)] {
+        if r[0] >= r[1] || (r[1] - r[0]) > 100.0 {
+            return Err(out_of_range(
+                name,
+                format!("must be [min, max] with min < max (span ≤ 100 m), got {r:?}"),
+            ));
+        }
+    }
+    let [nx, ny] = spec.resolution;
+    let cells = nx as u64 * ny as u64;
+    if nx < 2 || ny < 2 || cells > MAX_GRID_CELLS as u64 {
+        return Err(out_of_range(
+            "potential.resolution",
+            format!(
+                "needs ≥ 2 points per axis and at most {MAX_GRID_CELLS} cells, got {nx}×{ny} = {cells}"
+            ),
+        ));
+    }
+    Ok((
+        linspace(spec.x[0], spec.x[1], nx as usize),
+        linspace(spec.y[0], spec.y[1], ny as usize),
+    ))
+}
+
+fn pair(v: &Vector2<f64>) -> [f64; 2] {
+    [v[0], v[1]]
+}
+
+fn six(v: &Vector6<f64>) -> [f64; 6] {
+    std::array::from_fn(|j| v[j])
+}
+
+/// Plans one request (design.md §7).
+pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
+    let s = setup(req)?;
+    let (arm, muscles) = (&s.model.arm, &s.model.muscles);
+    let grid = req.potential.as_ref().map(grid_axes).transpose()?;
+    let samples = s
+        .path
+        .samples(arm, s.model.branch, req.samples as usize)
+        .map_err(|e| {
+            Error::model("goal", &e)
+                .with_context("the desired path from start to goal leaves the workspace")
+        })?;
+    let w_samples: Vec<_> = samples
+        .iter()
+        .map(|x| muscles.moment_arms(arm, &x.theta))
+        .collect();
+    let (k_e, v, optimizer) = match req.method {
+        Method::Conventional => {
+            let k_e = req.k_e.map(Vector6::from).unwrap_or_else(conventional_k_e);
+            let v = s.null_space.internal_force(&k_e);
+            let violation = max_violation(&v, &s.lower, &s.upper);
+            if violation > 1e-9 {
+                let j = (0..6)
+                    .max_by(|&a, &b| {
+                        let va = (s.lower[a] - v[a]).max(v[a] - s.upper[a]);
+                        let vb = (s.lower[b] - v[b]).max(v[b] - s.upper[b]);
+                        va.total_cmp(&vb)
+                    })
+                    .unwrap_or(0);
+                return Err(Error::field(
+                    ErrorCode::Infeasible,
+                    "k_e",
+                    format!(
+                        "gives tension m{} = {:.4} N outside [v_min, v_max] = [{}, {}] N",
+                        j + 1,
+                        v[j],
+                        s.lower[j],
+                        s.upper[j]
+                    ),
+                ));
+            }
+            let report = OptimizerReport {
+                solver: "none".to_string(),
+                objective: objective(&samples, &w_samples, &v),
+                status: "given".to_string(),
+                iterations: 0,
+                evaluations: 0,
+                max_violation: violation,
+                gap: None,
+                solve_seconds: 0.0,
+            };
+            // The response carries the minimum-norm k_e giving v (N v = v).
+            (v, v, report)
+        }
+        Method::Shaped => {
+            return Err(Error {
+                code: ErrorCode::NotImplemented,
+                field: Some("method".to_string()),
+                message: "the shaped method's optimiser is not available in this build".to_string(),
+            });
+        }
+    };
+    let field = PotentialField::new(arm, muscles, &s.theta_d, v);
+    let stability = field.stability(&s.theta_d);
+    let potential = grid.map(|(xs, ys)| {
+        let values = field.grid(&xs, &ys, s.model.branch);
+        PotentialGrid {
+            x: xs,
+            y: ys,
+            values,
+        }
+    });
+    Ok(PlanResponse {
+        method: req.method,
+        k_e: six(&k_e),
+        tension: six(&v),
+        goal_joint: pair(&s.theta_d),
+        start_joint: pair(&s.theta0),
+        optimizer,
+        desired: DesiredReport {
+            t: samples.iter().map(|x| x.t).collect(),
+            points: samples.iter().map(|x| pair(&x.x)).collect(),
+            joint: samples.iter().map(|x| pair(&x.theta)).collect(),
+            torques: samples.iter().map(|x| pair(&x.torque)).collect(),
+            achieved_torques: w_samples.iter().map(|w| pair(&(w * v))).collect(),
+        },
+        stability: StabilityReport {
+            hessian: [
+                [stability.hessian[(0, 0)], stability.hessian[(0, 1)]],
+                [stability.hessian[(1, 0)], stability.hessian[(1, 1)]],
+            ],
+            eigenvalues: stability.eigenvalues,
+            stable: stability.stable,
+        },
+        simulation: None,
+        metrics: None,
+        potential,
+    })
+}
+
+/// `f = Σ_i ‖τ_d,i − W(θ_i) v‖`, Eq. (17) with `v = N k_e`.
+fn objective(samples: &[Sample], w: &[crate::muscles::Matrix2x6], v: &Vector6<f64>) -> f64 {
+    samples
+        .iter()
+        .zip(w)
+        .map(|(s, w)| (s.torque - w * v).norm())
+        .sum()
+}
+
+/// Largest violation of `lower ≤ v ≤ upper` [N] (0 when inside).
+fn max_violation(v: &Vector6<f64>, lower: &Vector6<f64>, upper: &Vector6<f64>) -> f64 {
+    (0..6)
+        .map(|j| (lower[j] - v[j]).max(v[j] - upper[j]).max(0.0))
+        .fold(0.0, f64::max)
+}
+
+/// The potential grid of a request (its `potential` field is required).
+pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
+    let spec = req.potential.as_ref().ok_or_else(|| {
+        Error::field(
+            ErrorCode::OutOfRange,
+            "potential",
+            "a grid {x, y, resolution} is required",
+        )
+    })?;
+    let mut req = req.clone();
+    req.simulate = Some(musculoplan_api::Simulate::Enabled(false));
+    req.potential = Some(*spec);
+    plan(&req)?
+        .potential
+        .ok_or_else(|| Error::field(ErrorCode::OutOfRange, "potential", "no grid was computed"))
+}
+
+/// Plans many requests in parallel (rayon), results in request order.
+pub fn batch(reqs: &[PlanRequest]) -> Vec<Result<PlanResponse, Error>> {
+    reqs.par_iter().map(plan).collect()
+}
