@@ -191,7 +191,7 @@ pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Er
         };
         Error {
             code,
-            field: (path != "." && code == ErrorCode::InvalidRequest).then_some(path),
+            field: (path != ".").then_some(path),
             message: inner.to_string(),
         }
     })?;

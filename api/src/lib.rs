@@ -110,7 +110,7 @@ pub enum Solver {
 
 /// A tension bound: the same for every muscle, or one per muscle (m1..m6).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a number of newtons, or an array of six (m1..m6)")]
 pub enum Bound {
     /// The same bound for all six muscles [N].
     Scalar(f64),
@@ -195,7 +195,10 @@ pub enum Elbow {
 
 /// `simulate`: `true`/`false`, or options.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "true, false, or an object with only the fields duration, dt and integrator (dp45|rk4)"
+)]
 pub enum Simulate {
     /// `true` → default options; `false` → no simulation.
     Enabled(bool),
