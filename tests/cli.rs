@@ -14,10 +14,16 @@ fn run(args: &[&str], stdin: &str) -> (i32, Value) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn musculoplan");
-    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
     let text = String::from_utf8(out.stdout).unwrap();
-    let value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {text}"));
+    let value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {text}"));
     (out.status.code().unwrap_or(-1), value)
 }
 
@@ -37,31 +43,130 @@ fn with(patch: Value) -> String {
 fn every_validation_rule_names_its_field_and_exits_nonzero() {
     let big_grid = json!({"x": [-0.5, 0.5], "y": [0.0, 0.5], "resolution": [1001, 1000]});
     let cases: Vec<(String, &str, Option<&str>, &str)> = vec![
-        ("{\"start\": [0.2, 0.4], \"goal\": [".into(), "invalid_json", Some("goal"), "EOF"),
+        (
+            "{\"start\": [0.2, 0.4], \"goal\": [".into(),
+            "invalid_json",
+            Some("goal"),
+            "EOF",
+        ),
         ("not json".into(), "invalid_json", None, "expected"),
-        (with(json!({"goal": [0.9, 0.2]})), "unreachable", Some("goal"), "0.9220 m"),
-        (with(json!({"start": [0.0, 0.05]})), "unreachable", Some("start"), "0.0500 m"),
+        (
+            with(json!({"goal": [0.9, 0.2]})),
+            "unreachable",
+            Some("goal"),
+            "0.9220 m",
+        ),
+        (
+            with(json!({"start": [0.0, 0.05]})),
+            "unreachable",
+            Some("start"),
+            "0.0500 m",
+        ),
         // 0.1 mm inside the outer edge: reachable in theory, singular in practice.
-        (with(json!({"goal": [0.5489, 0.0]})), "unreachable", Some("goal"), "non-singular"),
-        (with(json!({"goal": [-0.2, 0.2]})).replace("0.2]", "1e999]"), "invalid_json", Some("goal[1]"), "out of range"),
-        (with(json!({"samples": 0})), "out_of_range", Some("samples"), "1..=1000"),
-        (with(json!({"samples": 1001})), "out_of_range", Some("samples"), "got 1001"),
-        (with(json!({"samples": -1})), "invalid_request", Some("samples"), "u32"),
-        (with(json!({"arrival_time": 0.0})), "out_of_range", Some("arrival_time"), "(0, 60]"),
-        (with(json!({"arrival_time": -1.0})), "out_of_range", Some("arrival_time"), "got -1"),
-        (with(json!({"v_max": 0.0})), "out_of_range", Some("v_max"), "m1"),
-        (with(json!({"v_max": [500, 500, 500, -1, 500, 500]})), "out_of_range", Some("v_max"), "m4"),
-        (with(json!({"v_min": 600.0})), "out_of_range", Some("v_min"), "exceeds v_max"),
-        (with(json!({"v_min": -5.0})), "out_of_range", Some("v_min"), "only pull"),
-        (with(json!({"potential": big_grid})), "out_of_range", Some("potential.resolution"), "1001×1000"),
-        (with(json!({"potential": {"x": [0.3, -0.3], "y": [0, 1], "resolution": [2, 2]}})), "out_of_range", Some("potential.x"), "min < max"),
-        (with(json!({"sample": 4})), "invalid_request", Some("sample"), "unknown field `sample`"),
-        (with(json!({"k_e": [-500, 0, 0, 0, 0, 0]})), "infeasible", Some("k_e"), "outside [v_min, v_max]"),
-        (with(json!({"arm": {"muscles": []}})), "invalid_arrangement", Some("arm.muscles"), "exactly six"),
-        (with(json!({"arm": {"links": [
+        (
+            with(json!({"goal": [0.5489, 0.0]})),
+            "unreachable",
+            Some("goal"),
+            "non-singular",
+        ),
+        (
+            with(json!({"goal": [-0.2, 0.2]})).replace("0.2]", "1e999]"),
+            "invalid_json",
+            Some("goal[1]"),
+            "out of range",
+        ),
+        (
+            with(json!({"samples": 0})),
+            "out_of_range",
+            Some("samples"),
+            "1..=1000",
+        ),
+        (
+            with(json!({"samples": 1001})),
+            "out_of_range",
+            Some("samples"),
+            "got 1001",
+        ),
+        (
+            with(json!({"samples": -1})),
+            "invalid_request",
+            Some("samples"),
+            "u32",
+        ),
+        (
+            with(json!({"arrival_time": 0.0})),
+            "out_of_range",
+            Some("arrival_time"),
+            "(0, 60]",
+        ),
+        (
+            with(json!({"arrival_time": -1.0})),
+            "out_of_range",
+            Some("arrival_time"),
+            "got -1",
+        ),
+        (
+            with(json!({"v_max": 0.0})),
+            "out_of_range",
+            Some("v_max"),
+            "m1",
+        ),
+        (
+            with(json!({"v_max": [500, 500, 500, -1, 500, 500]})),
+            "out_of_range",
+            Some("v_max"),
+            "m4",
+        ),
+        (
+            with(json!({"v_min": 600.0})),
+            "out_of_range",
+            Some("v_min"),
+            "exceeds v_max",
+        ),
+        (
+            with(json!({"v_min": -5.0})),
+            "out_of_range",
+            Some("v_min"),
+            "only pull",
+        ),
+        (
+            with(json!({"potential": big_grid})),
+            "out_of_range",
+            Some("potential.resolution"),
+            "1001×1000",
+        ),
+        (
+            with(json!({"potential": {"x": [0.3, -0.3], "y": [0, 1], "resolution": [2, 2]}})),
+            "out_of_range",
+            Some("potential.x"),
+            "min < max",
+        ),
+        (
+            with(json!({"sample": 4})),
+            "invalid_request",
+            Some("sample"),
+            "unknown field `sample`",
+        ),
+        (
+            with(json!({"k_e": [-500, 0, 0, 0, 0, 0]})),
+            "infeasible",
+            Some("k_e"),
+            "outside [v_min, v_max]",
+        ),
+        (
+            with(json!({"arm": {"muscles": []}})),
+            "invalid_arrangement",
+            Some("arm.muscles"),
+            "exactly six",
+        ),
+        (
+            with(json!({"arm": {"links": [
             {"mass": 1.678, "length": 0.315, "com": 0.1575, "inertia": 0.011, "viscosity": 1.0},
             {"mass": 0.95, "length": 0.234, "com": 0.5, "inertia": 0.004, "viscosity": 1.0}]}})),
-            "out_of_range", Some("arm.links[1].com"), "com"),
+            "out_of_range",
+            Some("arm.links[1].com"),
+            "com",
+        ),
     ];
     for (input, code, field, needle) in cases {
         let (status, out) = run(&["plan"], &input);
@@ -70,7 +175,10 @@ fn every_validation_rule_names_its_field_and_exits_nonzero() {
         assert_eq!(err["code"], code, "{input} → {out}");
         assert_eq!(err["field"].as_str(), field, "{input} → {out}");
         let message = err["message"].as_str().unwrap();
-        assert!(message.contains(needle), "{input}: message {message:?} lacks {needle:?}");
+        assert!(
+            message.contains(needle),
+            "{input}: message {message:?} lacks {needle:?}"
+        );
     }
 }
 
@@ -87,7 +195,12 @@ fn arrangement_errors_name_the_muscle() {
     let (_, out) = run(&["plan"], &with(json!({"arm": arm})));
     assert_eq!(out["error"]["code"], "invalid_arrangement");
     assert_eq!(out["error"]["field"], "arm.muscles[4]");
-    assert!(out["error"]["message"].as_str().unwrap().starts_with("muscle m5"));
+    assert!(
+        out["error"]["message"]
+            .as_str()
+            .unwrap()
+            .starts_with("muscle m5")
+    );
 }
 
 #[test]
@@ -106,7 +219,10 @@ fn defaults_round_trip_through_a_request() {
 
 #[test]
 fn conventional_plan_satisfies_the_paper_identities() {
-    let (status, out) = run(&["plan"], &with(json!({"potential": {"x": [-0.6, 0.6], "y": [0.0, 0.5], "resolution": [7, 6]}})));
+    let (status, out) = run(
+        &["plan"],
+        &with(json!({"potential": {"x": [-0.6, 0.6], "y": [0.0, 0.5], "resolution": [7, 6]}})),
+    );
     assert_eq!(status, 0, "{out}");
     let v: Vec<f64> = serde_json::from_value(out["tension"].clone()).unwrap();
     assert!(v.iter().all(|&t| t > 0.0 && t <= 500.0));
@@ -122,8 +238,10 @@ fn conventional_plan_satisfies_the_paper_identities() {
     let f: f64 = (0..4)
         .map(|i| {
             let d = &out["desired"];
-            let dx = d["torques"][i][0].as_f64().unwrap() - d["achieved_torques"][i][0].as_f64().unwrap();
-            let dy = d["torques"][i][1].as_f64().unwrap() - d["achieved_torques"][i][1].as_f64().unwrap();
+            let dx = d["torques"][i][0].as_f64().unwrap()
+                - d["achieved_torques"][i][0].as_f64().unwrap();
+            let dy = d["torques"][i][1].as_f64().unwrap()
+                - d["achieved_torques"][i][1].as_f64().unwrap();
             dx.hypot(dy)
         })
         .sum();

@@ -110,7 +110,10 @@ pub enum Solver {
 
 /// A tension bound: the same for every muscle, or one per muscle (m1..m6).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(untagged, expecting = "a number of newtons, or an array of six (m1..m6)")]
+#[serde(
+    untagged,
+    expecting = "a number of newtons, or an array of six (m1..m6)"
+)]
 pub enum Bound {
     /// The same bound for all six muscles [N].
     Scalar(f64),
