@@ -1,0 +1,531 @@
+//! Trajectory-shaping optimiser of the paper, Eqs. (15)–(21).
+//!
+//! Given the muscle-to-joint matrices `W(θ_i)` at the samples `x_i` of the
+//! desired path (Eq. 23), the desired torques `τ_d,i` there (Eq. 26) and the
+//! internal-force projector `N(θd) = I − W(θd)⁺W(θd)` at the target (Eq. 5),
+//! find the arbitrary vector `k_e` minimising
+//!
+//! ```text
+//! f(k_e) = Σ_i ‖τ_d,i − W(θ_i) N(θd) k_e‖                     (Eqs. 16–17)
+//! subject to  lower ≤ N(θd) k_e ≤ upper                        (Eqs. 18–21)
+//! ```
+//!
+//! Only `v = N(θd) k_e` matters (adding any `W(θd)ᵀ y` to `k_e` leaves `v`,
+//! the objective and the constraints unchanged), so both solvers work on
+//! `v = B z` with `B` an orthonormal basis of `ker W(θd)` (`N = B Bᵀ`) and
+//! `z ∈ R⁴`; the returned `k_e` is the minimum-norm representative, which is
+//! `v` itself because `N v = v`.
+//!
+//! Two solvers:
+//! - [`solve_socp`] (default): the problem is a sum of Euclidean norms of affine
+//!   maps under linear constraints, i.e. a second-order cone program; the
+//!   interior-point solver Clarabel returns the global optimum together with a
+//!   dual certificate, from which a certified duality gap is reported.
+//! - [`solve_nelder_mead`]: the paper's own method, an augmented Lagrangian over
+//!   the twelve inequalities of Eq. (19) whose inner problems are minimised by
+//!   Nelder–Mead.
+
+use nalgebra::{Matrix6, SMatrix, Vector2, Vector4, Vector6};
+
+mod nelder_mead;
+mod socp;
+
+pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
+pub use socp::{SocpOptions, solve_socp};
+
+/// `W(θ) ∈ R^{2×6}`: joint torques per unit muscle tension (Eq. 3).
+pub type Matrix2x6 = SMatrix<f64, 2, 6>;
+/// Orthonormal basis of `ker W(θd)` (four columns for a 2-DoF, 6-muscle arm).
+pub type Matrix6x4 = SMatrix<f64, 6, 4>;
+/// `W(θ_i) B`: the map from null-space coordinates `z` to joint torque.
+pub(crate) type Matrix2x4 = SMatrix<f64, 2, 4>;
+
+/// Violations up to this size (N) are interior-point round-off and are clipped
+/// back into the box after the SOCP solve; larger ones are reported as they are.
+pub const CLIP_TOLERANCE: f64 = 1e-9;
+
+/// Entry-wise tolerance for `BᵀB = I` and `N = B Bᵀ` when validating a problem.
+pub const BASIS_TOLERANCE: f64 = 1e-8;
+
+/// One shaping problem (Eqs. 16–21): minimise `f(v) = Σ_i ‖τ_d,i − W(θ_i) v‖`
+/// over `v = N(θd) k_e`, `lower ≤ v ≤ upper`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapingProblem {
+    /// `W(θ_i)` at each sample `x_i` (Eq. 23).
+    pub w_samples: Vec<Matrix2x6>,
+    /// `τ_d,i` (Eq. 26), same length as `w_samples`.
+    pub tau_d: Vec<Vector2<f64>>,
+    /// `N(θd) = I − W(θd)⁺W(θd)` (Eq. 5): symmetric idempotent.
+    pub projector: Matrix6<f64>,
+    /// Orthonormal basis `B` of `ker W(θd)`: `N = B Bᵀ`.
+    pub null_basis: Matrix6x4,
+    /// Per-muscle lower bound `v_min` in N (paper: 0, Eq. 21; a rig may need a
+    /// pretension).
+    pub lower: Vector6<f64>,
+    /// Per-muscle upper bound `v_max` in N (Eq. 20).
+    pub upper: Vector6<f64>,
+}
+
+/// Termination status of a solve, with stable wire strings ([`Status::as_str`]).
+#[non_exhaustive]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// SOCP: solved to the requested tolerances (certified global optimum).
+    Optimal,
+    /// SOCP: solved to Clarabel's reduced-accuracy tolerances.
+    AlmostOptimal,
+    /// Iteration cap hit (SOCP: interior-point iterations; Nelder–Mead: outer
+    /// augmented-Lagrangian iterations) before the tolerances were met.
+    MaxIterations,
+    /// SOCP: time limit hit before the tolerances were met.
+    MaxTime,
+    /// Nelder–Mead: augmented Lagrangian met its feasibility/complementarity
+    /// tolerance and the inner simplex collapsed. No optimality certificate.
+    Converged,
+    /// Nelder–Mead: the objective-evaluation cap was hit.
+    MaxEvaluations,
+}
+
+impl Status {
+    /// Wire string: `"optimal"`, `"almost_optimal"`, `"max_iterations"`,
+    /// `"max_time"`, `"converged"`, `"max_evaluations"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Optimal => "optimal",
+            Status::AlmostOptimal => "almost_optimal",
+            Status::MaxIterations => "max_iterations",
+            Status::MaxTime => "max_time",
+            Status::Converged => "converged",
+            Status::MaxEvaluations => "max_evaluations",
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Result of a shaping solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// Optimal internal force `v = N(θd) k_e` (N).
+    pub v: Vector6<f64>,
+    /// Minimum-norm arbitrary vector giving `v`; equal to `v` since `N v = v`.
+    pub k_e: Vector6<f64>,
+    /// Eq. (17) recomputed with [`objective`] at `k_e` (N·m).
+    pub objective: f64,
+    pub status: Status,
+    /// SOCP: interior-point iterations; Nelder–Mead: outer augmented-Lagrangian
+    /// iterations.
+    pub iterations: u32,
+    /// Objective evaluations (Nelder–Mead); 0 for the SOCP, which never
+    /// evaluates Eq. (17) pointwise.
+    pub evaluations: u32,
+    /// Largest positive part of the twelve inequalities of Eq. (19)
+    /// (generalised to `lower`/`upper`), in N, after any clip or repair.
+    pub max_violation: f64,
+    /// SOCP: certified duality gap `f(v) − LB` where `LB` is a lower bound on
+    /// the optimum built from the solver's dual variables (N·m). `None` for
+    /// Nelder–Mead.
+    pub gap: Option<f64>,
+    /// `true` when `v` was moved after the solver returned: an interior-point
+    /// round-off clip (≤ [`CLIP_TOLERANCE`]) for the SOCP, a feasibility repair
+    /// for Nelder–Mead.
+    pub repaired: bool,
+    /// Wall-clock time of the solve (s).
+    pub solve_seconds: f64,
+}
+
+/// Errors of the shaping optimiser.
+#[non_exhaustive]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OptimizerError {
+    #[error("shaping problem has no samples (w_samples and tau_d are empty)")]
+    EmptyProblem,
+    #[error("w_samples has {w_samples} entries but tau_d has {tau_d}")]
+    LengthMismatch { w_samples: usize, tau_d: usize },
+    #[error("non-finite value in {field} (entry {index})")]
+    NonFinite { field: &'static str, index: usize },
+    #[error("muscle {muscle}: lower bound {lower} N exceeds upper bound {upper} N")]
+    InvertedBounds {
+        muscle: usize,
+        lower: f64,
+        upper: f64,
+    },
+    #[error("null_basis is not orthonormal: max |BᵀB − I| = {deviation:e} > {tolerance:e}")]
+    NullBasisNotOrthonormal { deviation: f64, tolerance: f64 },
+    #[error("projector differs from null_basis·null_basisᵀ by {deviation:e} > {tolerance:e}")]
+    ProjectorMismatch { deviation: f64, tolerance: f64 },
+    #[error(
+        "infeasible: no internal force v = N(θd) k_e satisfies lower ≤ v ≤ upper \
+         (lower = {lower:?} N, upper = {upper:?} N)"
+    )]
+    Infeasible { lower: [f64; 6], upper: [f64; 6] },
+    #[error("invalid option {name} = {value}: {reason}")]
+    InvalidOption {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("SOCP solver rejected the problem: {reason}")]
+    SolverSetup { reason: String },
+    #[error("SOCP solver failed with status {status} after {iterations} iterations")]
+    SolverFailed {
+        status: &'static str,
+        iterations: u32,
+    },
+    #[error(
+        "Nelder–Mead iterate still violates the bounds by {violation:e} N \
+         (> {tolerance:e} N) after feasibility repair"
+    )]
+    RepairFailed { violation: f64, tolerance: f64 },
+}
+
+/// Eq. (17): `f(k_e) = Σ_i ‖τ_d,i − W(θ_i) N(θd) k_e‖` (N·m).
+///
+/// Pairs `w_samples` with `tau_d` index by index (extra entries of the longer
+/// list are ignored; the solvers reject such problems up front).
+pub fn objective(problem: &ShapingProblem, k_e: &Vector6<f64>) -> f64 {
+    let v = problem.projector * k_e;
+    problem
+        .w_samples
+        .iter()
+        .zip(&problem.tau_d)
+        .map(|(w, tau)| (tau - w * v).norm())
+        .sum()
+}
+
+/// Largest positive part of the twelve inequalities `lower − v ≤ 0`,
+/// `v − upper ≤ 0` (Eq. 19, generalised), in N.
+pub fn max_violation(problem: &ShapingProblem, v: &Vector6<f64>) -> f64 {
+    (0..6)
+        .map(|j| (problem.lower[j] - v[j]).max(v[j] - problem.upper[j]))
+        .fold(0.0, f64::max)
+}
+
+/// Validated problem in null-space coordinates `v = B z`, shared by both solvers.
+#[derive(Debug, Clone)]
+pub(crate) struct Reduced {
+    /// `A_i = W(θ_i) B`.
+    pub a: Vec<Matrix2x4>,
+    /// `b_i = τ_d,i`.
+    pub b: Vec<Vector2<f64>>,
+    pub basis: Matrix6x4,
+    pub lower: Vector6<f64>,
+    pub upper: Vector6<f64>,
+    /// Force scale (N) for relative tolerances: largest |bound|, at least 1.
+    pub scale: f64,
+}
+
+impl Reduced {
+    /// Eq. (17) in null-space coordinates: `Σ_i ‖b_i − A_i z‖`.
+    pub fn f(&self, z: &Vector4<f64>) -> f64 {
+        self.a
+            .iter()
+            .zip(&self.b)
+            .map(|(a, b)| (b - a * z).norm())
+            .sum()
+    }
+
+    /// Bound rows whose basis row is numerically zero: `v_j ≡ 0` on the whole
+    /// feasible subspace, so the row is a constant and must hold at 0.
+    pub fn is_constant_row(&self, j: usize) -> bool {
+        self.basis.row(j).norm() <= 1e-12
+    }
+
+    /// Constant rows decide feasibility on their own (`lower_j ≤ 0 ≤ upper_j`).
+    pub fn check_constant_rows(&self) -> Result<(), OptimizerError> {
+        let bad = (0..6)
+            .any(|j| self.is_constant_row(j) && !(self.lower[j] <= 0.0 && 0.0 <= self.upper[j]));
+        if bad { Err(self.infeasible()) } else { Ok(()) }
+    }
+
+    pub fn infeasible(&self) -> OptimizerError {
+        OptimizerError::Infeasible {
+            lower: self.lower.into(),
+            upper: self.upper.into(),
+        }
+    }
+}
+
+fn check_finite<'a>(
+    field: &'static str,
+    values: impl IntoIterator<Item = &'a f64>,
+) -> Result<(), OptimizerError> {
+    match values.into_iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(OptimizerError::NonFinite { field, index }),
+        None => Ok(()),
+    }
+}
+
+/// Validates a problem (finiteness first, so no NaN reaches a solver) and
+/// reduces it to null-space coordinates.
+pub(crate) fn reduce(problem: &ShapingProblem) -> Result<Reduced, OptimizerError> {
+    let n = problem.w_samples.len();
+    if n != problem.tau_d.len() {
+        return Err(OptimizerError::LengthMismatch {
+            w_samples: n,
+            tau_d: problem.tau_d.len(),
+        });
+    }
+    if n == 0 {
+        return Err(OptimizerError::EmptyProblem);
+    }
+    // Index = flattened position (12 entries per W, 2 per τ) so the caller can
+    // locate the offending sample: sample = index / 12 or index / 2.
+    check_finite("w_samples", problem.w_samples.iter().flat_map(|w| w.iter()))?;
+    check_finite("tau_d", problem.tau_d.iter().flat_map(|t| t.iter()))?;
+    check_finite("projector", problem.projector.iter())?;
+    check_finite("null_basis", problem.null_basis.iter())?;
+    check_finite("lower", problem.lower.iter())?;
+    check_finite("upper", problem.upper.iter())?;
+    for j in 0..6 {
+        if problem.lower[j] > problem.upper[j] {
+            return Err(OptimizerError::InvertedBounds {
+                muscle: j,
+                lower: problem.lower[j],
+                upper: problem.upper[j],
+            });
+        }
+    }
+    let basis = problem.null_basis;
+    let deviation = (basis.transpose() * basis - nalgebra::Matrix4::identity()).amax();
+    if deviation > BASIS_TOLERANCE {
+        return Err(OptimizerError::NullBasisNotOrthonormal {
+            deviation,
+            tolerance: BASIS_TOLERANCE,
+        });
+    }
+    let deviation = (basis * basis.transpose() - problem.projector).amax();
+    if deviation > BASIS_TOLERANCE {
+        return Err(OptimizerError::ProjectorMismatch {
+            deviation,
+            tolerance: BASIS_TOLERANCE,
+        });
+    }
+    let scale = problem.lower.amax().max(problem.upper.amax()).max(1.0);
+    Ok(Reduced {
+        a: problem.w_samples.iter().map(|w| w * basis).collect(),
+        b: problem.tau_d.clone(),
+        basis,
+        lower: problem.lower,
+        upper: problem.upper,
+        scale,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod testkit {
+    //! Deterministic synthetic problems for the optimiser tests.
+    use super::*;
+    use nalgebra::SymmetricEigen;
+
+    /// SplitMix64: tiny, deterministic, good enough for test data.
+    pub struct Rng(u64);
+
+    impl Rng {
+        pub fn new(seed: u64) -> Self {
+            Rng(seed)
+        }
+        pub fn next_u64(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+        /// Uniform in [lo, hi).
+        pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+            lo + (hi - lo) * u
+        }
+        pub fn normal(&mut self) -> f64 {
+            // Box–Muller.
+            let u1 = self.uniform(f64::MIN_POSITIVE, 1.0);
+            let u2 = self.uniform(0.0, 1.0);
+            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        }
+    }
+
+    /// Orthonormal basis of ker W and the projector I − W⁺W, from the
+    /// eigen-decomposition of the projector (eigenvalues 1 on the kernel).
+    pub fn null_space(w: &Matrix2x6) -> (Matrix6<f64>, Matrix6x4) {
+        let pinv = w.pseudo_inverse(1e-12).expect("pseudo-inverse");
+        let p = Matrix6::identity() - pinv * w;
+        let p = (p + p.transpose()) * 0.5;
+        let eig = SymmetricEigen::new(p);
+        let mut idx: Vec<usize> = (0..6).collect();
+        idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+        let mut basis = Matrix6x4::zeros();
+        for (c, &k) in idx.iter().take(4).enumerate() {
+            basis.set_column(c, &eig.eigenvectors.column(k));
+        }
+        (basis * basis.transpose(), basis)
+    }
+
+    /// Arm-like W: muscles 1–2 act on the shoulder, 3–4 on the elbow, 5–6 are
+    /// biarticular; flexors positive, extensors negative; moment arms in
+    /// [0.01, 0.03] m.
+    pub fn arm_w(rng: &mut Rng) -> Matrix2x6 {
+        let mut w = Matrix2x6::zeros();
+        let pattern = [
+            [1.0, -1.0, 0.0, 0.0, 1.0, -1.0],
+            [0.0, 0.0, 1.0, -1.0, 1.0, -1.0],
+        ];
+        for r in 0..2 {
+            for c in 0..6 {
+                w[(r, c)] = pattern[r][c] * rng.uniform(0.01, 0.03);
+            }
+        }
+        w
+    }
+
+    /// Realistic problem: W(θ_i) a ±30 % perturbation of W(θd), torques of
+    /// 1–10 N·m in random directions, bounds [0, 500] N unless given.
+    pub fn realistic(
+        rng: &mut Rng,
+        n: usize,
+        lower: Vector6<f64>,
+        upper: Vector6<f64>,
+    ) -> ShapingProblem {
+        let wd = arm_w(rng);
+        let (projector, null_basis) = null_space(&wd);
+        let mut w_samples = Vec::with_capacity(n);
+        let mut tau_d = Vec::with_capacity(n);
+        for _ in 0..n {
+            let w = wd.map(|x| x * rng.uniform(0.7, 1.3));
+            w_samples.push(w);
+            let mag = rng.uniform(1.0, 10.0);
+            let ang = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
+            tau_d.push(Vector2::new(mag * ang.cos(), mag * ang.sin()));
+        }
+        ShapingProblem {
+            w_samples,
+            tau_d,
+            projector,
+            null_basis,
+            lower,
+            upper,
+        }
+    }
+
+    pub fn paper_bounds() -> (Vector6<f64>, Vector6<f64>) {
+        (Vector6::zeros(), Vector6::repeat(500.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testkit::*;
+    use super::*;
+
+    #[test]
+    fn status_wire_strings() {
+        assert_eq!(Status::Optimal.as_str(), "optimal");
+        assert_eq!(Status::AlmostOptimal.as_str(), "almost_optimal");
+        assert_eq!(Status::MaxIterations.as_str(), "max_iterations");
+        assert_eq!(Status::MaxTime.to_string(), "max_time");
+        assert_eq!(Status::Converged.as_str(), "converged");
+        assert_eq!(Status::MaxEvaluations.as_str(), "max_evaluations");
+    }
+
+    #[test]
+    fn objective_is_invariant_along_range_of_w_transpose() {
+        // k_e and k_e + W(θd)ᵀ y give the same v, hence the same Eq. (17).
+        let mut rng = Rng::new(7);
+        let (lo, up) = paper_bounds();
+        let p = realistic(&mut rng, 8, lo, up);
+        let k = Vector6::from_fn(|_, _| rng.uniform(0.0, 500.0));
+        // W(θd)ᵀ y spans the orthogonal complement of ker W(θd) = range(B).
+        let y = Vector6::from_fn(|_, _| rng.uniform(-100.0, 100.0));
+        let perp = y - p.projector * y;
+        let f0 = objective(&p, &k);
+        let f1 = objective(&p, &(k + perp));
+        assert!((f0 - f1).abs() <= 1e-9 * f0.max(1.0), "{f0} vs {f1}");
+        // And the reduced form agrees with Eq. (17).
+        let r = reduce(&p).unwrap();
+        let z = p.null_basis.transpose() * k;
+        assert!((r.f(&z) - f0).abs() <= 1e-9 * f0.max(1.0));
+    }
+
+    #[test]
+    fn validation_errors() {
+        let mut rng = Rng::new(11);
+        let (lo, up) = paper_bounds();
+        let base = realistic(&mut rng, 5, lo, up);
+
+        let mut p = base.clone();
+        p.w_samples.clear();
+        p.tau_d.clear();
+        assert_eq!(reduce(&p).unwrap_err(), OptimizerError::EmptyProblem);
+
+        let mut p = base.clone();
+        p.tau_d.pop();
+        assert!(matches!(
+            reduce(&p).unwrap_err(),
+            OptimizerError::LengthMismatch {
+                w_samples: 5,
+                tau_d: 4
+            }
+        ));
+
+        let mut p = base.clone();
+        p.tau_d[2][1] = f64::NAN;
+        assert_eq!(
+            reduce(&p).unwrap_err(),
+            OptimizerError::NonFinite {
+                field: "tau_d",
+                index: 5
+            }
+        );
+
+        let mut p = base.clone();
+        p.w_samples[1][(0, 3)] = f64::INFINITY;
+        assert!(matches!(
+            reduce(&p).unwrap_err(),
+            OptimizerError::NonFinite {
+                field: "w_samples",
+                ..
+            }
+        ));
+
+        let mut p = base.clone();
+        p.upper[4] = f64::NAN;
+        assert_eq!(
+            reduce(&p).unwrap_err(),
+            OptimizerError::NonFinite {
+                field: "upper",
+                index: 4
+            }
+        );
+
+        let mut p = base.clone();
+        p.lower[3] = 600.0;
+        let err = reduce(&p).unwrap_err();
+        assert_eq!(
+            err,
+            OptimizerError::InvertedBounds {
+                muscle: 3,
+                lower: 600.0,
+                upper: 500.0
+            }
+        );
+        assert!(err.to_string().contains("muscle 3"));
+
+        let mut p = base.clone();
+        p.null_basis[(0, 0)] += 0.1;
+        assert!(matches!(
+            reduce(&p).unwrap_err(),
+            OptimizerError::NullBasisNotOrthonormal { .. }
+        ));
+
+        let mut p = base;
+        p.projector[(1, 2)] += 1e-3;
+        assert!(matches!(
+            reduce(&p).unwrap_err(),
+            OptimizerError::ProjectorMismatch { .. }
+        ));
+    }
+}
