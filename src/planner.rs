@@ -7,7 +7,7 @@
 
 use musculoplan_api::{
     ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, LinkSpec, Method, MuscleSpec,
-    OptimizerReport, PlanRequest, PlanResponse, PotentialGrid, StabilityReport,
+    OptimizerReport, PlanRequest, PlanResponse, PotentialGrid, Solver, StabilityReport,
 };
 use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
@@ -16,8 +16,9 @@ use crate::arm::{Arm, ElbowBranch, Link};
 use crate::error::{Error, ErrorCode};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
+use crate::optimizer::{self, NelderMeadOptions, OptimizerError, ShapingProblem, SocpOptions};
 use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
-use crate::trajectory::{CubicPath, Sample};
+use crate::trajectory::CubicPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
 pub const MAX_SAMPLES: u32 = 1000;
@@ -362,55 +363,20 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             Error::model("goal", &e)
                 .with_context("the desired path from start to goal leaves the workspace")
         })?;
-    let w_samples: Vec<_> = samples
-        .iter()
-        .map(|x| muscles.moment_arms(arm, &x.theta))
-        .collect();
-    let (k_e, v, optimizer) = match req.method {
-        Method::Conventional => {
-            let k_e = req.k_e.map(Vector6::from).unwrap_or_else(conventional_k_e);
-            let v = s.null_space.internal_force(&k_e);
-            let violation = max_violation(&v, &s.lower, &s.upper);
-            if violation > 1e-9 {
-                let j = (0..6)
-                    .max_by(|&a, &b| {
-                        let va = (s.lower[a] - v[a]).max(v[a] - s.upper[a]);
-                        let vb = (s.lower[b] - v[b]).max(v[b] - s.upper[b]);
-                        va.total_cmp(&vb)
-                    })
-                    .unwrap_or(0);
-                return Err(Error::field(
-                    ErrorCode::Infeasible,
-                    "k_e",
-                    format!(
-                        "gives tension m{} = {:.4} N outside [v_min, v_max] = [{}, {}] N",
-                        j + 1,
-                        v[j],
-                        s.lower[j],
-                        s.upper[j]
-                    ),
-                ));
-            }
-            let report = OptimizerReport {
-                solver: "none".to_string(),
-                objective: objective(&samples, &w_samples, &v),
-                status: "given".to_string(),
-                iterations: 0,
-                evaluations: 0,
-                max_violation: violation,
-                gap: None,
-                solve_seconds: 0.0,
-            };
-            // The response carries the minimum-norm k_e giving v (N v = v).
-            (v, v, report)
-        }
-        Method::Shaped => {
-            return Err(Error {
-                code: ErrorCode::NotImplemented,
-                field: Some("method".to_string()),
-                message: "the shaped method's optimiser is not available in this build".to_string(),
-            });
-        }
+    let problem = ShapingProblem {
+        w_samples: samples
+            .iter()
+            .map(|x| muscles.moment_arms(arm, &x.theta))
+            .collect(),
+        tau_d: samples.iter().map(|x| x.torque).collect(),
+        projector: s.null_space.projector,
+        null_basis: s.null_space.basis,
+        lower: s.lower,
+        upper: s.upper,
+    };
+    let (v, optimizer) = match req.method {
+        Method::Conventional => conventional(req, &problem)?,
+        Method::Shaped => shaped(req.solver, &problem)?,
     };
     let field = PotentialField::new(arm, muscles, &s.theta_d, v);
     let stability = field.stability(&s.theta_d);
@@ -424,7 +390,8 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     });
     Ok(PlanResponse {
         method: req.method,
-        k_e: six(&k_e),
+        // The minimum-norm k_e giving v is v itself (N v = v, design.md §4).
+        k_e: six(&v),
         tension: six(&v),
         goal_joint: pair(&s.theta_d),
         start_joint: pair(&s.theta0),
@@ -434,7 +401,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             points: samples.iter().map(|x| pair(&x.x)).collect(),
             joint: samples.iter().map(|x| pair(&x.theta)).collect(),
             torques: samples.iter().map(|x| pair(&x.torque)).collect(),
-            achieved_torques: w_samples.iter().map(|w| pair(&(w * v))).collect(),
+            achieved_torques: problem.w_samples.iter().map(|w| pair(&(w * v))).collect(),
         },
         stability: StabilityReport {
             hessian: [
@@ -450,20 +417,89 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     })
 }
 
-/// `f = Σ_i ‖τ_d,i − W(θ_i) v‖`, Eq. (17) with `v = N k_e`.
-fn objective(samples: &[Sample], w: &[crate::muscles::Matrix2x6], v: &Vector6<f64>) -> f64 {
-    samples
-        .iter()
-        .zip(w)
-        .map(|(s, w)| (s.torque - w * v).norm())
-        .sum()
+/// Slack on the bounds of a conventional `k_e`: the projection `N k_e`
+/// carries round-off of order 1e-13 N.
+const BOUND_TOLERANCE: f64 = 1e-9;
+
+/// The conventional PTP method: `v = N(θd) k_e` with the given (or Eq. 28's)
+/// `k_e`, refused if the wires would have to push or exceed their limits.
+fn conventional(
+    req: &PlanRequest,
+    problem: &ShapingProblem,
+) -> Result<(Vector6<f64>, OptimizerReport), Error> {
+    let k_e = req.k_e.map(Vector6::from).unwrap_or_else(conventional_k_e);
+    let v = problem.projector * k_e;
+    let excess = |j: usize| (problem.lower[j] - v[j]).max(v[j] - problem.upper[j]);
+    let worst = (0..6)
+        .filter(|&j| excess(j) > BOUND_TOLERANCE)
+        .max_by(|&a, &b| excess(a).total_cmp(&excess(b)));
+    if let Some(j) = worst {
+        return Err(Error::field(
+            ErrorCode::Infeasible,
+            "k_e",
+            format!(
+                "gives tension m{} = {:.4} N outside [v_min, v_max] = [{}, {}] N",
+                j + 1,
+                v[j],
+                problem.lower[j],
+                problem.upper[j]
+            ),
+        ));
+    }
+    let report = OptimizerReport {
+        solver: "none".to_string(),
+        objective: optimizer::objective(problem, &k_e),
+        status: "given".to_string(),
+        iterations: 0,
+        evaluations: 0,
+        max_violation: optimizer::max_violation(problem, &v),
+        gap: None,
+        solve_seconds: 0.0,
+    };
+    Ok((v, report))
 }
 
-/// Largest violation of `lower ≤ v ≤ upper` [N] (0 when inside).
-fn max_violation(v: &Vector6<f64>, lower: &Vector6<f64>, upper: &Vector6<f64>) -> f64 {
-    (0..6)
-        .map(|j| (lower[j] - v[j]).max(v[j] - upper[j]).max(0.0))
-        .fold(0.0, f64::max)
+/// The proposed method: the `v` minimising Eq. (17) under Eq. (21).
+fn shaped(
+    solver: Solver,
+    problem: &ShapingProblem,
+) -> Result<(Vector6<f64>, OptimizerReport), Error> {
+    let (name, result) = match solver {
+        Solver::Socp => (
+            "socp",
+            optimizer::solve_socp(problem, &SocpOptions::default()),
+        ),
+        Solver::NelderMead => (
+            "nelder_mead",
+            optimizer::solve_nelder_mead(problem, &NelderMeadOptions::default()),
+        ),
+    };
+    let sol = result.map_err(|e| match e {
+        OptimizerError::Infeasible { .. } => {
+            let field = if problem.lower.max() > 0.0 {
+                "v_min"
+            } else {
+                "v_max"
+            };
+            Error::field(ErrorCode::Infeasible, field, e.to_string())
+        }
+        other => Error::field(
+            ErrorCode::SolverFailed,
+            "solver",
+            format!("{name}: {other}"),
+        ),
+    })?;
+    let report = OptimizerReport {
+        solver: name.to_string(),
+        objective: sol.objective,
+        status: sol.status.as_str().to_string(),
+        iterations: sol.iterations,
+        evaluations: sol.evaluations,
+        max_violation: sol.max_violation,
+        gap: sol.gap,
+        solve_seconds: sol.solve_seconds,
+    };
+    Ok((sol.v, report))
 }
 
 /// The potential grid of a request (its `potential` field is required).
