@@ -14,7 +14,21 @@
 //! - [`internal_force`]: the null-space projector and `v = N k_e`
 //!   (Eqs. 4–5, 10–12);
 //! - [`potential`]: the potential field `P(θ)` and its stability (Eq. 14);
-//! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26).
+//! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26);
+//! - [`optimizer`]: the shaping problem (Eqs. 15–21) by a global SOCP
+//!   (clarabel) or the paper's augmented-Lagrangian Nelder–Mead.
+//!
+//! The request → response pipeline is [`planner`] (validation, then the
+//! modules above in the paper's order); [`scenarios`] holds the paper's
+//! presets.
+//!
+//! The HTTP service is [`http`]: axum routes for the v1 contract
+//! (`POST /v1/plan`, `/v1/batch`, `/v1/potential`; `GET /v1/defaults`,
+//! `/v1/scenarios[/{name}]`, `/healthz`, `/readyz`, `/metrics`,
+//! `/openapi.json`, Swagger UI at `/docs`). CPU work runs on a bounded
+//! blocking pool ([`http::pool`]: 503 + `Retry-After` when full, 504 past the
+//! compute limit); every error, axum's own rejections included, is the JSON
+//! error object ([`http::error`] maps [`error::ErrorCode`] to the status).
 //!
 //! Errors: [`error`] (model errors with structured fields, and the one
 //! client-facing error with its wire code).
@@ -25,6 +39,7 @@ pub mod error;
 pub mod http;
 pub mod internal_force;
 pub mod muscles;
+pub mod optimizer;
 pub mod planner;
 pub mod potential;
 pub mod scenarios;

@@ -1,14 +1,25 @@
-//! `musculoplan`: the command line. With no subcommand it serves HTTP with
-//! the defaults (so `cargo run --release` starts the server).
+//! The `musculoplan` command: the planner on the command line (same JSON as
+//! the HTTP API, design.md §7) and the HTTP server. With no subcommand it
+//! serves HTTP (so `cargo run --release` starts the server).
 
+use std::io::Read;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use musculoplan::error::{Error, decode_json};
+use musculoplan::{planner, scenarios};
+use musculoplan_api::PlanRequest;
 
-#[derive(Debug, Parser)]
-#[command(version, about, args_conflicts_with_subcommands = true)]
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Sensor-less trajectory shaping for musculoskeletal arms",
+    args_conflicts_with_subcommands = true
+)]
 struct Cli {
+    /// Omitted: `serve`.
     #[command(subcommand)]
     command: Option<Command>,
     /// Flags of `serve`, accepted without the subcommand too.
@@ -16,28 +27,107 @@ struct Cli {
     serve: musculoplan::http::ServeArgs,
 }
 
-#[derive(Debug, Subcommand)]
+#[derive(Subcommand)]
 enum Command {
-    /// Serve the HTTP API (the default).
+    /// Plan one request (a file, or standard input) and print the response.
+    Plan {
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Print the default arm (links, six muscles, elbow branch) as a request carries it.
+    Defaults,
+    /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
+    Scenarios {
+        /// Preset name; all presets if omitted.
+        name: Option<String>,
+    },
+    /// Serve the HTTP API (the default when no subcommand is given).
     Serve(musculoplan::http::ServeArgs),
     /// Print the OpenAPI document as YAML (`musculoplan openapi > openapi.yaml`).
     Openapi,
 }
 
+/// Reads a request document from a file or standard input.
+fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
+    match file {
+        Some(path) => std::fs::read(path).map_err(|e| format!("{}: {e}", path.display())),
+        None => {
+            let mut buf = Vec::new();
+            std::io::stdin()
+                .read_to_end(&mut buf)
+                .map_err(|e| format!("standard input: {e}"))?;
+            Ok(buf)
+        }
+    }
+}
+
+fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
+    match serde_json::to_string_pretty(value) {
+        Ok(s) => {
+            println!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("musculoplan: cannot encode the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A request error: the same body as HTTP's, on standard output, exit 2.
+fn fail(err: &Error) -> ExitCode {
+    print_json(&err.to_body());
+    ExitCode::from(2)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        None => serve(cli.serve),
-        Some(Command::Serve(args)) => serve(args),
-        Some(Command::Openapi) => {
+    let Some(command) = cli.command else {
+        return serve(cli.serve);
+    };
+    match command {
+        Command::Plan { file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
+                Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Defaults => print_json(&planner::defaults()),
+        Command::Scenarios { name: None } => {
+            let all: serde_json::Map<String, serde_json::Value> = scenarios::all()
+                .into_iter()
+                .map(|(n, r)| (n, serde_json::to_value(r).unwrap_or_default()))
+                .collect();
+            print_json(&all)
+        }
+        Command::Scenarios { name: Some(name) } => match scenarios::get(&name) {
+            Some(r) => print_json(&r),
+            None => {
+                eprintln!("musculoplan: no scenario `{name}`; try `musculoplan scenarios`");
+                ExitCode::FAILURE
+            }
+        },
+        Command::Serve(args) => serve(args),
+        Command::Openapi => {
             print!("{}", musculoplan::http::openapi::yaml());
             ExitCode::SUCCESS
         }
     }
 }
 
+/// Runs the HTTP server until SIGINT/SIGTERM.
 fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
-    let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("musculoplan: cannot start the runtime: {e}");
@@ -46,7 +136,7 @@ fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
     };
     let result = runtime.block_on(musculoplan::http::serve(args));
     // A computation whose request already timed out cannot be interrupted;
-    // do not let it hold the process after shutdown.
+    // it must not hold the process long after shutdown.
     runtime.shutdown_timeout(Duration::from_secs(5));
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -90,8 +90,7 @@ pub async fn batch(
     let results = state
         .pool()
         .run(n, move || crate::planner::batch(&batch.requests))
-        .await
-        .map_err(Error::from)?;
+        .await?;
     Ok(Json(BatchResponse {
         results: results.into_iter().map(BatchResult::from).collect(),
     }))

@@ -75,6 +75,12 @@ impl From<Error> for ApiError {
     }
 }
 
+impl From<super::pool::PoolError> for ApiError {
+    fn from(e: super::pool::PoolError) -> Self {
+        ApiError::new(e.code(), e.to_string())
+    }
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let status = status_of(self.0.code);

@@ -41,7 +41,6 @@ pub async fn plan(
     let response = state
         .pool()
         .run(1, move || crate::planner::plan(&request))
-        .await
-        .map_err(crate::error::Error::from)??;
+        .await??;
     Ok(Json(response))
 }

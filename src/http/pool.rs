@@ -23,7 +23,7 @@ use serde::Serialize;
 use tokio::sync::Semaphore;
 use utoipa::ToSchema;
 
-use crate::error::{Error, ErrorCode};
+use crate::error::ErrorCode;
 
 /// Why a job did not produce its value.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -48,17 +48,13 @@ pub enum PoolError {
     Panicked,
 }
 
-impl From<PoolError> for Error {
-    fn from(e: PoolError) -> Self {
-        let code = match e {
+impl PoolError {
+    /// The error class clients see.
+    pub fn code(&self) -> ErrorCode {
+        match self {
             PoolError::Overloaded { .. } => ErrorCode::Overloaded,
             PoolError::Timeout { .. } => ErrorCode::Timeout,
             PoolError::Panicked => ErrorCode::Internal,
-        };
-        Error {
-            code,
-            field: None,
-            message: e.to_string(),
         }
     }
 }

@@ -35,7 +35,6 @@ pub async fn potential(
     let grid = state
         .pool()
         .run(1, move || crate::planner::potential(&request))
-        .await
-        .map_err(crate::error::Error::from)??;
+        .await??;
     Ok(Json(grid))
 }

@@ -1,31 +1,18 @@
 //! `GET /v1/defaults`, `GET /v1/scenarios`, `GET /v1/scenarios/{name}`:
 //! what a client needs to build its first request.
 
+use std::collections::BTreeMap;
+
 use axum::Json;
 use axum::extract::Path;
 use musculoplan_api::{ArmSpec, PlanRequest};
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
 
 use super::error::ApiError;
 use super::openapi::NotFoundError;
 use crate::error::{Error, ErrorCode};
 
-/// One paper preset.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct Scenario {
-    /// Preset name (`fig4`, `table3-a` .. `table3-h`).
-    pub name: String,
-    /// The request, ready to `POST /v1/plan`.
-    pub request: PlanRequest,
-}
-
-/// Every paper preset.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ScenarioList {
-    /// In the paper's order: Fig. 4, then Table 3 A..H.
-    pub scenarios: Vec<Scenario>,
-}
+/// Every paper preset by name, as `musculoplan scenarios` prints them.
+pub type ScenarioMap = BTreeMap<String, PlanRequest>;
 
 /// The default arm (Table 1) and muscle arrangement (design.md §2), exactly
 /// as a request's `arm` field would carry them: edit and send back.
@@ -39,20 +26,16 @@ pub async fn defaults() -> Json<ArmSpec> {
     Json(crate::planner::defaults())
 }
 
-/// The paper's scenarios (design.md §6).
+/// The paper's scenarios (design.md §6): `fig4` and `table3-a` ..
+/// `table3-h`, each a plan request ready to `POST /v1/plan`.
 #[utoipa::path(
     get,
     path = "/v1/scenarios",
     tag = "presets",
-    responses((status = 200, description = "All presets", body = ScenarioList))
+    responses((status = 200, description = "Preset name → plan request", body = BTreeMap<String, PlanRequest>))
 )]
-pub async fn list() -> Json<ScenarioList> {
-    Json(ScenarioList {
-        scenarios: crate::scenarios::all()
-            .into_iter()
-            .map(|(name, request)| Scenario { name, request })
-            .collect(),
-    })
+pub async fn list() -> Json<ScenarioMap> {
+    Json(crate::scenarios::all().into_iter().collect())
 }
 
 /// One scenario's request, ready to `POST /v1/plan`.
