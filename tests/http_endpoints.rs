@@ -1,0 +1,265 @@
+//! Every endpoint's happy path over real HTTP, checked against the
+//! library's own results for the same input.
+
+mod support;
+
+use musculoplan::{planner, scenarios};
+use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions};
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use support::{Server, as_json, assert_same, client, config, without_timing};
+
+/// A request that simulates briefly (small bodies, same code paths).
+fn request(goal: [f64; 2], method: Method) -> PlanRequest {
+    let mut r = PlanRequest::new([0.2, 0.4], goal);
+    r.method = method;
+    r.simulate = Some(Simulate::Options(SimulateOptions {
+        duration: 1.0,
+        dt: 0.01,
+        ..SimulateOptions::default()
+    }));
+    r
+}
+
+async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
+    let r = client().post(server.url(path)).json(body).send().await.unwrap();
+    let status = r.status();
+    assert_eq!(r.headers()["content-type"], "application/json", "{path}");
+    (status, r.json().await.unwrap())
+}
+
+async fn get(server: &Server, path: &str) -> (StatusCode, Value) {
+    let r = client().get(server.url(path)).send().await.unwrap();
+    (r.status(), r.json().await.unwrap())
+}
+
+#[tokio::test]
+async fn plan_equals_the_library_for_both_methods() {
+    let server = Server::start(config(2, 8)).await;
+    for method in [Method::Conventional, Method::Shaped] {
+        let req = request([-0.2, 0.2], method);
+        let (status, body) = post(&server, "/v1/plan", &as_json(&req)).await;
+        assert_eq!(status, StatusCode::OK, "{body}");
+        let want = planner::plan(&req).unwrap();
+        assert_same(
+            &without_timing(body.clone()),
+            &without_timing(as_json(&want)),
+            &format!("{method:?} plan"),
+        );
+        // The wire shape of design.md §7, not merely equal to something.
+        assert_eq!(body["method"], as_json(&method));
+        assert_eq!(body["tension"].as_array().unwrap().len(), 6);
+        assert_eq!(
+            body["desired"]["t"].as_array().unwrap().len(),
+            req.samples as usize
+        );
+    }
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn every_scenario_plans_over_http_as_in_the_library() {
+    let server = Server::start(config(2, 16)).await;
+    let (status, list) = get(&server, "/v1/scenarios").await;
+    assert_eq!(status, StatusCode::OK);
+    let want: serde_json::Map<String, Value> = scenarios::all()
+        .into_iter()
+        .map(|(n, r)| (n, as_json(&r)))
+        .collect();
+    assert_same(&list, &Value::Object(want.clone()), "scenario list");
+    assert_eq!(want.len(), 9, "fig4 and table3-a..h");
+    for (name, req) in &want {
+        let (status, one) = get(&server, &format!("/v1/scenarios/{name}")).await;
+        assert_eq!(status, StatusCode::OK);
+        assert_same(&one, req, name);
+        // Ready to POST: the preset plans, conventionally here to keep it short.
+        let mut req: PlanRequest = serde_json::from_value(one).unwrap();
+        req.method = Method::Conventional;
+        req.simulate = Some(Simulate::Enabled(false));
+        let (status, plan) = post(&server, "/v1/plan", &as_json(&req)).await;
+        assert_eq!(status, StatusCode::OK, "{name}: {plan}");
+        assert_same(
+            &without_timing(plan),
+            &without_timing(as_json(&planner::plan(&req).unwrap())),
+            name,
+        );
+    }
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn batch_answers_in_order_with_per_request_errors() {
+    let server = Server::start(config(2, 8)).await;
+    let reqs = vec![
+        request([-0.2, 0.2], Method::Conventional),
+        request([0.9, 0.0], Method::Conventional), // unreachable
+        request([-0.1, 0.3], Method::Shaped),
+        request([0.0, 0.35], Method::Conventional),
+    ];
+    let (status, body) = post(&server, "/v1/batch", &json!({ "requests": as_json(&reqs) })).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let results = body["results"].as_array().unwrap();
+    assert_eq!(results.len(), reqs.len());
+    for (i, (got, req)) in results.iter().zip(&reqs).enumerate() {
+        let want = match planner::plan(req) {
+            Ok(plan) => without_timing(as_json(&plan)),
+            Err(e) => as_json(&e.to_body()),
+        };
+        assert_same(&without_timing(got.clone()), &want, &format!("results[{i}]"));
+    }
+    assert_eq!(results[1]["error"]["code"], "unreachable");
+    assert_eq!(results[1]["error"]["field"], "goal");
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn potential_grid_equals_the_library() {
+    let server = Server::start(config(1, 4)).await;
+    let body = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional",
+                      "potential": {"x": [-0.6, 0.6], "y": [-0.1, 0.6], "resolution": [25, 15]}});
+    let (status, grid) = post(&server, "/v1/potential", &body).await;
+    assert_eq!(status, StatusCode::OK, "{grid}");
+    let req: PlanRequest = serde_json::from_value(body).unwrap();
+    assert_same(&grid, &as_json(&planner::potential(&req).unwrap()), "grid");
+    let rows = grid["values"].as_array().unwrap();
+    assert_eq!((rows.len(), rows[0].as_array().unwrap().len()), (15, 25));
+    // x = ±0.6 is outside the 0.549 m reach: those cells are null.
+    assert!(rows.iter().all(|r| r[0].is_null() && r[24].is_null()));
+    assert!(rows.iter().flat_map(|r| r.as_array().unwrap()).any(Value::is_f64));
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn defaults_health_readiness() {
+    let server = Server::start(config(3, 5)).await;
+    let (status, defaults) = get(&server, "/v1/defaults").await;
+    assert_eq!(status, StatusCode::OK);
+    assert_same(&defaults, &as_json(&planner::defaults()), "defaults");
+    // As a request carries it: plans exactly like the implicit default arm.
+    let mut explicit = request([-0.2, 0.2], Method::Conventional);
+    explicit.arm = Some(serde_json::from_value(defaults).unwrap());
+    let implicit = request([-0.2, 0.2], Method::Conventional);
+    let (_, a) = post(&server, "/v1/plan", &as_json(&explicit)).await;
+    let (_, b) = post(&server, "/v1/plan", &as_json(&implicit)).await;
+    assert_same(&without_timing(a), &without_timing(b), "explicit default arm");
+
+    let (status, health) = get(&server, "/healthz").await;
+    assert_eq!((status, &health["status"]), (StatusCode::OK, &json!("ok")));
+    let (status, ready) = get(&server, "/readyz").await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(
+        ready,
+        json!({"status": "ready", "pool": {"workers": 3, "queue": 5, "busy": 0, "queued": 0}})
+    );
+    assert_eq!(ready["pool"], as_json(&server.state.pool().stats()));
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn metrics_count_requests_per_route() {
+    let server = Server::start(config(1, 4)).await;
+    let req = as_json(&request([-0.2, 0.2], Method::Conventional));
+    for _ in 0..3 {
+        post(&server, "/v1/plan", &req).await;
+    }
+    get(&server, "/v1/scenarios/fig4").await;
+    let r = client().get(server.url("/metrics")).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/plain"));
+    let text = r.text().await.unwrap();
+    // Series are process-wide (other tests run concurrently): at least ours.
+    let count = |needle: &str| -> f64 {
+        text.lines()
+            .filter(|l| l.starts_with(needle))
+            .filter_map(|l| l.rsplit(' ').next()?.parse::<f64>().ok())
+            .sum()
+    };
+    assert!(count(r#"http_requests_total{method="POST",route="/v1/plan",status="200"}"#) >= 3.0, "{text}");
+    // Templated route, not the raw path: bounded cardinality.
+    assert!(text.contains(r#"route="/v1/scenarios/{name}""#), "{text}");
+    assert!(!text.contains("route=\"/v1/scenarios/fig4\""));
+    assert!(count(r#"http_request_duration_seconds_count{method="POST",route="/v1/plan"}"#) >= 3.0);
+    for gauge in ["musculoplan_pool_busy", "musculoplan_pool_queued", "musculoplan_pool_workers"] {
+        assert!(text.contains(&format!("# TYPE {gauge} gauge")), "{gauge}");
+    }
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn openapi_json_and_offline_docs() {
+    let server = Server::start(config(1, 1)).await;
+    let (status, doc) = get(&server, "/openapi.json").await;
+    assert_eq!(status, StatusCode::OK);
+    assert_same(&doc, &as_json(&musculoplan::http::openapi::openapi()), "openapi");
+    assert_eq!(doc["openapi"], "3.1.0");
+
+    let page = client().get(server.url("/docs/")).send().await.unwrap();
+    assert_eq!(page.status(), StatusCode::OK);
+    let html = page.text().await.unwrap();
+    assert!(html.contains("swagger-ui"), "{html}");
+    // Assets come from the binary, not a CDN: every script the page loads is served here.
+    let scripts: Vec<&str> = html
+        .split("src=\"")
+        .skip(1)
+        .filter_map(|s| s.split('"').next())
+        .collect();
+    assert!(!scripts.is_empty());
+    for src in scripts {
+        assert!(!src.starts_with("http"), "external asset {src}");
+        let url = server.url(&format!("/docs/{}", src.trim_start_matches("./")));
+        let r = client().get(&url).send().await.unwrap();
+        assert_eq!(r.status(), StatusCode::OK, "{url}");
+        let body = r.text().await.unwrap();
+        if src.contains("initializer") {
+            assert!(body.contains("/openapi.json"), "{body}");
+        }
+    }
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn request_ids_cors_and_gzip() {
+    let server = Server::start(config(1, 2)).await;
+    // A request id is generated when absent and echoed when given.
+    let r = client().get(server.url("/healthz")).send().await.unwrap();
+    let id = r.headers()["x-request-id"].to_str().unwrap().to_owned();
+    assert_eq!(id.len(), 36, "a UUID: {id}");
+    let r = client()
+        .get(server.url("/healthz"))
+        .header("x-request-id", "lab-42")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.headers()["x-request-id"], "lab-42");
+
+    // CORS preflight from a lab web tool.
+    let r = client()
+        .request(reqwest::Method::OPTIONS, server.url("/v1/plan"))
+        .header("origin", "http://lab.example")
+        .header("access-control-request-method", "POST")
+        .header("access-control-request-headers", "content-type")
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    assert_eq!(r.headers()["access-control-allow-origin"], "*");
+    let methods = r.headers()["access-control-allow-methods"].to_str().unwrap();
+    assert!(methods.contains("POST") && methods.contains("GET"), "{methods}");
+
+    // gzip when asked for (large bodies such as simulations shrink a lot).
+    let req = as_json(&request([-0.2, 0.2], Method::Conventional));
+    let r = client()
+        .post(server.url("/v1/plan"))
+        .header("accept-encoding", "gzip")
+        .header("origin", "http://lab.example")
+        .json(&req)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    assert_eq!(r.headers()["content-encoding"], "gzip");
+    assert_eq!(r.headers()["access-control-allow-origin"], "*");
+    let bytes = r.bytes().await.unwrap();
+    assert_eq!(&bytes[..2], &[0x1f, 0x8b], "gzip magic");
+    server.stop().await;
+}
