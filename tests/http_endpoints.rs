@@ -2,12 +2,15 @@
 //! library's own results for the same input.
 
 mod support;
+#[path = "support/compare.rs"]
+mod compare;
 
 use musculoplan::{planner, scenarios};
 use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use support::{Server, as_json, assert_same, client, config, without_timing};
+use compare::{assert_same, without_timing};
+use support::{Server, as_json, client, config};
 
 /// A request that simulates briefly (small bodies, same code paths).
 fn request(goal: [f64; 2], method: Method) -> PlanRequest {

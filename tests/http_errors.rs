@@ -1,0 +1,200 @@
+//! Every error status the service can answer, provoked over real HTTP; each
+//! body must be the error object of design.md §7 (never plain text).
+
+mod support;
+
+use musculoplan::http::Config;
+use musculoplan::planner;
+use musculoplan_api::PlanRequest;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use support::{Server, as_json, client, config};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+/// Checks the error object and returns it.
+async fn error_of(r: reqwest::Response, status: StatusCode, code: &str) -> Value {
+    assert_eq!(r.status(), status);
+    assert_eq!(r.headers()["content-type"], "application/json", "{status}");
+    let body: Value = r.json().await.unwrap();
+    let e = &body["error"];
+    assert_eq!(e["code"], code, "{body}");
+    assert!(!e["message"].as_str().unwrap().is_empty(), "{body}");
+    assert_eq!(body.as_object().unwrap().len(), 1, "only `error`: {body}");
+    body
+}
+
+async fn post_raw(server: &Server, path: &str, body: &str) -> reqwest::Response {
+    client()
+        .post(server.url(path))
+        .header("content-type", "application/json")
+        .body(body.to_owned())
+        .send()
+        .await
+        .unwrap()
+}
+
+#[tokio::test]
+async fn malformed_json_is_400() {
+    let server = Server::start(config(1, 4)).await;
+    for body in [
+        "not json",
+        r#"{"start": [0.2, 0.4], "goal": ["#,
+        r#"{"start": [0.2, 0.4], "goal": [-0.2, 0.2]} extra"#,
+        "",
+    ] {
+        let r = post_raw(&server, "/v1/plan", body).await;
+        let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
+        // The same bytes give the same error as the CLI's decoder.
+        let want = musculoplan::error::decode_json::<PlanRequest>(body.as_bytes()).unwrap_err();
+        assert_eq!(e, as_json(&want.to_body()), "{body}");
+    }
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn invalid_requests_are_422_naming_the_field() {
+    let server = Server::start(config(1, 4)).await;
+    let base = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional", "simulate": false});
+    let with = |patch: Value| {
+        let mut b = base.clone();
+        for (k, v) in patch.as_object().unwrap() {
+            b[k] = v.clone();
+        }
+        b
+    };
+    let cases = [
+        (with(json!({"sample": 4})), "invalid_request", "sample"),
+        (with(json!({"goal": [-0.2, "x"]})), "invalid_request", "goal[1]"),
+        (with(json!({"samples": -1})), "invalid_request", "samples"),
+        (with(json!({"method": "fastest"})), "invalid_request", "method"),
+        (with(json!({"goal": [0.9, 0.0]})), "unreachable", "goal"),
+        (with(json!({"start": [0.0, 0.05]})), "unreachable", "start"),
+        (with(json!({"samples": 0})), "out_of_range", "samples"),
+        (with(json!({"arrival_time": -1.0})), "out_of_range", "arrival_time"),
+        (with(json!({"v_min": 600.0})), "out_of_range", "v_min"),
+        (with(json!({"k_e": [-500, 0, 0, 0, 0, 0]})), "infeasible", "k_e"),
+        (with(json!({"arm": {"muscles": []}})), "invalid_arrangement", "arm.muscles"),
+    ];
+    for (body, code, field) in cases {
+        let r = post_raw(&server, "/v1/plan", &body.to_string()).await;
+        let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, code).await;
+        assert_eq!(e["error"]["field"], field, "{body} → {e}");
+        // Planner errors are exactly the library's.
+        if let Ok(req) = serde_json::from_value::<PlanRequest>(body.clone()) {
+            assert_eq!(e, as_json(&planner::plan(&req).unwrap_err().to_body()));
+        }
+    }
+    // 1e999 is beyond f64: the decoder reports it (as the CLI does) at its path.
+    let r = post_raw(&server, "/v1/plan", r#"{"start":[0.2,0.4],"goal":[1e999,0.2]}"#).await;
+    let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
+    assert_eq!(e["error"]["field"], "goal[0]");
+
+    // /v1/potential without a grid.
+    let r = post_raw(&server, "/v1/potential", &base.to_string()).await;
+    let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "out_of_range").await;
+    assert_eq!(e["error"]["field"], "potential");
+    // Failed computations give their worker back.
+    let stats = server.state.pool().stats();
+    assert_eq!((stats.busy, stats.queued), (0, 0));
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn batch_length_is_bounded() {
+    let server = Server::start(config(1, 4)).await;
+    let one = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "simulate": false});
+    for n in [0, musculoplan::http::batch::MAX_BATCH + 1] {
+        let body = json!({ "requests": vec![one.clone(); n] });
+        let r = post_raw(&server, "/v1/batch", &body.to_string()).await;
+        let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "out_of_range").await;
+        assert_eq!(e["error"]["field"], "requests", "{n}");
+    }
+    // A malformed item names its index.
+    let body = json!({"requests": [one, {"start": [0.2, 0.4], "goal": [0, 0.3], "bogus": 1}]});
+    let r = post_raw(&server, "/v1/batch", &body.to_string()).await;
+    let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "invalid_request").await;
+    assert_eq!(e["error"]["field"], "requests[1].bogus");
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn wrong_content_type_is_415() {
+    let server = Server::start(config(1, 4)).await;
+    let body = r#"{"start": [0.2, 0.4], "goal": [-0.2, 0.2]}"#;
+    // No Content-Type at all.
+    let r = client().post(server.url("/v1/plan")).body(body).send().await.unwrap();
+    error_of(r, StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type").await;
+    for ct in ["text/plain", "application/x-www-form-urlencoded"] {
+        let r = client()
+            .post(server.url("/v1/batch"))
+            .header("content-type", ct)
+            .body(body)
+            .send()
+            .await
+            .unwrap();
+        error_of(r, StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type").await;
+    }
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn bodies_over_the_limit_are_413() {
+    let limit = 2048;
+    let server = Server::start(Config {
+        body_limit: limit,
+        ..config(1, 4)
+    })
+    .await;
+    // Valid JSON, padded beyond the limit: the size alone is refused.
+    let body = format!(
+        r#"{{"start": [0.2, 0.4], "goal": [-0.2, 0.2]{}}}"#,
+        " ".repeat(limit)
+    );
+    let r = post_raw(&server, "/v1/plan", &body).await;
+    let e = error_of(r, StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large").await;
+    assert!(e["error"]["message"].as_str().unwrap().contains("2048"), "{e}");
+
+    // Without Content-Length (chunked), the limit cuts the stream instead.
+    let addr = server.base.trim_start_matches("http://").to_owned();
+    let mut tcp = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    let head = format!(
+        "POST /v1/plan HTTP/1.1\r\nhost: {addr}\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\nconnection: close\r\n\r\n"
+    );
+    tcp.write_all(head.as_bytes()).await.unwrap();
+    for _ in 0..4 {
+        let chunk = " ".repeat(1000);
+        tcp.write_all(format!("{:x}\r\n{chunk}\r\n", chunk.len()).as_bytes())
+            .await
+            .unwrap();
+    }
+    let _ = tcp.write_all(b"0\r\n\r\n").await; // the server may already have answered
+    let mut raw = Vec::new();
+    tcp.read_to_end(&mut raw).await.unwrap();
+    let raw = String::from_utf8_lossy(&raw);
+    assert!(raw.starts_with("HTTP/1.1 413"), "{raw}");
+    assert!(raw.to_ascii_lowercase().contains("content-type: application/json"), "{raw}");
+    let json_body = raw.split("\r\n\r\n").nth(1).unwrap();
+    // Chunked or not, the body holds the error object.
+    assert!(json_body.contains(r#""code":"payload_too_large""#), "{raw}");
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn unknown_paths_and_methods_are_json_404_405() {
+    let server = Server::start(config(1, 4)).await;
+    let r = client().get(server.url("/v1/nope")).send().await.unwrap();
+    let e = error_of(r, StatusCode::NOT_FOUND, "not_found").await;
+    assert!(e["error"]["message"].as_str().unwrap().contains("/v1/nope"));
+
+    let r = client().get(server.url("/v1/scenarios/fig5")).send().await.unwrap();
+    let e = error_of(r, StatusCode::NOT_FOUND, "not_found").await;
+    assert_eq!(e["error"]["field"], "name");
+    assert!(e["error"]["message"].as_str().unwrap().contains("table3-a"), "lists the known names");
+
+    let r = client().get(server.url("/v1/plan")).send().await.unwrap();
+    assert_eq!(r.headers()["allow"], "POST");
+    error_of(r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed").await;
+    let r = client().delete(server.url("/healthz")).send().await.unwrap();
+    error_of(r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed").await;
+    server.stop().await;
+}
