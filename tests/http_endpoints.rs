@@ -1,15 +1,15 @@
 //! Every endpoint's happy path over real HTTP, checked against the
 //! library's own results for the same input.
 
-mod support;
 #[path = "support/compare.rs"]
 mod compare;
+mod support;
 
+use compare::{assert_same, without_timing};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use compare::{assert_same, without_timing};
 use support::{Server, as_json, client, config};
 
 /// A request that simulates briefly (small bodies, same code paths).
@@ -25,7 +25,12 @@ fn request(goal: [f64; 2], method: Method) -> PlanRequest {
 }
 
 async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = client().post(server.url(path)).json(body).send().await.unwrap();
+    let r = client()
+        .post(server.url(path))
+        .json(body)
+        .send()
+        .await
+        .unwrap();
     let status = r.status();
     assert_eq!(r.headers()["content-type"], "application/json", "{path}");
     (status, r.json().await.unwrap())
@@ -108,7 +113,11 @@ async fn batch_answers_in_order_with_per_request_errors() {
             Ok(plan) => without_timing(as_json(&plan)),
             Err(e) => as_json(&e.to_body()),
         };
-        assert_same(&without_timing(got.clone()), &want, &format!("results[{i}]"));
+        assert_same(
+            &without_timing(got.clone()),
+            &want,
+            &format!("results[{i}]"),
+        );
     }
     assert_eq!(results[1]["error"]["code"], "unreachable");
     assert_eq!(results[1]["error"]["field"], "goal");
@@ -128,7 +137,11 @@ async fn potential_grid_equals_the_library() {
     assert_eq!((rows.len(), rows[0].as_array().unwrap().len()), (15, 25));
     // x = ±0.6 is outside the 0.549 m reach: those cells are null.
     assert!(rows.iter().all(|r| r[0].is_null() && r[24].is_null()));
-    assert!(rows.iter().flat_map(|r| r.as_array().unwrap()).any(Value::is_f64));
+    assert!(
+        rows.iter()
+            .flat_map(|r| r.as_array().unwrap())
+            .any(Value::is_f64)
+    );
     server.stop().await;
 }
 
@@ -144,7 +157,11 @@ async fn defaults_health_readiness() {
     let implicit = request([-0.2, 0.2], Method::Conventional);
     let (_, a) = post(&server, "/v1/plan", &as_json(&explicit)).await;
     let (_, b) = post(&server, "/v1/plan", &as_json(&implicit)).await;
-    assert_same(&without_timing(a), &without_timing(b), "explicit default arm");
+    assert_same(
+        &without_timing(a),
+        &without_timing(b),
+        "explicit default arm",
+    );
 
     let (status, health) = get(&server, "/healthz").await;
     assert_eq!((status, &health["status"]), (StatusCode::OK, &json!("ok")));
@@ -168,7 +185,12 @@ async fn metrics_count_requests_per_route() {
     get(&server, "/v1/scenarios/fig4").await;
     let r = client().get(server.url("/metrics")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK);
-    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/plain"));
+    assert!(
+        r.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/plain")
+    );
     let text = r.text().await.unwrap();
     // Series are process-wide (other tests run concurrently): at least ours.
     let count = |needle: &str| -> f64 {
@@ -177,12 +199,19 @@ async fn metrics_count_requests_per_route() {
             .filter_map(|l| l.rsplit(' ').next()?.parse::<f64>().ok())
             .sum()
     };
-    assert!(count(r#"http_requests_total{method="POST",route="/v1/plan",status="200"}"#) >= 3.0, "{text}");
+    assert!(
+        count(r#"http_requests_total{method="POST",route="/v1/plan",status="200"}"#) >= 3.0,
+        "{text}"
+    );
     // Templated route, not the raw path: bounded cardinality.
     assert!(text.contains(r#"route="/v1/scenarios/{name}""#), "{text}");
     assert!(!text.contains("route=\"/v1/scenarios/fig4\""));
     assert!(count(r#"http_request_duration_seconds_count{method="POST",route="/v1/plan"}"#) >= 3.0);
-    for gauge in ["musculoplan_pool_busy", "musculoplan_pool_queued", "musculoplan_pool_workers"] {
+    for gauge in [
+        "musculoplan_pool_busy",
+        "musculoplan_pool_queued",
+        "musculoplan_pool_workers",
+    ] {
         assert!(text.contains(&format!("# TYPE {gauge} gauge")), "{gauge}");
     }
     server.stop().await;
@@ -193,7 +222,11 @@ async fn openapi_json_and_offline_docs() {
     let server = Server::start(config(1, 1)).await;
     let (status, doc) = get(&server, "/openapi.json").await;
     assert_eq!(status, StatusCode::OK);
-    assert_same(&doc, &as_json(&musculoplan::http::openapi::openapi()), "openapi");
+    assert_same(
+        &doc,
+        &as_json(&musculoplan::http::openapi::openapi()),
+        "openapi",
+    );
     assert_eq!(doc["openapi"], "3.1.0");
 
     let page = client().get(server.url("/docs/")).send().await.unwrap();
@@ -246,8 +279,13 @@ async fn request_ids_cors_and_gzip() {
         .unwrap();
     assert!(r.status().is_success(), "{}", r.status());
     assert_eq!(r.headers()["access-control-allow-origin"], "*");
-    let methods = r.headers()["access-control-allow-methods"].to_str().unwrap();
-    assert!(methods.contains("POST") && methods.contains("GET"), "{methods}");
+    let methods = r.headers()["access-control-allow-methods"]
+        .to_str()
+        .unwrap();
+    assert!(
+        methods.contains("POST") && methods.contains("GET"),
+        "{methods}"
+    );
 
     // gzip when asked for (large bodies such as simulations shrink a lot).
     let req = as_json(&request([-0.2, 0.2], Method::Conventional));

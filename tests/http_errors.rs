@@ -64,16 +64,36 @@ async fn invalid_requests_are_422_naming_the_field() {
     };
     let cases = [
         (with(json!({"sample": 4})), "invalid_request", "sample"),
-        (with(json!({"goal": [-0.2, "x"]})), "invalid_request", "goal[1]"),
+        (
+            with(json!({"goal": [-0.2, "x"]})),
+            "invalid_request",
+            "goal[1]",
+        ),
         (with(json!({"samples": -1})), "invalid_request", "samples"),
-        (with(json!({"method": "fastest"})), "invalid_request", "method"),
+        (
+            with(json!({"method": "fastest"})),
+            "invalid_request",
+            "method",
+        ),
         (with(json!({"goal": [0.9, 0.0]})), "unreachable", "goal"),
         (with(json!({"start": [0.0, 0.05]})), "unreachable", "start"),
         (with(json!({"samples": 0})), "out_of_range", "samples"),
-        (with(json!({"arrival_time": -1.0})), "out_of_range", "arrival_time"),
+        (
+            with(json!({"arrival_time": -1.0})),
+            "out_of_range",
+            "arrival_time",
+        ),
         (with(json!({"v_min": 600.0})), "out_of_range", "v_min"),
-        (with(json!({"k_e": [-500, 0, 0, 0, 0, 0]})), "infeasible", "k_e"),
-        (with(json!({"arm": {"muscles": []}})), "invalid_arrangement", "arm.muscles"),
+        (
+            with(json!({"k_e": [-500, 0, 0, 0, 0, 0]})),
+            "infeasible",
+            "k_e",
+        ),
+        (
+            with(json!({"arm": {"muscles": []}})),
+            "invalid_arrangement",
+            "arm.muscles",
+        ),
     ];
     for (body, code, field) in cases {
         let r = post_raw(&server, "/v1/plan", &body.to_string()).await;
@@ -85,7 +105,12 @@ async fn invalid_requests_are_422_naming_the_field() {
         }
     }
     // 1e999 is beyond f64: the decoder reports it (as the CLI does) at its path.
-    let r = post_raw(&server, "/v1/plan", r#"{"start":[0.2,0.4],"goal":[1e999,0.2]}"#).await;
+    let r = post_raw(
+        &server,
+        "/v1/plan",
+        r#"{"start":[0.2,0.4],"goal":[1e999,0.2]}"#,
+    )
+    .await;
     let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
     assert_eq!(e["error"]["field"], "goal[0]");
 
@@ -122,8 +147,18 @@ async fn wrong_content_type_is_415() {
     let server = Server::start(config(1, 4)).await;
     let body = r#"{"start": [0.2, 0.4], "goal": [-0.2, 0.2]}"#;
     // No Content-Type at all.
-    let r = client().post(server.url("/v1/plan")).body(body).send().await.unwrap();
-    error_of(r, StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type").await;
+    let r = client()
+        .post(server.url("/v1/plan"))
+        .body(body)
+        .send()
+        .await
+        .unwrap();
+    error_of(
+        r,
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        "unsupported_media_type",
+    )
+    .await;
     for ct in ["text/plain", "application/x-www-form-urlencoded"] {
         let r = client()
             .post(server.url("/v1/batch"))
@@ -132,7 +167,12 @@ async fn wrong_content_type_is_415() {
             .send()
             .await
             .unwrap();
-        error_of(r, StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type").await;
+        error_of(
+            r,
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+        )
+        .await;
     }
     server.stop().await;
 }
@@ -152,7 +192,10 @@ async fn bodies_over_the_limit_are_413() {
     );
     let r = post_raw(&server, "/v1/plan", &body).await;
     let e = error_of(r, StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large").await;
-    assert!(e["error"]["message"].as_str().unwrap().contains("2048"), "{e}");
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("2048"),
+        "{e}"
+    );
 
     // Without Content-Length (chunked), the limit cuts the stream instead.
     let addr = server.base.trim_start_matches("http://").to_owned();
@@ -172,7 +215,11 @@ async fn bodies_over_the_limit_are_413() {
     tcp.read_to_end(&mut raw).await.unwrap();
     let raw = String::from_utf8_lossy(&raw);
     assert!(raw.starts_with("HTTP/1.1 413"), "{raw}");
-    assert!(raw.to_ascii_lowercase().contains("content-type: application/json"), "{raw}");
+    assert!(
+        raw.to_ascii_lowercase()
+            .contains("content-type: application/json"),
+        "{raw}"
+    );
     let json_body = raw.split("\r\n\r\n").nth(1).unwrap();
     // Chunked or not, the body holds the error object.
     assert!(json_body.contains(r#""code":"payload_too_large""#), "{raw}");
@@ -186,15 +233,26 @@ async fn unknown_paths_and_methods_are_json_404_405() {
     let e = error_of(r, StatusCode::NOT_FOUND, "not_found").await;
     assert!(e["error"]["message"].as_str().unwrap().contains("/v1/nope"));
 
-    let r = client().get(server.url("/v1/scenarios/fig5")).send().await.unwrap();
+    let r = client()
+        .get(server.url("/v1/scenarios/fig5"))
+        .send()
+        .await
+        .unwrap();
     let e = error_of(r, StatusCode::NOT_FOUND, "not_found").await;
     assert_eq!(e["error"]["field"], "name");
-    assert!(e["error"]["message"].as_str().unwrap().contains("table3-a"), "lists the known names");
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("table3-a"),
+        "lists the known names"
+    );
 
     let r = client().get(server.url("/v1/plan")).send().await.unwrap();
     assert_eq!(r.headers()["allow"], "POST");
     error_of(r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed").await;
-    let r = client().delete(server.url("/healthz")).send().await.unwrap();
+    let r = client()
+        .delete(server.url("/healthz"))
+        .send()
+        .await
+        .unwrap();
     error_of(r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed").await;
     server.stop().await;
 }

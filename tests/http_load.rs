@@ -6,9 +6,9 @@
 //! with a job that blocks until the test releases it; no assertion depends
 //! on how fast this machine is.
 
-mod support;
 #[path = "support/compare.rs"]
 mod compare;
+mod support;
 
 use std::sync::mpsc;
 use std::time::Duration;
@@ -23,7 +23,10 @@ use support::{Server, as_json, client, config};
 use tokio::task::JoinHandle;
 
 /// Hold `n` workers of `pool` until the returned sender is dropped.
-async fn occupy(pool: &Pool, n: usize) -> (mpsc::Sender<()>, Vec<JoinHandle<Result<(), PoolError>>>) {
+async fn occupy(
+    pool: &Pool,
+    n: usize,
+) -> (mpsc::Sender<()>, Vec<JoinHandle<Result<(), PoolError>>>) {
     let (tx, rx) = mpsc::channel::<()>();
     let rx = std::sync::Arc::new(std::sync::Mutex::new(rx));
     let before = pool.stats().busy;
@@ -57,7 +60,12 @@ fn plan_request(goal: [f64; 2]) -> PlanRequest {
 }
 
 async fn post(server: &Server, path: &str, body: &Value) -> reqwest::Response {
-    client().post(server.url(path)).json(body).send().await.unwrap()
+    client()
+        .post(server.url(path))
+        .json(body)
+        .send()
+        .await
+        .unwrap()
 }
 
 async fn assert_overloaded(r: reqwest::Response) {
@@ -107,10 +115,24 @@ async fn a_full_pool_answers_503_with_retry_after_then_recovers() {
     assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
     assert_eq!(r.json::<Value>().await.unwrap()["status"], "saturated");
     // Cheap routes do not need the pool.
-    let r = client().get(server.url("/v1/defaults")).send().await.unwrap();
+    let r = client()
+        .get(server.url("/v1/defaults"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status(), StatusCode::OK);
-    let metrics = client().get(server.url("/metrics")).send().await.unwrap().text().await.unwrap();
-    assert!(metrics.contains("musculoplan_pool_rejections_total"), "{metrics}");
+    let metrics = client()
+        .get(server.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        metrics.contains("musculoplan_pool_rejections_total"),
+        "{metrics}"
+    );
 
     drop(release);
     for j in jobs {
@@ -174,7 +196,10 @@ async fn the_compute_limit_answers_504() {
     assert_eq!(r.status(), StatusCode::GATEWAY_TIMEOUT);
     let body: Value = r.json().await.unwrap();
     assert_eq!(body["error"]["code"], "timeout");
-    assert!(body["error"]["message"].as_str().unwrap().contains("50 ms"), "{body}");
+    assert!(
+        body["error"]["message"].as_str().unwrap().contains("50 ms"),
+        "{body}"
+    );
     drop(release);
     for j in jobs {
         // The occupying jobs exceeded the limit too, but ran to completion.

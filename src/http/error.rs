@@ -115,7 +115,11 @@ pub fn panic_response(payload: Box<dyn Any + Send + 'static>) -> Response {
 /// Middleware: an error response whose body is not JSON (axum's empty 405,
 /// tower-http's plain-text 413 or empty 408, ...) is replaced by the error
 /// object for its status. Headers such as `Allow` are kept.
-pub async fn json_errors(State(body_limit): State<usize>, request: Request, next: Next) -> Response {
+pub async fn json_errors(
+    State(body_limit): State<usize>,
+    request: Request,
+    next: Next,
+) -> Response {
     let method = request.method().clone();
     let path = request.uri().path().to_owned();
     let response = next.run(request).await;

@@ -183,18 +183,27 @@ impl AppState {
     }
 }
 
-/// The service: every route of [`openapi::routes`], the docs, and the
-/// middleware stack (outermost first): request id → trace → metrics → CORS →
-/// gzip → JSON errors → panic guard → transfer timeout → body limit.
+/// The service: every route of [`openapi::routes`], the embedded docs, a
+/// JSON 404 fallback, and the middleware stack of [`with_middleware`].
 pub fn app(state: AppState) -> Router {
-    let limit = state.config().body_limit;
-    let transfer_timeout = state.config().compute_timeout + TRANSFER_SLACK;
     let (api_routes, _) = openapi::routes().split_for_parts();
     // The document is served by `openapi::openapi_json` (documented like
     // every route); the UI, embedded in the binary, only points at it.
     let docs = utoipa_swagger_ui::SwaggerUi::new("/docs")
         .config(utoipa_swagger_ui::Config::from("/openapi.json"));
+    let routes = api_routes.merge(docs).fallback(error::not_found);
+    with_middleware(routes, state.config()).with_state(state)
+}
 
+/// Wrap `routes` in the middleware every response passes through
+/// (outermost first): request id → trace → metrics → CORS → gzip → JSON
+/// errors → panic guard → transfer timeout → body limit.
+pub fn with_middleware<S: Clone + Send + Sync + 'static>(
+    routes: Router<S>,
+    config: &Config,
+) -> Router<S> {
+    let limit = config.body_limit;
+    let transfer_timeout = config.compute_timeout + TRANSFER_SLACK;
     let middleware = ServiceBuilder::new()
         .layer(SetRequestIdLayer::new(REQUEST_ID, MakeRequestUuid))
         .layer(
@@ -230,12 +239,7 @@ pub fn app(state: AppState) -> Router {
         ))
         .layer(RequestBodyLimitLayer::new(limit))
         .layer(DefaultBodyLimit::max(limit));
-
-    api_routes
-        .merge(docs)
-        .fallback(error::not_found)
-        .layer(middleware)
-        .with_state(state)
+    routes.layer(middleware)
 }
 
 /// Run the service on `listener` until `shutdown` resolves, then stop
@@ -308,5 +312,109 @@ async fn shutdown_signal() {
     tokio::select! {
         () = ctrl_c => {},
         () = term => {},
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::body::{Body, to_bytes};
+    use axum::routing::get;
+    use tower::ServiceExt;
+
+    async fn call(router: Router, uri: &str) -> (StatusCode, axum::http::HeaderMap, String) {
+        let response = router
+            .oneshot(Request::get(uri).body(Body::empty()).unwrap())
+            .await
+            .unwrap();
+        let (parts, body) = response.into_parts();
+        let bytes = to_bytes(body, usize::MAX).await.unwrap();
+        (
+            parts.status,
+            parts.headers,
+            String::from_utf8(bytes.to_vec()).unwrap(),
+        )
+    }
+
+    #[tokio::test]
+    async fn a_panic_is_a_bare_json_500() {
+        let routes: Router = Router::new().route(
+            "/boom",
+            get(|| async {
+                if std::hint::black_box(true) {
+                    panic!("secret internal detail");
+                }
+            }),
+        );
+        let (status, headers, body) =
+            call(with_middleware(routes, &Config::default()), "/boom").await;
+        assert_eq!(status, StatusCode::INTERNAL_SERVER_ERROR);
+        assert_eq!(headers["content-type"], "application/json");
+        let v: serde_json::Value = serde_json::from_str(&body).unwrap();
+        assert_eq!(
+            v,
+            serde_json::json!({"error": {"code": "internal", "message": "internal server error"}})
+        );
+        assert!(!body.contains("secret"));
+        assert!(headers.contains_key(REQUEST_ID));
+    }
+
+    #[tokio::test]
+    async fn a_plain_text_error_of_an_inner_service_becomes_json() {
+        let routes: Router = Router::new().route(
+            "/teapot",
+            get(|| async { (StatusCode::IM_A_TEAPOT, "short and stout") }),
+        );
+        let (status, headers, body) =
+            call(with_middleware(routes, &Config::default()), "/teapot").await;
+        assert_eq!(status, StatusCode::IM_A_TEAPOT);
+        assert_eq!(headers["content-type"], "application/json");
+        let v: serde_json::Value = serde_json::from_str(&body).unwrap();
+        assert_eq!(v["error"]["code"], "invalid_request");
+    }
+
+    #[test]
+    fn serve_flags_parse_into_the_config() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            serve: ServeArgs,
+        }
+        let cli = Cli::try_parse_from(["x"]).unwrap();
+        assert_eq!(cli.serve.listen, "127.0.0.1:8080".parse().unwrap());
+        let c = Config::from(&cli.serve);
+        assert_eq!(c.queue, Config::DEFAULT_QUEUE);
+        assert_eq!(c.compute_timeout, Duration::from_secs(30));
+        assert_eq!(c.workers, default_workers());
+        let cli = Cli::try_parse_from([
+            "x",
+            "--listen",
+            "0.0.0.0:9000",
+            "--workers",
+            "3",
+            "--queue",
+            "0",
+            "--timeout-ms",
+            "250",
+            "--body-limit",
+            "4096",
+            "--log-format",
+            "json",
+        ])
+        .unwrap();
+        let c = Config::from(&cli.serve);
+        assert_eq!(
+            c,
+            Config {
+                workers: 3,
+                queue: 0,
+                compute_timeout: Duration::from_millis(250),
+                body_limit: 4096
+            }
+        );
+        assert_eq!(cli.serve.log_format, LogFormat::Json);
+        assert!(Cli::try_parse_from(["x", "--workers", "0"]).is_err());
+        assert!(Cli::try_parse_from(["x", "--timeout-ms", "0"]).is_err());
     }
 }

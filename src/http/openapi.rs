@@ -12,7 +12,7 @@ use axum::response::IntoResponse;
 use musculoplan_api::ErrorBody;
 use serde_json::json;
 use utoipa::openapi::response::{Response, ResponseBuilder};
-use utoipa::openapi::{ContentBuilder, RefOr};
+use utoipa::openapi::{ContentBuilder, Ref, RefOr};
 use utoipa::{IntoResponses, OpenApi, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -89,7 +89,8 @@ fn error_response(
         return;
     };
     let status = status_of(first);
-    let mut content = ContentBuilder::new().schema(Some(ErrorBody::name().as_ref().to_owned()));
+    let mut content =
+        ContentBuilder::new().schema(Some(Ref::from_schema_name(ErrorBody::name().as_ref())));
     let bodies: Vec<_> = examples
         .iter()
         .map(|&(code, field, message)| {
@@ -120,7 +121,8 @@ fn error_response(
             "Retry-After",
             utoipa::openapi::HeaderBuilder::new()
                 .schema(Some(
-                    utoipa::openapi::ObjectBuilder::new().schema_type(utoipa::openapi::Type::Integer),
+                    utoipa::openapi::ObjectBuilder::new()
+                        .schema_type(utoipa::openapi::Type::Integer),
                 ))
                 .description(Some("Seconds to wait before retrying"))
                 .build(),
@@ -138,12 +140,20 @@ impl IntoResponses for JsonBodyErrors {
         error_response(
             &mut r,
             "Malformed JSON",
-            &[(ErrorCode::InvalidJson, None, "EOF while parsing an object at line 1 column 19")],
+            &[(
+                ErrorCode::InvalidJson,
+                None,
+                "EOF while parsing an object at line 1 column 19",
+            )],
         );
         error_response(
             &mut r,
             "Body larger than the server's limit (`--body-limit`)",
-            &[(ErrorCode::PayloadTooLarge, None, "request body exceeds the limit of 1048576 bytes")],
+            &[(
+                ErrorCode::PayloadTooLarge,
+                None,
+                "request body exceeds the limit of 1048576 bytes",
+            )],
         );
         error_response(
             &mut r,
@@ -168,15 +178,31 @@ impl IntoResponses for JsonBodyErrors {
                     Some("goal"),
                     "point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m",
                 ),
-                (ErrorCode::OutOfRange, Some("arrival_time"), "arrival_time must be in 0.001..=60 s"),
-                (ErrorCode::NotFinite, Some("goal[0]"), "number out of range at line 1 column 37"),
-                (ErrorCode::Infeasible, Some("v_max"), "no tension satisfies v_min ≤ v ≤ v_max"),
+                (
+                    ErrorCode::OutOfRange,
+                    Some("arrival_time"),
+                    "arrival_time must be in 0.001..=60 s",
+                ),
+                (
+                    ErrorCode::NotFinite,
+                    Some("goal[0]"),
+                    "number out of range at line 1 column 37",
+                ),
+                (
+                    ErrorCode::Infeasible,
+                    Some("v_max"),
+                    "no tension satisfies v_min ≤ v ≤ v_max",
+                ),
             ],
         );
         error_response(
             &mut r,
             "A requested feature is not available in this build",
-            &[(ErrorCode::NotImplemented, Some("solver"), "this solver is not available")],
+            &[(
+                ErrorCode::NotImplemented,
+                Some("solver"),
+                "this solver is not available",
+            )],
         );
         error_response(
             &mut r,
@@ -190,7 +216,11 @@ impl IntoResponses for JsonBodyErrors {
         error_response(
             &mut r,
             "The computation exceeded the server's limit (`--timeout-ms`)",
-            &[(ErrorCode::Timeout, None, "the computation did not finish within 30000 ms")],
+            &[(
+                ErrorCode::Timeout,
+                None,
+                "the computation did not finish within 30000 ms",
+            )],
         );
         error_response(
             &mut r,

@@ -118,7 +118,9 @@ impl Held {
 
 impl Drop for Held {
     fn drop(&mut self) {
-        self.pool.counter(self.slot).fetch_sub(self.n, Ordering::SeqCst);
+        self.pool
+            .counter(self.slot)
+            .fetch_sub(self.n, Ordering::SeqCst);
         self.pool.publish();
     }
 }
@@ -234,7 +236,12 @@ mod tests {
     use std::sync::mpsc;
 
     /// Occupy one worker until the returned sender is dropped or sent to.
-    async fn occupy(pool: &Pool) -> (mpsc::Sender<()>, tokio::task::JoinHandle<Result<(), PoolError>>) {
+    async fn occupy(
+        pool: &Pool,
+    ) -> (
+        mpsc::Sender<()>,
+        tokio::task::JoinHandle<Result<(), PoolError>>,
+    ) {
         let (tx, rx) = mpsc::channel::<()>();
         let p = pool.clone();
         let job = tokio::spawn(async move {
@@ -291,7 +298,15 @@ mod tests {
         tx.send(()).unwrap();
         job.await.unwrap().unwrap();
         assert_eq!(waiting.await.unwrap(), Ok(3));
-        assert_eq!(pool.stats(), PoolStats { workers: 1, queue: 1, busy: 0, queued: 0 });
+        assert_eq!(
+            pool.stats(),
+            PoolStats {
+                workers: 1,
+                queue: 1,
+                busy: 0,
+                queued: 0
+            }
+        );
     }
 
     #[tokio::test]

@@ -51,7 +51,10 @@ pub async fn list() -> Json<ScenarioMap> {
 )]
 pub async fn get(Path(name): Path<String>) -> Result<Json<PlanRequest>, ApiError> {
     crate::scenarios::get(&name).map(Json).ok_or_else(|| {
-        let known: Vec<String> = crate::scenarios::all().into_iter().map(|(n, _)| n).collect();
+        let known: Vec<String> = crate::scenarios::all()
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect();
         Error::field(
             ErrorCode::NotFound,
             "name",

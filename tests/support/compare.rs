@@ -24,7 +24,11 @@ fn first_difference(got: &Value, want: &Value, path: String) -> Option<(String, 
     match (got, want) {
         (Value::Object(g), Value::Object(w)) => {
             for key in g.keys().chain(w.keys()) {
-                let sub = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+                let sub = if path.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{path}.{key}")
+                };
                 match (g.get(key), w.get(key)) {
                     (Some(a), Some(b)) => {
                         if let Some(d) = first_difference(a, b, sub) {

@@ -1,0 +1,152 @@
+//! The committed `openapi.yaml` is what the code generates, and the
+//! document covers every route with its error responses.
+//! Regenerate with `cargo run -- openapi > openapi.yaml`.
+
+use musculoplan::http::openapi;
+use serde_json::Value;
+
+#[test]
+fn committed_openapi_yaml_is_up_to_date() {
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml"))
+        .expect("openapi.yaml at the repository root");
+    let generated = openapi::yaml();
+    assert!(
+        committed == generated,
+        "openapi.yaml is stale: run `cargo run -- openapi > openapi.yaml` and commit it"
+    );
+}
+
+#[test]
+fn every_route_is_documented_with_its_errors() {
+    let doc: Value = serde_json::to_value(openapi::openapi()).unwrap();
+    assert_eq!(doc["openapi"], "3.1.0");
+    let paths = doc["paths"].as_object().unwrap();
+    let expected = [
+        ("post", "/v1/plan"),
+        ("post", "/v1/batch"),
+        ("post", "/v1/potential"),
+        ("get", "/v1/defaults"),
+        ("get", "/v1/scenarios"),
+        ("get", "/v1/scenarios/{name}"),
+        ("get", "/healthz"),
+        ("get", "/readyz"),
+        ("get", "/metrics"),
+        ("get", "/openapi.json"),
+    ];
+    let mut documented: Vec<(String, String)> = paths
+        .iter()
+        .flat_map(|(p, item)| {
+            item.as_object()
+                .unwrap()
+                .keys()
+                .map(move |m| (m.clone(), p.clone()))
+        })
+        .collect();
+    documented.sort();
+    let mut want: Vec<(String, String)> = expected
+        .iter()
+        .map(|(m, p)| (m.to_string(), p.to_string()))
+        .collect();
+    want.sort();
+    assert_eq!(documented, want);
+
+    let error_ref = "#/components/schemas/ErrorBody";
+    for path in ["/v1/plan", "/v1/batch", "/v1/potential"] {
+        let responses = &paths[path]["post"]["responses"];
+        for status in ["200", "400", "413", "415", "422", "500", "503", "504"] {
+            let r = &responses[status];
+            assert!(r.is_object(), "{path} lacks {status}");
+            if status != "200" {
+                let content = &r["content"]["application/json"];
+                assert_eq!(content["schema"]["$ref"], error_ref, "{path} {status}");
+                assert!(
+                    content.get("example").is_some() || content.get("examples").is_some(),
+                    "{path} {status} has no example"
+                );
+            }
+        }
+        assert!(
+            responses["503"]["headers"]["Retry-After"].is_object(),
+            "{path}"
+        );
+        assert!(
+            paths[path]["post"]["requestBody"]["content"]["application/json"].is_object(),
+            "{path}"
+        );
+    }
+    assert_eq!(
+        paths["/v1/scenarios/{name}"]["get"]["responses"]["404"]["content"]["application/json"]["schema"]
+            ["$ref"],
+        error_ref
+    );
+    // Every referenced schema exists.
+    let schemas = doc["components"]["schemas"].as_object().unwrap();
+    let text = doc.to_string();
+    for r in text.split("\"#/components/schemas/").skip(1) {
+        let name = r.split('"').next().unwrap();
+        assert!(schemas.contains_key(name), "missing schema {name}");
+    }
+}
+
+#[test]
+fn error_examples_use_the_wire_codes() {
+    // Each documented error example's code maps back to the documented status.
+    let doc: Value = serde_json::to_value(openapi::openapi()).unwrap();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            for (status, r) in op["responses"].as_object().unwrap() {
+                let Some(content) = r["content"].get("application/json") else {
+                    continue;
+                };
+                if content["schema"]["$ref"] != "#/components/schemas/ErrorBody" {
+                    continue;
+                }
+                let examples: Vec<&Value> = match content.get("examples") {
+                    Some(ex) => ex
+                        .as_object()
+                        .unwrap()
+                        .values()
+                        .map(|e| &e["value"])
+                        .collect(),
+                    None => vec![&content["example"]],
+                };
+                for ex in examples {
+                    let code = ex["error"]["code"].as_str().unwrap();
+                    assert_eq!(
+                        status_for(code),
+                        status.parse::<u16>().unwrap(),
+                        "{method} {path} {status}: {code}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The status of a wire code, by way of the server's own mapping.
+fn status_for(code: &str) -> u16 {
+    use musculoplan::error::ErrorCode::*;
+    let all = [
+        InvalidJson,
+        InvalidRequest,
+        OutOfRange,
+        NotFinite,
+        Unreachable,
+        Singular,
+        InvalidArrangement,
+        Infeasible,
+        SolverFailed,
+        SimulationFailed,
+        NotImplemented,
+        PayloadTooLarge,
+        UnsupportedMediaType,
+        NotFound,
+        MethodNotAllowed,
+        RequestTimeout,
+        Overloaded,
+        Timeout,
+        Internal,
+    ];
+    let c = all.into_iter().find(|c| c.as_str() == code).unwrap();
+    musculoplan::http::error::status_of(c).as_u16()
+}
