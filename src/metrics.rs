@@ -17,19 +17,19 @@ pub const SETTLING_FRACTION: f64 = 0.05;
 /// Metrics of one sampled end-point path.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathMetrics {
-    /// `|x(t_end) − x_f|` [m].
+    /// `|x(t_end) − x_f|` \[m\].
     pub final_error: f64,
     /// First sample time from which `|x − x_f| ≤ band` holds at every later
-    /// sample [s], with `band = 0.05·|x_f − x_0|` (or, when `x_0 = x_f`, the
+    /// sample \[s\], with `band = 0.05·|x_f − x_0|` (or, when `x_0 = x_f`, the
     /// convergence tolerance, since a zero-width band cannot be met by a
     /// numerically computed path). `None` when the last sample is outside the
     /// band. A path that is inside from the first sample settles at `t[0]`.
     pub settling_time: Option<f64>,
-    /// Largest distance from a sample to the straight segment `x_0 → x_f` [m]
+    /// Largest distance from a sample to the straight segment `x_0 → x_f` \[m\]
     /// (point-to-segment distance: overshooting past `x_f` along the line
     /// counts as deviation).
     pub max_deviation: f64,
-    /// RMS over samples of `|x(t_i) − x_d(t_i)|` [m], `x_d` the caller's
+    /// RMS over samples of `|x(t_i) − x_d(t_i)|` \[m\], `x_d` the caller's
     /// desired path (Eq. (22), held at `x_f` after `T`).
     pub rms_path_error: f64,
     /// Largest finite-difference speed `|x_{i+1} − x_i| / (t_{i+1} − t_i)`
@@ -67,7 +67,7 @@ pub enum MetricsError {
     NonFiniteDesired {
         /// Index of the sample.
         index: usize,
-        /// Its time [s].
+        /// Its time \[s\].
         t: f64,
     },
     /// Sample times do not strictly increase.
@@ -75,9 +75,9 @@ pub enum MetricsError {
     TimeNotIncreasing {
         /// Index of the offending sample.
         index: usize,
-        /// Its time [s].
+        /// Its time \[s\].
         t: f64,
-        /// The previous sample's time [s].
+        /// The previous sample's time \[s\].
         previous: f64,
     },
     /// Start or goal is not finite.
@@ -86,7 +86,7 @@ pub enum MetricsError {
     /// The convergence tolerance is not finite and non-negative.
     #[error("tolerance {value} m must be finite and >= 0")]
     Tolerance {
-        /// Offending tolerance [m].
+        /// Offending tolerance \[m\].
         value: f64,
     },
 }
@@ -104,7 +104,7 @@ pub fn point_segment_distance(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>)
 }
 
 /// Computes [`PathMetrics`] of the sampled path `x(t)` of a movement from
-/// `start` to `goal`, against the desired path `desired(t)`; `tolerance` [m]
+/// `start` to `goal`, against the desired path `desired(t)`; `tolerance` \[m\]
 /// is the final error below which the movement counts as converged (e.g.
 /// 1e-3).
 pub fn path_metrics(

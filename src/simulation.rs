@@ -14,18 +14,26 @@
 //!   output grid by cubic Hermite interpolation, kept as an independent second
 //!   solver for cross-checks.
 //!
+//! [`dynamics`] and [`simulate`] apply them to the arm under a constant
+//! tension; [`energy`] and [`dissipation`] give the energy balance
+//! `d/dt (½θ̇ᵀMθ̇ + P) = −θ̇ᵀDθ̇` that checks the model end to end.
+//!
 //! Every input is validated and every failure is a [`SimError`]; nothing here
 //! panics.
 
-use nalgebra::SVector;
+use nalgebra::{SVector, Vector2, Vector6};
 use thiserror::Error;
+
+use crate::arm::Arm;
+use crate::muscles::Arrangement;
+use crate::potential::PotentialField;
 
 /// Arm state `[θ1, θ2, θ̇1, θ̇2]` (rad, rad/s).
 pub type State = SVector<f64, 4>;
 
-/// Longest simulated horizon [s]; bounds the work of one request.
+/// Longest simulated horizon \[s\]; bounds the work of one request.
 pub const MAX_DURATION: f64 = 60.0;
-/// Smallest output step [s].
+/// Smallest output step \[s\].
 pub const MIN_DT: f64 = 1e-4;
 /// Largest number of output samples (including `t = 0` and `t = duration`).
 pub const MAX_SAMPLES: usize = 100_001;
@@ -61,7 +69,7 @@ pub enum Integrator {
     /// neighbouring step points (interpolation error `O(h⁴)`, matching RK4's
     /// global order).
     Rk4 {
-        /// Requested step [s], in `(0, duration]`.
+        /// Requested step \[s\], in `(0, duration]`.
         step: f64,
     },
 }
@@ -79,9 +87,9 @@ impl Default for Integrator {
 /// What to integrate over and how.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimOptions {
-    /// Horizon [s], in `(0, MAX_DURATION]`.
+    /// Horizon \[s\], in `(0, MAX_DURATION]`.
     pub duration: f64,
-    /// Output step [s], in `[MIN_DT, duration]`. Samples are taken at
+    /// Output step \[s\], in `[MIN_DT, duration]`. Samples are taken at
     /// `t_k = k·dt` for every `k·dt < duration`, plus a last sample exactly at
     /// `duration`. When `duration` is an integer multiple of `dt` (to a
     /// relative 1e-9) that is `round(duration/dt) + 1` samples on a uniform
@@ -129,19 +137,19 @@ pub enum SimError {
     /// The horizon is not a finite value in `(0, max]`.
     #[error("duration {value} s is outside (0, {max}] s")]
     Duration {
-        /// Offending duration [s].
+        /// Offending duration \[s\].
         value: f64,
-        /// Largest allowed duration [s].
+        /// Largest allowed duration \[s\].
         max: f64,
     },
     /// The output step is not a finite value in `[min, max]`.
     #[error("output step dt = {value} s is outside [{min}, {max}] s")]
     OutputStep {
-        /// Offending output step [s].
+        /// Offending output step \[s\].
         value: f64,
-        /// Smallest allowed output step [s].
+        /// Smallest allowed output step \[s\].
         min: f64,
-        /// Largest allowed output step (the duration) [s].
+        /// Largest allowed output step (the duration) \[s\].
         max: f64,
     },
     /// The output grid would hold more samples than allowed.
@@ -171,9 +179,9 @@ pub enum SimError {
     /// The RK4 step is not a finite value in `(0, max]`.
     #[error("RK4 step {value} s is outside (0, {max}] s")]
     FixedStep {
-        /// Offending step [s].
+        /// Offending step \[s\].
         value: f64,
-        /// Largest allowed step (the duration) [s].
+        /// Largest allowed step (the duration) \[s\].
         max: f64,
     },
     /// `max_steps` is below the minimum.
@@ -192,12 +200,20 @@ pub enum SimError {
         /// Its value.
         value: f64,
     },
+    /// A component of the muscle tension is not finite.
+    #[error("tension of muscle {index} is not finite ({value})")]
+    Tension {
+        /// Index of the muscle (0 = m1).
+        index: usize,
+        /// Its value \[N\].
+        value: f64,
+    },
     /// The step budget ran out before the horizon was reached.
     #[error("step limit of {limit} steps reached at t = {t} s")]
     StepLimit {
         /// The cap (`SimOptions::max_steps`).
         limit: usize,
-        /// Time reached when the budget ran out [s] (for RK4, whose step count
+        /// Time reached when the budget ran out \[s\] (for RK4, whose step count
         /// is known in advance, the time at which it would run out).
         t: f64,
     },
@@ -206,15 +222,15 @@ pub enum SimError {
     /// did not avoid it.
     #[error("non-finite state or derivative at t = {t} s")]
     NonFinite {
-        /// Time of the offending evaluation [s].
+        /// Time of the offending evaluation \[s\].
         t: f64,
     },
     /// The adaptive step size fell below the resolution of `t`.
     #[error("step size {h} s underflowed at t = {t} s")]
     StepSizeUnderflow {
-        /// Time reached [s].
+        /// Time reached \[s\].
         t: f64,
-        /// The step size proposed by the controller [s].
+        /// The step size proposed by the controller \[s\].
         h: f64,
     },
 }
@@ -265,6 +281,82 @@ pub fn integrate<F: FnMut(f64, &State) -> State>(
             rk4(f, y0, &grid, step, opts.max_steps)
         }
     }
+}
+
+/// Forward dynamics of Eq. (9) with the joint torque `τ = W(θ)α` of Eq. (3)
+/// and a constant tension `α` (the step input `α = v` of Eqs. 10–11):
+/// `θ̈ = M(θ)⁻¹ (W(θ)α − h(θ, θ̇) − Dθ̇)`, as a first-order system in
+/// `[θ, θ̇]`.
+///
+/// `M` is solved in closed form (2×2). For a degenerate arm whose `M` is
+/// singular (zero inertia and zero centre-of-gravity offset) the derivative
+/// is non-finite, which [`integrate`] reports as [`SimError::NonFinite`].
+pub fn dynamics<'a>(
+    arm: &'a Arm,
+    muscles: &'a Arrangement,
+    tension: Vector6<f64>,
+) -> impl Fn(f64, &State) -> State + 'a {
+    let damping = arm.damping();
+    move |_t, y| {
+        let theta = Vector2::new(y[0], y[1]);
+        let theta_dot = Vector2::new(y[2], y[3]);
+        let m = arm.mass_matrix(&theta);
+        let rhs = muscles.moment_arms(arm, &theta) * tension
+            - arm.velocity_terms(&theta, &theta_dot)
+            - damping * theta_dot;
+        // Cramer's rule: exact for the symmetric 2×2 `M`, no allocation.
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        let acc = if det > 0.0 {
+            Vector2::new(
+                (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
+                (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det,
+            )
+        } else {
+            Vector2::repeat(f64::NAN)
+        };
+        State::new(theta_dot[0], theta_dot[1], acc[0], acc[1])
+    }
+}
+
+/// Simulates the arm from rest at `theta0` under the constant muscle tension
+/// `tension` (Eqs. 9–11), sampled on the output grid of `opts`.
+///
+/// The arm and arrangement are taken as given (validate them with
+/// `Arm::validate` / `Arrangement::validate` first); a non-finite `theta0`
+/// or `tension` is refused.
+pub fn simulate(
+    arm: &Arm,
+    muscles: &Arrangement,
+    tension: &Vector6<f64>,
+    theta0: Vector2<f64>,
+    opts: &SimOptions,
+) -> Result<Trajectory, SimError> {
+    if let Some((index, &value)) = tension.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(SimError::Tension { index, value });
+    }
+    let y0 = State::new(theta0[0], theta0[1], 0.0, 0.0);
+    integrate(dynamics(arm, muscles, *tension), y0, opts)
+}
+
+/// Mechanical energy at `state`: kinetic energy `½θ̇ᵀM(θ)θ̇` plus the
+/// potential `P(θ)` of Eq. (14) \[J\].
+///
+/// With a constant tension `α`, `τ = Wα = −∇(qᵀα)` (Eqs. 2–3), so when
+/// `field` is the potential of the simulated tension (`PotentialField::new`
+/// with `v = α`) the equation of motion (9) gives the energy balance
+/// `d/dt energy = −θ̇ᵀDθ̇` ([`dissipation`]); a field of another tension does
+/// not satisfy it.
+pub fn energy(arm: &Arm, field: &PotentialField<'_>, state: &State) -> f64 {
+    let theta = Vector2::new(state[0], state[1]);
+    let theta_dot = Vector2::new(state[2], state[3]);
+    arm.kinetic_energy(&theta, &theta_dot) + field.at(&theta)
+}
+
+/// Power dissipated by the joint viscosity at `state`, `θ̇ᵀDθ̇` \[W\] (Eq. 9's
+/// `Dθ̇` term): the rate at which [`energy`] decreases.
+pub fn dissipation(arm: &Arm, state: &State) -> f64 {
+    let theta_dot = Vector2::new(state[2], state[3]);
+    theta_dot.dot(&(arm.damping() * theta_dot))
 }
 
 /// Number of whole `unit`s in `span`, snapping to the nearest integer when
@@ -1159,5 +1251,208 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+}
+
+#[cfg(test)]
+mod arm_tests {
+    use super::*;
+    use crate::arm::ElbowBranch;
+    use crate::internal_force::{NullSpace, conventional_k_e};
+    use crate::metrics::path_metrics;
+    use crate::trajectory::CubicPath;
+
+    /// The paper's arm and default arrangement, Fig. 4's start and goal, and
+    /// the conventional input `v = N(θd)·50·1` (Eq. 28).
+    struct Setup {
+        arm: Arm,
+        muscles: Arrangement,
+        x0: Vector2<f64>,
+        xf: Vector2<f64>,
+        theta0: Vector2<f64>,
+        theta_d: Vector2<f64>,
+        v: Vector6<f64>,
+    }
+
+    fn fig4() -> Setup {
+        let arm = Arm::paper();
+        let muscles = Arrangement::paper(arm.links[0].length);
+        let x0 = Vector2::new(0.2, 0.4);
+        let xf = Vector2::new(-0.2, 0.2);
+        let theta0 = arm.inverse(&x0, ElbowBranch::Positive).unwrap();
+        let theta_d = arm.inverse(&xf, ElbowBranch::Positive).unwrap();
+        let v = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d)
+            .unwrap()
+            .internal_force(&conventional_k_e());
+        Setup {
+            arm,
+            muscles,
+            x0,
+            xf,
+            theta0,
+            theta_d,
+            v,
+        }
+    }
+
+    fn end_point(arm: &Arm, y: &State) -> Vector2<f64> {
+        arm.forward(&Vector2::new(y[0], y[1]))
+    }
+
+    #[test]
+    fn energy_balance_holds_along_the_motion() {
+        // E(t) + ∫₀ᵗ θ̇ᵀDθ̇ dt = E(0): a check of M, h, D, W and q against each
+        // other (W = −(∂q/∂θ)ᵀ, h from M) and of the integrator. The
+        // dissipation integral is Simpson's rule on the 1e-4 s dense output
+        // (quadrature error ~1e-13 here), checked at every even sample.
+        let s = fig4();
+        let field = PotentialField::new(&s.arm, &s.muscles, &s.theta_d, s.v);
+        let opts = SimOptions {
+            duration: 3.0,
+            dt: 1e-4,
+            ..SimOptions::default()
+        };
+        let tr = simulate(&s.arm, &s.muscles, &s.v, s.theta0, &opts).unwrap();
+        let e: Vec<f64> = tr.y.iter().map(|y| energy(&s.arm, &field, y)).collect();
+        let p: Vec<f64> = tr.y.iter().map(|y| dissipation(&s.arm, y)).collect();
+        let h = opts.dt;
+        let mut dissipated = 0.0;
+        let mut worst: f64 = 0.0;
+        for k in (2..tr.y.len()).step_by(2) {
+            dissipated += h / 3.0 * (p[k - 2] + 4.0 * p[k - 1] + p[k]);
+            worst = worst.max((e[k] + dissipated - e[0]).abs());
+        }
+        assert!(worst < 1e-7, "energy balance error {worst:e}");
+        // Not vacuous: most of the initial energy is dissipated.
+        assert!(
+            e[0] > 0.1 && e[e.len() - 1] < 0.1 * e[0],
+            "E: {} → {}",
+            e[0],
+            e[e.len() - 1]
+        );
+        assert!((e[0] - e[e.len() - 1] - dissipated).abs() < 1e-7);
+    }
+
+    #[test]
+    fn energy_balance_fails_for_a_mismatched_potential() {
+        // The identity is specific to the simulated tension: with the field of
+        // a different internal force it is violated by far more than 1e-7.
+        let s = fig4();
+        let other = s.v * 1.1;
+        let field = PotentialField::new(&s.arm, &s.muscles, &s.theta_d, other);
+        let opts = SimOptions {
+            duration: 1.0,
+            dt: 1e-3,
+            ..SimOptions::default()
+        };
+        let tr = simulate(&s.arm, &s.muscles, &s.v, s.theta0, &opts).unwrap();
+        let e0 = energy(&s.arm, &field, &tr.y[0]);
+        let mut dissipated = 0.0;
+        let mut worst: f64 = 0.0;
+        for k in (2..tr.y.len()).step_by(2) {
+            let pk = |i: usize| dissipation(&s.arm, &tr.y[i]);
+            dissipated += opts.dt / 3.0 * (pk(k - 2) + 4.0 * pk(k - 1) + pk(k));
+            worst = worst.max((energy(&s.arm, &field, &tr.y[k]) + dissipated - e0).abs());
+        }
+        assert!(worst > 1e-3, "{worst:e}");
+    }
+
+    #[test]
+    fn rk4_and_dp45_agree_on_the_arm() {
+        let s = fig4();
+        let run = |integrator| {
+            let opts = SimOptions {
+                duration: 3.0,
+                dt: 1e-3,
+                integrator,
+                ..SimOptions::default()
+            };
+            simulate(&s.arm, &s.muscles, &s.v, s.theta0, &opts).unwrap()
+        };
+        let dp = run(Integrator::default());
+        let rk = run(Integrator::Rk4 { step: 1e-4 });
+        let gap = (end_point(&s.arm, dp.y.last().unwrap())
+            - end_point(&s.arm, rk.y.last().unwrap()))
+        .norm();
+        assert!(gap < 1e-6, "end-point gap {gap:e} m");
+        let worst =
+            dp.y.iter()
+                .zip(&rk.y)
+                .map(|(a, b)| (end_point(&s.arm, a) - end_point(&s.arm, b)).norm())
+                .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "largest gap along the path {worst:e} m");
+    }
+
+    #[test]
+    fn conventional_input_converges_to_the_goal() {
+        let s = fig4();
+        let opts = SimOptions {
+            duration: 10.0,
+            dt: 1e-3,
+            ..SimOptions::default()
+        };
+        let tr = simulate(&s.arm, &s.muscles, &s.v, s.theta0, &opts).unwrap();
+        // Starts at rest at x0.
+        assert!((end_point(&s.arm, &tr.y[0]) - s.x0).norm() < 1e-12);
+        assert_eq!((tr.y[0][2], tr.y[0][3]), (0.0, 0.0));
+        let x: Vec<_> = tr.y.iter().map(|y| end_point(&s.arm, y)).collect();
+        let desired = CubicPath {
+            start: s.x0,
+            goal: s.xf,
+            arrival_time: 0.5,
+        };
+        let m = path_metrics(&tr.t, &x, s.x0, s.xf, |t| desired.position(t), 1e-3).unwrap();
+        assert!(m.final_error < 1e-3, "final error {} m", m.final_error);
+        assert!(m.converged);
+        // design.md §2 for the default arrangement under `k_e = 50·1`: 5%
+        // settling within 1.6–2.9 s, and Fig. 4's conventional bulge ≈ 65 mm.
+        let settle = m.settling_time.unwrap();
+        assert!((1.6..2.9).contains(&settle), "settling time {settle} s");
+        assert!(
+            (0.060..0.070).contains(&m.max_deviation),
+            "max deviation {} m",
+            m.max_deviation
+        );
+        // And comes to rest: the joint velocities have died out.
+        let last = tr.y.last().unwrap();
+        assert!(last[2].abs() < 1e-3 && last[3].abs() < 1e-3);
+    }
+
+    #[test]
+    fn zero_tension_from_rest_stays_at_rest() {
+        // Without tension and from rest nothing moves (no gravity, Eq. 9).
+        let s = fig4();
+        let tr = simulate(
+            &s.arm,
+            &s.muscles,
+            &Vector6::zeros(),
+            s.theta0,
+            &SimOptions::default(),
+        )
+        .unwrap();
+        for y in &tr.y {
+            assert_eq!(*y, tr.y[0]);
+        }
+    }
+
+    #[test]
+    fn non_finite_inputs_are_refused() {
+        let s = fig4();
+        let mut bad = s.v;
+        bad[4] = f64::NAN;
+        assert!(matches!(
+            simulate(&s.arm, &s.muscles, &bad, s.theta0, &SimOptions::default()),
+            Err(SimError::Tension { index: 4, .. })
+        ));
+        assert!(matches!(
+            simulate(
+                &s.arm,
+                &s.muscles,
+                &s.v,
+                Vector2::new(f64::INFINITY, 0.0),
+                &SimOptions::default()
+            ),
+            Err(SimError::InitialState { index: 0, .. })
+        ));
     }
 }
