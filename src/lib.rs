@@ -16,7 +16,11 @@
 //! - [`potential`]: the potential field `P(θ)` and its stability (Eq. 14);
 //! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26);
 //! - [`optimizer`]: the shaping problem (Eqs. 15–21) by a global SOCP
-//!   (clarabel) or the paper's augmented-Lagrangian Nelder–Mead.
+//!   (clarabel) or the paper's augmented-Lagrangian Nelder–Mead;
+//! - [`simulation`]: forward dynamics under the step tension input
+//!   (Eqs. 9–11), Dormand–Prince 5(4) or RK4;
+//! - [`path_metrics`]: settling time, bulge and tracking error of a path
+//!   (design.md §5).
 //!
 //! The request → response pipeline is [`planner`] (validation, then the
 //! modules above in the paper's order); [`scenarios`] holds the paper's
@@ -29,9 +33,9 @@
 pub mod arm;
 pub mod error;
 pub mod internal_force;
-pub mod metrics;
 pub mod muscles;
 pub mod optimizer;
+pub mod path_metrics;
 pub mod planner;
 pub mod potential;
 pub mod scenarios;

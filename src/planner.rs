@@ -6,8 +6,9 @@
 //! grid. It does no I/O, so the CLI and the HTTP layer share it unchanged.
 
 use musculoplan_api::{
-    ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, LinkSpec, Method, MuscleSpec,
-    OptimizerReport, PlanRequest, PlanResponse, PotentialGrid, Solver, StabilityReport,
+    ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, IntegratorKind, LinkSpec, Method,
+    Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PotentialGrid, Simulate,
+    SimulateOptions, SimulationReport, Solver, StabilityReport,
 };
 use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
@@ -17,7 +18,9 @@ use crate::error::{Error, ErrorCode};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
 use crate::optimizer::{self, NelderMeadOptions, OptimizerError, ShapingProblem, SocpOptions};
+use crate::path_metrics::path_metrics;
 use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
+use crate::simulation::{self, Integrator, SimError, SimOptions};
 use crate::trajectory::CubicPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
@@ -343,6 +346,62 @@ fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> {
     ))
 }
 
+/// Fixed RK4 step [s] of `"integrator": "rk4"` (design.md §5's comparison).
+pub const RK4_STEP: f64 = 1e-4;
+
+/// End-point distance to the goal [m] within which a run counts as converged.
+pub const CONVERGENCE_TOLERANCE: f64 = 1e-3;
+
+/// The simulation a request asks for: omitted or `true` → defaults,
+/// `false` → none.
+fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
+    let o = match spec {
+        None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
+        Some(Simulate::Enabled(false)) => return Ok(None),
+        Some(Simulate::Options(o)) => *o,
+    };
+    finite("simulate.duration", &[o.duration])?;
+    finite("simulate.dt", &[o.dt])?;
+    let integrator = match o.integrator {
+        IntegratorKind::Dp45 => Integrator::default(),
+        IntegratorKind::Rk4 => Integrator::Rk4 { step: RK4_STEP },
+    };
+    let opts = SimOptions {
+        duration: o.duration,
+        dt: o.dt,
+        integrator,
+        ..SimOptions::default()
+    };
+    // Refuse before any work; the integrator re-checks the same limits.
+    let field = |e: &SimError| match e {
+        SimError::Duration { .. } => "simulate.duration",
+        _ => "simulate.dt",
+    };
+    if !(o.duration > 0.0 && o.duration <= simulation::MAX_DURATION) {
+        let e = SimError::Duration {
+            value: o.duration,
+            max: simulation::MAX_DURATION,
+        };
+        return Err(out_of_range(field(&e), e.to_string()));
+    }
+    let samples = (o.duration / o.dt).ceil() + 1.0;
+    if !(o.dt >= simulation::MIN_DT && o.dt <= o.duration)
+        || samples > simulation::MAX_SAMPLES as f64
+    {
+        return Err(out_of_range(
+            "simulate.dt",
+            format!(
+                "must be in [{}, duration] s with at most {} output samples, got dt = {} s for {} s",
+                simulation::MIN_DT,
+                simulation::MAX_SAMPLES,
+                o.dt,
+                o.duration
+            ),
+        ));
+    }
+    Ok(Some(opts))
+}
+
 fn pair(v: &Vector2<f64>) -> [f64; 2] {
     [v[0], v[1]]
 }
@@ -356,6 +415,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     let s = setup(req)?;
     let (arm, muscles) = (&s.model.arm, &s.model.muscles);
     let grid = req.potential.as_ref().map(grid_axes).transpose()?;
+    let sim = sim_options(req.simulate.as_ref())?;
     let samples = s
         .path
         .samples(arm, s.model.branch, req.samples as usize)
@@ -388,6 +448,13 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             values,
         }
     });
+    let (simulation, metrics) = match sim {
+        Some(opts) => {
+            let (report, metrics) = simulate(&s, &v, &opts)?;
+            (Some(report), Some(metrics))
+        }
+        None => (None, None),
+    };
     Ok(PlanResponse {
         method: req.method,
         // The minimum-norm k_e giving v is v itself (N v = v, design.md §4).
@@ -411,10 +478,50 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             eigenvalues: stability.eigenvalues,
             stable: stability.stable,
         },
-        simulation: None,
-        metrics: None,
+        simulation,
+        metrics,
         potential,
     })
+}
+
+/// Runs the forward simulation of a plan and measures its path.
+fn simulate(
+    s: &Setup,
+    v: &Vector6<f64>,
+    opts: &SimOptions,
+) -> Result<(SimulationReport, Metrics), Error> {
+    let arm = &s.model.arm;
+    let traj = simulation::simulate(arm, &s.model.muscles, v, s.theta0, opts)
+        .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
+    let theta: Vec<[f64; 2]> = traj.y.iter().map(|y| [y[0], y[1]]).collect();
+    let x: Vec<Vector2<f64>> = theta
+        .iter()
+        .map(|th| arm.forward(&Vector2::from(*th)))
+        .collect();
+    let m = path_metrics(
+        &traj.t,
+        &x,
+        s.path.start,
+        s.path.goal,
+        |t| s.path.position(t),
+        CONVERGENCE_TOLERANCE,
+    )
+    .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
+    Ok((
+        SimulationReport {
+            x: x.iter().map(pair).collect(),
+            t: traj.t,
+            theta,
+        },
+        Metrics {
+            final_error: m.final_error,
+            settling_time: m.settling_time,
+            max_deviation: m.max_deviation,
+            rms_path_error: m.rms_path_error,
+            peak_speed: m.peak_speed,
+            converged: m.converged,
+        },
+    ))
 }
 
 /// Slack on the bounds of a conventional `k_e`: the projection `N k_e`

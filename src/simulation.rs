@@ -1259,7 +1259,7 @@ mod arm_tests {
     use super::*;
     use crate::arm::ElbowBranch;
     use crate::internal_force::{NullSpace, conventional_k_e};
-    use crate::metrics::path_metrics;
+    use crate::path_metrics::path_metrics;
     use crate::trajectory::CubicPath;
 
     /// The paper's arm and default arrangement, Fig. 4's start and goal, and
