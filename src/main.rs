@@ -29,6 +29,22 @@ enum Command {
     },
     /// Print the default arm (links, six muscles, elbow branch) as a request carries it.
     Defaults,
+    /// Plan a JSON array of requests in parallel; prints an array of
+    /// responses or error bodies, in order.
+    Batch {
+        /// Requests JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Plan a paper scenario (`fig4`, `table3`, `table3-a`.., `all`) three
+    /// ways (conventional, shaped by SOCP, shaped by Nelder–Mead), simulate
+    /// each for 10 s, and print the comparison table.
+    Scenario {
+        /// Which scenario(s).
+        name: String,
+        /// Print JSON (the three responses per scenario) instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
     Scenarios {
         /// Preset name; all presets if omitted.
@@ -85,6 +101,56 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
+        Command::Batch { file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let requests = match decode_json::<Vec<PlanRequest>>(&bytes) {
+                Ok(r) => r,
+                Err(e) => return fail(&e),
+            };
+            let results: Vec<serde_json::Value> = planner::batch(&requests)
+                .into_iter()
+                .map(|r| match r {
+                    Ok(resp) => serde_json::to_value(resp),
+                    Err(e) => serde_json::to_value(e.to_body()),
+                })
+                .collect::<Result<_, _>>()
+                .unwrap_or_default();
+            print_json(&results)
+        }
+        Command::Scenario { name, json } => match scenarios::compare(&name) {
+            None => {
+                eprintln!("musculoplan: no scenario `{name}`; try fig4, table3, table3-a.., all");
+                ExitCode::FAILURE
+            }
+            Some(rows) if json => {
+                let out: Vec<serde_json::Value> = rows
+                    .iter()
+                    .map(|c| {
+                        let one = |r: &Result<musculoplan_api::PlanResponse, Error>| match r {
+                            Ok(p) => serde_json::to_value(p).unwrap_or_default(),
+                            Err(e) => serde_json::to_value(e.to_body()).unwrap_or_default(),
+                        };
+                        serde_json::json!({
+                            "name": c.name,
+                            "conventional": one(&c.conventional),
+                            "socp": one(&c.socp),
+                            "nelder_mead": one(&c.nelder_mead),
+                        })
+                    })
+                    .collect();
+                print_json(&out)
+            }
+            Some(rows) => {
+                print!("{}", scenarios::markdown(&rows));
+                ExitCode::SUCCESS
+            }
+        },
         Command::Defaults => print_json(&planner::defaults()),
         Command::Scenarios { name: None } => {
             let all: serde_json::Map<String, serde_json::Value> = scenarios::all()

@@ -1,7 +1,12 @@
 //! The paper's reference cases (design.md §6), shipped as ready-to-POST
 //! requests: Fig. 4–7 and the eight directions of Table 3.
 
-use musculoplan_api::{Bound, PlanRequest};
+use musculoplan_api::{
+    Bound, Method, PlanRequest, PlanResponse, Simulate, SimulateOptions, Solver,
+};
+
+use crate::error::{Error, ErrorCode};
+use crate::planner;
 
 /// Table 3: goal name, position [m] and arrival time `T` [s], from the
 /// initial position `[−0.2, 0.3]`.
@@ -55,4 +60,123 @@ mod tests {
         assert_eq!(get("table3-b").unwrap().arrival_time, 0.08);
         assert!(get("nope").is_none());
     }
+}
+
+/// One preset planned three ways: conventional (Eq. 28), shaped by the SOCP
+/// and shaped by the paper's Nelder–Mead, each simulated.
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    /// Preset name.
+    pub name: String,
+    /// The preset request (as shaped/SOCP).
+    pub request: PlanRequest,
+    /// Conventional PTP control, `k_e = 50·1`.
+    pub conventional: Result<PlanResponse, Error>,
+    /// Shaped, SOCP solver.
+    pub socp: Result<PlanResponse, Error>,
+    /// Shaped, augmented-Lagrangian Nelder–Mead.
+    pub nelder_mead: Result<PlanResponse, Error>,
+}
+
+/// Horizon used for the comparisons [s]: long enough for the conventional
+/// input's slow settling (design.md §2: up to ≈ 3 s).
+pub const COMPARISON_HORIZON: f64 = 10.0;
+
+/// Plans and simulates the presets named (`fig4`, `table3` for all eight
+/// directions, `table3-a`.., or `all`), in parallel.
+pub fn compare(selection: &str) -> Option<Vec<Comparison>> {
+    let chosen: Vec<(String, PlanRequest)> = all()
+        .into_iter()
+        .filter(|(n, _)| match selection {
+            "all" => true,
+            "table3" => n.starts_with("table3-"),
+            s => n == s,
+        })
+        .collect();
+    if chosen.is_empty() {
+        return None;
+    }
+    let sim = Simulate::Options(SimulateOptions {
+        duration: COMPARISON_HORIZON,
+        dt: 0.001,
+        ..SimulateOptions::default()
+    });
+    let mut requests = Vec::new();
+    for (_, r) in &chosen {
+        let base = PlanRequest {
+            simulate: Some(sim),
+            ..r.clone()
+        };
+        requests.push(PlanRequest {
+            method: Method::Conventional,
+            ..base.clone()
+        });
+        requests.push(base.clone());
+        requests.push(PlanRequest {
+            solver: Solver::NelderMead,
+            ..base
+        });
+    }
+    let mut results = planner::batch(&requests).into_iter();
+    Some(
+        chosen
+            .into_iter()
+            .map(|(name, request)| Comparison {
+                name,
+                request,
+                conventional: results.next().unwrap_or_else(missing),
+                socp: results.next().unwrap_or_else(missing),
+                nelder_mead: results.next().unwrap_or_else(missing),
+            })
+            .collect(),
+    )
+}
+
+fn missing() -> Result<PlanResponse, Error> {
+    Err(Error {
+        code: ErrorCode::SolverFailed,
+        field: None,
+        message: "no result".to_string(),
+    })
+}
+
+/// The comparison as a Markdown table (docs/paper-scenarios.md).
+pub fn markdown(rows: &[Comparison]) -> String {
+    let mut out = String::from(
+        "| scenario | goal [m] | T [s] | method | f(k_e) [N m] | tension m1..m6 [N] | iterations / evaluations | solve [ms] | 5% settling [s] | max deviation [mm] | final error [mm] |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for c in rows {
+        for (label, r) in [
+            ("conventional", &c.conventional),
+            ("shaped (socp)", &c.socp),
+            ("shaped (nelder_mead)", &c.nelder_mead),
+        ] {
+            let head = format!(
+                "| {} | [{:.3}, {:.3}] | {} | {label} |",
+                c.name, c.request.goal[0], c.request.goal[1], c.request.arrival_time
+            );
+            match r {
+                Ok(p) => {
+                    let m = p.metrics.as_ref();
+                    let tension: Vec<String> =
+                        p.tension.iter().map(|t| format!("{t:.1}")).collect();
+                    out.push_str(&format!(
+                        "{head} {:.4} | {} | {} / {} | {:.2} | {} | {:.1} | {:.4} |\n",
+                        p.optimizer.objective,
+                        tension.join(", "),
+                        p.optimizer.iterations,
+                        p.optimizer.evaluations,
+                        p.optimizer.solve_seconds * 1e3,
+                        m.and_then(|m| m.settling_time)
+                            .map_or("never".to_string(), |t| format!("{t:.3}")),
+                        m.map_or(f64::NAN, |m| m.max_deviation * 1e3),
+                        m.map_or(f64::NAN, |m| m.final_error * 1e3),
+                    ));
+                }
+                Err(e) => out.push_str(&format!("{head} error: {e} | | | | | | |\n")),
+            }
+        }
+    }
+    out
 }
