@@ -414,6 +414,45 @@ pub(crate) mod testkit {
     pub fn paper_bounds() -> (Vector6<f64>, Vector6<f64>) {
         (Vector6::zeros(), Vector6::repeat(500.0))
     }
+
+    /// A strictly positive internal force in ker W(θd): N p for random p,
+    /// resampled until it lies inside [margin, 500 − margin].
+    pub fn interior_internal_force(rng: &mut Rng, p: &ShapingProblem, margin: f64) -> Vector6<f64> {
+        loop {
+            let q = Vector6::from_fn(|_, _| rng.uniform(100.0, 400.0));
+            let v = p.projector * q;
+            if v.iter().all(|&x| x > margin && x < 500.0 - margin) {
+                return v;
+            }
+        }
+    }
+
+    /// Problems whose bounds are active at the optimum in many cases: the
+    /// paper's [0, 500] for every third one, otherwise a per-muscle box.
+    pub fn cross_check_problem(rng: &mut Rng, k: usize) -> ShapingProblem {
+        let (lo, up) = paper_bounds();
+        let n = 3 + k % 17;
+        let mut p = realistic(rng, n, lo, up);
+        if k.is_multiple_of(3) {
+            return p;
+        }
+        // Per-muscle box around a known internal force: never empty, and
+        // narrow enough (1–30 N above it in every other problem) that the
+        // optimum sits on several faces.
+        let vf = interior_internal_force(rng, &p, 1.0);
+        let width = if k % 3 == 1 { 30.0 } else { 150.0 };
+        for j in 0..6 {
+            p.lower[j] = (vf[j] - rng.uniform(0.0, 1.0) * vf[j]).max(0.0);
+            p.upper[j] = vf[j] + rng.uniform(1.0, width);
+        }
+        if k % 3 == 1 {
+            // Large torques: the unconstrained fit wants forces beyond the box.
+            for t in &mut p.tau_d {
+                *t *= 4.0;
+            }
+        }
+        p
+    }
 }
 
 #[cfg(test)]

@@ -161,6 +161,11 @@ fn nelder_mead(
     const DELTA: f64 = 1.0 - 1.0 / N;
 
     let mut eval = |x: &Vector4<f64>, budget: &mut Budget| {
+        // The cap is hard: past it a trial point ranks worst without being
+        // evaluated, and the loop below returns the best evaluated vertex.
+        if budget.exhausted() {
+            return f64::INFINITY;
+        }
         budget.used += 1;
         let value = f(x);
         // A non-finite value (overflow far outside the box) ranks worst.
@@ -286,6 +291,10 @@ pub fn solve_nelder_mead(
     let mut status = Status::MaxIterations;
     let mut outer = 0;
     while outer < opts.max_outer_iterations {
+        if budget.exhausted() {
+            status = Status::MaxEvaluations;
+            break;
+        }
         outer += 1;
         let (lam, r) = (lambda, rho);
         let mut phi = |x: &Vector4<f64>| {
@@ -399,7 +408,7 @@ fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
         let c = DMatrix::from_fn(rows.len(), 4, |r, k| red.basis[(rows[r] / 2, k)]);
         let r = DVector::from_fn(rows.len(), |r, _| {
             let j = rows[r] / 2;
-            let target = if rows[r] % 2 == 0 {
+            let target = if rows[r].is_multiple_of(2) {
                 red.lower[j] + margin(j)
             } else {
                 red.upper[j] - margin(j)
@@ -413,4 +422,220 @@ fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
         z += Vector4::from_column_slice(dz.as_slice());
     }
     z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testkit::*;
+    use super::super::{SocpOptions, solve_socp};
+    use super::*;
+    use nalgebra::Vector2;
+
+    /// NM may not beat the SOCP's certified lower bound `f − gap`, and is
+    /// asked to come within 2 % of the optimum.
+    fn assert_close_to_socp(p: &ShapingProblem, label: &str) -> (Solution, Solution) {
+        let socp = solve_socp(p, &SocpOptions::default()).unwrap();
+        let nm = solve_nelder_mead(p, &NelderMeadOptions::default()).unwrap();
+        let lb = socp.objective - socp.gap.unwrap();
+        assert!(
+            nm.objective >= lb - 1e-9 * (1.0 + lb),
+            "{label}: NM {} below the SOCP lower bound {lb}",
+            nm.objective
+        );
+        assert!(
+            nm.objective <= 1.02 * socp.objective + 1e-6,
+            "{label}: NM {} vs SOCP {}",
+            nm.objective,
+            socp.objective
+        );
+        assert!(
+            nm.max_violation <= 1e-6 && socp.max_violation <= 1e-6,
+            "{label}"
+        );
+        assert_eq!(nm.max_violation, max_violation(p, &nm.v));
+        assert!(
+            (p.projector * nm.v - nm.v).amax() < 1e-8,
+            "{label}: v ∉ ker W(θd)"
+        );
+        assert_eq!(nm.k_e, nm.v);
+        assert!(nm.gap.is_none());
+        assert!(nm.evaluations <= NelderMeadOptions::default().max_evaluations);
+        (socp, nm)
+    }
+
+    #[test]
+    fn nelder_mead_matches_socp_on_realistic_problems() {
+        let mut rng = Rng::new(31);
+        for k in 0..20 {
+            let (lo, up) = paper_bounds();
+            let p = realistic(&mut rng, 5 + k, lo, up);
+            let (_, nm) = assert_close_to_socp(&p, &format!("realistic {k}"));
+            assert_eq!(nm.status, Status::Converged, "realistic {k}");
+        }
+    }
+
+    #[test]
+    fn nelder_mead_matches_socp_with_active_bounds() {
+        let mut rng = Rng::new(2024);
+        let mut with_active = 0;
+        for k in 0..21 {
+            let p = cross_check_problem(&mut rng, k);
+            let (socp, _) = assert_close_to_socp(&p, &format!("bounded {k}"));
+            if (0..6).any(|j| socp.v[j] - p.lower[j] < 1e-6 || p.upper[j] - socp.v[j] < 1e-6) {
+                with_active += 1;
+            }
+        }
+        assert!(
+            with_active >= 5,
+            "only {with_active} problems with active bounds"
+        );
+    }
+
+    #[test]
+    fn nelder_mead_handles_pinned_muscle_and_zero_torque() {
+        let mut rng = Rng::new(8);
+        let (lo, up) = paper_bounds();
+        let mut p = realistic(&mut rng, 10, lo, up);
+        let vf = interior_internal_force(&mut rng, &p, 20.0);
+        p.lower[1] = vf[1];
+        p.upper[1] = vf[1];
+        let (_, nm) = assert_close_to_socp(&p, "pinned");
+        assert!((nm.v[1] - vf[1]).abs() <= 1e-6);
+
+        let mut p = realistic(&mut rng, 6, lo, up);
+        for t in &mut p.tau_d {
+            *t = Vector2::zeros();
+        }
+        let nm = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+        // Optimum is v = 0 (objective 0); the first term scale is ~10 N·m.
+        assert!(nm.objective <= 1e-5, "{}", nm.objective);
+        assert!(nm.max_violation <= 1e-6);
+    }
+
+    #[test]
+    fn nelder_mead_is_deterministic() {
+        let mut rng = Rng::new(12);
+        let (lo, up) = paper_bounds();
+        let p = realistic(&mut rng, 15, lo, up);
+        let a = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+        let b = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+        assert_eq!(a.v, b.v);
+        assert_eq!((a.iterations, a.evaluations), (b.iterations, b.evaluations));
+    }
+
+    #[test]
+    fn evaluation_cap_is_hard() {
+        let mut rng = Rng::new(13);
+        let (lo, up) = paper_bounds();
+        let p = realistic(&mut rng, 15, lo, up);
+        let opts = NelderMeadOptions {
+            max_evaluations: 40,
+            ..NelderMeadOptions::default()
+        };
+        // A starved run either returns a feasible iterate flagged
+        // max_evaluations or refuses with RepairFailed; never a silent
+        // infeasible v.
+        match solve_nelder_mead(&p, &opts) {
+            Ok(sol) => {
+                assert_eq!(sol.status, Status::MaxEvaluations);
+                assert!(sol.evaluations <= 40);
+                assert!(sol.max_violation <= 1e-6);
+            }
+            Err(e) => assert!(matches!(e, OptimizerError::RepairFailed { .. }), "{e:?}"),
+        }
+    }
+
+    #[test]
+    fn repair_moves_a_violating_point_into_the_box() {
+        let mut rng = Rng::new(2024);
+        let mut repaired = 0;
+        for k in 0..12 {
+            let p = cross_check_problem(&mut rng, k);
+            let socp = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let red = reduce(&p).unwrap();
+            // Push the optimum 1e-3·s out of the box along a random direction.
+            let z0 = p.null_basis.transpose() * socp.v;
+            let d = Vector4::from_fn(|_, _| rng.normal()).normalize();
+            let z = z0 + d * (1e-3 * red.scale);
+            if max_violation(&p, &(p.null_basis * z)) <= 0.0 {
+                continue;
+            }
+            let fixed = repair(&red, z);
+            let v = p.null_basis * fixed;
+            assert!(
+                max_violation(&p, &v) <= 1e-9,
+                "problem {k}: {}",
+                max_violation(&p, &v)
+            );
+            // Minimum-norm style: the correction is of the size of the push.
+            assert!((fixed - z).norm() <= 10.0 * 1e-3 * red.scale);
+            repaired += 1;
+        }
+        assert!(
+            repaired >= 3,
+            "only {repaired} pushed points were infeasible"
+        );
+    }
+
+    #[test]
+    fn infeasible_and_invalid_problems_are_errors() {
+        let mut rng = Rng::new(1);
+        let (mut lo, mut up) = paper_bounds();
+        lo[0] = 400.0;
+        lo[4] = 400.0;
+        up[1] = 1.0;
+        up[5] = 1.0;
+        let p = realistic(&mut rng, 5, lo, up);
+        // NM has no infeasibility certificate: it must refuse rather than
+        // return a v outside the box.
+        assert!(matches!(
+            solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap_err(),
+            OptimizerError::RepairFailed { .. }
+        ));
+
+        let (lo, up) = paper_bounds();
+        let base = realistic(&mut rng, 4, lo, up);
+        let opts = NelderMeadOptions::default();
+        let mut p = base.clone();
+        p.w_samples.clear();
+        p.tau_d.clear();
+        assert_eq!(
+            solve_nelder_mead(&p, &opts).unwrap_err(),
+            OptimizerError::EmptyProblem
+        );
+        let mut p = base.clone();
+        p.lower[5] = 501.0;
+        assert!(matches!(
+            solve_nelder_mead(&p, &opts).unwrap_err(),
+            OptimizerError::InvertedBounds { muscle: 5, .. }
+        ));
+        let mut p = base.clone();
+        p.w_samples[0][(1, 1)] = f64::NAN;
+        assert!(matches!(
+            solve_nelder_mead(&p, &opts).unwrap_err(),
+            OptimizerError::NonFinite {
+                field: "w_samples",
+                index: 3
+            }
+        ));
+        for bad in [
+            NelderMeadOptions {
+                max_evaluations: 0,
+                ..opts
+            },
+            NelderMeadOptions {
+                initial_step: f64::NAN,
+                ..opts
+            },
+            NelderMeadOptions {
+                penalty_growth: 0.5,
+                ..opts
+            },
+        ] {
+            assert!(matches!(
+                solve_nelder_mead(&base, &bad).unwrap_err(),
+                OptimizerError::InvalidOption { .. }
+            ));
+        }
+    }
 }
