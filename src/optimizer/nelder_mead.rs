@@ -252,6 +252,10 @@ fn nelder_mead(
 /// feasibility/complementarity measure stalls. Each inner problem is minimised
 /// by Nelder–Mead with restarts, warm-started from the previous iterate.
 ///
+/// The search variable is `z ∈ R⁴` (`v = B z`) rather than `k_e ∈ R⁶`: it is
+/// the same problem minus the two directions of `range(W(θd)ᵀ)` along which
+/// Eqs. (17) and (19) are flat.
+///
 /// Deterministic: the initial point is the projection onto `ker W(θd)` of the
 /// box centre, `z₀ = Bᵀ (lower + upper)/2`; the first simplex has edges
 /// `initial_step · s` along the axes of `z` (orthonormal directions of v-space).
@@ -510,6 +514,32 @@ mod tests {
         // Optimum is v = 0 (objective 0); the first term scale is ~10 N·m.
         assert!(nm.objective <= 1e-5, "{}", nm.objective);
         assert!(nm.max_violation <= 1e-6);
+    }
+
+    #[test]
+    fn nelder_mead_recovers_an_interior_exact_fit() {
+        // τ_d,i = W(θ_i) v* with v* strictly inside the box: the optimum is
+        // v* with objective 0, a kink where every residual vanishes at once.
+        let mut rng = Rng::new(5);
+        for k in 0..5 {
+            let (lo, up) = paper_bounds();
+            let mut p = realistic(&mut rng, 12, lo, up);
+            let v_star = interior_internal_force(&mut rng, &p, 20.0);
+            p.tau_d = p.w_samples.iter().map(|w| w * v_star).collect();
+            let nm = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+            let scale: f64 = p.tau_d.iter().map(|t| t.norm()).sum();
+            assert!(
+                nm.objective <= 1e-6 * scale,
+                "fit {k}: objective {}",
+                nm.objective
+            );
+            assert!(
+                (nm.v - v_star).amax() <= 1e-3,
+                "fit {k}: {} vs {}",
+                nm.v,
+                v_star
+            );
+        }
     }
 
     #[test]
