@@ -61,6 +61,8 @@ async fn plan_equals_the_library_for_both_methods() {
             body["desired"]["t"].as_array().unwrap().len(),
             req.samples as usize
         );
+        assert!(body["simulation"]["t"].as_array().unwrap().len() > 10);
+        assert!(body["metrics"]["final_error"].is_f64());
     }
     server.stop().await;
 }
