@@ -61,6 +61,13 @@ enum Command {
     Serve(musculoplan::http::ServeArgs),
     /// Print the OpenAPI document as YAML (`musculoplan openapi > openapi.yaml`).
     Openapi,
+    /// Exit 0 if the server at `--listen` answers `GET /healthz` with 200
+    /// (the container health check; the image has no curl).
+    Healthcheck {
+        /// The server's listen address (unspecified IPs are probed on loopback).
+        #[arg(long, env = "MUSCULOPLAN_LISTEN", default_value = "127.0.0.1:8080")]
+        listen: std::net::SocketAddr,
+    },
 }
 
 /// Reads a request document from a file or standard input.
@@ -184,6 +191,15 @@ fn main() -> ExitCode {
         Command::Openapi => {
             print!("{}", musculoplan::http::openapi::yaml());
             ExitCode::SUCCESS
+        }
+        Command::Healthcheck { listen } => {
+            match musculoplan::http::health::probe(listen, Duration::from_secs(3)) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("musculoplan: unhealthy: {e}");
+                    ExitCode::FAILURE
+                }
+            }
         }
     }
 }

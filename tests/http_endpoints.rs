@@ -174,7 +174,13 @@ async fn defaults_health_readiness() {
         json!({"status": "ready", "pool": {"workers": 3, "queue": 5, "busy": 0, "queued": 0}})
     );
     assert_eq!(ready["pool"], as_json(&server.state.pool().stats()));
+
+    // The container health check probes the same endpoint without curl.
+    let addr: std::net::SocketAddr = server.base.trim_start_matches("http://").parse().unwrap();
+    let probe = move || musculoplan::http::health::probe(addr, std::time::Duration::from_secs(5));
+    assert_eq!(tokio::task::spawn_blocking(probe).await.unwrap(), Ok(()));
     server.stop().await;
+    assert!(tokio::task::spawn_blocking(probe).await.unwrap().is_err());
 }
 
 #[tokio::test]

@@ -282,7 +282,12 @@ pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
 fn init_tracing(format: LogFormat) {
     use tracing_subscriber::EnvFilter;
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
-    let builder = tracing_subscriber::fmt().with_env_filter(filter);
+    use std::io::IsTerminal;
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        // Colour codes only for a human at a terminal, not in files or log shippers.
+        .with_ansi(std::io::stderr().is_terminal());
     // `try_init`: a second server in the same process (tests) keeps the first subscriber.
     let _ = match format {
         LogFormat::Text => builder.try_init(),
