@@ -256,3 +256,40 @@ async fn unknown_paths_and_methods_are_json_404_405() {
     error_of(r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed").await;
     server.stop().await;
 }
+
+#[tokio::test]
+async fn a_client_that_never_finishes_its_body_gets_a_json_408() {
+    let server = Server::start(Config {
+        compute_timeout: std::time::Duration::from_millis(10),
+        ..config(1, 1)
+    })
+    .await;
+    let addr = server.base.trim_start_matches("http://").to_owned();
+    let mut tcp = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    // Announce 100 bytes, send 10, then stall: the transfer timeout
+    // (compute limit + slack for slow links) answers for the server.
+    let head = format!(
+        "POST /v1/plan HTTP/1.1\r\nhost: {addr}\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n{{\"start\":"
+    );
+    tcp.write_all(head.as_bytes()).await.unwrap();
+    // Read until the error object is complete or the server closes.
+    let mut raw = Vec::new();
+    let mut buf = [0u8; 4096];
+    while !String::from_utf8_lossy(&raw).contains("}}") {
+        let n = tcp.read(&mut buf).await.unwrap();
+        if n == 0 {
+            break;
+        }
+        raw.extend_from_slice(&buf[..n]);
+    }
+    let raw = String::from_utf8_lossy(&raw);
+    assert!(raw.starts_with("HTTP/1.1 408"), "{raw}");
+    assert!(
+        raw.to_ascii_lowercase()
+            .contains("content-type: application/json"),
+        "{raw}"
+    );
+    assert!(raw.contains(r#""code":"request_timeout""#), "{raw}");
+    drop(tcp);
+    server.stop().await;
+}
