@@ -116,6 +116,7 @@ pub struct Solution {
     pub k_e: Vector6<f64>,
     /// Eq. (17) recomputed with [`objective`] at `k_e` (N·m).
     pub objective: f64,
+    /// How the solve ended.
     pub status: Status,
     /// SOCP: interior-point iterations; Nelder–Mead: outer augmented-Lagrangian
     /// iterations.
@@ -142,45 +143,97 @@ pub struct Solution {
 #[non_exhaustive]
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OptimizerError {
+    /// No samples to fit.
     #[error("shaping problem has no samples (w_samples and tau_d are empty)")]
     EmptyProblem,
+    /// `w_samples` and `tau_d` differ in length.
     #[error("w_samples has {w_samples} entries but tau_d has {tau_d}")]
-    LengthMismatch { w_samples: usize, tau_d: usize },
+    LengthMismatch {
+        /// Number of `W(θ_i)`.
+        w_samples: usize,
+        /// Number of `τ_d,i`.
+        tau_d: usize,
+    },
+    /// A NaN or infinity in the problem data.
     #[error("non-finite value in {field} (entry {index})")]
-    NonFinite { field: &'static str, index: usize },
+    NonFinite {
+        /// Which input.
+        field: &'static str,
+        /// Flattened entry index.
+        index: usize,
+    },
+    /// `lower > upper` for a muscle.
     #[error("muscle {muscle}: lower bound {lower} N exceeds upper bound {upper} N")]
     InvertedBounds {
+        /// 0-based muscle index.
         muscle: usize,
+        /// Its lower bound [N].
         lower: f64,
+        /// Its upper bound [N].
         upper: f64,
     },
+    /// `BᵀB ≠ I`.
     #[error("null_basis is not orthonormal: max |BᵀB − I| = {deviation:e} > {tolerance:e}")]
-    NullBasisNotOrthonormal { deviation: f64, tolerance: f64 },
+    NullBasisNotOrthonormal {
+        /// Largest entry of `|BᵀB − I|`.
+        deviation: f64,
+        /// Accepted deviation.
+        tolerance: f64,
+    },
+    /// `N ≠ BBᵀ`.
     #[error("projector differs from null_basis·null_basisᵀ by {deviation:e} > {tolerance:e}")]
-    ProjectorMismatch { deviation: f64, tolerance: f64 },
+    ProjectorMismatch {
+        /// Largest entry of `|N − BBᵀ|`.
+        deviation: f64,
+        /// Accepted deviation.
+        tolerance: f64,
+    },
+    /// No internal force satisfies the bounds (Eq. 21).
     #[error(
         "infeasible: no internal force v = N(θd) k_e satisfies lower ≤ v ≤ upper \
          (lower = {lower:?} N, upper = {upper:?} N)"
     )]
-    Infeasible { lower: [f64; 6], upper: [f64; 6] },
+    Infeasible {
+        /// Lower bounds [N].
+        lower: [f64; 6],
+        /// Upper bounds [N].
+        upper: [f64; 6],
+    },
+    /// A solver option is out of range.
     #[error("invalid option {name} = {value}: {reason}")]
     InvalidOption {
+        /// Option name.
         name: &'static str,
+        /// Its value.
         value: f64,
+        /// Why it is refused.
         reason: &'static str,
     },
+    /// Clarabel refused the problem data.
     #[error("SOCP solver rejected the problem: {reason}")]
-    SolverSetup { reason: String },
+    SolverSetup {
+        /// Clarabel's message.
+        reason: String,
+    },
+    /// Clarabel stopped without a solution.
     #[error("SOCP solver failed with status {status} after {iterations} iterations")]
     SolverFailed {
+        /// Clarabel's status.
         status: &'static str,
+        /// Interior-point iterations done.
         iterations: u32,
     },
+    /// Nelder–Mead could not bring its iterate inside the bounds.
     #[error(
         "Nelder–Mead iterate still violates the bounds by {violation:e} N \
          (> {tolerance:e} N) after feasibility repair"
     )]
-    RepairFailed { violation: f64, tolerance: f64 },
+    RepairFailed {
+        /// Remaining violation [N].
+        violation: f64,
+        /// Accepted violation [N].
+        tolerance: f64,
+    },
 }
 
 /// Eq. (17): `f(k_e) = Σ_i ‖τ_d,i − W(θ_i) N(θd) k_e‖` (N·m).
