@@ -24,8 +24,17 @@
 //! - [`solve_nelder_mead`]: the paper's own method, an augmented Lagrangian over
 //!   the twelve inequalities of Eq. (19) whose inner problems are minimised by
 //!   Nelder–Mead.
+//!
+//! Optional stiffness constraint ([`Stiffness`], not in the paper): the
+//! paper's sensor-less convergence needs the goal to be a *stable* minimum of
+//! the potential `P(θ) = (q(θ) − q(θd))ᵀ v` (Eqs. 10–14), i.e. its Hessian
+//! `H(v) = Σ_j v_j ∇²q_j(θd)` positive definite. The unconstrained optimum of
+//! Eq. (17) need not give that (goal E of Table 3 does not), so a caller may
+//! add `λ_min(H(v)) ≥ k_min`. `H` is linear in `v` and `λ_min` is concave, so
+//! the problem stays convex: for `H = [[a, b], [b, c]]` the constraint is the
+//! second-order cone `‖(2b, a − c)‖ ≤ a + c − 2 k_min`.
 
-use nalgebra::{Matrix6, SMatrix, Vector2, Vector4, Vector6};
+use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector4, Vector6};
 
 mod nelder_mead;
 mod socp;
@@ -64,6 +73,44 @@ pub struct ShapingProblem {
     pub lower: Vector6<f64>,
     /// Per-muscle upper bound `v_max` in N (Eq. 20).
     pub upper: Vector6<f64>,
+    /// Optional stability requirement `λ_min(H(v)) ≥ k_min` at the goal.
+    /// `None` is the paper's problem exactly.
+    pub stiffness: Option<Stiffness>,
+}
+
+/// Minimum stiffness of the goal: `λ_min(Σ_j v_j ∇²q_j(θd)) ≥ min_eigenvalue`.
+///
+/// `Σ_j v_j ∇²q_j(θd)` is the Hessian of the potential `P(θ)` of Eqs. (10)–(14)
+/// at the goal (with constant tensions `v` the muscles act as a conservative
+/// field whose stiffness matrix this is); it must be positive definite for
+/// the goal to be an asymptotically stable equilibrium.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stiffness {
+    /// `∇²q_j(θd)` [m/rad], one symmetric 2×2 matrix per muscle
+    /// (`Arrangement::length_hessians`).
+    pub hessians: [Matrix2<f64>; 6],
+    /// `k_min` [N·m/rad], at least 0.
+    pub min_eigenvalue: f64,
+}
+
+/// Relative tolerance on `|H₀₁ − H₁₀|` (to the largest entry of that
+/// muscle's Hessian) when validating [`Stiffness::hessians`]; the matrices are
+/// symmetrised afterwards.
+pub const SYMMETRY_TOLERANCE: f64 = 1e-9;
+
+/// Smallest eigenvalue of the symmetric 2×2 `[[a, b], [b, c]]` in closed form,
+/// `(a + c)/2 − √(((a − c)/2)² + b²)` (`hypot` avoids overflow).
+pub fn min_eigenvalue_2x2(h: &Matrix2<f64>) -> f64 {
+    let (a, b, c) = (h[(0, 0)], 0.5 * (h[(0, 1)] + h[(1, 0)]), h[(1, 1)]);
+    0.5 * (a + c) - (0.5 * (a - c)).hypot(b)
+}
+
+/// The stiffness matrix `H(v) = Σ_j v_j ∇²q_j(θd)` [N·m/rad] of the goal.
+pub fn stiffness_matrix(hessians: &[Matrix2<f64>; 6], v: &Vector6<f64>) -> Matrix2<f64> {
+    hessians
+        .iter()
+        .zip(v.iter())
+        .fold(Matrix2::zeros(), |acc, (h, &vj)| acc + h * vj)
 }
 
 /// Termination status of a solve, with stable wire strings ([`Status::as_str`]).
@@ -127,6 +174,11 @@ pub struct Solution {
     /// Largest positive part of the twelve inequalities of Eq. (19)
     /// (generalised to `lower`/`upper`), in N, after any clip or repair.
     pub max_violation: f64,
+    /// `λ_min(H(v))` [N·m/rad] at the answer when a [`Stiffness`] was given.
+    pub min_eigenvalue: Option<f64>,
+    /// `max(0, k_min − λ_min(H(v)))` [N·m/rad]; 0 without a [`Stiffness`].
+    /// Kept apart from `max_violation` because the units differ.
+    pub stiffness_shortfall: f64,
     /// SOCP: certified duality gap `f(v) − LB` where `LB` is a lower bound on
     /// the optimum built from the solver's dual variables (N·m). `None` for
     /// Nelder–Mead.
@@ -223,6 +275,51 @@ pub enum OptimizerError {
         /// Interior-point iterations done.
         iterations: u32,
     },
+    /// `min_eigenvalue` of the stiffness requirement is negative.
+    #[error("stiffness.min_eigenvalue = {min_eigenvalue} N·m/rad must be ≥ 0")]
+    NegativeStiffness {
+        /// The value given [N·m/rad].
+        min_eigenvalue: f64,
+    },
+    /// A muscle's length Hessian `∇²q_j(θd)` is not symmetric.
+    #[error(
+        "stiffness.hessians[{muscle}] is not symmetric: |H01 − H10| = {deviation:e} \
+         > {tolerance:e} × its largest entry"
+    )]
+    AsymmetricHessian {
+        /// 0-based muscle index.
+        muscle: usize,
+        /// `|H₀₁ − H₁₀|` [m/rad].
+        deviation: f64,
+        /// Accepted relative deviation ([`SYMMETRY_TOLERANCE`]).
+        tolerance: f64,
+    },
+    /// The bounds alone are feasible, but no internal force within them makes
+    /// the goal as stiff as asked.
+    #[error(
+        "stiffness infeasible: no tension within the bounds \
+         (lower = {lower:?} N, upper = {upper:?} N) makes the goal that stiff \
+         (λ_min(H(v)) ≥ {min_eigenvalue} N·m/rad)"
+    )]
+    StiffnessInfeasible {
+        /// The requested `k_min` [N·m/rad].
+        min_eigenvalue: f64,
+        /// Lower bounds [N].
+        lower: [f64; 6],
+        /// Upper bounds [N].
+        upper: [f64; 6],
+    },
+    /// Nelder–Mead's repaired iterate still falls short of the stiffness.
+    #[error(
+        "Nelder–Mead iterate is still {shortfall:e} N·m/rad short of the \
+         requested stiffness (> {tolerance:e} N·m/rad) after feasibility repair"
+    )]
+    StiffnessRepairFailed {
+        /// `k_min − λ_min(H(v))` [N·m/rad].
+        shortfall: f64,
+        /// Accepted shortfall [N·m/rad].
+        tolerance: f64,
+    },
     /// Nelder–Mead could not bring its iterate inside the bounds.
     #[error(
         "Nelder–Mead iterate still violates the bounds by {violation:e} N \
@@ -258,6 +355,59 @@ pub fn max_violation(problem: &ShapingProblem, v: &Vector6<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// `λ_min(H(v))` and the shortfall `max(0, k_min − λ_min)` of `v` under the
+/// problem's stiffness requirement (`(None, 0)` without one).
+pub fn stiffness_report(problem: &ShapingProblem, v: &Vector6<f64>) -> (Option<f64>, f64) {
+    match &problem.stiffness {
+        None => (None, 0.0),
+        Some(st) => {
+            let lam = min_eigenvalue_2x2(&stiffness_matrix(&st.hessians, v));
+            (Some(lam), (st.min_eigenvalue - lam).max(0.0))
+        }
+    }
+}
+
+/// The stiffness requirement in null-space coordinates: with `v = B z` the
+/// entries of `H(Bz) = [[a, b], [b, c]]` are linear, `a = αᵀz`, `b = βᵀz`,
+/// `c = γᵀz`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ReducedStiffness {
+    pub alpha: Vector4<f64>,
+    pub beta: Vector4<f64>,
+    pub gamma: Vector4<f64>,
+    /// `k_min` [N·m/rad].
+    pub k_min: f64,
+    /// Hessian scale [m/rad] for relative tolerances: largest |entry| of any
+    /// `∇²q_j`, or 1 if all vanish.
+    pub scale: f64,
+}
+
+impl ReducedStiffness {
+    /// `H(Bz)`.
+    pub fn matrix(&self, z: &Vector4<f64>) -> Matrix2<f64> {
+        let b = self.beta.dot(z);
+        Matrix2::new(self.alpha.dot(z), b, b, self.gamma.dot(z))
+    }
+
+    /// `λ_min(H(Bz))`, concave in `z`.
+    pub fn lambda_min(&self, z: &Vector4<f64>) -> f64 {
+        min_eigenvalue_2x2(&self.matrix(z))
+    }
+
+    /// A supergradient of `λ_min(H(Bz))` in `z` (the gradient where the two
+    /// eigenvalues differ): `∂λ/∂z = eᵀ (∂H/∂z) e` for the unit eigenvector
+    /// `e` of `λ_min`.
+    pub fn lambda_min_gradient(&self, z: &Vector4<f64>) -> Vector4<f64> {
+        let h = self.matrix(z);
+        let (a, b, c) = (h[(0, 0)], h[(0, 1)], h[(1, 1)]);
+        // Eigenvector of the smaller eigenvalue at angle φ with
+        // tan 2φ = 2b/(a − c), shifted by π/2 to the minimum.
+        let phi = 0.5 * (2.0 * b).atan2(a - c) + std::f64::consts::FRAC_PI_2;
+        let (s, co) = phi.sin_cos();
+        self.alpha * (co * co) + self.beta * (2.0 * s * co) + self.gamma * (s * s)
+    }
+}
+
 /// Validated problem in null-space coordinates `v = B z`, shared by both solvers.
 #[derive(Debug, Clone)]
 pub(crate) struct Reduced {
@@ -270,6 +420,7 @@ pub(crate) struct Reduced {
     pub upper: Vector6<f64>,
     /// Force scale (N) for relative tolerances: largest |bound|, at least 1.
     pub scale: f64,
+    pub stiffness: Option<ReducedStiffness>,
 }
 
 impl Reduced {
@@ -297,6 +448,15 @@ impl Reduced {
 
     pub fn infeasible(&self) -> OptimizerError {
         OptimizerError::Infeasible {
+            lower: self.lower.into(),
+            upper: self.upper.into(),
+        }
+    }
+
+    /// The error for "box feasible, but not stiff enough".
+    pub fn stiffness_infeasible(&self, k_min: f64) -> OptimizerError {
+        OptimizerError::StiffnessInfeasible {
+            min_eigenvalue: k_min,
             lower: self.lower.into(),
             upper: self.upper.into(),
         }
@@ -359,6 +519,11 @@ pub(crate) fn reduce(problem: &ShapingProblem) -> Result<Reduced, OptimizerError
         });
     }
     let scale = problem.lower.amax().max(problem.upper.amax()).max(1.0);
+    let stiffness = problem
+        .stiffness
+        .as_ref()
+        .map(|st| reduce_stiffness(st, &basis))
+        .transpose()?;
     Ok(Reduced {
         a: problem.w_samples.iter().map(|w| w * basis).collect(),
         b: problem.tau_d.clone(),
@@ -366,6 +531,46 @@ pub(crate) fn reduce(problem: &ShapingProblem) -> Result<Reduced, OptimizerError
         lower: problem.lower,
         upper: problem.upper,
         scale,
+        stiffness,
+    })
+}
+
+/// Validates a [`Stiffness`] and maps it to `z`: `a(z) = Σ_j (Bz)_j H_j,00`,
+/// i.e. `α = Bᵀ [H_j,00]_j`, and likewise for `b`, `c`.
+fn reduce_stiffness(st: &Stiffness, basis: &Matrix6x4) -> Result<ReducedStiffness, OptimizerError> {
+    // Flattened index 4j + (column-major entry) locates muscle j.
+    check_finite(
+        "stiffness.hessians",
+        st.hessians.iter().flat_map(|h| h.iter()),
+    )?;
+    check_finite("stiffness.min_eigenvalue", [&st.min_eigenvalue])?;
+    if st.min_eigenvalue < 0.0 {
+        return Err(OptimizerError::NegativeStiffness {
+            min_eigenvalue: st.min_eigenvalue,
+        });
+    }
+    for (muscle, h) in st.hessians.iter().enumerate() {
+        let deviation = (h[(0, 1)] - h[(1, 0)]).abs();
+        if deviation > SYMMETRY_TOLERANCE * h.amax() {
+            return Err(OptimizerError::AsymmetricHessian {
+                muscle,
+                deviation,
+                tolerance: SYMMETRY_TOLERANCE,
+            });
+        }
+    }
+    let entry = |k: usize, l: usize| {
+        let per_muscle =
+            Vector6::from_fn(|j, _| 0.5 * (st.hessians[j][(k, l)] + st.hessians[j][(l, k)]));
+        basis.transpose() * per_muscle
+    };
+    let largest = st.hessians.iter().map(|h| h.amax()).fold(0.0, f64::max);
+    Ok(ReducedStiffness {
+        alpha: entry(0, 0),
+        beta: entry(0, 1),
+        gamma: entry(1, 1),
+        k_min: st.min_eigenvalue,
+        scale: if largest > 0.0 { largest } else { 1.0 },
     })
 }
 
@@ -373,6 +578,7 @@ pub(crate) fn reduce(problem: &ShapingProblem) -> Result<Reduced, OptimizerError
 pub(crate) mod testkit {
     //! Deterministic synthetic problems for the optimiser tests.
     use super::*;
+    use nalgebra::Matrix2;
     use nalgebra::SymmetricEigen;
 
     /// SplitMix64: tiny, deterministic, good enough for test data.
@@ -461,6 +667,7 @@ pub(crate) mod testkit {
             null_basis,
             lower,
             upper,
+            stiffness: None,
         }
     }
 
@@ -478,6 +685,80 @@ pub(crate) mod testkit {
                 return v;
             }
         }
+    }
+
+    /// Length Hessians `∇²q_j` [m/rad] shaped like an arm's: entry (k, l) is
+    /// non-zero only if muscle j crosses joints k and l (the pattern of
+    /// [`arm_w`]), magnitudes log-uniform in [0.001, 0.05] m/rad, each entry
+    /// negative with probability 0.4 so that many unconstrained optima are
+    /// unstable.
+    pub fn arm_hessians(rng: &mut Rng) -> [Matrix2<f64>; 6] {
+        let crosses = [
+            [true, false],
+            [true, false],
+            [false, true],
+            [false, true],
+            [true, true],
+            [true, true],
+        ];
+        let entry = |rng: &mut Rng| {
+            let mag = (rng.uniform(0.001f64.ln(), 0.05f64.ln())).exp();
+            if rng.uniform(0.0, 1.0) < 0.4 {
+                -mag
+            } else {
+                mag
+            }
+        };
+        std::array::from_fn(|j| {
+            let c = crosses[j];
+            let d0 = if c[0] { entry(rng) } else { 0.0 };
+            let d1 = if c[1] { entry(rng) } else { 0.0 };
+            let o = if c[0] && c[1] { entry(rng) } else { 0.0 };
+            Matrix2::new(d0, o, o, d1)
+        })
+    }
+
+    /// `count` attempts at internal forces inside the box (rejection sampling
+    /// of `N q`, `q` uniform in the box); returns the feasible ones.
+    pub fn feasible_points(rng: &mut Rng, p: &ShapingProblem, count: usize) -> Vec<Vector6<f64>> {
+        (0..count)
+            .filter_map(|_| {
+                let q = Vector6::from_fn(|j, _| rng.uniform(p.lower[j], p.upper[j]));
+                let v = p.projector * q;
+                (max_violation(p, &v) <= 0.0).then_some(v)
+            })
+            .collect()
+    }
+
+    /// A problem whose stiffness requirement is *active*: `k_min` halfway
+    /// between `max(0, λ_min)` at the unconstrained optimum and the stiffest
+    /// of many sampled box-feasible points (so it is attainable). Also returns
+    /// the unconstrained solution and the sampled points. `None` when no
+    /// sample is stiffer than the unconstrained optimum.
+    pub fn active_stiffness_problem(
+        rng: &mut Rng,
+        k: usize,
+    ) -> Option<(ShapingProblem, Solution, Vec<Vector6<f64>>)> {
+        let (lo, mut up) = paper_bounds();
+        if k % 4 == 3 {
+            // Tighter box: bounds and stiffness active together.
+            up = Vector6::repeat(300.0);
+        }
+        let mut p = realistic(rng, 4 + k % 12, lo, up);
+        let free = super::solve_socp(&p, &super::SocpOptions::default()).ok()?;
+        let hessians = arm_hessians(rng);
+        let lam = |v: &Vector6<f64>| min_eigenvalue_2x2(&stiffness_matrix(&hessians, v));
+        let points = feasible_points(rng, &p, 4000);
+        let best = points.iter().map(lam).fold(f64::NEG_INFINITY, f64::max);
+        let floor = lam(&free.v).max(0.0);
+        if best.is_nan() || best <= floor + 1e-3 {
+            return None;
+        }
+        p.stiffness = Some(Stiffness {
+            hessians,
+            min_eigenvalue: floor + 0.5 * (best - floor),
+        });
+        Some((p, free, points))
     }
 
     /// Problems whose bounds are active at the optimum in many cases: the
@@ -512,6 +793,7 @@ pub(crate) mod testkit {
 mod tests {
     use super::testkit::*;
     use super::*;
+    use nalgebra::Matrix2;
 
     #[test]
     fn status_wire_strings() {
@@ -619,5 +901,92 @@ mod tests {
             reduce(&p).unwrap_err(),
             OptimizerError::ProjectorMismatch { .. }
         ));
+    }
+
+    #[test]
+    fn closed_form_min_eigenvalue_and_gradient() {
+        let mut rng = Rng::new(21);
+        for _ in 0..200 {
+            let (a, b, c) = (rng.normal(), rng.normal(), rng.normal());
+            let h = Matrix2::new(a, b, b, c);
+            let e = h.symmetric_eigenvalues();
+            let reference = e[0].min(e[1]);
+            assert!((min_eigenvalue_2x2(&h) - reference).abs() <= 1e-12 * (1.0 + h.norm()));
+        }
+        // ∇_z λ_min(H(Bz)) against central differences.
+        let (lo, up) = paper_bounds();
+        let p = realistic(&mut rng, 5, lo, up);
+        let hessians = arm_hessians(&mut rng);
+        let st = reduce_stiffness(
+            &Stiffness {
+                hessians,
+                min_eigenvalue: 0.0,
+            },
+            &p.null_basis,
+        )
+        .unwrap();
+        for _ in 0..50 {
+            let z = Vector4::from_fn(|_, _| rng.uniform(-300.0, 300.0));
+            let g = st.lambda_min_gradient(&z);
+            let h = 1e-4;
+            for c in 0..4 {
+                let mut d = Vector4::zeros();
+                d[c] = h;
+                let fd = (st.lambda_min(&(z + d)) - st.lambda_min(&(z - d))) / (2.0 * h);
+                assert!((fd - g[c]).abs() <= 1e-6, "{fd} vs {}", g[c]);
+            }
+            // And H(Bz) is Σ_j (Bz)_j ∇²q_j.
+            let direct = stiffness_matrix(&hessians, &(p.null_basis * z));
+            assert!((direct - st.matrix(&z)).amax() <= 1e-9 * (1.0 + direct.amax()));
+        }
+    }
+
+    #[test]
+    fn stiffness_validation_errors() {
+        let mut rng = Rng::new(23);
+        let (lo, up) = paper_bounds();
+        let mut base = realistic(&mut rng, 5, lo, up);
+        base.stiffness = Some(Stiffness {
+            hessians: arm_hessians(&mut rng),
+            min_eigenvalue: 0.5,
+        });
+        assert!(reduce(&base).unwrap().stiffness.is_some());
+        let edit = |f: &dyn Fn(&mut Stiffness)| {
+            let mut p = base.clone();
+            f(p.stiffness.as_mut().unwrap());
+            reduce(&p).unwrap_err()
+        };
+        assert_eq!(
+            edit(&|s| s.hessians[2][(1, 1)] = f64::NAN),
+            OptimizerError::NonFinite {
+                field: "stiffness.hessians",
+                index: 11
+            }
+        );
+        assert_eq!(
+            edit(&|s| s.min_eigenvalue = f64::INFINITY),
+            OptimizerError::NonFinite {
+                field: "stiffness.min_eigenvalue",
+                index: 0
+            }
+        );
+        let err = edit(&|s| s.min_eigenvalue = -0.1);
+        assert_eq!(
+            err,
+            OptimizerError::NegativeStiffness {
+                min_eigenvalue: -0.1
+            }
+        );
+        assert!(err.to_string().contains("≥ 0"));
+        let err = edit(&|s| s.hessians[4][(0, 1)] += 1e-3);
+        assert!(
+            matches!(err, OptimizerError::AsymmetricHessian { muscle: 4, .. }),
+            "{err:?}"
+        );
+        // Round-off asymmetry is accepted (and symmetrised).
+        let mut p = base.clone();
+        let h = &mut p.stiffness.as_mut().unwrap().hessians[4];
+        h[(0, 1)] *= 1.0 + 1e-13;
+        assert!(reduce(&p).is_ok());
     }
 }

@@ -9,6 +9,12 @@
 //! Variables are scaled (`u = z / s`, `s` = largest |bound|) and the objective
 //! is normalised by its value at the initial point, so all tolerances below are
 //! relative.
+//!
+//! An optional stiffness requirement `λ_min(H(v)) ≥ k_min` (see
+//! [`Stiffness`](super::Stiffness)) enters as a thirteenth inequality
+//! `(k_min/s − λ_min(H(B u)))/h ≤ 0` (`h` = largest |entry| of the length
+//! Hessians, so it is as well scaled as the bound rows); `λ_min` is concave, so
+//! the inequality is convex like the other twelve.
 
 use std::time::Instant;
 
@@ -16,11 +22,19 @@ use nalgebra::{DMatrix, DVector, Vector4, Vector6};
 
 use super::{
     OptimizerError, Reduced, ShapingProblem, Solution, Status, max_violation, objective, reduce,
+    stiffness_report,
 };
 
 /// A Nelder–Mead result is accepted only if, after repair, no bound is
 /// violated by more than this (N).
 pub const REPAIR_TOLERANCE: f64 = 1e-6;
+
+/// A Nelder–Mead result is accepted only if, after repair, it falls short of
+/// the requested stiffness by no more than this (N·m/rad).
+pub const STIFFNESS_REPAIR_TOLERANCE: f64 = 1e-6;
+
+/// Number of inequalities: twelve bounds (Eq. 19) plus the stiffness row.
+const ROWS: usize = 13;
 
 /// Settings of [`solve_nelder_mead`]. The defaults keep a 20–50-sample solve at
 /// a few milliseconds in a release build (the evaluation cap bounds the worst
@@ -117,13 +131,18 @@ impl NelderMeadOptions {
 }
 
 /// Eq. (19) generalised, scaled by `1/s`: rows `2j` are `(lower_j − v_j)/s`,
-/// rows `2j+1` are `(v_j − upper_j)/s`; feasible iff all ≤ 0.
-fn constraints(red: &Reduced, u: &Vector4<f64>) -> [f64; 12] {
+/// rows `2j+1` are `(v_j − upper_j)/s`; row 12 is the stiffness shortfall
+/// `(k_min/s − λ_min(H(B u)))/h` (`λ_min` is homogeneous of degree one), or
+/// identically 0 without a stiffness requirement. Feasible iff all ≤ 0.
+fn constraints(red: &Reduced, u: &Vector4<f64>) -> [f64; ROWS] {
     let v = red.basis * u;
-    let mut g = [0.0; 12];
+    let mut g = [0.0; ROWS];
     for j in 0..6 {
         g[2 * j] = red.lower[j] / red.scale - v[j];
         g[2 * j + 1] = v[j] - red.upper[j] / red.scale;
+    }
+    if let Some(st) = &red.stiffness {
+        g[12] = (st.k_min / red.scale - st.lambda_min(u)) / st.scale;
     }
     g
 }
@@ -247,7 +266,9 @@ fn nelder_mead(
 /// Solves Eq. (18) with the paper's method: Powell–Hestenes–Rockafellar
 /// augmented Lagrangian
 /// `Φ(u; λ, ρ) = F(u) + (1/2ρ) Σ_l [max(0, λ_l + ρ g_l(u))² − λ_l²]`
-/// over the twelve inequalities `g_l ≤ 0` of Eq. (19) (with `lower`/`upper`),
+/// over the twelve inequalities `g_l ≤ 0` of Eq. (19) (with `lower`/`upper`)
+/// and, with a [`Stiffness`](super::Stiffness), the thirteenth
+/// `k_min − λ_min(H(B z)) ≤ 0` (scaled),
 /// multipliers updated `λ_l ← max(0, λ_l + ρ g_l)`, ρ raised when the
 /// feasibility/complementarity measure stalls. Each inner problem is minimised
 /// by Nelder–Mead with restarts, warm-started from the previous iterate.
@@ -260,10 +281,13 @@ fn nelder_mead(
 /// box centre, `z₀ = Bᵀ (lower + upper)/2`; the first simplex has edges
 /// `initial_step · s` along the axes of `z` (orthonormal directions of v-space).
 ///
-/// The final iterate is repaired into the box if it violates a bound (minimum
-/// norm correction in `z`, so `N v = v` still holds) and the repair is
-/// reported in [`Solution::repaired`]; a violation above [`REPAIR_TOLERANCE`]
-/// after repair is [`OptimizerError::RepairFailed`]. `iterations` counts outer
+/// The final iterate is repaired into the box (and up to the stiffness) if it
+/// violates a bound (minimum norm correction in `z`, so `N v = v` still holds)
+/// and the repair is reported in [`Solution::repaired`]; a violation above
+/// [`REPAIR_TOLERANCE`] after repair is [`OptimizerError::RepairFailed`], a
+/// stiffness shortfall above [`STIFFNESS_REPAIR_TOLERANCE`] is
+/// [`OptimizerError::StiffnessRepairFailed`] (NM has no infeasibility
+/// certificate, so an unreachable `k_min` also ends there). `iterations` counts outer
 /// iterations, `evaluations` objective calls; `gap` is `None` (no certificate).
 pub fn solve_nelder_mead(
     problem: &ShapingProblem,
@@ -285,7 +309,7 @@ pub fn solve_nelder_mead(
         1.0
     };
 
-    let mut lambda = [0.0; 12];
+    let mut lambda = [0.0; ROWS];
     let mut rho = opts.initial_penalty;
     let mut prev_measure = f64::INFINITY;
     let mut budget = Budget {
@@ -364,6 +388,13 @@ pub fn solve_nelder_mead(
             tolerance: REPAIR_TOLERANCE,
         });
     }
+    let (min_eigenvalue, stiffness_shortfall) = stiffness_report(problem, &v);
+    if stiffness_shortfall > STIFFNESS_REPAIR_TOLERANCE {
+        return Err(OptimizerError::StiffnessRepairFailed {
+            shortfall: stiffness_shortfall,
+            tolerance: STIFFNESS_REPAIR_TOLERANCE,
+        });
+    }
     Ok(Solution {
         v,
         k_e: v,
@@ -372,53 +403,78 @@ pub fn solve_nelder_mead(
         iterations: outer,
         evaluations: budget.used,
         max_violation: violation,
+        min_eigenvalue,
+        stiffness_shortfall,
         gap: None,
         repaired: z != z_raw,
         solve_seconds: start.elapsed().as_secs_f64(),
     })
 }
 
-/// Moves `z` into the box by minimum-norm corrections in z-space (so `v = B z`
-/// stays in `ker W(θd)`): every bound row found violated joins an active set,
-/// whose rows are then imposed as equalities at the bound moved inwards by a
-/// tiny margin, `Δz = C⁺ r`. The active set only grows, so this ends in at most
-/// twelve rounds; an inconsistent set leaves the least-squares compromise and
-/// the caller checks the remaining violation.
+/// Rounds of [`repair`]: the twelve linear rows need at most twelve (the
+/// active set only grows), the stiffness row a few Newton steps more.
+const REPAIR_ROUNDS: usize = 40;
+
+/// Moves `z` into the box (and up to the stiffness) by minimum-norm
+/// corrections in z-space (so `v = B z` stays in `ker W(θd)`): every row found
+/// violated joins an active set, whose rows are then imposed as equalities at
+/// the bound moved inwards by a tiny margin, `Δz = C⁺ r`. The stiffness row is
+/// re-linearised every round (`λ_min` is concave, so its tangent overestimates
+/// the step's effect and the iteration approaches the target from below,
+/// Newton-fast; the inward margin lets it end strictly inside). Stops as soon
+/// as nothing is violated; an inconsistent set leaves the least-squares
+/// compromise and the caller checks what remains.
 fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
     // Inward margin so round-off in B z cannot leave a 1e-16-sized violation;
     // 1e-10 relative is far below any physically meaningful force.
     let margin = |j: usize| (1e-10 * red.scale).min(0.5 * (red.upper[j] - red.lower[j]));
-    let mut active = [false; 12];
-    for _ in 0..12 {
+    // Same relative margin for the stiffness [N·m/rad]: s·h is the natural
+    // scale of λ_min(H(v)) over the box.
+    let stiff_margin = red.stiffness.map_or(0.0, |st| 1e-10 * red.scale * st.scale);
+    let mut active = [false; ROWS];
+    for _ in 0..REPAIR_ROUNDS {
         let v = red.basis * z;
-        let mut grew = false;
+        let mut violated = false;
         for j in 0..6 {
             if red.is_constant_row(j) {
                 continue;
             }
-            if v[j] < red.lower[j] && !active[2 * j] {
+            if v[j] < red.lower[j] {
                 active[2 * j] = true;
-                grew = true;
+                violated = true;
             }
-            if v[j] > red.upper[j] && !active[2 * j + 1] {
+            if v[j] > red.upper[j] {
                 active[2 * j + 1] = true;
-                grew = true;
+                violated = true;
             }
         }
-        if !grew {
+        if let Some(st) = &red.stiffness
+            && st.lambda_min(&z) < st.k_min
+        {
+            active[12] = true;
+            violated = true;
+        }
+        if !violated {
             break;
         }
-        let rows: Vec<usize> = (0..12).filter(|&l| active[l]).collect();
-        let c = DMatrix::from_fn(rows.len(), 4, |r, k| red.basis[(rows[r] / 2, k)]);
-        let r = DVector::from_fn(rows.len(), |r, _| {
-            let j = rows[r] / 2;
-            let target = if rows[r].is_multiple_of(2) {
+        let rows: Vec<usize> = (0..ROWS).filter(|&l| active[l]).collect();
+        let mut c = DMatrix::zeros(rows.len(), 4);
+        let mut r = DVector::zeros(rows.len());
+        for (k, &l) in rows.iter().enumerate() {
+            if let (12, Some(st)) = (l, &red.stiffness) {
+                c.set_row(k, &st.lambda_min_gradient(&z).transpose());
+                r[k] = st.k_min + stiff_margin - st.lambda_min(&z);
+                continue;
+            }
+            let j = l / 2;
+            c.set_row(k, &red.basis.row(j));
+            let target = if l.is_multiple_of(2) {
                 red.lower[j] + margin(j)
             } else {
                 red.upper[j] - margin(j)
             };
-            target - v[j]
-        });
+            r[k] = target - v[j];
+        }
         let Ok(pinv) = c.pseudo_inverse(1e-12) else {
             break;
         };
@@ -667,5 +723,91 @@ mod tests {
                 OptimizerError::InvalidOption { .. }
             ));
         }
+    }
+
+    #[test]
+    fn nelder_mead_matches_socp_with_active_stiffness() {
+        let mut rng = Rng::new(77);
+        let (mut cases, mut k) = (0, 0);
+        while cases < 12 {
+            assert!(k < 100, "only {cases} usable problems in {k}");
+            let Some((p, _, _)) = active_stiffness_problem(&mut rng, k) else {
+                k += 1;
+                continue;
+            };
+            k += 1;
+            cases += 1;
+            let (socp, nm) = assert_close_to_socp(&p, &format!("stiff {k}"));
+            let k_min = p.stiffness.as_ref().unwrap().min_eigenvalue;
+            let st = p.stiffness.as_ref().unwrap();
+            let l = super::super::min_eigenvalue_2x2(&super::super::stiffness_matrix(
+                &st.hessians,
+                &nm.v,
+            ));
+            assert!(l >= k_min - 1e-6, "stiff {k}: λ_min {l} < {k_min}");
+            assert_eq!(nm.min_eigenvalue, Some(l));
+            assert!(nm.stiffness_shortfall <= 1e-6);
+            assert!(socp.stiffness_shortfall <= 1e-6);
+        }
+    }
+
+    #[test]
+    fn repair_restores_stiffness_and_bounds() {
+        let mut rng = Rng::new(91);
+        let (mut repaired, mut k) = (0, 0);
+        while repaired < 6 {
+            assert!(k < 100, "only {repaired} repairs in {k}");
+            let Some((p, _, _)) = active_stiffness_problem(&mut rng, k) else {
+                k += 1;
+                continue;
+            };
+            k += 1;
+            let socp = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let red = reduce(&p).unwrap();
+            let st = red.stiffness.unwrap();
+            // The SOCP optimum sits on the stiffness boundary: a push along
+            // −∇λ_min makes it too soft (and maybe out of the box).
+            let z0 = p.null_basis.transpose() * socp.v;
+            let g = st.lambda_min_gradient(&z0);
+            let z = z0 - g.normalize() * (1e-2 * red.scale);
+            if st.lambda_min(&z) >= st.k_min {
+                continue;
+            }
+            let fixed = repair(&red, z);
+            let v = p.null_basis * fixed;
+            assert!(max_violation(&p, &v) <= 1e-9, "{}", max_violation(&p, &v));
+            assert!(
+                st.lambda_min(&fixed) >= st.k_min,
+                "λ_min {} < {}",
+                st.lambda_min(&fixed),
+                st.k_min
+            );
+            // The correction is of the size of the push, not a jump across
+            // the feasible set.
+            assert!((fixed - z).norm() <= 10.0 * 1e-2 * red.scale);
+            repaired += 1;
+        }
+    }
+
+    #[test]
+    fn unreachable_stiffness_is_refused() {
+        let mut rng = Rng::new(79);
+        let (lo, up) = paper_bounds();
+        let mut p = realistic(&mut rng, 6, lo, up);
+        let hessians = arm_hessians(&mut rng);
+        let reach: f64 = hessians.iter().map(|h| 500.0 * h.norm()).sum();
+        p.stiffness = Some(super::super::Stiffness {
+            hessians,
+            min_eigenvalue: 2.0 * reach,
+        });
+        // No certificate: NM must refuse rather than return a soft v.
+        let err = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                OptimizerError::StiffnessRepairFailed { .. } | OptimizerError::RepairFailed { .. }
+            ),
+            "{err:?}"
+        );
     }
 }

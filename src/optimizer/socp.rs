@@ -10,17 +10,19 @@
 //! ```
 //!
 //! Clarabel's convention is `A x + s = b`, `s ∈ K`; for a sample the cone rows
-//! are `s = [t_i; b_i − A_i z]`.
+//! are `s = [t_i; b_i − A_i z]`. An optional stiffness requirement adds
+//! `s = [a + c − 2k_min; 2b; a − c] ∈ SOC(3)` with `H(Bz) = [[a, b], [b, c]]`
+//! (`λ_min(H) ≥ k_min` ⇔ `√((a − c)² + 4b²) ≤ a + c − 2k_min`).
 
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{Vector2, Vector4, Vector6};
+use nalgebra::{Vector2, Vector3, Vector4, Vector6};
 
 use super::{
-    CLIP_TOLERANCE, OptimizerError, Reduced, ShapingProblem, Solution, Status, max_violation,
-    objective, reduce,
+    CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution, Status,
+    max_violation, objective, reduce, stiffness_report,
 };
 
 /// Settings of [`solve_socp`]. Defaults are Clarabel's own tolerances with a
@@ -120,9 +122,15 @@ fn status_str(status: SolverStatus) -> &'static str {
 /// the interior-point method are clipped back into the box; larger ones are
 /// left and reported in `max_violation`.
 ///
+/// With a [`Stiffness`](super::Stiffness) the program gets one more cone,
+/// `[a + c − 2k_min; 2b; a − c] ∈ SOC(3)` for `H(Bz) = [[a, b], [b, c]]`, i.e.
+/// `λ_min(H(v)) ≥ k_min`, and the gap certifies the optimum of that problem.
+///
 /// Errors: invalid input (see [`OptimizerError`]), [`OptimizerError::Infeasible`]
-/// when no `v ∈ ker W(θd)` fits the bounds, [`OptimizerError::SolverFailed`]
-/// for numerical failures. Iteration and time caps return `Ok` with
+/// when no `v ∈ ker W(θd)` fits the bounds, [`OptimizerError::StiffnessInfeasible`]
+/// when some do but none is stiff enough (decided by a second solve without
+/// the stiffness cone), [`OptimizerError::SolverFailed`] for numerical
+/// failures. Iteration and time caps return `Ok` with
 /// [`Status::MaxIterations`] / [`Status::MaxTime`] and the last iterate.
 pub fn solve_socp(
     problem: &ShapingProblem,
@@ -132,102 +140,9 @@ pub fn solve_socp(
     opts.validate()?;
     let red = reduce(problem)?;
     red.check_constant_rows()?;
-    let n = red.a.len();
-    let nx = 4 + n;
 
-    // Constraint rows: equalities first (ZeroCone), then inequalities
-    // (NonnegativeCone), then one SOC(3) per sample. Constant rows (B_j ≈ 0)
-    // were checked above and are left out: they would be all-zero rows.
-    let mut equalities = Vec::new();
-    let mut inequalities = Vec::new();
-    for j in 0..6 {
-        if red.is_constant_row(j) {
-            continue;
-        }
-        if red.lower[j] == red.upper[j] {
-            equalities.push(BoundRow {
-                muscle: j,
-                sign: 1.0,
-                rhs: red.upper[j],
-            });
-        } else {
-            inequalities.push(BoundRow {
-                muscle: j,
-                sign: 1.0,
-                rhs: red.upper[j],
-            });
-            inequalities.push(BoundRow {
-                muscle: j,
-                sign: -1.0,
-                rhs: -red.lower[j],
-            });
-        }
-    }
-    let bound_rows: Vec<BoundRow> = equalities.iter().chain(&inequalities).copied().collect();
-    let m = bound_rows.len() + 3 * n;
-
-    let mut rows = Vec::with_capacity(4 * bound_rows.len() + 9 * n);
-    let mut cols = Vec::with_capacity(rows.capacity());
-    let mut vals = Vec::with_capacity(rows.capacity());
-    let mut b = Vec::with_capacity(m);
-    for (r, row) in bound_rows.iter().enumerate() {
-        for c in 0..4 {
-            let value = row.sign * red.basis[(row.muscle, c)];
-            if value != 0.0 {
-                rows.push(r);
-                cols.push(c);
-                vals.push(value);
-            }
-        }
-        b.push(row.rhs);
-    }
-    for i in 0..n {
-        let r0 = bound_rows.len() + 3 * i;
-        rows.push(r0);
-        cols.push(4 + i);
-        vals.push(-1.0);
-        b.push(0.0);
-        for k in 0..2 {
-            for c in 0..4 {
-                let value = red.a[i][(k, c)];
-                if value != 0.0 {
-                    rows.push(r0 + 1 + k);
-                    cols.push(c);
-                    vals.push(value);
-                }
-            }
-            b.push(red.b[i][k]);
-        }
-    }
-    let a_mat = CscMatrix::new_from_triplets(m, nx, rows, cols, vals);
-    let p_mat = CscMatrix::<f64>::zeros((nx, nx));
-    let mut q = vec![0.0; nx];
-    q[4..].fill(1.0);
-
-    let mut cones = Vec::with_capacity(2 + n);
-    if !equalities.is_empty() {
-        cones.push(SupportedConeT::ZeroConeT(equalities.len()));
-    }
-    if !inequalities.is_empty() {
-        cones.push(SupportedConeT::NonnegativeConeT(inequalities.len()));
-    }
-    cones.extend(std::iter::repeat_n(SupportedConeT::SecondOrderConeT(3), n));
-
-    let settings = DefaultSettings {
-        verbose: false,
-        max_iter: opts.max_iter,
-        time_limit: opts.time_limit_seconds,
-        tol_gap_abs: opts.tol_gap_abs,
-        tol_gap_rel: opts.tol_gap_rel,
-        tol_feas: opts.tol_feas,
-        ..DefaultSettings::default()
-    };
-    let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|e| {
-        OptimizerError::SolverSetup {
-            reason: e.to_string(),
-        }
-    })?;
-    solver.solve();
+    let program = Program::new(&red, red.stiffness.as_ref());
+    let solver = program.solve(opts)?;
     let sol = &solver.solution;
     let iterations = sol.iterations;
     let status = match sol.status {
@@ -236,7 +151,7 @@ pub fn solve_socp(
         SolverStatus::MaxIterations => Status::MaxIterations,
         SolverStatus::MaxTime => Status::MaxTime,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(red.infeasible());
+            return Err(infeasibility(&red, opts));
         }
         other => {
             return Err(OptimizerError::SolverFailed {
@@ -264,7 +179,8 @@ pub fn solve_socp(
         }
     }
     let f = objective(problem, &v);
-    let lb = dual_lower_bound(&red, &bound_rows, &sol.z);
+    let lb = program.dual_lower_bound(&sol.z);
+    let (min_eigenvalue, stiffness_shortfall) = stiffness_report(problem, &v);
     Ok(Solution {
         v,
         k_e: v,
@@ -273,53 +189,254 @@ pub fn solve_socp(
         iterations,
         evaluations: 0,
         max_violation: max_violation(problem, &v),
+        min_eigenvalue,
+        stiffness_shortfall,
         gap: lb.map(|lb| (f - lb).max(0.0)),
         repaired: v != raw_v,
         solve_seconds: start.elapsed().as_secs_f64(),
     })
 }
 
-/// Lower bound on the optimum from (possibly inexact) dual variables.
-///
-/// Lagrangian duality for `min Σ‖b_i − A_i z‖ s.t. C z ≤ d` (plus equalities):
-/// for any `‖y_i‖ ≤ 1`, `μ ≥ 0` on inequality rows (free on equality rows) and
-/// every feasible `z`,
-/// `f(z) ≥ Σ y_iᵀ b_i − μᵀ d + zᵀ g`, with `g = Cᵀμ − Σ A_iᵀ y_i`.
-/// Clarabel's SOC duals are `[η_i; w_i]` with `y_i = −w_i`; its `g` is only
-/// zero to solver tolerance, so `zᵀ g` is bounded below over the box through
-/// `v = B z`: `zᵀ g = vᵀ (B g) ≥ Σ_j min(lower_j h_j, upper_j h_j)`, `h = B g`.
-/// Because this holds for whatever duals are plugged in (they are first made
-/// feasible: `μ` clamped at 0, `y_i` scaled into the unit ball), the bound is
-/// rigorous up to floating-point round-off.
-fn dual_lower_bound(red: &Reduced, bound_rows: &[BoundRow], dual: &[f64]) -> Option<f64> {
-    if !dual.iter().all(|x| x.is_finite()) {
-        return None;
-    }
-    let mut value = 0.0;
-    let mut g = Vector4::zeros();
-    for (row, &mu) in bound_rows.iter().zip(dual) {
-        let equality = red.lower[row.muscle] == red.upper[row.muscle];
-        let mu = if equality { mu } else { mu.max(0.0) };
-        let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
-        g += c * mu;
-        value -= mu * row.rhs;
-    }
-    let offset = bound_rows.len();
-    for (i, (a, b)) in red.a.iter().zip(&red.b).enumerate() {
-        let w = Vector2::new(dual[offset + 3 * i + 1], dual[offset + 3 * i + 2]);
-        let mut y = -w;
-        let norm = y.norm();
-        if norm > 1.0 {
-            y /= norm;
+/// Which constraint made the program infeasible: the box alone
+/// ([`OptimizerError::Infeasible`]) or only the box together with the
+/// stiffness cone ([`OptimizerError::StiffnessInfeasible`]), decided by
+/// re-solving without the stiffness cone. If that second solve fails
+/// numerically the box is reported, as before stiffness existed.
+fn infeasibility(red: &Reduced, opts: &SocpOptions) -> OptimizerError {
+    let Some(st) = &red.stiffness else {
+        return red.infeasible();
+    };
+    match Program::new(red, None).solve(opts) {
+        Ok(solver)
+            if matches!(
+                solver.solution.status,
+                SolverStatus::Solved
+                    | SolverStatus::AlmostSolved
+                    | SolverStatus::MaxIterations
+                    | SolverStatus::MaxTime
+            ) =>
+        {
+            red.stiffness_infeasible(st.k_min)
         }
-        value += y.dot(b);
-        g -= a.transpose() * y;
+        _ => red.infeasible(),
     }
-    let h: Vector6<f64> = red.basis * g;
-    let slack: f64 = (0..6)
-        .map(|j| (red.lower[j] * h[j]).min(red.upper[j] * h[j]))
-        .sum();
-    Some(value + slack)
+}
+
+/// The conic program of one solve, kept to rebuild the dual bound.
+struct Program<'a> {
+    red: &'a Reduced,
+    stiffness: Option<&'a ReducedStiffness>,
+    bound_rows: Vec<BoundRow>,
+    equalities: usize,
+    /// Clarabel's `A` (as triplets) and `b`.
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl<'a> Program<'a> {
+    /// Constraint rows: equalities first (ZeroCone), then inequalities
+    /// (NonnegativeCone), then one SOC(3) per sample, then the stiffness
+    /// SOC(3) if any. Constant rows (B_j ≈ 0) were checked by the caller and
+    /// are left out: they would be all-zero rows.
+    fn new(red: &'a Reduced, stiffness: Option<&'a ReducedStiffness>) -> Self {
+        let n = red.a.len();
+        let mut equalities = Vec::new();
+        let mut inequalities = Vec::new();
+        for j in 0..6 {
+            if red.is_constant_row(j) {
+                continue;
+            }
+            if red.lower[j] == red.upper[j] {
+                equalities.push(BoundRow {
+                    muscle: j,
+                    sign: 1.0,
+                    rhs: red.upper[j],
+                });
+            } else {
+                inequalities.push(BoundRow {
+                    muscle: j,
+                    sign: 1.0,
+                    rhs: red.upper[j],
+                });
+                inequalities.push(BoundRow {
+                    muscle: j,
+                    sign: -1.0,
+                    rhs: -red.lower[j],
+                });
+            }
+        }
+        let n_eq = equalities.len();
+        let bound_rows: Vec<BoundRow> = equalities.into_iter().chain(inequalities).collect();
+        let m = bound_rows.len() + 3 * n + 3;
+
+        let cap = 4 * bound_rows.len() + 9 * n + 12;
+        let mut p = Program {
+            red,
+            stiffness,
+            bound_rows,
+            equalities: n_eq,
+            rows: Vec::with_capacity(cap),
+            cols: Vec::with_capacity(cap),
+            vals: Vec::with_capacity(cap),
+            b: Vec::with_capacity(m),
+        };
+        for r in 0..p.bound_rows.len() {
+            let row = p.bound_rows[r];
+            let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
+            p.push_z_row(r, &c);
+            p.b.push(row.rhs);
+        }
+        for i in 0..n {
+            let r0 = p.bound_rows.len() + 3 * i;
+            p.rows.push(r0);
+            p.cols.push(4 + i);
+            p.vals.push(-1.0);
+            p.b.push(0.0);
+            for k in 0..2 {
+                let a_row = red.a[i].row(k).transpose();
+                p.push_z_row(r0 + 1 + k, &a_row);
+                p.b.push(red.b[i][k]);
+            }
+        }
+        if let Some(st) = stiffness {
+            // s = b − A z = [a + c − 2k_min; 2b; a − c] ∈ SOC(3).
+            let r0 = p.bound_rows.len() + 3 * n;
+            p.push_z_row(r0, &-(st.alpha + st.gamma));
+            p.push_z_row(r0 + 1, &(st.beta * -2.0));
+            p.push_z_row(r0 + 2, &-(st.alpha - st.gamma));
+            p.b.extend([-2.0 * st.k_min, 0.0, 0.0]);
+        }
+        p
+    }
+
+    /// Appends `A[r, 0..4] = coefficients` (non-zeros only).
+    fn push_z_row(&mut self, r: usize, coefficients: &Vector4<f64>) {
+        for (c, &value) in coefficients.iter().enumerate() {
+            if value != 0.0 {
+                self.rows.push(r);
+                self.cols.push(c);
+                self.vals.push(value);
+            }
+        }
+    }
+
+    fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
+        let n = self.red.a.len();
+        let nx = 4 + n;
+        let a_mat = CscMatrix::new_from_triplets(
+            self.b.len(),
+            nx,
+            self.rows.clone(),
+            self.cols.clone(),
+            self.vals.clone(),
+        );
+        let p_mat = CscMatrix::<f64>::zeros((nx, nx));
+        let mut q = vec![0.0; nx];
+        q[4..].fill(1.0);
+
+        let inequalities = self.bound_rows.len() - self.equalities;
+        let mut cones = Vec::with_capacity(3 + n);
+        if self.equalities > 0 {
+            cones.push(SupportedConeT::ZeroConeT(self.equalities));
+        }
+        if inequalities > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(inequalities));
+        }
+        cones.extend(std::iter::repeat_n(SupportedConeT::SecondOrderConeT(3), n));
+        if self.stiffness.is_some() {
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: opts.max_iter,
+            time_limit: opts.time_limit_seconds,
+            tol_gap_abs: opts.tol_gap_abs,
+            tol_gap_rel: opts.tol_gap_rel,
+            tol_feas: opts.tol_feas,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &self.b, &cones, settings)
+            .map_err(|e| OptimizerError::SolverSetup {
+                reason: e.to_string(),
+            })?;
+        solver.solve();
+        Ok(solver)
+    }
+
+    /// Lower bound on the optimum from (possibly inexact) dual variables.
+    ///
+    /// Lagrangian duality for `min Σ‖b_i − A_i z‖ s.t. C z ≤ d` (plus
+    /// equalities, plus the stiffness cone `s(z) = e − G z ∈ SOC`): for any
+    /// `‖y_i‖ ≤ 1`, `μ ≥ 0` on inequality rows (free on equality rows),
+    /// `σ ∈ SOC` (self-dual) and every feasible `z`,
+    /// `f(z) ≥ Σ y_iᵀ(b_i − A_i z) − μᵀ(d − C z) − σᵀ(e − G z)`
+    /// `     = Σ y_iᵀ b_i − μᵀ d − σᵀ e + zᵀ g`, `g = Cᵀμ + Gᵀσ − Σ A_iᵀ y_i`,
+    /// since each subtracted product is ≥ 0 on the feasible set.
+    /// Clarabel's SOC duals are `[η_i; w_i]` with `y_i = −w_i`; its `g` is only
+    /// zero to solver tolerance, so `zᵀ g` is bounded below over the box
+    /// through `v = B z`: `zᵀ g = vᵀ (B g) ≥ Σ_j min(lower_j h_j, upper_j h_j)`,
+    /// `h = B g` (valid because the stiff feasible set lies inside the box).
+    /// Because this holds for whatever duals are plugged in (they are first
+    /// made feasible: `μ` clamped at 0, `y_i` scaled into the unit ball, `σ`
+    /// projected onto the cone), the bound is rigorous up to floating-point
+    /// round-off.
+    fn dual_lower_bound(&self, dual: &[f64]) -> Option<f64> {
+        let red = self.red;
+        if dual.len() != self.b.len() || !dual.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let mut value = 0.0;
+        let mut g = Vector4::zeros();
+        for (r, (row, &mu)) in self.bound_rows.iter().zip(dual).enumerate() {
+            let mu = if r < self.equalities { mu } else { mu.max(0.0) };
+            let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
+            g += c * mu;
+            value -= mu * row.rhs;
+        }
+        let offset = self.bound_rows.len();
+        for (i, (a, b)) in red.a.iter().zip(&red.b).enumerate() {
+            let w = Vector2::new(dual[offset + 3 * i + 1], dual[offset + 3 * i + 2]);
+            let mut y = -w;
+            let norm = y.norm();
+            if norm > 1.0 {
+                y /= norm;
+            }
+            value += y.dot(b);
+            g -= a.transpose() * y;
+        }
+        if let Some(st) = self.stiffness {
+            let r0 = offset + 3 * red.a.len();
+            let sigma = project_soc(&Vector3::new(dual[r0], dual[r0 + 1], dual[r0 + 2]));
+            // Gᵀσ with G the rows pushed in `new`, e = b[r0..r0 + 3].
+            g -= (st.alpha + st.gamma) * sigma[0]
+                + st.beta * (2.0 * sigma[1])
+                + (st.alpha - st.gamma) * sigma[2];
+            value -= sigma[0] * self.b[r0];
+        }
+        let h: Vector6<f64> = red.basis * g;
+        let slack: f64 = (0..6)
+            .map(|j| (red.lower[j] * h[j]).min(red.upper[j] * h[j]))
+            .sum();
+        Some(value + slack)
+    }
+}
+
+/// Euclidean projection onto `SOC(3) = {(t, u) : ‖u‖ ≤ t}`.
+fn project_soc(x: &Vector3<f64>) -> Vector3<f64> {
+    let (t, u) = (x[0], Vector2::new(x[1], x[2]));
+    let r = u.norm();
+    if r <= t {
+        *x
+    } else if r <= -t {
+        Vector3::zeros()
+    } else {
+        let k = 0.5 * (t + r);
+        let u = u * (k / r);
+        Vector3::new(k, u[0], u[1])
+    }
 }
 
 #[cfg(test)]
@@ -598,5 +715,285 @@ mod tests {
         .unwrap();
         assert_eq!(sol.status, Status::MaxIterations);
         assert_eq!(sol.iterations, 1);
+    }
+
+    fn lam(p: &ShapingProblem, v: &Vector6<f64>) -> f64 {
+        let st = p.stiffness.as_ref().unwrap();
+        super::super::min_eigenvalue_2x2(&super::super::stiffness_matrix(&st.hessians, v))
+    }
+
+    /// Local optimality under the stiffness constraint, checked by convexity:
+    /// no box-feasible, stiff-enough point along random directions at scales
+    /// 10⁻⁶…1 of the force scale, nor on the segments from `sol` towards the
+    /// given stiff feasible points (feasible by convexity, so these probe
+    /// every feasible direction class even when several constraints are
+    /// tight), beats `sol`. Returns the number compared.
+    fn never_beaten_stiff(
+        p: &ShapingProblem,
+        sol: &Solution,
+        stiff: &[&Vector6<f64>],
+        rng: &mut Rng,
+    ) -> usize {
+        let k_min = p.stiffness.as_ref().unwrap().min_eigenvalue;
+        let z0 = p.null_basis.transpose() * sol.v;
+        let mut checked = 0;
+        for target in stiff.iter().take(50) {
+            for e in 1..=6 {
+                let v = sol.v + (*target - sol.v) * 10f64.powi(-e);
+                checked += 1;
+                let f = objective(p, &v);
+                assert!(
+                    f >= sol.objective - 1e-7 * (1.0 + sol.objective),
+                    "point towards a stiff sample beats SOCP: {f} < {}",
+                    sol.objective
+                );
+            }
+        }
+        for trial in 0..2000i32 {
+            let d = Vector4::from_fn(|_, _| rng.normal()).normalize();
+            let v = p.null_basis * (z0 + d * (p.upper.amax() * 10f64.powi(-(trial % 7))));
+            if max_violation(p, &v) > 0.0 || lam(p, &v) < k_min {
+                continue;
+            }
+            checked += 1;
+            let f = objective(p, &v);
+            assert!(
+                f >= sol.objective - 1e-6 * (1.0 + sol.objective),
+                "stiff feasible point beats SOCP: {f} < {}",
+                sol.objective
+            );
+        }
+        checked
+    }
+
+    #[test]
+    fn stiffness_constraint_is_met_and_optimal_when_active() {
+        let mut rng = Rng::new(77);
+        let (mut cases, mut unstable, mut costly, mut k) = (0, 0, 0, 0);
+        while cases < 24 {
+            assert!(k < 200, "only {cases} usable problems in {k}");
+            let Some((p, free, points)) = active_stiffness_problem(&mut rng, k) else {
+                k += 1;
+                continue;
+            };
+            k += 1;
+            cases += 1;
+            let k_min = p.stiffness.as_ref().unwrap().min_eigenvalue;
+            if lam(&p, &free.v) < 0.0 {
+                unstable += 1;
+            }
+            let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+            assert_eq!(sol.status, Status::Optimal, "case {k}");
+            let l = lam(&p, &sol.v);
+            assert!(l >= k_min - 1e-6, "case {k}: λ_min {l} < {k_min}");
+            assert_eq!(sol.min_eigenvalue, Some(l));
+            assert_eq!(sol.stiffness_shortfall, (k_min - l).max(0.0));
+            assert!(sol.stiffness_shortfall <= 1e-6);
+            assert!(sol.max_violation <= 1e-6, "case {k}: {}", sol.max_violation);
+            assert!((p.projector * sol.v - sol.v).amax() < 1e-8);
+            // A smaller feasible set never does better than the paper's optimum.
+            assert!(sol.objective >= free.objective - 1e-7 * (1.0 + free.objective));
+            if sol.objective > free.objective + 1e-6 * (1.0 + free.objective) {
+                costly += 1;
+                // The unconstrained optimum is too soft, so the constraint is tight.
+                assert!(
+                    l <= k_min + 1e-5 * (1.0 + k_min),
+                    "case {k}: λ_min {l} vs {k_min}"
+                );
+            }
+            let gap = sol.gap.expect("dual certificate");
+            assert!(gap <= 1e-6 * (1.0 + sol.objective), "case {k}: gap {gap}");
+            let lb = sol.objective - gap;
+            // Independent check: every sampled stiff point is no better than
+            // the SOCP and no better than its certified lower bound.
+            let stiff: Vec<_> = points.iter().filter(|v| lam(&p, v) >= k_min).collect();
+            assert!(!stiff.is_empty());
+            for v in &stiff {
+                let f = objective(&p, v);
+                assert!(f >= sol.objective - 1e-7 * (1.0 + f), "case {k}: {f}");
+                assert!(f >= lb - 1e-9 * (1.0 + lb));
+            }
+            let checked = never_beaten_stiff(&p, &sol, &stiff, &mut rng);
+            assert!(checked >= 6, "case {k}: only {checked} local comparisons");
+        }
+        assert!(
+            unstable >= 8,
+            "only {unstable} unstable unconstrained optima"
+        );
+        assert!(
+            costly >= 16,
+            "only {costly} cases where the constraint costs"
+        );
+    }
+
+    #[test]
+    fn inactive_stiffness_constraint_changes_nothing() {
+        let mut rng = Rng::new(78);
+        let mut cases = 0;
+        // Tight tolerances: near-flat optima (several muscles at 0 N) make v
+        // itself only as accurate as √tolerance.
+        let tight = SocpOptions {
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
+            ..SocpOptions::default()
+        };
+        for k in 0..200 {
+            if cases == 10 {
+                break;
+            }
+            let (lo, up) = paper_bounds();
+            let mut p = realistic(&mut rng, 4 + k % 12, lo, up);
+            let hessians = arm_hessians(&mut rng);
+            let free = solve_socp(&p, &tight).unwrap();
+            let l0 = super::super::min_eigenvalue_2x2(&super::super::stiffness_matrix(
+                &hessians, &free.v,
+            ));
+            // Clearly stable (the Hessian scale here is ~0.01 m/rad × 100 N).
+            if l0 <= 0.05 {
+                continue;
+            }
+            cases += 1;
+            p.stiffness = Some(super::super::Stiffness {
+                hessians,
+                min_eigenvalue: 0.5 * l0,
+            });
+            let sol = solve_socp(&p, &tight).unwrap();
+            assert!(matches!(
+                sol.status,
+                Status::Optimal | Status::AlmostOptimal
+            ));
+            assert!(
+                (sol.objective - free.objective).abs() <= 1e-8 * (1.0 + free.objective),
+                "{} vs {}",
+                sol.objective,
+                free.objective
+            );
+            // Equal to solver accuracy: the optimum is unique but can be flat to
+            // ~1e-5 of the force scale when several muscles sit at 0 N.
+            assert!((sol.v - free.v).amax() <= 5e-3, "{} vs {}", sol.v, free.v);
+            assert!(sol.min_eigenvalue.unwrap() >= 0.5 * l0 + 1e-3);
+            assert_eq!(sol.stiffness_shortfall, 0.0);
+            assert!(free.min_eigenvalue.is_none() && free.stiffness_shortfall == 0.0);
+        }
+        assert_eq!(cases, 10);
+    }
+
+    #[test]
+    fn unreachable_stiffness_is_reported() {
+        let mut rng = Rng::new(79);
+        let (lo, up) = paper_bounds();
+        let mut p = realistic(&mut rng, 6, lo, up);
+        let hessians = arm_hessians(&mut rng);
+        // |λ(H(v))| ≤ Σ_j |v_j| ‖H_j‖₂ ≤ 500 Σ_j ‖H_j‖_F over the box, so twice
+        // that is provably out of reach.
+        let reach: f64 = hessians.iter().map(|h| 500.0 * h.norm()).sum();
+        let k_min = 2.0 * reach;
+        p.stiffness = Some(super::super::Stiffness {
+            hessians,
+            min_eigenvalue: k_min,
+        });
+        let err = solve_socp(&p, &SocpOptions::default()).unwrap_err();
+        assert_eq!(
+            err,
+            OptimizerError::StiffnessInfeasible {
+                min_eigenvalue: k_min,
+                lower: lo.into(),
+                upper: up.into()
+            }
+        );
+        assert!(err.to_string().contains("no tension within the bounds"));
+
+        // A box that is infeasible on its own stays `Infeasible`.
+        let mut p = infeasible_problem();
+        p.stiffness = Some(super::super::Stiffness {
+            hessians,
+            min_eigenvalue: 0.1,
+        });
+        assert!(matches!(
+            solve_socp(&p, &SocpOptions::default()).unwrap_err(),
+            OptimizerError::Infeasible { .. }
+        ));
+    }
+
+    /// Goal E of Table 3 on the paper's arm, built as the planner does:
+    /// start [−0.2, 0.3], goal [−0.306, 0.194], T = 1.4 s, n = 4, [0, 500] N.
+    pub(crate) fn goal_e_problem(min_stiffness: Option<f64>) -> ShapingProblem {
+        use crate::arm::{Arm, ElbowBranch};
+        use crate::internal_force::NullSpace;
+        use crate::muscles::Arrangement;
+        use crate::trajectory::CubicPath;
+        let arm = Arm::paper();
+        let muscles = Arrangement::paper(arm.links[0].length);
+        let branch = ElbowBranch::Positive;
+        let goal = Vector2::new(-0.306, 0.194);
+        let theta_d = arm.inverse(&goal, branch).unwrap();
+        let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
+        let path = CubicPath {
+            start: Vector2::new(-0.2, 0.3),
+            goal,
+            arrival_time: 1.4,
+        };
+        let samples = path.samples(&arm, branch, 4).unwrap();
+        let (lower, upper) = paper_bounds();
+        ShapingProblem {
+            w_samples: samples
+                .iter()
+                .map(|x| muscles.moment_arms(&arm, &x.theta))
+                .collect(),
+            tau_d: samples.iter().map(|x| x.torque).collect(),
+            projector: ns.projector,
+            null_basis: ns.basis,
+            lower,
+            upper,
+            stiffness: min_stiffness.map(|k| super::super::Stiffness {
+                hessians: muscles.length_hessians(&arm, &theta_d),
+                min_eigenvalue: k,
+            }),
+        }
+    }
+
+    /// λ_min of the potential's Hessian at goal E, computed independently by
+    /// `PotentialField::stability` (nalgebra's symmetric eigen-solver).
+    fn goal_e_lambda(v: &Vector6<f64>) -> f64 {
+        use crate::arm::{Arm, ElbowBranch};
+        use crate::muscles::Arrangement;
+        use crate::potential::PotentialField;
+        let arm = Arm::paper();
+        let muscles = Arrangement::paper(arm.links[0].length);
+        let theta_d = arm
+            .inverse(&Vector2::new(-0.306, 0.194), ElbowBranch::Positive)
+            .unwrap();
+        PotentialField::new(&arm, &muscles, &theta_d, *v)
+            .stability(&theta_d)
+            .eigenvalues[0]
+    }
+
+    #[test]
+    fn goal_e_is_unstable_unless_stiffness_is_required() {
+        // The finding: the paper's optimum for goal E is a saddle of P.
+        let free = solve_socp(&goal_e_problem(None), &SocpOptions::default()).unwrap();
+        assert_eq!(free.status, Status::Optimal);
+        let l_free = goal_e_lambda(&free.v);
+        assert!(l_free < 0.0, "λ_min {l_free} (expected unstable)");
+        assert!(free.min_eigenvalue.is_none());
+
+        let p = goal_e_problem(Some(0.5));
+        let stiff = solve_socp(&p, &SocpOptions::default()).unwrap();
+        assert_eq!(stiff.status, Status::Optimal);
+        let l_stiff = goal_e_lambda(&stiff.v);
+        assert!(l_stiff >= 0.5 - 1e-6, "λ_min {l_stiff}");
+        assert!((stiff.min_eigenvalue.unwrap() - l_stiff).abs() <= 1e-9 * (1.0 + l_stiff));
+        assert!(stiff.max_violation <= 1e-6 && stiff.stiffness_shortfall <= 1e-6);
+        let gap = stiff.gap.unwrap();
+        assert!(gap <= 1e-6 * (1.0 + stiff.objective), "gap {gap}");
+        // Stability costs torque fit, but the fit is still certified optimal.
+        assert!(stiff.objective >= free.objective);
+        // And the paper's solver agrees.
+        let nm = super::super::solve_nelder_mead(&p, &super::super::NelderMeadOptions::default())
+            .unwrap();
+        assert!(goal_e_lambda(&nm.v) >= 0.5 - 1e-6);
+        assert!(nm.objective >= stiff.objective - gap - 1e-9);
+        assert!(nm.objective <= 1.02 * stiff.objective + 1e-6);
     }
 }
