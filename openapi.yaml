@@ -1035,6 +1035,20 @@ components:
         method:
           $ref: '#/components/schemas/Method'
           description: '`shaped` (the paper''s proposed method) or `conventional` (PTP, Eq. 28).'
+        min_stiffness:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            Shaped method: least stiffness of the goal, `λ_min(∇²P(θd)) ≥
+            min_stiffness` [N m/rad], so that the optimised tension keeps the goal
+            a stable equilibrium (a convex constraint the paper does not state;
+            see docs/paper-scenarios.md, goal E). `null` → the paper's problem
+            exactly, which may return an unstable goal (`stability.stable`).
+          default: 0.5
+          maximum: 1000
+          minimum: 0
         potential:
           oneOf:
           - $ref: '#/components/schemas/GridSpec'

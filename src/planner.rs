@@ -17,7 +17,9 @@ use crate::arm::{Arm, ElbowBranch, Link};
 use crate::error::{Error, ErrorCode};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
-use crate::optimizer::{self, NelderMeadOptions, OptimizerError, ShapingProblem, SocpOptions};
+use crate::optimizer::{
+    self, NelderMeadOptions, OptimizerError, ShapingProblem, SocpOptions, Stiffness,
+};
 use crate::path_metrics::path_metrics;
 use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
 use crate::simulation::{self, Integrator, SimError, SimOptions};
@@ -30,6 +32,9 @@ pub const MAX_ARRIVAL_TIME: f64 = 60.0;
 /// Largest tension bound accepted [N]: far above any wire rig, it only
 /// catches unit mistakes and keeps the optimiser well scaled.
 pub const MAX_TENSION: f64 = 1e6;
+
+/// Largest `min_stiffness` accepted [N m/rad].
+pub const MAX_STIFFNESS: f64 = 1000.0;
 
 /// The arm, its muscles and the IK branch of one request.
 #[derive(Debug, Clone, PartialEq)]
@@ -276,6 +281,15 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
     if let Some(k) = &req.k_e {
         finite("k_e", k)?;
     }
+    if let Some(k) = req.min_stiffness {
+        finite("min_stiffness", &[k])?;
+        if !(0.0..=MAX_STIFFNESS).contains(&k) {
+            return Err(out_of_range(
+                "min_stiffness",
+                format!("must be in [0, {MAX_STIFFNESS}] N m/rad (or null), got {k}"),
+            ));
+        }
+    }
     let model = Model::from_spec(req.arm.as_ref())?;
     let (arm, muscles) = (&model.arm, &model.muscles);
     let start = Vector2::from(req.start);
@@ -433,6 +447,15 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
         null_basis: s.null_space.basis,
         lower: s.lower,
         upper: s.upper,
+        // The stiffness requirement applies to the optimised input only; a
+        // given k_e is reported with its stability verdict as it is.
+        stiffness: match (req.method, req.min_stiffness) {
+            (Method::Shaped, Some(k_min)) => Some(Stiffness {
+                hessians: muscles.length_hessians(arm, &s.theta_d),
+                min_eigenvalue: k_min,
+            }),
+            _ => None,
+        },
     };
     let (v, optimizer) = match req.method {
         Method::Conventional => conventional(req, &problem)?,
@@ -582,6 +605,9 @@ fn shaped(
         ),
     };
     let sol = result.map_err(|e| match e {
+        OptimizerError::StiffnessInfeasible { .. } => {
+            Error::field(ErrorCode::Infeasible, "min_stiffness", e.to_string())
+        }
         OptimizerError::Infeasible { .. } => {
             let field = if problem.lower.max() > 0.0 {
                 "v_min"

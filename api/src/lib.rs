@@ -42,6 +42,14 @@ pub struct PlanRequest {
     /// Solver for the shaped method.
     #[serde(default)]
     pub solver: Solver,
+    /// Shaped method: least stiffness of the goal, `λ_min(∇²P(θd)) ≥
+    /// min_stiffness` [N m/rad], so that the optimised tension keeps the goal
+    /// a stable equilibrium (a convex constraint the paper does not state;
+    /// see docs/paper-scenarios.md, goal E). `null` → the paper's problem
+    /// exactly, which may return an unstable goal (`stability.stable`).
+    #[serde(default = "default_min_stiffness")]
+    #[schema(default = 0.5, minimum = 0.0, maximum = 1000.0, nullable)]
+    pub min_stiffness: Option<f64>,
     /// Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k_e: Option<[f64; 6]>,
@@ -55,6 +63,9 @@ pub struct PlanRequest {
 
 fn default_arrival_time() -> f64 {
     0.5
+}
+fn default_min_stiffness() -> Option<f64> {
+    Some(0.5)
 }
 fn default_samples() -> u32 {
     4
@@ -79,6 +90,7 @@ impl PlanRequest {
             v_max: default_v_max(),
             v_min: default_v_min(),
             solver: Solver::default(),
+            min_stiffness: default_min_stiffness(),
             k_e: None,
             simulate: None,
             potential: None,
