@@ -2,8 +2,7 @@
 # Runs the README's curl examples verbatim against a freshly started server
 # and checks each one's HTTP status against the `# expect NNN` line above it.
 #
-#   scripts/readme_curl.sh [SNIPPET]     (default: README.md if it has the
-#                                         examples, else README.http.md)
+#   scripts/readme_curl.sh [SNIPPET]     (default: README.md)
 #
 # Uses target/release/musculoplan (built if missing; BIN=... overrides),
 # started with no subcommand, as `cargo run --release` would, on a free port
@@ -15,7 +14,7 @@ cd "$(dirname "$0")/.."
 
 snippet=${1:-}
 if [[ -z $snippet ]]; then
-  if grep -q '^# expect [0-9]' README.md 2>/dev/null; then snippet=README.md; else snippet=README.http.md; fi
+  snippet=README.md
 fi
 bin=${BIN:-target/release/musculoplan}
 if [[ ! -x $bin ]]; then
