@@ -1,0 +1,182 @@
+#!/usr/bin/env bash
+# Load and fault tests against a real server process on 127.0.0.1 (nothing
+# else is contacted). Bounded in time: about 2 × LOAD_SECONDS + 15 s.
+#
+#   scripts/faults.sh [--release]        LOAD_SECONDS=20 CONNECTIONS=16
+#
+# 1. Overload: a deliberately small pool (--workers 1 --queue 2) under wrk
+#    (scripts/faults/mix.lua: valid and invalid plans, a potential grid, a
+#    batch, health probes) for two consecutive phases. 503 (overloaded) and
+#    504 (timeout) are allowed; any other 5xx, any socket error (connect,
+#    read, write, timeout = a dropped connection), a panic in the server log,
+#    or resident memory growing from phase 1 to phase 2 by more than
+#    RSS_SLACK_KB fails. The server must then answer a plan with 200.
+# 2. SIGTERM under load: curl loops keep the pool and queue full; the server
+#    gets SIGTERM. Every request the server started must finish (started =
+#    finished in its log, counted by request id), no client may see a
+#    dropped connection (only an HTTP status, or "connection refused" once
+#    the listener is closed), and the process must exit 0.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PROFILE=debug
+if [[ "${1:-}" == "--release" ]]; then PROFILE=release; shift; fi
+LOAD_SECONDS=${LOAD_SECONDS:-20}
+CONNECTIONS=${CONNECTIONS:-16}
+RSS_SLACK_KB=${RSS_SLACK_KB:-16384}
+OUT=target/faults
+rm -rf "$OUT"; mkdir -p "$OUT"
+command -v wrk >/dev/null || { echo "wrk is required (apt-get install wrk)" >&2; exit 1; }
+if [[ $PROFILE == release ]]; then cargo build --release --quiet; else cargo build --quiet; fi
+BIN=target/$PROFILE/musculoplan
+
+FAIL=0
+fail() { echo "FAIL: $*"; FAIL=1; }
+
+# start_server LOG ARGS... : sets SERVER (pid) and BASE (http://addr).
+start_server() {
+  local log=$1; shift
+  MUSCULOPLAN_LISTEN=127.0.0.1:0 "$BIN" serve --log-format json "$@" >"$log" 2>&1 &
+  SERVER=$!
+  local addr=
+  for _ in $(seq 300); do
+    addr=$(grep -o '"addr":"127\.0\.0\.1:[0-9]*"' "$log" | head -1 | cut -d'"' -f4 || true)
+    [[ -n $addr ]] && break
+    kill -0 "$SERVER" 2>/dev/null || { cat "$log"; echo "server exited" >&2; exit 1; }
+    sleep 0.1
+  done
+  [[ -n $addr ]] || { cat "$log"; echo "no address in the server log" >&2; exit 1; }
+  BASE=http://$addr
+}
+rss_kb() { awk '/^VmRSS/ {print $2}' "/proc/$1/status"; }
+
+cleanup() { [[ -n ${SERVER:-} ]] && kill "$SERVER" 2>/dev/null || true; }
+trap cleanup EXIT
+
+# ---------------------------------------------------------------- 1. overload
+echo "== 1. overload: --workers 1 --queue 2, wrk -c$CONNECTIONS, 2 × ${LOAD_SECONDS}s"
+LOG1=$OUT/overload.log
+start_server "$LOG1" --workers 1 --queue 2 --timeout-ms 5000
+RSS0=$(rss_kb "$SERVER")
+declare -a RSS_AFTER
+for phase in 1 2; do
+  wrk -t2 -c"$CONNECTIONS" -d"${LOAD_SECONDS}s" --timeout 30s -s scripts/faults/mix.lua "$BASE" \
+    >"$OUT/wrk$phase.txt" 2>&1
+  RSS_AFTER[$phase]=$(rss_kb "$SERVER")
+  grep STATUS_MIX "$OUT/wrk$phase.txt" | sed "s/^STATUS_MIX/phase $phase:/"
+done
+echo "RSS: start ${RSS0} kB, after phase 1 ${RSS_AFTER[1]} kB, after phase 2 ${RSS_AFTER[2]} kB"
+python3 - "$OUT/wrk1.txt" "$OUT/wrk2.txt" >"$OUT/overload-check.txt" <<'PY' || FAIL=1
+import json, sys
+bad = []
+total = {}
+for path in sys.argv[1:]:
+    line = next(l for l in open(path) if l.startswith("STATUS_MIX"))
+    mix = json.loads(line.split(" ", 1)[1])
+    for s, n in mix["statuses"].items():
+        total[s] = total.get(s, 0) + n
+    for k, n in mix["errors"].items():
+        if k != "status" and n:
+            bad.append(f"{path}: {n} socket {k} errors (dropped connections)")
+for s in total:
+    if int(s) >= 500 and s not in ("503", "504"):
+        bad.append(f"{total[s]} responses with status {s}")
+print("total", json.dumps({"requests": sum(total.values()), "statuses": dict(sorted(total.items()))}))
+for b in bad:
+    print("FAIL:", b)
+sys.exit(1 if bad else 0)
+PY
+cat "$OUT/overload-check.txt"
+(( RSS_AFTER[2] <= RSS_AFTER[1] + RSS_SLACK_KB )) ||
+  fail "RSS grew from ${RSS_AFTER[1]} kB to ${RSS_AFTER[2]} kB between equal load phases"
+code=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json' \
+  -d '{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":false}' "$BASE/v1/plan")
+[[ $code == 200 ]] || fail "after the load a plan answered $code"
+kill -TERM "$SERVER"; wait "$SERVER" || fail "server exit code $? after phase 1"
+SERVER=
+P=$(grep -c panicked "$LOG1" || true)
+[[ $P -eq 0 ]] || fail "$P panics in $LOG1"
+grep -q '"level":"ERROR"' "$LOG1" && fail "errors logged in $LOG1: $(grep -c '"level":"ERROR"' "$LOG1")"
+
+# ------------------------------------------------------ 2. SIGTERM under load
+echo "== 2. SIGTERM under load: 6 curl loops, --workers 1 --queue 2"
+LOG2=$OUT/sigterm.log
+RUST_LOG=info,tower_http=debug start_server "$LOG2" --workers 1 --queue 2 --timeout-ms 20000
+# A plan that computes for a while (a 5 s simulation at 0.1 ms output steps):
+# the pool is busy and its queue full when the signal arrives.
+BODY='{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":{"duration":5.0,"dt":0.0001}}'
+LOOPS=()
+for k in 1 2 3 4 5 6; do
+  (
+    while :; do
+      t0=$(date +%s%N)
+      set +e
+      code=$(curl -s -o /dev/null -w '%{http_code}' --max-time 60 -H 'Content-Type: application/json' -d "$BODY" "$BASE/v1/plan")
+      rc=$?
+      set -e
+      echo "$k $t0 $(date +%s%N) $rc $code"
+      [[ $rc -eq 7 ]] && break # connection refused: the listener is closed
+    done
+  ) >"$OUT/client$k.txt" &
+  LOOPS+=($!)
+done
+# Signal once the pool is saturated (or after 10 s).
+for _ in $(seq 100); do
+  [[ $(curl -s -o /dev/null -w '%{http_code}' "$BASE/readyz") == 503 ]] && break
+  sleep 0.1
+done
+sleep 2
+SIG_NS=$(date +%s%N)
+kill -TERM "$SERVER"
+set +e; wait "$SERVER"; RC=$?; set -e
+SERVER=
+for p in "${LOOPS[@]}"; do wait "$p"; done
+python3 - "$LOG2" "$SIG_NS" "$OUT"/client*.txt >"$OUT/sigterm-check.txt" <<'PY' || FAIL=1
+import json, sys
+log, sig_ns, clients = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+started, finished, statuses = {}, {}, {}
+shutdown_at = None
+for line in open(log):
+    try:
+        e = json.loads(line)
+    except ValueError:
+        continue
+    msg = e.get("fields", {}).get("message", "")
+    rid = (e.get("span") or {}).get("request_id")
+    if msg == "started processing request":
+        started[rid] = e["timestamp"]
+    elif msg == "finished processing request":
+        finished[rid] = e["timestamp"]
+        s = str(e["fields"].get("status"))
+        statuses[s] = statuses.get(s, 0) + 1
+    elif msg.startswith("shutting down"):
+        shutdown_at = e["timestamp"]
+in_flight = [r for r in started if shutdown_at and started[r] <= shutdown_at and (r not in finished or finished[r] >= shutdown_at)]
+unfinished = [r for r in started if r not in finished]
+client = {"http": 0, "refused": 0, "dropped": 0}
+client_status = {}
+for path in clients:
+    for l in open(path):
+        k, t0, t1, rc, code = l.split()
+        if rc == "0":
+            client["http"] += 1
+            client_status[code] = client_status.get(code, 0) + 1
+        elif rc == "7":
+            client["refused"] += 1
+        else:
+            client["dropped"] += 1
+            print(f"dropped: client {k} curl exit {rc} (started {(int(t0) - sig_ns) / 1e6:+.0f} ms from SIGTERM)")
+print(json.dumps({"server_started": len(started), "server_finished": len(finished),
+                  "in_flight_at_sigterm": len(in_flight), "unfinished": len(unfinished),
+                  "server_statuses": statuses, "client": client, "client_statuses": client_status}))
+ok = not unfinished and client["dropped"] == 0 and shutdown_at is not None and in_flight
+sys.exit(0 if ok else 1)
+PY
+cat "$OUT/sigterm-check.txt"
+[[ $RC -eq 0 ]] || fail "server exited $RC after SIGTERM"
+echo "server exit code after SIGTERM: $RC"
+P=$(grep -c panicked "$LOG2" || true)
+[[ $P -eq 0 ]] || fail "$P panics in $LOG2"
+
+if [[ $FAIL -eq 0 ]]; then echo "faults: all checks passed"; else echo "faults: FAILED (logs in $OUT)"; fi
+exit $FAIL
