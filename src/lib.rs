@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod bridge;
 pub mod error;
 pub mod internal_force;
 pub mod muscles;

@@ -1,0 +1,22 @@
+//! The motor bridge: streaming a plan's constant tension command
+//! (Eqs. 10–11) to a physical rig, safely.
+//!
+//! Wire types and layouts live in `musculoplan_api::bridge`; `docs/bridge.md`
+//! describes the protocol and how to run a controller PC.
+//!
+//! Pure logic, no I/O:
+//! - [`safety`]: validated rig limits and the slew limiter, applied on both
+//!   ends of the link;
+//! - [`profile`]: the set-point generator (smooth ramp, hold, release);
+//! - [`codec`]: the binary, line and JSON encodings of a rig frame;
+//! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension.
+//!
+//! I/O:
+//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`).
+
+// pub mod client;
+pub mod codec;
+pub mod profile;
+pub mod rig;
+pub mod safety;
+// pub mod sink;

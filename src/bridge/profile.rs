@@ -1,0 +1,686 @@
+//! The set-point generator of one execution: ramp → hold → release.
+//!
+//! The paper applies its command as a step, `α(t) = v` (Eq. 10). A real rig
+//! must not see a step: the ramp blends from the rig's current set-point to
+//! the target with the quintic smoothstep `s(u) = 10u³ − 15u⁴ + 6u⁵`, whose
+//! first and second derivatives vanish at both ends (no jump in set-point,
+//! rate or acceleration). Its peak slope is `s'(½) = 15/8`, so a blend over
+//! `T` changes muscle j at most at `15/8 · |Δ_j| / T`; the ramp is
+//! lengthened to keep that under the slew limit. The hold is the paper's
+//! constant command; the release blends back to the safe set-point the same
+//! way. Every output then passes a [`SlewLimiter`] (clamp + slew limit) as
+//! a second, independent guard.
+//!
+//! Frames are indexed by tick `k` at `t = k / rate_hz`. A sender that falls
+//! behind may skip ticks (pass a larger `k`): the next frame carries the
+//! set-point of its own time, still limited.
+
+use musculoplan_api::bridge::{MAX_RATE_HZ, Phase};
+
+use super::safety::{LimitError, Limits, SlewLimiter};
+
+/// Peak slope of the smoothstep, `max s'(u) = s'(½) = 15/8`.
+pub const PEAK_SLOPE: f64 = 15.0 / 8.0;
+/// Longest ramp or release that may be requested [s].
+pub const MAX_BLEND: f64 = 60.0;
+/// Longest hold that may be requested [s].
+pub const MAX_HOLD: f64 = 3600.0;
+/// Longest execution, after lengthening the blends [s].
+pub const MAX_DURATION: f64 = 4.0 * 3600.0;
+/// Relative margin on the slew-limited blend duration, so that rounding
+/// never makes the second guard bite on a well-formed profile.
+const SLEW_MARGIN: f64 = 1.0 + 1e-6;
+
+/// A profile that cannot be generated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProfileError {
+    /// A duration or rate is NaN or infinite.
+    #[error("{what} is not a finite number")]
+    NotFinite {
+        /// `ramp`, `hold`, `release` or `rate_hz`.
+        what: &'static str,
+    },
+    /// A duration or rate is outside its range.
+    #[error("{what} = {value} is outside {min}..{max}")]
+    OutOfRange {
+        /// `ramp`, `hold`, `release`, `rate_hz` or `duration`.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// Smallest accepted.
+        min: f64,
+        /// Largest accepted.
+        max: f64,
+    },
+    /// A set-point violates the limits.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
+}
+
+/// The quintic smoothstep `s(u) = u³(10 − 15u + 6u²)`, clamped to `[0, 1]`.
+pub fn smoothstep(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
+    u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+}
+
+/// What an execution asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfileSpec {
+    /// The rig's current set-point, where the ramp starts [N].
+    pub start: [f64; 6],
+    /// Target tension, held [N].
+    pub target: [f64; 6],
+    /// Shortest ramp [s].
+    pub ramp: f64,
+    /// Hold [s].
+    pub hold: f64,
+    /// Shortest release [s].
+    pub release: f64,
+    /// Set-point rate [Hz].
+    pub rate_hz: f64,
+}
+
+/// One piece of the profile on `[t0, t1)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Segment {
+    phase: Phase,
+    t0: f64,
+    t1: f64,
+    from: [f64; 6],
+    to: [f64; 6],
+}
+
+impl Segment {
+    fn value(&self, t: f64) -> [f64; 6] {
+        let s = if self.t1 > self.t0 {
+            smoothstep((t - self.t0) / (self.t1 - self.t0))
+        } else {
+            1.0
+        };
+        // Clamped between the end points: rounding in `s` must not overshoot.
+        std::array::from_fn(|j| {
+            let (a, b) = (self.from[j], self.to[j]);
+            (a + (b - a) * s).clamp(a.min(b), a.max(b))
+        })
+    }
+}
+
+/// A set-point produced by [`Profile::next`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setpoint {
+    /// Tick index.
+    pub k: u64,
+    /// Execution time `k / rate_hz` [s].
+    pub t: f64,
+    /// Phase.
+    pub phase: Phase,
+    /// Tension [N], within the limits.
+    pub tension: [f64; 6],
+    /// Whether the second guard changed the blended value.
+    pub limited: bool,
+}
+
+/// The set-point generator of one execution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    limiter: SlewLimiter,
+    rate_hz: f64,
+    segments: Vec<Segment>,
+    end: f64,
+    ramp: f64,
+    hold: f64,
+    release: f64,
+    last: Option<(u64, f64, Phase)>,
+    finished: bool,
+}
+
+fn duration(what: &'static str, value: f64, max: f64) -> Result<f64, ProfileError> {
+    if !value.is_finite() {
+        return Err(ProfileError::NotFinite { what });
+    }
+    if !(0.0..=max).contains(&value) {
+        return Err(ProfileError::OutOfRange {
+            what,
+            value,
+            min: 0.0,
+            max,
+        });
+    }
+    Ok(value)
+}
+
+impl Profile {
+    /// Plans ramp, hold and release within `limits`. The target and start
+    /// must lie within the limits (a target outside is refused, not
+    /// clamped: clamping would move the equilibrium the plan computed).
+    pub fn new(limits: Limits, spec: &ProfileSpec) -> Result<Profile, ProfileError> {
+        if !spec.rate_hz.is_finite() {
+            return Err(ProfileError::NotFinite { what: "rate_hz" });
+        }
+        if !(spec.rate_hz > 0.0 && spec.rate_hz <= MAX_RATE_HZ) {
+            return Err(ProfileError::OutOfRange {
+                what: "rate_hz",
+                value: spec.rate_hz,
+                min: 0.0,
+                max: MAX_RATE_HZ,
+            });
+        }
+        let ramp = duration("ramp", spec.ramp, MAX_BLEND)?;
+        let hold = duration("hold", spec.hold, MAX_HOLD)?;
+        let release = duration("release", spec.release, MAX_BLEND)?;
+        limits.check("target", &spec.target)?;
+        limits.check("setpoint", &spec.start)?;
+        let safe = *limits.safe();
+        let ramp =
+            ramp.max(limits.min_duration(&spec.start, &spec.target, PEAK_SLOPE) * SLEW_MARGIN);
+        let release =
+            release.max(limits.min_duration(&spec.target, &safe, PEAK_SLOPE) * SLEW_MARGIN);
+        let end = ramp + hold + release;
+        if end > MAX_DURATION {
+            return Err(ProfileError::OutOfRange {
+                what: "duration",
+                value: end,
+                min: 0.0,
+                max: MAX_DURATION,
+            });
+        }
+        let segments = vec![
+            Segment {
+                phase: Phase::Ramp,
+                t0: 0.0,
+                t1: ramp,
+                from: spec.start,
+                to: spec.target,
+            },
+            Segment {
+                phase: Phase::Hold,
+                t0: ramp,
+                t1: ramp + hold,
+                from: spec.target,
+                to: spec.target,
+            },
+            Segment {
+                phase: Phase::Release,
+                t0: ramp + hold,
+                t1: end,
+                from: spec.target,
+                to: safe,
+            },
+        ];
+        Ok(Profile {
+            limiter: SlewLimiter::new(limits, &spec.start),
+            rate_hz: spec.rate_hz,
+            segments,
+            end,
+            ramp,
+            hold,
+            release,
+            last: None,
+            finished: false,
+        })
+    }
+
+    /// Effective ramp duration [s].
+    pub fn ramp(&self) -> f64 {
+        self.ramp
+    }
+
+    /// Hold duration [s] (shortened by a stop).
+    pub fn hold(&self) -> f64 {
+        self.hold
+    }
+
+    /// Effective release duration [s].
+    pub fn release(&self) -> f64 {
+        self.release
+    }
+
+    /// Time at which the set-point reaches the safe set-point [s].
+    pub fn duration(&self) -> f64 {
+        self.end
+    }
+
+    /// Set-point rate [Hz].
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// The limits enforced.
+    pub fn limits(&self) -> &Limits {
+        self.limiter.limits()
+    }
+
+    /// Whether the final (safe) frame has been produced.
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
+    /// Last tension produced (the start set-point before the first frame).
+    pub fn current(&self) -> &[f64; 6] {
+        self.limiter.current()
+    }
+
+    /// Tick of the final frame when no tick is skipped: the first `k` with
+    /// `k / rate_hz ≥ duration`.
+    pub fn final_tick(&self) -> u64 {
+        let mut k = (self.end * self.rate_hz).ceil().max(0.0) as u64;
+        while k > 0 && self.time(k - 1) >= self.end {
+            k -= 1;
+        }
+        while self.time(k) < self.end {
+            k += 1;
+        }
+        k
+    }
+
+    /// Frames produced when no tick is skipped: ticks `0..=final_tick`.
+    pub fn frame_count(&self) -> u64 {
+        self.final_tick() + 1
+    }
+
+    fn time(&self, k: u64) -> f64 {
+        k as f64 / self.rate_hz
+    }
+
+    /// The set-point of tick `k` (ticks must increase; a smaller or equal
+    /// `k` is taken as the next tick). `None` once finished. The final frame
+    /// has phase `safe` and is produced once the limited set-point has
+    /// reached the safe set-point; until then, late ticks keep releasing.
+    pub fn next(&mut self, k: u64) -> Option<Setpoint> {
+        if self.finished {
+            return None;
+        }
+        let k = match self.last {
+            Some((last, _, _)) if k <= last => last + 1,
+            _ => k,
+        };
+        let t = self.time(k);
+        let dt = self.last.map_or(0.0, |(_, last_t, _)| t - last_t);
+        let (phase, desired) = match self.segments.iter().find(|s| t < s.t1) {
+            Some(seg) => (seg.phase, seg.value(t)),
+            None => (Phase::Release, *self.limiter.limits().safe()),
+        };
+        let out = self.limiter.step(&desired, dt);
+        let phase = if t >= self.end && out.value == *self.limiter.limits().safe() {
+            self.finished = true;
+            Phase::Safe
+        } else {
+            phase
+        };
+        self.last = Some((k, t, phase));
+        Some(Setpoint {
+            k,
+            t,
+            phase,
+            tension: out.value,
+            limited: out.limited,
+        })
+    }
+
+    /// Cuts the ramp or hold short: from the last frame's time, release
+    /// smoothly from the current set-point to the safe one over at least
+    /// `min_release` seconds (lengthened for the slew limit). A profile
+    /// already releasing (or finished) is left alone. Returns whether the
+    /// profile changed.
+    pub fn stop(&mut self, min_release: f64) -> bool {
+        let (t_s, phase) = self.last.map_or((0.0, Phase::Ramp), |(_, t, p)| (t, p));
+        if self.finished || phase == Phase::Release || phase == Phase::Safe {
+            return false;
+        }
+        let min_release = if min_release.is_finite() {
+            min_release.clamp(0.0, MAX_BLEND)
+        } else {
+            self.release
+        };
+        let from = *self.limiter.current();
+        let safe = *self.limiter.limits().safe();
+        let release = min_release
+            .max(self.limiter.limits().min_duration(&from, &safe, PEAK_SLOPE) * SLEW_MARGIN);
+        self.hold = (t_s - self.ramp).clamp(0.0, self.hold);
+        self.release = release;
+        self.end = t_s + release;
+        self.segments = vec![Segment {
+            phase: Phase::Release,
+            t0: t_s,
+            t1: self.end,
+            from,
+            to: safe,
+        }];
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use musculoplan_api::bridge::RigLimits;
+    use proptest::prelude::*;
+
+    fn limits(slew: f64) -> Limits {
+        Limits::new(RigLimits {
+            v_min: [0.0; 6],
+            v_max: [500.0; 6],
+            slew,
+            safe: [0.0; 6],
+        })
+        .unwrap()
+    }
+
+    fn spec(target: [f64; 6]) -> ProfileSpec {
+        ProfileSpec {
+            start: [0.0; 6],
+            target,
+            ramp: 1.0,
+            hold: 2.0,
+            release: 0.5,
+            rate_hz: 200.0,
+        }
+    }
+
+    fn run(p: &mut Profile) -> Vec<Setpoint> {
+        let mut out = Vec::new();
+        let mut k = 0;
+        while let Some(sp) = p.next(k) {
+            out.push(sp);
+            k += 1;
+        }
+        out
+    }
+
+    const TARGET: [f64; 6] = [10.0, 480.0, 250.0, 0.0, 33.0, 499.0];
+
+    #[test]
+    fn smoothstep_has_the_documented_shape() {
+        assert_eq!(
+            (smoothstep(0.0), smoothstep(1.0), smoothstep(0.5)),
+            (0.0, 1.0, 0.5)
+        );
+        assert_eq!((smoothstep(-3.0), smoothstep(7.0)), (0.0, 1.0));
+        // Peak slope 15/8 at ½, by central differences.
+        let h = 1e-6;
+        let slope = |u: f64| (smoothstep(u + h) - smoothstep(u - h)) / (2.0 * h);
+        assert!((slope(0.5) - PEAK_SLOPE).abs() < 1e-6);
+        for i in 1..100 {
+            assert!(slope(i as f64 / 100.0) <= PEAK_SLOPE + 1e-6);
+        }
+        // Zero slope and curvature at the ends (no step in rate or acceleration).
+        assert!(slope(h) < 1e-9 && slope(1.0 - h) < 1e-9);
+    }
+
+    #[test]
+    fn ramp_hold_release_is_continuous_slew_limited_and_ends_safe() {
+        let l = limits(1000.0);
+        let mut p = Profile::new(l, &spec(TARGET)).unwrap();
+        let frames = run(&mut p);
+        let dt = 1.0 / 200.0;
+        assert_eq!(frames.len() as u64, p.frame_count());
+        assert_eq!(frames[0].tension, [0.0; 6]);
+        assert_eq!(frames[0].phase, Phase::Ramp);
+        let last = frames.last().unwrap();
+        assert_eq!((last.phase, last.tension), (Phase::Safe, [0.0; 6]));
+        assert!(last.t >= p.duration());
+        for w in frames.windows(2) {
+            assert_eq!(w[1].k, w[0].k + 1);
+            for j in 0..6 {
+                assert!((w[1].tension[j] - w[0].tension[j]).abs() <= 1000.0 * dt * (1.0 + 1e-9));
+            }
+        }
+        // The second guard never had to bite on a well-formed profile.
+        assert!(frames.iter().all(|f| !f.limited));
+        // Hold frames are the target exactly; phases come in order.
+        let holds: Vec<_> = frames.iter().filter(|f| f.phase == Phase::Hold).collect();
+        assert!(!holds.is_empty());
+        assert!(holds.iter().all(|f| f.tension == TARGET));
+        let order = |p: Phase| p.code();
+        assert!(
+            frames
+                .windows(2)
+                .all(|w| order(w[0].phase) <= order(w[1].phase))
+        );
+        // Ramp is 1 s (slew 1000 N/s suffices for 499 N in 1 s: 15/8·499 = 936 N/s).
+        assert_eq!(p.ramp(), 1.0);
+        assert_eq!(
+            frames.iter().filter(|f| f.phase == Phase::Ramp).count(),
+            200
+        );
+    }
+
+    #[test]
+    fn the_ramp_never_starts_with_a_step() {
+        // The first step is the smoothstep's u³ tail: 10 (dt/T)³ Δ.
+        let mut p = Profile::new(limits(1000.0), &spec(TARGET)).unwrap();
+        let f = run(&mut p);
+        let u = 1.0 / (200.0 * p.ramp());
+        for (j, target) in TARGET.iter().enumerate() {
+            let step = (f[1].tension[j] - f[0].tension[j]).abs();
+            assert!(
+                step <= 10.0 * u.powi(3) * target * 1.0001,
+                "m{}: {step}",
+                j + 1
+            );
+        }
+        // Second differences stay within the smoothstep's peak curvature
+        // 10/√3 Δ/T² (a bounded acceleration of the set-point).
+        let dt = 1.0 / 200.0;
+        for w in f.windows(3).filter(|w| w[2].phase == Phase::Ramp) {
+            for (j, target) in TARGET.iter().enumerate() {
+                let acc = (w[2].tension[j] - 2.0 * w[1].tension[j] + w[0].tension[j]) / (dt * dt);
+                assert!(acc.abs() <= 10.0 / 3f64.sqrt() * target / (p.ramp() * p.ramp()) * 1.01);
+            }
+        }
+    }
+
+    #[test]
+    fn blends_are_lengthened_to_respect_the_slew_limit() {
+        let mut s = spec([500.0; 6]);
+        s.ramp = 0.0;
+        s.release = 0.01;
+        let p = Profile::new(limits(100.0), &s).unwrap();
+        // 15/8 · 500 / 100 = 9.375 s.
+        assert!((p.ramp() - 9.375).abs() < 1e-4 && p.ramp() >= 9.375);
+        assert!((p.release() - 9.375).abs() < 1e-4);
+        let mut p = p;
+        let f = run(&mut p);
+        for w in f.windows(2) {
+            for j in 0..6 {
+                assert!((w[1].tension[j] - w[0].tension[j]).abs() <= 100.0 / 200.0 * (1.0 + 1e-9));
+            }
+        }
+        let limited: Vec<_> = f.iter().filter(|f| f.limited).collect();
+        assert!(limited.is_empty(), "{limited:?}");
+    }
+
+    #[test]
+    fn frame_count_is_duration_times_rate_plus_the_final_frame() {
+        for (rate, ramp, hold, release) in [
+            (1000.0, 0.5, 1.0, 0.5),
+            (333.0, 0.3, 0.7, 0.2),
+            (50.0, 0.0, 0.0, 0.0),
+            (7.0, 1.0, 0.01, 1.0),
+        ] {
+            let s = ProfileSpec {
+                start: [0.0; 6],
+                target: [1.0; 6],
+                ramp,
+                hold,
+                release,
+                rate_hz: rate,
+            };
+            let mut p = Profile::new(limits(1000.0), &s).unwrap();
+            let n = p.frame_count();
+            let d = p.duration();
+            assert_eq!(
+                n,
+                (d * rate - 1e-9).ceil() as u64 + 1,
+                "rate {rate}, duration {d}"
+            );
+            assert_eq!(run(&mut p).len() as u64, n);
+        }
+    }
+
+    #[test]
+    fn hostile_requests_are_refused_with_the_culprit() {
+        let l = limits(1000.0);
+        let mut t = TARGET;
+        t[4] = f64::NAN;
+        assert!(matches!(
+            Profile::new(l, &spec(t)),
+            Err(ProfileError::Limit(LimitError::OutOfRange {
+                what: "target",
+                muscle: 4,
+                ..
+            }))
+        ));
+        t[4] = 500.1;
+        assert!(matches!(
+            Profile::new(l, &spec(t)),
+            Err(ProfileError::Limit(LimitError::OutOfRange {
+                what: "target",
+                muscle: 4,
+                ..
+            }))
+        ));
+        t[4] = -1.0;
+        assert!(Profile::new(l, &spec(t)).is_err());
+        let mut s = spec(TARGET);
+        s.rate_hz = 1000.5;
+        assert!(matches!(
+            Profile::new(l, &s),
+            Err(ProfileError::OutOfRange {
+                what: "rate_hz",
+                ..
+            })
+        ));
+        s.rate_hz = f64::NAN;
+        assert!(matches!(
+            Profile::new(l, &s),
+            Err(ProfileError::NotFinite { what: "rate_hz" })
+        ));
+        let mut s = spec(TARGET);
+        s.hold = -1.0;
+        assert!(matches!(
+            Profile::new(l, &s),
+            Err(ProfileError::OutOfRange { what: "hold", .. })
+        ));
+        s.hold = f64::INFINITY;
+        assert!(matches!(
+            Profile::new(l, &s),
+            Err(ProfileError::NotFinite { what: "hold" })
+        ));
+        let mut s = spec(TARGET);
+        s.start[0] = 600.0;
+        assert!(matches!(
+            Profile::new(l, &s),
+            Err(ProfileError::Limit(LimitError::OutOfRange {
+                what: "setpoint",
+                ..
+            }))
+        ));
+        // A slew so slow that the blends exceed the longest execution.
+        let s = spec([500.0; 6]);
+        assert!(matches!(
+            Profile::new(limits(0.1), &s),
+            Err(ProfileError::OutOfRange {
+                what: "duration",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn stop_releases_smoothly_from_where_it_is() {
+        let l = limits(1000.0);
+        let mut p = Profile::new(l, &spec(TARGET)).unwrap();
+        let mut frames = Vec::new();
+        for k in 0..300 {
+            frames.push(p.next(k).unwrap()); // 1.5 s: into the hold
+        }
+        assert_eq!(frames.last().unwrap().phase, Phase::Hold);
+        assert!(p.stop(0.2));
+        assert!((p.release() - 0.2).abs() < 1e-12 || p.release() > 0.2);
+        assert!((p.hold() - 0.495).abs() < 1e-9, "{}", p.hold());
+        let mut k = 300;
+        while let Some(sp) = p.next(k) {
+            frames.push(sp);
+            k += 1;
+        }
+        let tail = &frames[300..];
+        assert!(
+            tail[..tail.len() - 1]
+                .iter()
+                .all(|f| f.phase == Phase::Release)
+        );
+        assert_eq!(tail.last().unwrap().phase, Phase::Safe);
+        for w in frames.windows(2) {
+            for j in 0..6 {
+                assert!((w[1].tension[j] - w[0].tension[j]).abs() <= 1000.0 / 200.0 * (1.0 + 1e-9));
+            }
+        }
+        // 15/8 · 499 / 1000 = 0.936 s ≥ 0.2 s requested.
+        assert!((p.release() - 15.0 / 8.0 * 499.0 / 1000.0).abs() < 1e-5);
+        // Stopping again (releasing or finished) changes nothing.
+        assert!(!p.stop(0.0));
+    }
+
+    #[test]
+    fn skipped_ticks_carry_the_setpoint_of_their_own_time() {
+        let mut p = Profile::new(limits(1000.0), &spec(TARGET)).unwrap();
+        p.next(0).unwrap();
+        // Half-way through the 1 s ramp: the smoothstep is at ½.
+        let b = p.next(100).unwrap();
+        assert_eq!(b.phase, Phase::Ramp);
+        for (b, target) in b.tension.iter().zip(TARGET) {
+            assert!((b - target / 2.0).abs() < 1e-9);
+        }
+        // Straight past the end: the safe frame, then nothing.
+        let c = p.next(10_000).unwrap();
+        assert_eq!((c.phase, c.tension), (Phase::Safe, [0.0; 6]));
+        assert!(p.next(10_001).is_none() && p.is_finished());
+        // Ticks never go backwards.
+        let mut p = Profile::new(limits(1000.0), &spec(TARGET)).unwrap();
+        p.next(5);
+        assert_eq!(p.next(2).unwrap().k, 6);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Any admissible start and target, any rate and durations, any
+        /// pattern of skipped ticks: every set-point is within the limits
+        /// and moves at most slew·Δt; the last one is the safe set-point.
+        #[test]
+        fn every_setpoint_is_bounded_and_slew_limited(
+            start in proptest::array::uniform6(0.0..500.0f64),
+            target in proptest::array::uniform6(0.0..500.0f64),
+            rate in 1.0..1000.0f64,
+            ramp in 0.0..2.0f64,
+            hold in 0.0..1.0f64,
+            slew in 100.0..5000.0f64,
+            skips in proptest::collection::vec(1u64..5, 1..64),
+            stop_at in proptest::option::of(0usize..3000),
+        ) {
+            let l = limits(slew);
+            let s = ProfileSpec { start, target, ramp, hold, release: ramp, rate_hz: rate };
+            let mut p = Profile::new(l, &s).unwrap();
+            let mut k = 0;
+            let mut prev: Option<Setpoint> = None;
+            let mut i = 0;
+            while let Some(sp) = p.next(k) {
+                for j in 0..6 {
+                    prop_assert!(sp.tension[j].is_finite() && (0.0..=500.0).contains(&sp.tension[j]));
+                    if let Some(pr) = prev {
+                        prop_assert!((sp.tension[j] - pr.tension[j]).abs() <= slew * (sp.t - pr.t) * (1.0 + 1e-9) + 1e-9);
+                    }
+                }
+                if Some(i) == stop_at { p.stop(0.1); }
+                prev = Some(sp);
+                k += skips[i % skips.len()];
+                i += 1;
+                prop_assert!(i < 10_000_000);
+            }
+            let last = prev.unwrap();
+            prop_assert_eq!(last.phase, Phase::Safe);
+            prop_assert_eq!(last.tension, [0.0; 6]);
+        }
+    }
+}
