@@ -50,7 +50,7 @@
 //! | 4 | 1 | u8 | layout version = 1 ([`SINK_LAYOUT_VERSION`]) |
 //! | 5 | 1 | u8 | phase: 0 ramp, 1 hold, 2 release, 3 safe |
 //! | 6 | 1 | u8 | flags: bit 0 = the bridge clamped or slew-limited this set-point; other bits 0 |
-//! | 7 | 1 | u8 | source: 0 server, 1 watchdog, 2 e-stop, 3 link lost, 4 shutdown |
+//! | 7 | 1 | u8 | source: 0 server, 1 watchdog, 2 e-stop, 3 link lost, 4 shutdown, 5 startup |
 //! | 8 | 8 | u64 | `seq`: bridge output counter, +1 per frame |
 //! | 16 | 8 | u64 | `server_seq`: the server frame's `seq` (the last one, for local frames) |
 //! | 24 | 8 | f64 | `t`: execution time [s] |
@@ -229,6 +229,9 @@ pub struct ClientHeartbeat {
     /// Frames dropped in this session (out of order, duplicate, malformed).
     #[serde(default)]
     pub dropped: u64,
+    /// Sink writes that failed since the bridge started.
+    #[serde(default)]
+    pub sink_errors: u64,
     /// What a simulated rig reports about itself.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub telemetry: Option<Telemetry>,
@@ -573,6 +576,9 @@ pub enum FrameSource {
     LinkLost,
     /// The bridge is shutting down.
     Shutdown,
+    /// The bridge started: the rig is put to its safe set-point before any
+    /// connection.
+    Startup,
 }
 
 impl FrameSource {
@@ -584,6 +590,7 @@ impl FrameSource {
             FrameSource::Estop => "estop",
             FrameSource::LinkLost => "link_lost",
             FrameSource::Shutdown => "shutdown",
+            FrameSource::Startup => "startup",
         }
     }
 
@@ -595,6 +602,7 @@ impl FrameSource {
             FrameSource::Estop => 2,
             FrameSource::LinkLost => 3,
             FrameSource::Shutdown => 4,
+            FrameSource::Startup => 5,
         }
     }
 
@@ -608,12 +616,13 @@ impl FrameSource {
         FrameSource::ALL.into_iter().find(|s| s.as_str() == word)
     }
 
-    const ALL: [FrameSource; 5] = [
+    const ALL: [FrameSource; 6] = [
         FrameSource::Server,
         FrameSource::Watchdog,
         FrameSource::Estop,
         FrameSource::LinkLost,
         FrameSource::Shutdown,
+        FrameSource::Startup,
     ];
 }
 

@@ -378,7 +378,7 @@ mod tests {
         #[test]
         fn any_frame_survives_both_encodings(
             seq in any::<u64>(), server_seq in any::<u64>(), t in 0.0..1e4f64,
-            tension in proptest::array::uniform6(0.0..1e5f64), phase in 0u8..4, source in 0u8..5, limited in any::<bool>(),
+            tension in proptest::array::uniform6(0.0..1e5f64), phase in 0u8..4, source in 0u8..6, limited in any::<bool>(),
         ) {
             let f = SinkFrame { seq, server_seq, t, tension, phase: Phase::from_code(phase).unwrap(),
                                 limited, source: FrameSource::from_code(source).unwrap() };

@@ -9,14 +9,16 @@
 //!   ends of the link;
 //! - [`profile`]: the set-point generator (smooth ramp, hold, release);
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
-//! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension.
+//! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
+//! - [`timing`]: interval statistics (the jitter) of a frame stream.
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`).
 
-// pub mod client;
+pub mod client;
 pub mod codec;
 pub mod profile;
 pub mod rig;
 pub mod safety;
-// pub mod sink;
+pub mod sink;
+pub mod timing;

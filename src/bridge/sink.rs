@@ -1,0 +1,649 @@
+//! Where the controller PC sends set-points: one [`Sink`] trait, four
+//! transports (`udp://`, `serial://`, `stdout`, `sim`), and a
+//! [`SinkRunner`] that owns the sink in its own task.
+//!
+//! The runner decouples the link from the transport: the client hands it
+//! each set-point without waiting, and the runner writes the newest one
+//! (latest wins). A slow transport (a serial line at 115 200 baud carries
+//! ≈ 1 300 lines/s at most) then drops stale set-points instead of queueing
+//! them, so the rig always receives the current one and a safe set-point is
+//! never stuck behind a backlog. Each write is bounded by a timeout.
+//! CAN (untestable here: no kernel support) would be one more `Sink`.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use futures_util::future::BoxFuture;
+use musculoplan_api::bridge::{SinkFrame, Telemetry};
+use nalgebra::{Vector2, Vector6};
+use tokio::io::AsyncWriteExt;
+use tokio::sync::watch;
+use tokio::task::JoinHandle;
+use tokio::time::Instant;
+
+use super::codec::{self, CodecError};
+use super::rig::{RigError, SimRig};
+use crate::arm::{Arm, ElbowBranch};
+use crate::muscles::Arrangement;
+
+/// Default serial baud rate.
+pub const DEFAULT_BAUD: u32 = 115_200;
+/// Default start of the simulated rig: Fig. 4's `x0` [m].
+pub const DEFAULT_SIM_START: [f64; 2] = [0.2, 0.4];
+/// How often the runner lets a sink catch up while no frame arrives.
+pub const POLL_INTERVAL: Duration = Duration::from_millis(5);
+
+/// A sink that cannot be opened or written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SinkError {
+    /// The sink specification does not parse.
+    #[error("invalid sink {spec:?}: {reason}")]
+    Spec {
+        /// The specification given.
+        spec: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A transport error.
+    #[error("{sink}: {source}")]
+    Io {
+        /// Sink kind.
+        sink: &'static str,
+        /// The error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Opening the serial port failed.
+    #[error("serial port {path}: {reason}")]
+    Serial {
+        /// Device path.
+        path: String,
+        /// The error.
+        reason: String,
+    },
+    /// Encoding failed.
+    #[error(transparent)]
+    Codec(#[from] CodecError),
+    /// The simulated rig failed.
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    /// A write did not complete in time.
+    #[error("{sink}: write timed out after {ms} ms")]
+    Timeout {
+        /// Sink kind.
+        sink: &'static str,
+        /// The timeout [ms].
+        ms: u64,
+    },
+}
+
+/// Encoding of a frame on a byte transport.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// The binary layout (UDP) or the `$MPB1` line (serial).
+    Native,
+    /// A JSON [`SinkFrame`].
+    Json,
+}
+
+/// A parsed `--sink` argument.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SinkSpec {
+    /// `stdout`: NDJSON, one frame per line.
+    Stdout,
+    /// `sim[?start=X,Y]`: a simulated rig starting at rest at `start`.
+    Sim {
+        /// Initial end-point [m].
+        start: [f64; 2],
+    },
+    /// `udp://HOST:PORT[?format=json]`.
+    Udp {
+        /// `HOST:PORT`.
+        addr: String,
+        /// Datagram encoding.
+        format: Format,
+    },
+    /// `serial:///dev/…[?baud=N][&format=json]`.
+    Serial {
+        /// Device path.
+        path: String,
+        /// Baud rate.
+        baud: u32,
+        /// Line encoding.
+        format: Format,
+    },
+}
+
+impl std::str::FromStr for SinkSpec {
+    type Err = SinkError;
+
+    fn from_str(spec: &str) -> Result<SinkSpec, SinkError> {
+        let err = |reason: &str| SinkError::Spec {
+            spec: spec.to_string(),
+            reason: reason.to_string(),
+        };
+        let (head, query) = spec.split_once('?').unwrap_or((spec, ""));
+        let mut params = Vec::new();
+        for pair in query.split('&').filter(|p| !p.is_empty()) {
+            let (k, v) = pair
+                .split_once('=')
+                .ok_or_else(|| err("query parameters must be key=value"))?;
+            params.push((k, v));
+        }
+        let mut take = |key: &str| {
+            params
+                .iter()
+                .position(|(k, _)| *k == key)
+                .map(|i| params.remove(i).1)
+        };
+        let format = match take("format") {
+            None | Some("binary") | Some("line") => Format::Native,
+            Some("json") => Format::Json,
+            Some(other) => return Err(err(&format!("unknown format {other:?}"))),
+        };
+        let parsed = if head == "stdout" {
+            SinkSpec::Stdout
+        } else if head == "sim" {
+            let start = match take("start") {
+                None => DEFAULT_SIM_START,
+                Some(s) => {
+                    let v: Vec<f64> = s
+                        .split(',')
+                        .map(|x| x.trim().parse::<f64>())
+                        .collect::<Result<_, _>>()
+                        .map_err(|_| err("start must be X,Y in metres"))?;
+                    match v[..] {
+                        [x, y] if x.is_finite() && y.is_finite() => [x, y],
+                        _ => return Err(err("start must be X,Y in metres")),
+                    }
+                }
+            };
+            SinkSpec::Sim { start }
+        } else if let Some(addr) = head.strip_prefix("udp://") {
+            if addr.is_empty() || !addr.contains(':') {
+                return Err(err("udp sink needs HOST:PORT"));
+            }
+            SinkSpec::Udp {
+                addr: addr.to_string(),
+                format,
+            }
+        } else if let Some(path) = head.strip_prefix("serial://") {
+            if !path.starts_with('/') {
+                return Err(err("serial sink needs an absolute device path"));
+            }
+            let baud = match take("baud") {
+                None => DEFAULT_BAUD,
+                Some(b) => b
+                    .parse()
+                    .ok()
+                    .filter(|&b| b > 0)
+                    .ok_or_else(|| err("baud must be a positive integer"))?,
+            };
+            SinkSpec::Serial {
+                path: path.to_string(),
+                baud,
+                format,
+            }
+        } else {
+            return Err(err(
+                "expected udp://HOST:PORT, serial:///dev/..., stdout or sim",
+            ));
+        };
+        if let Some((k, _)) = params.first() {
+            return Err(err(&format!("unknown parameter {k:?}")));
+        }
+        Ok(parsed)
+    }
+}
+
+impl SinkSpec {
+    /// Opens the sink.
+    pub async fn open(&self) -> Result<Box<dyn Sink>, SinkError> {
+        Ok(match self {
+            SinkSpec::Stdout => Box::new(StdoutSink {
+                out: tokio::io::stdout(),
+            }),
+            SinkSpec::Sim { start } => Box::new(SimSink::new(Vector2::from(*start))?),
+            SinkSpec::Udp { addr, format } => Box::new(UdpSink::connect(addr, *format).await?),
+            SinkSpec::Serial { path, baud, format } => {
+                Box::new(SerialSink::open(path, *baud, *format)?)
+            }
+        })
+    }
+}
+
+/// A destination for set-points.
+pub trait Sink: Send {
+    /// Kind, for display (`udp`, `serial`, `stdout`, `sim`).
+    fn kind(&self) -> &'static str;
+    /// Writes one frame.
+    fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>>;
+    /// Catches up with wall-clock time while no frame arrives (the
+    /// simulated rig keeps moving). Default: nothing.
+    fn poll(&mut self) -> Result<(), SinkError> {
+        Ok(())
+    }
+    /// What the sink reports about the rig (simulated rigs only).
+    fn telemetry(&self) -> Option<Telemetry> {
+        None
+    }
+    /// Flushes before exit.
+    fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>>;
+}
+
+/// NDJSON on standard output.
+struct StdoutSink {
+    out: tokio::io::Stdout,
+}
+
+impl Sink for StdoutSink {
+    fn kind(&self) -> &'static str {
+        "stdout"
+    }
+
+    fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
+        Box::pin(async move {
+            let mut line = codec::encode_json(frame)?;
+            line.push('\n');
+            let io = |source| SinkError::Io {
+                sink: "stdout",
+                source,
+            };
+            self.out.write_all(line.as_bytes()).await.map_err(io)?;
+            self.out.flush().await.map_err(io)
+        })
+    }
+
+    fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
+        Box::pin(async move {
+            self.out.flush().await.map_err(|source| SinkError::Io {
+                sink: "stdout",
+                source,
+            })
+        })
+    }
+}
+
+/// One datagram per frame.
+pub struct UdpSink {
+    socket: tokio::net::UdpSocket,
+    format: Format,
+}
+
+impl UdpSink {
+    /// Resolves `addr` and connects a socket of the same family to it.
+    pub async fn connect(addr: &str, format: Format) -> Result<UdpSink, SinkError> {
+        let io = |source| SinkError::Io {
+            sink: "udp",
+            source,
+        };
+        let target = tokio::net::lookup_host(addr)
+            .await
+            .map_err(io)?
+            .next()
+            .ok_or_else(|| SinkError::Spec {
+                spec: addr.to_string(),
+                reason: "resolves to no address".into(),
+            })?;
+        let local = if target.is_ipv4() {
+            "0.0.0.0:0"
+        } else {
+            "[::]:0"
+        };
+        let socket = tokio::net::UdpSocket::bind(local).await.map_err(io)?;
+        socket.connect(target).await.map_err(io)?;
+        Ok(UdpSink { socket, format })
+    }
+}
+
+impl Sink for UdpSink {
+    fn kind(&self) -> &'static str {
+        "udp"
+    }
+
+    fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
+        Box::pin(async move {
+            let io = |source| SinkError::Io {
+                sink: "udp",
+                source,
+            };
+            match self.format {
+                Format::Native => self.socket.send(&codec::encode_binary(frame)).await,
+                Format::Json => {
+                    self.socket
+                        .send(codec::encode_json(frame)?.as_bytes())
+                        .await
+                }
+            }
+            .map(drop)
+            .map_err(io)
+        })
+    }
+
+    fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
+        Box::pin(async { Ok(()) })
+    }
+}
+
+/// One line per frame on a serial port.
+pub struct SerialSink {
+    port: tokio_serial::SerialStream,
+    format: Format,
+}
+
+impl SerialSink {
+    /// Opens `path` at `baud`, 8N1, exclusively.
+    pub fn open(path: &str, baud: u32, format: Format) -> Result<SerialSink, SinkError> {
+        use tokio_serial::SerialPortBuilderExt;
+        let port = tokio_serial::new(path, baud)
+            .open_native_async()
+            .map_err(|e| SinkError::Serial {
+                path: path.to_string(),
+                reason: e.to_string(),
+            })?;
+        Ok(SerialSink { port, format })
+    }
+}
+
+impl Sink for SerialSink {
+    fn kind(&self) -> &'static str {
+        "serial"
+    }
+
+    fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
+        Box::pin(async move {
+            let line = match self.format {
+                Format::Native => codec::encode_line(frame),
+                Format::Json => codec::encode_json(frame)? + "\n",
+            };
+            self.port
+                .write_all(line.as_bytes())
+                .await
+                .map_err(|source| SinkError::Io {
+                    sink: "serial",
+                    source,
+                })
+        })
+    }
+
+    fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
+        Box::pin(async move {
+            self.port.flush().await.map_err(|source| SinkError::Io {
+                sink: "serial",
+                source,
+            })
+        })
+    }
+}
+
+/// A simulated rig integrating the arm's dynamics in real time under the
+/// received tensions (zero-order hold between frames).
+pub struct SimSink {
+    rig: SimRig,
+    tension: Vector6<f64>,
+    last: Instant,
+}
+
+impl SimSink {
+    /// The paper's arm (Table 1) with the default arrangement, at rest with
+    /// its end-point at `start`, under zero tension.
+    pub fn new(start: Vector2<f64>) -> Result<SimSink, SinkError> {
+        let arm = Arm::paper();
+        let muscles = Arrangement::paper(arm.links[0].length);
+        Ok(SimSink {
+            rig: SimRig::at_rest(arm, muscles, &start, ElbowBranch::Positive)?,
+            tension: Vector6::zeros(),
+            last: Instant::now(),
+        })
+    }
+
+    /// Integrates up to now with the tension held.
+    fn catch_up(&mut self) -> Result<(), SinkError> {
+        let now = Instant::now();
+        let mut left = now.saturating_duration_since(self.last).as_secs_f64();
+        // Integrate in pieces: a stalled process must not exceed one call's
+        // interval limit.
+        while left > 0.0 {
+            let step = left.min(1.0);
+            self.rig.advance(step, &self.tension)?;
+            left -= step;
+        }
+        self.last = now;
+        Ok(())
+    }
+
+    /// The simulated rig.
+    pub fn rig(&self) -> &SimRig {
+        &self.rig
+    }
+}
+
+impl Sink for SimSink {
+    fn kind(&self) -> &'static str {
+        "sim"
+    }
+
+    fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
+        Box::pin(async move {
+            self.catch_up()?;
+            self.tension = Vector6::from(frame.tension);
+            Ok(())
+        })
+    }
+
+    fn poll(&mut self) -> Result<(), SinkError> {
+        self.catch_up()
+    }
+
+    fn telemetry(&self) -> Option<Telemetry> {
+        let (th, w, x) = (self.rig.theta(), self.rig.theta_dot(), self.rig.end_point());
+        Some(Telemetry {
+            t: self.rig.time(),
+            joint: [th[0], th[1]],
+            joint_velocity: [w[0], w[1]],
+            end_point: [x[0], x[1]],
+        })
+    }
+
+    fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
+        Box::pin(async move { self.catch_up() })
+    }
+}
+
+/// Counters of a [`SinkRunner`].
+#[derive(Debug, Default)]
+pub struct SinkCounters {
+    submitted: AtomicU64,
+    written: AtomicU64,
+    errors: AtomicU64,
+}
+
+/// A snapshot of [`SinkCounters`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct SinkStats {
+    /// Frames handed to the runner.
+    pub submitted: u64,
+    /// Frames written to the transport.
+    pub written: u64,
+    /// Writes that failed or timed out.
+    pub errors: u64,
+}
+
+impl SinkCounters {
+    fn snapshot(&self) -> SinkStats {
+        SinkStats {
+            submitted: self.submitted.load(Ordering::Relaxed),
+            written: self.written.load(Ordering::Relaxed),
+            errors: self.errors.load(Ordering::Relaxed),
+        }
+    }
+}
+
+/// Owns a sink in its own task; see the module docs.
+pub struct SinkRunner {
+    tx: watch::Sender<Option<SinkFrame>>,
+    telemetry: watch::Receiver<Option<Telemetry>>,
+    counters: Arc<SinkCounters>,
+    kind: &'static str,
+    task: JoinHandle<Option<Telemetry>>,
+}
+
+impl SinkRunner {
+    /// Starts the runner task; each write may take at most `write_timeout`.
+    pub fn spawn(sink: Box<dyn Sink>, write_timeout: Duration) -> SinkRunner {
+        let (tx, rx) = watch::channel(None);
+        let (tel_tx, telemetry) = watch::channel(sink.telemetry());
+        let counters = Arc::new(SinkCounters::default());
+        let kind = sink.kind();
+        let task = tokio::spawn(run_sink(sink, rx, tel_tx, counters.clone(), write_timeout));
+        SinkRunner {
+            tx,
+            telemetry,
+            counters,
+            kind,
+            task,
+        }
+    }
+
+    /// Sink kind.
+    pub fn kind(&self) -> &'static str {
+        self.kind
+    }
+
+    /// Hands over a frame without waiting; it supersedes any frame not yet
+    /// written. Its `seq` is assigned at write time.
+    pub fn submit(&self, frame: SinkFrame) {
+        self.counters.submitted.fetch_add(1, Ordering::Relaxed);
+        self.tx.send_replace(Some(frame));
+    }
+
+    /// Latest telemetry.
+    pub fn telemetry(&self) -> Option<Telemetry> {
+        *self.telemetry.borrow()
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> SinkStats {
+        self.counters.snapshot()
+    }
+
+    /// Writes the last submitted frame, flushes, stops the task and returns
+    /// the final telemetry.
+    pub async fn close(self) -> (SinkStats, Option<Telemetry>) {
+        let SinkRunner {
+            tx, counters, task, ..
+        } = self;
+        drop(tx);
+        let telemetry = task.await.unwrap_or(None);
+        (counters.snapshot(), telemetry)
+    }
+}
+
+async fn run_sink(
+    mut sink: Box<dyn Sink>,
+    mut rx: watch::Receiver<Option<SinkFrame>>,
+    telemetry: watch::Sender<Option<Telemetry>>,
+    counters: Arc<SinkCounters>,
+    write_timeout: Duration,
+) -> Option<Telemetry> {
+    let mut seq = 0u64;
+    let mut poll = tokio::time::interval(POLL_INTERVAL);
+    poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let kind = sink.kind();
+    loop {
+        tokio::select! {
+            changed = rx.changed() => {
+                if changed.is_err() {
+                    break;
+                }
+                let Some(mut frame) = *rx.borrow_and_update() else { continue };
+                seq += 1;
+                frame.seq = seq;
+                let result = match tokio::time::timeout(write_timeout, sink.send(&frame)).await {
+                    Ok(r) => r,
+                    Err(_) => Err(SinkError::Timeout { sink: kind, ms: write_timeout.as_millis() as u64 }),
+                };
+                match result {
+                    Ok(()) => {
+                        counters.written.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(e) => {
+                        let n = counters.errors.fetch_add(1, Ordering::Relaxed);
+                        // Log the first error and then every thousandth: a
+                        // dead transport at 1 kHz must not flood the log.
+                        if n.is_multiple_of(1000) {
+                            tracing::warn!(sink = kind, errors = n + 1, "sink write failed: {e}");
+                        }
+                    }
+                }
+                telemetry.send_replace(sink.telemetry());
+            }
+            _ = poll.tick() => {
+                if let Err(e) = sink.poll() {
+                    tracing::warn!(sink = kind, "sink poll failed: {e}");
+                }
+                telemetry.send_replace(sink.telemetry());
+            }
+        }
+    }
+    if let Err(e) = tokio::time::timeout(write_timeout, sink.flush())
+        .await
+        .unwrap_or(Err(SinkError::Timeout {
+            sink: kind,
+            ms: write_timeout.as_millis() as u64,
+        }))
+    {
+        tracing::warn!(sink = kind, "sink flush failed: {e}");
+    }
+    sink.telemetry()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sink_specs_parse() {
+        let p = |s: &str| s.parse::<SinkSpec>();
+        assert_eq!(p("stdout").unwrap(), SinkSpec::Stdout);
+        assert_eq!(
+            p("sim").unwrap(),
+            SinkSpec::Sim {
+                start: DEFAULT_SIM_START
+            }
+        );
+        assert_eq!(
+            p("sim?start=-0.2,0.3").unwrap(),
+            SinkSpec::Sim { start: [-0.2, 0.3] }
+        );
+        assert_eq!(
+            p("udp://127.0.0.1:9000?format=json").unwrap(),
+            SinkSpec::Udp {
+                addr: "127.0.0.1:9000".into(),
+                format: Format::Json
+            }
+        );
+        assert_eq!(
+            p("serial:///dev/ttyACM0?baud=921600").unwrap(),
+            SinkSpec::Serial {
+                path: "/dev/ttyACM0".into(),
+                baud: 921_600,
+                format: Format::Native
+            }
+        );
+        for bad in [
+            "udp://nohost",
+            "serial://dev/tty",
+            "serial:///dev/tty?baud=0",
+            "sim?start=1",
+            "sim?start=nan,0",
+            "stdout?colour=red",
+            "can://can0",
+            "udp://h:1?format=xml",
+        ] {
+            assert!(p(bad).is_err(), "{bad} accepted");
+        }
+    }
+}
