@@ -1,15 +1,19 @@
-//! The `musculoplan` command line.
+//! The `musculoplan` command: the planner on the command line (same JSON as
+//! the HTTP API, design.md §7).
 
+use std::io::Read;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use musculoplan::bridge::client::{self, BridgeArgs, Config};
+use musculoplan::error::{Error, decode_json};
+use musculoplan::{planner, scenarios};
+use musculoplan_api::PlanRequest;
 use tokio_util::sync::CancellationToken;
 
-use musculoplan::bridge::client::{self, BridgeArgs, Config};
-
-#[derive(Debug, Parser)]
+#[derive(Parser)]
 #[command(
-    name = "musculoplan",
     version,
     about = "Sensor-less trajectory shaping for musculoskeletal arms"
 )]
@@ -18,29 +22,161 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Debug, Subcommand)]
+#[derive(Subcommand)]
 enum Command {
-    /// Controller-PC motor bridge: stream set-points from the server to a rig.
+    /// Plan one request (a file, or standard input) and print the response.
+    Plan {
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Print the default arm (links, six muscles, elbow branch) as a request carries it.
+    Defaults,
+    /// Plan a JSON array of requests in parallel; prints an array of
+    /// responses or error bodies, in order.
+    Batch {
+        /// Requests JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Plan a paper scenario (`fig4`, `table3`, `table3-a`.., `all`) three
+    /// ways (conventional, shaped by SOCP, shaped by Nelder–Mead), simulate
+    /// each for 10 s, and print the comparison table.
+    Scenario {
+        /// Which scenario(s).
+        name: String,
+        /// Print JSON (the three responses per scenario) instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
+    Scenarios {
+        /// Preset name; all presets if omitted.
+        name: Option<String>,
+    },
+    /// Controller-PC motor bridge: stream set-points from the server's
+    /// `/v1/bridge` to a rig (UDP, serial, stdout or a simulated rig).
     Bridge(BridgeArgs),
+}
+
+/// Reads a request document from a file or standard input.
+fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
+    match file {
+        Some(path) => std::fs::read(path).map_err(|e| format!("{}: {e}", path.display())),
+        None => {
+            let mut buf = Vec::new();
+            std::io::stdin()
+                .read_to_end(&mut buf)
+                .map_err(|e| format!("standard input: {e}"))?;
+            Ok(buf)
+        }
+    }
+}
+
+fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
+    match serde_json::to_string_pretty(value) {
+        Ok(s) => {
+            println!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("musculoplan: cannot encode the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A request error: the same body as HTTP's, on standard output, exit 2.
+fn fail(err: &Error) -> ExitCode {
+    print_json(&err.to_body());
+    ExitCode::from(2)
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
-        .init();
     match cli.command {
+        Command::Plan { file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
+                Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Batch { file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let requests = match decode_json::<Vec<PlanRequest>>(&bytes) {
+                Ok(r) => r,
+                Err(e) => return fail(&e),
+            };
+            let results: Vec<serde_json::Value> = planner::batch(&requests)
+                .into_iter()
+                .map(|r| match r {
+                    Ok(resp) => serde_json::to_value(resp),
+                    Err(e) => serde_json::to_value(e.to_body()),
+                })
+                .collect::<Result<_, _>>()
+                .unwrap_or_default();
+            print_json(&results)
+        }
+        Command::Scenario { name, json } => match scenarios::compare(&name) {
+            None => {
+                eprintln!("musculoplan: no scenario `{name}`; try fig4, table3, table3-a.., all");
+                ExitCode::FAILURE
+            }
+            Some(rows) if json => {
+                let out: Vec<serde_json::Value> = rows
+                    .iter()
+                    .map(|c| {
+                        let one = |r: &Result<musculoplan_api::PlanResponse, Error>| match r {
+                            Ok(p) => serde_json::to_value(p).unwrap_or_default(),
+                            Err(e) => serde_json::to_value(e.to_body()).unwrap_or_default(),
+                        };
+                        serde_json::json!({
+                            "name": c.name,
+                            "conventional": one(&c.conventional),
+                            "socp": one(&c.socp),
+                            "nelder_mead": one(&c.nelder_mead),
+                        })
+                    })
+                    .collect();
+                print_json(&out)
+            }
+            Some(rows) => {
+                print!("{}", scenarios::markdown(&rows));
+                ExitCode::SUCCESS
+            }
+        },
         Command::Bridge(args) => bridge(args),
+        Command::Defaults => print_json(&planner::defaults()),
+        Command::Scenarios { name: None } => {
+            let all: serde_json::Map<String, serde_json::Value> = scenarios::all()
+                .into_iter()
+                .map(|(n, r)| (n, serde_json::to_value(r).unwrap_or_default()))
+                .collect();
+            print_json(&all)
+        }
+        Command::Scenarios { name: Some(name) } => match scenarios::get(&name) {
+            Some(r) => print_json(&r),
+            None => {
+                eprintln!("musculoplan: no scenario `{name}`; try `musculoplan scenarios`");
+                ExitCode::FAILURE
+            }
+        },
     }
 }
 
 /// Cancels `token` on SIGINT or SIGTERM.
 async fn cancel_on_signal(token: CancellationToken) {
-    let ctrl_c = tokio::signal::ctrl_c();
     #[cfg(unix)]
     let term = async {
         match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
@@ -53,13 +189,22 @@ async fn cancel_on_signal(token: CancellationToken) {
     #[cfg(not(unix))]
     let term = std::future::pending::<()>();
     tokio::select! {
-        _ = ctrl_c => {}
+        _ = tokio::signal::ctrl_c() => {}
         _ = term => {}
     }
     token.cancel();
 }
 
+/// `musculoplan bridge`: runs until SIGINT/SIGTERM, then puts the rig to
+/// its safe set-point and prints a summary event on standard error.
 fn bridge(args: BridgeArgs) -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .init();
     let config = match Config::from_args(&args) {
         Ok(c) => c,
         Err(e) => {
