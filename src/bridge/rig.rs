@@ -3,16 +3,19 @@
 //!
 //! A motor holds its last set-point until the next one arrives, so the
 //! tension is piecewise constant (zero-order hold) and each interval is
-//! integrated with fixed-step classical Runge–Kutta. With a constant
+//! integrated with fixed-step classical Runge–Kutta on
+//! [`simulation::dynamics`] (in real time the intervals are the frames'
+//! arrival gaps, so an adaptive whole-horizon solver does not fit). With a constant
 //! tension the system has the energy `E = ½θ̇ᵀMθ̇ + αᵀq(θ)` (the tension's
 //! potential: `τ = Wα = −(∂q/∂θ)ᵀα`, Eq. 2), dissipated only by the joint
 //! viscosity: `dE/dt = −θ̇ᵀDθ̇`. The tests check that identity.
 
-use nalgebra::{Vector2, Vector4, Vector6};
+use nalgebra::{Vector2, Vector6};
 
 use crate::arm::{Arm, ElbowBranch};
 use crate::error::ModelError;
 use crate::muscles::Arrangement;
+use crate::simulation::{self, State};
 
 /// Largest Runge–Kutta step [s]. The arm's fastest mode under 500 N
 /// tensions has a period of tens of milliseconds; 0.5 ms resolves it.
@@ -38,12 +41,6 @@ pub enum RigError {
     Interval {
         /// The requested interval [s].
         duration: f64,
-    },
-    /// The inertia matrix is not invertible.
-    #[error("the inertia matrix is singular at θ = [{}, {}]", theta[0], theta[1])]
-    Singular {
-        /// The pose [rad].
-        theta: [f64; 2],
     },
 }
 
@@ -104,31 +101,6 @@ impl SimRig {
             + alpha.dot(&self.muscles.lengths(&self.arm, &self.theta))
     }
 
-    /// Joint accelerations from Eq. (9): `θ̈ = M⁻¹(Wα − h − Dθ̇)`.
-    fn acceleration(
-        &self,
-        theta: &Vector2<f64>,
-        theta_dot: &Vector2<f64>,
-        alpha: &Vector6<f64>,
-    ) -> Result<Vector2<f64>, RigError> {
-        let tau = self.muscles.moment_arms(&self.arm, theta) * alpha;
-        let rhs = tau - self.arm.velocity_terms(theta, theta_dot) - self.arm.damping() * theta_dot;
-        self.arm
-            .mass_matrix(theta)
-            .cholesky()
-            .map(|c| c.solve(&rhs))
-            .ok_or(RigError::Singular {
-                theta: [theta[0], theta[1]],
-            })
-    }
-
-    fn derivative(&self, y: &Vector4<f64>, alpha: &Vector6<f64>) -> Result<Vector4<f64>, RigError> {
-        let theta = Vector2::new(y[0], y[1]);
-        let theta_dot = Vector2::new(y[2], y[3]);
-        let acc = self.acceleration(&theta, &theta_dot, alpha)?;
-        Ok(Vector4::new(theta_dot[0], theta_dot[1], acc[0], acc[1]))
-    }
-
     /// Integrates `duration` seconds with the tension `alpha` held constant.
     /// On error the state is left as it was.
     pub fn advance(&mut self, duration: f64, alpha: &Vector6<f64>) -> Result<(), RigError> {
@@ -140,21 +112,23 @@ impl SimRig {
         }
         let steps = (duration / MAX_STEP).ceil().max(1.0) as usize;
         let h = duration / steps as f64;
-        let mut y = Vector4::new(
+        let f = simulation::dynamics(&self.arm, &self.muscles, *alpha);
+        let mut y = State::new(
             self.theta[0],
             self.theta[1],
             self.theta_dot[0],
             self.theta_dot[1],
         );
         for _ in 0..steps {
-            let k1 = self.derivative(&y, alpha)?;
-            let k2 = self.derivative(&(y + k1 * (h / 2.0)), alpha)?;
-            let k3 = self.derivative(&(y + k2 * (h / 2.0)), alpha)?;
-            let k4 = self.derivative(&(y + k3 * h), alpha)?;
+            let k1 = f(0.0, &y);
+            let k2 = f(0.0, &(y + k1 * (h / 2.0)));
+            let k3 = f(0.0, &(y + k2 * (h / 2.0)));
+            let k4 = f(0.0, &(y + k3 * h));
             y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-        }
-        if !y.iter().all(|v| v.is_finite()) {
-            return Err(RigError::NotFinite { what: "state" });
+            // A singular inertia matrix shows as a non-finite derivative.
+            if !y.iter().all(|v| v.is_finite()) {
+                return Err(RigError::NotFinite { what: "state" });
+            }
         }
         self.theta = Vector2::new(y[0], y[1]);
         self.theta_dot = Vector2::new(y[2], y[3]);
