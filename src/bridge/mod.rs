@@ -17,6 +17,8 @@
 
 pub mod client;
 pub mod codec;
+pub mod hub;
+pub mod journal;
 pub mod profile;
 pub mod rig;
 pub mod safety;

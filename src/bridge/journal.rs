@@ -1,0 +1,555 @@
+//! The execution journal: every execution's request, timing, outcome and
+//! every frame sent, appended to an embedded SQLite database, so that a lab
+//! can reconstruct what the motors were told.
+//!
+//! Schema (version 1):
+//! - `executions(id, rig, created, request, state, reason, started, ended,
+//!   frames_sent, status)`: `request` is the `POST /v1/executions` body as
+//!   JSON, `status` the latest [`ExecutionStatus`] as JSON;
+//! - `frames(execution, first_seq, count, data)`: the frames sent, in
+//!   batches; `data` is `count` records of 65 bytes, little-endian:
+//!   `u64 seq, f64 t, u8 phase (0 ramp, 1 hold, 2 release, 3 safe),
+//!   6 × f64 tension [N]` — the exact values sent, not the sink's `f32`;
+//! - `events(execution, time, kind, detail)`: stops, e-stops, aborts.
+//!
+//! SQLite calls block, so they never run on the async runtime: creation and
+//! reads run on `spawn_blocking`; updates, frame batches and events go
+//! through a queue to one writer task (which also uses `spawn_blocking`),
+//! keeping them in order without making a streaming session wait for the
+//! disk. The database runs in WAL mode with `synchronous = FULL`.
+//! Executions a crashed server left `pending`/`running` are marked
+//! `aborted` ("server restarted") when the journal is opened.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use musculoplan_api::bridge::{ExecutionState, ExecutionStatus, Frame, Phase};
+use rusqlite::{Connection, OptionalExtension, params};
+use tokio::sync::{mpsc, oneshot};
+
+/// Bytes per journalled frame.
+pub const FRAME_RECORD: usize = 65;
+/// Frames per journalled batch (≈ 0.25 s at 1 kHz).
+pub const FRAME_BATCH: usize = 250;
+
+/// Where the journal lives.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum JournalPath {
+    /// An in-memory database (tests; nothing survives the process).
+    Memory,
+    /// A database file, created if absent.
+    File(PathBuf),
+}
+
+/// A journal operation that failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum JournalError {
+    /// SQLite failed.
+    #[error("journal: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// A stored record does not decode.
+    #[error("journal record {id}: {reason}")]
+    Corrupt {
+        /// Execution id.
+        id: u64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The blocking task or the writer is gone.
+    #[error("journal task failed: {0}")]
+    Task(String),
+}
+
+enum Op {
+    Update(Box<ExecutionStatus>),
+    Frames {
+        id: u64,
+        first_seq: u64,
+        count: usize,
+        data: Vec<u8>,
+    },
+    Event {
+        id: u64,
+        time: f64,
+        kind: &'static str,
+        detail: String,
+    },
+    Flush(oneshot::Sender<()>),
+}
+
+/// Handle to the journal (cheap to clone).
+#[derive(Clone)]
+pub struct Journal {
+    conn: Arc<Mutex<Connection>>,
+    queue: mpsc::UnboundedSender<Op>,
+}
+
+const SCHEMA: &str = "
+CREATE TABLE IF NOT EXISTS executions (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    rig TEXT NOT NULL,
+    created REAL NOT NULL,
+    request TEXT NOT NULL,
+    state TEXT NOT NULL,
+    reason TEXT,
+    started REAL,
+    ended REAL,
+    frames_sent INTEGER NOT NULL DEFAULT 0,
+    status TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS executions_rig ON executions(rig, id);
+CREATE TABLE IF NOT EXISTS frames (
+    execution INTEGER NOT NULL REFERENCES executions(id),
+    first_seq INTEGER NOT NULL,
+    count INTEGER NOT NULL,
+    data BLOB NOT NULL
+);
+CREATE INDEX IF NOT EXISTS frames_execution ON frames(execution, first_seq);
+CREATE TABLE IF NOT EXISTS events (
+    execution INTEGER NOT NULL REFERENCES executions(id),
+    time REAL NOT NULL,
+    kind TEXT NOT NULL,
+    detail TEXT NOT NULL
+);
+PRAGMA user_version = 1;
+";
+
+fn lock(conn: &Mutex<Connection>) -> std::sync::MutexGuard<'_, Connection> {
+    // A panic while holding the lock leaves a usable connection (SQLite
+    // rolls back the open statement), so a poisoned lock is taken over.
+    conn.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+async fn blocking<T: Send + 'static>(
+    conn: &Arc<Mutex<Connection>>,
+    f: impl FnOnce(&mut Connection) -> Result<T, JournalError> + Send + 'static,
+) -> Result<T, JournalError> {
+    let conn = conn.clone();
+    tokio::task::spawn_blocking(move || f(&mut lock(&conn)))
+        .await
+        .map_err(|e| JournalError::Task(e.to_string()))?
+}
+
+fn i64_of(x: u64) -> i64 {
+    i64::try_from(x).unwrap_or(i64::MAX)
+}
+
+/// Appends one frame to a batch buffer in the journal's record layout.
+pub fn encode_frame(buf: &mut Vec<u8>, f: &Frame) {
+    buf.extend_from_slice(&f.seq.to_le_bytes());
+    buf.extend_from_slice(&f.t.to_le_bytes());
+    buf.push(f.phase.code());
+    for x in f.tension {
+        buf.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+fn decode_frames(id: u64, data: &[u8]) -> Result<Vec<Frame>, JournalError> {
+    let corrupt = |reason: String| JournalError::Corrupt { id, reason };
+    if data.len() % FRAME_RECORD != 0 {
+        return Err(corrupt(format!("frame blob of {} bytes", data.len())));
+    }
+    data.chunks_exact(FRAME_RECORD)
+        .map(|r| {
+            let u = |at: usize| u64::from_le_bytes(std::array::from_fn(|i| r[at + i]));
+            let f = |at: usize| f64::from_le_bytes(std::array::from_fn(|i| r[at + i]));
+            Ok(Frame {
+                seq: u(0),
+                t: f(8),
+                phase: Phase::from_code(r[16])
+                    .ok_or_else(|| corrupt(format!("phase code {}", r[16])))?,
+                tension: std::array::from_fn(|j| f(17 + 8 * j)),
+            })
+        })
+        .collect()
+}
+
+fn write(conn: &mut Connection, ops: Vec<Op>) -> Result<Vec<oneshot::Sender<()>>, JournalError> {
+    let tx = conn.transaction()?;
+    let mut flushed = Vec::new();
+    for op in ops {
+        match op {
+            Op::Update(s) => {
+                let json = serde_json::to_string(&*s).map_err(|e| JournalError::Corrupt {
+                    id: s.id,
+                    reason: e.to_string(),
+                })?;
+                tx.execute(
+                    "UPDATE executions SET state = ?1, reason = ?2, started = ?3, ended = ?4,
+                     frames_sent = ?5, status = ?6 WHERE id = ?7",
+                    params![
+                        s.state.as_str(),
+                        s.reason,
+                        s.started,
+                        s.ended,
+                        i64_of(s.frames_sent),
+                        json,
+                        i64_of(s.id)
+                    ],
+                )?;
+            }
+            Op::Frames {
+                id,
+                first_seq,
+                count,
+                data,
+            } => {
+                tx.execute(
+                    "INSERT INTO frames (execution, first_seq, count, data) VALUES (?1, ?2, ?3, ?4)",
+                    params![i64_of(id), i64_of(first_seq), count as i64, data],
+                )?;
+            }
+            Op::Event {
+                id,
+                time,
+                kind,
+                detail,
+            } => {
+                tx.execute(
+                    "INSERT INTO events (execution, time, kind, detail) VALUES (?1, ?2, ?3, ?4)",
+                    params![i64_of(id), time, kind, detail],
+                )?;
+            }
+            Op::Flush(done) => flushed.push(done),
+        }
+    }
+    tx.commit()?;
+    Ok(flushed)
+}
+
+async fn writer(conn: Arc<Mutex<Connection>>, mut rx: mpsc::UnboundedReceiver<Op>) {
+    while let Some(first) = rx.recv().await {
+        // Everything already queued goes into one transaction.
+        let mut ops = vec![first];
+        while let Ok(op) = rx.try_recv() {
+            ops.push(op);
+        }
+        match blocking(&conn, move |c| write(c, ops)).await {
+            Ok(flushed) => {
+                for done in flushed {
+                    let _ = done.send(());
+                }
+            }
+            Err(e) => tracing::error!("journal write failed: {e}"),
+        }
+    }
+}
+
+fn status_of(id: u64, json: &str) -> Result<ExecutionStatus, JournalError> {
+    serde_json::from_str(json).map_err(|e| JournalError::Corrupt {
+        id,
+        reason: e.to_string(),
+    })
+}
+
+impl Journal {
+    /// Opens (creating if needed) the journal and starts its writer task
+    /// (which ends when the last handle drops; [`Journal::flush`] waits
+    /// for what is queued).
+    pub async fn open(path: JournalPath) -> Result<Journal, JournalError> {
+        let conn = tokio::task::spawn_blocking(move || -> Result<Connection, JournalError> {
+            let conn = match &path {
+                JournalPath::Memory => Connection::open_in_memory()?,
+                JournalPath::File(p) => Connection::open(p)?,
+            };
+            conn.busy_timeout(std::time::Duration::from_secs(5))?;
+            if matches!(path, JournalPath::File(_)) {
+                conn.pragma_update(None, "journal_mode", "WAL")?;
+            }
+            conn.pragma_update(None, "synchronous", "FULL")?;
+            conn.execute_batch(SCHEMA)?;
+            // Recover from a crash: nothing streams any more.
+            let mut stmt = conn.prepare(
+                "SELECT id, status FROM executions WHERE state IN ('pending', 'running')",
+            )?;
+            let stale: Vec<(i64, String)> = stmt
+                .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
+                .collect::<Result<_, _>>()?;
+            drop(stmt);
+            for (id, json) in stale {
+                let mut s = status_of(id as u64, &json)?;
+                s.state = ExecutionState::Aborted;
+                s.reason = Some("server restarted during the execution".into());
+                let json = serde_json::to_string(&s).map_err(|e| JournalError::Corrupt {
+                    id: s.id,
+                    reason: e.to_string(),
+                })?;
+                conn.execute(
+                    "UPDATE executions SET state = 'aborted', reason = ?1, status = ?2 WHERE id = ?3",
+                    params![s.reason, json, id],
+                )?;
+            }
+            Ok(conn)
+        })
+        .await
+        .map_err(|e| JournalError::Task(e.to_string()))??;
+        let conn = Arc::new(Mutex::new(conn));
+        let (queue, rx) = mpsc::unbounded_channel();
+        tokio::spawn(writer(conn.clone(), rx));
+        Ok(Journal { conn, queue })
+    }
+
+    /// Records a new execution and returns its id. `status.id` is ignored.
+    pub async fn create(
+        &self,
+        request: String,
+        status: &ExecutionStatus,
+    ) -> Result<u64, JournalError> {
+        let mut status = status.clone();
+        blocking(&self.conn, move |c| {
+            let tx = c.transaction()?;
+            tx.execute(
+                "INSERT INTO executions (rig, created, request, state, status) VALUES (?1, ?2, ?3, ?4, '{}')",
+                params![status.rig, status.created, request, status.state.as_str()],
+            )?;
+            let id = tx.last_insert_rowid() as u64;
+            status.id = id;
+            let json = serde_json::to_string(&status).map_err(|e| JournalError::Corrupt {
+                id,
+                reason: e.to_string(),
+            })?;
+            tx.execute(
+                "UPDATE executions SET status = ?1 WHERE id = ?2",
+                params![json, id as i64],
+            )?;
+            tx.commit()?;
+            Ok(id)
+        })
+        .await
+    }
+
+    fn queue(&self, op: Op) {
+        if self.queue.send(op).is_err() {
+            tracing::error!("journal writer stopped; record lost");
+        }
+    }
+
+    /// Queues the latest status of an execution.
+    pub fn update(&self, status: &ExecutionStatus) {
+        self.queue(Op::Update(Box::new(status.clone())));
+    }
+
+    /// Queues a batch of frames (records of [`encode_frame`]).
+    pub fn frames(&self, id: u64, first_seq: u64, count: usize, data: Vec<u8>) {
+        if count > 0 {
+            self.queue(Op::Frames {
+                id,
+                first_seq,
+                count,
+                data,
+            });
+        }
+    }
+
+    /// Queues an event.
+    pub fn event(&self, id: u64, time: f64, kind: &'static str, detail: String) {
+        self.queue(Op::Event {
+            id,
+            time,
+            kind,
+            detail,
+        });
+    }
+
+    /// Waits until everything queued so far is committed.
+    pub async fn flush(&self) -> Result<(), JournalError> {
+        let (done, wait) = oneshot::channel();
+        self.queue
+            .send(Op::Flush(done))
+            .map_err(|_| JournalError::Task("writer stopped".into()))?;
+        wait.await
+            .map_err(|_| JournalError::Task("writer dropped the flush".into()))
+    }
+
+    /// One execution's last journalled status.
+    pub async fn get(&self, id: u64) -> Result<Option<ExecutionStatus>, JournalError> {
+        let json: Option<String> = blocking(&self.conn, move |c| {
+            Ok(c.query_row(
+                "SELECT status FROM executions WHERE id = ?1",
+                params![i64_of(id)],
+                |r| r.get(0),
+            )
+            .optional()?)
+        })
+        .await?;
+        json.map(|j| status_of(id, &j)).transpose()
+    }
+
+    /// Executions, newest first, optionally of one rig, at most `limit`.
+    pub async fn list(
+        &self,
+        rig: Option<String>,
+        limit: usize,
+    ) -> Result<Vec<ExecutionStatus>, JournalError> {
+        let rows: Vec<(i64, String)> = blocking(&self.conn, move |c| {
+            let mut stmt = c.prepare(
+                "SELECT id, status FROM executions WHERE (?1 IS NULL OR rig = ?1) ORDER BY id DESC LIMIT ?2",
+            )?;
+            let rows = stmt
+                .query_map(params![rig, limit as i64], |r| Ok((r.get(0)?, r.get(1)?)))?
+                .collect::<Result<_, _>>()?;
+            Ok(rows)
+        })
+        .await?;
+        rows.iter()
+            .map(|(id, json)| status_of(*id as u64, json))
+            .collect()
+    }
+
+    /// Every journalled frame of an execution, in order.
+    pub async fn frames_of(&self, id: u64) -> Result<Vec<Frame>, JournalError> {
+        let blobs: Vec<Vec<u8>> = blocking(&self.conn, move |c| {
+            let mut stmt =
+                c.prepare("SELECT data FROM frames WHERE execution = ?1 ORDER BY first_seq")?;
+            let rows = stmt
+                .query_map(params![i64_of(id)], |r| r.get(0))?
+                .collect::<Result<_, _>>()?;
+            Ok(rows)
+        })
+        .await?;
+        let mut out = Vec::new();
+        for b in blobs {
+            out.extend(decode_frames(id, &b)?);
+        }
+        Ok(out)
+    }
+
+    /// Events of an execution: `(time, kind, detail)`.
+    pub async fn events_of(&self, id: u64) -> Result<Vec<(f64, String, String)>, JournalError> {
+        blocking(&self.conn, move |c| {
+            let mut stmt = c.prepare(
+                "SELECT time, kind, detail FROM events WHERE execution = ?1 ORDER BY rowid",
+            )?;
+            let rows = stmt
+                .query_map(params![i64_of(id)], |r| {
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+                })?
+                .collect::<Result<_, _>>()?;
+            Ok(rows)
+        })
+        .await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use musculoplan_api::bridge::RigLimits;
+
+    fn status(rig: &str) -> ExecutionStatus {
+        ExecutionStatus {
+            id: 0,
+            rig: rig.into(),
+            state: ExecutionState::Pending,
+            reason: None,
+            created: 1.0e9,
+            started: None,
+            ended: None,
+            frames_sent: 0,
+            first_seq: None,
+            last_seq: None,
+            phase: None,
+            target: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            start_setpoint: None,
+            last_setpoint: None,
+            limits: RigLimits {
+                v_min: [0.0; 6],
+                v_max: [500.0; 6],
+                slew: 2000.0,
+                safe: [0.0; 6],
+            },
+            rate_hz: 500.0,
+            ramp: 1.0,
+            hold: 2.0,
+            release: 1.0,
+            timing: None,
+        }
+    }
+
+    fn frame(seq: u64) -> Frame {
+        Frame {
+            seq,
+            t: seq as f64 / 500.0,
+            tension: std::array::from_fn(|j| seq as f64 + j as f64 / 7.0),
+            phase: Phase::from_code((seq % 4) as u8).unwrap(),
+        }
+    }
+
+    #[tokio::test]
+    async fn executions_frames_and_events_round_trip() {
+        let j = Journal::open(JournalPath::Memory).await.unwrap();
+        let a = j
+            .create("{\"rig\":\"a\"}".into(), &status("a"))
+            .await
+            .unwrap();
+        let b = j.create("{}".into(), &status("b")).await.unwrap();
+        assert_eq!((a, b), (1, 2));
+        let mut s = j.get(a).await.unwrap().unwrap();
+        assert_eq!((s.id, s.state), (a, ExecutionState::Pending));
+        s.state = ExecutionState::Completed;
+        s.frames_sent = 600;
+        let mut data = Vec::new();
+        for seq in 1..=300 {
+            encode_frame(&mut data, &frame(seq));
+        }
+        j.frames(a, 1, 300, data);
+        let mut data = Vec::new();
+        for seq in 301..=600 {
+            encode_frame(&mut data, &frame(seq));
+        }
+        j.frames(a, 301, 300, data);
+        j.event(a, 2.0e9, "stop", "requested".into());
+        j.update(&s);
+        j.flush().await.unwrap();
+        assert_eq!(j.get(a).await.unwrap().unwrap(), s);
+        let frames = j.frames_of(a).await.unwrap();
+        assert_eq!(frames.len(), 600);
+        assert!(frames.iter().zip(1..).all(|(f, seq)| *f == frame(seq)));
+        assert_eq!(
+            j.events_of(a).await.unwrap(),
+            vec![(2.0e9, "stop".to_string(), "requested".to_string())]
+        );
+        let all = j.list(None, 10).await.unwrap();
+        assert_eq!(all.iter().map(|s| s.id).collect::<Vec<_>>(), [b, a]);
+        assert_eq!(j.list(Some("b".into()), 10).await.unwrap().len(), 1);
+        assert_eq!(j.get(99).await.unwrap(), None);
+    }
+
+    #[tokio::test]
+    async fn a_file_journal_survives_reopening_and_recovers_running_executions() {
+        let dir = std::env::temp_dir().join(format!("musculoplan-journal-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("j.sqlite3");
+        let _ = std::fs::remove_file(&path);
+        {
+            let j = Journal::open(JournalPath::File(path.clone()))
+                .await
+                .unwrap();
+            let id = j.create("{}".into(), &status("rig")).await.unwrap();
+            let mut s = j.get(id).await.unwrap().unwrap();
+            s.state = ExecutionState::Running;
+            j.update(&s);
+            j.flush().await.unwrap();
+        }
+        let j = Journal::open(JournalPath::File(path.clone()))
+            .await
+            .unwrap();
+        let s = j.get(1).await.unwrap().unwrap();
+        assert_eq!(s.state, ExecutionState::Aborted);
+        assert!(s.reason.unwrap().contains("restarted"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn corrupt_frame_blobs_are_reported() {
+        assert!(decode_frames(1, &[0u8; 64]).is_err());
+        let mut data = Vec::new();
+        encode_frame(&mut data, &frame(1));
+        data[16] = 9;
+        assert!(matches!(
+            decode_frames(1, &data),
+            Err(JournalError::Corrupt { id: 1, .. })
+        ));
+    }
+}
