@@ -451,7 +451,7 @@ impl Hub {
                 )
                 .map_err(|e| HubError::invalid("v_min/v_max/slew", e))?;
             let min_rate = (FRAMES_PER_WATCHDOG * 1000.0 / i.watchdog_ms as f64).max(1.0);
-            if !(req.rate_hz >= min_rate) {
+            if req.rate_hz.is_nan() || req.rate_hz < min_rate {
                 return Err(HubError::invalid(
                     "rate_hz",
                     format!(

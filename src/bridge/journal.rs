@@ -147,7 +147,7 @@ pub fn encode_frame(buf: &mut Vec<u8>, f: &Frame) {
 
 fn decode_frames(id: u64, data: &[u8]) -> Result<Vec<Frame>, JournalError> {
     let corrupt = |reason: String| JournalError::Corrupt { id, reason };
-    if data.len() % FRAME_RECORD != 0 {
+    if !data.len().is_multiple_of(FRAME_RECORD) {
         return Err(corrupt(format!("frame blob of {} bytes", data.len())));
     }
     data.chunks_exact(FRAME_RECORD)
