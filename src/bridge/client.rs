@@ -6,9 +6,10 @@
 //! frame to the sink. It trusts nothing it receives:
 //! - frames must arrive with increasing `seq` (duplicates and out-of-order
 //!   frames are dropped) and be finite;
-//! - every set-point passes the bridge's own [`SlewLimiter`] (clamp into the
-//!   rig's limits, slew limit against wall-clock time, with the time credit
-//!   capped at [`MAX_FRAME_DT`] so that a burst after a pause cannot step);
+//! - every set-point passes the bridge's own [`SlewBudget`] (clamp into the
+//!   rig's limits, slew limit against wall-clock time as a token bucket of
+//!   [`MAX_FRAME_DT`], so that jitter does not make the rig lag and a burst
+//!   after a pause cannot step);
 //! - a watchdog puts the sink to the safe set-point when no valid frame
 //!   arrives for `--watchdog-ms` (default 50) while the rig is away from
 //!   it, and so does an e-stop, the loss of the link, and shutdown;
@@ -32,13 +33,13 @@ use tokio::time::Instant;
 use tokio_tungstenite::tungstenite::{self, Message, client::IntoClientRequest};
 use tokio_util::sync::CancellationToken;
 
-use super::safety::{LimitError, Limits, SlewLimiter};
+use super::safety::{LimitError, Limits, SlewBudget};
 use super::sink::{SinkError, SinkRunner, SinkSpec};
 use super::timing::IntervalStats;
 
-/// Largest wall-clock time credited to one frame by the bridge's slew
-/// limiter: after a pause, the next set-point may move at most
-/// `slew · MAX_FRAME_DT`.
+/// Burst of the bridge's slew budget ([`SlewBudget`]): the arrival jitter
+/// a well-formed stream may have without being limited, and the most a
+/// set-point can move at once after a pause, `slew · MAX_FRAME_DT`.
 pub const MAX_FRAME_DT: Duration = Duration::from_millis(20);
 /// How long to wait for the server's `welcome`.
 pub const WELCOME_TIMEOUT: Duration = Duration::from_secs(3);
@@ -272,7 +273,7 @@ impl ExecutionReceipt {
 /// watchdog's timing is tested exactly, without sleeping.
 #[derive(Debug, Clone)]
 pub struct ClientCore {
-    limiter: SlewLimiter,
+    limiter: SlewBudget,
     watchdog: Duration,
     epoch: Instant,
     last_applied_at: Option<Instant>,
@@ -292,7 +293,7 @@ impl ClientCore {
     /// A bridge whose rig is (to be) at its safe set-point.
     pub fn new(limits: Limits, watchdog: Duration, now: Instant) -> ClientCore {
         ClientCore {
-            limiter: SlewLimiter::new(limits, limits.safe()),
+            limiter: SlewBudget::new(limits, limits.safe(), MAX_FRAME_DT.as_secs_f64()),
             watchdog,
             epoch: now,
             last_applied_at: None,
@@ -372,11 +373,10 @@ impl ClientCore {
             self.receipt.dropped += 1;
             return Err(reason);
         }
-        let dt = self
+        let elapsed = self
             .last_applied_at
-            .map_or(Duration::ZERO, |at| now.saturating_duration_since(at))
-            .min(MAX_FRAME_DT);
-        let out = self.limiter.step(&f.tension, dt.as_secs_f64());
+            .map_or(Duration::ZERO, |at| now.saturating_duration_since(at));
+        let out = self.limiter.step(&f.tension, elapsed.as_secs_f64());
         let at_safe = out.value == *self.limiter.limits().safe();
         // A "safe" frame the bridge could not follow all the way is still
         // on its way there.
@@ -949,11 +949,8 @@ mod tests {
             t += ms(1);
             c.on_frame(&frame(seq, [100.0; 6], Phase::Ramp), t).unwrap();
         }
-        assert_eq!(
-            c.setpoint(),
-            &[98.0; 6],
-            "first frame has no time credit, then 1 N per ms"
-        );
+        // A full 20 N bucket, then 1 N per ms: at v_max long before frame 99.
+        assert_eq!(c.setpoint(), &[100.0; 6]);
         let f = c.on_estop(t);
         assert_eq!(
             (f.tension, f.phase, f.source),

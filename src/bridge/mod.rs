@@ -22,5 +22,6 @@ pub mod journal;
 pub mod profile;
 pub mod rig;
 pub mod safety;
+pub mod server;
 pub mod sink;
 pub mod timing;

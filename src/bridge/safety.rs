@@ -286,6 +286,87 @@ impl SlewLimiter {
     }
 }
 
+/// A slew limiter on wall-clock time for a stream that arrives with jitter:
+/// a token bucket per muscle. Each muscle earns `slew · elapsed` of
+/// allowed change, up to a burst of `slew · burst`, and spends what it
+/// moves. So over any interval `Δt` a set-point moves at most
+/// `slew · (Δt + burst)` — the physical rate bound — while a well-formed
+/// stream whose frames bunch up by less than `burst` is never limited
+/// (a per-frame `slew · Δt` rule would cut the second of two bunched frames
+/// and make the rig lag). Output always finite and within the range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlewBudget {
+    limits: Limits,
+    current: [f64; 6],
+    credit: [f64; 6],
+    burst: f64,
+}
+
+impl SlewBudget {
+    /// Starts at `start` (clamped; non-finite → safe) with a full bucket
+    /// of `burst` seconds (a non-finite or negative burst counts as zero).
+    pub fn new(limits: Limits, start: &[f64; 6], burst: f64) -> SlewBudget {
+        let burst = if burst.is_finite() && burst > 0.0 {
+            burst
+        } else {
+            0.0
+        };
+        let (current, _) = limits.clamp(start, limits.safe());
+        SlewBudget {
+            limits,
+            current,
+            credit: [limits.slew() * burst; 6],
+            burst,
+        }
+    }
+
+    /// The limits enforced.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The last output [N].
+    pub fn current(&self) -> &[f64; 6] {
+        &self.current
+    }
+
+    /// Moves towards `desired` after `elapsed` seconds of wall time (a
+    /// negative or non-finite `elapsed` earns nothing); a non-finite
+    /// component holds its value.
+    pub fn step(&mut self, desired: &[f64; 6], elapsed: f64) -> Limited {
+        let elapsed = if elapsed.is_finite() && elapsed > 0.0 {
+            elapsed
+        } else {
+            0.0
+        };
+        let cap = self.limits.slew() * self.burst;
+        let mut limited = false;
+        for (j, &want) in desired.iter().enumerate() {
+            let credit = (self.credit[j] + self.limits.slew() * elapsed).min(cap);
+            let c = self.current[j];
+            let (lo, hi) = (self.limits.v_min()[j], self.limits.v_max()[j]);
+            let next = if want.is_finite() {
+                want.clamp(c - credit, c + credit).clamp(lo, hi)
+            } else {
+                c
+            };
+            limited |= next != want;
+            self.credit[j] = (credit - (next - c).abs()).max(0.0);
+            self.current[j] = next;
+        }
+        Limited {
+            value: self.current,
+            limited,
+        }
+    }
+
+    /// Jumps to the safe set-point (the stop path), unlimited and uncharged.
+    pub fn to_safe(&mut self) -> [f64; 6] {
+        self.current = *self.limits.safe();
+        self.current
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -372,6 +453,33 @@ mod tests {
     }
 
     #[test]
+    fn bunched_frames_of_a_well_formed_stream_pass_the_budget() {
+        // A ramp at 90% of the slew limit sampled every 2 ms, delivered in
+        // bunches of four (6 ms late, then three at once).
+        let l = Limits::new(rig()).unwrap();
+        let mut b = SlewBudget::new(l, &[0.0, 0.0, 5.0, 0.0, 0.0, 0.0], 0.02);
+        let mut last_arrival = 0.0;
+        for k in 1..100u32 {
+            let value = 0.9 * 1000.0 * 0.002 * k as f64;
+            let arrival = 0.002 * (4 * k.div_ceil(4)) as f64 + 0.0005;
+            let out = b.step(
+                &[value, value, 5.0 + value, value.min(300.0), value, value],
+                arrival - last_arrival,
+            );
+            last_arrival = arrival;
+            assert!(!out.limited, "frame {k} limited");
+        }
+        // After a pause, a hostile step moves at most slew·burst = 20 N.
+        let out = b.step(&[500.0; 6], 10.0);
+        assert!(out.limited);
+        assert!(
+            (out.value[0] - (178.2 + 20.0)).abs() < 1e-9,
+            "{:?}",
+            out.value
+        );
+    }
+
+    #[test]
     fn to_safe_jumps_without_slew() {
         let l = Limits::new(rig()).unwrap();
         let mut s = SlewLimiter::new(l, &[300.0, 300.0, 300.0, 300.0, 300.0, 300.0]);
@@ -392,6 +500,43 @@ mod tests {
     }
 
     proptest! {
+        /// Over any run of frames the budget moves each muscle at most
+        /// slew·(elapsed + burst); the output is always bounded and finite.
+        #[test]
+        fn budget_bounds_the_real_time_rate(
+            start in proptest::array::uniform6(hostile()),
+            asks in proptest::collection::vec((proptest::array::uniform6(hostile()), prop_oneof![0.0..0.005f64, Just(f64::NAN), Just(-1.0), Just(1e9)]), 1..60),
+        ) {
+            let l = Limits::new(rig()).unwrap();
+            let burst = 0.02;
+            let mut b = SlewBudget::new(l, &start, burst);
+            let mut trail = vec![(0.0, *b.current())];
+            let mut clock = 0.0;
+            for (ask, dt) in asks {
+                let out = b.step(&ask, dt);
+                // Credit saturates after `burst`, so counting a long pause as
+                // 1 s only tightens the bound (and keeps the clock precise).
+                if dt.is_finite() && dt > 0.0 { clock += dt.min(1.0); }
+                for j in 0..6 {
+                    prop_assert!(out.value[j].is_finite());
+                    prop_assert!(out.value[j] >= l.v_min()[j] && out.value[j] <= l.v_max()[j]);
+                }
+                trail.push((clock, out.value));
+            }
+            // Total variation over every window [i, k].
+            for i in 0..trail.len() {
+                let mut tv = [0.0f64; 6];
+                for k in i + 1..trail.len() {
+                    for j in 0..6 {
+                        tv[j] += (trail[k].1[j] - trail[k - 1].1[j]).abs();
+                        let window = trail[k].0 - trail[i].0;
+                        prop_assert!(tv[j] <= l.slew() * (window + burst) * (1.0 + 1e-9) + 1e-6,
+                            "m{} moved {} in {} s", j + 1, tv[j], window);
+                    }
+                }
+            }
+        }
+
         /// Whatever is asked, at whatever (even hostile) time step, the
         /// output is finite, within the range, and moves at most slew·dt.
         #[test]

@@ -1,0 +1,613 @@
+//! HTTP and WebSocket endpoints of the motor bridge (all authenticated with
+//! `Authorization: Bearer TOKEN`; without a configured token every one of
+//! them answers 503 `bridge_disabled`):
+//!
+//! - `GET /v1/bridge?rig=ID` — the controller PC's WebSocket;
+//! - `GET /v1/bridge/status` — connected rigs and the e-stop latch;
+//! - `POST /v1/bridge/estop`, `POST /v1/bridge/estop/reset`;
+//! - `POST /v1/executions`, `GET /v1/executions`, `GET /v1/executions/{id}`,
+//!   `GET /v1/executions/{id}/frames`, `POST /v1/executions/{id}/stop`.
+//!
+//! The handlers take `State<Hub>`, so they mount on any router whose state
+//! provides a [`Hub`] (`FromRef`).
+
+use std::time::Duration;
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::ws::{
+    CloseFrame, Message, WebSocket, WebSocketUpgrade, rejection::WebSocketUpgradeRejection,
+};
+use axum::extract::{FromRef, Path, RawQuery, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use musculoplan_api::bridge::{
+    BridgeStatus, ClientMessage, EstopResponse, ExecutionList, ExecutionRequest, ExecutionStatus,
+    Frame, ServerMessage,
+};
+use musculoplan_api::{ErrorBody, ErrorDetail};
+use tokio::time::{Instant, MissedTickBehavior};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use super::hub::{Hub, HubError, Replies, SessionCore};
+use crate::error::{Error, ErrorCode, decode_json};
+
+/// Default and largest page of `GET /v1/executions`.
+pub const LIST_DEFAULT: usize = 100;
+/// Largest page of `GET /v1/executions`.
+pub const LIST_MAX: usize = 1000;
+
+/// An error of a bridge endpoint, as the JSON error object.
+#[derive(Debug)]
+pub struct BridgeApiError {
+    status: StatusCode,
+    body: ErrorBody,
+}
+
+impl BridgeApiError {
+    fn new(
+        status: StatusCode,
+        code: &str,
+        field: Option<&str>,
+        message: impl Into<String>,
+    ) -> Self {
+        BridgeApiError {
+            status,
+            body: ErrorBody {
+                error: ErrorDetail {
+                    code: code.to_string(),
+                    field: field.map(str::to_string),
+                    message: message.into(),
+                },
+            },
+        }
+    }
+
+    /// The status code.
+    pub fn status(&self) -> StatusCode {
+        self.status
+    }
+}
+
+impl From<HubError> for BridgeApiError {
+    fn from(e: HubError) -> Self {
+        if let HubError::Journal(j) = &e {
+            tracing::error!("bridge journal: {j}");
+            return BridgeApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "internal",
+                None,
+                "internal server error",
+            );
+        }
+        let status = StatusCode::from_u16(e.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+        BridgeApiError::new(status, e.code(), e.field(), e.to_string())
+    }
+}
+
+impl From<Error> for BridgeApiError {
+    fn from(e: Error) -> Self {
+        let status = match e.code {
+            ErrorCode::InvalidJson => StatusCode::BAD_REQUEST,
+            _ => StatusCode::UNPROCESSABLE_ENTITY,
+        };
+        let body = e.to_body();
+        BridgeApiError { status, body }
+    }
+}
+
+impl IntoResponse for BridgeApiError {
+    fn into_response(self) -> Response {
+        let mut r = (self.status, Json(self.body)).into_response();
+        if self.status == StatusCode::UNAUTHORIZED {
+            r.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                header::HeaderValue::from_static("Bearer realm=\"musculoplan-bridge\""),
+            );
+        }
+        r
+    }
+}
+
+fn authorize(hub: &Hub, headers: &HeaderMap) -> Result<(), BridgeApiError> {
+    Ok(hub.authorize(headers.get(header::AUTHORIZATION).map(|v| v.as_bytes()))?)
+}
+
+fn query_param<'a>(query: &'a Option<String>, key: &str) -> Option<&'a str> {
+    query
+        .as_deref()?
+        .split('&')
+        .filter_map(|p| p.split_once('='))
+        .find(|(k, _)| *k == key)
+        .map(|(_, v)| v)
+}
+
+/// Every bridge route with its documentation.
+pub fn routes<S>() -> OpenApiRouter<S>
+where
+    S: Clone + Send + Sync + 'static,
+    Hub: FromRef<S>,
+{
+    OpenApiRouter::new()
+        .routes(routes!(bridge_socket))
+        .routes(routes!(bridge_status))
+        .routes(routes!(estop))
+        .routes(routes!(estop_reset))
+        .routes(routes!(create_execution, list_executions))
+        .routes(routes!(get_execution))
+        .routes(routes!(execution_frames))
+        .routes(routes!(stop_execution))
+}
+
+/// The controller PC's WebSocket (one per rig).
+///
+/// Upgrade with `Authorization: Bearer TOKEN`. Protocol (JSON text messages
+/// tagged by `type`, `musculoplan_api::bridge`): the client sends `hello`
+/// (protocol 1, its limits `{v_min[6], v_max[6], slew, safe[6]}`, current
+/// set-point, watchdog), the server answers `welcome` (session, heartbeat
+/// interval, timeout, effective limits); then both send `heartbeat` every
+/// `heartbeat_ms`. While an execution runs the server streams frames
+/// `{"type":"frame","seq":N,"t":s,"tension":[6 × N],"phase":"ramp"|"hold"|"release"|"safe"}`
+/// at its `rate_hz`, `seq` +1 per frame within the session, every tension
+/// within the rig's limits and slew-limited; `execution` messages announce
+/// starts and ends, `estop` means "safe set-point now". A client silent for
+/// `timeout_ms` is disconnected and its execution aborted.
+#[utoipa::path(
+    get,
+    path = "/v1/bridge",
+    tag = "bridge",
+    params(("rig" = String, Query, description = "Rig id: 1–64 of A–Z a–z 0–9 . _ -")),
+    responses(
+        (status = 101, description = "WebSocket upgrade"),
+        (status = 400, description = "Missing or invalid rig id, or not a WebSocket upgrade", body = ErrorBody),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 409, description = "The rig already has a controller connected", body = ErrorBody),
+        (status = 503, description = "Bridge disabled (no token configured)", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn bridge_socket(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+    RawQuery(query): RawQuery,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Result<Response, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    let rig = query_param(&query, "rig").ok_or_else(|| {
+        BridgeApiError::new(
+            StatusCode::BAD_REQUEST,
+            "invalid_request",
+            Some("rig"),
+            "query parameter ?rig=ID is required",
+        )
+    })?;
+    let ws = ws.map_err(|r| {
+        BridgeApiError::new(
+            StatusCode::BAD_REQUEST,
+            "invalid_request",
+            None,
+            format!("not a WebSocket upgrade: {r}"),
+        )
+    })?;
+    let reservation = hub.reserve(rig).map_err(|e| match e {
+        HubError::Invalid { message, .. } => BridgeApiError::new(
+            StatusCode::BAD_REQUEST,
+            "invalid_request",
+            Some("rig"),
+            message,
+        ),
+        other => other.into(),
+    })?;
+    let tracker = hub.tracker().clone();
+    Ok(ws
+        .max_message_size(64 * 1024)
+        .on_upgrade(move |socket| tracker.track_future(session(socket, hub, reservation)))
+        .into_response())
+}
+
+async fn send(socket: &mut WebSocket, m: &ServerMessage, timeout: Duration) -> Result<(), String> {
+    let text = serde_json::to_string(m).map_err(|e| e.to_string())?;
+    match tokio::time::timeout(timeout, socket.send(Message::Text(text.into()))).await {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(format!("send failed: {e}")),
+        Err(_) => Err(format!(
+            "send blocked for more than {} ms",
+            timeout.as_millis()
+        )),
+    }
+}
+
+async fn close(socket: &mut WebSocket, code: u16, reason: &str, timeout: Duration) {
+    let frame = CloseFrame {
+        code,
+        reason: reason.chars().take(120).collect::<String>().into(),
+    };
+    let _ = tokio::time::timeout(timeout, socket.send(Message::Close(Some(frame)))).await;
+}
+
+/// Sends replies; `Err` ends the session.
+async fn deliver(
+    socket: &mut WebSocket,
+    core: &mut SessionCore,
+    r: Replies,
+    timeout: Duration,
+) -> Result<(), ()> {
+    for m in &r.messages {
+        if let Err(reason) = send(socket, m, timeout).await {
+            tracing::warn!(rig = core.rig(), "{reason}");
+            core.on_disconnect(&reason);
+            return Err(());
+        }
+    }
+    if let Some(reason) = r.close {
+        close(socket, 1000, &reason, timeout).await;
+        core.on_disconnect(&reason);
+        return Err(());
+    }
+    Ok(())
+}
+
+async fn next_tick(ticker: &mut Option<tokio::time::Interval>) -> Instant {
+    match ticker {
+        Some(t) => t.tick().await,
+        None => std::future::pending().await,
+    }
+}
+
+async fn wait_hello(socket: &mut WebSocket) -> Result<musculoplan_api::bridge::Hello, String> {
+    while let Some(msg) = socket.recv().await {
+        match msg.map_err(|e| e.to_string())? {
+            Message::Text(t) => {
+                return match serde_json::from_str::<ClientMessage>(t.as_str()) {
+                    Ok(ClientMessage::Hello(h)) => Ok(h),
+                    Ok(_) => Err("the first message must be hello".into()),
+                    Err(e) => Err(format!("invalid hello: {e}")),
+                };
+            }
+            Message::Close(_) => return Err("closed before hello".into()),
+            _ => {}
+        }
+    }
+    Err("closed before hello".into())
+}
+
+async fn session(mut socket: WebSocket, hub: Hub, reservation: super::hub::Reservation) {
+    let config = hub.config().clone();
+    let send_timeout = config.timeout;
+    let hello = tokio::select! {
+        h = tokio::time::timeout(config.hello_timeout, wait_hello(&mut socket)) => match h {
+            Ok(h) => h,
+            Err(_) => Err(format!("no hello within {} ms", config.hello_timeout.as_millis())),
+        },
+        _ = hub.cancelled() => Err("server shutting down".into()),
+    };
+    let activated = hello.and_then(|h| reservation.activate(&h));
+    let (mut core, mut commands, welcome) = match activated {
+        Ok(x) => x,
+        Err(reason) => {
+            tracing::warn!("bridge connection refused: {reason}");
+            close(&mut socket, 1008, &reason, send_timeout).await;
+            return;
+        }
+    };
+    tracing::info!(rig = core.rig(), session = welcome.session, sink = %welcome.rig, "rig connected");
+    if send(&mut socket, &ServerMessage::Welcome(welcome), send_timeout)
+        .await
+        .is_err()
+    {
+        core.on_disconnect("welcome not delivered");
+        return;
+    }
+    let mut heartbeat = tokio::time::interval(config.heartbeat);
+    heartbeat.set_missed_tick_behavior(MissedTickBehavior::Delay);
+    let mut ticker: Option<tokio::time::Interval> = None;
+    loop {
+        let replies = tokio::select! {
+            biased;
+            _ = hub.cancelled() => {
+                let r = core.on_shutdown();
+                let _ = deliver(&mut socket, &mut core, Replies { close: None, ..r }, send_timeout).await;
+                close(&mut socket, 1001, "server shutting down", send_timeout).await;
+                core.on_disconnect("server shutting down");
+                return;
+            }
+            cmd = commands.recv() => match cmd {
+                Some(cmd) => core.on_command(cmd, Instant::now()),
+                None => {
+                    core.on_disconnect("hub dropped the session");
+                    return;
+                }
+            },
+            deadline = next_tick(&mut ticker) => core.on_tick(deadline, Instant::now()),
+            msg = socket.recv() => match msg {
+                Some(Ok(Message::Text(t))) => core.on_client_text(t.as_str(), Instant::now()),
+                Some(Ok(Message::Close(c))) => {
+                    let why = c.map(|c| c.reason.to_string()).unwrap_or_default();
+                    core.on_disconnect(&format!("closed by client {why}"));
+                    return;
+                }
+                Some(Ok(_)) => {
+                    core.on_client_activity(Instant::now());
+                    Replies::default()
+                }
+                Some(Err(e)) => {
+                    core.on_disconnect(&e.to_string());
+                    return;
+                }
+                None => {
+                    core.on_disconnect("connection lost");
+                    return;
+                }
+            },
+            _ = heartbeat.tick() => core.on_heartbeat_due(Instant::now()),
+        };
+        if deliver(&mut socket, &mut core, replies, send_timeout)
+            .await
+            .is_err()
+        {
+            return;
+        }
+        // Start or stop the execution clock.
+        match (core.tick_period(), ticker.is_some()) {
+            (Some(period), false) => {
+                let mut t = tokio::time::interval_at(Instant::now(), period);
+                t.set_missed_tick_behavior(MissedTickBehavior::Skip);
+                ticker = Some(t);
+            }
+            (None, true) => ticker = None,
+            _ => {}
+        }
+    }
+}
+
+/// Connected rigs (limits, set-point, link state, telemetry) and the e-stop latch.
+#[utoipa::path(
+    get,
+    path = "/v1/bridge/status",
+    tag = "bridge",
+    responses(
+        (status = 200, description = "Bridge state", body = BridgeStatus),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn bridge_status(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+) -> Result<Json<BridgeStatus>, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    Ok(Json(hub.status()))
+}
+
+/// Emergency stop: every connected rig drops to its safe set-point at once
+/// (no ramp), every running execution is aborted, and the latch refuses new
+/// executions until `POST /v1/bridge/estop/reset`.
+#[utoipa::path(
+    post,
+    path = "/v1/bridge/estop",
+    tag = "bridge",
+    responses(
+        (status = 200, description = "E-stop sent", body = EstopResponse),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn estop(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+) -> Result<Json<EstopResponse>, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    Ok(Json(hub.estop("POST /v1/bridge/estop")))
+}
+
+/// Releases the e-stop latch (rigs stay at their safe set-points).
+#[utoipa::path(
+    post,
+    path = "/v1/bridge/estop/reset",
+    tag = "bridge",
+    responses(
+        (status = 200, description = "Latch released", body = BridgeStatus),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn estop_reset(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+) -> Result<Json<BridgeStatus>, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    hub.reset_estop();
+    Ok(Json(hub.status()))
+}
+
+/// Run a tension command on a rig: ramp from the rig's current set-point,
+/// hold, release to its safe set-point, streamed at `rate_hz`.
+///
+/// Give `tension` (a plan response's) or `plan` (a plan request, planned
+/// first). A target outside the rig's limits is refused (422), not clamped.
+#[utoipa::path(
+    post,
+    path = "/v1/executions",
+    tag = "bridge",
+    request_body = ExecutionRequest,
+    responses(
+        (status = 201, description = "Accepted; streaming starts at once", body = ExecutionStatus),
+        (status = 400, description = "Not JSON", body = ErrorBody),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 409, description = "Rig not connected, busy, or e-stop latched", body = ErrorBody),
+        (status = 422, description = "Invalid request, plan error, or target outside the limits", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn create_execution(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<Response, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    let req: ExecutionRequest = decode_json(&body)?;
+    let target = match (&req.tension, &req.plan) {
+        (Some(t), None) => *t,
+        (None, Some(plan)) => {
+            let plan = plan.clone();
+            let resp = tokio::task::spawn_blocking(move || crate::planner::plan(&plan))
+                .await
+                .map_err(|e| {
+                    BridgeApiError::new(
+                        StatusCode::INTERNAL_SERVER_ERROR,
+                        "internal",
+                        None,
+                        e.to_string(),
+                    )
+                })?
+                .map_err(|mut e| {
+                    e.field = Some(match e.field.take() {
+                        Some(f) => format!("plan.{f}"),
+                        None => "plan".into(),
+                    });
+                    e
+                })?;
+            resp.tension
+        }
+        _ => {
+            return Err(BridgeApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid_request",
+                Some("tension"),
+                "give exactly one of `tension` and `plan`",
+            ));
+        }
+    };
+    let raw = String::from_utf8_lossy(&body).into_owned();
+    let status = hub.start(&req, target, raw).await?;
+    let location = format!("/v1/executions/{}", status.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(status),
+    )
+        .into_response())
+}
+
+/// Executions, newest first, from the journal (`?rig=ID`, `?limit=N` ≤ 1000).
+#[utoipa::path(
+    get,
+    path = "/v1/executions",
+    tag = "bridge",
+    params(
+        ("rig" = Option<String>, Query, description = "Only this rig"),
+        ("limit" = Option<usize>, Query, description = "At most this many (default 100, max 1000)"),
+    ),
+    responses(
+        (status = 200, description = "Executions", body = ExecutionList),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn list_executions(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+    RawQuery(query): RawQuery,
+) -> Result<Json<ExecutionList>, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    let limit = match query_param(&query, "limit") {
+        None => LIST_DEFAULT,
+        Some(l) => l
+            .parse::<usize>()
+            .ok()
+            .filter(|&l| (1..=LIST_MAX).contains(&l))
+            .ok_or_else(|| {
+                BridgeApiError::new(
+                    StatusCode::UNPROCESSABLE_ENTITY,
+                    "out_of_range",
+                    Some("limit"),
+                    format!("limit must be 1..{LIST_MAX}"),
+                )
+            })?,
+    };
+    let rig = query_param(&query, "rig").map(str::to_string);
+    Ok(Json(ExecutionList {
+        executions: hub.list(rig, limit).await?,
+    }))
+}
+
+/// One execution: state, frames sent, timing, reason.
+#[utoipa::path(
+    get,
+    path = "/v1/executions/{id}",
+    tag = "bridge",
+    params(("id" = u64, Path, description = "Execution id")),
+    responses(
+        (status = 200, description = "The execution", body = ExecutionStatus),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 404, description = "No such execution", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn get_execution(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+    Path(id): Path<u64>,
+) -> Result<Json<ExecutionStatus>, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    Ok(Json(hub.get(id).await?))
+}
+
+/// Every frame the server sent for an execution, from the journal (what
+/// the motors were told, before the controller PC's own limits).
+#[utoipa::path(
+    get,
+    path = "/v1/executions/{id}/frames",
+    tag = "bridge",
+    params(("id" = u64, Path, description = "Execution id")),
+    responses(
+        (status = 200, description = "Frames in order", body = Vec<Frame>),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 404, description = "No such execution", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn execution_frames(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+    Path(id): Path<u64>,
+) -> Result<Json<Vec<Frame>>, BridgeApiError> {
+    authorize(&hub, &headers)?;
+    hub.get(id).await?;
+    hub.journal().flush().await.map_err(HubError::from)?;
+    Ok(Json(
+        hub.journal().frames_of(id).await.map_err(HubError::from)?,
+    ))
+}
+
+/// Stop an execution: release smoothly from where it is to the safe
+/// set-point (state `stopped` once released).
+#[utoipa::path(
+    post,
+    path = "/v1/executions/{id}/stop",
+    tag = "bridge",
+    params(("id" = u64, Path, description = "Execution id")),
+    responses(
+        (status = 202, description = "Stop requested (or already ended)", body = ExecutionStatus),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
+        (status = 404, description = "No such execution", body = ErrorBody),
+        (status = 503, description = "Bridge disabled", body = ErrorBody),
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn stop_execution(
+    State(hub): State<Hub>,
+    headers: HeaderMap,
+    Path(id): Path<u64>,
+) -> Result<(StatusCode, Json<ExecutionStatus>), BridgeApiError> {
+    authorize(&hub, &headers)?;
+    Ok((StatusCode::ACCEPTED, Json(hub.stop(id).await?)))
+}
