@@ -527,11 +527,11 @@ mod tests {
             for i in 0..trail.len() {
                 let mut tv = [0.0f64; 6];
                 for k in i + 1..trail.len() {
-                    for j in 0..6 {
-                        tv[j] += (trail[k].1[j] - trail[k - 1].1[j]).abs();
+                    for (j, tv) in tv.iter_mut().enumerate() {
+                        *tv += (trail[k].1[j] - trail[k - 1].1[j]).abs();
                         let window = trail[k].0 - trail[i].0;
-                        prop_assert!(tv[j] <= l.slew() * (window + burst) * (1.0 + 1e-9) + 1e-6,
-                            "m{} moved {} in {} s", j + 1, tv[j], window);
+                        prop_assert!(*tv <= l.slew() * (window + burst) * (1.0 + 1e-9) + 1e-6,
+                            "m{} moved {} in {} s", j + 1, tv, window);
                     }
                 }
             }

@@ -10,7 +10,6 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use musculoplan::bridge::hub::{Hub, HubConfig};
-use musculoplan::bridge::journal::JournalPath;
 use serde_json::Value;
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::sync::{mpsc, oneshot};
@@ -208,10 +207,10 @@ impl Bridge {
             let mut lines = BufReader::new(stderr).lines();
             while let Ok(Some(line)) = lines.next_line().await {
                 l.lock().unwrap().push(line.clone());
-                if let Ok(v) = serde_json::from_str::<Value>(&line) {
-                    if v.get("event").is_some() {
-                        let _ = etx.send(v);
-                    }
+                if let Ok(v) = serde_json::from_str::<Value>(&line)
+                    && v.get("event").is_some()
+                {
+                    let _ = etx.send(v);
                 }
             }
         });
