@@ -1,9 +1,11 @@
 //! The `musculoplan` command: the planner on the command line (same JSON as
-//! the HTTP API, design.md §7).
+//! the HTTP API, design.md §7) and the HTTP server. With no subcommand it
+//! serves HTTP (so `cargo run --release` starts the server).
 
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
@@ -15,11 +17,16 @@ use tokio_util::sync::CancellationToken;
 #[derive(Parser)]
 #[command(
     version,
-    about = "Sensor-less trajectory shaping for musculoskeletal arms"
+    about = "Sensor-less trajectory shaping for musculoskeletal arms",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
+    /// Omitted: `serve`.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// Flags of `serve`, accepted without the subcommand too.
+    #[command(flatten)]
+    serve: musculoplan::http::ServeArgs,
 }
 
 #[derive(Subcommand)]
@@ -55,6 +62,17 @@ enum Command {
     /// Controller-PC motor bridge: stream set-points from the server's
     /// `/v1/bridge` to a rig (UDP, serial, stdout or a simulated rig).
     Bridge(BridgeArgs),
+    /// Serve the HTTP API (the default when no subcommand is given).
+    Serve(musculoplan::http::ServeArgs),
+    /// Print the OpenAPI document as YAML (`musculoplan openapi > openapi.yaml`).
+    Openapi,
+    /// Exit 0 if the server at `--listen` answers `GET /healthz` with 200
+    /// (the container health check; the image has no curl).
+    Healthcheck {
+        /// The server's listen address (unspecified IPs are probed on loopback).
+        #[arg(long, env = "MUSCULOPLAN_LISTEN", default_value = "127.0.0.1:8080")]
+        listen: std::net::SocketAddr,
+    },
 }
 
 /// Reads a request document from a file or standard input.
@@ -92,7 +110,10 @@ fn fail(err: &Error) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    let Some(command) = cli.command else {
+        return serve(cli.serve);
+    };
+    match command {
         Command::Plan { file } => {
             let bytes = match read_input(file.as_ref()) {
                 Ok(b) => b,
@@ -172,6 +193,45 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        Command::Serve(args) => serve(args),
+        Command::Openapi => {
+            print!("{}", musculoplan::http::openapi::yaml());
+            ExitCode::SUCCESS
+        }
+        Command::Healthcheck { listen } => {
+            match musculoplan::http::health::probe(listen, Duration::from_secs(3)) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("musculoplan: unhealthy: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+    }
+}
+
+/// Runs the HTTP server until SIGINT/SIGTERM.
+fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("musculoplan: cannot start the runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let result = runtime.block_on(musculoplan::http::serve(args));
+    // A computation whose request already timed out cannot be interrupted;
+    // it must not hold the process long after shutdown.
+    runtime.shutdown_timeout(Duration::from_secs(5));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("musculoplan: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
 
