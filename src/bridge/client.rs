@@ -709,6 +709,17 @@ async fn session(
                                               "last_seq": f.server_seq, "setpoint": f.tension}));
                 }
             }
+            // Before messages: a backlog of frames must not starve the
+            // heartbeat (the server would take the silence for a dead client).
+            _ = heartbeat.tick() => {
+                if last_heard.elapsed() > silence {
+                    return SessionEnd::Lost { welcomed: true, reason: format!("server silent for {} ms", silence.as_millis()) };
+                }
+                let hb = ClientMessage::Heartbeat(core.heartbeat(runner.telemetry(), runner.stats().errors));
+                if let Err(e) = tx.send(text(&hb)).await {
+                    return SessionEnd::Lost { welcomed: true, reason: e.to_string() };
+                }
+            }
             msg = rx.next() => {
                 let msg = match msg {
                     Some(Ok(m)) => m,
@@ -723,15 +734,6 @@ async fn session(
                         return SessionEnd::Lost { welcomed: true, reason: format!("closed by server: {reason}") };
                     }
                     _ => {}
-                }
-            }
-            _ = heartbeat.tick() => {
-                if last_heard.elapsed() > silence {
-                    return SessionEnd::Lost { welcomed: true, reason: format!("server silent for {} ms", silence.as_millis()) };
-                }
-                let hb = ClientMessage::Heartbeat(core.heartbeat(runner.telemetry(), runner.stats().errors));
-                if let Err(e) = tx.send(text(&hb)).await {
-                    return SessionEnd::Lost { welcomed: true, reason: e.to_string() };
                 }
             }
         }

@@ -982,7 +982,8 @@ impl SessionCore {
         let rate = run.profile.rate_hz();
         let k = (deadline.saturating_duration_since(start).as_secs_f64() * rate).round() as u64;
         if let Some(last) = run.last_k {
-            run.skipped += k.saturating_sub(last + 1);
+            // Ticks past the final one hold no set-point: not skipped.
+            run.skipped += k.min(run.profile.final_tick()).saturating_sub(last + 1);
         }
         let Some(sp) = run.profile.next(k) else {
             return Replies::default();

@@ -13,7 +13,9 @@
 //! - [`timing`]: interval statistics (the jitter) of a frame stream.
 //!
 //! I/O:
-//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`).
+//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
+//! - [`hub`] and [`journal`]: the server side (rigs, executions, e-stop,
+//!   the SQLite journal); its endpoints are `crate::http::bridge`.
 
 pub mod client;
 pub mod codec;
@@ -22,6 +24,5 @@ pub mod journal;
 pub mod profile;
 pub mod rig;
 pub mod safety;
-pub mod server;
 pub mod sink;
 pub mod timing;

@@ -1,7 +1,7 @@
 //! The HTTP service: the v1 wire contract (design.md §7) over axum.
 //!
 //! One module per resource ([`plan`], [`batch`], [`potential`],
-//! [`scenarios`], [`health`], [`metrics`]), plus the plumbing every route
+//! [`scenarios`], [`health`], [`metrics`], the motor [`bridge`]), plus the plumbing every route
 //! shares:
 //! - [`error`]: the one place that maps an [`ErrorCode`](crate::error::ErrorCode)
 //!   to an HTTP status, and the catch-all that turns any non-JSON error
@@ -15,6 +15,7 @@
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`.
 
 pub mod batch;
+pub mod bridge;
 pub mod error;
 pub mod health;
 pub mod json;
@@ -88,6 +89,38 @@ pub struct ServeArgs {
     /// Log format (the filter is `RUST_LOG`, default `info`).
     #[arg(long, env = "MUSCULOPLAN_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
+    /// Bearer token of the motor bridge (≥ 16 bytes); unset → the bridge
+    /// endpoints answer 503 (disabled, never open).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
+    pub bridge_token: Option<String>,
+    /// Execution journal (SQLite) of the motor bridge.
+    #[arg(
+        long,
+        env = "MUSCULOPLAN_JOURNAL",
+        default_value = "musculoplan-journal.sqlite3"
+    )]
+    pub journal: std::path::PathBuf,
+    /// Highest tension the bridge ever streams, whatever a rig declares [N].
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_TENSION", default_value_t = 1000.0)]
+    pub bridge_max_tension: f64,
+    /// Fastest slew the bridge ever streams, whatever a rig declares [N/s].
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_SLEW", default_value_t = 5000.0)]
+    pub bridge_max_slew: f64,
+}
+
+impl ServeArgs {
+    /// The bridge's configuration, if a token is set.
+    pub fn bridge_config(&self) -> Option<crate::bridge::hub::HubConfig> {
+        let token = self.bridge_token.clone().filter(|t| !t.is_empty())?;
+        let mut config = crate::bridge::hub::HubConfig {
+            token: Some(token),
+            journal: crate::bridge::journal::JournalPath::File(self.journal.clone()),
+            ..Default::default()
+        };
+        config.caps.v_max = [self.bridge_max_tension; 6];
+        config.caps.slew = self.bridge_max_slew;
+        Some(config)
+    }
 }
 
 /// Service limits, independent of how they were configured.
@@ -146,19 +179,32 @@ struct StateInner {
     config: Config,
     pool: Pool,
     draining: AtomicBool,
+    bridge: Option<crate::bridge::hub::Hub>,
 }
 
 impl AppState {
-    /// A fresh service state (its own worker pool) for `config`.
+    /// A fresh service state (its own worker pool) for `config`, with the
+    /// motor bridge disabled.
     pub fn new(config: Config) -> Self {
+        Self::with_bridge(config, None)
+    }
+
+    /// A fresh service state with a motor bridge (`None`: disabled).
+    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::hub::Hub>) -> Self {
         let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
         AppState {
             inner: Arc::new(StateInner {
                 config,
                 pool,
                 draining: AtomicBool::new(false),
+                bridge,
             }),
         }
+    }
+
+    /// The motor bridge, if configured.
+    pub fn bridge(&self) -> Option<&crate::bridge::hub::Hub> {
+        self.inner.bridge.as_ref()
     }
 
     /// The limits in force.
@@ -257,6 +303,12 @@ pub async fn run(
             shutdown.await;
             drain.start_draining();
             tracing::info!("shutting down: finishing in-flight requests");
+            // Bridge sessions are upgraded connections, which axum does not
+            // wait for (axum#3003): abort their executions, send Close
+            // frames and wait for them here.
+            if let Some(hub) = drain.bridge() {
+                hub.shutdown().await;
+            }
         })
         .await;
     upkeep.abort();
@@ -276,7 +328,26 @@ pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
         body_limit = config.body_limit,
         "musculoplan listening (docs at /docs)"
     );
-    run(listener, AppState::new(config), shutdown_signal()).await
+    let bridge = match args.bridge_config() {
+        Some(bridge) => {
+            let journal = args.journal.display().to_string();
+            let hub = crate::bridge::hub::Hub::new(bridge)
+                .await
+                .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
+            tracing::info!(%journal, "motor bridge enabled at /v1/bridge");
+            Some(hub)
+        }
+        None => {
+            tracing::info!("motor bridge disabled (no MUSCULOPLAN_BRIDGE_TOKEN)");
+            None
+        }
+    };
+    run(
+        listener,
+        AppState::with_bridge(config, bridge),
+        shutdown_signal(),
+    )
+    .await
 }
 
 fn init_tracing(format: LogFormat) {

@@ -33,10 +33,34 @@ feedforward (Matsutani, Tahara, Kino). Units are SI (m, rad, s, N, N m). Every e
         (name = "planning", description = "Plans, batches and potential grids (CPU work, bounded pool)"),
         (name = "presets", description = "The default arm and the paper's scenarios"),
         (name = "operations", description = "Health, readiness, metrics, this document"),
+        (name = "bridge", description = "Motor bridge: a controller PC's WebSocket per rig, executions \
+streaming a plan's tension as set-point frames `{\"seq\", \"t\", \"tension\": [6], \"phase\": \"ramp\"|\"hold\"|\"release\"|\"safe\"}`, \
+e-stop, and the execution journal. Every bridge route needs `Authorization: Bearer TOKEN`; without a configured \
+token they answer 503 `bridge_disabled`."),
     ),
-    components(schemas(ErrorBody))
+    components(schemas(ErrorBody)),
+    modifiers(&BridgeSecurity)
 )]
 struct ApiDoc;
+
+/// Declares the bridge's bearer-token scheme (`bridge_token`).
+struct BridgeSecurity;
+
+impl utoipa::Modify for BridgeSecurity {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bridge_token",
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some("MUSCULOPLAN_BRIDGE_TOKEN of the server"))
+                    .build(),
+            ),
+        );
+    }
+}
 
 /// Every documented route, with its handler.
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -51,6 +75,7 @@ pub fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(super::health::readyz))
         .routes(routes!(super::metrics::metrics))
         .routes(routes!(openapi_json))
+        .merge(super::bridge::routes())
 }
 
 /// The document.

@@ -16,12 +16,6 @@ use tokio::sync::{mpsc, oneshot};
 
 pub const TOKEN: &str = "test-token-0123456789abcdef";
 
-/// The router the server runs.
-pub fn app(hub: Hub) -> axum::Router {
-    let (router, _) = musculoplan::bridge::server::routes::<Hub>().split_for_parts();
-    router.with_state(hub)
-}
-
 pub struct Server {
     pub addr: SocketAddr,
     pub hub: Hub,
@@ -35,6 +29,9 @@ impl Server {
             "127.0.0.1:0".parse().unwrap(),
             HubConfig {
                 token: token.map(str::to_string),
+                // Shared CI cores stall processes for hundreds of ms; the
+                // silence tests set their own timeout.
+                timeout: Duration::from_secs(2),
                 ..HubConfig::default()
             },
         )
@@ -42,20 +39,21 @@ impl Server {
     }
 
     pub async fn start_with(addr: SocketAddr, config: HubConfig) -> Server {
+        // The whole service (middleware included), as `musculoplan serve` runs it.
         let hub = Hub::new(config).await.unwrap();
         let listener = tokio::net::TcpListener::bind(addr).await.unwrap();
         let addr = listener.local_addr().unwrap();
         let (tx, rx) = oneshot::channel::<()>();
-        let app = app(hub.clone());
-        let h = hub.clone();
+        let state = musculoplan::http::AppState::with_bridge(
+            musculoplan::http::Config::default(),
+            Some(hub.clone()),
+        );
         let task = tokio::spawn(async move {
-            axum::serve(listener, app)
-                .with_graceful_shutdown(async move {
-                    let _ = rx.await;
-                    h.shutdown().await;
-                })
-                .await
-                .unwrap();
+            musculoplan::http::run(listener, state, async move {
+                let _ = rx.await;
+            })
+            .await
+            .unwrap();
         });
         Server {
             addr,

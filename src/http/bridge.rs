@@ -8,17 +8,21 @@
 //! - `POST /v1/executions`, `GET /v1/executions`, `GET /v1/executions/{id}`,
 //!   `GET /v1/executions/{id}/frames`, `POST /v1/executions/{id}/stop`.
 //!
-//! The handlers take `State<Hub>`, so they mount on any router whose state
-//! provides a [`Hub`] (`FromRef`).
+//! The server's session loop owns each WebSocket: it feeds a
+//! [`SessionCore`] with client messages, execution ticks (a tokio interval
+//! at `rate_hz`, `MissedTickBehavior::Skip`: a late tick sends the set-point
+//! of its own time, never a backlog), heartbeats and hub commands, and
+//! sends what it returns. Sessions are tracked by the hub's `TaskTracker`
+//! and end with a Close frame at shutdown (axum's graceful shutdown does not
+//! wait for upgraded connections, axum#3003).
 
 use std::time::Duration;
 
 use axum::Json;
-use axum::body::Bytes;
 use axum::extract::ws::{
     CloseFrame, Message, WebSocket, WebSocketUpgrade, rejection::WebSocketUpgradeRejection,
 };
-use axum::extract::{FromRef, Path, RawQuery, State};
+use axum::extract::{Path, RawQuery, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use musculoplan_api::bridge::{
@@ -30,88 +34,120 @@ use tokio::time::{Instant, MissedTickBehavior};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::hub::{Hub, HubError, Replies, SessionCore};
-use crate::error::{Error, ErrorCode, decode_json};
+use super::AppState;
+use super::error::ApiError;
+use super::json::ApiJson;
+use crate::bridge::hub::{Hub, HubError, Replies, Reservation, SessionCore};
 
 /// Default and largest page of `GET /v1/executions`.
 pub const LIST_DEFAULT: usize = 100;
 /// Largest page of `GET /v1/executions`.
 pub const LIST_MAX: usize = 1000;
 
-/// An error of a bridge endpoint, as the JSON error object.
+/// An error of a bridge endpoint: the JSON error object.
 #[derive(Debug)]
-pub struct BridgeApiError {
-    status: StatusCode,
-    body: ErrorBody,
+pub enum BridgeApiError {
+    /// Refused by the bridge.
+    Hub(HubError),
+    /// Any other error of the service (body, planner, pool).
+    Api(ApiError),
+    /// A malformed request the hub never sees.
+    Request {
+        /// Status.
+        status: StatusCode,
+        /// Error code.
+        code: &'static str,
+        /// Field at fault.
+        field: Option<&'static str>,
+        /// Reason.
+        message: String,
+    },
 }
 
 impl BridgeApiError {
     fn new(
         status: StatusCode,
-        code: &str,
-        field: Option<&str>,
+        code: &'static str,
+        field: Option<&'static str>,
         message: impl Into<String>,
     ) -> Self {
-        BridgeApiError {
+        BridgeApiError::Request {
             status,
-            body: ErrorBody {
-                error: ErrorDetail {
-                    code: code.to_string(),
-                    field: field.map(str::to_string),
-                    message: message.into(),
-                },
-            },
+            code,
+            field,
+            message: message.into(),
         }
-    }
-
-    /// The status code.
-    pub fn status(&self) -> StatusCode {
-        self.status
     }
 }
 
 impl From<HubError> for BridgeApiError {
     fn from(e: HubError) -> Self {
-        if let HubError::Journal(j) = &e {
-            tracing::error!("bridge journal: {j}");
-            return BridgeApiError::new(
-                StatusCode::INTERNAL_SERVER_ERROR,
-                "internal",
-                None,
-                "internal server error",
-            );
-        }
-        let status = StatusCode::from_u16(e.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
-        BridgeApiError::new(status, e.code(), e.field(), e.to_string())
+        BridgeApiError::Hub(e)
     }
 }
 
-impl From<Error> for BridgeApiError {
-    fn from(e: Error) -> Self {
-        let status = match e.code {
-            ErrorCode::InvalidJson => StatusCode::BAD_REQUEST,
-            _ => StatusCode::UNPROCESSABLE_ENTITY,
-        };
-        let body = e.to_body();
-        BridgeApiError { status, body }
+impl From<ApiError> for BridgeApiError {
+    fn from(e: ApiError) -> Self {
+        BridgeApiError::Api(e)
     }
+}
+
+impl From<crate::error::Error> for BridgeApiError {
+    fn from(e: crate::error::Error) -> Self {
+        BridgeApiError::Api(ApiError(e))
+    }
+}
+
+impl From<super::pool::PoolError> for BridgeApiError {
+    fn from(e: super::pool::PoolError) -> Self {
+        BridgeApiError::Api(e.into())
+    }
+}
+
+fn body(code: &str, field: Option<&str>, message: String) -> Json<ErrorBody> {
+    Json(ErrorBody {
+        error: ErrorDetail {
+            code: code.to_string(),
+            field: field.map(str::to_string),
+            message,
+        },
+    })
 }
 
 impl IntoResponse for BridgeApiError {
     fn into_response(self) -> Response {
-        let mut r = (self.status, Json(self.body)).into_response();
-        if self.status == StatusCode::UNAUTHORIZED {
-            r.headers_mut().insert(
-                header::WWW_AUTHENTICATE,
-                header::HeaderValue::from_static("Bearer realm=\"musculoplan-bridge\""),
-            );
+        match self {
+            BridgeApiError::Api(e) => e.into_response(),
+            BridgeApiError::Request {
+                status,
+                code,
+                field,
+                message,
+            } => (status, body(code, field, message)).into_response(),
+            BridgeApiError::Hub(HubError::Journal(j)) => {
+                ApiError::internal(format_args!("bridge journal: {j}")).into_response()
+            }
+            BridgeApiError::Hub(e) => {
+                let status =
+                    StatusCode::from_u16(e.status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+                let mut r = (status, body(e.code(), e.field(), e.to_string())).into_response();
+                if status == StatusCode::UNAUTHORIZED {
+                    r.headers_mut().insert(
+                        header::WWW_AUTHENTICATE,
+                        header::HeaderValue::from_static("Bearer realm=\"musculoplan-bridge\""),
+                    );
+                }
+                r
+            }
         }
-        r
     }
 }
 
-fn authorize(hub: &Hub, headers: &HeaderMap) -> Result<(), BridgeApiError> {
-    Ok(hub.authorize(headers.get(header::AUTHORIZATION).map(|v| v.as_bytes()))?)
+/// The hub, if the bridge is configured, after checking the bearer token.
+fn authorize<'a>(state: &'a AppState, headers: &HeaderMap) -> Result<&'a Hub, BridgeApiError> {
+    let hub = state.bridge().ok_or(HubError::Disabled)?;
+    hub.authorize(headers.get(header::AUTHORIZATION).map(|v| v.as_bytes()))?;
+    Ok(hub)
 }
 
 fn query_param<'a>(query: &'a Option<String>, key: &str) -> Option<&'a str> {
@@ -124,11 +160,7 @@ fn query_param<'a>(query: &'a Option<String>, key: &str) -> Option<&'a str> {
 }
 
 /// Every bridge route with its documentation.
-pub fn routes<S>() -> OpenApiRouter<S>
-where
-    S: Clone + Send + Sync + 'static,
-    Hub: FromRef<S>,
-{
+pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(bridge_socket))
         .routes(routes!(bridge_status))
@@ -168,12 +200,12 @@ where
     security(("bridge_token" = []))
 )]
 pub async fn bridge_socket(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
     RawQuery(query): RawQuery,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     let rig = query_param(&query, "rig").ok_or_else(|| {
         BridgeApiError::new(
             StatusCode::BAD_REQUEST,
@@ -199,6 +231,7 @@ pub async fn bridge_socket(
         ),
         other => other.into(),
     })?;
+    let hub = hub.clone();
     let tracker = hub.tracker().clone();
     Ok(ws
         .max_message_size(64 * 1024)
@@ -272,7 +305,7 @@ async fn wait_hello(socket: &mut WebSocket) -> Result<musculoplan_api::bridge::H
     Err("closed before hello".into())
 }
 
-async fn session(mut socket: WebSocket, hub: Hub, reservation: super::hub::Reservation) {
+async fn session(mut socket: WebSocket, hub: Hub, reservation: Reservation) {
     let config = hub.config().clone();
     let send_timeout = config.timeout;
     let hello = tokio::select! {
@@ -319,6 +352,9 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: super::hub::Reser
                     return;
                 }
             },
+            // Heartbeats (10 Hz) before the stream, so that a busy stream
+            // cannot starve the silence check.
+            _ = heartbeat.tick() => core.on_heartbeat_due(Instant::now()),
             deadline = next_tick(&mut ticker) => core.on_tick(deadline, Instant::now()),
             msg = socket.recv() => match msg {
                 Some(Ok(Message::Text(t))) => core.on_client_text(t.as_str(), Instant::now()),
@@ -340,7 +376,6 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: super::hub::Reser
                     return;
                 }
             },
-            _ = heartbeat.tick() => core.on_heartbeat_due(Instant::now()),
         };
         if deliver(&mut socket, &mut core, replies, send_timeout)
             .await
@@ -374,10 +409,10 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: super::hub::Reser
     security(("bridge_token" = []))
 )]
 pub async fn bridge_status(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
 ) -> Result<Json<BridgeStatus>, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     Ok(Json(hub.status()))
 }
 
@@ -396,10 +431,10 @@ pub async fn bridge_status(
     security(("bridge_token" = []))
 )]
 pub async fn estop(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
 ) -> Result<Json<EstopResponse>, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     Ok(Json(hub.estop("POST /v1/bridge/estop")))
 }
 
@@ -416,10 +451,10 @@ pub async fn estop(
     security(("bridge_token" = []))
 )]
 pub async fn estop_reset(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
 ) -> Result<Json<BridgeStatus>, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     hub.reset_estop();
     Ok(Json(hub.status()))
 }
@@ -445,26 +480,19 @@ pub async fn estop_reset(
     security(("bridge_token" = []))
 )]
 pub async fn create_execution(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
-    body: Bytes,
+    ApiJson(req): ApiJson<ExecutionRequest>,
 ) -> Result<Response, BridgeApiError> {
-    authorize(&hub, &headers)?;
-    let req: ExecutionRequest = decode_json(&body)?;
+    let hub = authorize(&state, &headers)?;
     let target = match (&req.tension, &req.plan) {
         (Some(t), None) => *t,
         (None, Some(plan)) => {
             let plan = plan.clone();
-            let resp = tokio::task::spawn_blocking(move || crate::planner::plan(&plan))
-                .await
-                .map_err(|e| {
-                    BridgeApiError::new(
-                        StatusCode::INTERNAL_SERVER_ERROR,
-                        "internal",
-                        None,
-                        e.to_string(),
-                    )
-                })?
+            let resp = state
+                .pool()
+                .run(1, move || crate::planner::plan(&plan))
+                .await?
                 .map_err(|mut e| {
                     e.field = Some(match e.field.take() {
                         Some(f) => format!("plan.{f}"),
@@ -483,7 +511,8 @@ pub async fn create_execution(
             ));
         }
     };
-    let raw = String::from_utf8_lossy(&body).into_owned();
+    // The journal keeps the request as accepted, defaults filled in.
+    let raw = serde_json::to_string(&req).unwrap_or_default();
     let status = hub.start(&req, target, raw).await?;
     let location = format!("/v1/executions/{}", status.id);
     Ok((
@@ -511,11 +540,11 @@ pub async fn create_execution(
     security(("bridge_token" = []))
 )]
 pub async fn list_executions(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
     RawQuery(query): RawQuery,
 ) -> Result<Json<ExecutionList>, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     let limit = match query_param(&query, "limit") {
         None => LIST_DEFAULT,
         Some(l) => l
@@ -552,11 +581,11 @@ pub async fn list_executions(
     security(("bridge_token" = []))
 )]
 pub async fn get_execution(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
     Path(id): Path<u64>,
 ) -> Result<Json<ExecutionStatus>, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     Ok(Json(hub.get(id).await?))
 }
 
@@ -576,11 +605,11 @@ pub async fn get_execution(
     security(("bridge_token" = []))
 )]
 pub async fn execution_frames(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
     Path(id): Path<u64>,
 ) -> Result<Json<Vec<Frame>>, BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     hub.get(id).await?;
     hub.journal().flush().await.map_err(HubError::from)?;
     Ok(Json(
@@ -604,10 +633,10 @@ pub async fn execution_frames(
     security(("bridge_token" = []))
 )]
 pub async fn stop_execution(
-    State(hub): State<Hub>,
+    State(state): State<AppState>,
     headers: HeaderMap,
     Path(id): Path<u64>,
 ) -> Result<(StatusCode, Json<ExecutionStatus>), BridgeApiError> {
-    authorize(&hub, &headers)?;
+    let hub = authorize(&state, &headers)?;
     Ok((StatusCode::ACCEPTED, Json(hub.stop(id).await?)))
 }
