@@ -12,6 +12,7 @@ const GOAL: [f64; 2] = [-0.2, 0.2];
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn fig4_plan_drives_the_simulated_rig_to_the_goal() {
+    let _serial = bridge_common::serial().await;
     let server = Server::start(Some(TOKEN)).await;
     let api = server.api();
     // A generous watchdog: this test is about the motion and the stream,

@@ -16,6 +16,14 @@ use tokio::sync::{mpsc, oneshot};
 
 pub const TOKEN: &str = "test-token-0123456789abcdef";
 
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+/// Real-time tests of one file run one at a time: each spawns a bridge
+/// process and streams at hundreds of hertz on two shared cores.
+pub async fn serial() -> tokio::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().await
+}
+
 pub struct Server {
     pub addr: SocketAddr,
     pub hub: Hub,
@@ -138,6 +146,41 @@ impl Api {
             assert!(
                 tokio::time::Instant::now() < deadline,
                 "execution {id} still {s}"
+            );
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    /// Polls until the rig is no longer connected.
+    pub async fn wait_rig_gone(&self, rig: &str, within: Duration) -> bool {
+        let deadline = tokio::time::Instant::now() + within;
+        while tokio::time::Instant::now() < deadline {
+            let (_, s) = self.get("/v1/bridge/status").await;
+            if !s["rigs"]
+                .as_array()
+                .is_some_and(|rs| rs.iter().any(|r| r["rig"] == rig))
+            {
+                return true;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        false
+    }
+
+    /// Polls the bridge status until `pred` holds for the rig.
+    pub async fn wait_rig_state(&self, rig: &str, state: &str, within: Duration) {
+        let deadline = tokio::time::Instant::now() + within;
+        loop {
+            let (_, s) = self.get("/v1/bridge/status").await;
+            if s["rigs"]
+                .as_array()
+                .is_some_and(|rs| rs.iter().any(|r| r["rig"] == rig && r["state"] == state))
+            {
+                return;
+            }
+            assert!(
+                tokio::time::Instant::now() < deadline,
+                "rig {rig} never {state}: {s}"
             );
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
@@ -270,4 +313,159 @@ pub fn fig4_request(rig: &str, hold: f64, rate_hz: f64) -> Value {
         "release": 0.3,
         "rate_hz": rate_hz,
     })
+}
+
+/// A UDP socket standing in for a rig board: decodes the binary layout.
+pub struct UdpProbe {
+    pub socket: tokio::net::UdpSocket,
+}
+
+impl UdpProbe {
+    pub async fn bind() -> UdpProbe {
+        UdpProbe {
+            socket: tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap(),
+        }
+    }
+
+    pub fn url(&self) -> String {
+        format!("udp://{}", self.socket.local_addr().unwrap())
+    }
+
+    /// The next datagram, decoded (a malformed one fails the test).
+    pub async fn recv(
+        &self,
+        within: Duration,
+    ) -> Option<(tokio::time::Instant, musculoplan_api::bridge::SinkFrame)> {
+        let mut buf = [0u8; 2048];
+        let n = tokio::time::timeout(within, self.socket.recv(&mut buf))
+            .await
+            .ok()?
+            .unwrap();
+        let at = tokio::time::Instant::now();
+        Some((
+            at,
+            musculoplan::bridge::codec::decode_binary(&buf[..n]).expect("valid datagram"),
+        ))
+    }
+
+    /// Datagrams until `stop` holds for one (included), within `within`.
+    pub async fn until(
+        &self,
+        within: Duration,
+        stop: impl Fn(&musculoplan_api::bridge::SinkFrame) -> bool,
+    ) -> Vec<(tokio::time::Instant, musculoplan_api::bridge::SinkFrame)> {
+        let deadline = tokio::time::Instant::now() + within;
+        let mut out = Vec::new();
+        loop {
+            let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+            let Some((at, f)) = self.recv(left).await else {
+                panic!(
+                    "condition not met within {within:?}; got {} datagrams, last {:?}",
+                    out.len(),
+                    out.last()
+                );
+            };
+            let done = stop(&f);
+            out.push((at, f));
+            if done {
+                return out;
+            }
+        }
+    }
+}
+
+/// A scripted server speaking the bridge protocol (for hostile or silent
+/// servers the real one never is).
+pub struct FakeServer {
+    pub addr: SocketAddr,
+    conns: mpsc::UnboundedReceiver<FakeConn>,
+}
+
+pub struct FakeConn {
+    pub ws: tokio_tungstenite::WebSocketStream<tokio::net::TcpStream>,
+    pub hello: musculoplan_api::bridge::Hello,
+}
+
+impl FakeServer {
+    pub async fn start() -> FakeServer {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let (tx, conns) = mpsc::unbounded_channel();
+        tokio::spawn(async move {
+            while let Ok((tcp, _)) = listener.accept().await {
+                let tx = tx.clone();
+                tokio::spawn(async move {
+                    use futures_util::StreamExt;
+                    let Ok(mut ws) = tokio_tungstenite::accept_async(tcp).await else {
+                        return;
+                    };
+                    while let Some(Ok(m)) = ws.next().await {
+                        if let tokio_tungstenite::tungstenite::Message::Text(t) = m
+                            && let Ok(musculoplan_api::bridge::ClientMessage::Hello(hello)) =
+                                serde_json::from_str(t.as_str())
+                        {
+                            let _ = tx.send(FakeConn { ws, hello });
+                            return;
+                        }
+                    }
+                });
+            }
+        });
+        FakeServer { addr, conns }
+    }
+
+    pub fn ws(&self) -> String {
+        format!("ws://{}", self.addr)
+    }
+
+    /// The next client that said hello, welcomed with a long timeout.
+    pub async fn accept(&mut self) -> FakeConn {
+        let mut c = tokio::time::timeout(Duration::from_secs(10), self.conns.recv())
+            .await
+            .expect("no client")
+            .unwrap();
+        let limits = c.hello.limits;
+        c.send(&musculoplan_api::bridge::ServerMessage::Welcome(
+            musculoplan_api::bridge::Welcome {
+                protocol: musculoplan_api::bridge::PROTOCOL_VERSION,
+                rig: "fake".into(),
+                session: 1,
+                heartbeat_ms: 100,
+                timeout_ms: 30_000,
+                limits,
+            },
+        ))
+        .await;
+        c
+    }
+}
+
+impl FakeConn {
+    pub async fn send(&mut self, m: &musculoplan_api::bridge::ServerMessage) {
+        use futures_util::SinkExt;
+        self.ws
+            .send(tokio_tungstenite::tungstenite::Message::Text(
+                serde_json::to_string(m).unwrap().into(),
+            ))
+            .await
+            .unwrap();
+    }
+
+    pub async fn frame(
+        &mut self,
+        seq: u64,
+        t: f64,
+        tension: [f64; 6],
+        phase: musculoplan_api::bridge::Phase,
+    ) {
+        self.send(&musculoplan_api::bridge::ServerMessage::Frame(
+            musculoplan_api::bridge::Frame {
+                seq,
+                t,
+                tension,
+                phase,
+            },
+        ))
+        .await;
+    }
 }
