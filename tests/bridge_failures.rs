@@ -514,7 +514,9 @@ async fn out_of_range_tensions_never_reach_a_sink() {
     while let Some((_, f)) = probe.recv(Duration::from_millis(500)).await {
         got.push(f);
     }
-    let applied: Vec<u64> = got.iter().map(|f| f.server_seq).collect();
+    // Catch-up frames repeat the server seq they are heading for.
+    let mut applied: Vec<u64> = got.iter().map(|f| f.server_seq).collect();
+    applied.dedup();
     assert_eq!(
         applied,
         [1, 3, 4, 5],

@@ -41,6 +41,8 @@ use super::timing::IntervalStats;
 /// a well-formed stream may have without being limited, and the most a
 /// set-point can move at once after a pause, `slew · MAX_FRAME_DT`.
 pub const MAX_FRAME_DT: Duration = Duration::from_millis(20);
+/// How often a lagging bridge moves on towards the last frame's set-point.
+pub const CATCH_UP_EVERY: Duration = Duration::from_millis(2);
 /// How long to wait for the server's `welcome`.
 pub const WELCOME_TIMEOUT: Duration = Duration::from_secs(3);
 /// How long a connection attempt may take.
@@ -287,6 +289,9 @@ pub struct ClientCore {
     applied: u64,
     dropped: u64,
     receipt: ExecutionReceipt,
+    /// The last server frame and its clamped set-point, while the slew
+    /// budget still holds the sink short of it.
+    pending: Option<(Frame, [f64; 6])>,
 }
 
 impl ClientCore {
@@ -307,6 +312,7 @@ impl ClientCore {
             applied: 0,
             dropped: 0,
             receipt: ExecutionReceipt::default(),
+            pending: None,
         }
     }
 
@@ -340,6 +346,7 @@ impl ClientCore {
     fn local(&mut self, source: FrameSource, now: Instant) -> SinkFrame {
         let tension = self.limiter.to_safe();
         self.armed = false;
+        self.pending = None;
         self.last_applied_at = Some(now);
         SinkFrame {
             seq: 0,
@@ -376,6 +383,10 @@ impl ClientCore {
         let elapsed = self
             .last_applied_at
             .map_or(Duration::ZERO, |at| now.saturating_duration_since(at));
+        let (clamped, _) = self
+            .limiter
+            .limits()
+            .clamp(&f.tension, self.limiter.current());
         let out = self.limiter.step(&f.tension, elapsed.as_secs_f64());
         let at_safe = out.value == *self.limiter.limits().safe();
         // A "safe" frame the bridge could not follow all the way is still
@@ -384,8 +395,11 @@ impl ClientCore {
             Phase::Safe if !at_safe => Phase::Release,
             p => p,
         };
-        self.armed = !(phase == Phase::Safe && at_safe);
-        self.state = if self.armed {
+        self.pending = (out.value != clamped).then_some((*f, clamped));
+        // After the server's final (safe) frame nothing more is coming: the
+        // catch-up, not the watchdog, finishes the way to safe.
+        self.armed = f.phase != Phase::Safe;
+        self.state = if self.armed || self.pending.is_some() {
             LinkState::Streaming
         } else {
             LinkState::Idle
@@ -412,8 +426,47 @@ impl ClientCore {
         })
     }
 
-    /// When the watchdog fires if no frame arrives (armed only while the
-    /// rig is away from its safe set-point).
+    /// Whether the slew budget holds the sink short of the last frame.
+    pub fn lagging(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Moves on towards the last frame's set-point after its slew budget
+    /// held the sink short of it (a stall, then a burst of frames, or the
+    /// stream's last frame): repeats that frame with the then-allowed
+    /// set-point. `None` when not lagging. Does not feed the watchdog.
+    pub fn catch_up(&mut self, now: Instant) -> Option<SinkFrame> {
+        let (f, clamped) = self.pending?;
+        let elapsed = self
+            .last_applied_at
+            .map_or(Duration::ZERO, |at| now.saturating_duration_since(at));
+        let out = self.limiter.step(&clamped, elapsed.as_secs_f64());
+        self.last_applied_at = Some(now);
+        let reached = out.value == clamped;
+        let at_safe = out.value == *self.limiter.limits().safe();
+        let phase = match f.phase {
+            Phase::Safe if !at_safe => Phase::Release,
+            p => p,
+        };
+        if reached {
+            self.pending = None;
+            if !self.armed {
+                self.state = LinkState::Idle;
+            }
+        }
+        Some(SinkFrame {
+            seq: 0,
+            server_seq: f.seq,
+            t: f.t,
+            tension: out.value,
+            phase,
+            limited: out.value != f.tension,
+            source: FrameSource::Server,
+        })
+    }
+
+    /// When the watchdog fires if no frame arrives (armed while a stream is
+    /// running, until its final, safe frame).
     pub fn watchdog_deadline(&self) -> Option<Instant> {
         self.last_frame_at
             .filter(|_| self.armed)
@@ -688,6 +741,8 @@ async fn session(
     let silence = Duration::from_millis(welcome.timeout_ms.clamp(50, 60_000));
     let mut heartbeat = tokio::time::interval(hb_every);
     heartbeat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut catch_up = tokio::time::interval(CATCH_UP_EVERY);
+    catch_up.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut last_heard = Instant::now();
     let far = || Instant::now() + Duration::from_secs(3600);
     let watchdog = tokio::time::sleep_until(core.watchdog_deadline().unwrap_or_else(far));
@@ -707,6 +762,11 @@ async fn session(
                     summary.watchdog_trips += 1;
                     event("watchdog", json!({"timeout_ms": config.watchdog.as_millis() as u64,
                                               "last_seq": f.server_seq, "setpoint": f.tension}));
+                }
+            }
+            _ = catch_up.tick(), if core.lagging() => {
+                if let Some(f) = core.catch_up(Instant::now()) {
+                    runner.submit(f);
                 }
             }
             // Before messages: a backlog of frames must not starve the
@@ -934,13 +994,40 @@ mod tests {
             assert!(f.tension.iter().all(|&x| x <= 100.0));
         }
         assert_eq!(c.setpoint(), &[100.0; 6]);
-        // A "safe" frame the limiter cannot reach at once is reported as release.
+        // A "safe" frame the limiter cannot reach at once is reported as
+        // release, and the bridge catches up on its own (the stream is over:
+        // no watchdog): a full 20 N bucket at once, then 1 N per ms.
         let f = c
             .on_frame(&frame(400, [0.0; 6], Phase::Safe), t + ms(1))
             .unwrap();
         assert_eq!(f.phase, Phase::Release);
-        assert!(c.watchdog_deadline().is_some());
+        assert_eq!(f.tension, [80.0; 6]);
+        assert_eq!(c.watchdog_deadline(), None);
         assert_eq!(c.receipt().limited, c.receipt().applied - 1);
+        let mut steps = Vec::new();
+        let mut at = t + ms(1);
+        while c.lagging() {
+            at += ms(2);
+            steps.push(c.catch_up(at).unwrap());
+        }
+        assert_eq!(steps.len(), 40);
+        assert!(
+            steps[..39]
+                .iter()
+                .all(|s| s.phase == Phase::Release && s.server_seq == 400)
+        );
+        assert!(
+            steps
+                .windows(2)
+                .all(|w| (w[0].tension[0] - w[1].tension[0] - 2.0).abs() < 1e-9)
+        );
+        let last = steps.last().unwrap();
+        assert_eq!(
+            (last.phase, last.tension, last.limited),
+            (Phase::Safe, [0.0; 6], false)
+        );
+        assert_eq!(c.state(), LinkState::Idle);
+        assert_eq!(c.catch_up(at + ms(2)), None);
     }
 
     #[test]

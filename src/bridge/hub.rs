@@ -42,6 +42,9 @@ use super::timing::IntervalStats;
 pub const MIN_TOKEN_LEN: usize = 16;
 /// Frames per client watchdog timeout the stream must at least deliver.
 pub const FRAMES_PER_WATCHDOG: f64 = 2.0;
+/// Fraction of the rig's slew limit the server's profiles use, leaving the
+/// controller PC's own slew budget room to absorb arrival jitter.
+pub const SLEW_HEADROOM: f64 = 0.9;
 /// Finished executions kept in memory (older ones are read from the journal).
 pub const KEEP_FINISHED: usize = 256;
 
@@ -442,12 +445,13 @@ impl Hub {
                     execution: i.execution,
                 });
             }
+            let headroom = i.limits.slew() * SLEW_HEADROOM;
             let limits = i
                 .limits
                 .narrow(
                     req.v_min.map(|b| b.per_muscle()).as_ref(),
                     req.v_max.map(|b| b.per_muscle()).as_ref(),
-                    req.slew,
+                    Some(req.slew.map_or(headroom, |s| s.min(headroom))),
                 )
                 .map_err(|e| HubError::invalid("v_min/v_max/slew", e))?;
             let min_rate = (FRAMES_PER_WATCHDOG * 1000.0 / i.watchdog_ms as f64).max(1.0);
@@ -1365,7 +1369,10 @@ mod tests {
             vec![SessionCore::notice(st.id, ExecutionState::Running, None)]
         );
         let expected = {
-            let limits = Limits::new(hello().limits).unwrap();
+            let limits = Limits::new(hello().limits)
+                .unwrap()
+                .narrow(None, None, Some(2000.0 * SLEW_HEADROOM))
+                .unwrap();
             Profile::new(
                 limits,
                 &ProfileSpec {

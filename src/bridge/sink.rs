@@ -3,19 +3,22 @@
 //! [`SinkRunner`] that owns the sink in its own task.
 //!
 //! The runner decouples the link from the transport: the client hands it
-//! each set-point without waiting, and the runner writes the newest one
-//! (latest wins). A slow transport (a serial line at 115 200 baud carries
-//! ≈ 1 300 lines/s at most) then drops stale set-points instead of queueing
-//! them, so the rig always receives the current one and a safe set-point is
-//! never stuck behind a backlog. Each write is bounded by a timeout.
-//! CAN (untestable here: no kernel support) would be one more `Sink`.
+//! each set-point without waiting, and the runner writes them in order from
+//! a short queue ([`QUEUE_FRAMES`]). A transport slower than the stream (a
+//! serial line at 115 200 baud carries ≈ 1 300 lines/s at most) drops the
+//! *oldest* queued set-points rather than falling further behind, so the rig
+//! is never more than the queue behind the stream; and a safe set-point the
+//! bridge generates itself (watchdog, e-stop, link loss, shutdown) clears
+//! the queue and goes next, never stuck behind a backlog. Each write is
+//! bounded by a timeout. CAN (untestable here: no kernel support) would be
+//! one more `Sink`.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use futures_util::future::BoxFuture;
-use musculoplan_api::bridge::{SinkFrame, Telemetry};
+use musculoplan_api::bridge::{FrameSource, SinkFrame, Telemetry};
 use nalgebra::{Vector2, Vector6};
 use tokio::io::AsyncWriteExt;
 use tokio::sync::watch;
@@ -33,6 +36,8 @@ pub const DEFAULT_BAUD: u32 = 115_200;
 pub const DEFAULT_SIM_START: [f64; 2] = [0.2, 0.4];
 /// How often the runner lets a sink catch up while no frame arrives.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(5);
+/// Set-points the runner queues before it drops the oldest (32 ms at 1 kHz).
+pub const QUEUE_FRAMES: usize = 32;
 
 /// A sink that cannot be opened or written.
 #[derive(Debug, thiserror::Error)]
@@ -457,6 +462,7 @@ impl Sink for SimSink {
 pub struct SinkCounters {
     submitted: AtomicU64,
     written: AtomicU64,
+    dropped: AtomicU64,
     errors: AtomicU64,
 }
 
@@ -467,6 +473,9 @@ pub struct SinkStats {
     pub submitted: u64,
     /// Frames written to the transport.
     pub written: u64,
+    /// Frames dropped unwritten: the oldest of a full queue, or queued
+    /// frames a safe set-point superseded.
+    pub dropped: u64,
     /// Writes that failed or timed out.
     pub errors: u64,
 }
@@ -476,16 +485,37 @@ impl SinkCounters {
         SinkStats {
             submitted: self.submitted.load(Ordering::Relaxed),
             written: self.written.load(Ordering::Relaxed),
+            dropped: self.dropped.load(Ordering::Relaxed),
             errors: self.errors.load(Ordering::Relaxed),
         }
     }
 }
 
+#[derive(Debug, Default)]
+struct Queue {
+    frames: std::collections::VecDeque<SinkFrame>,
+    closed: bool,
+}
+
+#[derive(Debug, Default)]
+struct Shared {
+    queue: std::sync::Mutex<Queue>,
+    wake: tokio::sync::Notify,
+    counters: SinkCounters,
+}
+
+impl Shared {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Queue> {
+        // The critical sections only move frames in and out: a panic
+        // elsewhere cannot leave the queue inconsistent.
+        self.queue.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
 /// Owns a sink in its own task; see the module docs.
 pub struct SinkRunner {
-    tx: watch::Sender<Option<SinkFrame>>,
+    shared: Arc<Shared>,
     telemetry: watch::Receiver<Option<Telemetry>>,
-    counters: Arc<SinkCounters>,
     kind: &'static str,
     task: JoinHandle<Option<Telemetry>>,
 }
@@ -493,15 +523,13 @@ pub struct SinkRunner {
 impl SinkRunner {
     /// Starts the runner task; each write may take at most `write_timeout`.
     pub fn spawn(sink: Box<dyn Sink>, write_timeout: Duration) -> SinkRunner {
-        let (tx, rx) = watch::channel(None);
+        let shared = Arc::new(Shared::default());
         let (tel_tx, telemetry) = watch::channel(sink.telemetry());
-        let counters = Arc::new(SinkCounters::default());
         let kind = sink.kind();
-        let task = tokio::spawn(run_sink(sink, rx, tel_tx, counters.clone(), write_timeout));
+        let task = tokio::spawn(run_sink(sink, shared.clone(), tel_tx, write_timeout));
         SinkRunner {
-            tx,
+            shared,
             telemetry,
-            counters,
             kind,
             task,
         }
@@ -512,11 +540,25 @@ impl SinkRunner {
         self.kind
     }
 
-    /// Hands over a frame without waiting; it supersedes any frame not yet
-    /// written. Its `seq` is assigned at write time.
+    /// Queues a frame without waiting. A frame the bridge generated itself
+    /// (not from the server) replaces everything still queued. Its `seq` is
+    /// assigned at write time.
     pub fn submit(&self, frame: SinkFrame) {
-        self.counters.submitted.fetch_add(1, Ordering::Relaxed);
-        self.tx.send_replace(Some(frame));
+        let c = &self.shared.counters;
+        c.submitted.fetch_add(1, Ordering::Relaxed);
+        {
+            let mut q = self.shared.lock();
+            let superseded = if frame.source != FrameSource::Server {
+                std::mem::take(&mut q.frames).len()
+            } else if q.frames.len() >= QUEUE_FRAMES {
+                q.frames.pop_front().map_or(0, |_| 1)
+            } else {
+                0
+            };
+            c.dropped.fetch_add(superseded as u64, Ordering::Relaxed);
+            q.frames.push_back(frame);
+        }
+        self.shared.wake.notify_one();
     }
 
     /// Latest telemetry.
@@ -526,67 +568,73 @@ impl SinkRunner {
 
     /// Counters so far.
     pub fn stats(&self) -> SinkStats {
-        self.counters.snapshot()
+        self.shared.counters.snapshot()
     }
 
-    /// Writes the last submitted frame, flushes, stops the task and returns
-    /// the final telemetry.
+    /// Writes what is queued, flushes, stops the task and returns the
+    /// final telemetry.
     pub async fn close(self) -> (SinkStats, Option<Telemetry>) {
-        let SinkRunner {
-            tx, counters, task, ..
-        } = self;
-        drop(tx);
-        let telemetry = task.await.unwrap_or(None);
-        (counters.snapshot(), telemetry)
+        self.shared.lock().closed = true;
+        self.shared.wake.notify_one();
+        let telemetry = self.task.await.unwrap_or(None);
+        (self.shared.counters.snapshot(), telemetry)
     }
 }
 
 async fn run_sink(
     mut sink: Box<dyn Sink>,
-    mut rx: watch::Receiver<Option<SinkFrame>>,
+    shared: Arc<Shared>,
     telemetry: watch::Sender<Option<Telemetry>>,
-    counters: Arc<SinkCounters>,
     write_timeout: Duration,
 ) -> Option<Telemetry> {
     let mut seq = 0u64;
     let mut poll = tokio::time::interval(POLL_INTERVAL);
     poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let kind = sink.kind();
+    let counters = &shared.counters;
     loop {
-        tokio::select! {
-            changed = rx.changed() => {
-                if changed.is_err() {
-                    break;
-                }
-                let Some(mut frame) = *rx.borrow_and_update() else { continue };
-                seq += 1;
-                frame.seq = seq;
-                let result = match tokio::time::timeout(write_timeout, sink.send(&frame)).await {
-                    Ok(r) => r,
-                    Err(_) => Err(SinkError::Timeout { sink: kind, ms: write_timeout.as_millis() as u64 }),
-                };
-                match result {
-                    Ok(()) => {
-                        counters.written.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Err(e) => {
-                        let n = counters.errors.fetch_add(1, Ordering::Relaxed);
-                        // Log the first error and then every thousandth: a
-                        // dead transport at 1 kHz must not flood the log.
-                        if n.is_multiple_of(1000) {
-                            tracing::warn!(sink = kind, errors = n + 1, "sink write failed: {e}");
-                        }
-                    }
-                }
-                telemetry.send_replace(sink.telemetry());
+        let (next, closed) = {
+            let mut q = shared.lock();
+            (q.frames.pop_front(), q.closed)
+        };
+        let Some(mut frame) = next else {
+            if closed {
+                break;
             }
-            _ = poll.tick() => {
-                if let Err(e) = sink.poll() {
-                    tracing::warn!(sink = kind, "sink poll failed: {e}");
+            tokio::select! {
+                _ = shared.wake.notified() => {}
+                _ = poll.tick() => {
+                    if let Err(e) = sink.poll() {
+                        tracing::warn!(sink = kind, "sink poll failed: {e}");
+                    }
+                    telemetry.send_replace(sink.telemetry());
                 }
-                telemetry.send_replace(sink.telemetry());
+            }
+            continue;
+        };
+        seq += 1;
+        frame.seq = seq;
+        let result = match tokio::time::timeout(write_timeout, sink.send(&frame)).await {
+            Ok(r) => r,
+            Err(_) => Err(SinkError::Timeout {
+                sink: kind,
+                ms: write_timeout.as_millis() as u64,
+            }),
+        };
+        match result {
+            Ok(()) => {
+                counters.written.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(e) => {
+                let n = counters.errors.fetch_add(1, Ordering::Relaxed);
+                // Log the first error and then every thousandth: a dead
+                // transport at 1 kHz must not flood the log.
+                if n.is_multiple_of(1000) {
+                    tracing::warn!(sink = kind, errors = n + 1, "sink write failed: {e}");
+                }
             }
         }
+        telemetry.send_replace(sink.telemetry());
     }
     if let Err(e) = tokio::time::timeout(write_timeout, sink.flush())
         .await
@@ -603,6 +651,109 @@ async fn run_sink(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use musculoplan_api::bridge::Phase;
+
+    /// A sink that records frames and can be held back.
+    struct Recorder {
+        frames: Arc<std::sync::Mutex<Vec<SinkFrame>>>,
+        gate: Arc<tokio::sync::Semaphore>,
+    }
+
+    impl Sink for Recorder {
+        fn kind(&self) -> &'static str {
+            "recorder"
+        }
+        fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
+            Box::pin(async move {
+                self.gate.acquire().await.map(|p| p.forget()).ok();
+                self.frames.lock().unwrap().push(*frame);
+                Ok(())
+            })
+        }
+        fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
+            Box::pin(async { Ok(()) })
+        }
+    }
+
+    fn frame(server_seq: u64, source: FrameSource) -> SinkFrame {
+        SinkFrame {
+            seq: 0,
+            server_seq,
+            t: 0.0,
+            tension: [server_seq as f64; 6],
+            phase: Phase::Hold,
+            limited: false,
+            source,
+        }
+    }
+
+    #[tokio::test]
+    async fn the_runner_keeps_order_drops_the_oldest_and_lets_safe_frames_jump() {
+        let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let gate = Arc::new(tokio::sync::Semaphore::new(0));
+        let runner = SinkRunner::spawn(
+            Box::new(Recorder {
+                frames: frames.clone(),
+                gate: gate.clone(),
+            }),
+            Duration::from_secs(60),
+        );
+        // The transport is stuck: 100 frames queue up, the oldest are dropped.
+        for seq in 1..=100 {
+            runner.submit(frame(seq, FrameSource::Server));
+        }
+        tokio::task::yield_now().await;
+        gate.add_permits(1000);
+        let (stats, _) = runner.close().await;
+        let got = frames.lock().unwrap().clone();
+        // The first frame may have been taken before the queue filled.
+        let tail: Vec<u64> = got
+            .iter()
+            .map(|f| f.server_seq)
+            .filter(|&s| s > 1)
+            .collect();
+        assert_eq!(
+            tail,
+            (100 - QUEUE_FRAMES as u64 + 1..=100).collect::<Vec<_>>()
+        );
+        assert!(
+            got.windows(2)
+                .all(|w| w[1].seq == w[0].seq + 1 && w[1].server_seq > w[0].server_seq)
+        );
+        assert_eq!(stats.submitted, 100);
+        assert_eq!(stats.written + stats.dropped, 100);
+
+        // A watchdog frame replaces the backlog and is written next.
+        let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let gate = Arc::new(tokio::sync::Semaphore::new(0));
+        let runner = SinkRunner::spawn(
+            Box::new(Recorder {
+                frames: frames.clone(),
+                gate: gate.clone(),
+            }),
+            Duration::from_secs(60),
+        );
+        for seq in 1..=10 {
+            runner.submit(frame(seq, FrameSource::Server));
+        }
+        runner.submit(frame(10, FrameSource::Watchdog));
+        runner.submit(frame(11, FrameSource::Server));
+        gate.add_permits(1000);
+        let (stats, _) = runner.close().await;
+        let got: Vec<(u64, FrameSource)> = frames
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|f| (f.server_seq, f.source))
+            .collect();
+        let wd = got
+            .iter()
+            .position(|g| g.1 == FrameSource::Watchdog)
+            .unwrap();
+        assert!(wd <= 1, "the safe frame went next: {got:?}");
+        assert_eq!(got[wd + 1..], [(11, FrameSource::Server)]);
+        assert_eq!(stats.written + stats.dropped, 12);
+    }
 
     #[test]
     fn sink_specs_parse() {

@@ -12,10 +12,14 @@
 //! [`SessionCore`] with client messages, execution ticks (a tokio interval
 //! at `rate_hz`, `MissedTickBehavior::Skip`: a late tick sends the set-point
 //! of its own time, never a backlog), heartbeats and hub commands, and
-//! sends what it returns. Sessions are tracked by the hub's `TaskTracker`
+//! sends what it returns; a reader task receives and timestamps the
+//! client's messages, so that a send held up by a slow client never looks
+//! like the client's silence. Sessions are tracked by the hub's `TaskTracker`
 //! and end with a Close frame at shutdown (axum's graceful shutdown does not
 //! wait for upgraded connections, axum#3003).
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use axum::Json;
@@ -25,11 +29,13 @@ use axum::extract::ws::{
 use axum::extract::{Path, RawQuery, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use futures_util::{SinkExt, StreamExt};
 use musculoplan_api::bridge::{
     BridgeStatus, ClientMessage, EstopResponse, ExecutionList, ExecutionRequest, ExecutionStatus,
     Frame, ServerMessage,
 };
 use musculoplan_api::{ErrorBody, ErrorDetail};
+use tokio::sync::mpsc;
 use tokio::time::{Instant, MissedTickBehavior};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -239,9 +245,11 @@ pub async fn bridge_socket(
         .into_response())
 }
 
-async fn send(socket: &mut WebSocket, m: &ServerMessage, timeout: Duration) -> Result<(), String> {
+type WsTx = futures_util::stream::SplitSink<WebSocket, Message>;
+
+async fn send(tx: &mut WsTx, m: &ServerMessage, timeout: Duration) -> Result<(), String> {
     let text = serde_json::to_string(m).map_err(|e| e.to_string())?;
-    match tokio::time::timeout(timeout, socket.send(Message::Text(text.into()))).await {
+    match tokio::time::timeout(timeout, tx.send(Message::Text(text.into()))).await {
         Ok(Ok(())) => Ok(()),
         Ok(Err(e)) => Err(format!("send failed: {e}")),
         Err(_) => Err(format!(
@@ -251,34 +259,88 @@ async fn send(socket: &mut WebSocket, m: &ServerMessage, timeout: Duration) -> R
     }
 }
 
-async fn close(socket: &mut WebSocket, code: u16, reason: &str, timeout: Duration) {
+async fn close(tx: &mut WsTx, code: u16, reason: &str, timeout: Duration) {
     let frame = CloseFrame {
         code,
         reason: reason.chars().take(120).collect::<String>().into(),
     };
-    let _ = tokio::time::timeout(timeout, socket.send(Message::Close(Some(frame)))).await;
+    let _ = tokio::time::timeout(timeout, tx.send(Message::Close(Some(frame)))).await;
 }
 
 /// Sends replies; `Err` ends the session.
 async fn deliver(
-    socket: &mut WebSocket,
+    tx: &mut WsTx,
     core: &mut SessionCore,
     r: Replies,
     timeout: Duration,
 ) -> Result<(), ()> {
     for m in &r.messages {
-        if let Err(reason) = send(socket, m, timeout).await {
+        if let Err(reason) = send(tx, m, timeout).await {
             tracing::warn!(rig = core.rig(), "{reason}");
             core.on_disconnect(&reason);
             return Err(());
         }
     }
     if let Some(reason) = r.close {
-        close(socket, 1000, &reason, timeout).await;
+        close(tx, 1000, &reason, timeout).await;
         core.on_disconnect(&reason);
         return Err(());
     }
     Ok(())
+}
+
+/// What the reader task forwards to the session loop.
+enum Incoming {
+    Text(String, Instant),
+    Gone(String),
+}
+
+/// Aborts the reader task when the session ends.
+struct AbortOnDrop(tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}
+
+/// Reads the client's messages in its own task and timestamps every
+/// arrival in `heard` (ns since `base`): a session loop held up by a
+/// slow send must not mistake its own delay for the client's silence.
+fn spawn_reader(
+    mut rx: futures_util::stream::SplitStream<WebSocket>,
+    heard: Arc<AtomicU64>,
+    base: Instant,
+) -> (mpsc::Receiver<Incoming>, AbortOnDrop) {
+    let (tx, incoming) = mpsc::channel(64);
+    let task = tokio::spawn(async move {
+        let gone = loop {
+            let msg = rx.next().await;
+            let now = Instant::now();
+            heard.store(
+                now.saturating_duration_since(base).as_nanos() as u64,
+                Ordering::Relaxed,
+            );
+            match msg {
+                Some(Ok(Message::Text(t))) => {
+                    if tx.send(Incoming::Text(t.to_string(), now)).await.is_err() {
+                        return;
+                    }
+                }
+                Some(Ok(Message::Close(c))) => {
+                    break format!(
+                        "closed by client {}",
+                        c.map(|c| c.reason.to_string()).unwrap_or_default()
+                    );
+                }
+                Some(Ok(_)) => {}
+                Some(Err(e)) => break e.to_string(),
+                None => break "connection lost".to_string(),
+            }
+        };
+        let _ = tx.send(Incoming::Gone(gone)).await;
+    });
+    (incoming, AbortOnDrop(task))
 }
 
 async fn next_tick(ticker: &mut Option<tokio::time::Interval>) -> Instant {
@@ -320,18 +382,27 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: Reservation) {
         Ok(x) => x,
         Err(reason) => {
             tracing::warn!("bridge connection refused: {reason}");
-            close(&mut socket, 1008, &reason, send_timeout).await;
+            let frame = CloseFrame {
+                code: 1008,
+                reason: reason.chars().take(120).collect::<String>().into(),
+            };
+            let _ =
+                tokio::time::timeout(send_timeout, socket.send(Message::Close(Some(frame)))).await;
             return;
         }
     };
-    tracing::info!(rig = core.rig(), session = welcome.session, sink = %welcome.rig, "rig connected");
-    if send(&mut socket, &ServerMessage::Welcome(welcome), send_timeout)
+    tracing::info!(rig = core.rig(), session = welcome.session, "rig connected");
+    let (mut tx, rx) = socket.split();
+    if send(&mut tx, &ServerMessage::Welcome(welcome), send_timeout)
         .await
         .is_err()
     {
         core.on_disconnect("welcome not delivered");
         return;
     }
+    let base = Instant::now();
+    let heard = Arc::new(AtomicU64::new(0));
+    let (mut incoming, _reader) = spawn_reader(rx, heard.clone(), base);
     let mut heartbeat = tokio::time::interval(config.heartbeat);
     heartbeat.set_missed_tick_behavior(MissedTickBehavior::Delay);
     let mut ticker: Option<tokio::time::Interval> = None;
@@ -340,8 +411,8 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: Reservation) {
             biased;
             _ = hub.cancelled() => {
                 let r = core.on_shutdown();
-                let _ = deliver(&mut socket, &mut core, Replies { close: None, ..r }, send_timeout).await;
-                close(&mut socket, 1001, "server shutting down", send_timeout).await;
+                let _ = deliver(&mut tx, &mut core, Replies { close: None, ..r }, send_timeout).await;
+                close(&mut tx, 1001, "server shutting down", send_timeout).await;
                 core.on_disconnect("server shutting down");
                 return;
             }
@@ -352,32 +423,26 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: Reservation) {
                     return;
                 }
             },
-            // Heartbeats (10 Hz) before the stream, so that a busy stream
-            // cannot starve the silence check.
-            _ = heartbeat.tick() => core.on_heartbeat_due(Instant::now()),
-            deadline = next_tick(&mut ticker) => core.on_tick(deadline, Instant::now()),
-            msg = socket.recv() => match msg {
-                Some(Ok(Message::Text(t))) => core.on_client_text(t.as_str(), Instant::now()),
-                Some(Ok(Message::Close(c))) => {
-                    let why = c.map(|c| c.reason.to_string()).unwrap_or_default();
-                    core.on_disconnect(&format!("closed by client {why}"));
-                    return;
-                }
-                Some(Ok(_)) => {
-                    core.on_client_activity(Instant::now());
-                    Replies::default()
-                }
-                Some(Err(e)) => {
-                    core.on_disconnect(&e.to_string());
+            // Heartbeats (10 Hz) and client messages before the stream, so
+            // that a busy stream cannot starve them.
+            _ = heartbeat.tick() => {
+                core.on_client_activity(base + Duration::from_nanos(heard.load(Ordering::Relaxed)));
+                core.on_heartbeat_due(Instant::now())
+            }
+            msg = incoming.recv() => match msg {
+                Some(Incoming::Text(t, at)) => core.on_client_text(&t, at),
+                Some(Incoming::Gone(why)) => {
+                    core.on_disconnect(&why);
                     return;
                 }
                 None => {
-                    core.on_disconnect("connection lost");
+                    core.on_disconnect("reader stopped");
                     return;
                 }
             },
+            deadline = next_tick(&mut ticker) => core.on_tick(deadline, Instant::now()),
         };
-        if deliver(&mut socket, &mut core, replies, send_timeout)
+        if deliver(&mut tx, &mut core, replies, send_timeout)
             .await
             .is_err()
         {
