@@ -257,7 +257,7 @@ async fn a_stopped_server_leaves_the_rig_safe_within_the_timeout_and_the_client_
     // itself, and the interrupted execution is on record as aborted.
     let server = Server::start_with(addr, config()).await;
     let lost = bridge.event("disconnected", SECS).await;
-    assert!(lost["reason"].as_str().unwrap().len() > 0);
+    assert!(!lost["reason"].as_str().unwrap().is_empty());
     bridge.event("connected", SECS).await;
     let api = server.api();
     api.wait_rig("rs", SECS).await;
