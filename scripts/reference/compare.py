@@ -455,7 +455,18 @@ def main() -> int:
                 (f_ref - f_svc) / f_ref,
                 "≥ −1e-9 rel",
             )
-            eps = max(1e-9, (m.objective(ctx["des"], np.array(svc["tension"])) - f_ref) / f_ref)
+            excess = (m.objective(ctx["des"], np.array(svc["tension"])) - f_ref) / f_ref
+            eps = max(1e-9, excess)
+            gap = svc["optimizer"].get("gap")
+            if gap is not None:
+                # The service's duality-gap certificate must bound its excess.
+                t.check(
+                    f"service certificate: f_svc − f* ≤ gap [{short}]",
+                    case,
+                    f_svc - f_ref <= gap + 1e-12 * f_ref,
+                    (f_svc - f_ref) - gap,
+                    "≤ 0",
+                )
             ext = m.optimal_set_extent(
                 model, ctx["th_d"], ctx["des"], V_MAX, f_ref, eps, min_stiffness=kmin
             )
@@ -510,6 +521,7 @@ def main() -> int:
                     "scs_objective": f_scs,
                 },
                 "ref_tol": tol_used,
+                "excess": excess,
                 "eps": eps,
                 "eps_optimal_width": width.tolist(),
                 "dv": dv.tolist(),
@@ -542,7 +554,7 @@ def main() -> int:
             print(
                 f"  {case:5s} {label:18s} f_svc={s['objective']:.10f} f_ref={ref['objective']:.10f}"
                 f" (ref tol {r['ref_tol']:.0e})"
-                f" excess={r['eps']:.1e} gap={s['gap']} max|Δv|={max(r['dv']):.2e}"
+                f" excess={r['excess']:.1e} gap={s['gap']:.1e} max|Δv|={max(r['dv']):.2e}"
                 f" w(eps)max={max(r['eps_optimal_width']):.2e}"
             )
     print()
