@@ -218,6 +218,19 @@ impl Arrangement {
         }
     }
 
+    /// World positions `(origin, insertion)` of each muscle's two
+    /// attachment points at pose `theta`, m1..m6 [m]: the straight wire of
+    /// Eq. (1) runs between them (for drawing the arm, Fig. 1).
+    pub fn endpoints(&self, arm: &Arm, theta: &Vector2<f64>) -> [(Vector2<f64>, Vector2<f64>); 6] {
+        std::array::from_fn(|j| {
+            let m = &self.muscles[j];
+            (
+                point_kinematics(arm, &m.origin, theta).p,
+                point_kinematics(arm, &m.insertion, theta).p,
+            )
+        })
+    }
+
     /// Muscle lengths `q = g(θ)`, Eq. (1).
     pub fn lengths(&self, arm: &Arm, theta: &Vector2<f64>) -> Vector6<f64> {
         Vector6::from_fn(|j, _| {
@@ -408,6 +421,46 @@ pub(crate) mod tests {
             mus.validate(),
             Err(ModelError::InvalidMuscle { muscle: 5, .. })
         ));
+    }
+
+    #[test]
+    fn endpoints_are_the_attachment_points_rotated_with_their_bodies() {
+        let arm = Arm::paper();
+        let (l1, l2) = (arm.links[0].length, arm.links[1].length);
+        let mus = Arrangement::paper(l1);
+        // θ1 = 90°, θ2 = 90°: link 1 points along +y, link 2 along −x, so a
+        // body point [along, perp] is at (−perp, along) on link 1 and at
+        // (−along, l1 − perp) on link 2 — worked out by hand, not by the
+        // rotation code under test.
+        let theta = Vector2::new(std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
+        let world = |a: &Attachment| match a.body {
+            Body::Base => a.at,
+            Body::Link1 => Vector2::new(-a.at[1], a.at[0]),
+            Body::Link2 => Vector2::new(-a.at[0], l1 - a.at[1]),
+        };
+        let ends = mus.endpoints(&arm, &theta);
+        for (j, m) in mus.muscles.iter().enumerate() {
+            assert!(
+                (ends[j].0 - world(&m.origin)).norm() < 1e-12,
+                "m{} origin",
+                j + 1
+            );
+            assert!(
+                (ends[j].1 - world(&m.insertion)).norm() < 1e-12,
+                "m{} insertion",
+                j + 1
+            );
+        }
+        // m3's origin is `a` = 0.12 m back from the elbow along link 1.
+        assert!((ends[2].0 - Vector2::new(0.010, l1 - 0.120)).norm() < 1e-12);
+        assert!((arm.forward(&theta) - Vector2::new(-l2, l1)).norm() < 1e-12);
+        // At any pose the wire between the endpoints has the length of Eq. (1).
+        for th in random_poses() {
+            let q = mus.lengths(&arm, &th);
+            for (j, (o, i)) in mus.endpoints(&arm, &th).iter().enumerate() {
+                assert!(((i - o).norm() - q[j]).abs() < 1e-14);
+            }
+        }
     }
 
     #[test]
