@@ -25,6 +25,7 @@ pub mod error;
 pub mod internal_force;
 pub mod muscles;
 pub mod planner;
+pub mod plot;
 pub mod potential;
 pub mod scenarios;
 pub mod trajectory;

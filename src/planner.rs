@@ -143,7 +143,7 @@ fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
                 ),
             )
         })?;
-        Ok(Attachment {
+        Ok::<_, Error>(Attachment {
             body,
             at: Vector2::from(a.at),
         })

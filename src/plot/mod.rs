@@ -1,0 +1,523 @@
+//! SVG figures of a plan, the paper's Figs. 4–11: end-point paths with the
+//! arm and its six muscles (Figs. 4, 8), positions against time with the 5%
+//! band (Figs. 5, 9), the tension command against its bounds (Figs. 6, 10,
+//! Eq. 21) and the potential field of Eq. (14) with the paths over it
+//! (Figs. 7, 11).
+//!
+//! Every figure compares the shaped method (the paper's proposal) with the
+//! conventional PTP baseline (Eq. 28) on the same request, as the paper's
+//! figures do. The renderers are pure functions from a [`Comparison`] to an
+//! SVG document; [`render`] runs the planner for both methods first.
+//!
+//! The SVG is drawn by plotters' SVG backend: text is emitted as
+//! `<text font-family="sans-serif">` (no font files are needed on either
+//! side), and nothing is rasterised — long traces are simplified to the
+//! vertices that matter at a fraction of a pixel, and the potential field is
+//! drawn as merged filled cells with contour lines.
+
+mod contour;
+mod path;
+mod potential;
+mod simplify;
+mod tension;
+mod timeseries;
+
+use std::fmt;
+use std::str::FromStr;
+
+use musculoplan_api::{GridSpec, Method, PlanRequest, PlanResponse, Simulate};
+use plotters::coord::CoordTranslate;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, ErrorCode};
+use crate::planner::{self, Model};
+
+pub use path::path;
+pub use potential::potential;
+pub use tension::tension;
+pub use timeseries::timeseries;
+
+/// The figures the service draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PlotKind {
+    /// Desired and simulated end-point paths, the arm at start and goal with
+    /// its six muscles (Figs. 4, 8).
+    Path,
+    /// `x(t)` and `y(t)` with the desired path and the 5% band (Figs. 5, 9).
+    Timeseries,
+    /// The six tensions of both methods against `v_min`/`v_max` (Figs. 6, 10).
+    Tension,
+    /// The potential `P` of Eq. (14) over the task space, paths overlaid
+    /// (Figs. 7, 11).
+    Potential,
+}
+
+impl PlotKind {
+    /// Every kind, in the paper's figure order.
+    pub const ALL: [PlotKind; 4] = [
+        PlotKind::Path,
+        PlotKind::Timeseries,
+        PlotKind::Tension,
+        PlotKind::Potential,
+    ];
+
+    /// The kind's name on the wire and the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlotKind::Path => "path",
+            PlotKind::Timeseries => "timeseries",
+            PlotKind::Tension => "tension",
+            PlotKind::Potential => "potential",
+        }
+    }
+}
+
+impl fmt::Display for PlotKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for PlotKind {
+    type Err = PlotError;
+
+    fn from_str(s: &str) -> Result<Self, PlotError> {
+        PlotKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| PlotError::UnknownKind {
+                name: s.to_string(),
+            })
+    }
+}
+
+/// Why a figure could not be drawn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlotError {
+    /// Not one of [`PlotKind::ALL`].
+    #[error("unknown plot kind `{name}`; expected one of path, timeseries, tension, potential")]
+    UnknownKind {
+        /// The name given.
+        name: String,
+    },
+    /// The figure needs the simulated motion, and the response has none.
+    #[error("the {method} response has no simulation (the request must not set `simulate: false`)")]
+    MissingSimulation {
+        /// `shaped` or `conventional`.
+        method: &'static str,
+    },
+    /// The potential figure needs a grid, and the response has none.
+    #[error("the {method} response has no potential grid")]
+    MissingPotential {
+        /// `shaped` or `conventional`.
+        method: &'static str,
+    },
+    /// A series holds a non-finite number or is empty or ragged.
+    #[error("the {method} response's {what} cannot be drawn: {reason}")]
+    BadData {
+        /// `shaped` or `conventional`.
+        method: &'static str,
+        /// Which series (`simulation.x`, `potential.values`, ...).
+        what: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// plotters refused to draw (a layout bug, never the data's fault).
+    #[error("drawing failed: {message}")]
+    Drawing {
+        /// plotters' message.
+        message: String,
+    },
+}
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotError {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        PlotError::Drawing {
+            message: e.to_string(),
+        }
+    }
+}
+
+impl From<PlotError> for Error {
+    fn from(e: PlotError) -> Self {
+        let (code, field) = match &e {
+            PlotError::UnknownKind { .. } => (ErrorCode::OutOfRange, Some("kind")),
+            PlotError::MissingSimulation { .. } => (ErrorCode::OutOfRange, Some("simulate")),
+            PlotError::MissingPotential { .. } => (ErrorCode::OutOfRange, Some("potential")),
+            PlotError::BadData { .. } => (ErrorCode::SimulationFailed, None),
+            // A drawing failure is a defect of this build, not of the request.
+            PlotError::Drawing { .. } => (ErrorCode::NotImplemented, None),
+        };
+        Error {
+            code,
+            field: field.map(str::to_string),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// Colours of the figures, as `(r, g, b)`; the SVG spells them `#RRGGBB`
+/// ([`palette::hex`]), which is how a reader (or a test) tells series apart.
+pub mod palette {
+    /// The shaped method (the paper's proposal).
+    pub const SHAPED: (u8, u8, u8) = (0x1F, 0x77, 0xB4);
+    /// The conventional method (PTP, Eq. 28).
+    pub const CONVENTIONAL: (u8, u8, u8) = (0xD6, 0x27, 0x28);
+    /// The desired path `x_d(t)` (Eq. 22) and its samples (Eq. 23).
+    pub const DESIRED: (u8, u8, u8) = (0x2C, 0xA0, 0x2C);
+    /// Arm links.
+    pub const LINK: (u8, u8, u8) = (0x44, 0x44, 0x44);
+    /// Muscles (wires) between their attachment points.
+    pub const MUSCLE: (u8, u8, u8) = (0xB8, 0x6E, 0x1A);
+    /// Start and goal markers.
+    pub const MARKER: (u8, u8, u8) = (0x11, 0x11, 0x11);
+    /// The 5% settling band and the tension limits.
+    pub const LIMIT: (u8, u8, u8) = (0x75, 0x50, 0x9E);
+    /// Contour lines of the potential.
+    pub const CONTOUR: (u8, u8, u8) = (0x20, 0x20, 0x20);
+
+    /// `#RRGGBB`, as plotters writes colours into the SVG.
+    pub fn hex(c: (u8, u8, u8)) -> String {
+        format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+    }
+}
+
+fn rgb(c: (u8, u8, u8)) -> RGBColor {
+    RGBColor(c.0, c.1, c.2)
+}
+
+/// Both methods planned on one request: what every figure compares.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// The request (its `method` is ignored: both are run).
+    pub request: PlanRequest,
+    /// The arm and muscles it describes (for drawing the arm).
+    pub model: Model,
+    /// The request planned with `method: shaped`.
+    pub shaped: PlanResponse,
+    /// The same request with `method: conventional` (`k_e` as given, default
+    /// `50·1`, Eq. 28).
+    pub conventional: PlanResponse,
+}
+
+/// Longest side of the potential grid a figure evaluates when the request
+/// gives none [cells]; also the cap per axis on a grid it does give, so a
+/// figure stays a few hundred kilobytes at most.
+pub const MAX_PLOT_GRID: u32 = 120;
+
+/// Grid points along the longer side of the default potential grid.
+const DEFAULT_GRID_POINTS: u32 = 90;
+
+impl Comparison {
+    /// Plans `req` with both methods, with what figure `kind` needs: a
+    /// simulation for the paths and time series (even if the request turned
+    /// it off), none for the tensions, and a potential grid (the request's,
+    /// capped at [`MAX_PLOT_GRID`] points per axis, or [`default_grid`]) for
+    /// the potential.
+    pub fn plan(kind: PlotKind, req: &PlanRequest) -> Result<Self, Error> {
+        let mut base = req.clone();
+        base.simulate = match (kind, req.simulate) {
+            (PlotKind::Tension, _) => Some(Simulate::Enabled(false)),
+            (_, Some(Simulate::Enabled(false))) => Some(Simulate::Enabled(true)),
+            (_, s) => s,
+        };
+        base.potential = match kind {
+            PlotKind::Potential => Some(match req.potential {
+                Some(g) => GridSpec {
+                    resolution: g.resolution.map(|n| n.min(MAX_PLOT_GRID)),
+                    ..g
+                },
+                None => default_grid(req.start, req.goal),
+            }),
+            _ => None,
+        };
+        let shaped = PlanRequest {
+            method: Method::Shaped,
+            ..base.clone()
+        };
+        let conventional = PlanRequest {
+            method: Method::Conventional,
+            ..base
+        };
+        let model = Model::from_spec(req.arm.as_ref())?;
+        let shaped = planner::plan(&shaped).map_err(|e| e.with_context("shaped method"))?;
+        let conventional =
+            planner::plan(&conventional).map_err(|e| e.with_context("conventional method"))?;
+        Ok(Comparison {
+            request: req.clone(),
+            model,
+            shaped,
+            conventional,
+        })
+    }
+
+    /// The two responses with their names, shaped first.
+    fn methods(&self) -> [(&'static str, &PlanResponse, (u8, u8, u8)); 2] {
+        [
+            ("shaped", &self.shaped, palette::SHAPED),
+            ("conventional", &self.conventional, palette::CONVENTIONAL),
+        ]
+    }
+}
+
+/// The potential grid of a figure whose request gives none: the box around
+/// start and goal, padded by 40% of their distance (at least 8 cm) so a
+/// bulging path stays inside, at [`DEFAULT_GRID_POINTS`] points along its
+/// longer side.
+pub fn default_grid(start: [f64; 2], goal: [f64; 2]) -> GridSpec {
+    let dist = ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt();
+    let pad = (0.4 * dist).max(0.08);
+    let x = [start[0].min(goal[0]) - pad, start[0].max(goal[0]) + pad];
+    let y = [start[1].min(goal[1]) - pad, start[1].max(goal[1]) + pad];
+    let (wx, wy) = (x[1] - x[0], y[1] - y[0]);
+    let n = DEFAULT_GRID_POINTS as f64;
+    let resolution = if wx >= wy {
+        [DEFAULT_GRID_POINTS, ((n * wy / wx).round() as u32).max(10)]
+    } else {
+        [((n * wx / wy).round() as u32).max(10), DEFAULT_GRID_POINTS]
+    };
+    GridSpec { x, y, resolution }
+}
+
+/// Plans `req` with both methods and draws figure `kind` (SVG text).
+pub fn render(kind: PlotKind, req: &PlanRequest) -> Result<String, Error> {
+    let c = Comparison::plan(kind, req)?;
+    draw(kind, &c).map_err(Error::from)
+}
+
+/// Draws figure `kind` of an already planned comparison (SVG text).
+pub fn draw(kind: PlotKind, c: &Comparison) -> Result<String, PlotError> {
+    match kind {
+        PlotKind::Path => path(c),
+        PlotKind::Timeseries => timeseries(c),
+        PlotKind::Tension => tension(c),
+        PlotKind::Potential => potential(c),
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Shared drawing machinery.
+
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+const FONT: &str = "sans-serif";
+
+fn title_style() -> TextStyle<'static> {
+    (FONT, 22).into_font().style(FontStyle::Bold).into()
+}
+
+fn label_style() -> TextStyle<'static> {
+    (FONT, 15).into_font().into()
+}
+
+fn desc_style() -> TextStyle<'static> {
+    (FONT, 17).into_font().into()
+}
+
+/// Draws a whole document of `size` pixels with `body` and returns it.
+fn document(
+    size: (u32, u32),
+    body: impl FnOnce(&Area<'_>) -> Result<(), PlotError>,
+) -> Result<String, PlotError> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        body(&root)?;
+        root.present()?;
+    }
+    Ok(buf)
+}
+
+/// Margin and label-area sizes of one chart [px].
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    margin: u32,
+    /// Height of the x-label area (below the plot).
+    x_labels: u32,
+    /// Width of the y-label area (left of the plot).
+    y_labels: u32,
+}
+
+impl Frame {
+    const STANDARD: Frame = Frame {
+        margin: 12,
+        x_labels: 48,
+        y_labels: 70,
+    };
+
+    /// The pixel span of the plotting area inside `dims` — plotters'
+    /// ChartBuilder arithmetic: margins, then label areas, and a pixel range
+    /// one short of the area at each end.
+    fn plot_span(&self, dims: (u32, u32)) -> (f64, f64) {
+        let w = dims
+            .0
+            .saturating_sub(2 * self.margin + self.y_labels + 1)
+            .max(1);
+        let h = dims
+            .1
+            .saturating_sub(2 * self.margin + self.x_labels + 1)
+            .max(1);
+        (w as f64, h as f64)
+    }
+
+    fn builder<'a, 'b>(&self, area: &'a Area<'b>) -> ChartBuilder<'a, 'b, SVGBackend<'b>> {
+        let mut b = ChartBuilder::on(area);
+        b.margin(self.margin)
+            .x_label_area_size(self.x_labels)
+            .y_label_area_size(self.y_labels);
+        b
+    }
+}
+
+/// The x and y spans of `seed` and `rest`.
+fn bounds(seed: (f64, f64), rest: impl IntoIterator<Item = (f64, f64)>) -> (Span, Span) {
+    let one = |v: f64| Span { lo: v, hi: v };
+    rest.into_iter()
+        .fold((one(seed.0), one(seed.1)), |(x, y), p| {
+            (x.union(one(p.0)), y.union(one(p.1)))
+        })
+}
+
+/// A closed interval of data values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Span {
+    lo: f64,
+    hi: f64,
+}
+
+impl Span {
+    fn of(values: impl IntoIterator<Item = f64>) -> Option<Span> {
+        values.into_iter().fold(None, |acc, v| match acc {
+            None => Some(Span { lo: v, hi: v }),
+            Some(s) => Some(Span {
+                lo: s.lo.min(v),
+                hi: s.hi.max(v),
+            }),
+        })
+    }
+
+    fn union(self, o: Span) -> Span {
+        Span {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+
+    fn width(self) -> f64 {
+        self.hi - self.lo
+    }
+
+    /// Widened by `frac` of its width on each side, and to at least
+    /// `min_width` (a flat series still gets an axis).
+    fn padded(self, frac: f64, min_width: f64) -> Span {
+        let w = self.width().max(min_width);
+        let mid = 0.5 * (self.lo + self.hi);
+        let half = 0.5 * w * (1.0 + 2.0 * frac);
+        Span {
+            lo: mid - half,
+            hi: mid + half,
+        }
+    }
+
+    fn range(self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+/// Widens the narrower of `x` and `y` (about its centre) so one metre is the
+/// same number of pixels along both axes of a plotting area of `span` pixels.
+fn equal_aspect(x: Span, y: Span, span: (f64, f64)) -> (Span, Span) {
+    let per_px = (x.width() / span.0).max(y.width() / span.1);
+    let grow = |s: Span, px: f64| {
+        let mid = 0.5 * (s.lo + s.hi);
+        Span {
+            lo: mid - 0.5 * per_px * px,
+            hi: mid + 0.5 * per_px * px,
+        }
+    };
+    (grow(x, span.0), grow(y, span.1))
+}
+
+/// Checks that a series is non-empty and finite.
+fn check_finite(
+    method: &'static str,
+    what: &'static str,
+    points: &[[f64; 2]],
+) -> Result<(), PlotError> {
+    if points.is_empty() {
+        return Err(PlotError::BadData {
+            method,
+            what,
+            reason: "it is empty".to_string(),
+        });
+    }
+    match points
+        .iter()
+        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        Some(i) => Err(PlotError::BadData {
+            method,
+            what,
+            reason: format!("sample {i} is not finite"),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The simulated end-point trace of one response, checked.
+fn simulation<'r>(
+    method: &'static str,
+    r: &'r PlanResponse,
+) -> Result<&'r musculoplan_api::SimulationReport, PlotError> {
+    let sim = r
+        .simulation
+        .as_ref()
+        .ok_or(PlotError::MissingSimulation { method })?;
+    check_finite(method, "simulation.x", &sim.x)?;
+    if sim.t.len() != sim.x.len() || sim.t.iter().any(|t| !t.is_finite()) {
+        return Err(PlotError::BadData {
+            method,
+            what: "simulation.t",
+            reason: format!(
+                "{} times for {} positions, or a non-finite time",
+                sim.t.len(),
+                sim.x.len()
+            ),
+        });
+    }
+    Ok(sim)
+}
+
+/// A legend swatch: a short bar in the series' colour. A filled rectangle
+/// rather than a line sample, so that every polyline in the SVG is data.
+fn swatch(c: (u8, u8, u8)) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
+    move |(x, y)| Rectangle::new([(x, y - 3), (x + 20, y + 3)], rgb(c).filled())
+}
+
+fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pos: SeriesLabelPosition,
+) -> Result<(), PlotError>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(pos)
+        .label_font(label_style())
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()?;
+    Ok(())
+}
+
+/// Formats a length in millimetres for legends.
+fn mm(metres: f64) -> String {
+    format!("{:.0} mm", metres * 1e3)
+}

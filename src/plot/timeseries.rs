@@ -1,0 +1,141 @@
+//! Figure `timeseries`: `x(t)` and `y(t)` of both methods with the desired
+//! path and the 5% settling band (paper Figs. 5, 9).
+
+use nalgebra::Vector2;
+use plotters::prelude::*;
+
+use super::simplify::simplify;
+use super::{
+    Comparison, Frame, PlotError, Span, bounds, desc_style, document, draw_legend, label_style,
+    palette, rgb, simulation, swatch, title_style,
+};
+use crate::trajectory::CubicPath;
+
+/// Figure size [px].
+const SIZE: (u32, u32) = (900, 760);
+
+/// Simplification tolerance of the traces [px].
+const TOLERANCE_PX: f64 = 0.3;
+
+/// Points on the drawn desired curve over `[0, T]`.
+const DESIRED_POINTS: usize = 200;
+
+/// The settling band of design.md §5: `|x − xf| ≤ 5% of |xf − x0|`.
+pub const SETTLING_FRACTION: f64 = 0.05;
+
+/// `x(t)` (top) and `y(t)` (bottom) of both simulations, the desired cubic
+/// `x_d(t)` of Eq. (22) (held at the goal after `T`), and the band
+/// `xf ± 5% |xf − x0|` in each coordinate — the projection of the settling
+/// disc that the response's `settling_time` uses.
+pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
+    let (start, goal) = (c.request.start, c.request.goal);
+    let mut traces = Vec::new();
+    for (name, r, colour) in c.methods() {
+        let sim = simulation(name, r)?;
+        traces.push((name, r, colour, sim));
+    }
+    let t_end = traces
+        .iter()
+        .filter_map(|t| t.3.t.last().copied())
+        .fold(c.request.arrival_time, f64::max);
+    let cubic = CubicPath {
+        start: Vector2::from(start),
+        goal: Vector2::from(goal),
+        arrival_time: c.request.arrival_time,
+    };
+    let t_cubic = c.request.arrival_time.min(t_end);
+    let desired: Vec<(f64, Vector2<f64>)> = (0..=DESIRED_POINTS)
+        .map(|i| t_cubic * i as f64 / DESIRED_POINTS as f64)
+        .chain((t_end > t_cubic).then_some(t_end))
+        .map(|t| (t, cubic.position(t)))
+        .collect();
+    let half_band = SETTLING_FRACTION * (cubic.goal - cubic.start).norm();
+
+    document(SIZE, |root| {
+        let area = root.titled("End-point position vs time (Fig. 5)", title_style())?;
+        let panels = area.split_evenly((2, 1));
+        for (axis, panel) in panels.iter().enumerate() {
+            let name = ["x", "y"][axis];
+            let (_, values) = bounds(
+                (0.0, goal[axis]),
+                traces
+                    .iter()
+                    .flat_map(|tr| tr.3.t.iter().zip(&tr.3.x).map(|(&t, p)| (t, p[axis])))
+                    .chain(desired.iter().map(|(t, p)| (*t, p[axis])))
+                    .chain([(0.0, goal[axis] - half_band), (0.0, goal[axis] + half_band)]),
+            );
+            let t = Span { lo: 0.0, hi: t_end };
+            let v = values.padded(0.06, 0.01);
+            let frame = Frame {
+                margin: 10,
+                x_labels: 44,
+                y_labels: 70,
+            };
+            let span = frame.plot_span(panel.dim_in_pixel());
+            let unit = (t.width() / span.0, v.width() / span.1);
+            let mut chart = frame
+                .builder(panel)
+                .build_cartesian_2d(t.range(), v.range())?;
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(format!("{name} [m]"))
+                .label_style(label_style())
+                .axis_desc_style(desc_style())
+                .bold_line_style(BLACK.mix(0.12))
+                .light_line_style(TRANSPARENT)
+                .draw()?;
+            let labelled = axis == 0;
+
+            let band = chart.draw_series(std::iter::once(Rectangle::new(
+                [
+                    (0.0, goal[axis] - half_band),
+                    (t_end, goal[axis] + half_band),
+                ],
+                rgb(palette::LIMIT).mix(0.18).filled(),
+            )))?;
+            if labelled {
+                band.label(format!(
+                    "goal ± 5% of |xf − x0| (± {:.1} mm)",
+                    half_band * 1e3
+                ))
+                .legend(swatch(palette::LIMIT));
+            }
+            let d = chart.draw_series(LineSeries::new(
+                desired.iter().map(|(t, p)| (*t, p[axis])),
+                rgb(palette::DESIRED).stroke_width(2),
+            ))?;
+            if labelled {
+                d.label(format!(
+                    "desired x_d(t), T = {} s (Eq. 22)",
+                    c.request.arrival_time
+                ))
+                .legend(swatch(palette::DESIRED));
+            }
+            for (method, r, colour, sim) in &traces {
+                let pts: Vec<(f64, f64)> = sim
+                    .t
+                    .iter()
+                    .zip(&sim.x)
+                    .map(|(&t, p)| (t, p[axis]))
+                    .collect();
+                let s = chart.draw_series(LineSeries::new(
+                    simplify(&pts, unit, TOLERANCE_PX),
+                    rgb(*colour).stroke_width(3),
+                ))?;
+                if labelled {
+                    let settle = match r.metrics.as_ref().map(|m| m.settling_time) {
+                        Some(Some(ts)) => format!(", settles (5%) at {ts:.2} s"),
+                        Some(None) => ", does not settle within the horizon".to_string(),
+                        None => String::new(),
+                    };
+                    s.label(format!("{method}{settle}")).legend(swatch(*colour));
+                }
+            }
+            if labelled {
+                draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+            }
+        }
+        Ok(())
+    })
+}
