@@ -14,7 +14,13 @@
 //! - [`internal_force`]: the null-space projector and `v = N k_e`
 //!   (Eqs. 4–5, 10–12);
 //! - [`potential`]: the potential field `P(θ)` and its stability (Eq. 14);
-//! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26).
+//! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26);
+//! - [`optimizer`]: the shaping problem (Eqs. 15–21) by a global SOCP
+//!   (clarabel) or the paper's augmented-Lagrangian Nelder–Mead.
+//!
+//! The request → response pipeline is [`planner`] (validation, then the
+//! modules above in the paper's order); [`scenarios`] holds the paper's
+//! presets.
 //!
 //! Errors: [`error`] (model errors with structured fields, and the one
 //! client-facing error with its wire code).
@@ -24,6 +30,7 @@ pub mod arm;
 pub mod error;
 pub mod internal_force;
 pub mod muscles;
+pub mod optimizer;
 pub mod planner;
 pub mod plot;
 pub mod potential;
