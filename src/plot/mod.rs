@@ -210,7 +210,7 @@ pub struct Comparison {
 pub const MAX_PLOT_GRID: u32 = 120;
 
 /// Grid points along the longer side of the default potential grid.
-const DEFAULT_GRID_POINTS: u32 = 90;
+const DEFAULT_GRID_POINTS: u32 = 80;
 
 impl Comparison {
     /// Plans `req` with both methods, with what figure `kind` needs: a
@@ -318,6 +318,30 @@ fn desc_style() -> TextStyle<'static> {
     (FONT, 17).into_font().into()
 }
 
+/// The figure's heading: `title`, and under it the request's parameters,
+/// so a saved figure says what it shows.
+fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>, PlotError> {
+    let r = &c.request;
+    let bound = |b: &musculoplan_api::Bound| match b {
+        musculoplan_api::Bound::Scalar(v) => format!("{v} N"),
+        musculoplan_api::Bound::PerMuscle(v) => format!("{v:?} N"),
+    };
+    let line = format!(
+        "x0 = [{}, {}] m → xf = [{}, {}] m · T = {} s · n = {} · v ∈ [{}, {}] · shaped solver: {}",
+        r.start[0],
+        r.start[1],
+        r.goal[0],
+        r.goal[1],
+        r.arrival_time,
+        r.samples,
+        bound(&r.v_min),
+        bound(&r.v_max),
+        c.shaped.optimizer.solver,
+    );
+    let area = root.titled(title, title_style())?;
+    Ok(area.titled(&line, (FONT, 15).into_font().color(&BLACK.mix(0.7)))?)
+}
+
 /// Draws a whole document of `size` pixels with `body` and returns it.
 fn document(
     size: (u32, u32),
@@ -341,6 +365,8 @@ struct Frame {
     x_labels: u32,
     /// Width of the y-label area (left of the plot).
     y_labels: u32,
+    /// Extra room right of the plot (for a legend outside it).
+    right: u32,
 }
 
 impl Frame {
@@ -348,6 +374,7 @@ impl Frame {
         margin: 12,
         x_labels: 48,
         y_labels: 70,
+        right: 0,
     };
 
     /// The pixel span of the plotting area inside `dims` — plotters'
@@ -356,7 +383,7 @@ impl Frame {
     fn plot_span(&self, dims: (u32, u32)) -> (f64, f64) {
         let w = dims
             .0
-            .saturating_sub(2 * self.margin + self.y_labels + 1)
+            .saturating_sub(2 * self.margin + self.right + self.y_labels + 1)
             .max(1);
         let h = dims
             .1
@@ -368,6 +395,7 @@ impl Frame {
     fn builder<'a, 'b>(&self, area: &'a Area<'b>) -> ChartBuilder<'a, 'b, SVGBackend<'b>> {
         let mut b = ChartBuilder::on(area);
         b.margin(self.margin)
+            .margin_right(self.margin + self.right)
             .x_label_area_size(self.x_labels)
             .y_label_area_size(self.y_labels);
         b
@@ -514,6 +542,48 @@ where
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.4))
         .draw()?;
+    Ok(())
+}
+
+/// The glyph of a legend entry drawn by [`draw_key`].
+#[derive(Debug, Clone, Copy)]
+enum Glyph {
+    /// A short bar in a series' colour.
+    Bar((u8, u8, u8)),
+    /// A filled dot (the start marker).
+    Dot((u8, u8, u8)),
+    /// A ring (the goal marker).
+    Ring((u8, u8, u8)),
+}
+
+/// A legend in its own area (outside the plot, where plotters' own legend
+/// would be clipped): one row per entry, from the top-left corner.
+fn draw_key(area: &Area<'_>, entries: &[(Glyph, String)]) -> Result<(), PlotError> {
+    const ROW: i32 = 24;
+    let (x0, y0) = (8, 8);
+    let height = ROW * entries.len() as i32 + 12;
+    let width = area.dim_in_pixel().0 as i32 - 2 * x0;
+    area.draw(&Rectangle::new(
+        [(x0, y0), (x0 + width, y0 + height)],
+        BLACK.mix(0.4).stroke_width(1),
+    ))?;
+    let text = label_style().pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Left,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    for (k, (glyph, label)) in entries.iter().enumerate() {
+        let y = y0 + 6 + ROW * k as i32 + ROW / 2;
+        let gx = x0 + 10;
+        match *glyph {
+            Glyph::Bar(c) => area.draw(&Rectangle::new(
+                [(gx, y - 3), (gx + 20, y + 3)],
+                rgb(c).filled(),
+            ))?,
+            Glyph::Dot(c) => area.draw(&Circle::new((gx + 10, y), 5, rgb(c).filled()))?,
+            Glyph::Ring(c) => area.draw(&Circle::new((gx + 10, y), 6, rgb(c).stroke_width(2)))?,
+        }
+        area.draw(&Text::new(label.clone(), (gx + 30, y), text.clone()))?;
+    }
     Ok(())
 }
 

@@ -6,13 +6,16 @@ use plotters::prelude::*;
 
 use super::simplify::simplify;
 use super::{
-    Comparison, Frame, PlotError, bounds, check_finite, desc_style, document, draw_legend,
-    equal_aspect, label_style, mm, palette, rgb, simulation, swatch, title_style,
+    Comparison, Frame, Glyph, PlotError, bounds, check_finite, desc_style, document, draw_key,
+    equal_aspect, heading, label_style, mm, palette, rgb, simulation,
 };
 use crate::planner::Model;
 
 /// Figure size [px].
-const SIZE: (u32, u32) = (900, 780);
+const SIZE: (u32, u32) = (1160, 800);
+
+/// Room for the legend right of the plot [px].
+const LEGEND_WIDTH: u32 = 320;
 
 /// Simplification tolerance of the simulated traces [px].
 const TOLERANCE_PX: f64 = 0.3;
@@ -88,10 +91,13 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
     let (x, y) = (x.padded(0.05, 0.05), y.padded(0.05, 0.05));
 
     document(SIZE, |root| {
-        let area = root.titled(
-            "End-point paths: shaped vs conventional (Fig. 4)",
-            title_style(),
+        let area = heading(
+            root,
+            "End-point paths: shaped vs conventional (cf. Figs. 4, 8)",
+            c,
         )?;
+        let w = area.dim_in_pixel().0;
+        let (area, key_area) = area.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
         let frame = Frame::STANDARD;
         let span = frame.plot_span(area.dim_in_pixel());
         let (x, y) = equal_aspect(x, y, span);
@@ -113,22 +119,13 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         for (k, arm) in arms.iter().enumerate() {
             let alpha = if k == 0 { 0.4 } else { 0.9 };
             let muscle = rgb(palette::MUSCLE).mix(alpha).stroke_width(2);
-            let anno = chart.draw_series(
+            chart.draw_series(
                 arm.muscles
                     .iter()
                     .map(|&(o, i)| PathElement::new(vec![o, i], muscle)),
             )?;
-            if k == 1 {
-                anno.label("muscles m1–m6 (start faint, goal)")
-                    .legend(swatch(palette::MUSCLE));
-            }
             let link = rgb(palette::LINK).mix(alpha).stroke_width(5);
-            let anno =
-                chart.draw_series(std::iter::once(PathElement::new(arm.joints.to_vec(), link)))?;
-            if k == 1 {
-                anno.label("arm links at start (faint) and goal")
-                    .legend(swatch(palette::LINK));
-            }
+            chart.draw_series(std::iter::once(PathElement::new(arm.joints.to_vec(), link)))?;
             chart.draw_series(
                 arm.joints[..2]
                     .iter()
@@ -141,54 +138,62 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
                     .map(|p| Circle::new(p, 2, rgb(palette::MUSCLE).mix(alpha).filled())),
             )?;
         }
+        let mut key = vec![
+            (
+                Glyph::Bar(palette::LINK),
+                "arm links at start (faint) and goal".to_string(),
+            ),
+            (
+                Glyph::Bar(palette::MUSCLE),
+                "muscles m1–m6 between attachments".to_string(),
+            ),
+        ];
 
-        let desired_style = rgb(palette::DESIRED).stroke_width(2);
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                desired.clone(),
-                desired_style,
-            )))?
-            .label(format!(
-                "desired path, n = {} samples (Eqs. 22–23)",
-                c.shaped.desired.points.len()
-            ))
-            .legend(swatch(palette::DESIRED));
+        chart.draw_series(std::iter::once(PathElement::new(
+            desired.clone(),
+            rgb(palette::DESIRED).stroke_width(2),
+        )))?;
         chart.draw_series(
             desired[1..]
                 .iter()
                 .map(|&p| Circle::new(p, 4, rgb(palette::DESIRED).stroke_width(2))),
         )?;
+        key.push((
+            Glyph::Bar(palette::DESIRED),
+            format!(
+                "desired path, n = {} samples (Eqs. 22–23)",
+                c.shaped.desired.points.len()
+            ),
+        ));
 
         for (name, r, colour, pts) in &traces {
-            let label = match &r.metrics {
-                Some(m) => format!("{name}: simulated, max deviation {}", mm(m.max_deviation)),
-                None => format!("{name}: simulated"),
-            };
-            chart
-                .draw_series(LineSeries::new(
-                    simplify(pts, unit, TOLERANCE_PX),
-                    rgb(*colour).stroke_width(3),
-                ))?
-                .label(label)
-                .legend(swatch(*colour));
+            chart.draw_series(LineSeries::new(
+                simplify(pts, unit, TOLERANCE_PX),
+                rgb(*colour).stroke_width(3),
+            ))?;
+            key.push((
+                Glyph::Bar(*colour),
+                match &r.metrics {
+                    Some(m) => format!("{name}: max deviation {}", mm(m.max_deviation)),
+                    None => format!("{name}: simulated"),
+                },
+            ));
         }
 
         let marker = rgb(palette::MARKER);
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (start[0], start[1]),
-                6,
-                marker.filled(),
-            )))?
-            .label(format!("start x0 = [{:.3}, {:.3}] m", start[0], start[1]))
-            .legend(|(x, y)| Circle::new((x + 10, y), 5, rgb(palette::MARKER).filled()));
-        chart
-            .draw_series([
-                Circle::new((goal[0], goal[1]), 9, marker.stroke_width(2)),
-                Circle::new((goal[0], goal[1]), 2, marker.filled()),
-            ])?
-            .label(format!("goal xf = [{:.3}, {:.3}] m", goal[0], goal[1]))
-            .legend(|(x, y)| Circle::new((x + 10, y), 6, rgb(palette::MARKER).stroke_width(2)));
-        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)
+        chart.draw_series([
+            Circle::new((start[0], start[1]), 6, marker.filled()),
+            Circle::new((goal[0], goal[1]), 9, marker.stroke_width(2)),
+            Circle::new((goal[0], goal[1]), 2, marker.filled()),
+        ])?;
+        key.push((
+            Glyph::Dot(palette::MARKER),
+            format!("start x0 = [{:.3}, {:.3}] m", start[0], start[1]),
+        ));
+        key.push((
+            Glyph::Ring(palette::MARKER),
+            format!("goal xf = [{:.3}, {:.3}] m", goal[0], goal[1]),
+        ));
+        draw_key(&key_area, &key)
     })
 }

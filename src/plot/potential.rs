@@ -7,6 +7,8 @@
 //! edges; unreachable grid points (`null`) stay blank. Bands are spaced
 //! quadratically in `P`, so a bowl `P ∝ r²` gets evenly spaced rings.
 
+use std::collections::HashMap;
+
 use musculoplan_api::{PlanResponse, PotentialGrid};
 use plotters::prelude::*;
 
@@ -14,14 +16,14 @@ use super::contour::{band, isolines};
 use super::simplify::simplify;
 use super::{
     Area, Comparison, FONT, Frame, PlotError, Span, bounds, check_finite, desc_style, document,
-    draw_legend, equal_aspect, label_style, palette, rgb, simulation, swatch, title_style,
+    draw_legend, equal_aspect, heading, label_style, palette, rgb, simulation, swatch,
 };
 
 /// Figure size [px].
 const SIZE: (u32, u32) = (1400, 660);
 
 /// Width of each panel's colour bar, with its labels [px].
-const BAR_WIDTH: u32 = 130;
+const BAR_WIDTH: u32 = 115;
 
 /// Number of colour bands (contour lines sit between them).
 pub const BANDS: usize = 12;
@@ -133,9 +135,10 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
     check_finite("shaped", "desired.points", &c.shaped.desired.points)?;
 
     document(SIZE, |root| {
-        let area = root.titled(
-            "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14, Fig. 7)",
-            title_style(),
+        let area = heading(
+            root,
+            "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14; cf. Figs. 7, 11)",
+            c,
         )?;
         let halves = area.split_evenly((1, 2));
         for (k, (panel, half)) in panels.iter().zip(halves.iter()).enumerate() {
@@ -182,6 +185,7 @@ fn draw_field(
         margin: 10,
         x_labels: 48,
         y_labels: 66,
+        right: 0,
     };
     let span = frame.plot_span(area.dim_in_pixel());
     let (x, y) = equal_aspect(x.padded(0.02, 0.02), y.padded(0.02, 0.02), span);
@@ -199,7 +203,9 @@ fn draw_field(
         .draw()?;
 
     // Cells: grid point (c, r) owns the box between the midpoints to its
-    // neighbours (the grid's edge at the border), merged along the row.
+    // neighbours (the grid's edge at the border). Runs of one band along a
+    // row merge into one box, and a box grows upward while the next row has
+    // the same run.
     let mid = |v: &[f64], i: usize, upper: bool| -> f64 {
         match (upper, i) {
             (false, 0) => v[0],
@@ -208,9 +214,13 @@ fn draw_field(
             (true, i) => 0.5 * (v[i] + v[i + 1]),
         }
     };
-    let mut cells = Vec::new();
+    // (first column, last column, band) → index into `boxes` of a box
+    // that reaches the previous row.
+    let mut open: HashMap<(usize, usize, usize), usize> = HashMap::new();
+    let mut boxes: Vec<([(f64, f64); 2], usize)> = Vec::new();
     for (r, row) in g.values.iter().enumerate() {
         let (y0, y1) = (mid(&g.y, r, false), mid(&g.y, r, true));
+        let mut still_open = HashMap::with_capacity(open.len());
         let mut col = 0;
         while col < row.len() {
             let Some(v) = row[col] else {
@@ -222,13 +232,28 @@ fn draw_field(
             while col + 1 < row.len() && row[col + 1].is_some_and(|w| band(&p.levels, w) == b) {
                 col += 1;
             }
-            cells.push(Rectangle::new(
-                [(mid(&g.x, first, false), y0), (mid(&g.x, col, true), y1)],
-                rgb(band_colour(b)).filled(),
-            ));
+            let key = (first, col, b);
+            let i = match open.get(&key) {
+                Some(&i) => {
+                    boxes[i].0[1].1 = y1;
+                    i
+                }
+                None => {
+                    boxes.push((
+                        [(mid(&g.x, first, false), y0), (mid(&g.x, col, true), y1)],
+                        b,
+                    ));
+                    boxes.len() - 1
+                }
+            };
+            still_open.insert(key, i);
             col += 1;
         }
+        open = still_open;
     }
+    let cells = boxes
+        .into_iter()
+        .map(|(corners, b)| Rectangle::new(corners, rgb(band_colour(b)).filled()));
     chart.draw_series(cells)?;
 
     let contour = rgb(palette::CONTOUR).mix(0.55).stroke_width(1);
@@ -277,11 +302,12 @@ fn draw_field(
 /// The colour bar: each band's colour between its edges on a `P [J]` axis.
 fn draw_colour_bar(p: &Panel<'_>, area: &Area<'_>) -> Result<(), PlotError> {
     // The same heading height as the field's subtitle keeps the axes level.
-    let area = area.titled("colour scale", subtitle_style())?;
+    let area = area.titled(" ", subtitle_style())?;
     let frame = Frame {
         margin: 10,
         x_labels: 48,
-        y_labels: 82,
+        y_labels: 70,
+        right: 0,
     };
     let (lo, hi) = if p.levels.is_empty() {
         (p.range.lo - 0.5, p.range.hi + 0.5)

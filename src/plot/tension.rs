@@ -5,8 +5,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{
-    Comparison, FONT, Frame, PlotError, desc_style, document, draw_legend, label_style, palette,
-    rgb, swatch, title_style,
+    Comparison, FONT, Frame, PlotError, desc_style, document, draw_legend, heading, label_style,
+    palette, rgb, swatch,
 };
 
 /// Figure size [px].
@@ -56,14 +56,16 @@ pub fn tension(c: &Comparison) -> Result<String, PlotError> {
         .fold(0.0, f64::min);
 
     document(SIZE, |root| {
-        let area = root.titled(
-            "Tension command v = N(θd) k_e per muscle (Fig. 6)",
-            title_style(),
+        let area = heading(
+            root,
+            "Tension command v = N(θd) k_e per muscle (cf. Figs. 6, 10)",
+            c,
         )?;
         let frame = Frame {
             margin: 12,
             x_labels: 56,
             y_labels: 80,
+            right: 0,
         };
         let x = -0.5..5.5;
         let mut chart = frame.builder(&area).build_cartesian_2d(x, bottom..top)?;

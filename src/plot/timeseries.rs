@@ -6,8 +6,8 @@ use plotters::prelude::*;
 
 use super::simplify::simplify;
 use super::{
-    Comparison, Frame, PlotError, Span, bounds, desc_style, document, draw_legend, label_style,
-    palette, rgb, simulation, swatch, title_style,
+    Comparison, Frame, PlotError, Span, bounds, desc_style, document, draw_legend, heading,
+    label_style, palette, rgb, simulation, swatch,
 };
 use crate::trajectory::CubicPath;
 
@@ -52,7 +52,7 @@ pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
     let half_band = SETTLING_FRACTION * (cubic.goal - cubic.start).norm();
 
     document(SIZE, |root| {
-        let area = root.titled("End-point position vs time (Fig. 5)", title_style())?;
+        let area = heading(root, "End-point position vs time (cf. Figs. 5, 9)", c)?;
         let panels = area.split_evenly((2, 1));
         for (axis, panel) in panels.iter().enumerate() {
             let name = ["x", "y"][axis];
@@ -70,6 +70,7 @@ pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
                 margin: 10,
                 x_labels: 44,
                 y_labels: 70,
+                right: 0,
             };
             let span = frame.plot_span(panel.dim_in_pixel());
             let unit = (t.width() / span.0, v.width() / span.1);
