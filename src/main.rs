@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use musculoplan::error::{Error, decode_json};
+use musculoplan::plot::{self, PlotKind};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::PlanRequest;
 
@@ -44,6 +45,15 @@ enum Command {
         /// Print JSON (the three responses per scenario) instead of Markdown.
         #[arg(long)]
         json: bool,
+    },
+    /// Plan one request with both methods (shaped and conventional) and
+    /// print figure KIND (`path`, `timeseries`, `tension`, `potential`) as
+    /// SVG.
+    Plot {
+        /// Which figure.
+        kind: PlotKind,
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
     },
     /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
     Scenarios {
@@ -98,6 +108,22 @@ fn main() -> ExitCode {
             };
             match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
                 Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Plot { kind, file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match decode_json::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
+                Ok(svg) => {
+                    print!("{svg}");
+                    ExitCode::SUCCESS
+                }
                 Err(e) => fail(&e),
             }
         }

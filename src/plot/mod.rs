@@ -35,7 +35,7 @@ use crate::error::{Error, ErrorCode};
 use crate::planner::{self, Model};
 
 pub use path::path;
-pub use potential::potential;
+pub use potential::{BANDS, band_colour, potential};
 pub use tension::tension;
 pub use timeseries::timeseries;
 

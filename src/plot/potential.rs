@@ -33,7 +33,8 @@ const TOLERANCE_PX: f64 = 0.3;
 /// The `BANDS − 1` contour levels between `lo` and `hi`, spaced
 /// quadratically from `lo`; none if the field is flat.
 pub fn levels(lo: f64, hi: f64) -> Vec<f64> {
-    if !(hi - lo > 1e-12 * hi.abs().max(lo.abs()).max(1e-300)) {
+    let flat = hi - lo <= 1e-12 * hi.abs().max(lo.abs());
+    if flat || !(lo.is_finite() && hi.is_finite()) {
         return Vec::new();
     }
     (1..BANDS)

@@ -21,7 +21,7 @@ const TOLERANCE_PX: f64 = 0.3;
 const DESIRED_POINTS: usize = 200;
 
 /// The settling band of design.md §5: `|x − xf| ≤ 5% of |xf − x0|`.
-pub const SETTLING_FRACTION: f64 = 0.05;
+const SETTLING_FRACTION: f64 = 0.05;
 
 /// `x(t)` (top) and `y(t)` (bottom) of both simulations, the desired cubic
 /// `x_d(t)` of Eq. (22) (held at the goal after `T`), and the band
