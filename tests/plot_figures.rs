@@ -602,24 +602,32 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
             assert!(centres[1][j - 1] < centres[0][j]);
         }
     }
-    // Bounds: v_max as a step line over the six slots, v_min flat at 5 N.
-    let limits = svg.lines(palette::LIMIT);
-    assert_eq!(limits.len(), 2);
+    // Bounds: v_max as a step line across each muscle's slot (a slot is
+    // centred between the muscle's two bars, one pitch wide); v_min flat at 5 N.
+    let slot: Vec<f64> = (0..6)
+        .map(|j| 0.5 * (centres[0][j] + centres[1][j]))
+        .collect();
+    let pitch = (slot[5] - slot[0]) / 5.0;
+    let upper_lines = svg.lines(palette::LIMIT);
+    assert_eq!(upper_lines.len(), 1);
+    let vmax = upper_lines[0];
+    assert_eq!(vmax.points.len(), 12);
     let upper = req.v_max.per_muscle();
-    let vmax = limits
-        .iter()
-        .find(|l| l.points.len() == 12 && (l.points[0].1 - y.px(500.0)).abs() <= TOL_PX)
-        .expect("v_max line");
     for j in 0..6 {
-        for p in &vmax.points[2 * j..2 * j + 2] {
-            assert!((p.1 - y.px(upper[j])).abs() <= TOL_PX);
-            assert!((p.0 - centres[0][j]).abs() < (centres[1][j] - centres[0][j]) * 2.0);
-        }
+        let [a, b] = [vmax.points[2 * j], vmax.points[2 * j + 1]];
+        assert!((a.1 - y.px(upper[j])).abs() <= TOL_PX && (b.1 - y.px(upper[j])).abs() <= TOL_PX);
+        assert!((a.0 - (slot[j] - 0.5 * pitch)).abs() <= TOL_PX);
+        assert!((b.0 - (slot[j] + 0.5 * pitch)).abs() <= TOL_PX);
     }
-    let vmin = limits
-        .iter()
-        .find(|l| l.points.iter().all(|p| (p.1 - y.px(5.0)).abs() <= TOL_PX));
-    assert!(vmin.is_some(), "v_min line at 5 N");
+    let lower_lines = svg.lines(palette::LIMIT_LOW);
+    assert_eq!(lower_lines.len(), 1);
+    assert!(
+        lower_lines[0]
+            .points
+            .iter()
+            .all(|p| (p.1 - y.px(5.0)).abs() <= TOL_PX),
+        "v_min line at 5 N"
+    );
     assert!(svg.has_text("v_max = per muscle") && svg.has_text("v_min = 5 N"));
 }
 
@@ -913,7 +921,8 @@ fn cli_plot_prints_svg_and_fails_like_plan() {
     let (code, out) = run(&["plot", "tension"], &req);
     assert_eq!(code, Some(0));
     let svg = Svg::parse(&out);
-    assert_eq!(svg.lines(palette::LIMIT).len(), 2);
+    assert_eq!(svg.lines(palette::LIMIT).len(), 1);
+    assert_eq!(svg.lines(palette::LIMIT_LOW).len(), 1);
     assert!(svg.has_text("Tension command"));
     let (code, out) = run(
         &["plot", "path"],

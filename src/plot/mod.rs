@@ -175,8 +175,10 @@ pub mod palette {
     pub const MUSCLE: (u8, u8, u8) = (0xB8, 0x6E, 0x1A);
     /// Start and goal markers.
     pub const MARKER: (u8, u8, u8) = (0x11, 0x11, 0x11);
-    /// The 5% settling band and the tension limits.
+    /// The 5% settling band and the upper tension limit `v_max`.
     pub const LIMIT: (u8, u8, u8) = (0x75, 0x50, 0x9E);
+    /// The lower tension limit `v_min`.
+    pub const LIMIT_LOW: (u8, u8, u8) = (0xB0, 0x9A, 0xCC);
     /// Contour lines of the potential.
     pub const CONTOUR: (u8, u8, u8) = (0x20, 0x20, 0x20);
 

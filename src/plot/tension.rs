@@ -151,10 +151,10 @@ pub fn tension(c: &Comparison) -> Result<String, PlotError> {
         chart
             .draw_series(std::iter::once(PathElement::new(
                 step(&lower),
-                rgb(palette::LIMIT).mix(0.6).stroke_width(2),
+                rgb(palette::LIMIT_LOW).stroke_width(2),
             )))?
             .label(format!("v_min = {} (Eq. 21)", describe(&lower)))
-            .legend(swatch(palette::LIMIT));
+            .legend(swatch(palette::LIMIT_LOW));
         draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
     })
 }

@@ -1,0 +1,215 @@
+// The single-page planner: builds a v1 plan request from the form, asks the
+// service for both methods' plans and the four figures, and shows them.
+// Same-origin requests only; no libraries. Any failure is written into
+// #errors (and #status turns to "error"), which is what the browser test
+// reads instead of the console.
+"use strict";
+
+const KINDS = ["path", "timeseries", "tension", "potential"];
+const METHODS = ["shaped", "conventional"];
+let scenarios = {};
+let last = null;
+
+const $ = (id) => document.getElementById(id);
+
+function setStatus(state, text) {
+  const s = $("status");
+  s.dataset.state = state;
+  s.textContent = text;
+}
+
+function showError(message) {
+  const li = document.createElement("li");
+  li.textContent = message;
+  $("errors").appendChild(li);
+  setStatus("error", "Failed: see below.");
+}
+
+window.addEventListener("error", (ev) => showError("script error: " + ev.message));
+window.addEventListener("unhandledrejection", (ev) =>
+  showError("unhandled: " + ((ev.reason && ev.reason.message) || ev.reason)));
+
+// A failed response carries {"error": {"code", "field", "message"}}.
+async function failure(path, res) {
+  let detail = res.status + " " + res.statusText;
+  try {
+    const body = await res.json();
+    const e = body.error;
+    detail = res.status + " " + e.code + (e.field ? " (" + e.field + ")" : "") + ": " + e.message;
+  } catch (_) {
+    // Not JSON: keep the status line.
+  }
+  return new Error(path + ": " + detail);
+}
+
+async function getJson(path) {
+  const res = await fetch(path, { headers: { accept: "application/json" } });
+  if (!res.ok) throw await failure(path, res);
+  return res.json();
+}
+
+async function post(path, body, accept) {
+  const res = await fetch(path, {
+    method: "POST",
+    headers: { "content-type": "application/json", accept: accept },
+    body: JSON.stringify(body),
+  });
+  if (!res.ok) throw await failure(path, res);
+  return accept === "application/json" ? res.json() : res.text();
+}
+
+function number(id) {
+  const v = $(id).valueAsNumber;
+  if (!Number.isFinite(v)) throw new Error($(id).closest("label").textContent.trim() + " must be a number");
+  return v;
+}
+
+function fillForm(req) {
+  $("start-x").value = req.start[0];
+  $("start-y").value = req.start[1];
+  $("goal-x").value = req.goal[0];
+  $("goal-y").value = req.goal[1];
+  $("arrival-time").value = req.arrival_time ?? 0.5;
+  $("samples").value = req.samples ?? 4;
+  const vmax = req.v_max ?? 500;
+  $("v-max").value = Array.isArray(vmax) ? Math.min(...vmax) : vmax;
+  $("solver").value = req.solver ?? "socp";
+}
+
+// The request: the chosen scenario's (keeping any fields the form does not
+// show, such as a custom arm) with the form's values over it.
+function readForm() {
+  const base = scenarios[$("scenario").value] || {};
+  const req = Object.assign({}, base, {
+    start: [number("start-x"), number("start-y")],
+    goal: [number("goal-x"), number("goal-y")],
+    arrival_time: number("arrival-time"),
+    samples: Math.round(number("samples")),
+    v_max: number("v-max"),
+    solver: $("solver").value,
+  });
+  delete req.method;
+  return req;
+}
+
+function cell(tag, text, id, value) {
+  const c = document.createElement(tag);
+  c.textContent = text;
+  if (id) c.id = id;
+  if (value !== undefined) c.dataset.value = String(value);
+  return c;
+}
+
+function fixed(v, digits) {
+  return v === null || v === undefined ? "—" : Number(v).toFixed(digits);
+}
+
+function showValues(plans) {
+  const body = $("values").tBodies[0];
+  body.replaceChildren();
+  for (const m of METHODS) {
+    for (const [field, label] of [["k_e", "k_e"], ["tension", "v [N]"]]) {
+      const tr = document.createElement("tr");
+      tr.appendChild(cell("th", m + " " + label));
+      plans[m][field].forEach((v, j) => tr.appendChild(cell("td", fixed(v, 2), m + "-" + field + "-" + j, v)));
+      body.appendChild(tr);
+    }
+  }
+  const mbody = $("metrics").tBodies[0];
+  mbody.replaceChildren();
+  for (const m of METHODS) {
+    const p = plans[m];
+    const k = p.metrics || {};
+    const tr = document.createElement("tr");
+    tr.appendChild(cell("th", m));
+    tr.appendChild(cell("td", fixed(k.max_deviation * 1e3, 1), m + "-max-deviation", k.max_deviation));
+    tr.appendChild(cell("td", fixed(k.settling_time, 2), m + "-settling-time", k.settling_time));
+    tr.appendChild(cell("td", fixed(k.final_error * 1e3, 2), m + "-final-error", k.final_error));
+    tr.appendChild(cell("td", fixed(p.optimizer.objective, 3), m + "-objective", p.optimizer.objective));
+    tr.appendChild(cell("td", p.stability.stable ? "yes" : "no", m + "-stable", p.stability.stable));
+    mbody.appendChild(tr);
+  }
+  $("results").hidden = false;
+}
+
+async function run() {
+  $("errors").replaceChildren();
+  $("download").disabled = true;
+  let req;
+  try {
+    req = readForm();
+  } catch (e) {
+    showError(e.message);
+    return;
+  }
+  setStatus("running", "Planning…");
+  const started = performance.now();
+  try {
+    const plans = {};
+    await Promise.all(METHODS.map(async (m) => {
+      plans[m] = await post("/v1/plan", Object.assign({}, req, { method: m }), "application/json");
+    }));
+    showValues(plans);
+    last = { request: req, shaped: plans.shaped, conventional: plans.conventional };
+    $("download").disabled = false;
+    setStatus("running", "Drawing…");
+    await Promise.all(KINDS.map(async (kind) => {
+      const svg = await post("/v1/plot/" + kind, req, "image/svg+xml");
+      $("plot-" + kind).innerHTML = svg;
+    }));
+    const seconds = ((performance.now() - started) / 1000).toFixed(1);
+    setStatus("done", "Done in " + seconds + " s.");
+  } catch (e) {
+    showError(e.message);
+  }
+}
+
+function download() {
+  if (!last) return;
+  const blob = new Blob([JSON.stringify(last, null, 2)], { type: "application/json" });
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = "musculoplan-plan.json";
+  document.body.appendChild(a);
+  a.click();
+  a.remove();
+  URL.revokeObjectURL(a.href);
+}
+
+async function init() {
+  $("request").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    run();
+  });
+  $("download").addEventListener("click", download);
+  $("scenario").addEventListener("change", () => {
+    const req = scenarios[$("scenario").value];
+    if (req) fillForm(req);
+  });
+  try {
+    scenarios = await getJson("/v1/scenarios");
+  } catch (e) {
+    showError(e.message);
+    return;
+  }
+  for (const name of Object.keys(scenarios)) {
+    const o = document.createElement("option");
+    o.value = name;
+    o.textContent = name;
+    $("scenario").appendChild(o);
+  }
+  // ?scenario=fig4 selects a preset and runs it at once (links, tests).
+  const wanted = new URLSearchParams(location.search).get("scenario");
+  const first = wanted && scenarios[wanted] ? wanted : "fig4";
+  $("scenario").value = first in scenarios ? first : "";
+  if (scenarios[first]) fillForm(scenarios[first]);
+  if (wanted) {
+    if (scenarios[wanted]) {
+      await run();
+    } else {
+      showError("no scenario `" + wanted + "`");
+    }
+  }
+}
+
+init();
