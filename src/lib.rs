@@ -26,12 +26,21 @@
 //! modules above in the paper's order); [`scenarios`] holds the paper's
 //! presets.
 //!
+//! The HTTP service is [`http`]: axum routes for the v1 contract
+//! (`POST /v1/plan`, `/v1/batch`, `/v1/potential`; `GET /v1/defaults`,
+//! `/v1/scenarios[/{name}]`, `/healthz`, `/readyz`, `/metrics`,
+//! `/openapi.json`, Swagger UI at `/docs`). CPU work runs on a bounded
+//! blocking pool ([`http::pool`]: 503 + `Retry-After` when full, 504 past the
+//! compute limit); every error, axum's own rejections included, is the JSON
+//! error object ([`http::error`] maps [`error::ErrorCode`] to the status).
+//!
 //! Errors: [`error`] (model errors with structured fields, and the one
 //! client-facing error with its wire code).
 #![warn(missing_docs)]
 
 pub mod arm;
 pub mod error;
+pub mod http;
 pub mod internal_force;
 pub mod muscles;
 pub mod optimizer;
