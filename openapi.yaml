@@ -430,6 +430,182 @@ paths:
                 error:
                   code: timeout
                   message: the computation did not finish within 30000 ms
+  /v1/plot/{kind}:
+    post:
+      tags:
+      - planning
+      summary: |-
+        Draw a figure: the request is planned with both methods (shaped and
+        conventional, `k_e` as given or `50·1`) and drawn as `path` (end-point
+        paths with the arm and its muscles, Figs. 4/8), `timeseries` (x and y
+        against time with the 5% band, Figs. 5/9), `tension` (the six tensions
+        against `v_min`/`v_max`, Figs. 6/10) or `potential` (the potential field
+        of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
+        request turns it off; the potential figure uses the request's grid
+        (capped at 120 points per axis) or a default box around start and goal.
+      operationId: plot
+      parameters:
+      - name: kind
+        in: path
+        description: Which figure
+        required: true
+        schema:
+          type: string
+          description: The figures the service draws.
+          enum:
+          - path
+          - timeseries
+          - tension
+          - potential
+        example: path
+      requestBody:
+        description: The same body as `POST /v1/plan`; its `method` is ignored (both are drawn).
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/PlanRequest'
+            example:
+              arrival_time: 0.5
+              goal:
+              - -0.2
+              - 0.2
+              samples: 4
+              start:
+              - 0.2
+              - 0.4
+              v_max: 500.0
+        required: true
+      responses:
+        '200':
+          description: 'The figure: SVG 1.1, text in sans-serif, no raster images'
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+        '400':
+          description: Malformed JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_json
+                  message: EOF while parsing an object at line 1 column 19
+        '404':
+          description: No such figure
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_found
+                  field: kind
+                  message: unknown plot kind `fig7`; expected one of path, timeseries, tension, potential
+        '413':
+          description: Body larger than the server's limit (`--body-limit`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: payload_too_large
+                  message: request body exceeds the limit of 1048576 bytes
+        '415':
+          description: Missing or non-JSON Content-Type
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unsupported_media_type
+                  message: 'expected a body with Content-Type: application/json'
+        '422':
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                infeasible:
+                  value:
+                    error:
+                      code: infeasible
+                      field: v_max
+                      message: no tension satisfies v_min ≤ v ≤ v_max
+                invalid_request:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: sample
+                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                not_finite:
+                  value:
+                    error:
+                      code: not_finite
+                      field: goal[0]
+                      message: number out of range at line 1 column 37
+                out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: arrival_time
+                      message: arrival_time must be in 0.001..=60 s
+                unreachable:
+                  value:
+                    error:
+                      code: unreachable
+                      field: goal
+                      message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+        '500':
+          description: Server fault (details are in the server log, never in the response)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: internal
+                  message: internal server error
+        '501':
+          description: A requested feature is not available in this build
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_implemented
+                  field: solver
+                  message: this solver is not available
+        '503':
+          description: 'Compute pool and queue full: retry after `Retry-After` seconds'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before retrying
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: overloaded
+                  message: all 2 workers are busy and the queue of 64 is full; retry later
+        '504':
+          description: The computation exceeded the server's limit (`--timeout-ms`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: timeout
+                  message: the computation did not finish within 30000 ms
   /v1/potential:
     post:
       tags:

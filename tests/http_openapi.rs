@@ -25,6 +25,7 @@ fn every_route_is_documented_with_its_errors() {
         ("post", "/v1/plan"),
         ("post", "/v1/batch"),
         ("post", "/v1/potential"),
+        ("post", "/v1/plot/{kind}"),
         ("get", "/v1/defaults"),
         ("get", "/v1/scenarios"),
         ("get", "/v1/scenarios/{name}"),
@@ -51,7 +52,7 @@ fn every_route_is_documented_with_its_errors() {
     assert_eq!(documented, want);
 
     let error_ref = "#/components/schemas/ErrorBody";
-    for path in ["/v1/plan", "/v1/batch", "/v1/potential"] {
+    for path in ["/v1/plan", "/v1/batch", "/v1/potential", "/v1/plot/{kind}"] {
         let responses = &paths[path]["post"]["responses"];
         for status in ["200", "400", "413", "415", "422", "500", "503", "504"] {
             let r = &responses[status];

@@ -21,9 +21,11 @@ pub mod json;
 pub mod metrics;
 pub mod openapi;
 pub mod plan;
+pub mod plot;
 pub mod pool;
 pub mod potential;
 pub mod scenarios;
+pub mod ui;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -191,7 +193,10 @@ pub fn app(state: AppState) -> Router {
     // every route); the UI, embedded in the binary, only points at it.
     let docs = utoipa_swagger_ui::SwaggerUi::new("/docs")
         .config(utoipa_swagger_ui::Config::from("/openapi.json"));
-    let routes = api_routes.merge(docs).fallback(error::not_found);
+    let routes = api_routes
+        .merge(docs)
+        .merge(ui::routes())
+        .fallback(error::not_found);
     with_middleware(routes, state.config()).with_state(state)
 }
 

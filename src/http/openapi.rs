@@ -44,6 +44,7 @@ pub fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(super::plan::plan))
         .routes(routes!(super::batch::batch))
         .routes(routes!(super::potential::potential))
+        .routes(routes!(super::plot::plot))
         .routes(routes!(super::scenarios::defaults))
         .routes(routes!(super::scenarios::list))
         .routes(routes!(super::scenarios::get))
@@ -226,6 +227,25 @@ impl IntoResponses for JsonBodyErrors {
             &mut r,
             "Server fault (details are in the server log, never in the response)",
             &[(ErrorCode::Internal, None, "internal server error")],
+        );
+        r
+    }
+}
+
+/// The error of `POST /v1/plot/{kind}` for a kind that does not exist.
+pub struct UnknownPlotKind;
+
+impl IntoResponses for UnknownPlotKind {
+    fn responses() -> BTreeMap<String, RefOr<Response>> {
+        let mut r = BTreeMap::new();
+        error_response(
+            &mut r,
+            "No such figure",
+            &[(
+                ErrorCode::NotFound,
+                Some("kind"),
+                "unknown plot kind `fig7`; expected one of path, timeseries, tension, potential",
+            )],
         );
         r
     }

@@ -150,7 +150,7 @@ impl From<PlotError> for Error {
             PlotError::MissingPotential { .. } => (ErrorCode::OutOfRange, Some("potential")),
             PlotError::BadData { .. } => (ErrorCode::SimulationFailed, None),
             // A drawing failure is a defect of this build, not of the request.
-            PlotError::Drawing { .. } => (ErrorCode::NotImplemented, None),
+            PlotError::Drawing { .. } => (ErrorCode::Internal, None),
         };
         Error {
             code,

@@ -1,0 +1,58 @@
+//! `POST /v1/plot/{kind}`: one of the paper's figures for a plan request,
+//! as SVG (the [`crate::plot`] renderers, run on the compute pool).
+
+use axum::extract::{Path, State};
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
+use musculoplan_api::PlanRequest;
+
+use super::AppState;
+use super::error::ApiError;
+use super::json::ApiJson;
+use super::openapi::{JsonBodyErrors, UnknownPlotKind};
+use crate::error::{Error, ErrorCode};
+use crate::plot::{self, PlotKind};
+
+/// Draw a figure: the request is planned with both methods (shaped and
+/// conventional, `k_e` as given or `50·1`) and drawn as `path` (end-point
+/// paths with the arm and its muscles, Figs. 4/8), `timeseries` (x and y
+/// against time with the 5% band, Figs. 5/9), `tension` (the six tensions
+/// against `v_min`/`v_max`, Figs. 6/10) or `potential` (the potential field
+/// of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
+/// request turns it off; the potential figure uses the request's grid
+/// (capped at 120 points per axis) or a default box around start and goal.
+#[utoipa::path(
+    post,
+    path = "/v1/plot/{kind}",
+    tag = "planning",
+    params(("kind" = inline(PlotKind), Path, description = "Which figure", example = "path")),
+    request_body(
+        content = PlanRequest,
+        description = "The same body as `POST /v1/plan`; its `method` is ignored (both are drawn).",
+        example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "arrival_time": 0.5, "samples": 4, "v_max": 500.0})
+    ),
+    responses(
+        (status = 200, description = "The figure: SVG 1.1, text in sans-serif, no raster images", content_type = "image/svg+xml", body = String),
+        UnknownPlotKind,
+        JsonBodyErrors,
+    )
+)]
+pub async fn plot(
+    State(state): State<AppState>,
+    Path(kind): Path<String>,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Response, ApiError> {
+    let kind: PlotKind = kind
+        .parse()
+        .map_err(|e: plot::PlotError| Error::field(ErrorCode::NotFound, "kind", e.to_string()))?;
+    let svg = state
+        .pool()
+        .run(1, move || plot::render(kind, &request))
+        .await?
+        .map_err(|e| match e.code {
+            // A drawing fault is ours: log it, do not send internals.
+            ErrorCode::Internal => ApiError::internal(e),
+            _ => ApiError(e),
+        })?;
+    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+}
