@@ -143,7 +143,6 @@ async function run() {
     return;
   }
   setStatus("running", "Planning…");
-  const started = performance.now();
   try {
     const plans = {};
     await Promise.all(METHODS.map(async (m) => {
@@ -157,8 +156,7 @@ async function run() {
       const svg = await post("/v1/plot/" + kind, req, "image/svg+xml");
       $("plot-" + kind).innerHTML = svg;
     }));
-    const seconds = ((performance.now() - started) / 1000).toFixed(1);
-    setStatus("done", "Done in " + seconds + " s.");
+    setStatus("done", "Done: both methods planned, four figures drawn.");
   } catch (e) {
     showError(e.message);
   }

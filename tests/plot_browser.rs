@@ -1,0 +1,239 @@
+//! The planner page in a real browser: headless Chromium (Debian's
+//! `chromium`) loads `/?scenario=fig4` from a server on a loopback port; the
+//! page plans both methods and draws the four figures; the test reads the
+//! DOM Chromium dumps and checks that the k_e and tensions shown are the
+//! API's numbers, that the page reported no error (it writes every failure
+//! into `#errors`) and logged nothing to the console, and, from Chromium's
+//! network log, that the page requested nothing outside the server. A
+//! screenshot lands in `target/planner.png`.
+//!
+//! Runs when `/usr/bin/chromium` exists (`.ci/run` installs it); with
+//! `MUSCULOPLAN_REQUIRE_BROWSER=1` a missing browser is a failure instead.
+
+// Only part of the shared server helpers is used here.
+#[allow(dead_code)]
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use support::{Server, client, config};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// The `data-value` of the element with `id` in the dumped DOM.
+fn data_value(dom: &str, id: &str) -> String {
+    let tag = dom
+        .split(&format!("id=\"{id}\""))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no element #{id} in the page"));
+    let tag = &tag[..tag.find('>').unwrap()];
+    tag.split("data-value=\"")
+        .nth(1)
+        .and_then(|v| v.split('"').next())
+        .unwrap_or_else(|| panic!("#{id} has no data-value"))
+        .to_string()
+}
+
+/// The text of the element with `id` (up to its first child tag).
+fn text_of(dom: &str, id: &str) -> String {
+    let rest = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
+    let rest = &rest[rest.find('>').unwrap() + 1..];
+    rest[..rest.find('<').unwrap()].to_string()
+}
+
+/// Every URL Chromium's network stack started a job for, with the origin
+/// that initiated it (`"not an origin"` for the browser's own machinery,
+/// and for the top-level navigation).
+fn requests(net_log: &Path) -> Vec<(String, String, String)> {
+    let log: Value = serde_json::from_str(&std::fs::read_to_string(net_log).unwrap()).unwrap();
+    let start_job = &log["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"];
+    log["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| &e["type"] == start_job && e["params"]["url"].is_string())
+        .map(|e| {
+            let p = &e["params"];
+            let s = |k: &str| p[k].as_str().unwrap_or("").to_string();
+            (s("url"), s("initiator"), s("request_type"))
+        })
+        .collect()
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
+    if !Path::new(CHROMIUM).exists() {
+        assert!(
+            std::env::var_os("MUSCULOPLAN_REQUIRE_BROWSER").is_none(),
+            "MUSCULOPLAN_REQUIRE_BROWSER is set but {CHROMIUM} is missing (apt-get install -y chromium)"
+        );
+        eprintln!("skipped: {CHROMIUM} is not installed");
+        return;
+    }
+    let server = Server::start(config(2, 16)).await;
+    let profile = std::env::temp_dir().join(format!("musculoplan-chromium-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&profile);
+    std::fs::create_dir_all(&profile).unwrap();
+    let net_log = profile.join("net-log.json");
+    let screenshot = target_dir().join("planner.png");
+    let _ = std::fs::remove_file(&screenshot);
+
+    let child = tokio::process::Command::new(CHROMIUM)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-default-apps",
+            "--disable-extensions",
+            "--disable-features=AutofillServerCommunication,Translate,OptimizationHints,MediaRouter",
+            "--no-first-run",
+            "--no-default-browser-check",
+            "--enable-logging=stderr",
+            "--v=0",
+            // Virtual time stands still while requests are in flight, so the
+            // dump waits for every plan and figure, however slow the machine.
+            "--virtual-time-budget=120000",
+            "--window-size=1280,900",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--log-net-log={}", net_log.display()))
+        .arg(format!("--screenshot={}", screenshot.display()))
+        .arg("--dump-dom")
+        .arg(server.url("/?scenario=fig4"))
+        .kill_on_drop(true)
+        .output();
+    // A guard against a hung browser, not a performance assertion.
+    let out = tokio::time::timeout(Duration::from_secs(600), child)
+        .await
+        .expect("chromium did not exit")
+        .expect("chromium runs");
+    let dom = String::from_utf8_lossy(&out.stdout).to_string();
+    let log = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "chromium failed: {log}");
+
+    // The page finished and reported no error; nothing reached the console.
+    assert!(
+        dom.contains(r#"<ul id="errors" aria-live="assertive"></ul>"#),
+        "the page reported errors: {dom}"
+    );
+    assert_eq!(data_state(&dom), "done", "{}", text_of(&dom, "status"));
+    let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
+    assert!(console.is_empty(), "console output: {console:#?}");
+
+    // The four figures are in the page, inline.
+    for kind in ["path", "timeseries", "tension", "potential"] {
+        let at = dom.find(&format!("id=\"plot-{kind}\"")).unwrap();
+        assert!(
+            dom[at..]
+                .trim_start_matches(|c| c != '>')
+                .starts_with("><svg"),
+            "figure {kind} missing"
+        );
+    }
+
+    // The numbers shown are the API's, for both methods.
+    let fig4 = client()
+        .get(server.url("/v1/scenarios/fig4"))
+        .send()
+        .await
+        .unwrap()
+        .json::<Value>()
+        .await
+        .unwrap();
+    for method in ["shaped", "conventional"] {
+        let mut req = fig4.clone();
+        req["method"] = json!(method);
+        let plan: Value = client()
+            .post(server.url("/v1/plan"))
+            .json(&req)
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        for field in ["k_e", "tension"] {
+            for j in 0..6 {
+                let id = format!("{method}-{field}-{j}");
+                let api = plan[field][j].as_f64().unwrap();
+                let shown: f64 = data_value(&dom, &id).parse().unwrap();
+                assert_eq!(shown, api, "{id}");
+                assert_eq!(text_of(&dom, &id), format!("{api:.2}"), "{id} text");
+            }
+        }
+        let dev: f64 = data_value(&dom, &format!("{method}-max-deviation"))
+            .parse()
+            .unwrap();
+        assert_eq!(dev, plan["metrics"]["max_deviation"].as_f64().unwrap());
+        let obj: f64 = data_value(&dom, &format!("{method}-objective"))
+            .parse()
+            .unwrap();
+        assert_eq!(obj, plan["optimizer"]["objective"].as_f64().unwrap());
+    }
+
+    // No request outside this server: everything the page (or its
+    // navigation) asked for went to the server's origin. Requests Chromium
+    // makes for itself carry no initiating origin and are not the page's.
+    let origin = server.base.clone();
+    let reqs = requests(&net_log);
+    let page: Vec<_> = reqs
+        .iter()
+        .filter(|(_, initiator, ty)| initiator == &origin || ty == "main frame")
+        .collect();
+    assert!(page.len() >= 9, "page requests: {page:#?}");
+    for (url, _, _) in &page {
+        assert!(
+            url.starts_with(&format!("{origin}/")),
+            "the page requested {url}"
+        );
+    }
+    for (url, initiator, _) in &reqs {
+        assert!(
+            initiator == "not an origin" || initiator == &origin,
+            "{url} initiated by {initiator}"
+        );
+    }
+    for path in [
+        "/app.js",
+        "/app.css",
+        "/v1/scenarios",
+        "/v1/plan",
+        "/v1/plot/path",
+        "/v1/plot/timeseries",
+        "/v1/plot/tension",
+        "/v1/plot/potential",
+    ] {
+        assert!(
+            page.iter().any(|(u, _, _)| *u == format!("{origin}{path}")),
+            "{path} not requested"
+        );
+    }
+
+    let png = std::fs::read(&screenshot).expect("screenshot written");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let _ = std::fs::remove_dir_all(&profile);
+    server.stop().await;
+}
+
+fn data_state(dom: &str) -> String {
+    let tag = dom.split("id=\"status\"").nth(1).unwrap();
+    let tag = &tag[..tag.find('>').unwrap()];
+    tag.split("data-state=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .to_string()
+}
