@@ -152,7 +152,7 @@ fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
                 ),
             )
         })?;
-        Ok::<_, Error>(Attachment {
+        Ok(Attachment {
             body,
             at: Vector2::from(a.at),
         })

@@ -873,7 +873,7 @@ fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
         ),
         "{e}"
     );
-    let wire: musculoplan::error::Error = e.into();
+    let wire = e.into_error();
     assert_eq!(wire.code.as_str(), "simulation_failed");
     c.shaped.tension[3] = f64::INFINITY;
     assert!(matches!(

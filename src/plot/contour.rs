@@ -66,7 +66,6 @@ pub(crate) fn isolines(
                 | (above(v10) as u8) << 3;
             // Corners counter-clockwise: 00 (bit 0), 01 (bit 1), 11 (bit 2), 10 (bit 3).
             match case {
-                0 | 15 => {}
                 1 | 14 => segments.push([left, bottom]),
                 2 | 13 => segments.push([bottom, right]),
                 3 | 12 => segments.push([left, right]),
@@ -86,7 +85,9 @@ pub(crate) fn isolines(
                         segments.push([right, top]);
                     }
                 }
-                _ => unreachable!("a four-bit case"),
+                // 0 and 15: all corners on one side (and no other value
+                // fits in four bits).
+                _ => {}
             }
         }
     }

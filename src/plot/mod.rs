@@ -142,8 +142,12 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
     }
 }
 
-impl From<PlotError> for Error {
-    fn from(e: PlotError) -> Self {
+impl PlotError {
+    /// The client-facing error (wire code and request field). An inherent
+    /// method rather than `From`: a second `From<_> for Error` would make
+    /// every `?` on an inferred error type elsewhere ambiguous.
+    pub fn into_error(self) -> Error {
+        let e = self;
         let (code, field) = match &e {
             PlotError::UnknownKind { .. } => (ErrorCode::OutOfRange, Some("kind")),
             PlotError::MissingSimulation { .. } => (ErrorCode::OutOfRange, Some("simulate")),
@@ -288,7 +292,7 @@ pub fn default_grid(start: [f64; 2], goal: [f64; 2]) -> GridSpec {
 /// Plans `req` with both methods and draws figure `kind` (SVG text).
 pub fn render(kind: PlotKind, req: &PlanRequest) -> Result<String, Error> {
     let c = Comparison::plan(kind, req)?;
-    draw(kind, &c).map_err(Error::from)
+    draw(kind, &c).map_err(PlotError::into_error)
 }
 
 /// Draws figure `kind` of an already planned comparison (SVG text).

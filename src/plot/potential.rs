@@ -123,6 +123,7 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
     for (name, r, colour) in c.methods() {
         let (grid, range) = checked_grid(name, r)?;
         let sim = simulation(name, r)?;
+        check_finite(name, "desired.points", &r.desired.points)?;
         panels.push(Panel {
             name,
             colour,
@@ -133,8 +134,6 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
             levels: levels(range.lo, range.hi),
         });
     }
-    check_finite("shaped", "desired.points", &c.shaped.desired.points)?;
-
     document(SIZE, |root| {
         let area = heading(
             root,
