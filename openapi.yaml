@@ -250,6 +250,196 @@ paths:
                 error:
                   code: timeout
                   message: the computation did not finish within 30000 ms
+  /v1/bridge:
+    get:
+      tags:
+      - bridge
+      summary: The controller PC's WebSocket (one per rig).
+      description: |-
+        Upgrade with `Authorization: Bearer TOKEN`. Protocol (JSON text messages
+        tagged by `type`, `musculoplan_api::bridge`): the client sends `hello`
+        (protocol 1, its limits `{v_min[6], v_max[6], slew, safe[6]}`, current
+        set-point, watchdog), the server answers `welcome` (session, heartbeat
+        interval, timeout, effective limits); then both send `heartbeat` every
+        `heartbeat_ms`. While an execution runs the server streams frames
+        `{"type":"frame","seq":N,"t":s,"tension":[6 × N],"phase":"ramp"|"hold"|"release"|"safe"}`
+        at its `rate_hz`, `seq` +1 per frame within the session, every tension
+        within the rig's limits and slew-limited; `execution` messages announce
+        starts and ends, `estop` means "safe set-point now". A client silent for
+        `timeout_ms` is disconnected and its execution aborted.
+      operationId: bridge_socket
+      parameters:
+      - name: rig
+        in: query
+        description: 'Rig id: 1–64 of A–Z a–z 0–9 . _ -'
+        required: true
+        schema:
+          type: string
+      responses:
+        '101':
+          description: WebSocket upgrade
+        '400':
+          description: Missing or invalid rig id
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_rig
+                  field: rig
+                  message: '"lab arm" is not 1–64 of A–Z a–z 0–9 . _ -'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '409':
+          description: The rig already has a controller connected
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: rig_connected
+                  field: rig
+                  message: rig "lab-arm-1" is already connected (one controller per rig)
+        '426':
+          description: Not a WebSocket upgrade
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: upgrade_required
+                  message: 'not a WebSocket upgrade: Connection header did not include ''upgrade'''
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+  /v1/bridge/estop:
+    post:
+      tags:
+      - bridge
+      summary: |-
+        Emergency stop: every connected rig drops to its safe set-point at once
+        (no ramp), every running execution is aborted, and the latch refuses new
+        executions until `POST /v1/bridge/estop/reset`.
+      operationId: estop
+      responses:
+        '200':
+          description: E-stop sent
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EstopResponse'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+  /v1/bridge/estop/reset:
+    post:
+      tags:
+      - bridge
+      summary: Releases the e-stop latch (rigs stay at their safe set-points).
+      operationId: estop_reset
+      responses:
+        '200':
+          description: Latch released
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/BridgeStatus'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+  /v1/bridge/status:
+    get:
+      tags:
+      - bridge
+      summary: Connected rigs (limits, set-point, link state, telemetry) and the e-stop latch.
+      operationId: bridge_status
+      responses:
+        '200':
+          description: Bridge state
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/BridgeStatus'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
   /v1/defaults:
     get:
       tags:
@@ -265,6 +455,413 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ArmSpec'
+  /v1/executions:
+    get:
+      tags:
+      - bridge
+      summary: Executions, newest first, from the journal (`?rig=ID`, `?limit=N` ≤ 1000).
+      operationId: list_executions
+      parameters:
+      - name: rig
+        in: query
+        description: Only this rig
+        required: false
+        schema:
+          type: string
+      - name: limit
+        in: query
+        description: At most this many (default 100, max 1000)
+        required: false
+        schema:
+          type: integer
+          minimum: 0
+      responses:
+        '200':
+          description: Executions
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ExecutionList'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '422':
+          description: Invalid query
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: out_of_range
+                  field: limit
+                  message: limit must be 1..1000
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+    post:
+      tags:
+      - bridge
+      summary: |-
+        Run a tension command on a rig: ramp from the rig's current set-point,
+        hold, release to its safe set-point, streamed at `rate_hz`.
+      description: |-
+        Give `tension` (a plan response's) or `plan` (a plan request, planned
+        first). A target outside the rig's limits is refused (422), not clamped.
+      operationId: create_execution
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ExecutionRequest'
+        required: true
+      responses:
+        '201':
+          description: Accepted; streaming starts at once
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ExecutionStatus'
+        '400':
+          description: Malformed JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_json
+                  message: EOF while parsing an object at line 1 column 19
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '409':
+          description: Rig not connected, busy, or e-stop latched
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                estop_latched:
+                  value:
+                    error:
+                      code: estop_latched
+                      message: 'the e-stop is latched: reset it (POST /v1/bridge/estop/reset) before starting executions'
+                rig_busy:
+                  value:
+                    error:
+                      code: rig_busy
+                      field: rig
+                      message: rig "lab-arm-1" is busy with execution 7
+                rig_not_connected:
+                  value:
+                    error:
+                      code: rig_not_connected
+                      field: rig
+                      message: rig "lab-arm-1" is not connected
+        '413':
+          description: Body larger than the server's limit (`--body-limit`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: payload_too_large
+                  message: request body exceeds the limit of 1048576 bytes
+        '415':
+          description: Missing or non-JSON Content-Type
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unsupported_media_type
+                  message: 'expected a body with Content-Type: application/json'
+        '422':
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit; Target outside the rig''s limits (refused, never clamped), or an invalid rate or duration'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                infeasible:
+                  value:
+                    error:
+                      code: infeasible
+                      field: v_max
+                      message: no tension satisfies v_min ≤ v ≤ v_max
+                invalid_request:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: sample
+                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                not_finite:
+                  value:
+                    error:
+                      code: not_finite
+                      field: goal[0]
+                      message: number out of range at line 1 column 37
+                out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: tension
+                      message: 'tension: target of muscle m3 is 604.3 N, outside 0..500 N'
+                unreachable:
+                  value:
+                    error:
+                      code: unreachable
+                      field: goal
+                      message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+        '500':
+          description: Server fault (details are in the server log, never in the response)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: internal
+                  message: internal server error
+        '501':
+          description: A requested feature is not available in this build
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_implemented
+                  field: solver
+                  message: this solver is not available
+        '503':
+          description: 'Compute pool and queue full: retry after `Retry-After` seconds; Bridge disabled: no token configured on the server'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before retrying
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                bridge_disabled:
+                  value:
+                    error:
+                      code: bridge_disabled
+                      message: 'the motor bridge is disabled: no bridge token is configured on the server'
+                overloaded:
+                  value:
+                    error:
+                      code: overloaded
+                      message: all 2 workers are busy and the queue of 64 is full; retry later
+        '504':
+          description: The computation exceeded the server's limit (`--timeout-ms`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: timeout
+                  message: the computation did not finish within 30000 ms
+      security:
+      - bridge_token: []
+  /v1/executions/{id}:
+    get:
+      tags:
+      - bridge
+      summary: 'One execution: state, frames sent, timing, reason.'
+      operationId: get_execution
+      parameters:
+      - name: id
+        in: path
+        description: Execution id
+        required: true
+        schema:
+          type: integer
+          format: int64
+          minimum: 0
+      responses:
+        '200':
+          description: The execution
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ExecutionStatus'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '404':
+          description: No such execution
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_found
+                  message: no execution 42
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+  /v1/executions/{id}/frames:
+    get:
+      tags:
+      - bridge
+      summary: |-
+        Every frame the server sent for an execution, from the journal (what
+        the motors were told, before the controller PC's own limits).
+      operationId: execution_frames
+      parameters:
+      - name: id
+        in: path
+        description: Execution id
+        required: true
+        schema:
+          type: integer
+          format: int64
+          minimum: 0
+      responses:
+        '200':
+          description: Frames in order
+          content:
+            application/json:
+              schema:
+                type: array
+                items:
+                  $ref: '#/components/schemas/Frame'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '404':
+          description: No such execution
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_found
+                  message: no execution 42
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+  /v1/executions/{id}/stop:
+    post:
+      tags:
+      - bridge
+      summary: |-
+        Stop an execution: release smoothly from where it is to the safe
+        set-point (state `stopped` once released).
+      operationId: stop_execution
+      parameters:
+      - name: id
+        in: path
+        description: Execution id
+        required: true
+        schema:
+          type: integer
+          format: int64
+          minimum: 0
+      responses:
+        '202':
+          description: Stop requested (or already ended)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ExecutionStatus'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '404':
+          description: No such execution
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_found
+                  message: no execution 42
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
   /v1/plan:
     post:
       tags:
@@ -903,6 +1500,21 @@ components:
           format: double
         description: One bound per muscle, m1..m6 [N].
       description: 'A tension bound: the same for every muscle, or one per muscle (m1..m6).'
+    BridgeStatus:
+      type: object
+      description: '`GET /v1/bridge`.'
+      required:
+      - estop
+      - rigs
+      properties:
+        estop:
+          type: boolean
+          description: Whether the e-stop is latched (new executions are refused).
+        rigs:
+          type: array
+          items:
+            $ref: '#/components/schemas/RigStatus'
+          description: Connected rigs.
     DesiredReport:
       type: object
       description: The desired path samples (Eq. 23) and torques (Eq. 26).
@@ -991,6 +1603,293 @@ components:
         message:
           type: string
           description: Human-readable reason.
+    EstopResponse:
+      type: object
+      description: '`POST /v1/bridge/estop`.'
+      required:
+      - estop
+      - rigs
+      - aborted
+      properties:
+        aborted:
+          type: array
+          items:
+            type: integer
+            format: int64
+            minimum: 0
+          description: Executions aborted.
+        estop:
+          type: boolean
+          description: Whether the e-stop is latched now.
+        rigs:
+          type: array
+          items:
+            type: string
+          description: Rigs told to go to their safe set-point.
+    ExecutionList:
+      type: object
+      description: '`GET /v1/executions`.'
+      required:
+      - executions
+      properties:
+        executions:
+          type: array
+          items:
+            $ref: '#/components/schemas/ExecutionStatus'
+          description: Executions, newest first.
+    ExecutionRequest:
+      type: object
+      description: |-
+        `POST /v1/executions`: run a tension command on a rig.
+
+        Give exactly one of `tension` (e.g. a plan response's `tension`) or
+        `plan` (a plan request, planned first). The set-points ramp from the
+        rig's current set-point to the target over `ramp` seconds (lengthened if
+        needed so that no muscle changes faster than the slew limit), hold it for
+        `hold` seconds, and release back to the rig's safe set-point over
+        `release` seconds.
+      required:
+      - rig
+      properties:
+        hold:
+          type: number
+          format: double
+          description: Hold duration [s].
+          default: 5.0
+          maximum: 3600
+          minimum: 0
+        plan:
+          oneOf:
+          - $ref: '#/components/schemas/PlanRequest'
+            description: A plan request whose `tension` is the target.
+          - type: 'null'
+        ramp:
+          type: number
+          format: double
+          description: Shortest ramp duration [s].
+          default: 1.0
+          maximum: 60
+          minimum: 0
+        rate_hz:
+          type: number
+          format: double
+          description: Set-point rate [Hz], at most 1000.
+          default: 500.0
+          maximum: 1000
+          minimum: 1
+        release:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Shortest release duration [s]; omitted → `ramp`.
+          maximum: 60
+          minimum: 0
+        rig:
+          type: string
+          description: Rig id (its controller PC must be connected).
+        slew:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Narrows the rig's slew limit [N/s] (never widens it).
+        tension:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: Target tension m1..m6 [N]; must lie within the limits.
+        v_max:
+          oneOf:
+          - $ref: '#/components/schemas/Bound'
+            description: Narrows the rig's upper limit [N] (never widens it).
+          - type: 'null'
+        v_min:
+          oneOf:
+          - $ref: '#/components/schemas/Bound'
+            description: Narrows the rig's lower limit [N] (never widens it).
+          - type: 'null'
+      additionalProperties: false
+      example:
+        hold: 8.0
+        ramp: 1.0
+        rate_hz: 500
+        rig: lab-arm-1
+        tension:
+        - 0.0
+        - 41.2
+        - 73.5
+        - 0.0
+        - 12.9
+        - 0.0
+    ExecutionState:
+      type: string
+      description: Life cycle of an execution.
+      enum:
+      - pending
+      - running
+      - completed
+      - stopped
+      - aborted
+    ExecutionStatus:
+      type: object
+      description: State and record of one execution.
+      required:
+      - id
+      - rig
+      - state
+      - created
+      - frames_sent
+      - target
+      - limits
+      - rate_hz
+      - ramp
+      - hold
+      - release
+      properties:
+        created:
+          type: number
+          format: double
+          description: When it was accepted [Unix s].
+        ended:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: When it ended [Unix s].
+        first_seq:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: Session `seq` of the first frame.
+          minimum: 0
+        frames_sent:
+          type: integer
+          format: int64
+          description: Frames sent so far.
+          minimum: 0
+        hold:
+          type: number
+          format: double
+          description: Hold duration [s].
+        id:
+          type: integer
+          format: int64
+          description: Execution id.
+          minimum: 0
+        last_seq:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: Session `seq` of the last frame.
+          minimum: 0
+        last_setpoint:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: Last set-point sent [N].
+        limits:
+          $ref: '#/components/schemas/RigLimits'
+          description: Effective limits.
+        phase:
+          oneOf:
+          - $ref: '#/components/schemas/Phase'
+            description: Phase of the last frame.
+          - type: 'null'
+        ramp:
+          type: number
+          format: double
+          description: Effective ramp duration [s] (≥ the requested one).
+        rate_hz:
+          type: number
+          format: double
+          description: Set-point rate [Hz].
+        reason:
+          type:
+          - string
+          - 'null'
+          description: Why it ended (or `null` while it runs / if it completed).
+        release:
+          type: number
+          format: double
+          description: Effective release duration [s].
+        rig:
+          type: string
+          description: Rig id.
+        start_setpoint:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: Set-point the ramp started from [N].
+        started:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: When its first frame was sent [Unix s].
+        state:
+          $ref: '#/components/schemas/ExecutionState'
+          description: Life-cycle state.
+        target:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Target tension [N].
+        timing:
+          oneOf:
+          - $ref: '#/components/schemas/TimingStats'
+            description: Send-side timing, once frames flowed.
+          - type: 'null'
+    Frame:
+      type: object
+      description: One tension set-point streamed by the server.
+      required:
+      - seq
+      - t
+      - tension
+      - phase
+      properties:
+        phase:
+          $ref: '#/components/schemas/Phase'
+          description: Phase of the execution.
+        seq:
+          type: integer
+          format: int64
+          description: 'Sequence number: +1 per frame within a session, from 1.'
+          minimum: 0
+        t:
+          type: number
+          format: double
+          description: Execution time of this set-point [s] (0 at the first frame).
+        tension:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Tension m1..m6 [N], within the rig's limits.
+      example:
+        phase: ramp
+        seq: 17
+        t: 0.034
+        tension:
+        - 0.0
+        - 12.5
+        - 3.1
+        - 0.0
+        - 7.2
+        - 4.4
     GridSpec:
       type: object
       description: A task-space grid for the potential field.
@@ -1069,6 +1968,14 @@ components:
           format: double
           description: Joint viscosity [N m s/rad].
       additionalProperties: false
+    LinkState:
+      type: string
+      description: State of the link as the client sees it.
+      enum:
+      - idle
+      - streaming
+      - watchdog
+      - estop
     Method:
       type: string
       description: Planning method.
@@ -1173,6 +2080,14 @@ components:
         status:
           type: string
           description: Solver status (`optimal`, ...; `given` for the conventional method).
+    Phase:
+      type: string
+      description: Phase of an execution a set-point belongs to.
+      enum:
+      - ramp
+      - hold
+      - release
+      - safe
     PlanRequest:
       type: object
       description: 'A planning request: the arm, start and goal, and the paper''s parameters.'
@@ -1403,6 +2318,114 @@ components:
         status:
           type: string
           description: '`ready`, `saturated` (pool and queue full) or `draining` (shutting down).'
+    RigLimits:
+      type: object
+      description: A rig's tension limits, declared by its controller PC.
+      required:
+      - v_min
+      - v_max
+      - slew
+      - safe
+      properties:
+        safe:
+          type: array
+          items:
+            type: number
+            format: double
+          description: |-
+            The rig's safe set-point [N], within `[v_min, v_max]`: where the
+            watchdog, an e-stop and the end of every execution leave it.
+        slew:
+          type: number
+          format: double
+          description: Largest rate of change of any muscle's set-point [N/s].
+        v_max:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Highest tension per muscle [N].
+        v_min:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Lowest tension per muscle [N] (a pretension, or 0).
+      additionalProperties: false
+      example:
+        safe:
+        - 0.0
+        - 0.0
+        - 0.0
+        - 0.0
+        - 0.0
+        - 0.0
+        slew: 2000.0
+        v_max:
+        - 500.0
+        - 500.0
+        - 500.0
+        - 500.0
+        - 500.0
+        - 500.0
+        v_min:
+        - 0.0
+        - 0.0
+        - 0.0
+        - 0.0
+        - 0.0
+        - 0.0
+    RigStatus:
+      type: object
+      description: One connected rig.
+      required:
+      - rig
+      - session
+      - connected
+      - limits
+      - sink
+      - setpoint
+      - state
+      properties:
+        connected:
+          type: number
+          format: double
+          description: When the session started [Unix s].
+        execution:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: Running execution, if any.
+          minimum: 0
+        limits:
+          $ref: '#/components/schemas/RigLimits'
+          description: Effective limits.
+        rig:
+          type: string
+          description: Rig id.
+        session:
+          type: integer
+          format: int64
+          description: Session id.
+          minimum: 0
+        setpoint:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Last set-point the client reported or the server sent [N].
+        sink:
+          type: string
+          description: Sink kind the client reported.
+        state:
+          $ref: '#/components/schemas/LinkState'
+          description: Client's link state from its last heartbeat.
+        telemetry:
+          oneOf:
+          - $ref: '#/components/schemas/Telemetry'
+            description: Telemetry from the last heartbeat (simulated rigs).
+          - type: 'null'
     Simulate:
       oneOf:
       - type: boolean
@@ -1492,6 +2515,83 @@ components:
         stable:
           type: boolean
           description: Whether the goal is a strict local minimum of P.
+    Telemetry:
+      type: object
+      description: |-
+        State of a simulated rig (the `sim` sink). A real rig is sensor-less
+        (the point of the paper) and sends none.
+      required:
+      - t
+      - joint
+      - joint_velocity
+      - end_point
+      properties:
+        end_point:
+          type: array
+          items:
+            type: number
+            format: double
+          description: End-point position, Eq. (6) [m].
+        joint:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Joint angles [rad].
+        joint_velocity:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Joint velocities [rad/s].
+        t:
+          type: number
+          format: double
+          description: Simulated time since the sink started [s].
+    TimingStats:
+      type: object
+      description: Send-side timing of an execution's frames, measured by the server.
+      required:
+      - intervals
+      - mean_ms
+      - std_ms
+      - min_ms
+      - max_ms
+      - skipped
+      properties:
+        intervals:
+          type: integer
+          format: int64
+          description: Number of intervals measured (frames − 1).
+          minimum: 0
+        max_ms:
+          type: number
+          format: double
+          description: Longest interval [ms].
+        mean_ms:
+          type: number
+          format: double
+          description: Mean interval between frames [ms].
+        min_ms:
+          type: number
+          format: double
+          description: Shortest interval [ms].
+        skipped:
+          type: integer
+          format: int64
+          description: |-
+            Ticks skipped because the sender fell behind (their set-points were
+            never sent; the next frame carries the then-current one).
+          minimum: 0
+        std_ms:
+          type: number
+          format: double
+          description: Standard deviation of the interval (the jitter) [ms].
+  securitySchemes:
+    bridge_token:
+      type: http
+      scheme: bearer
+      description: MUSCULOPLAN_BRIDGE_TOKEN of the server
 tags:
 - name: planning
   description: Plans, batches and potential grids (CPU work, bounded pool)
@@ -1499,3 +2599,5 @@ tags:
   description: The default arm and the paper's scenarios
 - name: operations
   description: Health, readiness, metrics, this document
+- name: bridge
+  description: 'Motor bridge: a controller PC''s WebSocket per rig, executions streaming a plan''s tension as set-point frames `{"seq", "t", "tension": [6], "phase": "ramp"|"hold"|"release"|"safe"}`, e-stop, and the execution journal. Every bridge route needs `Authorization: Bearer TOKEN`; without a configured token they answer 503 `bridge_disabled`.'

@@ -61,6 +61,13 @@ async fn wrong_or_missing_tokens_are_refused_and_no_token_means_disabled() {
     assert_eq!(code, 101);
 
     let api = server.api();
+    // Authenticated but not a WebSocket upgrade.
+    let (code, body) = api.get("/v1/bridge?rig=r1").await;
+    assert_eq!(
+        (code, body["error"]["code"].as_str()),
+        (426, Some("upgrade_required")),
+        "{body}"
+    );
     for token in [None, Some("wrong-token-wrong-token")] {
         let bad = api.with_token(token);
         let (code, body) = bad.get("/v1/executions").await;

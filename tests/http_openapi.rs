@@ -33,6 +33,15 @@ fn every_route_is_documented_with_its_errors() {
         ("get", "/readyz"),
         ("get", "/metrics"),
         ("get", "/openapi.json"),
+        ("get", "/v1/bridge"),
+        ("get", "/v1/bridge/status"),
+        ("post", "/v1/bridge/estop"),
+        ("post", "/v1/bridge/estop/reset"),
+        ("post", "/v1/executions"),
+        ("get", "/v1/executions"),
+        ("get", "/v1/executions/{id}"),
+        ("get", "/v1/executions/{id}/frames"),
+        ("post", "/v1/executions/{id}/stop"),
     ];
     let mut documented: Vec<(String, String)> = paths
         .iter()
@@ -127,6 +136,10 @@ fn error_examples_use_the_wire_codes() {
 /// The status of a wire code, by way of the server's own mapping.
 fn status_for(code: &str) -> u16 {
     use musculoplan::error::ErrorCode::*;
+    // The motor bridge's own codes (unauthorized, rig_busy, ...).
+    if let Some(status) = musculoplan::bridge::hub::bridge_code_status(code) {
+        return status;
+    }
     let all = [
         InvalidJson,
         InvalidRequest,

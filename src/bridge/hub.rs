@@ -105,6 +105,27 @@ pub enum HubError {
     Journal(#[from] JournalError),
 }
 
+/// Wire codes of the bridge's own errors (beyond the service's
+/// `ErrorCode`s) with their HTTP status.
+pub const BRIDGE_CODES: [(&str, u16); 8] = [
+    ("bridge_disabled", 503),
+    ("unauthorized", 401),
+    ("rig_connected", 409),
+    ("rig_not_connected", 409),
+    ("rig_busy", 409),
+    ("estop_latched", 409),
+    ("invalid_rig", 400),
+    ("upgrade_required", 426),
+];
+
+/// The status of one of [`BRIDGE_CODES`].
+pub fn bridge_code_status(code: &str) -> Option<u16> {
+    BRIDGE_CODES
+        .iter()
+        .find(|(c, _)| *c == code)
+        .map(|&(_, s)| s)
+}
+
 impl HubError {
     /// HTTP status of the error.
     pub fn status(&self) -> u16 {

@@ -35,8 +35,13 @@ use musculoplan_api::bridge::{
     Frame, ServerMessage,
 };
 use musculoplan_api::{ErrorBody, ErrorDetail};
+use std::collections::BTreeMap;
 use tokio::sync::mpsc;
 use tokio::time::{Instant, MissedTickBehavior};
+use utoipa::openapi::example::ExampleBuilder;
+use utoipa::openapi::response::{Response as DocResponse, ResponseBuilder};
+use utoipa::openapi::{ContentBuilder, Ref, RefOr};
+use utoipa::{IntoResponses, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
@@ -165,6 +170,226 @@ fn query_param<'a>(query: &'a Option<String>, key: &str) -> Option<&'a str> {
         .map(|(_, v)| v)
 }
 
+/// Adds error examples to the documented response of `status` (creating
+/// it, or merging into one another group of errors already documents).
+fn document(
+    responses: &mut BTreeMap<String, RefOr<DocResponse>>,
+    status: u16,
+    description: &str,
+    examples: &[(&str, Option<&str>, String)],
+) {
+    let key = status.to_string();
+    let entry = responses.entry(key).or_insert_with(|| {
+        ResponseBuilder::new()
+            .description(description)
+            .content(
+                "application/json",
+                ContentBuilder::new()
+                    .schema(Some(Ref::from_schema_name(ErrorBody::name().as_ref())))
+                    .build(),
+            )
+            .build()
+            .into()
+    });
+    let RefOr::T(response) = entry else { return };
+    if !response.description.contains(description) {
+        response.description = format!("{}; {description}", response.description);
+    }
+    let Some(RefOr::T(content)) = response.content.get_mut("application/json") else {
+        return;
+    };
+    if let Some(single) = content.example.take() {
+        let name = single["error"]["code"]
+            .as_str()
+            .unwrap_or("example")
+            .to_string();
+        content.examples.insert(
+            name,
+            ExampleBuilder::new().value(Some(single)).build().into(),
+        );
+    }
+    for (code, field, message) in examples {
+        let mut detail = serde_json::json!({"code": code, "message": message});
+        if let Some(f) = field {
+            detail["field"] = serde_json::json!(f);
+        }
+        let value = serde_json::json!({ "error": detail });
+        content.examples.insert(
+            code.to_string(),
+            ExampleBuilder::new().value(Some(value)).build().into(),
+        );
+    }
+    if content.examples.len() == 1
+        && let Some((_, RefOr::T(only))) = content.examples.pop_first()
+    {
+        content.example = only.value;
+    }
+}
+
+fn hub_example(e: HubError) -> (u16, &'static str, Option<String>, String) {
+    (
+        e.status(),
+        e.code(),
+        e.field().map(str::to_string),
+        e.to_string(),
+    )
+}
+
+fn document_hub(
+    responses: &mut BTreeMap<String, RefOr<DocResponse>>,
+    description: &str,
+    errors: Vec<HubError>,
+) {
+    for e in errors {
+        let (status, code, field, message) = hub_example(e);
+        document(
+            responses,
+            status,
+            description,
+            &[(code, field.as_deref(), message)],
+        );
+    }
+}
+
+fn auth_errors(r: &mut BTreeMap<String, RefOr<DocResponse>>) {
+    document_hub(
+        r,
+        "Missing or wrong bearer token",
+        vec![HubError::Unauthorized {
+            reason: "invalid bridge token",
+        }],
+    );
+    document_hub(
+        r,
+        "Bridge disabled: no token configured on the server",
+        vec![HubError::Disabled],
+    );
+}
+
+/// Errors of every authenticated bridge route.
+pub struct AuthErrors;
+
+impl IntoResponses for AuthErrors {
+    fn responses() -> BTreeMap<String, RefOr<DocResponse>> {
+        let mut r = BTreeMap::new();
+        auth_errors(&mut r);
+        r
+    }
+}
+
+/// Errors of `GET /v1/executions`.
+pub struct ListErrors;
+
+impl IntoResponses for ListErrors {
+    fn responses() -> BTreeMap<String, RefOr<DocResponse>> {
+        let mut r = AuthErrors::responses();
+        document(
+            &mut r,
+            422,
+            "Invalid query",
+            &[(
+                "out_of_range",
+                Some("limit"),
+                format!("limit must be 1..{LIST_MAX}"),
+            )],
+        );
+        r
+    }
+}
+
+/// Errors of the WebSocket upgrade.
+pub struct SocketErrors;
+
+impl IntoResponses for SocketErrors {
+    fn responses() -> BTreeMap<String, RefOr<DocResponse>> {
+        let mut r = AuthErrors::responses();
+        document(
+            &mut r,
+            400,
+            "Missing or invalid rig id",
+            &[(
+                "invalid_rig",
+                Some("rig"),
+                "\"lab arm\" is not 1–64 of A–Z a–z 0–9 . _ -".into(),
+            )],
+        );
+        document(
+            &mut r,
+            426,
+            "Not a WebSocket upgrade",
+            &[(
+                "upgrade_required",
+                None,
+                "not a WebSocket upgrade: Connection header did not include 'upgrade'".into(),
+            )],
+        );
+        document_hub(
+            &mut r,
+            "The rig already has a controller connected",
+            vec![HubError::RigConnected {
+                rig: "lab-arm-1".into(),
+            }],
+        );
+        r
+    }
+}
+
+/// Errors of routes naming one execution.
+pub struct LookupErrors;
+
+impl IntoResponses for LookupErrors {
+    fn responses() -> BTreeMap<String, RefOr<DocResponse>> {
+        let mut r = AuthErrors::responses();
+        document_hub(
+            &mut r,
+            "No such execution",
+            vec![HubError::NotFound { id: 42 }],
+        );
+        r
+    }
+}
+
+/// Errors of `POST /v1/executions`: the JSON body's and the planner's (a
+/// `plan` is planned first, on the worker pool), and the bridge's.
+pub struct ExecutionErrors;
+
+impl IntoResponses for ExecutionErrors {
+    fn responses() -> BTreeMap<String, RefOr<DocResponse>> {
+        let mut r = super::openapi::JsonBodyErrors::responses();
+        auth_errors(&mut r);
+        document_hub(
+            &mut r,
+            "Rig not connected, busy, or e-stop latched",
+            vec![
+                HubError::RigNotConnected {
+                    rig: "lab-arm-1".into(),
+                },
+                HubError::RigBusy {
+                    rig: "lab-arm-1".into(),
+                    execution: Some(7),
+                },
+                HubError::Estopped,
+            ],
+        );
+        document_hub(
+            &mut r,
+            "Target outside the rig's limits (refused, never clamped), or an invalid rate or duration",
+            vec![HubError::Invalid {
+                field: "tension".into(),
+                message: crate::bridge::safety::LimitError::OutOfRange {
+                    what: "target",
+                    muscle: 2,
+                    value: 604.3,
+                    v_min: 0.0,
+                    v_max: 500.0,
+                }
+                .to_string(),
+            }],
+        );
+        r
+    }
+}
+
 /// Every bridge route with its documentation.
 pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -198,10 +423,7 @@ pub fn routes() -> OpenApiRouter<AppState> {
     params(("rig" = String, Query, description = "Rig id: 1–64 of A–Z a–z 0–9 . _ -")),
     responses(
         (status = 101, description = "WebSocket upgrade"),
-        (status = 400, description = "Missing or invalid rig id, or not a WebSocket upgrade", body = ErrorBody),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 409, description = "The rig already has a controller connected", body = ErrorBody),
-        (status = 503, description = "Bridge disabled (no token configured)", body = ErrorBody),
+        SocketErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -215,26 +437,23 @@ pub async fn bridge_socket(
     let rig = query_param(&query, "rig").ok_or_else(|| {
         BridgeApiError::new(
             StatusCode::BAD_REQUEST,
-            "invalid_request",
+            "invalid_rig",
             Some("rig"),
             "query parameter ?rig=ID is required",
         )
     })?;
     let ws = ws.map_err(|r| {
         BridgeApiError::new(
-            StatusCode::BAD_REQUEST,
-            "invalid_request",
+            StatusCode::UPGRADE_REQUIRED,
+            "upgrade_required",
             None,
             format!("not a WebSocket upgrade: {r}"),
         )
     })?;
     let reservation = hub.reserve(rig).map_err(|e| match e {
-        HubError::Invalid { message, .. } => BridgeApiError::new(
-            StatusCode::BAD_REQUEST,
-            "invalid_request",
-            Some("rig"),
-            message,
-        ),
+        HubError::Invalid { message, .. } => {
+            BridgeApiError::new(StatusCode::BAD_REQUEST, "invalid_rig", Some("rig"), message)
+        }
         other => other.into(),
     })?;
     let hub = hub.clone();
@@ -468,8 +687,7 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: Reservation) {
     tag = "bridge",
     responses(
         (status = 200, description = "Bridge state", body = BridgeStatus),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        AuthErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -490,8 +708,7 @@ pub async fn bridge_status(
     tag = "bridge",
     responses(
         (status = 200, description = "E-stop sent", body = EstopResponse),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        AuthErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -510,8 +727,7 @@ pub async fn estop(
     tag = "bridge",
     responses(
         (status = 200, description = "Latch released", body = BridgeStatus),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        AuthErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -536,11 +752,7 @@ pub async fn estop_reset(
     request_body = ExecutionRequest,
     responses(
         (status = 201, description = "Accepted; streaming starts at once", body = ExecutionStatus),
-        (status = 400, description = "Not JSON", body = ErrorBody),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 409, description = "Rig not connected, busy, or e-stop latched", body = ErrorBody),
-        (status = 422, description = "Invalid request, plan error, or target outside the limits", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        ExecutionErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -599,8 +811,7 @@ pub async fn create_execution(
     ),
     responses(
         (status = 200, description = "Executions", body = ExecutionList),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        ListErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -639,9 +850,7 @@ pub async fn list_executions(
     params(("id" = u64, Path, description = "Execution id")),
     responses(
         (status = 200, description = "The execution", body = ExecutionStatus),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 404, description = "No such execution", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        LookupErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -663,9 +872,7 @@ pub async fn get_execution(
     params(("id" = u64, Path, description = "Execution id")),
     responses(
         (status = 200, description = "Frames in order", body = Vec<Frame>),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 404, description = "No such execution", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        LookupErrors,
     ),
     security(("bridge_token" = []))
 )]
@@ -691,9 +898,7 @@ pub async fn execution_frames(
     params(("id" = u64, Path, description = "Execution id")),
     responses(
         (status = 202, description = "Stop requested (or already ended)", body = ExecutionStatus),
-        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
-        (status = 404, description = "No such execution", body = ErrorBody),
-        (status = 503, description = "Bridge disabled", body = ErrorBody),
+        LookupErrors,
     ),
     security(("bridge_token" = []))
 )]
