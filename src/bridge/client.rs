@@ -674,7 +674,8 @@ async fn connect(config: &Config) -> Result<Ws, String> {
         .parse()
         .map_err(|_| "the token is not a valid header value".to_string())?;
     req.headers_mut().insert("authorization", value);
-    match tokio_tungstenite::connect_async(req).await {
+    // TCP_NODELAY: heartbeats must not wait for Nagle's algorithm.
+    match tokio_tungstenite::connect_async_with_config(req, None, true).await {
         Ok((ws, _)) => Ok(ws),
         Err(tungstenite::Error::Http(resp)) => {
             let body = resp

@@ -303,6 +303,13 @@ pub async fn run(
     let upkeep = tokio::spawn(metrics::upkeep());
     let router = app(state.clone());
     let drain = state.clone();
+    // Small responses and the bridge's set-point frames must not wait for
+    // Nagle's algorithm (with delayed ACKs, tens of ms per frame).
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!("TCP_NODELAY: {e}");
+        }
+    });
     let result = axum::serve(listener, router)
         .with_graceful_shutdown(async move {
             shutdown.await;
