@@ -357,6 +357,20 @@ mod tests {
     }
 
     #[test]
+    fn the_documented_line_decodes() {
+        // docs/bridge.md's example line.
+        let f = decode_line(
+            "$MPB1,42,40,0.078000,ramp,0,server,0.000,0.000,56.313,0.000,38.052,38.710*75\r\n",
+        )
+        .unwrap();
+        assert_eq!(
+            (f.seq, f.server_seq, f.phase, f.source),
+            (42, 40, Phase::Ramp, FrameSource::Server)
+        );
+        assert_eq!(f.tension[2], 56.313);
+    }
+
+    #[test]
     fn json_round_trips() {
         let f = frame();
         assert_eq!(decode_json(&encode_json(&f).unwrap()).unwrap(), f);
