@@ -151,6 +151,8 @@ struct StateInner {
 impl AppState {
     /// A fresh service state (its own worker pool) for `config`.
     pub fn new(config: Config) -> Self {
+        // Install the recorder first so the pool's gauges are recorded.
+        metrics::handle();
         let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
         AppState {
             inner: Arc::new(StateInner {

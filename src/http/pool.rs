@@ -146,17 +146,17 @@ impl Pool {
         let workers = workers.max(1);
         metrics::gauge!("musculoplan_pool_workers").set(workers as f64);
         metrics::gauge!("musculoplan_pool_queue_capacity").set(queue as f64);
-        Pool {
-            inner: Arc::new(Inner {
-                workers,
-                queue,
-                timeout,
-                admitted: Arc::new(Semaphore::new(workers + queue)),
-                running: Arc::new(Semaphore::new(workers)),
-                busy: AtomicUsize::new(0),
-                queued: AtomicUsize::new(0),
-            }),
-        }
+        let inner = Arc::new(Inner {
+            workers,
+            queue,
+            timeout,
+            admitted: Arc::new(Semaphore::new(workers + queue)),
+            running: Arc::new(Semaphore::new(workers)),
+            busy: AtomicUsize::new(0),
+            queued: AtomicUsize::new(0),
+        });
+        inner.publish();
+        Pool { inner }
     }
 
     /// Current occupancy.
