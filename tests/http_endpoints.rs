@@ -7,7 +7,7 @@ mod support;
 
 use compare::{assert_same, without_timing};
 use musculoplan::{planner, scenarios};
-use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions};
+use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions, Solver};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -42,17 +42,22 @@ async fn get(server: &Server, path: &str) -> (StatusCode, Value) {
 }
 
 #[tokio::test]
-async fn plan_equals_the_library_for_both_methods() {
+async fn plan_equals_the_library_for_every_method_and_solver() {
     let server = Server::start(config(2, 8)).await;
-    for method in [Method::Conventional, Method::Shaped] {
-        let req = request([-0.2, 0.2], method);
+    for (method, solver) in [
+        (Method::Conventional, Solver::Socp),
+        (Method::Shaped, Solver::Socp),
+        (Method::Shaped, Solver::NelderMead),
+    ] {
+        let mut req = request([-0.2, 0.2], method);
+        req.solver = solver;
         let (status, body) = post(&server, "/v1/plan", &as_json(&req)).await;
         assert_eq!(status, StatusCode::OK, "{body}");
         let want = planner::plan(&req).unwrap();
         assert_same(
             &without_timing(body.clone()),
             &without_timing(as_json(&want)),
-            &format!("{method:?} plan"),
+            &format!("{method:?}/{solver:?} plan"),
         );
         // The wire shape of design.md §7, not merely equal to something.
         assert_eq!(body["method"], as_json(&method));
