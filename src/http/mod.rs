@@ -38,7 +38,7 @@ use axum::http::{HeaderName, Method, Request, StatusCode};
 use tokio::net::TcpListener;
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
-use tower_http::compression::CompressionLayer;
+use tower_http::compression::{CompressionLayer, CompressionLevel};
 use tower_http::cors::{Any, CorsLayer};
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
@@ -229,7 +229,10 @@ pub fn with_middleware<S: Clone + Send + Sync + 'static>(
                 .allow_headers(Any)
                 .expose_headers([REQUEST_ID, axum::http::header::RETRY_AFTER]),
         )
-        .layer(CompressionLayer::new())
+        // Compression runs on the async runtime: the fastest level keeps it
+        // cheap (a 5 s simulation, 448 kB of JSON: 159 kB in ~10 ms, against
+        // 154 kB in ~120 ms at the default level).
+        .layer(CompressionLayer::new().quality(CompressionLevel::Fastest))
         .layer(axum::middleware::from_fn_with_state(
             limit,
             error::json_errors,
