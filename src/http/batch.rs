@@ -2,7 +2,6 @@
 //!
 //! The wire types live here, beside the only route that speaks them.
 
-use axum::Json;
 use axum::extract::State;
 use musculoplan_api::{ErrorBody, PlanRequest, PlanResponse};
 use serde::{Deserialize, Serialize};
@@ -10,7 +9,7 @@ use utoipa::ToSchema;
 
 use super::AppState;
 use super::error::ApiError;
-use super::json::ApiJson;
+use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
 use crate::error::{Error, ErrorCode};
 
@@ -76,7 +75,7 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
 pub async fn batch(
     State(state): State<AppState>,
     ApiJson(batch): ApiJson<BatchRequest>,
-) -> Result<Json<BatchResponse>, ApiError> {
+) -> Result<JsonBody, ApiError> {
     let n = batch.requests.len();
     if !(1..=MAX_BATCH).contains(&n) {
         return Err(Error::field(
@@ -87,11 +86,13 @@ pub async fn batch(
         .into());
     }
     // The planner spreads a batch over the cores: it occupies up to `n` workers.
-    let results = state
+    state
         .pool()
-        .run(n, move || crate::planner::batch(&batch.requests))
-        .await?;
-    Ok(Json(BatchResponse {
-        results: results.into_iter().map(BatchResult::from).collect(),
-    }))
+        .run(n, move || {
+            let results = crate::planner::batch(&batch.requests);
+            JsonBody::encode(&BatchResponse {
+                results: results.into_iter().map(BatchResult::from).collect(),
+            })
+        })
+        .await?
 }

@@ -12,7 +12,9 @@
 
 use axum::body::Bytes;
 use axum::extract::{FromRequest, Request};
-use axum::http::{StatusCode, header};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
@@ -52,6 +54,34 @@ where
                 }
             })?;
         Ok(ApiJson(decode_json(&bytes)?))
+    }
+}
+
+/// A response body already serialised to JSON. Handlers build it inside
+/// the compute job, so that encoding a large answer (a 10⁶-cell grid is
+/// 16 MB of JSON) happens on a worker, not on the async runtime.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct JsonBody(Vec<u8>);
+
+impl JsonBody {
+    /// Serialise `value`; a failure is a server fault (logged, not shown).
+    pub fn encode<T: Serialize>(value: &T) -> Result<Self, ApiError> {
+        serde_json::to_vec(value)
+            .map(JsonBody)
+            .map_err(|e| ApiError::internal(format_args!("cannot encode the response: {e}")))
+    }
+}
+
+impl IntoResponse for JsonBody {
+    fn into_response(self) -> Response {
+        (
+            [(
+                header::CONTENT_TYPE,
+                HeaderValue::from_static("application/json"),
+            )],
+            self.0,
+        )
+            .into_response()
     }
 }
 

@@ -1,12 +1,11 @@
 //! `POST /v1/plan`: one plan, the v1 wire contract (design.md §7).
 
-use axum::Json;
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PlanResponse};
 
 use super::AppState;
 use super::error::ApiError;
-use super::json::ApiJson;
+use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
@@ -37,10 +36,11 @@ use super::openapi::JsonBodyErrors;
 pub async fn plan(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
-) -> Result<Json<PlanResponse>, ApiError> {
-    let response = state
+) -> Result<JsonBody, ApiError> {
+    state
         .pool()
-        .run(1, move || crate::planner::plan(&request))
-        .await??;
-    Ok(Json(response))
+        .run(1, move || {
+            JsonBody::encode(&crate::planner::plan(&request)?)
+        })
+        .await?
 }

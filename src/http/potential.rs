@@ -1,12 +1,11 @@
 //! `POST /v1/potential`: the task-space potential grid alone (Eq. 14).
 
-use axum::Json;
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PotentialGrid};
 
 use super::AppState;
 use super::error::ApiError;
-use super::json::ApiJson;
+use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
@@ -31,10 +30,11 @@ use super::openapi::JsonBodyErrors;
 pub async fn potential(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
-) -> Result<Json<PotentialGrid>, ApiError> {
-    let grid = state
+) -> Result<JsonBody, ApiError> {
+    state
         .pool()
-        .run(1, move || crate::planner::potential(&request))
-        .await??;
-    Ok(Json(grid))
+        .run(1, move || {
+            JsonBody::encode(&crate::planner::potential(&request)?)
+        })
+        .await?
 }
