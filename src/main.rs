@@ -94,12 +94,24 @@ fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
     }
 }
 
+/// Writes `text` to standard output. A reader that stops early (`| head`)
+/// closes the pipe: that is not an error of ours, so it ends quietly.
+fn emit(text: &str) -> ExitCode {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("musculoplan: cannot write the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
     match serde_json::to_string_pretty(value) {
-        Ok(s) => {
-            println!("{s}");
-            ExitCode::SUCCESS
-        }
+        Ok(s) => emit(&(s + "\n")),
         Err(e) => {
             eprintln!("musculoplan: cannot encode the output: {e}");
             ExitCode::FAILURE
@@ -141,10 +153,7 @@ fn main() -> ExitCode {
                 }
             };
             match decode_json::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
-                Ok(svg) => {
-                    print!("{svg}");
-                    ExitCode::SUCCESS
-                }
+                Ok(svg) => emit(&svg),
                 Err(e) => fail(&e),
             }
         }
@@ -193,10 +202,7 @@ fn main() -> ExitCode {
                     .collect();
                 print_json(&out)
             }
-            Some(rows) => {
-                print!("{}", scenarios::markdown(&rows));
-                ExitCode::SUCCESS
-            }
+            Some(rows) => emit(&scenarios::markdown(&rows)),
         },
         Command::Defaults => print_json(&planner::defaults()),
         Command::Scenarios { name: None } => {
@@ -214,10 +220,7 @@ fn main() -> ExitCode {
             }
         },
         Command::Serve(args) => serve(args),
-        Command::Openapi => {
-            print!("{}", musculoplan::http::openapi::yaml());
-            ExitCode::SUCCESS
-        }
+        Command::Openapi => emit(&musculoplan::http::openapi::yaml()),
         Command::Healthcheck { listen } => {
             match musculoplan::http::health::probe(listen, Duration::from_secs(3)) {
                 Ok(()) => ExitCode::SUCCESS,

@@ -32,11 +32,6 @@ pub struct PathMetrics {
     /// RMS over samples of `|x(t_i) − x_d(t_i)|` \[m\], `x_d` the caller's
     /// desired path (Eq. (22), held at `x_f` after `T`).
     pub rms_path_error: f64,
-    /// Largest finite-difference speed `|x_{i+1} − x_i| / (t_{i+1} − t_i)`
-    /// [m/s] over consecutive samples (the chord speed, a lower bound of the
-    /// true peak speed that converges to it as the sampling refines); 0 for a
-    /// single sample.
-    pub peak_speed: f64,
     /// `final_error ≤ tolerance` and the path settled.
     pub converged: bool,
 }
@@ -140,7 +135,6 @@ pub fn path_metrics(
 
     let mut max_deviation: f64 = 0.0;
     let mut sum_sq = 0.0;
-    let mut peak_speed: f64 = 0.0;
     // Index just after the last sample outside the band.
     let mut settle_index = 0;
     for (i, (&ti, xi)) in t.iter().zip(x).enumerate() {
@@ -156,7 +150,6 @@ pub fn path_metrics(
                     previous,
                 });
             }
-            peak_speed = peak_speed.max((xi - x[i - 1]).norm() / (ti - previous));
         }
         if (xi - goal).norm() > band {
             settle_index = i + 1;
@@ -177,7 +170,6 @@ pub fn path_metrics(
         settling_time,
         max_deviation,
         rms_path_error: (sum_sq / n as f64).sqrt(),
-        peak_speed,
         converged: final_error <= tolerance && settling_time.is_some(),
     })
 }
@@ -219,8 +211,6 @@ mod tests {
         assert!(m.final_error < 1e-15);
         // |x − goal| = (1 − t)·L ≤ 0.05·L first at t = 61/64 (60/64 < 0.95).
         assert_eq!(m.settling_time, Some(61.0 / 64.0));
-        let length = (goal() - start()).norm();
-        assert!((m.peak_speed - length).abs() < 1e-12);
         assert!(m.converged);
     }
 
@@ -266,10 +256,6 @@ mod tests {
             m.max_deviation
         );
         assert!(m.final_error < 1e-12);
-        // Chord speed of a uniform circle: 2r·sin(πΔt/2)/Δt.
-        let dt = 1.0 / 64.0;
-        let chord = 2.0 * r * (PI * dt / 2.0).sin() / dt;
-        assert!((m.peak_speed - chord).abs() < 1e-12);
     }
 
     #[test]
@@ -330,13 +316,11 @@ mod tests {
         let m = path_metrics(&t, &x, p, p, |_| p, 1e-3).unwrap();
         assert_eq!(m.settling_time, Some(1.0));
         assert!((m.max_deviation - 0.002).abs() < 1e-15);
-        assert!((m.peak_speed - 0.004).abs() < 1e-15);
     }
 
     #[test]
     fn single_sample() {
         let m = path_metrics(&[0.0], &[start()], start(), goal(), |_| start(), 1e-3).unwrap();
-        assert_eq!(m.peak_speed, 0.0);
         assert_eq!(m.settling_time, None);
         assert_eq!(m.rms_path_error, 0.0);
     }

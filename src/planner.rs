@@ -517,6 +517,16 @@ fn simulate(
     let traj = simulation::simulate(arm, &s.model.muscles, v, s.theta0, opts)
         .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
     let theta: Vec<[f64; 2]> = traj.y.iter().map(|y| [y[0], y[1]]).collect();
+    // End-point speed |J(θ)θ̇| from the state itself: exact at every sample,
+    // unlike chords between samples, which read low by O(dt²).
+    let peak_speed = traj
+        .y
+        .iter()
+        .map(|y| {
+            let th = Vector2::new(y[0], y[1]);
+            (arm.jacobian(&th) * Vector2::new(y[2], y[3])).norm()
+        })
+        .fold(0.0, f64::max);
     let x: Vec<Vector2<f64>> = theta
         .iter()
         .map(|th| arm.forward(&Vector2::from(*th)))
@@ -541,7 +551,7 @@ fn simulate(
             settling_time: m.settling_time,
             max_deviation: m.max_deviation,
             rms_path_error: m.rms_path_error,
-            peak_speed: m.peak_speed,
+            peak_speed,
             converged: m.converged,
         },
     ))

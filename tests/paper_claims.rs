@@ -137,3 +137,26 @@ fn paper_problem_alone_can_destabilise_goal_e() {
     assert!(stiff.optimizer.objective <= 1.02 * p.optimizer.objective);
     assert!(stiff.optimizer.objective >= p.optimizer.objective - 1e-9);
 }
+
+/// `peak_speed` is |J θ̇| from the state: at least every chord speed between
+/// output samples, and close to the largest of them at a fine output step.
+#[test]
+fn peak_speed_bounds_the_chord_speeds() {
+    let mut req = scenarios::get("fig4").unwrap();
+    req.simulate = Some(Simulate::Options(musculoplan_api::SimulateOptions {
+        duration: 2.0,
+        dt: 1e-3,
+        ..Default::default()
+    }));
+    let p = planner::plan(&req).unwrap();
+    let sim = p.simulation.unwrap();
+    let chord = sim
+        .x
+        .windows(2)
+        .zip(sim.t.windows(2))
+        .map(|(x, t)| (x[1][0] - x[0][0]).hypot(x[1][1] - x[0][1]) / (t[1] - t[0]))
+        .fold(0.0, f64::max);
+    let peak = p.metrics.unwrap().peak_speed;
+    assert!(peak >= chord - 1e-12, "{peak} < {chord}");
+    assert!(peak <= chord * 1.001, "{peak} vs {chord}");
+}
