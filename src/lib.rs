@@ -46,6 +46,7 @@ pub mod muscles;
 pub mod optimizer;
 pub mod path_metrics;
 pub mod planner;
+pub mod plot;
 pub mod potential;
 pub mod scenarios;
 pub mod simulation;

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use musculoplan::error::{Error, decode_json};
+use musculoplan::plot::{self, PlotKind};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::PlanRequest;
 
@@ -52,6 +53,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plan one request with both methods (shaped and conventional) and
+    /// print figure KIND (`path`, `timeseries`, `tension`, `potential`) as
+    /// SVG.
+    Plot {
+        /// Which figure.
+        kind: PlotKind,
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
     /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
     Scenarios {
         /// Preset name; all presets if omitted.
@@ -84,12 +94,24 @@ fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
     }
 }
 
+/// Writes `text` to standard output. A reader that stops early (`| head`)
+/// closes the pipe: that is not an error of ours, so it ends quietly.
+fn emit(text: &str) -> ExitCode {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("musculoplan: cannot write the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
     match serde_json::to_string_pretty(value) {
-        Ok(s) => {
-            println!("{s}");
-            ExitCode::SUCCESS
-        }
+        Ok(s) => emit(&(s + "\n")),
         Err(e) => {
             eprintln!("musculoplan: cannot encode the output: {e}");
             ExitCode::FAILURE
@@ -119,6 +141,19 @@ fn main() -> ExitCode {
             };
             match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
                 Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Plot { kind, file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match decode_json::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
+                Ok(svg) => emit(&svg),
                 Err(e) => fail(&e),
             }
         }
@@ -167,10 +202,7 @@ fn main() -> ExitCode {
                     .collect();
                 print_json(&out)
             }
-            Some(rows) => {
-                print!("{}", scenarios::markdown(&rows));
-                ExitCode::SUCCESS
-            }
+            Some(rows) => emit(&scenarios::markdown(&rows)),
         },
         Command::Defaults => print_json(&planner::defaults()),
         Command::Scenarios { name: None } => {
@@ -188,10 +220,7 @@ fn main() -> ExitCode {
             }
         },
         Command::Serve(args) => serve(args),
-        Command::Openapi => {
-            print!("{}", musculoplan::http::openapi::yaml());
-            ExitCode::SUCCESS
-        }
+        Command::Openapi => emit(&musculoplan::http::openapi::yaml()),
         Command::Healthcheck { listen } => {
             match musculoplan::http::health::probe(listen, Duration::from_secs(3)) {
                 Ok(()) => ExitCode::SUCCESS,
