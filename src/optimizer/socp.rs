@@ -34,11 +34,11 @@ pub struct SocpOptions {
     pub max_iter: u32,
     /// Wall-clock limit in seconds (default 1.0).
     pub time_limit_seconds: f64,
-    /// Absolute duality-gap tolerance, N·m (default 1e-8).
+    /// Absolute duality-gap tolerance, N·m (default 1e-10: the optimum is flat along some tensions, so a looser stop leaves v up to 0.06 N from the optimum, see docs/python-comparison.md).
     pub tol_gap_abs: f64,
-    /// Relative duality-gap tolerance (default 1e-8).
+    /// Relative duality-gap tolerance (default 1e-10).
     pub tol_gap_rel: f64,
-    /// Primal/dual feasibility tolerance (default 1e-8).
+    /// Primal/dual feasibility tolerance (default 1e-10).
     pub tol_feas: f64,
 }
 
@@ -47,9 +47,9 @@ impl Default for SocpOptions {
         SocpOptions {
             max_iter: 200,
             time_limit_seconds: 1.0,
-            tol_gap_abs: 1e-8,
-            tol_gap_rel: 1e-8,
-            tol_feas: 1e-8,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
         }
     }
 }
