@@ -213,10 +213,22 @@ pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Er
             serde_json::error::Category::Data => ErrorCode::InvalidRequest,
             _ => ErrorCode::InvalidJson,
         };
+        let message = inner.to_string();
+        // serde reports a missing field at its parent's path; name the
+        // field itself (`goal`, `arm.links[0].mass`).
+        let missing = message
+            .strip_prefix("missing field `")
+            .and_then(|rest| rest.split('`').next());
+        let field = match (path.as_str(), missing) {
+            (".", Some(name)) => Some(name.to_string()),
+            (".", None) => None,
+            (parent, Some(name)) => Some(format!("{parent}.{name}")),
+            (parent, None) => Some(parent.to_string()),
+        };
         Error {
             code,
-            field: (path != ".").then_some(path),
-            message: inner.to_string(),
+            field,
+            message,
         }
     })?;
     de.end().map_err(|e| Error {

@@ -247,3 +247,16 @@ fn conventional_plan_satisfies_the_paper_identities() {
         .sum();
     assert!((f - out["optimizer"]["objective"].as_f64().unwrap()).abs() < 1e-12);
 }
+
+#[test]
+fn a_missing_field_is_named_at_its_full_path() {
+    let (status, out) = run(&["plan"], r#"{"start": [0.2, 0.4]}"#);
+    assert_eq!(status, 2);
+    assert_eq!(out["error"]["code"], "invalid_request");
+    assert_eq!(out["error"]["field"], "goal");
+    let (_, out) = run(
+        &["plan"],
+        r#"{"start": [0.2, 0.4], "goal": [0, 0.3], "arm": {"links": [{"mass": 1}]}}"#,
+    );
+    assert_eq!(out["error"]["field"], "arm.links[0].length");
+}
