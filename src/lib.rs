@@ -39,6 +39,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod bridge;
 pub mod error;
 pub mod http;
 pub mod internal_force;
@@ -46,6 +47,7 @@ pub mod muscles;
 pub mod optimizer;
 pub mod path_metrics;
 pub mod planner;
+pub mod plot;
 pub mod potential;
 pub mod scenarios;
 pub mod simulation;

@@ -1,0 +1,28 @@
+//! The motor bridge: streaming a plan's constant tension command
+//! (Eqs. 10–11) to a physical rig, safely.
+//!
+//! Wire types and layouts live in `musculoplan_api::bridge`; `docs/bridge.md`
+//! describes the protocol and how to run a controller PC.
+//!
+//! Pure logic, no I/O:
+//! - [`safety`]: validated rig limits and the slew limiter, applied on both
+//!   ends of the link;
+//! - [`profile`]: the set-point generator (smooth ramp, hold, release);
+//! - [`codec`]: the binary, line and JSON encodings of a rig frame;
+//! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
+//! - [`timing`]: interval statistics (the jitter) of a frame stream.
+//!
+//! I/O:
+//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
+//! - [`hub`] and [`journal`]: the server side (rigs, executions, e-stop,
+//!   the SQLite journal); its endpoints are `crate::http::bridge`.
+
+pub mod client;
+pub mod codec;
+pub mod hub;
+pub mod journal;
+pub mod profile;
+pub mod rig;
+pub mod safety;
+pub mod sink;
+pub mod timing;
