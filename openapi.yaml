@@ -716,6 +716,16 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ExecutionStatus'
+        '400':
+          description: The execution id is not an integer in 0..2⁶⁴
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_request
+                  message: Bad Request
         '401':
           description: Missing or wrong bearer token
           content:
@@ -774,6 +784,16 @@ paths:
                 type: array
                 items:
                   $ref: '#/components/schemas/Frame'
+        '400':
+          description: The execution id is not an integer in 0..2⁶⁴
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_request
+                  message: Bad Request
         '401':
           description: Missing or wrong bearer token
           content:
@@ -830,6 +850,16 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ExecutionStatus'
+        '400':
+          description: The execution id is not an integer in 0..2⁶⁴
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_request
+                  message: Bad Request
         '401':
           description: Missing or wrong bearer token
           content:

@@ -6,11 +6,13 @@
 #   scripts/schemathesis.sh [--release] [MAX_EXAMPLES]      (default 50)
 #
 # Installs schemathesis (pinned) into a venv under target/, starts the server
-# on a free loopback port, runs a bounded number of examples per operation,
-# stops the server, and fails on any check failure, any 5xx other than a
-# documented 503/504 under overload (none are expected: the pool is sized
-# for one client), any panic in the server log, or a non-zero server exit.
-# Traffic goes to 127.0.0.1 only.
+# on a free loopback port with the motor bridge enabled (a random token, a
+# fresh journal) and a simulated rig `lab-arm-1` connected (`musculoplan
+# bridge --sink sim`, the rig id of the document's examples), runs a bounded
+# number of examples per operation with the bearer token, stops both, and
+# fails on any check failure (a 5xx of any kind included: the pool is sized
+# for one client), any panic in the server log, or a non-zero exit of the
+# server or the bridge. Traffic goes to 127.0.0.1 only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -31,17 +33,37 @@ fi
 if [[ $PROFILE == release ]]; then cargo build --release --quiet; else cargo build --quiet; fi
 BIN=target/$PROFILE/musculoplan
 
-PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-BASE=http://127.0.0.1:$PORT
 LOG=$OUT/server.log
-"$BIN" serve --listen "127.0.0.1:$PORT" --workers 2 --queue 64 --timeout-ms 30000 >"$LOG" 2>&1 &
+BRIDGE_LOG=$OUT/bridge.log
+rm -f "$OUT"/journal.sqlite3*
+# The token only ever travels in the environment and the Authorization header.
+MUSCULOPLAN_BRIDGE_TOKEN=$(head -c 24 /dev/urandom | base64)
+export MUSCULOPLAN_BRIDGE_TOKEN
+MUSCULOPLAN_LISTEN=127.0.0.1:0 "$BIN" serve --workers 2 --queue 64 --timeout-ms 30000 \
+  --journal "$OUT/journal.sqlite3" >"$LOG" 2>&1 &
 SERVER=$!
-stop_server() { kill -TERM "$SERVER" 2>/dev/null || true; }
-trap stop_server EXIT
-for _ in $(seq 100); do
-  curl -sf "$BASE/healthz" >/dev/null && break
+BRIDGE=
+stop_all() {
+  [[ -n $BRIDGE ]] && kill -TERM "$BRIDGE" 2>/dev/null || true
+  kill -TERM "$SERVER" 2>/dev/null || true
+}
+trap stop_all EXIT
+ADDR=
+for _ in $(seq 300); do
+  ADDR=$(grep -o 'addr=127\.0\.0\.1:[0-9]*' "$LOG" | head -1 | cut -d= -f2 || true)
+  [[ -n $ADDR ]] && break
+  kill -0 "$SERVER" 2>/dev/null || { cat "$LOG"; exit 1; }
   sleep 0.1
 done
+[[ -n $ADDR ]] || { cat "$LOG"; echo "no address in the server log" >&2; exit 1; }
+BASE=http://$ADDR
+"$BIN" bridge --server "ws://$ADDR" --rig lab-arm-1 --sink sim >/dev/null 2>"$BRIDGE_LOG" &
+BRIDGE=$!
+for _ in $(seq 100); do
+  grep -q '"event":"connected"' "$BRIDGE_LOG" && break
+  sleep 0.1
+done
+grep -q '"event":"connected"' "$BRIDGE_LOG" || { cat "$BRIDGE_LOG"; echo "bridge did not connect" >&2; exit 1; }
 
 set +e
 # Bounded: MAX_EXAMPLES per operation and phase, a hard wall-clock cap, and a
@@ -50,6 +72,7 @@ timeout 1800 "$VENV/bin/st" run "$BASE/openapi.json" \
   --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance \
   --max-examples "$MAX_EXAMPLES" \
   --seed "$SEED" \
+  --header "Authorization: Bearer $MUSCULOPLAN_BRIDGE_TOKEN" \
   --workers 1 \
   --request-timeout 60 \
   --generation-database none \
@@ -59,19 +82,17 @@ ST=${PIPESTATUS[0]}
 set -e
 
 trap - EXIT
-kill -TERM "$SERVER"
-wait "$SERVER"
-SERVER_RC=$?
+set +e
+kill -TERM "$BRIDGE"; wait "$BRIDGE"; BRIDGE_RC=$?
+kill -TERM "$SERVER"; wait "$SERVER"; SERVER_RC=$?
+set -e
 
-PANICS=$(grep -c "panicked" "$LOG" || true)
-REQUESTS=$(grep -c '"status"\|status=' "$LOG" || true)
-echo "schemathesis exit $ST; server exit $SERVER_RC; panics in server log: $PANICS"
-python3 - "$OUT/junit.xml" <<'PY'
-import sys, xml.etree.ElementTree as ET
-root = ET.parse(sys.argv[1]).getroot()
-suites = [root] if root.tag == "testsuite" else list(root)
-tests = sum(int(s.get("tests", 0)) for s in suites)
-failures = sum(int(s.get("failures", 0)) + int(s.get("errors", 0)) for s in suites)
-print(f"operations tested: {tests}, failing: {failures}")
-PY
-[[ $ST -eq 0 && $SERVER_RC -eq 0 && $PANICS -eq 0 ]]
+PANICS=$(cat "$LOG" "$BRIDGE_LOG" | grep -c "panicked" || true)
+LEAKS=$(cat "$LOG" "$BRIDGE_LOG" | grep -cF "$MUSCULOPLAN_BRIDGE_TOKEN" || true)
+REQUESTS=$(grep -c "finished processing request" "$LOG" || true)
+STATUSES=$(grep -o 'status=[0-9]*' "$LOG" | sort | uniq -c | awk '{printf "%s:%s ", substr($2, 8), $1}')
+echo "schemathesis exit $ST; server exit $SERVER_RC; bridge exit $BRIDGE_RC"
+echo "requests served: $REQUESTS; status mix: $STATUSES"
+echo "panics in the logs: $PANICS; token occurrences in the logs: $LEAKS"
+grep -E "test cases:|[0-9]+ generated" "$OUT/run.txt" | tail -1
+[[ $ST -eq 0 && $SERVER_RC -eq 0 && $BRIDGE_RC -eq 0 && $PANICS -eq 0 && $LEAKS -eq 0 ]]

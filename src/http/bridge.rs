@@ -340,6 +340,13 @@ pub struct LookupErrors;
 impl IntoResponses for LookupErrors {
     fn responses() -> BTreeMap<String, RefOr<DocResponse>> {
         let mut r = AuthErrors::responses();
+        // axum's `Path<u64>` rejection (a JSON body via `json_errors`).
+        document(
+            &mut r,
+            400,
+            "The execution id is not an integer in 0..2⁶⁴",
+            &[("invalid_request", None, "Bad Request".into())],
+        );
         document_hub(
             &mut r,
             "No such execution",
