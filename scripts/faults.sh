@@ -16,6 +16,16 @@
 #    finished in its log, counted by request id), no client may see a
 #    dropped connection (only an HTTP status, or "connection refused" once
 #    the listener is closed), and the process must exit 0.
+# 3. Bridge faults under load: the bridge enabled (random token, a fresh
+#    SQLite journal), a simulated rig connected (`musculoplan bridge --sink
+#    sim`), executions started back to back while wrk loads the planner;
+#    the bridge client is killed (SIGKILL) and restarted KILLS times, a
+#    second controller tries to take the rig id while it is connected, and
+#    finally the server gets SIGTERM with an execution running. Every
+#    execution the server accepted (201) must be in the journal, in a
+#    terminal state, with as many journalled frames as it reports sent
+#    (lost must be 0); the journal must reopen and list them all after a
+#    restart; the token must appear in no log and not in the journal.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -50,7 +60,11 @@ start_server() {
 }
 rss_kb() { awk '/^VmRSS/ {print $2}' "/proc/$1/status"; }
 
-cleanup() { [[ -n ${SERVER:-} ]] && kill "$SERVER" 2>/dev/null || true; }
+cleanup() {
+  [[ -n ${SERVER:-} ]] && kill "$SERVER" 2>/dev/null
+  [[ -n ${BRIDGE:-} ]] && kill "$BRIDGE" 2>/dev/null
+  true
+}
 trap cleanup EXIT
 
 # ---------------------------------------------------------------- 1. overload
@@ -177,6 +191,116 @@ cat "$OUT/sigterm-check.txt"
 echo "server exit code after SIGTERM: $RC"
 P=$(grep -c panicked "$LOG2" || true)
 [[ $P -eq 0 ]] || fail "$P panics in $LOG2"
+
+# ---------------------------------------------------- 3. bridge under faults
+KILLS=${KILLS:-5}
+echo "== 3. bridge: client killed and restarted $KILLS times under load, then server SIGTERM"
+command -v sqlite3 >/dev/null || { echo "sqlite3 is required (apt-get install sqlite3)" >&2; exit 1; }
+LOG3=$OUT/bridge-server.log
+BLOG=$OUT/bridge-client.log
+JOURNAL=$OUT/journal.sqlite3
+MUSCULOPLAN_BRIDGE_TOKEN=$(head -c 24 /dev/urandom | base64)
+export MUSCULOPLAN_BRIDGE_TOKEN
+AUTH="Authorization: Bearer $MUSCULOPLAN_BRIDGE_TOKEN"
+start_server "$LOG3" --workers 1 --queue 2 --timeout-ms 5000 --journal "$JOURNAL"
+ADDR=${BASE#http://}
+# RUST_LOG=trace: the most verbose the bridge can be made, for the token check.
+start_bridge() {
+  RUST_LOG=trace "$BIN" bridge --server "ws://$ADDR" --rig rig-a --sink sim \
+    --backoff-min-ms 50 --backoff-max-ms 200 >/dev/null 2>>"$BLOG" &
+  BRIDGE=$!
+}
+wait_connected() { # $1: how many "connected" events the log must hold
+  for _ in $(seq 200); do
+    [[ $(grep -c '"event":"connected"' "$BLOG" || true) -ge $1 ]] && return 0
+    sleep 0.05
+  done
+  return 1
+}
+: >"$BLOG"
+start_bridge
+wait_connected 1 || fail "bridge did not connect"
+wrk -t1 -c4 -d"$((KILLS * 2 + 6))s" --timeout 30s -s scripts/faults/mix.lua "$BASE" >"$OUT/wrk3.txt" 2>&1 &
+WRK=$!
+EXEC='{"rig":"rig-a","tension":[0,20,40,0,30,30],"ramp":0.05,"hold":0.3,"release":0.05,"rate_hz":200}'
+(
+  while :; do
+    resp=$(curl -s -w '\n%{http_code}' --max-time 10 -H "$AUTH" -H 'Content-Type: application/json' \
+      -d "$EXEC" "$BASE/v1/executions") || { echo "curl-failed $?"; break; }
+    code=${resp##*$'\n'}
+    id=$(printf '%s' "${resp%$'\n'*}" | grep -o '"id":[0-9]*' | head -1 | cut -d: -f2 || true)
+    echo "$code ${id:--}"
+    [[ -f $OUT/stop-executions ]] && break
+    sleep 0.05
+  done
+) >"$OUT/executions.txt" &
+DRIVER=$!
+HIJACK=
+for k in $(seq "$KILLS"); do
+  sleep 1.5
+  if [[ $k -eq 1 ]]; then
+    # A second controller for a connected rig, with the right token: refused.
+    HIJACK=$(curl -s -o /dev/null -w '%{http_code}' --max-time 5 -H "$AUTH" -H 'Connection: Upgrade' \
+      -H 'Upgrade: websocket' -H 'Sec-WebSocket-Version: 13' -H 'Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==' \
+      "$BASE/v1/bridge?rig=rig-a")
+  fi
+  kill -KILL "$BRIDGE"; wait "$BRIDGE" 2>/dev/null || true
+  sleep 0.3
+  start_bridge
+  wait_connected $((k + 1)) || fail "bridge did not reconnect after kill $k"
+done
+[[ $HIJACK == 409 ]] || fail "a second controller for a connected rig got $HIJACK, not 409"
+NOAUTH=$(curl -s -o /dev/null -w '%{http_code}' "$BASE/v1/executions")
+[[ $NOAUTH == 401 ]] || fail "GET /v1/executions without the token answered $NOAUTH"
+# SIGTERM with an execution running (or about to): wait for one to start.
+for _ in $(seq 100); do
+  curl -s -H "$AUTH" "$BASE/v1/executions?rig=rig-a&limit=1" | grep -q '"state":"running"' && break
+  sleep 0.02
+done
+touch "$OUT/stop-executions"
+kill -TERM "$SERVER"
+set +e; wait "$SERVER"; RC3=$?; set -e
+SERVER=
+wait "$DRIVER" 2>/dev/null || true
+wait "$WRK" 2>/dev/null || true
+kill -TERM "$BRIDGE" 2>/dev/null; wait "$BRIDGE" 2>/dev/null || true
+[[ $RC3 -eq 0 ]] || fail "server exited $RC3 after SIGTERM (bridge phase)"
+# The journal after the server is gone, then once more through a restarted server.
+ACCEPTED=$(awk '$1 == 201 {print $2}' "$OUT/executions.txt" | sort -n)
+python3 - "$JOURNAL" "$OUT/executions.txt" >"$OUT/journal-check.txt" <<'PY' || FAIL=1
+import collections, json, sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+accepted = [int(l.split()[1]) for l in open(sys.argv[2]) if l.startswith("201 ")]
+codes = collections.Counter(l.split()[0] for l in open(sys.argv[2]))
+rows = {r[0]: r[1:] for r in db.execute("SELECT id, state, reason, frames_sent FROM executions")}
+frames = dict(db.execute("SELECT execution, SUM(count) FROM frames GROUP BY execution"))
+lost = [i for i in accepted if i not in rows]
+unfinished = [i for i, r in rows.items() if r[0] not in ("completed", "stopped", "aborted")]
+mismatch = [i for i, r in rows.items() if frames.get(i, 0) != r[2]]
+states = collections.Counter(r[0] for r in rows.values())
+reasons = collections.Counter((r[1] or "").split(":")[0] for r in rows.values() if r[0] == "aborted")
+print(json.dumps({"accepted": len(accepted), "journalled": len(rows), "lost": len(lost),
+                  "unfinished": len(unfinished), "frame_count_mismatch": len(mismatch),
+                  "frames_journalled": sum(frames.values()), "states": states,
+                  "abort_reasons": reasons, "execution_post_statuses": codes}))
+sys.exit(1 if lost or unfinished or mismatch or not accepted else 0)
+PY
+cat "$OUT/journal-check.txt"
+start_server "$OUT/bridge-restart.log" --journal "$JOURNAL"
+LISTED=$(curl -s -H "$AUTH" "$BASE/v1/executions?limit=1000" | grep -o '"id":[0-9]*' | cut -d: -f2 | sort -n | uniq)
+MISSING=$(comm -23 <(echo "$ACCEPTED") <(echo "$LISTED") | grep -c . || true)
+echo "after a restart the server lists $(echo "$LISTED" | grep -c .) executions; accepted but missing: $MISSING"
+[[ $MISSING -eq 0 ]] || fail "$MISSING accepted executions missing after a restart"
+kill -TERM "$SERVER"; wait "$SERVER" || fail "restarted server exit code $?"
+SERVER=
+grep -q '"event":"connected"' "$BLOG" || fail "no bridge connection logged"
+LEAKS=$(cat "$LOG3" "$BLOG" "$OUT/bridge-restart.log" | grep -cF "$MUSCULOPLAN_BRIDGE_TOKEN" || true)
+JLEAK=$(grep -caF "$MUSCULOPLAN_BRIDGE_TOKEN" "$JOURNAL" || true)
+echo "token occurrences: logs $LEAKS, journal $JLEAK; second controller: $HIJACK; no token: $NOAUTH"
+[[ $LEAKS -eq 0 && $JLEAK -eq 0 ]] || fail "the bridge token leaked (logs $LEAKS, journal $JLEAK)"
+P=$(cat "$LOG3" "$BLOG" | grep -c panicked || true)
+[[ $P -eq 0 ]] || fail "$P panics in the bridge phase logs"
+grep STATUS_MIX "$OUT/wrk3.txt" | sed 's/^STATUS_MIX/planner load during the bridge phase:/'
 
 if [[ $FAIL -eq 0 ]]; then echo "faults: all checks passed"; else echo "faults: FAILED (logs in $OUT)"; fi
 exit $FAIL

@@ -287,12 +287,17 @@ async fn cancel_on_signal(token: CancellationToken) {
 /// `musculoplan bridge`: runs until SIGINT/SIGTERM, then puts the rig to
 /// its safe set-point and prints a summary event on standard error.
 fn bridge(args: BridgeArgs) -> ExitCode {
+    let mut filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    // tungstenite logs the whole handshake request, the bearer token
+    // included, at trace level: never below debug there, whatever RUST_LOG
+    // asks (a later directive for the same target replaces the user's).
+    if let Ok(cap) = "tungstenite::handshake::client=debug".parse() {
+        filter = filter.add_directive(cap);
+    }
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
+        .with_env_filter(filter)
         .init();
     let config = match Config::from_args(&args) {
         Ok(c) => c,
