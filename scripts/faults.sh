@@ -110,7 +110,10 @@ kill -TERM "$SERVER"; wait "$SERVER" || fail "server exit code $? after phase 1"
 SERVER=
 P=$(grep -c panicked "$LOG1" || true)
 [[ $P -eq 0 ]] || fail "$P panics in $LOG1"
-grep -q '"level":"ERROR"' "$LOG1" && fail "errors logged in $LOG1: $(grep -c '"level":"ERROR"' "$LOG1")"
+# tower-http logs every 5xx at ERROR, the expected 503/504 included: any
+# other error line is a fault.
+ERRORS=$(grep '"level":"ERROR"' "$LOG1" | grep -cv 'Status code: 50[34] ' || true)
+[[ $ERRORS -eq 0 ]] || fail "$ERRORS unexpected ERROR lines in $LOG1"
 
 # ------------------------------------------------------ 2. SIGTERM under load
 echo "== 2. SIGTERM under load: 6 curl loops, --workers 1 --queue 2"
@@ -220,6 +223,15 @@ wait_connected() { # $1: how many "connected" events the log must hold
 : >"$BLOG"
 start_bridge
 wait_connected 1 || fail "bridge did not connect"
+# A second controller for the connected rig, with the right token, is
+# refused, and the first keeps its session.
+session() { curl -s -H "$AUTH" "$BASE/v1/bridge/status" | grep -o '"session":[0-9]*' | head -1; }
+S0=$(session)
+HIJACK=$(curl -s -o /dev/null -w '%{http_code}' --max-time 5 -H "$AUTH" -H 'Connection: Upgrade' \
+  -H 'Upgrade: websocket' -H 'Sec-WebSocket-Version: 13' -H 'Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==' \
+  "$BASE/v1/bridge?rig=rig-a")
+S1=$(session)
+[[ -n $S0 && $S0 == "$S1" ]] || fail "the rig's session changed during a second connection: $S0 → $S1"
 wrk -t1 -c4 -d"$((KILLS * 2 + 6))s" --timeout 30s -s scripts/faults/mix.lua "$BASE" >"$OUT/wrk3.txt" 2>&1 &
 WRK=$!
 EXEC='{"rig":"rig-a","tension":[0,20,40,0,30,30],"ramp":0.05,"hold":0.3,"release":0.05,"rate_hz":200}'
@@ -235,15 +247,8 @@ EXEC='{"rig":"rig-a","tension":[0,20,40,0,30,30],"ramp":0.05,"hold":0.3,"release
   done
 ) >"$OUT/executions.txt" &
 DRIVER=$!
-HIJACK=
 for k in $(seq "$KILLS"); do
   sleep 1.5
-  if [[ $k -eq 1 ]]; then
-    # A second controller for a connected rig, with the right token: refused.
-    HIJACK=$(curl -s -o /dev/null -w '%{http_code}' --max-time 5 -H "$AUTH" -H 'Connection: Upgrade' \
-      -H 'Upgrade: websocket' -H 'Sec-WebSocket-Version: 13' -H 'Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==' \
-      "$BASE/v1/bridge?rig=rig-a")
-  fi
   kill -KILL "$BRIDGE"; wait "$BRIDGE" 2>/dev/null || true
   sleep 0.3
   start_bridge
@@ -258,11 +263,11 @@ for _ in $(seq 100); do
   sleep 0.02
 done
 touch "$OUT/stop-executions"
+kill -INT "$WRK"; wait "$WRK" 2>/dev/null || true # wrk prints its tally on SIGINT
 kill -TERM "$SERVER"
 set +e; wait "$SERVER"; RC3=$?; set -e
 SERVER=
 wait "$DRIVER" 2>/dev/null || true
-wait "$WRK" 2>/dev/null || true
 kill -TERM "$BRIDGE" 2>/dev/null; wait "$BRIDGE" 2>/dev/null || true
 [[ $RC3 -eq 0 ]] || fail "server exited $RC3 after SIGTERM (bridge phase)"
 # The journal after the server is gone, then once more through a restarted server.
@@ -275,15 +280,20 @@ codes = collections.Counter(l.split()[0] for l in open(sys.argv[2]))
 rows = {r[0]: r[1:] for r in db.execute("SELECT id, state, reason, frames_sent FROM executions")}
 frames = dict(db.execute("SELECT execution, SUM(count) FROM frames GROUP BY execution"))
 lost = [i for i in accepted if i not in rows]
+# Journalled but answered 409: the rig's session ended between the journal
+# insert and the start; recorded as aborted, never left open.
+refused = {i: rows[i][1] for i in rows if i not in accepted}
 unfinished = [i for i, r in rows.items() if r[0] not in ("completed", "stopped", "aborted")]
 mismatch = [i for i, r in rows.items() if frames.get(i, 0) != r[2]]
 states = collections.Counter(r[0] for r in rows.values())
 reasons = collections.Counter((r[1] or "").split(":")[0] for r in rows.values() if r[0] == "aborted")
 print(json.dumps({"accepted": len(accepted), "journalled": len(rows), "lost": len(lost),
+                  "journalled_but_refused": refused,
                   "unfinished": len(unfinished), "frame_count_mismatch": len(mismatch),
                   "frames_journalled": sum(frames.values()), "states": states,
                   "abort_reasons": reasons, "execution_post_statuses": codes}))
-sys.exit(1 if lost or unfinished or mismatch or not accepted else 0)
+bad_refused = [i for i, r in refused.items() if rows[i][0] != "aborted"]
+sys.exit(1 if lost or unfinished or mismatch or bad_refused or not accepted else 0)
 PY
 cat "$OUT/journal-check.txt"
 start_server "$OUT/bridge-restart.log" --journal "$JOURNAL"
@@ -301,6 +311,13 @@ echo "token occurrences: logs $LEAKS, journal $JLEAK; second controller: $HIJACK
 P=$(cat "$LOG3" "$BLOG" | grep -c panicked || true)
 [[ $P -eq 0 ]] || fail "$P panics in the bridge phase logs"
 grep STATUS_MIX "$OUT/wrk3.txt" | sed 's/^STATUS_MIX/planner load during the bridge phase:/'
+python3 - "$OUT/wrk3.txt" <<'PY' || fail "dropped connections or unexpected 5xx during the bridge phase"
+import json, sys
+mix = json.loads(next(l for l in open(sys.argv[1]) if l.startswith("STATUS_MIX")).split(" ", 1)[1])
+bad = [k for k, n in mix["errors"].items() if k != "status" and n]
+bad += [s for s in mix["statuses"] if int(s) >= 500 and s not in ("503", "504")]
+sys.exit(1 if bad else 0)
+PY
 
 if [[ $FAIL -eq 0 ]]; then echo "faults: all checks passed"; else echo "faults: FAILED (logs in $OUT)"; fi
 exit $FAIL

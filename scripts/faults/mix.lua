@@ -21,9 +21,10 @@ function setup(thread)
   table.insert(threads, thread)
 end
 
-local counts = {}
-local i = 0
-local reqs = {}
+-- Globals (not locals): done() reads them from each thread with thread:get.
+counts = {}
+i = 0
+reqs = {}
 function init(args)
   for k, r in ipairs(routes) do
     local headers = {}
