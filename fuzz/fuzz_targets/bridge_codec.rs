@@ -68,7 +68,9 @@ fn narrowed(sent: f64, got: f64, step: f64) -> bool {
     if !(0.0..=MAX_TENSION).contains(&sent) {
         return true; // outside any rig's limits: only "no panic" applies
     }
-    got <= sent && got >= sent - step && got >= 0.0
+    // Plus the parse back: the f64 of the written decimal may lie a few
+    // ulps below it.
+    got <= sent && got >= sent - step - 8.0 * f64::EPSILON * sent && got >= 0.0
 }
 
 fn check_binary(bytes: &[u8]) {
