@@ -3,12 +3,15 @@
 //! request, or refuses it with a clean, typed error — never a panic, never a
 //! tension outside `[v_min, v_max]`.
 //!
-//! Starts and goals are drawn from the whole reachable annulus of the default
-//! arm, so some desired paths leave the workspace; bounds are drawn wide
-//! (scalar or per muscle, with and without pretension, with and without the
-//! stiffness constraint). The runner counts outcomes, so the property cannot
-//! pass vacuously: most cases must plan, and each solver must be seen
-//! refusing an infeasible request.
+//! Starts and goals are drawn mostly from the paper's workspace and one time
+//! in four from the whole reachable annulus of the default arm, so some
+//! desired paths leave the workspace; bounds are drawn wide (scalar or per
+//! muscle, with and without pretension, with and without the stiffness
+//! constraint). The runner counts outcomes, so the property cannot pass
+//! vacuously: at least a quarter of the cases must plan with each method,
+//! and each must be seen refusing an infeasible request; SOCP's
+//! infeasibility certificate is cross-checked against Nelder–Mead. Every plan also survives its JSON wire
+//! form unchanged.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -16,7 +19,7 @@ use musculoplan::arm::{Arm, ElbowBranch};
 use musculoplan::error::ErrorCode;
 use musculoplan::muscles::Arrangement;
 use musculoplan::planner;
-use musculoplan_api::{Bound, Method, PlanRequest, Simulate, Solver};
+use musculoplan_api::{Bound, Method, PlanRequest, PlanResponse, Simulate, Solver};
 use nalgebra::{Vector2, Vector6};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -159,6 +162,13 @@ fn check(req: &PlanRequest, tally: &Tally) -> Result<(), TestCaseError> {
                 torque.norm() <= 1e-9 * (1.0 + v.norm()),
                 "W(θd) v = {torque:?}"
             );
+            // The response survives its JSON wire form unchanged (every
+            // number finite: a NaN would come back as null and fail here).
+            let text =
+                serde_json::to_string(&resp).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            let back: PlanResponse =
+                serde_json::from_str(&text).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert_eq!(back, resp);
         }
         Err(e) => {
             prop_assert!(!e.message.is_empty() && e.field.is_some(), "{e:?}");
