@@ -68,7 +68,8 @@ grep -q '"event":"connected"' "$BRIDGE_LOG" || { cat "$BRIDGE_LOG"; echo "bridge
 set +e
 # Bounded: MAX_EXAMPLES per operation and phase, a hard wall-clock cap, and a
 # per-request timeout (a hang is a failure, not a stall).
-timeout 1800 "$VENV/bin/st" run "$BASE/openapi.json" \
+# Run from $OUT: schemathesis keeps its cache in ./.schemathesis.
+(cd "$OUT" && timeout 1800 "../../$VENV/bin/st" run "$BASE/openapi.json" \
   --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance \
   --max-examples "$MAX_EXAMPLES" \
   --seed "$SEED" \
@@ -76,8 +77,8 @@ timeout 1800 "$VENV/bin/st" run "$BASE/openapi.json" \
   --workers 1 \
   --request-timeout 60 \
   --generation-database none \
-  --report junit,ndjson --report-dir "$OUT" \
-  --no-color 2>&1 | tee "$OUT/run.txt"
+  --report junit,ndjson --report-dir . \
+  --no-color) 2>&1 | tee "$OUT/run.txt"
 ST=${PIPESTATUS[0]}
 set -e
 

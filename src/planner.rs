@@ -27,6 +27,10 @@ use crate::trajectory::CubicPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
 pub const MAX_SAMPLES: u32 = 1000;
+/// Shortest arrival time `T` [s] (the documented minimum): the computed
+/// torques of Eq. (26) grow as 1/T², and below this they leave the range
+/// where Eq. (17) can be evaluated (at T ≈ 1e-104 s they overflow).
+pub const MIN_ARRIVAL_TIME: f64 = 1e-3;
 /// Longest arrival time `T` [s].
 pub const MAX_ARRIVAL_TIME: f64 = 60.0;
 /// Largest tension bound accepted [N]: far above any wire rig, it only
@@ -226,11 +230,11 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
             "must be a finite number",
         ));
     }
-    if !(req.arrival_time > 0.0 && req.arrival_time <= MAX_ARRIVAL_TIME) {
+    if !(MIN_ARRIVAL_TIME..=MAX_ARRIVAL_TIME).contains(&req.arrival_time) {
         return Err(out_of_range(
             "arrival_time",
             format!(
-                "must be in (0, {MAX_ARRIVAL_TIME}] s, got {}",
+                "must be in [{MIN_ARRIVAL_TIME}, {MAX_ARRIVAL_TIME}] s, got {}",
                 req.arrival_time
             ),
         ));

@@ -136,3 +136,70 @@ fn the_line_format_never_rounds_a_tension_up() {
     // Five rounds: at most 5 mN lower, never higher.
     assert!(f.tension[0] > 16429.136 - 5e-3 - 1e-9 && f.tension[0] < 16429.136);
 }
+
+/// Every number of a plan's JSON, with its path, that is `null` where the
+/// contract wants a number (serde_json writes NaN and ∞ as `null`).
+fn nulls(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Null
+            if !(path.starts_with("potential.values") || path == "metrics.settling_time") =>
+        {
+            out.push(path.to_string())
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| nulls(x, path, out)),
+        serde_json::Value::Object(o) => o.iter().for_each(|(k, x)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            nulls(x, &p, out)
+        }),
+        _ => {}
+    }
+}
+
+/// Found by the `plan_request` fuzz target (600 s run): an arrival time of
+/// 5.01e-104 s — accepted, although the OpenAPI document says minimum
+/// 0.001 — made the computed torques of Eq. (26) (∝ 1/T²) overflow;
+/// Nelder–Mead returned a non-finite objective, and the 200 response carried
+/// `"objective": null`, which the response schema does not allow. Arrival
+/// times below 1 ms are now refused (422 naming `arrival_time`), as
+/// documented; at exactly 1 ms every number of the plan is finite.
+#[test]
+fn arrival_times_below_one_millisecond_are_refused_and_the_minimum_plans_finitely() {
+    use musculoplan::error::{ErrorCode, decode_json};
+    use musculoplan::planner;
+    use musculoplan_api::PlanRequest;
+    let crash = br#"{"start": [-0.2, 0.3], "goal": [-0.2, 0.45], "arrival_time": 5.01e-0104, "solver": "nelder_mead", "min_stiffness": null, "simulate": false}"#;
+    let req: PlanRequest = decode_json(crash).unwrap();
+    let e = planner::plan(&req).unwrap_err();
+    assert_eq!(
+        (e.code, e.field.as_deref()),
+        (ErrorCode::OutOfRange, Some("arrival_time")),
+        "{e:?}"
+    );
+    for solver in ["socp", "nelder_mead"] {
+        for method in ["shaped", "conventional"] {
+            for t in [1e-300, 1e-9, 9.99e-4] {
+                let body = format!(
+                    r#"{{"start":[-0.2,0.3],"goal":[-0.2,0.45],"arrival_time":{t:e},"solver":"{solver}","method":"{method}","min_stiffness":null,"simulate":false}}"#
+                );
+                let e = planner::plan(&decode_json(body.as_bytes()).unwrap()).unwrap_err();
+                assert_eq!(e.field.as_deref(), Some("arrival_time"), "{body}: {e:?}");
+            }
+            let body = format!(
+                r#"{{"start":[-0.2,0.3],"goal":[-0.2,0.45],"arrival_time":0.001,"solver":"{solver}","method":"{method}","min_stiffness":null,"simulate":{{"duration":0.2,"dt":0.01}}}}"#
+            );
+            match planner::plan(&decode_json(body.as_bytes()).unwrap()) {
+                Ok(resp) => {
+                    let mut bad = Vec::new();
+                    nulls(&serde_json::to_value(&resp).unwrap(), "", &mut bad);
+                    assert!(bad.is_empty(), "{body}: null at {bad:?}");
+                }
+                // Refusing is fine; a 200 with a null where a number belongs is not.
+                Err(e) => assert_ne!(e.code, ErrorCode::Internal, "{body}: {e:?}"),
+            }
+        }
+    }
+}
