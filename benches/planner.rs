@@ -1,18 +1,57 @@
 //! In-process figures of issue 8 (docs/benchmarks.md):
-//! `cargo bench --bench planner`.
+//! `cargo bench --bench planner`, or one group, e.g.
+//! `cargo bench --bench planner -- simulate/`.
+//!
+//! Every benchmark runs the same code path a request does; the inputs are
+//! the paper's Fig. 4 scenario (design.md §6) unless the name says otherwise.
+//! Timing lives here only: the test suite asserts results, never durations.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use musculoplan::planner;
-use musculoplan_api::{GridSpec, Method, PlanRequest, Simulate};
+use musculoplan::planner::{self, Model};
+use musculoplan::simulation::{self, SimOptions};
+use musculoplan_api::{GridSpec, Method, PlanRequest, Simulate, SimulateOptions, Solver};
+use nalgebra::{Vector2, Vector6};
 use std::hint::black_box;
 
+/// Fig. 4 as preset (shaped, SOCP, stiffness floor 0.5 N m/rad), no simulation.
 fn fig4() -> PlanRequest {
     let mut r = musculoplan::scenarios::get("fig4").expect("fig4 preset");
     r.simulate = Some(Simulate::Enabled(false));
     r
 }
 
-fn benches(c: &mut Criterion) {
+/// Fig. 4 simulated for `duration` seconds with output step `dt`.
+fn fig4_simulated(duration: f64, dt: f64) -> PlanRequest {
+    PlanRequest {
+        simulate: Some(Simulate::Options(SimulateOptions {
+            duration,
+            dt,
+            ..SimulateOptions::default()
+        })),
+        ..fig4()
+    }
+}
+
+fn grid_200() -> GridSpec {
+    GridSpec {
+        x: [-0.45, 0.45],
+        y: [0.0, 0.55],
+        resolution: [200, 200],
+    }
+}
+
+fn plans(c: &mut Criterion) {
+    let shaped = fig4();
+    c.bench_function("plan/shaped-socp/fig4/no-sim", |b| {
+        b.iter(|| planner::plan(black_box(&shaped)).expect("plan"))
+    });
+    let nelder_mead = PlanRequest {
+        solver: Solver::NelderMead,
+        ..fig4()
+    };
+    c.bench_function("plan/shaped-nelder-mead/fig4/no-sim", |b| {
+        b.iter(|| planner::plan(black_box(&nelder_mead)).expect("plan"))
+    });
     let conventional = PlanRequest {
         method: Method::Conventional,
         ..fig4()
@@ -20,18 +59,105 @@ fn benches(c: &mut Criterion) {
     c.bench_function("plan/conventional/fig4/no-sim", |b| {
         b.iter(|| planner::plan(black_box(&conventional)).expect("plan"))
     });
-    let grid = PlanRequest {
-        potential: Some(GridSpec {
-            x: [-0.45, 0.45],
-            y: [0.0, 0.55],
-            resolution: [200, 200],
-        }),
-        ..conventional.clone()
-    };
-    c.bench_function("potential/grid-200x200", |b| {
-        b.iter(|| planner::potential(black_box(&grid)).expect("grid"))
+    // The load test's request body (scripts/loadtest.sh): shaped, 3 s at 10 ms.
+    let load = fig4_simulated(3.0, 0.01);
+    c.bench_function("plan/shaped-socp/fig4/sim-3s-10ms", |b| {
+        b.iter(|| planner::plan(black_box(&load)).expect("plan"))
+    });
+    let sim = fig4_simulated(3.0, 0.001);
+    c.bench_function("plan/shaped-socp/fig4/sim-3s-1ms", |b| {
+        b.iter(|| planner::plan(black_box(&sim)).expect("plan"))
     });
 }
 
-criterion_group!(planner_benches, benches);
+fn simulations(c: &mut Criterion) {
+    // The tension of the shaped Fig. 4 plan, integrated on its own.
+    let plan = planner::plan(&fig4()).expect("plan");
+    let model = Model::paper();
+    let tension = Vector6::from(plan.tension);
+    let theta0 = Vector2::from(plan.start_joint);
+    let opts = SimOptions {
+        duration: 3.0,
+        dt: 0.001,
+        ..SimOptions::default()
+    };
+    c.bench_function("simulate/dp45/3s-1ms", |b| {
+        b.iter(|| {
+            simulation::simulate(
+                &model.arm,
+                &model.muscles,
+                black_box(&tension),
+                black_box(theta0),
+                &opts,
+            )
+            .expect("simulate")
+        })
+    });
+}
+
+fn grids(c: &mut Criterion) {
+    // `POST /v1/potential`: the conventional plan plus a 200×200 grid.
+    let conventional = PlanRequest {
+        method: Method::Conventional,
+        potential: Some(grid_200()),
+        ..fig4()
+    };
+    c.bench_function("potential/grid-200x200/conventional", |b| {
+        b.iter(|| planner::potential(black_box(&conventional)).expect("grid"))
+    });
+    let shaped = PlanRequest {
+        potential: Some(grid_200()),
+        ..fig4()
+    };
+    c.bench_function("potential/grid-200x200/shaped", |b| {
+        b.iter(|| planner::potential(black_box(&shaped)).expect("grid"))
+    });
+}
+
+fn batches(c: &mut Criterion) {
+    // The nine paper presets exactly as GET /v1/scenarios returns them
+    // (shaped, SOCP, default simulation of 5 s at 1 ms).
+    let presets: Vec<PlanRequest> = musculoplan::scenarios::all()
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect();
+    let mut g = c.benchmark_group("batch");
+    g.sample_size(20);
+    g.bench_function("scenarios-9/plan", |b| {
+        b.iter(|| planner::batch(black_box(&presets)))
+    });
+    g.finish();
+}
+
+fn encoding(c: &mut Criterion) {
+    // What the HTTP handler serialises after planning (axum's `Json`).
+    for (name, req) in [
+        ("json/plan-response/sim-3s-10ms", fig4_simulated(3.0, 0.01)),
+        ("json/plan-response/sim-3s-1ms", fig4_simulated(3.0, 0.001)),
+        ("json/plan-response/sim-5s-1ms", fig4_simulated(5.0, 0.001)),
+    ] {
+        let response = planner::plan(&req).expect("plan");
+        c.bench_function(name, |b| {
+            b.iter(|| serde_json::to_vec(black_box(&response)).expect("encode"))
+        });
+    }
+    let grid = planner::plan(&PlanRequest {
+        method: Method::Conventional,
+        potential: Some(grid_200()),
+        ..fig4()
+    })
+    .expect("plan");
+    c.bench_function("json/plan-response/grid-200x200", |b| {
+        b.iter(|| serde_json::to_vec(black_box(&grid)).expect("encode"))
+    });
+}
+
+criterion_group!(
+    planner_benches,
+    plans,
+    simulations,
+    grids,
+    batches,
+    encoding
+);
 criterion_main!(planner_benches);

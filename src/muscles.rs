@@ -90,6 +90,67 @@ fn perp(r: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-r[1], r[0])
 }
 
+/// The rotations of a pose, evaluated once for every attachment point:
+/// `R(θ1)`, `R(θ1 + θ2)` and the elbow. The trigonometry is most of the cost
+/// of `q(θ)` and `W(θ)` (two sines and cosines per pose instead of one pair
+/// per point); the calls are exactly those a per-point evaluation makes, so
+/// the results are bit-for-bit the same.
+struct Frames {
+    /// `(sin θ1, cos θ1)`.
+    r1: (f64, f64),
+    /// `(sin(θ1 + θ2), cos(θ1 + θ2))`.
+    r12: (f64, f64),
+    /// The elbow, origin of body 2.
+    elbow: Vector2<f64>,
+}
+
+impl Frames {
+    fn new(arm: &Arm, theta: &Vector2<f64>) -> Self {
+        Frames {
+            r1: theta[0].sin_cos(),
+            r12: (theta[0] + theta[1]).sin_cos(),
+            elbow: arm.elbow(theta),
+        }
+    }
+
+    /// World position of a point on a body, with its first and second
+    /// derivatives. Inlined so that callers needing only `p` (or `p` and
+    /// `∂p/∂θ`) do not compute the rest.
+    #[inline(always)]
+    fn point(&self, a: &Attachment) -> PointKinematics {
+        let zero = Vector2::zeros();
+        match a.body {
+            Body::Base => PointKinematics {
+                p: a.at,
+                d: [zero; 2],
+                dd: [[zero; 2]; 2],
+            },
+            Body::Link1 => {
+                let (s, c) = self.r1;
+                let p = Matrix2::new(c, -s, s, c) * a.at;
+                // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
+                PointKinematics {
+                    p,
+                    d: [perp(p), zero],
+                    dd: [[-p, zero], [zero, zero]],
+                }
+            }
+            Body::Link2 => {
+                let (s, c) = self.r12;
+                let rel = Matrix2::new(c, -s, s, c) * a.at;
+                let p = self.elbow + rel;
+                // θ1 rotates the point about the shoulder, θ2 about the elbow;
+                // every second derivative is −(p − centre) of the inner rotation.
+                PointKinematics {
+                    p,
+                    d: [perp(p), perp(rel)],
+                    dd: [[-p, -rel], [-rel, -rel]],
+                }
+            }
+        }
+    }
+}
+
 /// World position of a point on a body, together with its first
 /// derivatives `∂p/∂θ_k` (columns) and second derivatives.
 struct PointKinematics {
@@ -103,40 +164,6 @@ struct PointKinematics {
 /// rigidly together, so their entries are exactly zero (not round-off).
 fn crosses(m: &Muscle, k: usize) -> bool {
     (m.origin.body as usize) <= k && k < (m.insertion.body as usize)
-}
-
-fn point_kinematics(arm: &Arm, a: &Attachment, theta: &Vector2<f64>) -> PointKinematics {
-    let zero = Vector2::zeros();
-    match a.body {
-        Body::Base => PointKinematics {
-            p: a.at,
-            d: [zero; 2],
-            dd: [[zero; 2]; 2],
-        },
-        Body::Link1 => {
-            let (s, c) = theta[0].sin_cos();
-            let p = Matrix2::new(c, -s, s, c) * a.at;
-            // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
-            PointKinematics {
-                p,
-                d: [perp(p), zero],
-                dd: [[-p, zero], [zero, zero]],
-            }
-        }
-        Body::Link2 => {
-            let (s, c) = (theta[0] + theta[1]).sin_cos();
-            let e = arm.elbow(theta);
-            let rel = Matrix2::new(c, -s, s, c) * a.at;
-            let p = e + rel;
-            // θ1 rotates the point about the shoulder, θ2 about the elbow;
-            // every second derivative is −(p − centre) of the inner rotation.
-            PointKinematics {
-                p,
-                d: [perp(p), perp(rel)],
-                dd: [[-p, -rel], [-rel, -rel]],
-            }
-        }
-    }
 }
 
 impl Arrangement {
@@ -220,11 +247,10 @@ impl Arrangement {
 
     /// Muscle lengths `q = g(θ)`, Eq. (1).
     pub fn lengths(&self, arm: &Arm, theta: &Vector2<f64>) -> Vector6<f64> {
+        let f = Frames::new(arm, theta);
         Vector6::from_fn(|j, _| {
             let m = &self.muscles[j];
-            (point_kinematics(arm, &m.insertion, theta).p
-                - point_kinematics(arm, &m.origin, theta).p)
-                .norm()
+            (f.point(&m.insertion).p - f.point(&m.origin).p).norm()
         })
     }
 
@@ -233,10 +259,11 @@ impl Arrangement {
     /// (negated) projection of the insertion's velocity relative to the
     /// origin onto the unit pull direction.
     pub fn moment_arms(&self, arm: &Arm, theta: &Vector2<f64>) -> Matrix2x6 {
+        let f = Frames::new(arm, theta);
         let mut w = Matrix2x6::zeros();
         for (j, m) in self.muscles.iter().enumerate() {
-            let o = point_kinematics(arm, &m.origin, theta);
-            let i = point_kinematics(arm, &m.insertion, theta);
+            let o = f.point(&m.origin);
+            let i = f.point(&m.insertion);
             let r = i.p - o.p;
             let q = r.norm();
             if q < MIN_LENGTH {
@@ -255,10 +282,11 @@ impl Arrangement {
     /// Hessians `∇²q_j(θ)` of each muscle length (exact second derivative
     /// of `|r(θ)|`): `(r_k·r_l − (u·r_k)(u·r_l))/q + u·r_kl`.
     pub fn length_hessians(&self, arm: &Arm, theta: &Vector2<f64>) -> [Matrix2<f64>; 6] {
+        let f = Frames::new(arm, theta);
         std::array::from_fn(|j| {
             let m = &self.muscles[j];
-            let o = point_kinematics(arm, &m.origin, theta);
-            let i = point_kinematics(arm, &m.insertion, theta);
+            let o = f.point(&m.origin);
+            let i = f.point(&m.insertion);
             let r = i.p - o.p;
             let q = r.norm();
             if q < MIN_LENGTH {
@@ -333,6 +361,129 @@ pub(crate) mod tests {
                         w[(k, j)]
                     );
                 }
+            }
+        }
+    }
+
+    /// The per-point evaluation `q`, `W` and `∇²q` had before [`Frames`]
+    /// hoisted the trigonometry out of the muscle loop (issue 8), kept
+    /// verbatim as the reference the faster code must reproduce.
+    mod per_point {
+        use super::super::*;
+
+        fn point_kinematics(arm: &Arm, a: &Attachment, theta: &Vector2<f64>) -> PointKinematics {
+            let zero = Vector2::zeros();
+            match a.body {
+                Body::Base => PointKinematics {
+                    p: a.at,
+                    d: [zero; 2],
+                    dd: [[zero; 2]; 2],
+                },
+                Body::Link1 => {
+                    let (s, c) = theta[0].sin_cos();
+                    let p = Matrix2::new(c, -s, s, c) * a.at;
+                    PointKinematics {
+                        p,
+                        d: [perp(p), zero],
+                        dd: [[-p, zero], [zero, zero]],
+                    }
+                }
+                Body::Link2 => {
+                    let (s, c) = (theta[0] + theta[1]).sin_cos();
+                    let e = arm.elbow(theta);
+                    let rel = Matrix2::new(c, -s, s, c) * a.at;
+                    let p = e + rel;
+                    PointKinematics {
+                        p,
+                        d: [perp(p), perp(rel)],
+                        dd: [[-p, -rel], [-rel, -rel]],
+                    }
+                }
+            }
+        }
+
+        pub fn lengths(mus: &Arrangement, arm: &Arm, theta: &Vector2<f64>) -> Vector6<f64> {
+            Vector6::from_fn(|j, _| {
+                let m = &mus.muscles[j];
+                (point_kinematics(arm, &m.insertion, theta).p
+                    - point_kinematics(arm, &m.origin, theta).p)
+                    .norm()
+            })
+        }
+
+        pub fn moment_arms(mus: &Arrangement, arm: &Arm, theta: &Vector2<f64>) -> Matrix2x6 {
+            let mut w = Matrix2x6::zeros();
+            for (j, m) in mus.muscles.iter().enumerate() {
+                let o = point_kinematics(arm, &m.origin, theta);
+                let i = point_kinematics(arm, &m.insertion, theta);
+                let r = i.p - o.p;
+                let q = r.norm();
+                if q < MIN_LENGTH {
+                    continue;
+                }
+                let u = r / q;
+                for k in (0..2).filter(|&k| crosses(m, k)) {
+                    w[(k, j)] = -u.dot(&(i.d[k] - o.d[k]));
+                }
+            }
+            w
+        }
+
+        pub fn length_hessians(
+            mus: &Arrangement,
+            arm: &Arm,
+            theta: &Vector2<f64>,
+        ) -> [Matrix2<f64>; 6] {
+            std::array::from_fn(|j| {
+                let m = &mus.muscles[j];
+                let o = point_kinematics(arm, &m.origin, theta);
+                let i = point_kinematics(arm, &m.insertion, theta);
+                let r = i.p - o.p;
+                let q = r.norm();
+                if q < MIN_LENGTH {
+                    return Matrix2::zeros();
+                }
+                let u = r / q;
+                let rk = [i.d[0] - o.d[0], i.d[1] - o.d[1]];
+                Matrix2::from_fn(|k, l| {
+                    if !(crosses(m, k) && crosses(m, l)) {
+                        return 0.0;
+                    }
+                    let rkl = i.dd[k][l] - o.dd[k][l];
+                    (rk[k].dot(&rk[l]) - u.dot(&rk[k]) * u.dot(&rk[l])) / q + u.dot(&rkl)
+                })
+            })
+        }
+    }
+
+    #[test]
+    fn shared_frames_reproduce_the_per_point_evaluation_exactly() {
+        // The optimisation must not change results (issue 8 allows < 1e-12
+        // relative); it reuses the very same sin/cos calls, so it is exact.
+        let arm = Arm::paper();
+        let mut arrangements = vec![Arrangement::paper(arm.links[0].length)];
+        // A rig of its own: every attachment moved, so no coordinate is special.
+        let mut custom = Arrangement::paper(arm.links[0].length);
+        for (j, m) in custom.muscles.iter_mut().enumerate() {
+            m.origin.at += Vector2::new(0.003 * j as f64, -0.002);
+            m.insertion.at += Vector2::new(-0.001, 0.004 * j as f64);
+        }
+        arrangements.push(custom);
+        let poses: Vec<_> = workspace_poses(&arm)
+            .into_iter()
+            .chain(random_poses())
+            .collect();
+        for mus in &arrangements {
+            for th in &poses {
+                assert_eq!(mus.lengths(&arm, th), per_point::lengths(mus, &arm, th));
+                assert_eq!(
+                    mus.moment_arms(&arm, th),
+                    per_point::moment_arms(mus, &arm, th)
+                );
+                assert_eq!(
+                    mus.length_hessians(&arm, th),
+                    per_point::length_hessians(mus, &arm, th)
+                );
             }
         }
     }

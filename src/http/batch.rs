@@ -2,9 +2,11 @@
 //!
 //! The wire types live here, beside the only route that speaks them.
 
-use axum::Json;
 use axum::extract::State;
+use axum::http::{HeaderValue, header};
+use axum::response::{IntoResponse, Response};
 use musculoplan_api::{ErrorBody, PlanRequest, PlanResponse};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -53,6 +55,40 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
     }
 }
 
+/// Plans every request on rayon's pool and encodes each result right after
+/// it is planned, on the same thread, then joins the pieces into the bytes
+/// `serde_json::to_vec(&BatchResponse)` gives.
+///
+/// Why not plan, then let axum's `Json` encode: the nine paper presets with
+/// their default 5 s simulations answer about 4 MB of JSON, and encoding it on
+/// one async thread took as long as planning on all cores (issue 8,
+/// docs/benchmarks.md). Encoding here spreads it over the cores and keeps
+/// this CPU work inside the worker pool's accounting.
+pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<u8>, serde_json::Error> {
+    let parts = requests
+        .par_iter()
+        .map(|r| serde_json::to_vec(&BatchResult::from(crate::planner::plan(r))))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(join(&parts))
+}
+
+/// `{"results":[p0,p1,…]}` from the encoded results `p_i`.
+fn join(parts: &[Vec<u8>]) -> Vec<u8> {
+    const HEAD: &[u8] = br#"{"results":["#;
+    const TAIL: &[u8] = b"]}";
+    let len = HEAD.len() + TAIL.len() + parts.iter().map(|p| p.len() + 1).sum::<usize>();
+    let mut body = Vec::with_capacity(len);
+    body.extend_from_slice(HEAD);
+    for (i, part) in parts.iter().enumerate() {
+        if i > 0 {
+            body.push(b',');
+        }
+        body.extend_from_slice(part);
+    }
+    body.extend_from_slice(TAIL);
+    body
+}
+
 /// Plan every request of the list (in parallel) and answer them in order.
 /// A request that fails yields its error object in its slot; the batch as
 /// a whole fails only when it is malformed, too long, or the server is busy.
@@ -76,7 +112,7 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
 pub async fn batch(
     State(state): State<AppState>,
     ApiJson(batch): ApiJson<BatchRequest>,
-) -> Result<Json<BatchResponse>, ApiError> {
+) -> Result<Response, ApiError> {
     let n = batch.requests.len();
     if !(1..=MAX_BATCH).contains(&n) {
         return Err(Error::field(
@@ -86,12 +122,83 @@ pub async fn batch(
         )
         .into());
     }
-    // The planner spreads a batch over the cores: it occupies up to `n` workers.
-    let results = state
+    // The batch is spread over the cores: it occupies up to `n` workers.
+    let body = state
         .pool()
-        .run(n, move || crate::planner::batch(&batch.requests))
-        .await?;
-    Ok(Json(BatchResponse {
-        results: results.into_iter().map(BatchResult::from).collect(),
-    }))
+        .run(n, move || plan_and_encode(&batch.requests))
+        .await?
+        .map_err(ApiError::internal)?;
+    Ok((
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/json"),
+        )],
+        body,
+    )
+        .into_response())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use musculoplan_api::{Method, Simulate};
+
+    fn requests() -> Vec<PlanRequest> {
+        let mut reqs: Vec<PlanRequest> = crate::scenarios::all()
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect();
+        for r in &mut reqs {
+            r.simulate = Some(Simulate::Enabled(false));
+        }
+        reqs.insert(1, PlanRequest::new([0.2, 0.4], [0.9, 0.0])); // unreachable
+        reqs[2].method = Method::Conventional;
+        reqs
+    }
+
+    #[test]
+    fn joined_parts_are_the_bytes_of_the_whole_response() {
+        let results: Vec<BatchResult> = requests()
+            .iter()
+            .map(|r| BatchResult::from(crate::planner::plan(r)))
+            .collect();
+        let parts: Vec<Vec<u8>> = results
+            .iter()
+            .map(|r| serde_json::to_vec(r).unwrap())
+            .collect();
+        let whole = serde_json::to_vec(&BatchResponse { results }).unwrap();
+        assert_eq!(join(&parts), whole);
+        assert_eq!(join(&parts[..1]), {
+            let mut one = br#"{"results":["#.to_vec();
+            one.extend_from_slice(&parts[0]);
+            one.extend_from_slice(b"]}");
+            one
+        });
+    }
+
+    #[test]
+    fn plan_and_encode_answers_every_request_in_order() {
+        let reqs = requests();
+        let body = plan_and_encode(&reqs).unwrap();
+        let decoded: BatchResponse = serde_json::from_slice(&body).unwrap();
+        assert_eq!(decoded.results.len(), reqs.len());
+        for (i, (got, req)) in decoded.results.iter().zip(&reqs).enumerate() {
+            match (got, crate::planner::plan(req)) {
+                (BatchResult::Plan(got), Ok(want)) => {
+                    assert_eq!(got.method, want.method, "results[{i}]");
+                    for j in 0..6 {
+                        let (g, w) = (got.tension[j], want.tension[j]);
+                        // Decimal round trip: equal to within the parser's last bit.
+                        assert!(
+                            (g - w).abs() <= 4.0 * f64::EPSILON * w.abs(),
+                            "results[{i}]"
+                        );
+                    }
+                }
+                (BatchResult::Error(got), Err(want)) => assert_eq!(*got, want.to_body()),
+                (got, want) => panic!("results[{i}]: {got:?} vs {want:?}"),
+            }
+        }
+        assert!(matches!(decoded.results[1], BatchResult::Error(_)));
+    }
 }

@@ -1,0 +1,154 @@
+#!/usr/bin/env bash
+# Load test of the HTTP service (issue 8; figures in docs/benchmarks.md).
+#
+#   scripts/loadtest.sh            # build the release server, run, print the figures
+#
+# What it does, bounded in time (about DURATION + WARMUP + 30 s after the build):
+#   1. installs wrk, curl and jq with apt-get when they are missing;
+#   2. builds `musculoplan` in release mode and starts `musculoplan serve` on
+#      127.0.0.1 with port 0 (the kernel picks a free port; the server logs it);
+#   3. reads the server's RSS (VmRSS/VmHWM of /proc/PID/status) while idle;
+#   4. runs wrk for a fixed duration with a fixed number of connections against
+#      POST /v1/plan (shaped Fig. 4, simulated 3 s at dt = 0.01), sampling RSS,
+#      and prints requests/s, latency p50/p90/p99/max, non-2xx responses and
+#      socket errors;
+#   5. times POST /v1/batch holding the nine paper presets exactly as
+#      GET /v1/scenarios returns them, BATCH_RUNS times with curl (server-side
+#      plus transfer time, from curl's own clock: no process start-up);
+#   6. stops the server (SIGTERM, then SIGKILL after 10 s) and exits.
+#
+# Environment (defaults in brackets):
+#   DURATION [15s] WARMUP [3s] CONNECTIONS [32] THREADS [2]  wrk's settings
+#   BATCH_RUNS [50]                                           timed batch requests
+#   WORKERS []        --workers of the server (default: the number of cores)
+#   SERVER_LOG [info] RUST_LOG of the server (its default is info: one line per request)
+#   SKIP_BUILD [0]    1 = use target/release/musculoplan as it is
+#   BIN [target/release/musculoplan]
+set -euo pipefail
+
+DURATION=${DURATION:-15s}
+WARMUP=${WARMUP:-3s}
+CONNECTIONS=${CONNECTIONS:-32}
+THREADS=${THREADS:-2}
+BATCH_RUNS=${BATCH_RUNS:-50}
+WORKERS=${WORKERS:-}
+SERVER_LOG=${SERVER_LOG:-info}
+SKIP_BUILD=${SKIP_BUILD:-0}
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BIN=${BIN:-$ROOT/target/release/musculoplan}
+BODY='{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":{"duration":3.0,"dt":0.01}}'
+
+need() {
+    local missing=()
+    for tool in "$@"; do command -v "$tool" >/dev/null 2>&1 || missing+=("$tool"); done
+    if ((${#missing[@]})); then
+        echo "installing ${missing[*]} (apt-get)" >&2
+        if ! apt-get install -y "${missing[@]}" >/dev/null 2>&1; then
+            apt-get update >/dev/null 2>&1 || true
+            apt-get install -y "${missing[@]}" >/dev/null
+        fi
+    fi
+}
+need wrk curl jq
+
+if [[ $SKIP_BUILD != 1 ]]; then
+    (cd "$ROOT" && cargo build --release --bin musculoplan)
+fi
+
+WORK=$(mktemp -d)
+SERVER_PID=
+SAMPLER_PID=
+cleanup() {
+    if [[ -n $SAMPLER_PID ]]; then kill "$SAMPLER_PID" 2>/dev/null || true; fi
+    if [[ -n $SERVER_PID ]] && kill -0 "$SERVER_PID" 2>/dev/null; then
+        kill -TERM "$SERVER_PID" 2>/dev/null || true
+        for _ in $(seq 100); do kill -0 "$SERVER_PID" 2>/dev/null || break; sleep 0.1; done
+        kill -KILL "$SERVER_PID" 2>/dev/null || true
+    fi
+    rm -rf "$WORK"
+}
+trap cleanup EXIT
+
+mem() { # VmRSS and VmHWM of the server, in MiB
+    awk '/^VmRSS|^VmHWM/ {printf "%s %.1f MiB  ", $1, $2 / 1024} END {print ""}' "/proc/$SERVER_PID/status"
+}
+rss_kib() { awk '/^VmRSS/ {print $2}' "/proc/$SERVER_PID/status"; }
+
+echo "== machine"
+echo "nproc: $(nproc); CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')"
+echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
+
+server_args=(serve --listen 127.0.0.1:0)
+if [[ -n $WORKERS ]]; then server_args+=(--workers "$WORKERS"); fi
+RUST_LOG=$SERVER_LOG "$BIN" "${server_args[@]}" 2>"$WORK/server.log" &
+SERVER_PID=$!
+ADDR=
+for _ in $(seq 100); do
+    ADDR=$(grep -o 'addr=[0-9.]*:[0-9]*' "$WORK/server.log" | head -1 | cut -d= -f2 || true)
+    [[ -n $ADDR ]] && break
+    kill -0 "$SERVER_PID" 2>/dev/null || { cat "$WORK/server.log" >&2; exit 1; }
+    sleep 0.1
+done
+[[ -n $ADDR ]] || { echo "server did not report its address" >&2; cat "$WORK/server.log" >&2; exit 1; }
+URL=http://$ADDR
+for _ in $(seq 50); do curl -sf -m 1 "$URL/healthz" >/dev/null && break; sleep 0.1; done
+echo "server: pid $SERVER_PID at $URL, $(grep -o 'workers=[0-9]*' "$WORK/server.log" | head -1), RUST_LOG=$SERVER_LOG"
+echo "idle after start:   $(mem)"
+
+# One checked request: the load below must be answering real plans.
+code=$(curl -s -m 10 -o "$WORK/plan.json" -w '%{http_code}' -H 'Content-Type: application/json' \
+    --data-binary "$BODY" "$URL/v1/plan")
+[[ $code == 200 ]] || { echo "POST /v1/plan answered $code: $(head -c 300 "$WORK/plan.json")" >&2; exit 1; }
+echo "POST /v1/plan: 200, $(wc -c <"$WORK/plan.json") bytes, $(jq '.simulation.t | length' "$WORK/plan.json") samples, optimizer $(jq -c '{status: .optimizer.status, objective: .optimizer.objective}' "$WORK/plan.json")"
+
+cat >"$WORK/plan.lua" <<EOF
+wrk.method = "POST"
+wrk.body = '$BODY'
+wrk.headers["Content-Type"] = "application/json"
+
+function done(summary, latency, requests)
+  local e = summary.errors
+  io.write(string.format("SUMMARY requests=%d duration_s=%.3f rps=%.1f p50_ms=%.3f p90_ms=%.3f p99_ms=%.3f max_ms=%.3f non2xx=%d connect=%d read=%d write=%d timeout=%d\n",
+    summary.requests, summary.duration / 1e6, summary.requests / (summary.duration / 1e6),
+    latency:percentile(50) / 1e3, latency:percentile(90) / 1e3, latency:percentile(99) / 1e3,
+    latency.max / 1e3, e.status, e.connect, e.read, e.write, e.timeout))
+end
+EOF
+
+echo
+echo "== warm-up: wrk -t$THREADS -c$CONNECTIONS -d$WARMUP (not reported)"
+timeout 120 wrk -t"$THREADS" -c"$CONNECTIONS" -d"$WARMUP" -s "$WORK/plan.lua" "$URL/v1/plan" >/dev/null
+
+echo
+echo "== POST /v1/plan: wrk -t$THREADS -c$CONNECTIONS -d$DURATION --latency (shaped Fig. 4, simulate 3 s at dt = 0.01)"
+(while kill -0 "$SERVER_PID" 2>/dev/null; do rss_kib; sleep 0.5; done) >"$WORK/rss.txt" &
+SAMPLER_PID=$!
+timeout 300 wrk -t"$THREADS" -c"$CONNECTIONS" -d"$DURATION" --latency --timeout 5s \
+    -s "$WORK/plan.lua" "$URL/v1/plan" | tee "$WORK/wrk.txt"
+kill "$SAMPLER_PID" 2>/dev/null || true
+wait "$SAMPLER_PID" 2>/dev/null || true
+SAMPLER_PID=
+echo "RSS under load: max sampled VmRSS $(sort -n "$WORK/rss.txt" | tail -1 | awk '{printf "%.1f MiB", $1 / 1024}'); $(mem)"
+echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+
+echo
+echo "== POST /v1/batch: the 9 presets of GET /v1/scenarios, $BATCH_RUNS sequential requests (curl time_total)"
+curl -sf -m 10 "$URL/v1/scenarios" | jq -c '{requests: [.[]]}' >"$WORK/batch.json"
+echo "request: $(jq '.requests | length' "$WORK/batch.json") plans, $(wc -c <"$WORK/batch.json") bytes"
+: >"$WORK/batch-times.txt"
+for i in $(seq 0 "$BATCH_RUNS"); do
+    out=$(curl -s -m 30 -o "$WORK/batch-out.json" -w '%{http_code} %{time_total} %{size_download}' \
+        -H 'Content-Type: application/json' --data-binary @"$WORK/batch.json" "$URL/v1/batch")
+    read -r code secs size <<<"$out"
+    [[ $code == 200 ]] || { echo "POST /v1/batch answered $code" >&2; exit 1; }
+    # The first request is a warm-up.
+    ((i == 0)) || echo "$secs" >>"$WORK/batch-times.txt"
+done
+errors=$(jq '[.results[] | select(.error != null)] | length' "$WORK/batch-out.json")
+echo "response: $size bytes, $(jq '.results | length' "$WORK/batch-out.json") results, $errors errors"
+sort -g "$WORK/batch-times.txt" | awk '{t[NR] = $1 * 1000} END {
+    printf "SUMMARY batch runs=%d median_ms=%.2f p10_ms=%.2f p90_ms=%.2f min_ms=%.2f max_ms=%.2f\n",
+        NR, t[int((NR + 1) / 2)], t[int(NR * 0.1) + 1], t[int(NR * 0.9)], t[1], t[NR]}'
+echo "idle after load:    $(mem)"
+echo "load at end: $(cut -d' ' -f1-3 /proc/loadavg)"
