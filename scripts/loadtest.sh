@@ -21,7 +21,8 @@
 #   DURATION [15s] WARMUP [3s] CONNECTIONS [32] THREADS [2]  wrk's settings
 #   BATCH_RUNS [50]                                           timed batch requests
 #   WORKERS []        --workers of the server (default: the number of cores)
-#   SERVER_LOG [info] RUST_LOG of the server (its default is info: one line per request)
+#   SERVER_LOG [info] RUST_LOG of the server (its default, info, logs one line per request;
+#                     "warn,musculoplan=info" keeps only the start-up line the script reads)
 #   SKIP_BUILD [0]    1 = use target/release/musculoplan as it is
 #   BIN [target/release/musculoplan]
 set -euo pipefail
@@ -74,6 +75,10 @@ mem() { # VmRSS and VmHWM of the server, in MiB
     awk '/^VmRSS|^VmHWM/ {printf "%s %.1f MiB  ", $1, $2 / 1024} END {print ""}' "/proc/$SERVER_PID/status"
 }
 rss_kib() { awk '/^VmRSS/ {print $2}' "/proc/$SERVER_PID/status"; }
+# User + system CPU time of the server so far, in clock ticks (fields 14 and 15
+# of /proc/PID/stat; the command name in field 2 has no spaces here).
+cpu_ticks() { awk '{print $14 + $15}' "/proc/$SERVER_PID/stat"; }
+TICKS=$(getconf CLK_TCK)
 
 echo "== machine"
 echo "nproc: $(nproc); CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')"
@@ -124,11 +129,20 @@ echo
 echo "== POST /v1/plan: wrk -t$THREADS -c$CONNECTIONS -d$DURATION --latency (shaped Fig. 4, simulate 3 s at dt = 0.01)"
 (while kill -0 "$SERVER_PID" 2>/dev/null; do rss_kib; sleep 0.5; done) >"$WORK/rss.txt" &
 SAMPLER_PID=$!
+cpu0=$(cpu_ticks)
 timeout 300 wrk -t"$THREADS" -c"$CONNECTIONS" -d"$DURATION" --latency --timeout 5s \
     -s "$WORK/plan.lua" "$URL/v1/plan" | tee "$WORK/wrk.txt"
+cpu1=$(cpu_ticks)
 kill "$SAMPLER_PID" 2>/dev/null || true
 wait "$SAMPLER_PID" 2>/dev/null || true
 SAMPLER_PID=
+# CPU per request is the load-independent figure: on a machine shared with
+# other work, requests/s falls with the CPU left over, CPU per request does not.
+awk -v c0="$cpu0" -v c1="$cpu1" -v hz="$TICKS" '/^SUMMARY/ {
+    for (i = 2; i <= NF; i++) { split($i, kv, "="); v[kv[1]] = kv[2] }
+    cpu = (c1 - c0) / hz
+    printf "SUMMARY server_cpu_s=%.2f cpu_per_request_ms=%.3f (%.2f cores busy)\n",
+        cpu, 1000 * cpu / v["requests"], cpu / v["duration_s"] }' "$WORK/wrk.txt"
 echo "RSS under load: max sampled VmRSS $(sort -n "$WORK/rss.txt" | tail -1 | awk '{printf "%.1f MiB", $1 / 1024}'); $(mem)"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
 

@@ -2,9 +2,10 @@
 //!
 //! The wire types live here, beside the only route that speaks them.
 
+use axum::body::{Body, Bytes};
 use axum::extract::State;
 use axum::http::{HeaderValue, header};
-use axum::response::{IntoResponse, Response};
+use axum::response::Response;
 use musculoplan_api::{ErrorBody, PlanRequest, PlanResponse};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -56,37 +57,35 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
 }
 
 /// Plans every request on rayon's pool and encodes each result right after
-/// it is planned, on the same thread, then joins the pieces into the bytes
-/// `serde_json::to_vec(&BatchResponse)` gives.
+/// it is planned, on the same thread: `parts[i]` is
+/// `serde_json::to_vec(&BatchResult)` of request `i`.
 ///
 /// Why not plan, then let axum's `Json` encode: the nine paper presets with
 /// their default 5 s simulations answer about 4 MB of JSON, and encoding it on
 /// one async thread took as long as planning on all cores (issue 8,
 /// docs/benchmarks.md). Encoding here spreads it over the cores and keeps
 /// this CPU work inside the worker pool's accounting.
-pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<u8>, serde_json::Error> {
-    let parts = requests
+pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<Vec<u8>>, serde_json::Error> {
+    requests
         .par_iter()
         .map(|r| serde_json::to_vec(&BatchResult::from(crate::planner::plan(r))))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(join(&parts))
+        .collect()
 }
 
-/// `{"results":[p0,p1,…]}` from the encoded results `p_i`.
-fn join(parts: &[Vec<u8>]) -> Vec<u8> {
-    const HEAD: &[u8] = br#"{"results":["#;
-    const TAIL: &[u8] = b"]}";
-    let len = HEAD.len() + TAIL.len() + parts.iter().map(|p| p.len() + 1).sum::<usize>();
-    let mut body = Vec::with_capacity(len);
-    body.extend_from_slice(HEAD);
-    for (i, part) in parts.iter().enumerate() {
+/// The body `{"results":[p0,p1,…]}` as chunks around the encoded results
+/// `p_i`, which are moved, not copied: a second buffer of the whole response
+/// would double the memory a large batch needs.
+fn body_chunks(parts: Vec<Vec<u8>>) -> Vec<Bytes> {
+    let mut chunks = Vec::with_capacity(2 * parts.len() + 1);
+    chunks.push(Bytes::from_static(br#"{"results":["#));
+    for (i, part) in parts.into_iter().enumerate() {
         if i > 0 {
-            body.push(b',');
+            chunks.push(Bytes::from_static(b","));
         }
-        body.extend_from_slice(part);
+        chunks.push(Bytes::from(part));
     }
-    body.extend_from_slice(TAIL);
-    body
+    chunks.push(Bytes::from_static(b"]}"));
+    chunks
 }
 
 /// Plan every request of the list (in parallel) and answer them in order.
@@ -123,19 +122,24 @@ pub async fn batch(
         .into());
     }
     // The batch is spread over the cores: it occupies up to `n` workers.
-    let body = state
+    let parts = state
         .pool()
         .run(n, move || plan_and_encode(&batch.requests))
         .await?
         .map_err(ApiError::internal)?;
-    Ok((
-        [(
-            header::CONTENT_TYPE,
-            HeaderValue::from_static("application/json"),
-        )],
-        body,
-    )
-        .into_response())
+    let chunks = body_chunks(parts);
+    let length: usize = chunks.iter().map(Bytes::len).sum();
+    let stream =
+        futures_util::stream::iter(chunks.into_iter().map(Ok::<_, std::convert::Infallible>));
+    let mut response = Response::new(Body::from_stream(stream));
+    let headers = response.headers_mut();
+    headers.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    // A streamed body has no length of its own; hyper frames it by this header.
+    headers.insert(header::CONTENT_LENGTH, HeaderValue::from(length));
+    Ok(response)
 }
 
 #[cfg(test)]
@@ -156,8 +160,12 @@ mod tests {
         reqs
     }
 
+    fn concatenated(parts: Vec<Vec<u8>>) -> Vec<u8> {
+        body_chunks(parts).concat()
+    }
+
     #[test]
-    fn joined_parts_are_the_bytes_of_the_whole_response() {
+    fn the_chunks_are_the_bytes_of_the_whole_response() {
         let results: Vec<BatchResult> = requests()
             .iter()
             .map(|r| BatchResult::from(crate::planner::plan(r)))
@@ -166,20 +174,19 @@ mod tests {
             .iter()
             .map(|r| serde_json::to_vec(r).unwrap())
             .collect();
+        let first = parts[0].clone();
         let whole = serde_json::to_vec(&BatchResponse { results }).unwrap();
-        assert_eq!(join(&parts), whole);
-        assert_eq!(join(&parts[..1]), {
-            let mut one = br#"{"results":["#.to_vec();
-            one.extend_from_slice(&parts[0]);
-            one.extend_from_slice(b"]}");
-            one
-        });
+        assert_eq!(concatenated(parts), whole);
+        let mut one = br#"{"results":["#.to_vec();
+        one.extend_from_slice(&first);
+        one.extend_from_slice(b"]}");
+        assert_eq!(concatenated(vec![first]), one);
     }
 
     #[test]
     fn plan_and_encode_answers_every_request_in_order() {
         let reqs = requests();
-        let body = plan_and_encode(&reqs).unwrap();
+        let body = concatenated(plan_and_encode(&reqs).unwrap());
         let decoded: BatchResponse = serde_json::from_slice(&body).unwrap();
         assert_eq!(decoded.results.len(), reqs.len());
         for (i, (got, req)) in decoded.results.iter().zip(&reqs).enumerate() {
