@@ -27,7 +27,7 @@
 //!   "tension":[..6 N..],"phase":"ramp"}`, at a steady `rate_hz` while an
 //!   execution runs. `seq` increases by one per frame within a session (a
 //!   WebSocket connection) and restarts with each new session; `t` is the
-//!   execution's time [s] since its first frame.
+//!   execution's time \[s\] since its first frame.
 //! - `heartbeat` every `heartbeat_ms`.
 //! - `execution`: an execution started or ended on this rig.
 //! - `estop`: drop to the safe set-point now.
@@ -53,8 +53,8 @@
 //! | 7 | 1 | u8 | source: 0 server, 1 watchdog, 2 e-stop, 3 link lost, 4 shutdown, 5 startup |
 //! | 8 | 8 | u64 | `seq`: bridge output counter, +1 per frame |
 //! | 16 | 8 | u64 | `server_seq`: the server frame's `seq` (the last one, for local frames) |
-//! | 24 | 8 | f64 | `t`: execution time [s] |
-//! | 32 | 24 | 6 × f32 | tension m1..m6 [N] |
+//! | 24 | 8 | f64 | `t`: execution time \[s\] |
+//! | 32 | 24 | 6 × f32 | tension m1..m6 \[N\] |
 //! | 56 | 4 | u32 | CRC-32 (IEEE 802.3, reflected, poly `0xEDB88320`, init and final XOR `0xFFFFFFFF`) of bytes 0..56 |
 //!
 //! A receiver must drop a datagram whose length, magic, version or CRC is

@@ -38,7 +38,7 @@ use super::profile::{Profile, ProfileSpec};
 use super::safety::Limits;
 use super::timing::IntervalStats;
 
-/// Shortest accepted token [bytes]: a guessable token is no protection.
+/// Shortest accepted token \[bytes\]: a guessable token is no protection.
 pub const MIN_TOKEN_LEN: usize = 16;
 /// Frames per client watchdog timeout the stream must at least deliver.
 pub const FRAMES_PER_WATCHDOG: f64 = 2.0;

@@ -9,7 +9,7 @@
 //! - `frames(execution, first_seq, count, data)`: the frames sent, in
 //!   batches; `data` is `count` records of 65 bytes, little-endian:
 //!   `u64 seq, f64 t, u8 phase (0 ramp, 1 hold, 2 release, 3 safe),
-//!   6 × f64 tension [N]` — the exact values sent, not the sink's `f32`;
+//!   6 × f64 tension \[N\]` — the exact values sent, not the sink's `f32`;
 //! - `events(execution, time, kind, detail)`: stops, e-stops, aborts.
 //!
 //! SQLite calls block, so they never run on the async runtime: creation and

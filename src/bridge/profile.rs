@@ -21,11 +21,11 @@ use super::safety::{LimitError, Limits, SlewLimiter};
 
 /// Peak slope of the smoothstep, `max s'(u) = s'(½) = 15/8`.
 pub const PEAK_SLOPE: f64 = 15.0 / 8.0;
-/// Longest ramp or release that may be requested [s].
+/// Longest ramp or release that may be requested \[s\].
 pub const MAX_BLEND: f64 = 60.0;
-/// Longest hold that may be requested [s].
+/// Longest hold that may be requested \[s\].
 pub const MAX_HOLD: f64 = 3600.0;
-/// Longest execution, after lengthening the blends [s].
+/// Longest execution, after lengthening the blends \[s\].
 pub const MAX_DURATION: f64 = 4.0 * 3600.0;
 /// Relative margin on the slew-limited blend duration, so that rounding
 /// never makes the second guard bite on a well-formed profile.
@@ -67,17 +67,17 @@ pub fn smoothstep(u: f64) -> f64 {
 /// What an execution asks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProfileSpec {
-    /// The rig's current set-point, where the ramp starts [N].
+    /// The rig's current set-point, where the ramp starts \[N\].
     pub start: [f64; 6],
-    /// Target tension, held [N].
+    /// Target tension, held \[N\].
     pub target: [f64; 6],
-    /// Shortest ramp [s].
+    /// Shortest ramp \[s\].
     pub ramp: f64,
-    /// Hold [s].
+    /// Hold \[s\].
     pub hold: f64,
-    /// Shortest release [s].
+    /// Shortest release \[s\].
     pub release: f64,
-    /// Set-point rate [Hz].
+    /// Set-point rate \[Hz\].
     pub rate_hz: f64,
 }
 
@@ -111,11 +111,11 @@ impl Segment {
 pub struct Setpoint {
     /// Tick index.
     pub k: u64,
-    /// Execution time `k / rate_hz` [s].
+    /// Execution time `k / rate_hz` \[s\].
     pub t: f64,
     /// Phase.
     pub phase: Phase,
-    /// Tension [N], within the limits.
+    /// Tension \[N\], within the limits.
     pub tension: [f64; 6],
     /// Whether the second guard changed the blended value.
     pub limited: bool,
@@ -221,27 +221,27 @@ impl Profile {
         })
     }
 
-    /// Effective ramp duration [s].
+    /// Effective ramp duration \[s\].
     pub fn ramp(&self) -> f64 {
         self.ramp
     }
 
-    /// Hold duration [s] (shortened by a stop).
+    /// Hold duration \[s\] (shortened by a stop).
     pub fn hold(&self) -> f64 {
         self.hold
     }
 
-    /// Effective release duration [s].
+    /// Effective release duration \[s\].
     pub fn release(&self) -> f64 {
         self.release
     }
 
-    /// Time at which the set-point reaches the safe set-point [s].
+    /// Time at which the set-point reaches the safe set-point \[s\].
     pub fn duration(&self) -> f64 {
         self.end
     }
 
-    /// Set-point rate [Hz].
+    /// Set-point rate \[Hz\].
     pub fn rate_hz(&self) -> f64 {
         self.rate_hz
     }

@@ -17,10 +17,10 @@ use crate::error::ModelError;
 use crate::muscles::Arrangement;
 use crate::simulation::{self, State};
 
-/// Largest Runge–Kutta step [s]. The arm's fastest mode under 500 N
+/// Largest Runge–Kutta step \[s\]. The arm's fastest mode under 500 N
 /// tensions has a period of tens of milliseconds; 0.5 ms resolves it.
 pub const MAX_STEP: f64 = 5e-4;
-/// Longest interval one call may integrate [s].
+/// Longest interval one call may integrate \[s\].
 pub const MAX_ADVANCE: f64 = 60.0;
 
 /// A simulation step that cannot be taken.
@@ -39,7 +39,7 @@ pub enum RigError {
     /// An interval is negative or longer than [`MAX_ADVANCE`].
     #[error("cannot advance by {duration} s (0..{MAX_ADVANCE} s)")]
     Interval {
-        /// The requested interval [s].
+        /// The requested interval \[s\].
         duration: f64,
     },
 }
@@ -75,27 +75,27 @@ impl SimRig {
         })
     }
 
-    /// Joint angles [rad].
+    /// Joint angles \[rad\].
     pub fn theta(&self) -> &Vector2<f64> {
         &self.theta
     }
 
-    /// Joint velocities [rad/s].
+    /// Joint velocities \[rad/s\].
     pub fn theta_dot(&self) -> &Vector2<f64> {
         &self.theta_dot
     }
 
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub fn time(&self) -> f64 {
         self.t
     }
 
-    /// End-point position, Eq. (6) [m].
+    /// End-point position, Eq. (6) \[m\].
     pub fn end_point(&self) -> Vector2<f64> {
         self.arm.forward(&self.theta)
     }
 
-    /// `E = ½θ̇ᵀMθ̇ + αᵀq(θ)` under the constant tension `alpha` [J].
+    /// `E = ½θ̇ᵀMθ̇ + αᵀq(θ)` under the constant tension `alpha` \[J\].
     pub fn energy(&self, alpha: &Vector6<f64>) -> f64 {
         self.arm.kinetic_energy(&self.theta, &self.theta_dot)
             + alpha.dot(&self.muscles.lengths(&self.arm, &self.theta))

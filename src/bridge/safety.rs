@@ -10,11 +10,11 @@
 
 use musculoplan_api::bridge::RigLimits;
 
-/// Largest tension any rig may declare [N].
+/// Largest tension any rig may declare \[N\].
 pub const MAX_TENSION: f64 = 1e5;
-/// Slowest slew limit accepted [N/s]; below it a ramp would take hours.
+/// Slowest slew limit accepted \[N/s\]; below it a ramp would take hours.
 pub const MIN_SLEW: f64 = 0.1;
-/// Fastest slew limit accepted [N/s].
+/// Fastest slew limit accepted \[N/s\].
 pub const MAX_SLEW: f64 = 1e6;
 
 /// A limit that cannot be honoured.
@@ -32,15 +32,15 @@ pub enum LimitError {
     Bounds {
         /// 0-based muscle index.
         muscle: usize,
-        /// Its lower bound [N].
+        /// Its lower bound \[N\].
         v_min: f64,
-        /// Its upper bound [N].
+        /// Its upper bound \[N\].
         v_max: f64,
     },
     /// The slew limit is outside `[MIN_SLEW, MAX_SLEW]`.
     #[error("slew = {slew} N/s is outside {MIN_SLEW}..{MAX_SLEW} N/s")]
     Slew {
-        /// The offending value [N/s].
+        /// The offending value \[N/s\].
         slew: f64,
     },
     /// A set-point lies outside the range.
@@ -50,11 +50,11 @@ pub enum LimitError {
         what: &'static str,
         /// 0-based muscle index.
         muscle: usize,
-        /// The value [N].
+        /// The value \[N\].
         value: f64,
-        /// Lower bound [N].
+        /// Lower bound \[N\].
         v_min: f64,
-        /// Upper bound [N].
+        /// Upper bound \[N\].
         v_max: f64,
     },
 }
@@ -106,22 +106,22 @@ impl Limits {
         &self.0
     }
 
-    /// Lower bounds [N].
+    /// Lower bounds \[N\].
     pub fn v_min(&self) -> &[f64; 6] {
         &self.0.v_min
     }
 
-    /// Upper bounds [N].
+    /// Upper bounds \[N\].
     pub fn v_max(&self) -> &[f64; 6] {
         &self.0.v_max
     }
 
-    /// Slew limit [N/s].
+    /// Slew limit \[N/s\].
     pub fn slew(&self) -> f64 {
         self.0.slew
     }
 
-    /// Safe set-point [N].
+    /// Safe set-point \[N\].
     pub fn safe(&self) -> &[f64; 6] {
         &self.0.safe
     }
@@ -220,7 +220,7 @@ impl Limits {
 /// A set-point after the limiter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limited {
-    /// The set-point [N]: finite and within the range.
+    /// The set-point \[N\]: finite and within the range.
     pub value: [f64; 6],
     /// Whether the limiter changed the request (clamped, slew-limited, or a
     /// non-finite component held).
@@ -249,7 +249,7 @@ impl SlewLimiter {
         &self.limits
     }
 
-    /// The last output [N].
+    /// The last output \[N\].
     pub fn current(&self) -> &[f64; 6] {
         &self.current
     }
@@ -325,7 +325,7 @@ impl SlewBudget {
         &self.limits
     }
 
-    /// The last output [N].
+    /// The last output \[N\].
     pub fn current(&self) -> &[f64; 6] {
         &self.current
     }

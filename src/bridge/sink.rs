@@ -32,7 +32,7 @@ use crate::muscles::Arrangement;
 
 /// Default serial baud rate.
 pub const DEFAULT_BAUD: u32 = 115_200;
-/// Default start of the simulated rig: Fig. 4's `x0` [m].
+/// Default start of the simulated rig: Fig. 4's `x0` \[m\].
 pub const DEFAULT_SIM_START: [f64; 2] = [0.2, 0.4];
 /// How often the runner lets a sink catch up while no frame arrives.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(5);
@@ -79,7 +79,7 @@ pub enum SinkError {
     Timeout {
         /// Sink kind.
         sink: &'static str,
-        /// The timeout [ms].
+        /// The timeout \[ms\].
         ms: u64,
     },
 }
@@ -100,7 +100,7 @@ pub enum SinkSpec {
     Stdout,
     /// `sim[?start=X,Y]`: a simulated rig starting at rest at `start`.
     Sim {
-        /// Initial end-point [m].
+        /// Initial end-point \[m\].
         start: [f64; 2],
     },
     /// `udp://HOST:PORT[?format=json]`.

@@ -16,7 +16,7 @@ pub struct IntervalStats {
 }
 
 impl IntervalStats {
-    /// Records an event at time `t` [s]; the interval to the previous event
+    /// Records an event at time `t` \[s\]; the interval to the previous event
     /// enters the statistics. Non-finite or backward times are ignored.
     pub fn record(&mut self, t: f64) {
         if !t.is_finite() {
