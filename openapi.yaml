@@ -1515,6 +1515,76 @@ components:
           items:
             $ref: '#/components/schemas/RigStatus'
           description: Connected rigs.
+    ClientHeartbeat:
+      type: object
+      description: Client `heartbeat`.
+      required:
+      - setpoint
+      - state
+      properties:
+        applied:
+          type: integer
+          format: int64
+          description: Frames applied in this session.
+          minimum: 0
+        dropped:
+          type: integer
+          format: int64
+          description: Frames dropped in this session (out of order, duplicate, malformed).
+          minimum: 0
+        last_seq:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: Last server `seq` applied in this session.
+          minimum: 0
+        setpoint:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Set-point the sink holds [N].
+        sink_errors:
+          type: integer
+          format: int64
+          description: Sink writes that failed since the bridge started.
+          minimum: 0
+        state:
+          $ref: '#/components/schemas/LinkState'
+          description: Link state.
+        telemetry:
+          oneOf:
+          - $ref: '#/components/schemas/Telemetry'
+            description: What a simulated rig reports about itself.
+          - type: 'null'
+    ClientMessage:
+      oneOf:
+      - allOf:
+        - $ref: '#/components/schemas/Hello'
+          description: First message of a session.
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - hello
+        description: First message of a session.
+      - allOf:
+        - $ref: '#/components/schemas/ClientHeartbeat'
+          description: Liveness and the rig's applied state.
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - heartbeat
+        description: Liveness and the rig's applied state.
+      description: Messages from the controller PC.
     DesiredReport:
       type: object
       description: The desired path samples (Eq. 23) and torques (Eq. 26).
@@ -1603,6 +1673,15 @@ components:
         message:
           type: string
           description: Human-readable reason.
+    EstopNotice:
+      type: object
+      description: '`estop`.'
+      required:
+      - reason
+      properties:
+        reason:
+          type: string
+          description: Who or what pulled it.
     EstopResponse:
       type: object
       description: '`POST /v1/bridge/estop`.'
@@ -1637,6 +1716,26 @@ components:
           items:
             $ref: '#/components/schemas/ExecutionStatus'
           description: Executions, newest first.
+    ExecutionNotice:
+      type: object
+      description: '`execution`: a state change of an execution on this rig.'
+      required:
+      - id
+      - state
+      properties:
+        id:
+          type: integer
+          format: int64
+          description: Execution id.
+          minimum: 0
+        reason:
+          type:
+          - string
+          - 'null'
+          description: Why it ended, for terminal states.
+        state:
+          $ref: '#/components/schemas/ExecutionState'
+          description: New state.
     ExecutionRequest:
       type: object
       description: |-
@@ -1890,6 +1989,16 @@ components:
         - 0.0
         - 7.2
         - 4.4
+    FrameSource:
+      type: string
+      description: Where a sink frame came from.
+      enum:
+      - server
+      - watchdog
+      - estop
+      - link_lost
+      - shutdown
+      - startup
     GridSpec:
       type: object
       description: A task-space grid for the potential field.
@@ -1931,6 +2040,43 @@ components:
         version:
           type: string
           description: Server version.
+    Hello:
+      type: object
+      description: '`hello`: who the rig is and what it accepts.'
+      required:
+      - protocol
+      - limits
+      - setpoint
+      - watchdog_ms
+      - sink
+      properties:
+        agent:
+          type: string
+          description: Client software and version, for display.
+        limits:
+          $ref: '#/components/schemas/RigLimits'
+          description: The rig's limits.
+        protocol:
+          type: integer
+          format: int32
+          description: '[`PROTOCOL_VERSION`] the client speaks.'
+          minimum: 0
+        setpoint:
+          type: array
+          items:
+            type: number
+            format: double
+          description: The set-point the rig holds now [N]; the next ramp starts here.
+        sink:
+          type: string
+          description: Kind of sink (`udp`, `serial`, `stdout`, `sim`), for display.
+        watchdog_ms:
+          type: integer
+          format: int64
+          description: |-
+            The client's watchdog timeout [ms]: the server refuses rates that
+            would not feed it at least twice per timeout.
+          minimum: 0
     IntegratorKind:
       type: string
       description: ODE integrator.
@@ -2426,6 +2572,85 @@ components:
           - $ref: '#/components/schemas/Telemetry'
             description: Telemetry from the last heartbeat (simulated rigs).
           - type: 'null'
+    ServerHeartbeat:
+      type: object
+      description: Server `heartbeat`.
+      required:
+      - time
+      - last_seq
+      properties:
+        last_seq:
+          type: integer
+          format: int64
+          description: 'Last frame `seq` sent in this session (0: none yet).'
+          minimum: 0
+        time:
+          type: number
+          format: double
+          description: Seconds since the session started.
+    ServerMessage:
+      oneOf:
+      - allOf:
+        - $ref: '#/components/schemas/Welcome'
+          description: Answer to a valid hello.
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - welcome
+        description: Answer to a valid hello.
+      - allOf:
+        - $ref: '#/components/schemas/Frame'
+          description: A set-point.
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - frame
+        description: A set-point.
+      - allOf:
+        - $ref: '#/components/schemas/ServerHeartbeat'
+          description: Liveness.
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - heartbeat
+        description: Liveness.
+      - allOf:
+        - $ref: '#/components/schemas/ExecutionNotice'
+          description: An execution started or ended on this rig.
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - execution
+        description: An execution started or ended on this rig.
+      - allOf:
+        - $ref: '#/components/schemas/EstopNotice'
+          description: 'Emergency stop: go to the safe set-point now, without a ramp.'
+        - type: object
+          required:
+          - type
+          properties:
+            type:
+              type: string
+              enum:
+              - estop
+        description: 'Emergency stop: go to the safe set-point now, without a ramp.'
+      description: Messages from the server.
     Simulate:
       oneOf:
       - type: boolean
@@ -2484,6 +2709,47 @@ components:
               type: number
               format: double
           description: End-point positions [m].
+    SinkFrame:
+      type: object
+      description: 'A set-point as the rig receives it (module docs: layouts).'
+      required:
+      - seq
+      - server_seq
+      - t
+      - tension
+      - phase
+      - limited
+      - source
+      properties:
+        limited:
+          type: boolean
+          description: Whether the bridge clamped or slew-limited this set-point.
+        phase:
+          $ref: '#/components/schemas/Phase'
+          description: Phase.
+        seq:
+          type: integer
+          format: int64
+          description: 'Bridge output counter: +1 per frame, never reset while the bridge runs.'
+          minimum: 0
+        server_seq:
+          type: integer
+          format: int64
+          description: The server frame's `seq` (the last one seen, for local frames).
+          minimum: 0
+        source:
+          $ref: '#/components/schemas/FrameSource'
+          description: Origin of the frame.
+        t:
+          type: number
+          format: double
+          description: Execution time [s].
+        tension:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Tension m1..m6 [N], within the rig's limits.
     Solver:
       type: string
       description: Optimiser for the shaped method.
@@ -2587,6 +2853,43 @@ components:
           type: number
           format: double
           description: Standard deviation of the interval (the jitter) [ms].
+    Welcome:
+      type: object
+      description: '`welcome`.'
+      required:
+      - protocol
+      - rig
+      - session
+      - heartbeat_ms
+      - timeout_ms
+      - limits
+      properties:
+        heartbeat_ms:
+          type: integer
+          format: int64
+          description: Heartbeat interval expected from the client [ms].
+          minimum: 0
+        limits:
+          $ref: '#/components/schemas/RigLimits'
+          description: 'Effective limits: the rig''s intersected with the server''s.'
+        protocol:
+          type: integer
+          format: int32
+          description: Server's [`PROTOCOL_VERSION`].
+          minimum: 0
+        rig:
+          type: string
+          description: The rig id of this session.
+        session:
+          type: integer
+          format: int64
+          description: Session id (unique per server process).
+          minimum: 0
+        timeout_ms:
+          type: integer
+          format: int64
+          description: Silence after which either side gives up on the other [ms].
+          minimum: 0
   securitySchemes:
     bridge_token:
       type: http

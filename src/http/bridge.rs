@@ -390,9 +390,19 @@ impl IntoResponses for ExecutionErrors {
     }
 }
 
+/// The WebSocket messages and the rig's frame, which no route body
+/// references, documented as components.
+#[derive(utoipa::OpenApi)]
+#[openapi(components(schemas(
+    musculoplan_api::bridge::ClientMessage,
+    musculoplan_api::bridge::ServerMessage,
+    musculoplan_api::bridge::SinkFrame
+)))]
+struct BridgeDoc;
+
 /// Every bridge route with its documentation.
 pub fn routes() -> OpenApiRouter<AppState> {
-    OpenApiRouter::new()
+    OpenApiRouter::with_openapi(<BridgeDoc as utoipa::OpenApi>::openapi())
         .routes(routes!(bridge_socket))
         .routes(routes!(bridge_status))
         .routes(routes!(estop))
