@@ -68,10 +68,10 @@ pub struct BridgeArgs {
     /// visible to other users).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
     pub token: String,
-    /// Watchdog: no frame for this long → the sink gets the safe set-point \[ms\].
+    /// Watchdog in ms: no frame for this long → the sink gets the safe set-point.
     #[arg(long, default_value_t = 50)]
     pub watchdog_ms: u64,
-    /// Safe set-point \[N\]: one value for all muscles or six, comma-separated.
+    /// Safe set-point in N: one value for all muscles or six, comma-separated.
     #[arg(
         long,
         value_delimiter = ',',
@@ -79,7 +79,7 @@ pub struct BridgeArgs {
         allow_negative_numbers = true
     )]
     pub safe_tension: Vec<f64>,
-    /// Lowest tension \[N\]: one value or six.
+    /// Lowest tension in N: one value or six.
     #[arg(
         long,
         value_delimiter = ',',
@@ -87,7 +87,7 @@ pub struct BridgeArgs {
         allow_negative_numbers = true
     )]
     pub v_min: Vec<f64>,
-    /// Highest tension \[N\]: one value or six.
+    /// Highest tension in N: one value or six.
     #[arg(
         long,
         value_delimiter = ',',
@@ -95,13 +95,13 @@ pub struct BridgeArgs {
         allow_negative_numbers = true
     )]
     pub v_max: Vec<f64>,
-    /// Slew limit \[N/s\].
+    /// Slew limit in N/s.
     #[arg(long, default_value_t = 2000.0)]
     pub slew: f64,
-    /// First reconnection delay \[ms\]; doubles per failure.
+    /// First reconnection delay in ms; doubles per failure.
     #[arg(long, default_value_t = 100)]
     pub backoff_min_ms: u64,
-    /// Longest reconnection delay \[ms\].
+    /// Longest reconnection delay in ms.
     #[arg(long, default_value_t = 5000)]
     pub backoff_max_ms: u64,
 }
