@@ -256,11 +256,6 @@ impl Profile {
         self.finished
     }
 
-    /// Last tension produced (the start set-point before the first frame).
-    pub fn current(&self) -> &[f64; 6] {
-        self.limiter.current()
-    }
-
     /// Tick of the final frame when no tick is skipped: the first `k` with
     /// `k / rate_hz ≥ duration`.
     pub fn final_tick(&self) -> u64 {

@@ -276,14 +276,6 @@ impl SlewLimiter {
             limited,
         }
     }
-
-    /// Jumps to the safe set-point without a slew limit: the stop path
-    /// (watchdog, e-stop, link loss), where dropping to safe at once is the
-    /// point.
-    pub fn to_safe(&mut self) -> [f64; 6] {
-        self.current = *self.limits.safe();
-        self.current
-    }
 }
 
 /// A slew limiter on wall-clock time for a stream that arrives with jitter:
@@ -482,10 +474,13 @@ mod tests {
     #[test]
     fn to_safe_jumps_without_slew() {
         let l = Limits::new(rig()).unwrap();
-        let mut s = SlewLimiter::new(l, &[300.0, 300.0, 300.0, 300.0, 300.0, 300.0]);
+        let mut s = SlewBudget::new(l, &[300.0, 300.0, 300.0, 300.0, 300.0, 300.0], 0.02);
         assert_eq!(s.current()[3], 300.0);
         assert_eq!(s.to_safe(), rig().safe);
         assert_eq!(s.current(), &rig().safe);
+        // The jump is not charged: the bucket still allows its full burst.
+        let out = s.step(&[500.0; 6], 0.0);
+        assert_eq!(out.value[0], 20.0);
     }
 
     fn hostile() -> impl Strategy<Value = f64> {
