@@ -8,9 +8,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use musculoplan::bridge::client::{self, BridgeArgs, Config};
 use musculoplan::error::{Error, decode_json};
+use musculoplan::plot::{self, PlotKind};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::PlanRequest;
+use tokio_util::sync::CancellationToken;
 
 #[derive(Parser)]
 #[command(
@@ -52,11 +55,23 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plan one request with both methods (shaped and conventional) and
+    /// print figure KIND (`path`, `timeseries`, `tension`, `potential`) as
+    /// SVG.
+    Plot {
+        /// Which figure.
+        kind: PlotKind,
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
     /// Print the paper's preset requests (`fig4`, `table3-a`..`table3-h`), or one of them.
     Scenarios {
         /// Preset name; all presets if omitted.
         name: Option<String>,
     },
+    /// Controller-PC motor bridge: stream set-points from the server's
+    /// `/v1/bridge` to a rig (UDP, serial, stdout or a simulated rig).
+    Bridge(BridgeArgs),
     /// Serve the HTTP API (the default when no subcommand is given).
     Serve(musculoplan::http::ServeArgs),
     /// Print the OpenAPI document as YAML (`musculoplan openapi > openapi.yaml`).
@@ -84,12 +99,24 @@ fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
     }
 }
 
+/// Writes `text` to standard output. A reader that stops early (`| head`)
+/// closes the pipe: that is not an error of ours, so it ends quietly.
+fn emit(text: &str) -> ExitCode {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("musculoplan: cannot write the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
     match serde_json::to_string_pretty(value) {
-        Ok(s) => {
-            println!("{s}");
-            ExitCode::SUCCESS
-        }
+        Ok(s) => emit(&(s + "\n")),
         Err(e) => {
             eprintln!("musculoplan: cannot encode the output: {e}");
             ExitCode::FAILURE
@@ -119,6 +146,19 @@ fn main() -> ExitCode {
             };
             match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
                 Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Plot { kind, file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("musculoplan: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match decode_json::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
+                Ok(svg) => emit(&svg),
                 Err(e) => fail(&e),
             }
         }
@@ -167,11 +207,9 @@ fn main() -> ExitCode {
                     .collect();
                 print_json(&out)
             }
-            Some(rows) => {
-                print!("{}", scenarios::markdown(&rows));
-                ExitCode::SUCCESS
-            }
+            Some(rows) => emit(&scenarios::markdown(&rows)),
         },
+        Command::Bridge(args) => bridge(args),
         Command::Defaults => print_json(&planner::defaults()),
         Command::Scenarios { name: None } => {
             let all: serde_json::Map<String, serde_json::Value> = scenarios::all()
@@ -188,10 +226,7 @@ fn main() -> ExitCode {
             }
         },
         Command::Serve(args) => serve(args),
-        Command::Openapi => {
-            print!("{}", musculoplan::http::openapi::yaml());
-            ExitCode::SUCCESS
-        }
+        Command::Openapi => emit(&musculoplan::http::openapi::yaml()),
         Command::Healthcheck { listen } => {
             match musculoplan::http::health::probe(listen, Duration::from_secs(3)) {
                 Ok(()) => ExitCode::SUCCESS,
@@ -227,4 +262,64 @@ fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Cancels `token` on SIGINT or SIGTERM.
+async fn cancel_on_signal(token: CancellationToken) {
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = term => {}
+    }
+    token.cancel();
+}
+
+/// `musculoplan bridge`: runs until SIGINT/SIGTERM, then puts the rig to
+/// its safe set-point and prints a summary event on standard error.
+fn bridge(args: BridgeArgs) -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .init();
+    let config = match Config::from_args(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("musculoplan bridge: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let runtime = match tokio::runtime::Runtime::new() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("musculoplan bridge: cannot start the runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    runtime.block_on(async {
+        let token = CancellationToken::new();
+        tokio::spawn(cancel_on_signal(token.clone()));
+        match client::run(config, token).await {
+            Ok(summary) => {
+                client::event("summary", serde_json::json!(summary));
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("musculoplan bridge: {e}");
+                ExitCode::FAILURE
+            }
+        }
+    })
 }

@@ -25,6 +25,7 @@ fn every_route_is_documented_with_its_errors() {
         ("post", "/v1/plan"),
         ("post", "/v1/batch"),
         ("post", "/v1/potential"),
+        ("post", "/v1/plot/{kind}"),
         ("get", "/v1/defaults"),
         ("get", "/v1/scenarios"),
         ("get", "/v1/scenarios/{name}"),
@@ -32,6 +33,15 @@ fn every_route_is_documented_with_its_errors() {
         ("get", "/readyz"),
         ("get", "/metrics"),
         ("get", "/openapi.json"),
+        ("get", "/v1/bridge"),
+        ("get", "/v1/bridge/status"),
+        ("post", "/v1/bridge/estop"),
+        ("post", "/v1/bridge/estop/reset"),
+        ("post", "/v1/executions"),
+        ("get", "/v1/executions"),
+        ("get", "/v1/executions/{id}"),
+        ("get", "/v1/executions/{id}/frames"),
+        ("post", "/v1/executions/{id}/stop"),
     ];
     let mut documented: Vec<(String, String)> = paths
         .iter()
@@ -51,7 +61,7 @@ fn every_route_is_documented_with_its_errors() {
     assert_eq!(documented, want);
 
     let error_ref = "#/components/schemas/ErrorBody";
-    for path in ["/v1/plan", "/v1/batch", "/v1/potential"] {
+    for path in ["/v1/plan", "/v1/batch", "/v1/potential", "/v1/plot/{kind}"] {
         let responses = &paths[path]["post"]["responses"];
         for status in ["200", "400", "413", "415", "422", "500", "503", "504"] {
             let r = &responses[status];
@@ -126,6 +136,10 @@ fn error_examples_use_the_wire_codes() {
 /// The status of a wire code, by way of the server's own mapping.
 fn status_for(code: &str) -> u16 {
     use musculoplan::error::ErrorCode::*;
+    // The motor bridge's own codes (unauthorized, rig_busy, ...).
+    if let Some(status) = musculoplan::bridge::hub::bridge_code_status(code) {
+        return status;
+    }
     let all = [
         InvalidJson,
         InvalidRequest,

@@ -1,7 +1,7 @@
 //! The HTTP service: the v1 wire contract (design.md §7) over axum.
 //!
 //! One module per resource ([`plan`], [`batch`], [`potential`],
-//! [`scenarios`], [`health`], [`metrics`]), plus the plumbing every route
+//! [`scenarios`], [`health`], [`metrics`], the motor [`bridge`]), plus the plumbing every route
 //! shares:
 //! - [`error`]: the one place that maps an [`ErrorCode`](crate::error::ErrorCode)
 //!   to an HTTP status, and the catch-all that turns any non-JSON error
@@ -15,15 +15,18 @@
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`.
 
 pub mod batch;
+pub mod bridge;
 pub mod error;
 pub mod health;
 pub mod json;
 pub mod metrics;
 pub mod openapi;
 pub mod plan;
+pub mod plot;
 pub mod pool;
 pub mod potential;
 pub mod scenarios;
+pub mod ui;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -38,7 +41,7 @@ use axum::http::{HeaderName, Method, Request, StatusCode};
 use tokio::net::TcpListener;
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
-use tower_http::compression::CompressionLayer;
+use tower_http::compression::{CompressionLayer, CompressionLevel};
 use tower_http::cors::{Any, CorsLayer};
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
@@ -88,6 +91,38 @@ pub struct ServeArgs {
     /// Log format (the filter is `RUST_LOG`, default `info`).
     #[arg(long, env = "MUSCULOPLAN_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
+    /// Bearer token of the motor bridge (≥ 16 bytes); unset → the bridge
+    /// endpoints answer 503 (disabled, never open).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
+    pub bridge_token: Option<String>,
+    /// Execution journal (SQLite) of the motor bridge.
+    #[arg(
+        long,
+        env = "MUSCULOPLAN_JOURNAL",
+        default_value = "musculoplan-journal.sqlite3"
+    )]
+    pub journal: std::path::PathBuf,
+    /// Highest tension the bridge ever streams, whatever a rig declares [N].
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_TENSION", default_value_t = 1000.0)]
+    pub bridge_max_tension: f64,
+    /// Fastest slew the bridge ever streams, whatever a rig declares [N/s].
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_SLEW", default_value_t = 5000.0)]
+    pub bridge_max_slew: f64,
+}
+
+impl ServeArgs {
+    /// The bridge's configuration, if a token is set.
+    pub fn bridge_config(&self) -> Option<crate::bridge::hub::HubConfig> {
+        let token = self.bridge_token.clone().filter(|t| !t.is_empty())?;
+        let mut config = crate::bridge::hub::HubConfig {
+            token: Some(token),
+            journal: crate::bridge::journal::JournalPath::File(self.journal.clone()),
+            ..Default::default()
+        };
+        config.caps.v_max = [self.bridge_max_tension; 6];
+        config.caps.slew = self.bridge_max_slew;
+        Some(config)
+    }
 }
 
 /// Service limits, independent of how they were configured.
@@ -146,19 +181,34 @@ struct StateInner {
     config: Config,
     pool: Pool,
     draining: AtomicBool,
+    bridge: Option<crate::bridge::hub::Hub>,
 }
 
 impl AppState {
-    /// A fresh service state (its own worker pool) for `config`.
+    /// A fresh service state (its own worker pool) for `config`, with the
+    /// motor bridge disabled.
     pub fn new(config: Config) -> Self {
+        Self::with_bridge(config, None)
+    }
+
+    /// A fresh service state with a motor bridge (`None`: disabled).
+    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::hub::Hub>) -> Self {
+        // Install the recorder first so the pool's gauges are recorded.
+        metrics::handle();
         let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
         AppState {
             inner: Arc::new(StateInner {
                 config,
                 pool,
                 draining: AtomicBool::new(false),
+                bridge,
             }),
         }
+    }
+
+    /// The motor bridge, if configured.
+    pub fn bridge(&self) -> Option<&crate::bridge::hub::Hub> {
+        self.inner.bridge.as_ref()
     }
 
     /// The limits in force.
@@ -191,7 +241,10 @@ pub fn app(state: AppState) -> Router {
     // every route); the UI, embedded in the binary, only points at it.
     let docs = utoipa_swagger_ui::SwaggerUi::new("/docs")
         .config(utoipa_swagger_ui::Config::from("/openapi.json"));
-    let routes = api_routes.merge(docs).fallback(error::not_found);
+    let routes = api_routes
+        .merge(docs)
+        .merge(ui::routes())
+        .fallback(error::not_found);
     with_middleware(routes, state.config()).with_state(state)
 }
 
@@ -227,7 +280,10 @@ pub fn with_middleware<S: Clone + Send + Sync + 'static>(
                 .allow_headers(Any)
                 .expose_headers([REQUEST_ID, axum::http::header::RETRY_AFTER]),
         )
-        .layer(CompressionLayer::new())
+        // Compression runs on the async runtime: the fastest level keeps it
+        // cheap (a 5 s simulation, 448 kB of JSON: 159 kB in ~10 ms, against
+        // 154 kB in ~120 ms at the default level).
+        .layer(CompressionLayer::new().quality(CompressionLevel::Fastest))
         .layer(axum::middleware::from_fn_with_state(
             limit,
             error::json_errors,
@@ -252,11 +308,24 @@ pub async fn run(
     let upkeep = tokio::spawn(metrics::upkeep());
     let router = app(state.clone());
     let drain = state.clone();
+    // Small responses and the bridge's set-point frames must not wait for
+    // Nagle's algorithm (with delayed ACKs, tens of ms per frame).
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!("TCP_NODELAY: {e}");
+        }
+    });
     let result = axum::serve(listener, router)
         .with_graceful_shutdown(async move {
             shutdown.await;
             drain.start_draining();
             tracing::info!("shutting down: finishing in-flight requests");
+            // Bridge sessions are upgraded connections, which axum does not
+            // wait for (axum#3003): abort their executions, send Close
+            // frames and wait for them here.
+            if let Some(hub) = drain.bridge() {
+                hub.shutdown().await;
+            }
         })
         .await;
     upkeep.abort();
@@ -276,7 +345,26 @@ pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
         body_limit = config.body_limit,
         "musculoplan listening (docs at /docs)"
     );
-    run(listener, AppState::new(config), shutdown_signal()).await
+    let bridge = match args.bridge_config() {
+        Some(bridge) => {
+            let journal = args.journal.display().to_string();
+            let hub = crate::bridge::hub::Hub::new(bridge)
+                .await
+                .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
+            tracing::info!(%journal, "motor bridge enabled at /v1/bridge");
+            Some(hub)
+        }
+        None => {
+            tracing::info!("motor bridge disabled (no MUSCULOPLAN_BRIDGE_TOKEN)");
+            None
+        }
+    };
+    run(
+        listener,
+        AppState::with_bridge(config, bridge),
+        shutdown_signal(),
+    )
+    .await
 }
 
 fn init_tracing(format: LogFormat) {
