@@ -3,7 +3,7 @@
 #
 #   scripts/loadtest.sh            # build the release server, run, print the figures
 #
-# What it does, bounded in time (about DURATION + WARMUP + 30 s after the build):
+# What it does, bounded in time (about DURATION + WARMUP + 40 s after the build):
 #   1. installs wrk, curl and jq with apt-get when they are missing;
 #   2. builds `musculoplan` in release mode and starts `musculoplan serve` on
 #      127.0.0.1 with port 0 (the kernel picks a free port; the server logs it);
@@ -13,8 +13,10 @@
 #      and prints requests/s, latency p50/p90/p99/max, non-2xx responses and
 #      socket errors;
 #   5. times POST /v1/batch holding the nine paper presets exactly as
-#      GET /v1/scenarios returns them, BATCH_RUNS times with curl (server-side
-#      plus transfer time, from curl's own clock: no process start-up);
+#      GET /v1/scenarios returns them (each simulated 5 s at 1 ms, ~4 MB of
+#      JSON back), then the same nine with "simulate": false, BATCH_RUNS times
+#      each with curl (server plus transfer time, from curl's own clock: no
+#      process start-up);
 #   6. stops the server (SIGTERM, then SIGKILL after 10 s) and exits.
 #
 # Environment (defaults in brackets):
@@ -79,6 +81,8 @@ rss_kib() { awk '/^VmRSS/ {print $2}' "/proc/$SERVER_PID/status"; }
 # of /proc/PID/stat; the command name in field 2 has no spaces here).
 cpu_ticks() { awk '{print $14 + $15}' "/proc/$SERVER_PID/stat"; }
 TICKS=$(getconf CLK_TCK)
+# Busy and total clock ticks of the whole machine (first line of /proc/stat).
+machine_ticks() { awk '/^cpu / {busy = $2 + $3 + $4 + $7 + $8; print busy, busy + $5 + $6}' /proc/stat; }
 
 echo "== machine"
 echo "nproc: $(nproc); CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')"
@@ -130,39 +134,52 @@ echo "== POST /v1/plan: wrk -t$THREADS -c$CONNECTIONS -d$DURATION --latency (sha
 (while kill -0 "$SERVER_PID" 2>/dev/null; do rss_kib; sleep 0.5; done) >"$WORK/rss.txt" &
 SAMPLER_PID=$!
 cpu0=$(cpu_ticks)
+read -r mbusy0 mtotal0 < <(machine_ticks)
 timeout 300 wrk -t"$THREADS" -c"$CONNECTIONS" -d"$DURATION" --latency --timeout 5s \
     -s "$WORK/plan.lua" "$URL/v1/plan" | tee "$WORK/wrk.txt"
 cpu1=$(cpu_ticks)
+read -r mbusy1 mtotal1 < <(machine_ticks)
 kill "$SAMPLER_PID" 2>/dev/null || true
 wait "$SAMPLER_PID" 2>/dev/null || true
 SAMPLER_PID=
 # CPU per request is the load-independent figure: on a machine shared with
 # other work, requests/s falls with the CPU left over, CPU per request does not.
-awk -v c0="$cpu0" -v c1="$cpu1" -v hz="$TICKS" '/^SUMMARY/ {
+awk -v c0="$cpu0" -v c1="$cpu1" -v hz="$TICKS" -v ncpu="$(nproc)" \
+    -v mb="$((mbusy1 - mbusy0))" -v mt="$((mtotal1 - mtotal0))" '/^SUMMARY/ {
     for (i = 2; i <= NF; i++) { split($i, kv, "="); v[kv[1]] = kv[2] }
     cpu = (c1 - c0) / hz
-    printf "SUMMARY server_cpu_s=%.2f cpu_per_request_ms=%.3f (%.2f cores busy)\n",
-        cpu, 1000 * cpu / v["requests"], cpu / v["duration_s"] }' "$WORK/wrk.txt"
+    printf "SUMMARY server_cpu_s=%.2f cpu_per_request_ms=%.3f server_cores=%.2f machine_busy_cores=%.2f (of %d; the rest of the busy time is wrk and other processes)\n",
+        cpu, 1000 * cpu / v["requests"], cpu / v["duration_s"], ncpu * mb / mt, ncpu }' "$WORK/wrk.txt"
 echo "RSS under load: max sampled VmRSS $(sort -n "$WORK/rss.txt" | tail -1 | awk '{printf "%.1f MiB", $1 / 1024}'); $(mem)"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+
+# Times BATCH_RUNS sequential POSTs of the batch body in file $2 (after one
+# warm-up request), labelled $1, from curl's own clock.
+time_batch() {
+    local label=$1 body=$2 out code secs size
+    : >"$WORK/batch-times.txt"
+    for i in $(seq 0 "$BATCH_RUNS"); do
+        out=$(curl -s -m 30 -o "$WORK/batch-out.json" -w '%{http_code} %{time_total} %{size_download}' \
+            -H 'Content-Type: application/json' --data-binary @"$body" "$URL/v1/batch")
+        read -r code secs size <<<"$out"
+        [[ $code == 200 ]] || { echo "POST /v1/batch answered $code" >&2; exit 1; }
+        ((i == 0)) || echo "$secs" >>"$WORK/batch-times.txt"
+    done
+    local errors
+    errors=$(jq '[.results[] | select(.error != null)] | length' "$WORK/batch-out.json")
+    echo "response: $size bytes, $(jq '.results | length' "$WORK/batch-out.json") results, $errors errors"
+    sort -g "$WORK/batch-times.txt" | awk -v label="$label" '{t[NR] = $1 * 1000} END {
+        printf "SUMMARY batch=%s runs=%d median_ms=%.2f p10_ms=%.2f p90_ms=%.2f min_ms=%.2f max_ms=%.2f\n",
+            label, NR, t[int((NR + 1) / 2)], t[int(NR * 0.1) + 1], t[int(NR * 0.9)], t[1], t[NR]}'
+}
 
 echo
 echo "== POST /v1/batch: the 9 presets of GET /v1/scenarios, $BATCH_RUNS sequential requests (curl time_total)"
 curl -sf -m 10 "$URL/v1/scenarios" | jq -c '{requests: [.[]]}' >"$WORK/batch.json"
-echo "request: $(jq '.requests | length' "$WORK/batch.json") plans, $(wc -c <"$WORK/batch.json") bytes"
-: >"$WORK/batch-times.txt"
-for i in $(seq 0 "$BATCH_RUNS"); do
-    out=$(curl -s -m 30 -o "$WORK/batch-out.json" -w '%{http_code} %{time_total} %{size_download}' \
-        -H 'Content-Type: application/json' --data-binary @"$WORK/batch.json" "$URL/v1/batch")
-    read -r code secs size <<<"$out"
-    [[ $code == 200 ]] || { echo "POST /v1/batch answered $code" >&2; exit 1; }
-    # The first request is a warm-up.
-    ((i == 0)) || echo "$secs" >>"$WORK/batch-times.txt"
-done
-errors=$(jq '[.results[] | select(.error != null)] | length' "$WORK/batch-out.json")
-echo "response: $size bytes, $(jq '.results | length' "$WORK/batch-out.json") results, $errors errors"
-sort -g "$WORK/batch-times.txt" | awk '{t[NR] = $1 * 1000} END {
-    printf "SUMMARY batch runs=%d median_ms=%.2f p10_ms=%.2f p90_ms=%.2f min_ms=%.2f max_ms=%.2f\n",
-        NR, t[int((NR + 1) / 2)], t[int(NR * 0.1) + 1], t[int(NR * 0.9)], t[1], t[NR]}'
+echo "request: $(jq '.requests | length' "$WORK/batch.json") plans as preset (default simulation: 5 s at 1 ms), $(wc -c <"$WORK/batch.json") bytes"
+time_batch presets "$WORK/batch.json"
+echo "the same 9 plans with \"simulate\": false (planning only)"
+jq -c '{requests: [.requests[] | .simulate = false]}' "$WORK/batch.json" >"$WORK/batch-nosim.json"
+time_batch presets-no-sim "$WORK/batch-nosim.json"
 echo "idle after load:    $(mem)"
 echo "load at end: $(cut -d' ' -f1-3 /proc/loadavg)"
