@@ -182,13 +182,23 @@ async fn a_client_killed_mid_execution_is_marked_aborted() {
     let (code, st) = api.post("/v1/executions", Some(long_hold("k", 50.0))).await;
     assert_eq!(code, 201, "{st}");
     let id = st["id"].as_u64().unwrap();
-    // Streaming for real before the kill.
+    // Streaming for real before the kill (bounded: a stalled machine must
+    // fail the test, not hang it).
+    let deadline = tokio::time::Instant::now() + SECS;
     loop {
         let (_, s) = api.get(&format!("/v1/executions/{id}")).await;
-        if s["frames_sent"].as_u64().unwrap() > 20 {
-            assert_eq!(s["state"], "running");
+        if s["frames_sent"].as_u64().unwrap_or(0) > 20 {
+            assert_eq!(s["state"], "running", "{s}");
             break;
         }
+        assert!(
+            s["state"] == "running" || s["state"] == "pending",
+            "execution ended before the kill: {s}"
+        );
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "never streamed: {s}"
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     bridge.child.start_kill().unwrap(); // SIGKILL: no goodbye
