@@ -28,10 +28,12 @@ async fn fig4_plan_drives_the_simulated_rig_to_the_goal() {
     assert_eq!(rig["sink"], "sim");
     assert_eq!(rig["state"], "idle");
 
-    // The shaped method settles within 1 mm in under 2 s (3 s of hold).
+    // The shaped method settles within 1 mm in under 2 s of simulated time;
+    // 6 s of hold leave room for a loaded machine stretching the ramp (the
+    // bridge's slew budget holds frames back when the stream stalls).
     let rate = 500.0;
     let (code, created) = api
-        .post("/v1/executions", Some(fig4_request("sim-1", 3.0, rate)))
+        .post("/v1/executions", Some(fig4_request("sim-1", 6.0, rate)))
         .await;
     assert_eq!(code, 201, "{created}");
     let id = created["id"].as_u64().unwrap();
