@@ -724,8 +724,8 @@ paths:
                 $ref: '#/components/schemas/ErrorBody'
               example:
                 error:
-                  code: invalid_request
-                  message: Bad Request
+                  code: bad_request
+                  message: the request line or a path parameter is malformed
         '401':
           description: Missing or wrong bearer token
           content:
@@ -792,8 +792,8 @@ paths:
                 $ref: '#/components/schemas/ErrorBody'
               example:
                 error:
-                  code: invalid_request
-                  message: Bad Request
+                  code: bad_request
+                  message: the request line or a path parameter is malformed
         '401':
           description: Missing or wrong bearer token
           content:
@@ -858,8 +858,8 @@ paths:
                 $ref: '#/components/schemas/ErrorBody'
               example:
                 error:
-                  code: invalid_request
-                  message: Bad Request
+                  code: bad_request
+                  message: the request line or a path parameter is malformed
         '401':
           description: Missing or wrong bearer token
           content:

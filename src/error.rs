@@ -76,6 +76,8 @@ pub enum ErrorCode {
     InvalidJson,
     /// Well-formed JSON of the wrong shape (unknown field, wrong type).
     InvalidRequest,
+    /// A malformed request line (a path parameter that does not parse).
+    BadRequest,
     /// A field has a value outside its documented range.
     OutOfRange,
     /// A number is NaN or infinite.
@@ -118,6 +120,7 @@ impl ErrorCode {
         match self {
             ErrorCode::InvalidJson => "invalid_json",
             ErrorCode::InvalidRequest => "invalid_request",
+            ErrorCode::BadRequest => "bad_request",
             ErrorCode::OutOfRange => "out_of_range",
             ErrorCode::NotFinite => "not_finite",
             ErrorCode::Unreachable => "unreachable",

@@ -143,6 +143,7 @@ fn status_for(code: &str) -> u16 {
     let all = [
         InvalidJson,
         InvalidRequest,
+        BadRequest,
         OutOfRange,
         NotFinite,
         Unreachable,

@@ -345,7 +345,11 @@ impl IntoResponses for LookupErrors {
             &mut r,
             400,
             "The execution id is not an integer in 0..2⁶⁴",
-            &[("invalid_request", None, "Bad Request".into())],
+            &[(
+                "bad_request",
+                None,
+                "the request line or a path parameter is malformed".into(),
+            )],
         );
         document_hub(
             &mut r,

@@ -23,7 +23,7 @@ pub const RETRY_AFTER_SECONDS: u32 = 1;
 /// [`ErrorCode`] does not compile until it has a status here.
 pub fn status_of(code: ErrorCode) -> StatusCode {
     match code {
-        ErrorCode::InvalidJson => StatusCode::BAD_REQUEST,
+        ErrorCode::InvalidJson | ErrorCode::BadRequest => StatusCode::BAD_REQUEST,
         ErrorCode::InvalidRequest
         | ErrorCode::OutOfRange
         | ErrorCode::NotFinite
@@ -162,6 +162,10 @@ pub async fn json_errors(
             tracing::error!(status = s.as_u16(), "non-JSON server error replaced");
             (ErrorCode::Internal, "internal server error".to_owned())
         }
+        StatusCode::BAD_REQUEST => (
+            ErrorCode::BadRequest,
+            "the request line or a path parameter is malformed".to_owned(),
+        ),
         s => (
             ErrorCode::InvalidRequest,
             s.canonical_reason().unwrap_or("invalid request").to_owned(),
@@ -198,6 +202,7 @@ mod tests {
         for c in [
             InvalidJson,
             InvalidRequest,
+            BadRequest,
             OutOfRange,
             NotFinite,
             Unreachable,
