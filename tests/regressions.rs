@@ -94,7 +94,7 @@ async fn an_unparsable_execution_id_is_a_documented_json_400() {
             api.post(path, None).await
         };
         assert_eq!(status, 400, "{path}: {body}");
-        assert_eq!(body["error"]["code"], "invalid_request", "{path}: {body}");
+        assert_eq!(body["error"]["code"], "bad_request", "{path}: {body}");
         let documented = &doc["paths"][route][method]["responses"]["400"];
         assert_eq!(
             documented["content"]["application/json"]["schema"]["$ref"],
