@@ -2,14 +2,18 @@
 //!
 //! The wire types live here, beside the only route that speaks them.
 
+use axum::body::{Body, Bytes};
 use axum::extract::State;
+use axum::http::{HeaderValue, header};
+use axum::response::Response;
 use musculoplan_api::{ErrorBody, PlanRequest, PlanResponse};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::AppState;
 use super::error::ApiError;
-use super::json::{ApiJson, JsonBody};
+use super::json::ApiJson;
 use super::openapi::JsonBodyErrors;
 use crate::error::{Error, ErrorCode};
 
@@ -52,6 +56,38 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
     }
 }
 
+/// Plans every request on rayon's pool and encodes each result right after
+/// it is planned, on the same thread: `parts[i]` is
+/// `serde_json::to_vec(&BatchResult)` of request `i`.
+///
+/// Why not plan, then let axum's `Json` encode: the nine paper presets with
+/// their default 5 s simulations answer about 4 MB of JSON, and encoding it on
+/// one async thread took as long as planning on all cores (issue 8,
+/// docs/benchmarks.md). Encoding here spreads it over the cores and keeps
+/// this CPU work inside the worker pool's accounting.
+pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<Vec<u8>>, serde_json::Error> {
+    requests
+        .par_iter()
+        .map(|r| serde_json::to_vec(&BatchResult::from(crate::planner::plan(r))))
+        .collect()
+}
+
+/// The body `{"results":[p0,p1,…]}` as chunks around the encoded results
+/// `p_i`, which are moved, not copied: a second buffer of the whole response
+/// would double the memory a large batch needs.
+fn body_chunks(parts: Vec<Vec<u8>>) -> Vec<Bytes> {
+    let mut chunks = Vec::with_capacity(2 * parts.len() + 1);
+    chunks.push(Bytes::from_static(br#"{"results":["#));
+    for (i, part) in parts.into_iter().enumerate() {
+        if i > 0 {
+            chunks.push(Bytes::from_static(b","));
+        }
+        chunks.push(Bytes::from(part));
+    }
+    chunks.push(Bytes::from_static(b"]}"));
+    chunks
+}
+
 /// Plan every request of the list (in parallel) and answer them in order.
 /// A request that fails yields its error object in its slot; the batch as
 /// a whole fails only when it is malformed, too long, or the server is busy.
@@ -75,7 +111,7 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
 pub async fn batch(
     State(state): State<AppState>,
     ApiJson(batch): ApiJson<BatchRequest>,
-) -> Result<JsonBody, ApiError> {
+) -> Result<Response, ApiError> {
     let n = batch.requests.len();
     if !(1..=MAX_BATCH).contains(&n) {
         return Err(Error::field(
@@ -85,14 +121,91 @@ pub async fn batch(
         )
         .into());
     }
-    // The planner spreads a batch over the cores: it occupies up to `n` workers.
-    state
+    // The batch is spread over the cores: it occupies up to `n` workers.
+    let parts = state
         .pool()
-        .run(n, move || {
-            let results = crate::planner::batch(&batch.requests);
-            JsonBody::encode(&BatchResponse {
-                results: results.into_iter().map(BatchResult::from).collect(),
-            })
-        })
+        .run(n, move || plan_and_encode(&batch.requests))
         .await?
+        .map_err(ApiError::internal)?;
+    let chunks = body_chunks(parts);
+    let length: usize = chunks.iter().map(Bytes::len).sum();
+    let stream =
+        futures_util::stream::iter(chunks.into_iter().map(Ok::<_, std::convert::Infallible>));
+    let mut response = Response::new(Body::from_stream(stream));
+    let headers = response.headers_mut();
+    headers.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    // A streamed body has no length of its own; hyper frames it by this header.
+    headers.insert(header::CONTENT_LENGTH, HeaderValue::from(length));
+    Ok(response)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use musculoplan_api::{Method, Simulate};
+
+    fn requests() -> Vec<PlanRequest> {
+        let mut reqs: Vec<PlanRequest> = crate::scenarios::all()
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect();
+        for r in &mut reqs {
+            r.simulate = Some(Simulate::Enabled(false));
+        }
+        reqs.insert(1, PlanRequest::new([0.2, 0.4], [0.9, 0.0])); // unreachable
+        reqs[2].method = Method::Conventional;
+        reqs
+    }
+
+    fn concatenated(parts: Vec<Vec<u8>>) -> Vec<u8> {
+        body_chunks(parts).concat()
+    }
+
+    #[test]
+    fn the_chunks_are_the_bytes_of_the_whole_response() {
+        let results: Vec<BatchResult> = requests()
+            .iter()
+            .map(|r| BatchResult::from(crate::planner::plan(r)))
+            .collect();
+        let parts: Vec<Vec<u8>> = results
+            .iter()
+            .map(|r| serde_json::to_vec(r).unwrap())
+            .collect();
+        let first = parts[0].clone();
+        let whole = serde_json::to_vec(&BatchResponse { results }).unwrap();
+        assert_eq!(concatenated(parts), whole);
+        let mut one = br#"{"results":["#.to_vec();
+        one.extend_from_slice(&first);
+        one.extend_from_slice(b"]}");
+        assert_eq!(concatenated(vec![first]), one);
+    }
+
+    #[test]
+    fn plan_and_encode_answers_every_request_in_order() {
+        let reqs = requests();
+        let body = concatenated(plan_and_encode(&reqs).unwrap());
+        let decoded: BatchResponse = serde_json::from_slice(&body).unwrap();
+        assert_eq!(decoded.results.len(), reqs.len());
+        for (i, (got, req)) in decoded.results.iter().zip(&reqs).enumerate() {
+            match (got, crate::planner::plan(req)) {
+                (BatchResult::Plan(got), Ok(want)) => {
+                    assert_eq!(got.method, want.method, "results[{i}]");
+                    for j in 0..6 {
+                        let (g, w) = (got.tension[j], want.tension[j]);
+                        // Decimal round trip: equal to within the parser's last bit.
+                        assert!(
+                            (g - w).abs() <= 4.0 * f64::EPSILON * w.abs(),
+                            "results[{i}]"
+                        );
+                    }
+                }
+                (BatchResult::Error(got), Err(want)) => assert_eq!(*got, want.to_body()),
+                (got, want) => panic!("results[{i}]: {got:?} vs {want:?}"),
+            }
+        }
+        assert!(matches!(decoded.results[1], BatchResult::Error(_)));
+    }
 }

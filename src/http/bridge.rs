@@ -345,7 +345,11 @@ impl IntoResponses for LookupErrors {
             &mut r,
             400,
             "The execution id is not an integer in 0..2⁶⁴",
-            &[("invalid_request", None, "Bad Request".into())],
+            &[(
+                "bad_request",
+                None,
+                "the request line or a path parameter is malformed".into(),
+            )],
         );
         document_hub(
             &mut r,
@@ -397,9 +401,19 @@ impl IntoResponses for ExecutionErrors {
     }
 }
 
+/// The WebSocket messages and the rig's frame, which no route body
+/// references, documented as components.
+#[derive(utoipa::OpenApi)]
+#[openapi(components(schemas(
+    musculoplan_api::bridge::ClientMessage,
+    musculoplan_api::bridge::ServerMessage,
+    musculoplan_api::bridge::SinkFrame
+)))]
+struct BridgeDoc;
+
 /// Every bridge route with its documentation.
 pub fn routes() -> OpenApiRouter<AppState> {
-    OpenApiRouter::new()
+    OpenApiRouter::with_openapi(<BridgeDoc as utoipa::OpenApi>::openapi())
         .routes(routes!(bridge_socket))
         .routes(routes!(bridge_status))
         .routes(routes!(estop))
