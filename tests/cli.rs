@@ -97,7 +97,7 @@ fn every_validation_rule_names_its_field_and_exits_nonzero() {
             with(json!({"arrival_time": 0.0})),
             "out_of_range",
             Some("arrival_time"),
-            "(0, 60]",
+            "[0.001, 60]",
         ),
         (
             with(json!({"arrival_time": -1.0})),
