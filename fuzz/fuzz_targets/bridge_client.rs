@@ -38,7 +38,14 @@ const STATES: [ExecutionState; 5] = [
 fn tension(u: &mut Unstructured) -> ArbResult<f64> {
     Ok(match u.int_in_range(0u8..=4)? {
         0 => f64::from_bits(u.arbitrary()?),
-        1 => *u.choose(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 1e300, -1e300])?,
+        1 => *u.choose(&[
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            1e300,
+            -1e300,
+        ])?,
         _ => f64::from(u.int_in_range(0u32..=1_200_000)?) / 1000.0,
     })
 }
@@ -90,9 +97,9 @@ impl Checker {
         let burst = MAX_FRAME_DT.as_secs_f64();
         let slew = self.limits.slew();
         for (t0, x0) in &self.window {
-            for j in 0..6 {
-                let moved = (f.tension[j] - x0[j]).abs();
-                let allowed = slew * (now - t0 + burst);
+            let allowed = slew * (now - t0 + burst);
+            for (j, (x, x0)) in f.tension.iter().zip(x0).enumerate() {
+                let moved = (x - x0).abs();
                 assert!(
                     moved <= allowed * (1.0 + 1e-12) + 1e-9,
                     "m{} moved {moved} N in {} s (allowed {allowed})",
@@ -134,14 +141,25 @@ fn run(u: &mut Unstructured) -> ArbResult<()> {
                 let f = Frame {
                     seq,
                     t: tension(u)?,
-                    tension: [tension(u)?, tension(u)?, tension(u)?, tension(u)?, tension(u)?, tension(u)?],
+                    tension: [
+                        tension(u)?,
+                        tension(u)?,
+                        tension(u)?,
+                        tension(u)?,
+                        tension(u)?,
+                        tension(u)?,
+                    ],
                     phase: *u.choose(&PHASES)?,
                 };
                 match core.on_frame(&f, now) {
                     Ok(out) => {
                         assert!(!check.latched, "a frame passed the latch");
                         assert!(f.t.is_finite() && f.tension.iter().all(|x| x.is_finite()));
-                        assert!(last_seq.is_none_or(|l| f.seq > l), "seq {} after {last_seq:?}", f.seq);
+                        assert!(
+                            last_seq.is_none_or(|l| f.seq > l),
+                            "seq {} after {last_seq:?}",
+                            f.seq
+                        );
                         last_seq = Some(f.seq);
                         check.output(&out, secs);
                     }

@@ -48,7 +48,14 @@ fn frame(u: &mut Unstructured) -> ArbResult<SinkFrame> {
         seq: u.arbitrary()?,
         server_seq: u.arbitrary()?,
         t: number(u)?,
-        tension: [number(u)?, number(u)?, number(u)?, number(u)?, number(u)?, number(u)?],
+        tension: [
+            number(u)?,
+            number(u)?,
+            number(u)?,
+            number(u)?,
+            number(u)?,
+            number(u)?,
+        ],
         phase: *u.choose(&PHASES)?,
         limited: u.arbitrary()?,
         source: *u.choose(&SOURCES)?,
@@ -81,7 +88,12 @@ fn check_binary(bytes: &[u8]) {
         } else {
             // A NaN's payload may change through f64; everything else may not.
             let g = decode_binary(&again).expect("re-encoded frame decodes");
-            assert!(g.tension.iter().zip(&f.tension).all(|(a, b)| same_bits(*a, *b)));
+            assert!(
+                g.tension
+                    .iter()
+                    .zip(&f.tension)
+                    .all(|(a, b)| same_bits(*a, *b))
+            );
             assert_eq!(&again[..32], &bytes[..32]);
         }
     }
@@ -99,7 +111,12 @@ fn check_line(text: &str) {
         assert!(narrowed(*a, *b, 1e-3), "{a} → {b} via {line:?}");
     }
     if f.t.is_finite() && f.t.abs() < 1e9 {
-        assert!((g.t - f.t).abs() <= 5e-7 * (1.0 + f.t.abs()), "{} → {}", f.t, g.t);
+        assert!(
+            (g.t - f.t).abs() <= 5e-7 * (1.0 + f.t.abs()),
+            "{} → {}",
+            f.t,
+            g.t
+        );
     }
     // Not asserted: that a second round gives the same text. A decoded
     // "16429.136" is the f64 just below 16429.136, which the encoder (toward
@@ -118,7 +135,10 @@ fn check_frame(f: &SinkFrame) {
     for (a, b) in f.tension.iter().zip(&g.tension) {
         // f32 has 24 bits: the narrowing is < 2⁻²³ relative, or one
         // subnormal step (2⁻¹⁴⁹) near zero.
-        assert!(narrowed(*a, *b, a.abs() * 2f64.powi(-23) + 2f64.powi(-149)), "{a} → {b}");
+        assert!(
+            narrowed(*a, *b, a.abs() * 2f64.powi(-23) + 2f64.powi(-149)),
+            "{a} → {b}"
+        );
     }
     check_binary(&b);
     let line = encode_line(f);

@@ -77,7 +77,11 @@ fn check_nulls(v: &serde_json::Value, path: &str, req: &PlanRequest) {
         ),
         serde_json::Value::Array(a) => a.iter().for_each(|x| check_nulls(x, path, req)),
         serde_json::Value::Object(o) => o.iter().for_each(|(k, x)| {
-            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
             check_nulls(x, &p, req)
         }),
         _ => {}
