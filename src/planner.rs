@@ -174,16 +174,21 @@ fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
             Error::field(ErrorCode::InvalidArrangement, "arm.muscles", "six muscles")
         })?,
     };
-    arrangement.validate().map_err(|e| {
-        let field = match &e {
-            crate::error::ModelError::InvalidMuscle { muscle, .. } => {
-                format!("arm.muscles[{muscle}]")
-            }
-            _ => "arm.muscles".to_string(),
-        };
-        Error::model(field, &e)
-    })?;
+    arrangement
+        .validate()
+        .map_err(|e| muscle_error("arm.muscles", &e))?;
     Ok(arrangement)
+}
+
+/// A model error attributed to the muscle it names (`arm.muscles[j]`), or
+/// to `otherwise` when it names none.
+fn muscle_error(otherwise: &str, e: &crate::error::ModelError) -> Error {
+    match e {
+        crate::error::ModelError::InvalidMuscle { muscle, .. } => {
+            Error::model(format!("arm.muscles[{muscle}]"), e)
+        }
+        _ => Error::model(otherwise, e),
+    }
 }
 
 /// The default arm (links, six muscles, elbow branch) exactly as a request
@@ -304,21 +309,12 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
     let theta_d = arm
         .inverse(&goal, model.branch)
         .map_err(|e| Error::model("goal", &e))?;
-    let pose_field = |name: &str, e: &crate::error::ModelError| {
-        let field = match e {
-            crate::error::ModelError::InvalidMuscle { muscle, .. } => {
-                format!("arm.muscles[{muscle}]")
-            }
-            _ => name.to_string(),
-        };
-        Error::model(field, e)
-    };
     muscles
         .check_pose(arm, &theta0)
-        .map_err(|e| pose_field("start", &e))?;
+        .map_err(|e| muscle_error("start", &e))?;
     muscles
         .check_pose(arm, &theta_d)
-        .map_err(|e| pose_field("goal", &e))?;
+        .map_err(|e| muscle_error("goal", &e))?;
     let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta_d), &theta_d)
         .map_err(|e| Error::model("goal", &e))?;
     Ok(Setup {
