@@ -126,6 +126,11 @@ fn batches(c: &mut Criterion) {
     g.bench_function("scenarios-9/plan", |b| {
         b.iter(|| planner::batch(black_box(&presets)))
     });
+    // What `POST /v1/batch` computes inside its pool job: plan and encode
+    // each preset on rayon's threads (the response bytes, before the transfer).
+    g.bench_function("scenarios-9/plan-and-encode", |b| {
+        b.iter(|| musculoplan::http::batch::plan_and_encode(black_box(&presets)).expect("encode"))
+    });
     g.finish();
 }
 
