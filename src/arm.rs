@@ -39,6 +39,36 @@ pub enum ElbowBranch {
     Negative,
 }
 
+/// The sines and cosines of one pose `θ`, evaluated once and shared by
+/// everything needed there: the kinematics (Eqs. 6–7), `M` and `h` of Eq. (9)
+/// and the muscle frames of Eq. (1). The trigonometry is most of the cost of
+/// one evaluation of the dynamics; each function still makes exactly the
+/// calls it made on its own (`sin`/`cos` of `θ1`, `θ2` and `θ1 + θ2`), so
+/// the shared values are bit-for-bit those of the separate evaluations.
+/// Functions given only `θ` build a `Pose` and use what they need (the
+/// unused calls are pure and compiled away).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// `(sin θ1, cos θ1)`: the rotation of body 1.
+    pub r1: (f64, f64),
+    /// `(sin θ2, cos θ2)`: the elbow angle, in `M` and `h`.
+    pub r2: (f64, f64),
+    /// `(sin(θ1 + θ2), cos(θ1 + θ2))`: the rotation of body 2.
+    pub r12: (f64, f64),
+}
+
+impl Pose {
+    /// The trigonometry of the pose `theta = [θ1, θ2]`.
+    #[inline]
+    pub fn new(theta: &Vector2<f64>) -> Self {
+        Pose {
+            r1: theta[0].sin_cos(),
+            r2: theta[1].sin_cos(),
+            r12: (theta[0] + theta[1]).sin_cos(),
+        }
+    }
+}
+
 /// The two-link arm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm {
@@ -106,13 +136,24 @@ impl Arm {
 
     /// Elbow position: the origin of body 2.
     pub fn elbow(&self, theta: &Vector2<f64>) -> Vector2<f64> {
-        self.l1() * Vector2::new(theta[0].cos(), theta[0].sin())
+        self.elbow_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::elbow`] from the pose's shared trigonometry.
+    pub fn elbow_at(&self, pose: &Pose) -> Vector2<f64> {
+        let (s1, c1) = pose.r1;
+        self.l1() * Vector2::new(c1, s1)
     }
 
     /// End-point position, Eq. (6).
     pub fn forward(&self, theta: &Vector2<f64>) -> Vector2<f64> {
-        let s = theta[0] + theta[1];
-        self.elbow(theta) + self.l2() * Vector2::new(s.cos(), s.sin())
+        self.forward_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::forward`] (Eq. 6) from the pose's shared trigonometry.
+    pub fn forward_at(&self, pose: &Pose) -> Vector2<f64> {
+        let (s12, c12) = pose.r12;
+        self.elbow_at(pose) + self.l2() * Vector2::new(c12, s12)
     }
 
     /// Closed-form inverse of Eq. (6) on the requested elbow branch.
@@ -149,21 +190,25 @@ impl Arm {
 
     /// End-point Jacobian `J = ∂x/∂θ`, Eq. (7).
     pub fn jacobian(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
+        self.jacobian_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::jacobian`] (Eq. 7) from the pose's shared trigonometry.
+    pub fn jacobian_at(&self, pose: &Pose) -> Matrix2<f64> {
         let (l1, l2) = (self.l1(), self.l2());
-        let s = theta[0] + theta[1];
-        let (s1, c1) = theta[0].sin_cos();
-        let (s12, c12) = s.sin_cos();
+        let (s1, c1) = pose.r1;
+        let (s12, c12) = pose.r12;
         Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
     }
 
     /// Time derivative of the Jacobian, `J̇(θ, θ̇)`, used in Eq. (8).
     pub fn jacobian_dot(&self, theta: &Vector2<f64>, theta_dot: &Vector2<f64>) -> Matrix2<f64> {
         let (l1, l2) = (self.l1(), self.l2());
-        let s = theta[0] + theta[1];
         let w1 = theta_dot[0];
         let w12 = theta_dot[0] + theta_dot[1];
-        let (s1, c1) = theta[0].sin_cos();
-        let (s12, c12) = s.sin_cos();
+        let pose = Pose::new(theta);
+        let (s1, c1) = pose.r1;
+        let (s12, c12) = pose.r12;
         Matrix2::new(
             -l1 * c1 * w1 - l2 * c12 * w12,
             -l2 * c12 * w12,
@@ -174,8 +219,13 @@ impl Arm {
 
     /// Inertia matrix `M(θ)` of Eq. (9) (design.md §1).
     pub fn mass_matrix(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
+        self.mass_matrix_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::mass_matrix`] from the pose's shared trigonometry.
+    pub fn mass_matrix_at(&self, pose: &Pose) -> Matrix2<f64> {
         let [a, b] = &self.links;
-        let c2 = theta[1].cos();
+        let c2 = pose.r2.1;
         let m11 = a.mass * a.com * a.com
             + a.inertia
             + b.mass * (a.length * a.length + b.com * b.com + 2.0 * a.length * b.com * c2)
@@ -187,8 +237,13 @@ impl Arm {
 
     /// Centrifugal and Coriolis terms `h(θ, θ̇)` of Eq. (9).
     pub fn velocity_terms(&self, theta: &Vector2<f64>, theta_dot: &Vector2<f64>) -> Vector2<f64> {
+        self.velocity_terms_at(&Pose::new(theta), theta_dot)
+    }
+
+    /// [`Arm::velocity_terms`] from the pose's shared trigonometry.
+    pub fn velocity_terms_at(&self, pose: &Pose, theta_dot: &Vector2<f64>) -> Vector2<f64> {
         let [a, b] = &self.links;
-        let k = b.mass * a.length * b.com * theta[1].sin();
+        let k = b.mass * a.length * b.com * pose.r2.0;
         let (w1, w2) = (theta_dot[0], theta_dot[1]);
         Vector2::new(-k * (2.0 * w1 * w2 + w2 * w2), k * w1 * w1)
     }

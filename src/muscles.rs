@@ -10,7 +10,7 @@
 
 use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
 
-use crate::arm::Arm;
+use crate::arm::{Arm, Pose};
 use crate::error::ModelError;
 
 /// `W(θ)`: 2 joints × 6 muscles.
@@ -93,24 +93,70 @@ fn perp(r: Vector2<f64>) -> Vector2<f64> {
 /// The rotations of a pose, evaluated once for every attachment point:
 /// `R(θ1)`, `R(θ1 + θ2)` and the elbow. The trigonometry is most of the cost
 /// of `q(θ)` and `W(θ)` (two sines and cosines per pose instead of one pair
-/// per point); the calls are exactly those a per-point evaluation makes, so
-/// the results are bit-for-bit the same.
+/// per point); it comes from the shared [`Pose`], whose calls are exactly
+/// those a per-point evaluation makes, so the results are bit-for-bit the
+/// same.
 struct Frames {
-    /// `(sin θ1, cos θ1)`.
-    r1: (f64, f64),
-    /// `(sin(θ1 + θ2), cos(θ1 + θ2))`.
-    r12: (f64, f64),
+    /// `(sin φ, cos φ)` of each body's rotation φ: 0, θ1 and θ1 + θ2.
+    rotations: [(f64, f64); 3],
     /// The elbow, origin of body 2.
     elbow: Vector2<f64>,
 }
 
 impl Frames {
-    fn new(arm: &Arm, theta: &Vector2<f64>) -> Self {
+    fn new(arm: &Arm, pose: &Pose) -> Self {
         Frames {
-            r1: theta[0].sin_cos(),
-            r12: (theta[0] + theta[1]).sin_cos(),
-            elbow: arm.elbow(theta),
+            // The base's entry is never used for a position (a base point is
+            // its own coordinates); it only keeps the lookup free of branches.
+            rotations: [(0.0, 1.0), pose.r1, pose.r12],
+            elbow: arm.elbow_at(pose),
         }
+    }
+
+    /// World position `p` of a point on a body, and its offset `rel` from
+    /// the joint that carries the body (the point rotated by the body's
+    /// angle; unused for the base).
+    #[inline(always)]
+    fn place(&self, a: &Attachment) -> (Vector2<f64>, Vector2<f64>) {
+        let (s, c) = self.rotations[a.body as usize];
+        let rel = Matrix2::new(c, -s, s, c) * a.at;
+        let p = match a.body {
+            Body::Base => a.at,
+            Body::Link1 => rel,
+            Body::Link2 => self.elbow + rel,
+        };
+        (p, rel)
+    }
+
+    /// Column `j` of `W = −(∂q/∂θ)ᵀ` (Eq. 2) for muscle `m`: its moment arm
+    /// about each joint, the (negated) projection of the insertion's velocity
+    /// relative to the origin onto the unit pull direction. Exactly zero for
+    /// a joint the muscle does not cross, and for a wire of (near) zero
+    /// length, which has no pull direction (pose checks refuse such poses
+    /// before planning).
+    ///
+    /// For a joint it crosses, the origin is at rest (it sits proximal to
+    /// the joint), so the relative velocity is that of the insertion alone:
+    /// `perp(p)` about the shoulder, `perp(rel)` about the elbow
+    /// ([`Frames::point`]). The column is returned whole, never stored entry
+    /// by entry, so that it stays in registers: a store of each entry and a
+    /// load of both stalls the store forwarding, in what is the inner loop of
+    /// the dynamics.
+    #[inline(always)]
+    fn moment_arm(&self, m: &Muscle) -> Vector2<f64> {
+        let (o, _) = self.place(&m.origin);
+        let (i, rel) = self.place(&m.insertion);
+        let r = i - o;
+        let q = r.norm();
+        if q < MIN_LENGTH {
+            return Vector2::zeros();
+        }
+        let u = r / q;
+        let (w0, w1) = (-u.dot(&perp(i)), -u.dot(&perp(rel)));
+        Vector2::new(
+            if crosses(m, 0) { w0 } else { 0.0 },
+            if crosses(m, 1) { w1 } else { 0.0 },
+        )
     }
 
     /// World position of a point on a body, with its first and second
@@ -119,34 +165,26 @@ impl Frames {
     #[inline(always)]
     fn point(&self, a: &Attachment) -> PointKinematics {
         let zero = Vector2::zeros();
+        let (p, rel) = self.place(a);
         match a.body {
             Body::Base => PointKinematics {
-                p: a.at,
+                p,
                 d: [zero; 2],
                 dd: [[zero; 2]; 2],
             },
-            Body::Link1 => {
-                let (s, c) = self.r1;
-                let p = Matrix2::new(c, -s, s, c) * a.at;
-                // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
-                PointKinematics {
-                    p,
-                    d: [perp(p), zero],
-                    dd: [[-p, zero], [zero, zero]],
-                }
-            }
-            Body::Link2 => {
-                let (s, c) = self.r12;
-                let rel = Matrix2::new(c, -s, s, c) * a.at;
-                let p = self.elbow + rel;
-                // θ1 rotates the point about the shoulder, θ2 about the elbow;
-                // every second derivative is −(p − centre) of the inner rotation.
-                PointKinematics {
-                    p,
-                    d: [perp(p), perp(rel)],
-                    dd: [[-p, -rel], [-rel, -rel]],
-                }
-            }
+            // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
+            Body::Link1 => PointKinematics {
+                p,
+                d: [perp(p), zero],
+                dd: [[-p, zero], [zero, zero]],
+            },
+            // θ1 rotates the point about the shoulder, θ2 about the elbow;
+            // every second derivative is −(p − centre) of the inner rotation.
+            Body::Link2 => PointKinematics {
+                p,
+                d: [perp(p), perp(rel)],
+                dd: [[-p, -rel], [-rel, -rel]],
+            },
         }
     }
 }
@@ -249,7 +287,7 @@ impl Arrangement {
     /// attachment points at pose `theta`, m1..m6 [m]: the straight wire of
     /// Eq. (1) runs between them (for drawing the arm, Fig. 1).
     pub fn endpoints(&self, arm: &Arm, theta: &Vector2<f64>) -> [(Vector2<f64>, Vector2<f64>); 6] {
-        let f = Frames::new(arm, theta);
+        let f = Frames::new(arm, &Pose::new(theta));
         std::array::from_fn(|j| {
             let m = &self.muscles[j];
             (f.point(&m.origin).p, f.point(&m.insertion).p)
@@ -258,7 +296,7 @@ impl Arrangement {
 
     /// Muscle lengths `q = g(θ)`, Eq. (1).
     pub fn lengths(&self, arm: &Arm, theta: &Vector2<f64>) -> Vector6<f64> {
-        let f = Frames::new(arm, theta);
+        let f = Frames::new(arm, &Pose::new(theta));
         Vector6::from_fn(|j, _| {
             let m = &self.muscles[j];
             (f.point(&m.insertion).p - f.point(&m.origin).p).norm()
@@ -270,30 +308,35 @@ impl Arrangement {
     /// (negated) projection of the insertion's velocity relative to the
     /// origin onto the unit pull direction.
     pub fn moment_arms(&self, arm: &Arm, theta: &Vector2<f64>) -> Matrix2x6 {
-        let f = Frames::new(arm, theta);
+        self.moment_arms_at(arm, &Pose::new(theta))
+    }
+
+    /// [`Arrangement::moment_arms`] from the pose's shared trigonometry.
+    pub fn moment_arms_at(&self, arm: &Arm, pose: &Pose) -> Matrix2x6 {
+        let f = Frames::new(arm, pose);
         let mut w = Matrix2x6::zeros();
         for (j, m) in self.muscles.iter().enumerate() {
-            let o = f.point(&m.origin);
-            let i = f.point(&m.insertion);
-            let r = i.p - o.p;
-            let q = r.norm();
-            if q < MIN_LENGTH {
-                // No pull direction: the muscle exerts no torque (pose
-                // checks refuse such poses before planning).
-                continue;
-            }
-            let u = r / q;
-            for k in (0..2).filter(|&k| crosses(m, k)) {
-                w[(k, j)] = -u.dot(&(i.d[k] - o.d[k]));
-            }
+            w.set_column(j, &f.moment_arm(m));
         }
         w
+    }
+
+    /// The joint torque `τ = W(θ)α` of Eq. (3) at `pose` [N m], without
+    /// building `W`: the sum `Σ_j α_j w_j` in muscle order, term for term the
+    /// product `moment_arms(θ) * tension`.
+    pub fn torque_at(&self, arm: &Arm, pose: &Pose, tension: &Vector6<f64>) -> Vector2<f64> {
+        let f = Frames::new(arm, pose);
+        let mut tau = Vector2::zeros();
+        for (m, alpha) in self.muscles.iter().zip(tension.iter()) {
+            tau += f.moment_arm(m) * *alpha;
+        }
+        tau
     }
 
     /// Hessians `∇²q_j(θ)` of each muscle length (exact second derivative
     /// of `|r(θ)|`): `(r_k·r_l − (u·r_k)(u·r_l))/q + u·r_kl`.
     pub fn length_hessians(&self, arm: &Arm, theta: &Vector2<f64>) -> [Matrix2<f64>; 6] {
-        let f = Frames::new(arm, theta);
+        let f = Frames::new(arm, &Pose::new(theta));
         std::array::from_fn(|j| {
             let m = &self.muscles[j];
             let o = f.point(&m.origin);

@@ -24,7 +24,7 @@
 use nalgebra::{SVector, Vector2, Vector6};
 use thiserror::Error;
 
-use crate::arm::Arm;
+use crate::arm::{Arm, Pose};
 use crate::muscles::Arrangement;
 use crate::potential::PotentialField;
 
@@ -300,10 +300,10 @@ pub fn dynamics<'a>(
     move |_t, y| {
         let theta = Vector2::new(y[0], y[1]);
         let theta_dot = Vector2::new(y[2], y[3]);
-        let m = arm.mass_matrix(&theta);
-        let rhs = muscles.moment_arms(arm, &theta) * tension
-            - arm.velocity_terms(&theta, &theta_dot)
-            - damping * theta_dot;
+        // One set of sines and cosines for M, h and W (most of the cost).
+        let pose = Pose::new(&theta);
+        let m = arm.mass_matrix_at(&pose);
+        let rhs = muscles.torque_at(arm, &pose, &tension) - arm.velocity_terms_at(&pose, &theta_dot) - damping * theta_dot;
         // Cramer's rule: exact for the symmetric 2×2 `M`, no allocation.
         let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
         let acc = if det > 0.0 {
