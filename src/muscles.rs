@@ -113,27 +113,27 @@ impl Frames {
         }
     }
 
-    /// World position `p` of a point on a body, and its offset `rel` from
-    /// the joint that carries the body (the point rotated by the body's
+    /// World position `p` of a point `at` on `body`, and its offset `rel`
+    /// from the joint that carries the body (the point rotated by the body's
     /// angle; unused for the base).
     #[inline(always)]
-    fn place(&self, a: &Attachment) -> (Vector2<f64>, Vector2<f64>) {
-        let (s, c) = self.rotations[a.body as usize];
-        let rel = Matrix2::new(c, -s, s, c) * a.at;
-        let p = match a.body {
-            Body::Base => a.at,
+    fn place(&self, body: Body, at: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
+        let (s, c) = self.rotations[body as usize];
+        let rel = Matrix2::new(c, -s, s, c) * at;
+        let p = match body {
+            Body::Base => *at,
             Body::Link1 => rel,
             Body::Link2 => self.elbow + rel,
         };
         (p, rel)
     }
 
-    /// Column `j` of `W = −(∂q/∂θ)ᵀ` (Eq. 2) for muscle `m`: its moment arm
-    /// about each joint, the (negated) projection of the insertion's velocity
-    /// relative to the origin onto the unit pull direction. Exactly zero for
-    /// a joint the muscle does not cross, and for a wire of (near) zero
-    /// length, which has no pull direction (pose checks refuse such poses
-    /// before planning).
+    /// Column `j` of `W = −(∂q/∂θ)ᵀ` (Eq. 2) for muscle `m`, whose origin
+    /// and insertion are on `bodies`: its moment arm about each joint, the
+    /// (negated) projection of the insertion's velocity relative to the
+    /// origin onto the unit pull direction. Exactly zero for a joint the
+    /// muscle does not cross, and for a wire of (near) zero length, which has
+    /// no pull direction (pose checks refuse such poses before planning).
     ///
     /// For a joint it crosses, the origin is at rest (it sits proximal to
     /// the joint), so the relative velocity is that of the insertion alone:
@@ -143,9 +143,9 @@ impl Frames {
     /// load of both stalls the store forwarding, in what is the inner loop of
     /// the dynamics.
     #[inline(always)]
-    fn moment_arm(&self, m: &Muscle) -> Vector2<f64> {
-        let (o, _) = self.place(&m.origin);
-        let (i, rel) = self.place(&m.insertion);
+    fn moment_arm(&self, m: &Muscle, bodies: (Body, Body)) -> Vector2<f64> {
+        let (o, _) = self.place(bodies.0, &m.origin.at);
+        let (i, rel) = self.place(bodies.1, &m.insertion.at);
         let r = i - o;
         let q = r.norm();
         if q < MIN_LENGTH {
@@ -154,9 +154,35 @@ impl Frames {
         let u = r / q;
         let (w0, w1) = (-u.dot(&perp(i)), -u.dot(&perp(rel)));
         Vector2::new(
-            if crosses(m, 0) { w0 } else { 0.0 },
-            if crosses(m, 1) { w1 } else { 0.0 },
+            if spans(bodies, 0) { w0 } else { 0.0 },
+            if spans(bodies, 1) { w1 } else { 0.0 },
         )
+    }
+
+    /// All six columns of `W`. Every validated arrangement has the bodies of
+    /// [`ROLES`]; for those they are passed as constants, so that the
+    /// branching on them is compiled away (a quarter of the cost of the
+    /// dynamics). Any other arrangement takes its own bodies: the same
+    /// arithmetic, decided at run time.
+    #[inline(always)]
+    fn moment_arms(&self, muscles: &[Muscle; 6]) -> [Vector2<f64>; 6] {
+        let m = muscles;
+        if m.iter().zip(&ROLES).all(|(m, &roles)| bodies(m) == roles) {
+            [
+                self.moment_arm(&m[0], ROLES[0]),
+                self.moment_arm(&m[1], ROLES[1]),
+                self.moment_arm(&m[2], ROLES[2]),
+                self.moment_arm(&m[3], ROLES[3]),
+                self.moment_arm(&m[4], ROLES[4]),
+                self.moment_arm(&m[5], ROLES[5]),
+            ]
+        } else {
+            let mut columns = [Vector2::zeros(); 6];
+            for (w, m) in columns.iter_mut().zip(m) {
+                *w = self.moment_arm(m, bodies(m));
+            }
+            columns
+        }
     }
 
     /// World position of a point on a body, with its first and second
@@ -165,7 +191,7 @@ impl Frames {
     #[inline(always)]
     fn point(&self, a: &Attachment) -> PointKinematics {
         let zero = Vector2::zeros();
-        let (p, rel) = self.place(a);
+        let (p, rel) = self.place(a.body, &a.at);
         match a.body {
             Body::Base => PointKinematics {
                 p,
@@ -201,7 +227,18 @@ struct PointKinematics {
 /// then does `q` depend on `θ_k`. Joints it does not cross move both ends
 /// rigidly together, so their entries are exactly zero (not round-off).
 fn crosses(m: &Muscle, k: usize) -> bool {
-    (m.origin.body as usize) <= k && k < (m.insertion.body as usize)
+    spans(bodies(m), k)
+}
+
+/// `(origin body, insertion body)` of a muscle.
+fn bodies(m: &Muscle) -> (Body, Body) {
+    (m.origin.body, m.insertion.body)
+}
+
+/// Whether a muscle between `bodies` crosses joint `k` ([`crosses`]).
+#[inline(always)]
+fn spans(bodies: (Body, Body), k: usize) -> bool {
+    (bodies.0 as usize) <= k && k < (bodies.1 as usize)
 }
 
 impl Arrangement {
@@ -313,22 +350,17 @@ impl Arrangement {
 
     /// [`Arrangement::moment_arms`] from the pose's shared trigonometry.
     pub fn moment_arms_at(&self, arm: &Arm, pose: &Pose) -> Matrix2x6 {
-        let f = Frames::new(arm, pose);
-        let mut w = Matrix2x6::zeros();
-        for (j, m) in self.muscles.iter().enumerate() {
-            w.set_column(j, &f.moment_arm(m));
-        }
-        w
+        Matrix2x6::from_columns(&Frames::new(arm, pose).moment_arms(&self.muscles))
     }
 
     /// The joint torque `τ = W(θ)α` of Eq. (3) at `pose` [N m], without
     /// building `W`: the sum `Σ_j α_j w_j` in muscle order, term for term the
     /// product `moment_arms(θ) * tension`.
     pub fn torque_at(&self, arm: &Arm, pose: &Pose, tension: &Vector6<f64>) -> Vector2<f64> {
-        let f = Frames::new(arm, pose);
+        let columns = Frames::new(arm, pose).moment_arms(&self.muscles);
         let mut tau = Vector2::zeros();
-        for (m, alpha) in self.muscles.iter().zip(tension.iter()) {
-            tau += f.moment_arm(m) * *alpha;
+        for (w, alpha) in columns.iter().zip(tension.iter()) {
+            tau += w * *alpha;
         }
         tau
     }
