@@ -293,8 +293,151 @@ impl Arm {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// The per-call evaluation the kinematics and dynamics had before
+    /// [`Pose`] shared the trigonometry (issue 8), kept verbatim as the
+    /// reference the faster code must reproduce.
+    pub(crate) mod per_call {
+        use super::super::*;
+
+        pub fn elbow(arm: &Arm, theta: &Vector2<f64>) -> Vector2<f64> {
+            arm.l1() * Vector2::new(theta[0].cos(), theta[0].sin())
+        }
+
+        pub fn forward(arm: &Arm, theta: &Vector2<f64>) -> Vector2<f64> {
+            let s = theta[0] + theta[1];
+            elbow(arm, theta) + arm.l2() * Vector2::new(s.cos(), s.sin())
+        }
+
+        pub fn jacobian(arm: &Arm, theta: &Vector2<f64>) -> Matrix2<f64> {
+            let (l1, l2) = (arm.l1(), arm.l2());
+            let s = theta[0] + theta[1];
+            let (s1, c1) = theta[0].sin_cos();
+            let (s12, c12) = s.sin_cos();
+            Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+        }
+
+        pub fn jacobian_dot(
+            arm: &Arm,
+            theta: &Vector2<f64>,
+            theta_dot: &Vector2<f64>,
+        ) -> Matrix2<f64> {
+            let (l1, l2) = (arm.l1(), arm.l2());
+            let s = theta[0] + theta[1];
+            let w1 = theta_dot[0];
+            let w12 = theta_dot[0] + theta_dot[1];
+            let (s1, c1) = theta[0].sin_cos();
+            let (s12, c12) = s.sin_cos();
+            Matrix2::new(
+                -l1 * c1 * w1 - l2 * c12 * w12,
+                -l2 * c12 * w12,
+                -l1 * s1 * w1 - l2 * s12 * w12,
+                -l2 * s12 * w12,
+            )
+        }
+
+        pub fn mass_matrix(arm: &Arm, theta: &Vector2<f64>) -> Matrix2<f64> {
+            let [a, b] = &arm.links;
+            let c2 = theta[1].cos();
+            let m11 = a.mass * a.com * a.com
+                + a.inertia
+                + b.mass * (a.length * a.length + b.com * b.com + 2.0 * a.length * b.com * c2)
+                + b.inertia;
+            let m12 = b.mass * (b.com * b.com + a.length * b.com * c2) + b.inertia;
+            let m22 = b.mass * b.com * b.com + b.inertia;
+            Matrix2::new(m11, m12, m12, m22)
+        }
+
+        pub fn velocity_terms(
+            arm: &Arm,
+            theta: &Vector2<f64>,
+            theta_dot: &Vector2<f64>,
+        ) -> Vector2<f64> {
+            let [a, b] = &arm.links;
+            let k = b.mass * a.length * b.com * theta[1].sin();
+            let (w1, w2) = (theta_dot[0], theta_dot[1]);
+            Vector2::new(-k * (2.0 * w1 * w2 + w2 * w2), k * w1 * w1)
+        }
+    }
+
+    /// 400 poses from a fixed low-discrepancy sweep over both joints (wider
+    /// than the workspace: θ1 and θ2 each over more than a turn), and joint
+    /// velocities of either sign.
+    pub(crate) fn sweep() -> Vec<(Vector2<f64>, Vector2<f64>)> {
+        (0..400)
+            .map(|k| {
+                let k = k as f64;
+                let f = |a: f64| (k * a).fract();
+                (
+                    Vector2::new(
+                        -4.0 + 8.0 * f(0.618_033_988_75),
+                        -3.5 + 7.0 * f(0.754_877_666_2),
+                    ),
+                    Vector2::new(
+                        -6.0 + 12.0 * f(0.569_840_290_9),
+                        -6.0 + 12.0 * f(0.412_454_034_1),
+                    ),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn shared_pose_reproduces_the_per_call_evaluation_exactly() {
+        // Issue 8 allows < 1e-12 relative; the shared `Pose` makes the very
+        // same sin/cos calls, so every result is identical to the bit.
+        let mut arms = vec![Arm::paper()];
+        let mut other = Arm::paper();
+        other.links[0].length = 0.29;
+        other.links[1].com = 0.2;
+        other.links[1].mass = 1.3;
+        arms.push(other);
+        for arm in &arms {
+            for (th, w) in sweep() {
+                let pose = Pose::new(&th);
+                let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(arm.elbow(&th).as_slice()),
+                    bits(per_call::elbow(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.forward_at(&pose).as_slice()),
+                    bits(per_call::forward(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.forward(&th).as_slice()),
+                    bits(per_call::forward(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.jacobian_at(&pose).as_slice()),
+                    bits(per_call::jacobian(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.jacobian_dot(&th, &w).as_slice()),
+                    bits(per_call::jacobian_dot(arm, &th, &w).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.mass_matrix_at(&pose).as_slice()),
+                    bits(per_call::mass_matrix(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.velocity_terms_at(&pose, &w).as_slice()),
+                    bits(per_call::velocity_terms(arm, &th, &w).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.inverse_dynamics(&th, &w, &(w * 0.3)).as_slice()),
+                    bits(
+                        (per_call::mass_matrix(arm, &th) * (w * 0.3)
+                            + per_call::velocity_terms(arm, &th, &w)
+                            + arm.damping() * w)
+                            .as_slice()
+                    )
+                );
+            }
+        }
+    }
 
     fn poses() -> Vec<Vector2<f64>> {
         let mut out = Vec::new();

@@ -454,7 +454,7 @@ pub(crate) mod tests {
     /// The per-point evaluation `q`, `W` and `∇²q` had before [`Frames`]
     /// hoisted the trigonometry out of the muscle loop (issue 8), kept
     /// verbatim as the reference the faster code must reproduce.
-    mod per_point {
+    pub(crate) mod per_point {
         use super::super::*;
 
         fn point_kinematics(arm: &Arm, a: &Attachment, theta: &Vector2<f64>) -> PointKinematics {
@@ -542,6 +542,20 @@ pub(crate) mod tests {
         }
     }
 
+    /// Tension `n` of a fixed sweep: 0 to 500 N per muscle, some muscles
+    /// slack (exactly 0 N) and some nearly so (as an interior-point solution
+    /// leaves them).
+    fn tensions(n: usize) -> Vector6<f64> {
+        Vector6::from_fn(|j, _| {
+            let x = ((n * 6 + j) as f64 * 0.618_033_988_75).fract();
+            match (n + j) % 7 {
+                0 => 0.0,
+                1 => 1e-7 * x,
+                _ => 500.0 * x,
+            }
+        })
+    }
+
     #[test]
     fn shared_frames_reproduce_the_per_point_evaluation_exactly() {
         // The optimisation must not change results (issue 8 allows < 1e-12
@@ -555,12 +569,33 @@ pub(crate) mod tests {
             m.insertion.at += Vector2::new(-0.001, 0.004 * j as f64);
         }
         arrangements.push(custom);
+        // Bodies other than those of `ROLES` (refused by `validate`, but
+        // still evaluated the same way, on the path that decides the bodies
+        // at run time): m1 from link 1 to link 2, m3 from the base, m5 from
+        // link 2 back to the base (it crosses no joint).
+        let mut swapped = Arrangement::paper(arm.links[0].length);
+        swapped.muscles[0].origin.body = Body::Link1;
+        swapped.muscles[0].insertion.body = Body::Link2;
+        swapped.muscles[2].origin.body = Body::Base;
+        swapped.muscles[4].origin.body = Body::Link2;
+        swapped.muscles[4].insertion.body = Body::Base;
+        arrangements.push(swapped);
         let poses: Vec<_> = workspace_poses(&arm)
             .into_iter()
             .chain(random_poses())
             .collect();
+        assert!(poses.len() >= 400);
         for mus in &arrangements {
-            for th in &poses {
+            for (n, th) in poses.iter().enumerate() {
+                // `τ = Wα` without building `W`: the same products summed in
+                // the same order as the matrix product (equal up to the sign
+                // of an exactly zero torque, which `==` does not tell apart).
+                let tension = tensions(n);
+                assert_eq!(
+                    mus.torque_at(&arm, &Pose::new(th), &tension),
+                    per_point::moment_arms(mus, &arm, th) * tension,
+                    "{th:?} {tension:?}"
+                );
                 assert_eq!(mus.lengths(&arm, th), per_point::lengths(mus, &arm, th));
                 assert_eq!(
                     mus.moment_arms(&arm, th),
