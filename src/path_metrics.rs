@@ -88,14 +88,36 @@ pub enum MetricsError {
 
 /// Distance from `p` to the segment `a → b` (to `a` itself when `a = b`).
 pub fn point_segment_distance(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    if len2 == 0.0 {
-        return (p - a).norm();
+    Segment::new(a, b).distance(p)
+}
+
+/// The segment `a → b` with the per-segment part of
+/// [`point_segment_distance`] done once, for the distances of many points.
+struct Segment {
+    a: Vector2<f64>,
+    ab: Vector2<f64>,
+    len2: f64,
+}
+
+impl Segment {
+    fn new(a: Vector2<f64>, b: Vector2<f64>) -> Self {
+        let ab = b - a;
+        Segment {
+            a,
+            ab,
+            len2: ab.norm_squared(),
+        }
     }
-    // Parameter of the orthogonal projection, clamped onto the segment.
-    let s = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
-    (p - (a + ab * s)).norm()
+
+    fn distance(&self, p: Vector2<f64>) -> f64 {
+        let (a, ab) = (self.a, self.ab);
+        if self.len2 == 0.0 {
+            return (p - a).norm();
+        }
+        // Parameter of the orthogonal projection, clamped onto the segment.
+        let s = ((p - a).dot(&ab) / self.len2).clamp(0.0, 1.0);
+        (p - (a + ab * s)).norm()
+    }
 }
 
 /// Computes [`PathMetrics`] of the sampled path `x(t)` of a movement from
@@ -133,6 +155,7 @@ pub fn path_metrics(
         tolerance
     };
 
+    let segment = Segment::new(start, goal);
     let mut max_deviation: f64 = 0.0;
     let mut sum_sq = 0.0;
     // Index just after the last sample outside the band.
@@ -154,7 +177,7 @@ pub fn path_metrics(
         if (xi - goal).norm() > band {
             settle_index = i + 1;
         }
-        max_deviation = max_deviation.max(point_segment_distance(*xi, start, goal));
+        max_deviation = max_deviation.max(segment.distance(*xi));
         let xd = desired(ti);
         if !xd.iter().all(|v| v.is_finite()) {
             return Err(MetricsError::NonFiniteDesired { index: i, t: ti });

@@ -13,7 +13,7 @@ use musculoplan_api::{
 use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
 
-use crate::arm::{Arm, ElbowBranch, Link};
+use crate::arm::{Arm, ElbowBranch, Link, Pose};
 use crate::error::{Error, ErrorCode};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
@@ -516,21 +516,18 @@ fn simulate(
     let arm = &s.model.arm;
     let traj = simulation::simulate(arm, &s.model.muscles, v, s.theta0, opts)
         .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
-    let theta: Vec<[f64; 2]> = traj.y.iter().map(|y| [y[0], y[1]]).collect();
-    // End-point speed |J(θ)θ̇| from the state itself: exact at every sample,
-    // unlike chords between samples, which read low by O(dt²).
-    let peak_speed = traj
-        .y
-        .iter()
-        .map(|y| {
-            let th = Vector2::new(y[0], y[1]);
-            (arm.jacobian(&th) * Vector2::new(y[2], y[3])).norm()
-        })
-        .fold(0.0, f64::max);
-    let x: Vec<Vector2<f64>> = theta
-        .iter()
-        .map(|th| arm.forward(&Vector2::from(*th)))
-        .collect();
+    let mut theta = Vec::with_capacity(traj.y.len());
+    let mut x = Vec::with_capacity(traj.y.len());
+    let mut peak_speed: f64 = 0.0;
+    for y in &traj.y {
+        // One set of sines and cosines per sample for Eq. (6) and Eq. (7).
+        let pose = Pose::new(&Vector2::new(y[0], y[1]));
+        // End-point speed |J(θ)θ̇| from the state itself: exact at every
+        // sample, unlike chords between samples, which read low by O(dt²).
+        peak_speed = peak_speed.max((arm.jacobian_at(&pose) * Vector2::new(y[2], y[3])).norm());
+        theta.push([y[0], y[1]]);
+        x.push(arm.forward_at(&pose));
+    }
     let m = path_metrics(
         &traj.t,
         &x,
