@@ -356,6 +356,7 @@ impl Arrangement {
     /// The joint torque `τ = W(θ)α` of Eq. (3) at `pose` [N m], without
     /// building `W`: the sum `Σ_j α_j w_j` in muscle order, term for term the
     /// product `moment_arms(θ) * tension`.
+    #[inline]
     pub fn torque_at(&self, arm: &Arm, pose: &Pose, tension: &Vector6<f64>) -> Vector2<f64> {
         let columns = Frames::new(arm, pose).moment_arms(&self.muscles);
         let mut tau = Vector2::zeros();
