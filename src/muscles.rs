@@ -161,8 +161,8 @@ impl Frames {
 
     /// All six columns of `W`. Every validated arrangement has the bodies of
     /// [`ROLES`]; for those they are passed as constants, so that the
-    /// branching on them is compiled away (a quarter of the cost of the
-    /// dynamics). Any other arrangement takes its own bodies: the same
+    /// branching on them is compiled away (a tenth of the cost of a
+    /// simulation). Any other arrangement takes its own bodies: the same
     /// arithmetic, decided at run time.
     #[inline(always)]
     fn moment_arms(&self, muscles: &[Muscle; 6]) -> [Vector2<f64>; 6] {
@@ -354,8 +354,9 @@ impl Arrangement {
     }
 
     /// The joint torque `τ = W(θ)α` of Eq. (3) at `pose` [N m], without
-    /// building `W`: the sum `Σ_j α_j w_j` in muscle order, term for term the
-    /// product `moment_arms(θ) * tension`.
+    /// building `W`: the sum `Σ_j α_j w_j` in muscle order, the same products
+    /// added in the same order as `moment_arms(θ) * tension`, so the same
+    /// value (up to the sign of an exactly zero torque).
     #[inline]
     pub fn torque_at(&self, arm: &Arm, pose: &Pose, tension: &Vector6<f64>) -> Vector2<f64> {
         let columns = Frames::new(arm, pose).moment_arms(&self.muscles);
