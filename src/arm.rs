@@ -39,6 +39,36 @@ pub enum ElbowBranch {
     Negative,
 }
 
+/// The sines and cosines of one pose `θ`, evaluated once and shared by
+/// everything needed there: the kinematics (Eqs. 6–7), `M` and `h` of Eq. (9)
+/// and the muscle frames of Eq. (1). The trigonometry is most of the cost of
+/// one evaluation of the dynamics; each function still makes exactly the
+/// calls it made on its own (`sin`/`cos` of `θ1`, `θ2` and `θ1 + θ2`), so
+/// the shared values are bit-for-bit those of the separate evaluations.
+/// Functions given only `θ` build a `Pose` and use what they need (the
+/// unused calls are pure and compiled away).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// `(sin θ1, cos θ1)`: the rotation of body 1.
+    pub r1: (f64, f64),
+    /// `(sin θ2, cos θ2)`: the elbow angle, in `M` and `h`.
+    pub r2: (f64, f64),
+    /// `(sin(θ1 + θ2), cos(θ1 + θ2))`: the rotation of body 2.
+    pub r12: (f64, f64),
+}
+
+impl Pose {
+    /// The trigonometry of the pose `theta = [θ1, θ2]`.
+    #[inline]
+    pub fn new(theta: &Vector2<f64>) -> Self {
+        Pose {
+            r1: theta[0].sin_cos(),
+            r2: theta[1].sin_cos(),
+            r12: (theta[0] + theta[1]).sin_cos(),
+        }
+    }
+}
+
 /// The two-link arm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm {
@@ -106,13 +136,24 @@ impl Arm {
 
     /// Elbow position: the origin of body 2.
     pub fn elbow(&self, theta: &Vector2<f64>) -> Vector2<f64> {
-        self.l1() * Vector2::new(theta[0].cos(), theta[0].sin())
+        self.elbow_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::elbow`] from the pose's shared trigonometry.
+    pub fn elbow_at(&self, pose: &Pose) -> Vector2<f64> {
+        let (s1, c1) = pose.r1;
+        self.l1() * Vector2::new(c1, s1)
     }
 
     /// End-point position, Eq. (6).
     pub fn forward(&self, theta: &Vector2<f64>) -> Vector2<f64> {
-        let s = theta[0] + theta[1];
-        self.elbow(theta) + self.l2() * Vector2::new(s.cos(), s.sin())
+        self.forward_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::forward`] (Eq. 6) from the pose's shared trigonometry.
+    pub fn forward_at(&self, pose: &Pose) -> Vector2<f64> {
+        let (s12, c12) = pose.r12;
+        self.elbow_at(pose) + self.l2() * Vector2::new(c12, s12)
     }
 
     /// Closed-form inverse of Eq. (6) on the requested elbow branch.
@@ -149,21 +190,25 @@ impl Arm {
 
     /// End-point Jacobian `J = ∂x/∂θ`, Eq. (7).
     pub fn jacobian(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
+        self.jacobian_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::jacobian`] (Eq. 7) from the pose's shared trigonometry.
+    pub fn jacobian_at(&self, pose: &Pose) -> Matrix2<f64> {
         let (l1, l2) = (self.l1(), self.l2());
-        let s = theta[0] + theta[1];
-        let (s1, c1) = theta[0].sin_cos();
-        let (s12, c12) = s.sin_cos();
+        let (s1, c1) = pose.r1;
+        let (s12, c12) = pose.r12;
         Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
     }
 
     /// Time derivative of the Jacobian, `J̇(θ, θ̇)`, used in Eq. (8).
     pub fn jacobian_dot(&self, theta: &Vector2<f64>, theta_dot: &Vector2<f64>) -> Matrix2<f64> {
         let (l1, l2) = (self.l1(), self.l2());
-        let s = theta[0] + theta[1];
         let w1 = theta_dot[0];
         let w12 = theta_dot[0] + theta_dot[1];
-        let (s1, c1) = theta[0].sin_cos();
-        let (s12, c12) = s.sin_cos();
+        let pose = Pose::new(theta);
+        let (s1, c1) = pose.r1;
+        let (s12, c12) = pose.r12;
         Matrix2::new(
             -l1 * c1 * w1 - l2 * c12 * w12,
             -l2 * c12 * w12,
@@ -174,8 +219,13 @@ impl Arm {
 
     /// Inertia matrix `M(θ)` of Eq. (9) (design.md §1).
     pub fn mass_matrix(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
+        self.mass_matrix_at(&Pose::new(theta))
+    }
+
+    /// [`Arm::mass_matrix`] from the pose's shared trigonometry.
+    pub fn mass_matrix_at(&self, pose: &Pose) -> Matrix2<f64> {
         let [a, b] = &self.links;
-        let c2 = theta[1].cos();
+        let c2 = pose.r2.1;
         let m11 = a.mass * a.com * a.com
             + a.inertia
             + b.mass * (a.length * a.length + b.com * b.com + 2.0 * a.length * b.com * c2)
@@ -187,8 +237,13 @@ impl Arm {
 
     /// Centrifugal and Coriolis terms `h(θ, θ̇)` of Eq. (9).
     pub fn velocity_terms(&self, theta: &Vector2<f64>, theta_dot: &Vector2<f64>) -> Vector2<f64> {
+        self.velocity_terms_at(&Pose::new(theta), theta_dot)
+    }
+
+    /// [`Arm::velocity_terms`] from the pose's shared trigonometry.
+    pub fn velocity_terms_at(&self, pose: &Pose, theta_dot: &Vector2<f64>) -> Vector2<f64> {
         let [a, b] = &self.links;
-        let k = b.mass * a.length * b.com * theta[1].sin();
+        let k = b.mass * a.length * b.com * pose.r2.0;
         let (w1, w2) = (theta_dot[0], theta_dot[1]);
         Vector2::new(-k * (2.0 * w1 * w2 + w2 * w2), k * w1 * w1)
     }
@@ -238,8 +293,151 @@ impl Arm {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// The per-call evaluation the kinematics and dynamics had before
+    /// [`Pose`] shared the trigonometry (issue 8), kept verbatim as the
+    /// reference the faster code must reproduce.
+    pub(crate) mod per_call {
+        use super::super::*;
+
+        pub fn elbow(arm: &Arm, theta: &Vector2<f64>) -> Vector2<f64> {
+            arm.l1() * Vector2::new(theta[0].cos(), theta[0].sin())
+        }
+
+        pub fn forward(arm: &Arm, theta: &Vector2<f64>) -> Vector2<f64> {
+            let s = theta[0] + theta[1];
+            elbow(arm, theta) + arm.l2() * Vector2::new(s.cos(), s.sin())
+        }
+
+        pub fn jacobian(arm: &Arm, theta: &Vector2<f64>) -> Matrix2<f64> {
+            let (l1, l2) = (arm.l1(), arm.l2());
+            let s = theta[0] + theta[1];
+            let (s1, c1) = theta[0].sin_cos();
+            let (s12, c12) = s.sin_cos();
+            Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+        }
+
+        pub fn jacobian_dot(
+            arm: &Arm,
+            theta: &Vector2<f64>,
+            theta_dot: &Vector2<f64>,
+        ) -> Matrix2<f64> {
+            let (l1, l2) = (arm.l1(), arm.l2());
+            let s = theta[0] + theta[1];
+            let w1 = theta_dot[0];
+            let w12 = theta_dot[0] + theta_dot[1];
+            let (s1, c1) = theta[0].sin_cos();
+            let (s12, c12) = s.sin_cos();
+            Matrix2::new(
+                -l1 * c1 * w1 - l2 * c12 * w12,
+                -l2 * c12 * w12,
+                -l1 * s1 * w1 - l2 * s12 * w12,
+                -l2 * s12 * w12,
+            )
+        }
+
+        pub fn mass_matrix(arm: &Arm, theta: &Vector2<f64>) -> Matrix2<f64> {
+            let [a, b] = &arm.links;
+            let c2 = theta[1].cos();
+            let m11 = a.mass * a.com * a.com
+                + a.inertia
+                + b.mass * (a.length * a.length + b.com * b.com + 2.0 * a.length * b.com * c2)
+                + b.inertia;
+            let m12 = b.mass * (b.com * b.com + a.length * b.com * c2) + b.inertia;
+            let m22 = b.mass * b.com * b.com + b.inertia;
+            Matrix2::new(m11, m12, m12, m22)
+        }
+
+        pub fn velocity_terms(
+            arm: &Arm,
+            theta: &Vector2<f64>,
+            theta_dot: &Vector2<f64>,
+        ) -> Vector2<f64> {
+            let [a, b] = &arm.links;
+            let k = b.mass * a.length * b.com * theta[1].sin();
+            let (w1, w2) = (theta_dot[0], theta_dot[1]);
+            Vector2::new(-k * (2.0 * w1 * w2 + w2 * w2), k * w1 * w1)
+        }
+    }
+
+    /// 400 poses from a fixed low-discrepancy sweep over both joints (wider
+    /// than the workspace: θ1 and θ2 each over more than a turn), and joint
+    /// velocities of either sign.
+    pub(crate) fn sweep() -> Vec<(Vector2<f64>, Vector2<f64>)> {
+        (0..400)
+            .map(|k| {
+                let k = k as f64;
+                let f = |a: f64| (k * a).fract();
+                (
+                    Vector2::new(
+                        -4.0 + 8.0 * f(0.618_033_988_75),
+                        -3.5 + 7.0 * f(0.754_877_666_2),
+                    ),
+                    Vector2::new(
+                        -6.0 + 12.0 * f(0.569_840_290_9),
+                        -6.0 + 12.0 * f(0.412_454_034_1),
+                    ),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn shared_pose_reproduces_the_per_call_evaluation_exactly() {
+        // Issue 8 allows < 1e-12 relative; the shared `Pose` makes the very
+        // same sin/cos calls, so every result is identical to the bit.
+        let mut arms = vec![Arm::paper()];
+        let mut other = Arm::paper();
+        other.links[0].length = 0.29;
+        other.links[1].com = 0.2;
+        other.links[1].mass = 1.3;
+        arms.push(other);
+        for arm in &arms {
+            for (th, w) in sweep() {
+                let pose = Pose::new(&th);
+                let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(arm.elbow(&th).as_slice()),
+                    bits(per_call::elbow(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.forward_at(&pose).as_slice()),
+                    bits(per_call::forward(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.forward(&th).as_slice()),
+                    bits(per_call::forward(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.jacobian_at(&pose).as_slice()),
+                    bits(per_call::jacobian(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.jacobian_dot(&th, &w).as_slice()),
+                    bits(per_call::jacobian_dot(arm, &th, &w).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.mass_matrix_at(&pose).as_slice()),
+                    bits(per_call::mass_matrix(arm, &th).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.velocity_terms_at(&pose, &w).as_slice()),
+                    bits(per_call::velocity_terms(arm, &th, &w).as_slice())
+                );
+                assert_eq!(
+                    bits(arm.inverse_dynamics(&th, &w, &(w * 0.3)).as_slice()),
+                    bits(
+                        (per_call::mass_matrix(arm, &th) * (w * 0.3)
+                            + per_call::velocity_terms(arm, &th, &w)
+                            + arm.damping() * w)
+                            .as_slice()
+                    )
+                );
+            }
+        }
+    }
 
     fn poses() -> Vec<Vector2<f64>> {
         let mut out = Vec::new();

@@ -10,7 +10,7 @@
 
 use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
 
-use crate::arm::Arm;
+use crate::arm::{Arm, Pose};
 use crate::error::ModelError;
 
 /// `W(θ)`: 2 joints × 6 muscles.
@@ -93,23 +93,95 @@ fn perp(r: Vector2<f64>) -> Vector2<f64> {
 /// The rotations of a pose, evaluated once for every attachment point:
 /// `R(θ1)`, `R(θ1 + θ2)` and the elbow. The trigonometry is most of the cost
 /// of `q(θ)` and `W(θ)` (two sines and cosines per pose instead of one pair
-/// per point); the calls are exactly those a per-point evaluation makes, so
-/// the results are bit-for-bit the same.
+/// per point); it comes from the shared [`Pose`], whose calls are exactly
+/// those a per-point evaluation makes, so the results are bit-for-bit the
+/// same.
 struct Frames {
-    /// `(sin θ1, cos θ1)`.
-    r1: (f64, f64),
-    /// `(sin(θ1 + θ2), cos(θ1 + θ2))`.
-    r12: (f64, f64),
+    /// `(sin φ, cos φ)` of each body's rotation φ: 0, θ1 and θ1 + θ2.
+    rotations: [(f64, f64); 3],
     /// The elbow, origin of body 2.
     elbow: Vector2<f64>,
 }
 
 impl Frames {
-    fn new(arm: &Arm, theta: &Vector2<f64>) -> Self {
+    fn new(arm: &Arm, pose: &Pose) -> Self {
         Frames {
-            r1: theta[0].sin_cos(),
-            r12: (theta[0] + theta[1]).sin_cos(),
-            elbow: arm.elbow(theta),
+            // The base's entry is never used for a position (a base point is
+            // its own coordinates); it only keeps the lookup free of branches.
+            rotations: [(0.0, 1.0), pose.r1, pose.r12],
+            elbow: arm.elbow_at(pose),
+        }
+    }
+
+    /// World position `p` of a point `at` on `body`, and its offset `rel`
+    /// from the joint that carries the body (the point rotated by the body's
+    /// angle; unused for the base).
+    #[inline(always)]
+    fn place(&self, body: Body, at: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
+        let (s, c) = self.rotations[body as usize];
+        let rel = Matrix2::new(c, -s, s, c) * at;
+        let p = match body {
+            Body::Base => *at,
+            Body::Link1 => rel,
+            Body::Link2 => self.elbow + rel,
+        };
+        (p, rel)
+    }
+
+    /// Column `j` of `W = −(∂q/∂θ)ᵀ` (Eq. 2) for muscle `m`, whose origin
+    /// and insertion are on `bodies`: its moment arm about each joint, the
+    /// (negated) projection of the insertion's velocity relative to the
+    /// origin onto the unit pull direction. Exactly zero for a joint the
+    /// muscle does not cross, and for a wire of (near) zero length, which has
+    /// no pull direction (pose checks refuse such poses before planning).
+    ///
+    /// For a joint it crosses, the origin is at rest (it sits proximal to
+    /// the joint), so the relative velocity is that of the insertion alone:
+    /// `perp(p)` about the shoulder, `perp(rel)` about the elbow
+    /// ([`Frames::point`]). The column is returned whole, never stored entry
+    /// by entry, so that it stays in registers: a store of each entry and a
+    /// load of both stalls the store forwarding, in what is the inner loop of
+    /// the dynamics.
+    #[inline(always)]
+    fn moment_arm(&self, m: &Muscle, bodies: (Body, Body)) -> Vector2<f64> {
+        let (o, _) = self.place(bodies.0, &m.origin.at);
+        let (i, rel) = self.place(bodies.1, &m.insertion.at);
+        let r = i - o;
+        let q = r.norm();
+        if q < MIN_LENGTH {
+            return Vector2::zeros();
+        }
+        let u = r / q;
+        let (w0, w1) = (-u.dot(&perp(i)), -u.dot(&perp(rel)));
+        Vector2::new(
+            if spans(bodies, 0) { w0 } else { 0.0 },
+            if spans(bodies, 1) { w1 } else { 0.0 },
+        )
+    }
+
+    /// All six columns of `W`. Every validated arrangement has the bodies of
+    /// [`ROLES`]; for those they are passed as constants, so that the
+    /// branching on them is compiled away (a tenth of the cost of a
+    /// simulation). Any other arrangement takes its own bodies: the same
+    /// arithmetic, decided at run time.
+    #[inline(always)]
+    fn moment_arms(&self, muscles: &[Muscle; 6]) -> [Vector2<f64>; 6] {
+        let m = muscles;
+        if m.iter().zip(&ROLES).all(|(m, &roles)| bodies(m) == roles) {
+            [
+                self.moment_arm(&m[0], ROLES[0]),
+                self.moment_arm(&m[1], ROLES[1]),
+                self.moment_arm(&m[2], ROLES[2]),
+                self.moment_arm(&m[3], ROLES[3]),
+                self.moment_arm(&m[4], ROLES[4]),
+                self.moment_arm(&m[5], ROLES[5]),
+            ]
+        } else {
+            let mut columns = [Vector2::zeros(); 6];
+            for (w, m) in columns.iter_mut().zip(m) {
+                *w = self.moment_arm(m, bodies(m));
+            }
+            columns
         }
     }
 
@@ -119,34 +191,26 @@ impl Frames {
     #[inline(always)]
     fn point(&self, a: &Attachment) -> PointKinematics {
         let zero = Vector2::zeros();
+        let (p, rel) = self.place(a.body, &a.at);
         match a.body {
             Body::Base => PointKinematics {
-                p: a.at,
+                p,
                 d: [zero; 2],
                 dd: [[zero; 2]; 2],
             },
-            Body::Link1 => {
-                let (s, c) = self.r1;
-                let p = Matrix2::new(c, -s, s, c) * a.at;
-                // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
-                PointKinematics {
-                    p,
-                    d: [perp(p), zero],
-                    dd: [[-p, zero], [zero, zero]],
-                }
-            }
-            Body::Link2 => {
-                let (s, c) = self.r12;
-                let rel = Matrix2::new(c, -s, s, c) * a.at;
-                let p = self.elbow + rel;
-                // θ1 rotates the point about the shoulder, θ2 about the elbow;
-                // every second derivative is −(p − centre) of the inner rotation.
-                PointKinematics {
-                    p,
-                    d: [perp(p), perp(rel)],
-                    dd: [[-p, -rel], [-rel, -rel]],
-                }
-            }
+            // Rotation about the shoulder: ∂p/∂θ1 = perp(p), ∂²p/∂θ1² = −p.
+            Body::Link1 => PointKinematics {
+                p,
+                d: [perp(p), zero],
+                dd: [[-p, zero], [zero, zero]],
+            },
+            // θ1 rotates the point about the shoulder, θ2 about the elbow;
+            // every second derivative is −(p − centre) of the inner rotation.
+            Body::Link2 => PointKinematics {
+                p,
+                d: [perp(p), perp(rel)],
+                dd: [[-p, -rel], [-rel, -rel]],
+            },
         }
     }
 }
@@ -163,7 +227,18 @@ struct PointKinematics {
 /// then does `q` depend on `θ_k`. Joints it does not cross move both ends
 /// rigidly together, so their entries are exactly zero (not round-off).
 fn crosses(m: &Muscle, k: usize) -> bool {
-    (m.origin.body as usize) <= k && k < (m.insertion.body as usize)
+    spans(bodies(m), k)
+}
+
+/// `(origin body, insertion body)` of a muscle.
+fn bodies(m: &Muscle) -> (Body, Body) {
+    (m.origin.body, m.insertion.body)
+}
+
+/// Whether a muscle between `bodies` crosses joint `k` ([`crosses`]).
+#[inline(always)]
+fn spans(bodies: (Body, Body), k: usize) -> bool {
+    (bodies.0 as usize) <= k && k < (bodies.1 as usize)
 }
 
 impl Arrangement {
@@ -249,7 +324,7 @@ impl Arrangement {
     /// attachment points at pose `theta`, m1..m6 [m]: the straight wire of
     /// Eq. (1) runs between them (for drawing the arm, Fig. 1).
     pub fn endpoints(&self, arm: &Arm, theta: &Vector2<f64>) -> [(Vector2<f64>, Vector2<f64>); 6] {
-        let f = Frames::new(arm, theta);
+        let f = Frames::new(arm, &Pose::new(theta));
         std::array::from_fn(|j| {
             let m = &self.muscles[j];
             (f.point(&m.origin).p, f.point(&m.insertion).p)
@@ -258,7 +333,7 @@ impl Arrangement {
 
     /// Muscle lengths `q = g(θ)`, Eq. (1).
     pub fn lengths(&self, arm: &Arm, theta: &Vector2<f64>) -> Vector6<f64> {
-        let f = Frames::new(arm, theta);
+        let f = Frames::new(arm, &Pose::new(theta));
         Vector6::from_fn(|j, _| {
             let m = &self.muscles[j];
             (f.point(&m.insertion).p - f.point(&m.origin).p).norm()
@@ -270,30 +345,32 @@ impl Arrangement {
     /// (negated) projection of the insertion's velocity relative to the
     /// origin onto the unit pull direction.
     pub fn moment_arms(&self, arm: &Arm, theta: &Vector2<f64>) -> Matrix2x6 {
-        let f = Frames::new(arm, theta);
-        let mut w = Matrix2x6::zeros();
-        for (j, m) in self.muscles.iter().enumerate() {
-            let o = f.point(&m.origin);
-            let i = f.point(&m.insertion);
-            let r = i.p - o.p;
-            let q = r.norm();
-            if q < MIN_LENGTH {
-                // No pull direction: the muscle exerts no torque (pose
-                // checks refuse such poses before planning).
-                continue;
-            }
-            let u = r / q;
-            for k in (0..2).filter(|&k| crosses(m, k)) {
-                w[(k, j)] = -u.dot(&(i.d[k] - o.d[k]));
-            }
+        self.moment_arms_at(arm, &Pose::new(theta))
+    }
+
+    /// [`Arrangement::moment_arms`] from the pose's shared trigonometry.
+    pub fn moment_arms_at(&self, arm: &Arm, pose: &Pose) -> Matrix2x6 {
+        Matrix2x6::from_columns(&Frames::new(arm, pose).moment_arms(&self.muscles))
+    }
+
+    /// The joint torque `τ = W(θ)α` of Eq. (3) at `pose` [N m], without
+    /// building `W`: the sum `Σ_j α_j w_j` in muscle order, the same products
+    /// added in the same order as `moment_arms(θ) * tension`, so the same
+    /// value (up to the sign of an exactly zero torque).
+    #[inline]
+    pub fn torque_at(&self, arm: &Arm, pose: &Pose, tension: &Vector6<f64>) -> Vector2<f64> {
+        let columns = Frames::new(arm, pose).moment_arms(&self.muscles);
+        let mut tau = Vector2::zeros();
+        for (w, alpha) in columns.iter().zip(tension.iter()) {
+            tau += w * *alpha;
         }
-        w
+        tau
     }
 
     /// Hessians `∇²q_j(θ)` of each muscle length (exact second derivative
     /// of `|r(θ)|`): `(r_k·r_l − (u·r_k)(u·r_l))/q + u·r_kl`.
     pub fn length_hessians(&self, arm: &Arm, theta: &Vector2<f64>) -> [Matrix2<f64>; 6] {
-        let f = Frames::new(arm, theta);
+        let f = Frames::new(arm, &Pose::new(theta));
         std::array::from_fn(|j| {
             let m = &self.muscles[j];
             let o = f.point(&m.origin);
@@ -379,7 +456,7 @@ pub(crate) mod tests {
     /// The per-point evaluation `q`, `W` and `∇²q` had before [`Frames`]
     /// hoisted the trigonometry out of the muscle loop (issue 8), kept
     /// verbatim as the reference the faster code must reproduce.
-    mod per_point {
+    pub(crate) mod per_point {
         use super::super::*;
 
         fn point_kinematics(arm: &Arm, a: &Attachment, theta: &Vector2<f64>) -> PointKinematics {
@@ -467,6 +544,20 @@ pub(crate) mod tests {
         }
     }
 
+    /// Tension `n` of a fixed sweep: 0 to 500 N per muscle, some muscles
+    /// slack (exactly 0 N) and some nearly so (as an interior-point solution
+    /// leaves them).
+    fn tensions(n: usize) -> Vector6<f64> {
+        Vector6::from_fn(|j, _| {
+            let x = ((n * 6 + j) as f64 * 0.618_033_988_75).fract();
+            match (n + j) % 7 {
+                0 => 0.0,
+                1 => 1e-7 * x,
+                _ => 500.0 * x,
+            }
+        })
+    }
+
     #[test]
     fn shared_frames_reproduce_the_per_point_evaluation_exactly() {
         // The optimisation must not change results (issue 8 allows < 1e-12
@@ -480,12 +571,33 @@ pub(crate) mod tests {
             m.insertion.at += Vector2::new(-0.001, 0.004 * j as f64);
         }
         arrangements.push(custom);
+        // Bodies other than those of `ROLES` (refused by `validate`, but
+        // still evaluated the same way, on the path that decides the bodies
+        // at run time): m1 from link 1 to link 2, m3 from the base, m5 from
+        // link 2 back to the base (it crosses no joint).
+        let mut swapped = Arrangement::paper(arm.links[0].length);
+        swapped.muscles[0].origin.body = Body::Link1;
+        swapped.muscles[0].insertion.body = Body::Link2;
+        swapped.muscles[2].origin.body = Body::Base;
+        swapped.muscles[4].origin.body = Body::Link2;
+        swapped.muscles[4].insertion.body = Body::Base;
+        arrangements.push(swapped);
         let poses: Vec<_> = workspace_poses(&arm)
             .into_iter()
             .chain(random_poses())
             .collect();
+        assert!(poses.len() >= 400);
         for mus in &arrangements {
-            for th in &poses {
+            for (n, th) in poses.iter().enumerate() {
+                // `τ = Wα` without building `W`: the same products summed in
+                // the same order as the matrix product (equal up to the sign
+                // of an exactly zero torque, which `==` does not tell apart).
+                let tension = tensions(n);
+                assert_eq!(
+                    mus.torque_at(&arm, &Pose::new(th), &tension),
+                    per_point::moment_arms(mus, &arm, th) * tension,
+                    "{th:?} {tension:?}"
+                );
                 assert_eq!(mus.lengths(&arm, th), per_point::lengths(mus, &arm, th));
                 assert_eq!(
                     mus.moment_arms(&arm, th),
