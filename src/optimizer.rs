@@ -36,11 +36,14 @@
 
 use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector4, Vector6};
 
+mod ipm;
 mod nelder_mead;
 mod socp;
 
 pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
-pub use socp::{SocpOptions, solve_socp};
+pub use socp::{
+    BACKEND_CLARABEL, BACKEND_DENSE_IPM, IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp,
+};
 
 /// `W(θ) ∈ R^{2×6}`: joint torques per unit muscle tension (Eq. 3).
 pub type Matrix2x6 = SMatrix<f64, 2, 6>;
@@ -165,8 +168,8 @@ pub struct Solution {
     pub objective: f64,
     /// How the solve ended.
     pub status: Status,
-    /// SOCP: interior-point iterations; Nelder–Mead: outer augmented-Lagrangian
-    /// iterations.
+    /// SOCP: interior-point iterations of the backend that produced `v`
+    /// (see `backend`); Nelder–Mead: outer augmented-Lagrangian iterations.
     pub iterations: u32,
     /// Objective evaluations (Nelder–Mead); 0 for the SOCP, which never
     /// evaluates Eq. (17) pointwise.
@@ -187,6 +190,10 @@ pub struct Solution {
     /// round-off clip (≤ [`CLIP_TOLERANCE`]) for the SOCP, a feasibility repair
     /// for Nelder–Mead.
     pub repaired: bool,
+    /// Which solver produced `v`: [`BACKEND_DENSE_IPM`] (`"dense_ipm"`, the
+    /// SOCP's specialised interior-point fast path), [`BACKEND_CLARABEL`]
+    /// (`"clarabel"`, the SOCP's general fallback) or `"nelder_mead"`.
+    pub backend: &'static str,
     /// Wall-clock time of the solve (s).
     pub solve_seconds: f64,
 }

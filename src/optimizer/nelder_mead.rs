@@ -407,6 +407,7 @@ pub fn solve_nelder_mead(
         stiffness_shortfall,
         gap: None,
         repaired: z != z_raw,
+        backend: "nelder_mead",
         solve_seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -18,8 +18,9 @@ use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{Vector2, Vector3, Vector4, Vector6};
+use nalgebra::{Matrix3x4, Vector2, Vector3, Vector4, Vector6};
 
+use super::ipm;
 use super::{
     CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution, Status,
     max_violation, objective, reduce, stiffness_report,
@@ -117,10 +118,18 @@ fn status_str(status: SolverStatus) -> &'static str {
 /// Solves Eqs. (17)–(21) as a second-order cone program (the default solver).
 ///
 /// Returns the global optimum `v` (and `k_e = v`), the objective recomputed by
-/// [`objective`], Clarabel's iteration count and a certified duality gap
+/// [`objective`], the backend's iteration count and a certified duality gap
 /// (see [`Solution::gap`]). Bound violations up to [`CLIP_TOLERANCE`] left by
 /// the interior-point method are clipped back into the box; larger ones are
 /// left and reported in `max_violation`.
+///
+/// Two backends ([`Solution::backend`]): a dense interior-point method
+/// specialised to this program (`"dense_ipm"`, O(n) per iteration) is tried
+/// first; its answer is used only if it converged to
+/// [`IPM_TOLERANCE`] (or the options, if tighter), lies in the box and its
+/// certified gap is at most `tol_gap_abs + tol_gap_rel·f`. Otherwise — and
+/// always when some muscle has `lower = upper` — Clarabel solves the program
+/// (`"clarabel"`) and alone decides infeasibility.
 ///
 /// With a [`Stiffness`](super::Stiffness) the program gets one more cone,
 /// `[a + c − 2k_min; 2b; a − c] ∈ SOC(3)` for `H(Bz) = [[a, b], [b, c]]`, i.e.
@@ -142,6 +151,85 @@ pub fn solve_socp(
     red.check_constant_rows()?;
 
     let program = Program::new(&red, red.stiffness.as_ref());
+    if let Some(sol) = dense_ipm(problem, &program, opts, start) {
+        return Ok(sol);
+    }
+    clarabel(problem, &program, opts, start)
+}
+
+/// Stopping tolerance of the dense interior-point method on the relative
+/// gap and the residuals (the options' tolerances when those are tighter).
+/// Tighter than Clarabel's default 1e-10 because the optimum is flat along
+/// some tensions (v is only fixed to about √tolerance of the force scale),
+/// and the extra iterations cost a few microseconds here.
+pub const IPM_TOLERANCE: f64 = 1e-12;
+
+/// Newton-step cap of the dense interior-point method (the options' cap if
+/// lower); converged solves take about 10–20.
+pub const IPM_MAX_ITER: u32 = 60;
+
+/// The fast path: the dense interior-point method, or `None` to fall back.
+fn dense_ipm(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    start: Instant,
+) -> Option<Solution> {
+    let cone = program.cone_program()?;
+    let settings = ipm::Settings {
+        max_iter: opts.max_iter.min(IPM_MAX_ITER),
+        gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
+        gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
+        feas: opts.tol_feas.min(IPM_TOLERANCE),
+    };
+    let out = ipm::solve(&cone, &settings);
+    if !(out.converged || out.merit <= ipm::POLISH_MERIT) {
+        return None;
+    }
+    // The polished point first (more accurate where the optimum is flat),
+    // then the iterate itself; each only with its own certificate.
+    let polished = ipm::polish(&cone, &out);
+    let candidates = polished
+        .iter()
+        .map(|(z, dual)| (z, dual.as_slice()))
+        .chain(std::iter::once((&out.z, out.dual.as_slice())));
+    for (z, dual) in candidates {
+        if !z.iter().all(|x| x.is_finite()) {
+            continue;
+        }
+        let sol = finish(
+            problem,
+            program,
+            z,
+            dual,
+            Status::Optimal,
+            out.iterations,
+            BACKEND_DENSE_IPM,
+            start,
+        );
+        let certified = sol
+            .gap
+            .is_some_and(|gap| gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective.abs());
+        if certified && sol.max_violation == 0.0 {
+            return Some(sol);
+        }
+    }
+    None
+}
+
+/// [`Solution::backend`] of the fast path.
+pub const BACKEND_DENSE_IPM: &str = "dense_ipm";
+/// [`Solution::backend`] of the Clarabel path.
+pub const BACKEND_CLARABEL: &str = "clarabel";
+
+/// The general path: Clarabel, which also classifies infeasibility.
+fn clarabel(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    start: Instant,
+) -> Result<Solution, OptimizerError> {
+    let red = program.red;
     let solver = program.solve(opts)?;
     let sol = &solver.solution;
     let iterations = sol.iterations;
@@ -151,7 +239,7 @@ pub fn solve_socp(
         SolverStatus::MaxIterations => Status::MaxIterations,
         SolverStatus::MaxTime => Status::MaxTime,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(infeasibility(&red, opts));
+            return Err(infeasibility(red, opts));
         }
         other => {
             return Err(OptimizerError::SolverFailed {
@@ -167,7 +255,32 @@ pub fn solve_socp(
             iterations,
         });
     }
+    Ok(finish(
+        problem,
+        program,
+        &z,
+        &sol.z,
+        status,
+        iterations,
+        BACKEND_CLARABEL,
+        start,
+    ))
+}
 
+/// The [`Solution`] of a backend's `z` and duals: `v = Bz` with round-off
+/// clipped into the box, Eq. (17) recomputed, the certified gap.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    problem: &ShapingProblem,
+    program: &Program,
+    z: &Vector4<f64>,
+    dual: &[f64],
+    status: Status,
+    iterations: u32,
+    backend: &'static str,
+    start: Instant,
+) -> Solution {
+    let red = program.red;
     let raw_v = red.basis * z;
     let mut v = raw_v;
     for j in 0..6 {
@@ -179,9 +292,9 @@ pub fn solve_socp(
         }
     }
     let f = objective(problem, &v);
-    let lb = program.dual_lower_bound(&sol.z);
+    let lb = program.dual_lower_bound(dual);
     let (min_eigenvalue, stiffness_shortfall) = stiffness_report(problem, &v);
-    Ok(Solution {
+    Solution {
         v,
         k_e: v,
         objective: f,
@@ -193,8 +306,9 @@ pub fn solve_socp(
         stiffness_shortfall,
         gap: lb.map(|lb| (f - lb).max(0.0)),
         repaired: v != raw_v,
+        backend,
         solve_seconds: start.elapsed().as_secs_f64(),
-    })
+    }
 }
 
 /// Which constraint made the program infeasible: the box alone
@@ -222,26 +336,33 @@ fn infeasibility(red: &Reduced, opts: &SocpOptions) -> OptimizerError {
     }
 }
 
-/// The conic program of one solve, kept to rebuild the dual bound.
+/// The stiffness cone as rows of `G z + s = e`: `s = e − G z =
+/// [a + c − 2k_min; 2b; a − c]` with `a = αᵀz`, `b = βᵀz`, `c = γᵀz`.
+fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
+    let g = Matrix3x4::from_rows(&[
+        (-(st.alpha + st.gamma)).transpose(),
+        (st.beta * -2.0).transpose(),
+        (-(st.alpha - st.gamma)).transpose(),
+    ]);
+    (g, Vector3::new(-2.0 * st.k_min, 0.0, 0.0))
+}
+
+/// The conic program of one solve, shared by both backends and the dual bound.
+///
+/// Constraint rows (`G x + s = h`, `x = [z; t]`): equalities first
+/// (ZeroCone), then inequalities (NonnegativeCone), then one SOC(3)
+/// `s = [t_i; b_i − A_i z]` per sample, then the stiffness SOC(3) if any.
+/// Constant rows (B_j ≈ 0) were checked by the caller and are left out: they
+/// would be all-zero rows.
 struct Program<'a> {
     red: &'a Reduced,
-    stiffness: Option<&'a ReducedStiffness>,
+    stiffness: Option<(Matrix3x4<f64>, Vector3<f64>)>,
     bound_rows: Vec<BoundRow>,
     equalities: usize,
-    /// Clarabel's `A` (as triplets) and `b`.
-    rows: Vec<usize>,
-    cols: Vec<usize>,
-    vals: Vec<f64>,
-    b: Vec<f64>,
 }
 
 impl<'a> Program<'a> {
-    /// Constraint rows: equalities first (ZeroCone), then inequalities
-    /// (NonnegativeCone), then one SOC(3) per sample, then the stiffness
-    /// SOC(3) if any. Constant rows (B_j ≈ 0) were checked by the caller and
-    /// are left out: they would be all-zero rows.
     fn new(red: &'a Reduced, stiffness: Option<&'a ReducedStiffness>) -> Self {
-        let n = red.a.len();
         let mut equalities = Vec::new();
         let mut inequalities = Vec::new();
         for j in 0..6 {
@@ -268,70 +389,99 @@ impl<'a> Program<'a> {
             }
         }
         let n_eq = equalities.len();
-        let bound_rows: Vec<BoundRow> = equalities.into_iter().chain(inequalities).collect();
-        let m = bound_rows.len() + 3 * n + 3;
-
-        let cap = 4 * bound_rows.len() + 9 * n + 12;
-        let mut p = Program {
+        Program {
             red,
-            stiffness,
-            bound_rows,
+            stiffness: stiffness.map(stiffness_cone),
+            bound_rows: equalities.into_iter().chain(inequalities).collect(),
             equalities: n_eq,
+        }
+    }
+
+    /// Number of constraint rows.
+    fn rows(&self) -> usize {
+        self.bound_rows.len() + 3 * self.red.a.len() + if self.stiffness.is_some() { 3 } else { 0 }
+    }
+
+    /// `c_r` of a bound row: `c_rᵀ z ≤ rhs` (or `=`).
+    fn bound_coefficients(&self, row: &BoundRow) -> Vector4<f64> {
+        self.red.basis.row(row.muscle).transpose() * row.sign
+    }
+
+    /// The program in the dense IPM's form, same row layout; `None` with
+    /// equality rows, which the dense method does not handle.
+    fn cone_program(&self) -> Option<ipm::ConeProgram> {
+        if self.equalities > 0 {
+            return None;
+        }
+        let red = self.red;
+        let n = red.a.len();
+        let k = n + usize::from(self.stiffness.is_some());
+        let mut cone = ipm::ConeProgram {
+            lp_c: Vec::with_capacity(self.bound_rows.len()),
+            lp_d: Vec::with_capacity(self.bound_rows.len()),
+            soc_g: Vec::with_capacity(k),
+            soc_h: Vec::with_capacity(k),
+            epigraph: n,
+        };
+        for row in &self.bound_rows {
+            cone.lp_c.push(self.bound_coefficients(row));
+            cone.lp_d.push(row.rhs);
+        }
+        for (a, b) in red.a.iter().zip(&red.b) {
+            let mut g = Matrix3x4::zeros();
+            g.fixed_rows_mut::<2>(1).copy_from(a);
+            cone.soc_g.push(g);
+            cone.soc_h.push(Vector3::new(0.0, b[0], b[1]));
+        }
+        if let Some((g, e)) = self.stiffness {
+            cone.soc_g.push(g);
+            cone.soc_h.push(e);
+        }
+        Some(cone)
+    }
+
+    /// Clarabel's `A` (as triplets, in the row layout of [`Program`]) and `b`.
+    fn clarabel_data(&self) -> (Triplets, Vec<f64>) {
+        let red = self.red;
+        let n = red.a.len();
+        let m = self.rows();
+        // Clarabel's `A` as triplets (non-zeros only) and `b`.
+        let cap = 4 * self.bound_rows.len() + 9 * n + 12;
+        let mut t = Triplets {
             rows: Vec::with_capacity(cap),
             cols: Vec::with_capacity(cap),
             vals: Vec::with_capacity(cap),
-            b: Vec::with_capacity(m),
         };
-        for r in 0..p.bound_rows.len() {
-            let row = p.bound_rows[r];
-            let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
-            p.push_z_row(r, &c);
-            p.b.push(row.rhs);
+        let mut b = Vec::with_capacity(m);
+        for (r, row) in self.bound_rows.iter().enumerate() {
+            t.push_z_row(r, &self.bound_coefficients(row));
+            b.push(row.rhs);
         }
-        for i in 0..n {
-            let r0 = p.bound_rows.len() + 3 * i;
-            p.rows.push(r0);
-            p.cols.push(4 + i);
-            p.vals.push(-1.0);
-            p.b.push(0.0);
+        let offset = self.bound_rows.len();
+        for (i, (a, bi)) in red.a.iter().zip(&red.b).enumerate() {
+            let r0 = offset + 3 * i;
+            t.push(r0, 4 + i, -1.0);
+            b.push(0.0);
             for k in 0..2 {
-                let a_row = red.a[i].row(k).transpose();
-                p.push_z_row(r0 + 1 + k, &a_row);
-                p.b.push(red.b[i][k]);
+                t.push_z_row(r0 + 1 + k, &a.row(k).transpose());
+                b.push(bi[k]);
             }
         }
-        if let Some(st) = stiffness {
-            // s = b − A z = [a + c − 2k_min; 2b; a − c] ∈ SOC(3).
-            let r0 = p.bound_rows.len() + 3 * n;
-            p.push_z_row(r0, &-(st.alpha + st.gamma));
-            p.push_z_row(r0 + 1, &(st.beta * -2.0));
-            p.push_z_row(r0 + 2, &-(st.alpha - st.gamma));
-            p.b.extend([-2.0 * st.k_min, 0.0, 0.0]);
-        }
-        p
-    }
-
-    /// Appends `A[r, 0..4] = coefficients` (non-zeros only).
-    fn push_z_row(&mut self, r: usize, coefficients: &Vector4<f64>) {
-        for (c, &value) in coefficients.iter().enumerate() {
-            if value != 0.0 {
-                self.rows.push(r);
-                self.cols.push(c);
-                self.vals.push(value);
+        if let Some((g, e)) = &self.stiffness {
+            let r0 = offset + 3 * n;
+            for k in 0..3 {
+                t.push_z_row(r0 + k, &g.row(k).transpose());
             }
+            b.extend(e.iter());
         }
+        (t, b)
     }
 
     fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
         let n = self.red.a.len();
         let nx = 4 + n;
-        let a_mat = CscMatrix::new_from_triplets(
-            self.b.len(),
-            nx,
-            self.rows.clone(),
-            self.cols.clone(),
-            self.vals.clone(),
-        );
+        let (t, b) = self.clarabel_data();
+        let a_mat = CscMatrix::new_from_triplets(b.len(), nx, t.rows, t.cols, t.vals);
         let p_mat = CscMatrix::<f64>::zeros((nx, nx));
         let mut q = vec![0.0; nx];
         q[4..].fill(1.0);
@@ -358,15 +508,18 @@ impl<'a> Program<'a> {
             tol_feas: opts.tol_feas,
             ..DefaultSettings::default()
         };
-        let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &self.b, &cones, settings)
-            .map_err(|e| OptimizerError::SolverSetup {
+        let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(
+            |e| OptimizerError::SolverSetup {
                 reason: e.to_string(),
-            })?;
+            },
+        )?;
         solver.solve();
         Ok(solver)
     }
 
-    /// Lower bound on the optimum from (possibly inexact) dual variables.
+    /// Lower bound on the optimum from (possibly inexact) dual variables of
+    /// either backend (both use the row layout of [`Program`], with Clarabel's
+    /// sign convention `G x + s = h`, `λ ∈ K*`).
     ///
     /// Lagrangian duality for `min Σ‖b_i − A_i z‖ s.t. C z ≤ d` (plus
     /// equalities, plus the stiffness cone `s(z) = e − G z ∈ SOC`): for any
@@ -375,7 +528,7 @@ impl<'a> Program<'a> {
     /// `f(z) ≥ Σ y_iᵀ(b_i − A_i z) − μᵀ(d − C z) − σᵀ(e − G z)`
     /// `     = Σ y_iᵀ b_i − μᵀ d − σᵀ e + zᵀ g`, `g = Cᵀμ + Gᵀσ − Σ A_iᵀ y_i`,
     /// since each subtracted product is ≥ 0 on the feasible set.
-    /// Clarabel's SOC duals are `[η_i; w_i]` with `y_i = −w_i`; its `g` is only
+    /// The SOC duals are `[η_i; w_i]` with `y_i = −w_i`; `g` is only
     /// zero to solver tolerance, so `zᵀ g` is bounded below over the box
     /// through `v = B z`: `zᵀ g = vᵀ (B g) ≥ Σ_j min(lower_j h_j, upper_j h_j)`,
     /// `h = B g` (valid because the stiff feasible set lies inside the box).
@@ -385,15 +538,14 @@ impl<'a> Program<'a> {
     /// round-off.
     fn dual_lower_bound(&self, dual: &[f64]) -> Option<f64> {
         let red = self.red;
-        if dual.len() != self.b.len() || !dual.iter().all(|x| x.is_finite()) {
+        if dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite()) {
             return None;
         }
         let mut value = 0.0;
         let mut g = Vector4::zeros();
         for (r, (row, &mu)) in self.bound_rows.iter().zip(dual).enumerate() {
             let mu = if r < self.equalities { mu } else { mu.max(0.0) };
-            let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
-            g += c * mu;
+            g += self.bound_coefficients(row) * mu;
             value -= mu * row.rhs;
         }
         let offset = self.bound_rows.len();
@@ -407,20 +559,41 @@ impl<'a> Program<'a> {
             value += y.dot(b);
             g -= a.transpose() * y;
         }
-        if let Some(st) = self.stiffness {
+        if let Some((gs, e)) = &self.stiffness {
             let r0 = offset + 3 * red.a.len();
             let sigma = project_soc(&Vector3::new(dual[r0], dual[r0 + 1], dual[r0 + 2]));
-            // Gᵀσ with G the rows pushed in `new`, e = b[r0..r0 + 3].
-            g -= (st.alpha + st.gamma) * sigma[0]
-                + st.beta * (2.0 * sigma[1])
-                + (st.alpha - st.gamma) * sigma[2];
-            value -= sigma[0] * self.b[r0];
+            g += gs.transpose() * sigma;
+            value -= e.dot(&sigma);
         }
         let h: Vector6<f64> = red.basis * g;
         let slack: f64 = (0..6)
             .map(|j| (red.lower[j] * h[j]).min(red.upper[j] * h[j]))
             .sum();
         Some(value + slack)
+    }
+}
+
+/// Clarabel's constraint matrix under construction.
+struct Triplets {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl Triplets {
+    fn push(&mut self, r: usize, c: usize, value: f64) {
+        self.rows.push(r);
+        self.cols.push(c);
+        self.vals.push(value);
+    }
+
+    /// Appends `A[r, 0..4] = coefficients` (non-zeros only).
+    fn push_z_row(&mut self, r: usize, coefficients: &Vector4<f64>) {
+        for (c, &value) in coefficients.iter().enumerate() {
+            if value != 0.0 {
+                self.push(r, c, value);
+            }
+        }
     }
 }
 
@@ -995,5 +1168,59 @@ mod tests {
         assert!(goal_e_lambda(&nm.v) >= 0.5 - 1e-6);
         assert!(nm.objective >= stiff.objective - gap - 1e-9);
         assert!(nm.objective <= 1.02 * stiff.objective + 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod explore {
+    use super::super::testkit::*;
+    use super::*;
+
+    fn run(p: &ShapingProblem, label: &str) {
+        let opts = SocpOptions::default();
+        let red = reduce(p).unwrap();
+        let program = Program::new(&red, red.stiffness.as_ref());
+        let cone = program.cone_program().unwrap();
+        let settings = ipm::Settings { max_iter: 60, gap_abs: 1e-12, gap_rel: 1e-12, feas: 1e-12 };
+        let out = ipm::solve(&cone, &settings);
+        let cl = clarabel(p, &program, &opts, Instant::now()).unwrap();
+        let start = Instant::now();
+        let fast = dense_ipm(p, &program, &opts, start);
+        let f = objective(p, &(red.basis * out.z));
+        let out_merit = out.merit;
+        let pol = ipm::polish(&cone, &out).map(|(z, d)| {
+            let fz = objective(p, &(red.basis * z));
+            (fz - program.dual_lower_bound(&d).unwrap(), (red.basis * z - cl.v).amax(), (fz - cl.objective) / cl.objective)
+        });
+        let lb = program.dual_lower_bound(&out.dual).unwrap();
+        eprintln!(
+            "{label}: merit={out_merit:.1e} n={} conv={} it={} clar_it={} f_ipm={:.15e} f_cl={:.15e} rel={:.2e} cert={:.2e} accepted={} dv={:.2e} polish={:?}",
+            p.w_samples.len(), out.converged, out.iterations, cl.iterations, f, cl.objective,
+            (f - cl.objective) / cl.objective.max(1e-300), f - lb, fast.is_some(),
+            (red.basis * out.z - cl.v).amax(), pol
+        );
+    }
+
+    #[test]
+    fn explore() {
+        let mut rng = Rng::new(2024);
+        let kmax: usize = std::env::var("KMAX").map(|x| x.parse().unwrap()).unwrap_or(24);
+        for k in 0..kmax {
+            let p = cross_check_problem(&mut rng, k);
+            run(&p, &format!("cross{k}"));
+        }
+        let mut rng = Rng::new(77);
+        for k in 0..60 {
+            if let Some((p, _, _)) = active_stiffness_problem(&mut rng, k) {
+                run(&p, &format!("stiff{k}"));
+            }
+        }
+        for n in [1, 2, 50, 200, 1000] {
+            let (lo, up) = paper_bounds();
+            let p = realistic(&mut rng, n, lo, up);
+            run(&p, &format!("big{n}"));
+        }
+        run(&tests::goal_e_problem(None), "goalE");
+        run(&tests::goal_e_problem(Some(0.5)), "goalE-stiff");
     }
 }
