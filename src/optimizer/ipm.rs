@@ -85,10 +85,17 @@ pub(super) struct Outcome {
     pub merit: f64,
 }
 
+/// `√(a² + b²)`: libm's `hypot` (overflow-safe, ~30 ns) dominated the
+/// iteration; the values here are far from overflow, and an overflow would
+/// only produce a non-finite merit, on which the fast path declines.
+fn norm2(a: f64, b: f64) -> f64 {
+    (a * a + b * b).sqrt()
+}
+
 /// `√(x₀² − ‖x₁‖²)` for `x` in the interior of SOC(3), factored as
 /// `(x₀ − ‖x₁‖)(x₀ + ‖x₁‖)` to limit cancellation; `None` outside.
 fn j_norm(x: &Vector3<f64>) -> Option<f64> {
-    let r = x[1].hypot(x[2]);
+    let r = norm2(x[1], x[2]);
     let d = (x[0] - r) * (x[0] + r);
     (x[0] > r && d > 0.0).then(|| d.sqrt())
 }
@@ -99,12 +106,11 @@ fn j(x: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// Nesterov–Todd scaling of one SOC(3) block: the symmetric `W` with
-/// `W λ = W⁻¹ s` (= `lh`, the scaled point), and what the normal equations
+/// `W λ = W⁻¹ s` (`lh`, the scaled point): `W⁻¹`, and what the normal equations
 /// need of `W⁻²` (never formed: its condition number exceeds double
 /// precision near the optimum).
 #[derive(Debug, Clone, Copy)]
 struct SocScaling {
-    w: Matrix3<f64>,
     winv: Matrix3<f64>,
     lh: Vector3<f64>,
     /// `P`, the Schur complement of `(W⁻²)₀₀` in `W⁻²`.
@@ -119,7 +125,6 @@ impl SocScaling {
     /// `W = I` (the initial-point least-squares problems).
     fn identity() -> Self {
         SocScaling {
-            w: Matrix3::identity(),
             winv: Matrix3::identity(),
             lh: Vector3::new(1.0, 0.0, 0.0),
             p: Matrix2::identity(),
@@ -167,7 +172,6 @@ impl SocScaling {
         };
         let c = winv.column(0).into_owned();
         Some(SocScaling {
-            w,
             winv,
             lh: w * l,
             p,
@@ -189,7 +193,7 @@ fn jordan(u: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
 /// Solves `λ ∘ q = r` for `λ` in the interior of SOC(3) (the arrow matrix
 /// `[[λ₀, λ₁ᵀ], [λ₁, λ₀I]]` inverted in closed form).
 fn jordan_solve(l: &Vector3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
-    let n1 = l[1].hypot(l[2]);
+    let n1 = norm2(l[1], l[2]);
     let det = (l[0] - n1) * (l[0] + n1);
     let q0 = (l[0] * r[0] - l[1] * r[1] - l[2] * r[2]) / det;
     Vector3::new(q0, (r[1] - q0 * l[1]) / l[0], (r[2] - q0 * l[2]) / l[0])
@@ -208,7 +212,7 @@ fn soc_max_step(x: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
     let factor = (rho0 + d[0] / xn) / (xb[0] + 1.0);
     let r1 = d[1] / xn - factor * xb[1];
     let r2 = d[2] / xn - factor * xb[2];
-    let sigma = r1.hypot(r2) - rho0;
+    let sigma = norm2(r1, r2) - rho0;
     if sigma > 0.0 { 1.0 / sigma } else { f64::INFINITY }
 }
 
@@ -350,7 +354,7 @@ fn shift_into_cone(lp: &mut [f64], soc: &mut [Vector3<f64>]) {
     let worst = lp
         .iter()
         .map(|&x| -x)
-        .chain(soc.iter().map(|x| x[1].hypot(x[2]) - x[0]))
+        .chain(soc.iter().map(|x| norm2(x[1], x[2]) - x[0]))
         .fold(f64::NEG_INFINITY, f64::max);
     let norm = (lp.iter().map(|x| x * x).sum::<f64>()
         + soc.iter().map(|x| x.norm_squared()).sum::<f64>())
@@ -390,79 +394,111 @@ impl Residuals {
     }
 }
 
-/// Runs the interior-point method; never panics, allocates only once (all
-/// buffers are sized before the first step).
-pub(super) fn solve(p: &ConeProgram, settings: &Settings) -> Outcome {
-    let (m, nk, n) = (p.lp_c.len(), p.soc_g.len(), p.epigraph);
-    let degree = (m + nk) as f64;
-    let h_norm = (p.lp_d.iter().map(|x| x * x).sum::<f64>()
-        + p.soc_h.iter().map(|x| x.norm_squared()).sum::<f64>())
-    .sqrt()
-    .max(1.0);
-    let c_norm = (n as f64).sqrt().max(1.0);
+/// The interior-point method's state; [`Ipm::run`] can be resumed with
+/// tighter settings (the fast path first stops early and polishes).
+pub(super) struct Ipm<'a> {
+    p: &'a ConeProgram,
+    degree: f64,
+    h_norm: f64,
+    c_norm: f64,
+    normal: Normal,
+    lp_w: Vec<f64>,
+    lp_lh: Vec<f64>,
+    soc_sc: Vec<SocScaling>,
+    x: Point,
+    best: Point,
+    res: Residuals,
+    rc_lp: Vec<f64>,
+    rc_soc: Vec<Vector3<f64>>,
+    u_soc: Vec<Vector3<f64>>,
+    dir: Direction,
+    iterations: u32,
+    best_merit: f64,
+    /// Merit of the current iterate `x`.
+    merit: f64,
+    /// `false` once a step failed (non-interior point, singular system):
+    /// the state is then final.
+    alive: bool,
+}
 
-    let mut normal = Normal {
-        m: Vec::with_capacity(n),
-        d: Vec::with_capacity(n),
-        chol: None,
-    };
-    let mut lp_w = vec![1.0; m];
-    let mut lp_lh = vec![1.0; m];
-    let mut soc_sc = vec![SocScaling::identity(); nk];
-    let mut x = Point::sized(p);
-    let mut best = Point::sized(p);
-    let mut res = Residuals::sized(p);
-    let mut rc_lp = vec![0.0; m];
-    let mut rc_soc = vec![Vector3::zeros(); nk];
-    let mut u_soc = vec![Vector3::zeros(); nk];
-    let mut dir = Direction::sized(p);
-    let mut out = Outcome {
-        z: Vector4::zeros(),
-        slack: Vec::new(),
-        dual: Vec::new(),
-        iterations: 0,
-        converged: false,
-        merit: f64::INFINITY,
-    };
-
-    // Initial point (CVXOPT): x = argmin ‖Gx − h‖, s = h − Gx and
-    // λ = argmin ‖λ‖ s.t. Gᵀλ = −c, both shifted into K (W = I).
-    if !normal.factor(p, &lp_w, &soc_sc) {
-        return out;
-    }
-    let mut rz = Vector4::zeros();
-    for (c, d) in p.lp_c.iter().zip(&p.lp_d) {
-        rz += c * *d;
-    }
-    for (k, (g, h)) in p.soc_g.iter().zip(&p.soc_h).enumerate() {
-        rz += g.transpose() * h;
-        if k < n {
-            x.t[k] = -h[0];
+impl<'a> Ipm<'a> {
+    /// The initial point (CVXOPT): `x = argmin ‖Gx − h‖`, `s = h − Gx` and
+    /// `λ = argmin ‖λ‖ s.t. Gᵀλ = −c`, both shifted into `K` (i.e. the
+    /// normal equations with `W = I`). Allocates every buffer once.
+    pub(super) fn new(p: &'a ConeProgram) -> Self {
+        let (m, nk, n) = (p.lp_c.len(), p.soc_g.len(), p.epigraph);
+        let h_norm = (p.lp_d.iter().map(|x| x * x).sum::<f64>()
+            + p.soc_h.iter().map(|x| x.norm_squared()).sum::<f64>())
+        .sqrt()
+        .max(1.0);
+        let mut ipm = Ipm {
+            p,
+            degree: (m + nk) as f64,
+            h_norm,
+            c_norm: (n as f64).sqrt().max(1.0),
+            normal: Normal {
+                m: Vec::with_capacity(n),
+                d: Vec::with_capacity(n),
+                chol: None,
+            },
+            lp_w: vec![1.0; m],
+            lp_lh: vec![1.0; m],
+            soc_sc: vec![SocScaling::identity(); nk],
+            x: Point::sized(p),
+            best: Point::sized(p),
+            res: Residuals::sized(p),
+            rc_lp: vec![0.0; m],
+            rc_soc: vec![Vector3::zeros(); nk],
+            u_soc: vec![Vector3::zeros(); nk],
+            dir: Direction::sized(p),
+            iterations: 0,
+            best_merit: f64::INFINITY,
+            merit: f64::INFINITY,
+            alive: true,
+        };
+        if !ipm.normal.factor(p, &ipm.lp_w, &ipm.soc_sc) {
+            ipm.alive = false;
+            return ipm;
         }
+        let x = &mut ipm.x;
+        let mut rz = Vector4::zeros();
+        for (c, d) in p.lp_c.iter().zip(&p.lp_d) {
+            rz += c * *d;
+        }
+        for (k, (g, h)) in p.soc_g.iter().zip(&p.soc_h).enumerate() {
+            rz += g.transpose() * h;
+            if k < n {
+                x.t[k] = -h[0];
+            }
+        }
+        x.z = ipm.normal.solve(&rz, &mut x.t);
+        for r in 0..m {
+            x.s_lp[r] = p.lp_d[r] - p.lp_c[r].dot(&x.z);
+        }
+        for k in 0..nk {
+            x.s_soc[k] = p.soc_h[k] - soc_gx(p, k, &x.z, &x.t);
+        }
+        shift_into_cone(&mut x.s_lp, &mut x.s_soc);
+        // The dual least-squares solution reuses the t buffer of `best`.
+        let xt = &mut ipm.best.t;
+        xt.fill(-1.0);
+        let xz = ipm.normal.solve(&Vector4::zeros(), xt);
+        for r in 0..m {
+            x.l_lp[r] = p.lp_c[r].dot(&xz);
+        }
+        for k in 0..nk {
+            x.l_soc[k] = soc_gx(p, k, &xz, xt);
+        }
+        shift_into_cone(&mut x.l_lp, &mut x.l_soc);
+        ipm.evaluate();
+        ipm
     }
-    x.z = normal.solve(&rz, &mut x.t);
-    for r in 0..m {
-        x.s_lp[r] = p.lp_d[r] - p.lp_c[r].dot(&x.z);
-    }
-    for k in 0..nk {
-        x.s_soc[k] = p.soc_h[k] - soc_gx(p, k, &x.z, &x.t);
-    }
-    shift_into_cone(&mut x.s_lp, &mut x.s_soc);
-    let mut xt = vec![-1.0; n];
-    let xz = normal.solve(&Vector4::zeros(), &mut xt);
-    for r in 0..m {
-        x.l_lp[r] = p.lp_c[r].dot(&xz);
-    }
-    for k in 0..nk {
-        x.l_soc[k] = soc_gx(p, k, &xz, &xt);
-    }
-    shift_into_cone(&mut x.l_lp, &mut x.l_soc);
 
-    let mut iterations = 0;
-    let mut best_merit = f64::INFINITY;
-    let mut stalled = 0;
-    let converged = loop {
-        // Residuals, gap, merit.
+    /// Residuals and merit of the current iterate; records the best.
+    /// Returns `(pres, dres, gap, rel_gap)`.
+    fn evaluate(&mut self) -> (f64, f64, f64, f64) {
+        let (p, x, res) = (self.p, &self.x, &mut self.res);
+        let (m, nk, n) = (p.lp_c.len(), p.soc_g.len(), p.epigraph);
         let (mut gap, mut pres2, mut dres2) = (0.0, 0.0, 0.0);
         res.rd_z = Vector4::zeros();
         for r in 0..m {
@@ -483,77 +519,104 @@ pub(super) fn solve(p: &ConeProgram, settings: &Settings) -> Outcome {
         }
         dres2 += res.rd_z.norm_squared();
         let pcost: f64 = x.t.iter().sum();
-        let pres = pres2.sqrt() / h_norm;
-        let dres = dres2.sqrt() / c_norm;
+        let pres = pres2.sqrt() / self.h_norm;
+        let dres = dres2.sqrt() / self.c_norm;
         let rel_gap = gap / pcost.abs().max(1.0);
         let merit = pres.max(dres).max(rel_gap);
-        if !merit.is_finite() {
-            break false;
+        self.merit = if merit.is_finite() { merit } else { f64::INFINITY };
+        if self.merit < self.best_merit {
+            self.best_merit = self.merit;
+            self.best.assign(&self.x);
         }
-        stalled = if merit <= 0.5 * best_merit { 0 } else { stalled + 1 };
-        if merit < best_merit {
-            best_merit = merit;
-            best.assign(&x);
-        }
-        let gap_ok = gap <= settings.gap_abs || rel_gap <= settings.gap_rel;
-        if pres <= settings.feas && dres <= settings.feas && gap_ok {
-            break true;
-        }
-        let stuck = stalled >= STALL_STEPS && best_merit <= POLISH_MERIT
-            || stalled >= 3 * STALL_STEPS;
-        if iterations >= settings.max_iter || stuck {
-            break false;
-        }
-        let mu = gap / degree;
+        (pres, dres, gap, rel_gap)
+    }
 
-        // Scalings.
-        let mut ok = true;
+    /// Iterates until the tolerances of `settings` are met (returns `true`),
+    /// or the step cap, a stall (see [`STALL_STEPS`]) or a numerical failure
+    /// (returns `false`). May be called again with tighter settings.
+    pub(super) fn run(&mut self, settings: &Settings) -> bool {
+        let mut stalled = 0;
+        let mut reference = self.best_merit;
+        loop {
+            let (pres, dres, gap, rel_gap) = self.evaluate();
+            if !self.alive || !self.merit.is_finite() {
+                self.alive = false;
+                return false;
+            }
+            let gap_ok = gap <= settings.gap_abs || rel_gap <= settings.gap_rel;
+            if pres <= settings.feas && dres <= settings.feas && gap_ok {
+                return true;
+            }
+            // A step that does not halve the best merit so far is a stall.
+            if self.merit <= 0.5 * reference {
+                stalled = 0;
+                reference = self.merit;
+            } else {
+                stalled += 1;
+            }
+            let stuck = stalled >= STALL_STEPS && self.best_merit <= POLISH_MERIT
+                || stalled >= 3 * STALL_STEPS;
+            if self.iterations >= settings.max_iter || stuck {
+                return false;
+            }
+            if !self.step(gap) {
+                self.alive = false;
+                return false;
+            }
+            self.iterations += 1;
+        }
+    }
+
+    /// One predictor–corrector step; `false` on a numerical failure.
+    fn step(&mut self, gap: f64) -> bool {
+        let p = self.p;
+        let (m, nk) = (p.lp_c.len(), p.soc_g.len());
+        let x = &mut self.x;
+        let mu = gap / self.degree;
         for r in 0..m {
             let (s, l) = (x.s_lp[r], x.l_lp[r]);
             if !(s > 0.0 && l > 0.0) {
-                ok = false;
-                break;
+                return false;
             }
-            lp_w[r] = (s / l).sqrt();
-            lp_lh[r] = (s * l).sqrt();
+            self.lp_w[r] = (s / l).sqrt();
+            self.lp_lh[r] = (s * l).sqrt();
         }
         for k in 0..nk {
             match SocScaling::new(&x.s_soc[k], &x.l_soc[k]) {
-                Some(sc) => soc_sc[k] = sc,
-                None => {
-                    ok = false;
-                    break;
-                }
+                Some(sc) => self.soc_sc[k] = sc,
+                None => return false,
             }
         }
-        if !ok || !normal.factor(p, &lp_w, &soc_sc) {
-            break false;
+        if !self.normal.factor(p, &self.lp_w, &self.soc_sc) {
+            return false;
         }
         let kkt = Kkt {
             p,
-            lp_w: &lp_w,
-            lp_lh: &lp_lh,
-            soc: &soc_sc,
-            normal: &normal,
-            res: &res,
+            lp_w: &self.lp_w,
+            lp_lh: &self.lp_lh,
+            soc: &self.soc_sc,
+            normal: &self.normal,
+            res: &self.res,
         };
+        let (rc_lp, rc_soc, dir) = (&mut self.rc_lp, &mut self.rc_soc, &mut self.dir);
 
         // Predictor: λ̂ ∘ (Δs̃ + Δλ̃) = −λ̂ ∘ λ̂.
         for r in 0..m {
-            rc_lp[r] = -lp_lh[r] * lp_lh[r];
+            rc_lp[r] = -kkt.lp_lh[r] * kkt.lp_lh[r];
         }
         for k in 0..nk {
-            let lh = soc_sc[k].lh;
+            let lh = kkt.soc[k].lh;
             rc_soc[k] = -jordan(&lh, &lh);
         }
-        kkt.direction(&rc_lp, &rc_soc, &mut u_soc, &mut dir);
-        let alpha_aff = kkt.max_step(&dir).min(1.0);
+        kkt.direction(rc_lp, rc_soc, &mut self.u_soc, dir);
+        let alpha_aff = kkt.max_step(dir).min(1.0);
         let mut gap_aff = 0.0;
         for r in 0..m {
-            gap_aff += (lp_lh[r] + alpha_aff * dir.sds_lp[r]) * (lp_lh[r] + alpha_aff * dir.sdl_lp[r]);
+            let lh = kkt.lp_lh[r];
+            gap_aff += (lh + alpha_aff * dir.sds_lp[r]) * (lh + alpha_aff * dir.sdl_lp[r]);
         }
         for k in 0..nk {
-            let lh = soc_sc[k].lh;
+            let lh = kkt.soc[k].lh;
             gap_aff += (lh + dir.sds_soc[k] * alpha_aff).dot(&(lh + dir.sdl_soc[k] * alpha_aff));
         }
         let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
@@ -566,10 +629,10 @@ pub(super) fn solve(p: &ConeProgram, settings: &Settings) -> Outcome {
             rc_soc[k] -= jordan(&dir.sds_soc[k], &dir.sdl_soc[k]);
             rc_soc[k][0] += sigma * mu;
         }
-        kkt.direction(&rc_lp, &rc_soc, &mut u_soc, &mut dir);
-        let alpha = (STEP_FRACTION * kkt.max_step(&dir)).min(1.0);
+        kkt.direction(rc_lp, rc_soc, &mut self.u_soc, dir);
+        let alpha = (STEP_FRACTION * kkt.max_step(dir)).min(1.0);
         if !(alpha > 0.0) {
-            break false;
+            return false;
         }
         x.z += dir.dz * alpha;
         for (v, d) in x.t.iter_mut().zip(&dir.dt) {
@@ -583,27 +646,31 @@ pub(super) fn solve(p: &ConeProgram, settings: &Settings) -> Outcome {
             x.s_soc[k] += dir.ds_soc[k] * alpha;
             x.l_soc[k] += dir.dl_soc[k] * alpha;
         }
-        iterations += 1;
-    };
+        true
+    }
 
-    let last = if converged { &x } else { &best };
-    out.z = last.z;
-    out.slack = last
-        .s_lp
-        .iter()
-        .copied()
-        .chain(last.s_soc.iter().flat_map(|v| v.iter().copied()))
-        .collect();
-    out.dual = last
-        .l_lp
-        .iter()
-        .copied()
-        .chain(last.l_soc.iter().flat_map(|v| v.iter().copied()))
-        .collect();
-    out.iterations = iterations;
-    out.converged = converged;
-    out.merit = best_merit;
-    out
+    /// The best iterate so far (the current one if it is as good).
+    pub(super) fn outcome(&self, converged: bool) -> Outcome {
+        let last = if converged { &self.x } else { &self.best };
+        Outcome {
+            z: last.z,
+            slack: last
+                .s_lp
+                .iter()
+                .copied()
+                .chain(last.s_soc.iter().flat_map(|v| v.iter().copied()))
+                .collect(),
+            dual: last
+                .l_lp
+                .iter()
+                .copied()
+                .chain(last.l_soc.iter().flat_map(|v| v.iter().copied()))
+                .collect(),
+            iterations: self.iterations,
+            converged,
+            merit: if converged { self.merit } else { self.best_merit },
+        }
+    }
 }
 
 /// The linearised KKT system at one iterate.
@@ -736,7 +803,7 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
         let (s, l) = (block(&out.slack, k), block(&out.dual, k));
         let g = p.soc_g[k].norm().max(f64::MIN_POSITIVE);
         let sk = (p.soc_h[k].norm() + g * out.z.norm()).max(1.0);
-        (s[0] - s[1].hypot(s[2])) * (l_scale / g) < l[0] * sk
+        (s[0] - norm2(s[1], s[2])) * (l_scale / g) < l[0] * sk
     };
     let active_cones: Vec<usize> = (n..nk).filter(|&k| cone_active(k)).collect();
     let (na, nc) = (active_lp.len(), active_cones.len());
@@ -800,9 +867,17 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             }
             rhs[i] = -grad[i];
         }
-        let svd = kkt.clone().svd(true, true);
-        let eps = 1e-13 * svd.singular_values.max();
-        let step = svd.solve(&rhs, eps).ok()?;
+        // LU first (cheap); SVD least squares where the KKT matrix is
+        // singular (more active rows than the face needs, or f flat along
+        // the face), which leaves the undetermined directions alone.
+        let step = match kkt.clone().lu().solve(&rhs) {
+            Some(step) if step.iter().all(|x| x.is_finite()) => step,
+            _ => {
+                let svd = kkt.clone().svd(true, true);
+                let eps = 1e-13 * svd.singular_values.max();
+                svd.solve(&rhs, eps).ok()?
+            }
+        };
         if !step.iter().all(|x| x.is_finite()) {
             return None;
         }
@@ -813,7 +888,9 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             .iter_mut()
             .zip(step.iter().skip(4 + na))
             .for_each(|(k, s)| *k = *s);
-        if dz.amax() <= 1e-14 * z.amax().max(1.0) {
+        // Quadratic convergence: after a step this small the next one is
+        // below round-off.
+        if dz.amax() <= 1e-11 * z.amax().max(1.0) {
             break;
         }
     }
@@ -832,7 +909,7 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
     }
     for k in n..nk {
         let s = p.soc_h[k] - p.soc_g[k] * z;
-        let nu = s[1].hypot(s[2]);
+        let nu = norm2(s[1], s[2]);
         match active_cones.iter().position(|&c| c == k) {
             Some(a) => {
                 dual[m + 3 * k] = kappa[a];
@@ -849,14 +926,88 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
 
 #[cfg(test)]
 mod tests {
+    use super::super::testkit::Rng;
     use super::*;
+
+    /// A random point of the interior of SOC(3) at relative depth `depth`.
+    fn interior(rng: &mut Rng, depth: f64) -> Vector3<f64> {
+        let (a, b) = (rng.normal(), rng.normal());
+        let r = norm2(a, b);
+        let scale = rng.uniform(0.1, 10.0);
+        Vector3::new(r * (1.0 + depth), a, b) * scale
+    }
 
     #[test]
     fn nt_scaling_identities() {
-        let s = Vector3::new(3.0, 1.0, 0.5);
-        let l = Vector3::new(2.0, -0.3, 1.2);
-        let sc = SocScaling::new(&s, &l).unwrap();
-        eprintln!("{}", sc.w * sc.winv);
-        eprintln!("{} {}", sc.w * l, sc.winv * s);
+        let mut rng = Rng::new(31);
+        for trial in 0..200 {
+            // From well inside to close to the boundary.
+            let depth = 10f64.powi(-(trial % 6));
+            let s = interior(&mut rng, depth);
+            let l = interior(&mut rng, depth);
+            let sc = SocScaling::new(&s, &l).unwrap();
+            let w = sc.winv.try_inverse().unwrap();
+            let tol = 1e-9 / depth;
+            // W λ = W⁻¹ s = λ̂, W symmetric.
+            assert!((w * l - sc.lh).norm() <= tol * sc.lh.norm(), "{trial}");
+            assert!((sc.winv * s - sc.lh).norm() <= tol * sc.lh.norm(), "{trial}");
+            assert!((sc.winv - sc.winv.transpose()).amax() <= 1e-12 * sc.winv.amax());
+            // W⁻¹ scales the J-norm uniformly (an automorphism up to β), so
+            // it maps the cone onto itself: ‖W⁻¹x‖_J ‖Wx‖_J = ‖x‖_J².
+            let x = interior(&mut rng, 0.5);
+            let (a, b) = (j_norm(&(sc.winv * x)).unwrap(), j_norm(&(w * x)).unwrap());
+            let jx = j_norm(&x).unwrap();
+            assert!((a * b - jx * jx).abs() <= tol * jx * jx, "{trial}");
+            // What the normal equations use of W⁻² = W⁻¹W⁻¹.
+            let v = sc.winv * sc.winv;
+            assert!((sc.v_e0 - v.column(0)).norm() <= 1e-12 * v.amax());
+            assert!((sc.v00 - v[(0, 0)]).abs() <= 1e-12 * v.amax());
+            if trial % 6 < 2 {
+                // Well conditioned: the closed-form Schur complement equals
+                // the one formed by subtraction.
+                let direct = v.fixed_view::<2, 2>(1, 1).into_owned()
+                    - v.fixed_view::<2, 1>(1, 0) * v.fixed_view::<1, 2>(0, 1) / v[(0, 0)];
+                assert!((direct - sc.p).amax() <= 1e-9 * v.amax(), "{trial}");
+            }
+        }
+    }
+
+    #[test]
+    fn jordan_solve_inverts_the_product() {
+        let mut rng = Rng::new(32);
+        for _ in 0..200 {
+            let l = interior(&mut rng, 0.3);
+            let r = Vector3::new(rng.normal(), rng.normal(), rng.normal());
+            let q = jordan_solve(&l, &r);
+            assert!((jordan(&l, &q) - r).norm() <= 1e-10 * (1.0 + r.norm()));
+        }
+        // The identity e = (1, 0, 0) is neutral.
+        let u = Vector3::new(0.3, -1.0, 2.0);
+        assert_eq!(jordan(&Vector3::new(1.0, 0.0, 0.0), &u), u);
+    }
+
+    #[test]
+    fn max_step_reaches_the_boundary() {
+        let mut rng = Rng::new(33);
+        let mut limited = 0;
+        for _ in 0..300 {
+            let x = interior(&mut rng, 0.2);
+            let d = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 5.0;
+            let a = soc_max_step(&x, &d);
+            if a.is_infinite() {
+                // Every step stays inside: d itself is in the cone.
+                assert!(d[0] >= norm2(d[1], d[2]) - 1e-12);
+                continue;
+            }
+            limited += 1;
+            let inside = x + d * (0.999 * a);
+            assert!(inside[0] > norm2(inside[1], inside[2]));
+            let edge = x + d * a;
+            let gap = edge[0] - norm2(edge[1], edge[2]);
+            assert!(gap.abs() <= 1e-9 * edge.norm(), "{gap}");
+        }
+        assert!(limited > 100);
+        assert_eq!(lp_max_step(2.0, -4.0), 0.5);
+        assert!(lp_max_step(2.0, 1.0).is_infinite());
     }
 }

@@ -176,46 +176,66 @@ fn dense_ipm(
     start: Instant,
 ) -> Option<Solution> {
     let cone = program.cone_program()?;
-    let settings = ipm::Settings {
-        max_iter: opts.max_iter.min(IPM_MAX_ITER),
-        gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
-        gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
-        feas: opts.tol_feas.min(IPM_TOLERANCE),
-    };
-    let out = ipm::solve(&cone, &settings);
-    if !(out.converged || out.merit <= ipm::POLISH_MERIT) {
-        return None;
-    }
-    // The polished point first (more accurate where the optimum is flat),
-    // then the iterate itself; each only with its own certificate.
-    let polished = ipm::polish(&cone, &out);
-    let candidates = polished
-        .iter()
-        .map(|(z, dual)| (z, dual.as_slice()))
-        .chain(std::iter::once((&out.z, out.dual.as_slice())));
-    for (z, dual) in candidates {
-        if !z.iter().all(|x| x.is_finite()) {
+    let max_iter = opts.max_iter.min(IPM_MAX_ITER);
+    // Stage 1 stops early and polishes; stage 2 resumes to the tight
+    // tolerance if no polished point was certified.
+    let stages = [
+        ipm::Settings {
+            max_iter,
+            gap_abs: IPM_POLISH_TOLERANCE,
+            gap_rel: IPM_POLISH_TOLERANCE,
+            feas: IPM_POLISH_TOLERANCE,
+        },
+        ipm::Settings {
+            max_iter,
+            gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
+            gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
+            feas: opts.tol_feas.min(IPM_TOLERANCE),
+        },
+    ];
+    let mut solver = ipm::Ipm::new(&cone);
+    for settings in &stages {
+        let converged = solver.run(settings);
+        let out = solver.outcome(converged);
+        if !(out.converged || out.merit <= ipm::POLISH_MERIT) {
             continue;
         }
-        let sol = finish(
-            problem,
-            program,
-            z,
-            dual,
-            Status::Optimal,
-            out.iterations,
-            BACKEND_DENSE_IPM,
-            start,
-        );
-        let certified = sol
-            .gap
-            .is_some_and(|gap| gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective.abs());
-        if certified && sol.max_violation == 0.0 {
-            return Some(sol);
+        // The polished point first (more accurate where the optimum is
+        // flat), then the iterate itself; each only with its certificate.
+        let polished = ipm::polish(&cone, &out);
+        let candidates = polished
+            .iter()
+            .map(|(z, dual)| (z, dual.as_slice()))
+            .chain(std::iter::once((&out.z, out.dual.as_slice())));
+        for (z, dual) in candidates {
+            if !z.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let sol = finish(
+                problem,
+                program,
+                z,
+                dual,
+                Status::Optimal,
+                out.iterations,
+                BACKEND_DENSE_IPM,
+                start,
+            );
+            let certified = sol.gap.is_some_and(|gap| {
+                gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective.abs()
+            });
+            if certified && sol.max_violation == 0.0 {
+                return Some(sol);
+            }
         }
     }
     None
 }
+
+/// Tolerance at which the dense interior-point method first stops to
+/// polish (see `ipm::polish`); resumed to [`IPM_TOLERANCE`] only if no
+/// polished point is certified.
+pub const IPM_POLISH_TOLERANCE: f64 = 1e-9;
 
 /// [`Solution::backend`] of the fast path.
 pub const BACKEND_DENSE_IPM: &str = "dense_ipm";
@@ -1182,7 +1202,9 @@ mod explore {
         let program = Program::new(&red, red.stiffness.as_ref());
         let cone = program.cone_program().unwrap();
         let settings = ipm::Settings { max_iter: 60, gap_abs: 1e-12, gap_rel: 1e-12, feas: 1e-12 };
-        let out = ipm::solve(&cone, &settings);
+        let mut solver = ipm::Ipm::new(&cone);
+        let conv = solver.run(&settings);
+        let out = solver.outcome(conv);
         let cl = clarabel(p, &program, &opts, Instant::now()).unwrap();
         let start = Instant::now();
         let fast = dense_ipm(p, &program, &opts, start);
@@ -1222,5 +1244,36 @@ mod explore {
         }
         run(&tests::goal_e_problem(None), "goalE");
         run(&tests::goal_e_problem(Some(0.5)), "goalE-stiff");
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    #[test]
+    fn timing() {
+        let p = tests::goal_e_problem(Some(0.5));
+        let opts = SocpOptions::default();
+        let red = reduce(&p).unwrap();
+        let program = Program::new(&red, red.stiffness.as_ref());
+        let cone = program.cone_program().unwrap();
+        let settings = ipm::Settings { max_iter: 60, gap_abs: 1e-12, gap_rel: 1e-12, feas: 1e-12 };
+        let reps = 2000;
+        let t0 = Instant::now();
+        let s1 = ipm::Settings { max_iter: 60, gap_abs: 1e-9, gap_rel: 1e-9, feas: 1e-9 };
+        let _ = settings;
+        for _ in 0..reps { let mut i = ipm::Ipm::new(&cone); std::hint::black_box(i.run(&s1)); }
+        let t_ipm = t0.elapsed().as_secs_f64() / reps as f64;
+        let mut i = ipm::Ipm::new(&cone);
+        let c = i.run(&s1);
+        let out = i.outcome(c);
+        let t0 = Instant::now();
+        for _ in 0..reps { std::hint::black_box(ipm::polish(&cone, &out)); }
+        let t_pol = t0.elapsed().as_secs_f64() / reps as f64;
+        let t0 = Instant::now();
+        for _ in 0..reps { std::hint::black_box(solve_socp(&p, &opts).unwrap()); }
+        let t_all = t0.elapsed().as_secs_f64() / reps as f64;
+        let s = solve_socp(&p, &opts).unwrap();
+        eprintln!("ipm {:.1} us (it {}), polish {:.1} us, solve_socp {:.1} us backend {} gap {:?}", t_ipm*1e6, out.iterations, t_pol*1e6, t_all*1e6, s.backend, s.gap);
     }
 }
