@@ -72,6 +72,8 @@ pub(super) struct Settings {
 #[derive(Debug, Clone)]
 pub(super) struct Outcome {
     pub z: Vector4<f64>,
+    /// The epigraph variables `t_k`.
+    pub t: Vec<f64>,
     /// Primal slack `s`, in the row layout of [`ConeProgram`].
     pub slack: Vec<f64>,
     /// Dual `λ ∈ K` (`Gᵀλ + c = 0` at the optimum), same layout.
@@ -213,7 +215,11 @@ fn soc_max_step(x: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
     let r1 = d[1] / xn - factor * xb[1];
     let r2 = d[2] / xn - factor * xb[2];
     let sigma = norm2(r1, r2) - rho0;
-    if sigma > 0.0 { 1.0 / sigma } else { f64::INFINITY }
+    if sigma > 0.0 {
+        1.0 / sigma
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Largest `α` with `x + α d ≥ 0` for `x > 0`.
@@ -523,7 +529,11 @@ impl<'a> Ipm<'a> {
         let dres = dres2.sqrt() / self.c_norm;
         let rel_gap = gap / pcost.abs().max(1.0);
         let merit = pres.max(dres).max(rel_gap);
-        self.merit = if merit.is_finite() { merit } else { f64::INFINITY };
+        self.merit = if merit.is_finite() {
+            merit
+        } else {
+            f64::INFINITY
+        };
         if self.merit < self.best_merit {
             self.best_merit = self.merit;
             self.best.assign(&self.x);
@@ -654,6 +664,7 @@ impl<'a> Ipm<'a> {
         let last = if converged { &self.x } else { &self.best };
         Outcome {
             z: last.z,
+            t: last.t.clone(),
             slack: last
                 .s_lp
                 .iter()
@@ -668,7 +679,11 @@ impl<'a> Ipm<'a> {
                 .collect(),
             iterations: self.iterations,
             converged,
-            merit: if converged { self.merit } else { self.best_merit },
+            merit: if converged {
+                self.merit
+            } else {
+                self.best_merit
+            },
         }
     }
 }
@@ -778,7 +793,8 @@ const POLISH_STEPS: usize = 8;
 ///
 /// Returns `(z, λ)` in the row layout of [`ConeProgram`], or `None` when the
 /// objective is not smooth at the iterate (a residual `r_k ≈ 0`), an active
-/// cone sits at its apex, an inactive one is left, or a step fails. The
+/// cone sits at its apex, an inactive one is left, or the Newton steps do
+/// not converge (a wrong active set typically makes them wander). The
 /// caller accepts the result only if the certified gap of these duals is
 /// within tolerance, so a wrong active set can cost the fast path but never
 /// the answer.
@@ -787,7 +803,8 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
     if out.slack.len() != m + 3 * nk || out.dual.len() != m + 3 * nk {
         return None;
     }
-    let block = |v: &[f64], k: usize| Vector3::new(v[m + 3 * k], v[m + 3 * k + 1], v[m + 3 * k + 2]);
+    let block =
+        |v: &[f64], k: usize| Vector3::new(v[m + 3 * k], v[m + 3 * k + 1], v[m + 3 * k + 2]);
     // Scales of slacks and multipliers, to compare them without units:
     // bound slacks are of the box size, multipliers of Σ‖A_k‖.
     let s_scale = p.lp_d.iter().fold(1.0f64, |a, d| a.max(d.abs()));
@@ -811,9 +828,13 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
 
     let mut z = out.z;
     let mut mu = vec![0.0; na];
-    let mut kappa: Vec<f64> = active_cones.iter().map(|&k| block(&out.dual, k)[0]).collect();
+    let mut kappa: Vec<f64> = active_cones
+        .iter()
+        .map(|&k| block(&out.dual, k)[0])
+        .collect();
     let mut kkt = DMatrix::<f64>::zeros(dim, dim);
     let mut rhs = DVector::<f64>::zeros(dim);
+    let mut converged = false;
     for _ in 0..POLISH_STEPS {
         let mut grad = Vector4::zeros();
         let mut lag = Matrix4::zeros();
@@ -852,8 +873,8 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             }
             let u = s1 / nu;
             let dphi: Vector4<f64> = g.row(0).transpose() - g12.transpose() * u;
-            lag += g12.transpose() * (Matrix2::identity() - u * u.transpose()) * g12
-                * (kappa[a] / nu);
+            lag +=
+                g12.transpose() * (Matrix2::identity() - u * u.transpose()) * g12 * (kappa[a] / nu);
             let row = 4 + na + a;
             for i in 0..4 {
                 kkt[(row, i)] = dphi[i];
@@ -866,6 +887,19 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
                 kkt[(i, j)] = lag[(i, j)];
             }
             rhs[i] = -grad[i];
+        }
+        // KKT test at the current point and multipliers: stationarity
+        // ∇f + Cᵀμ + Σ κ∇φ = 0 and the active rows/cones held.
+        let mut stationarity = grad;
+        for (a, &y) in mu.iter().chain(&kappa).enumerate() {
+            for i in 0..4 {
+                stationarity[i] += kkt[(4 + a, i)] * y;
+            }
+        }
+        let held = rhs.rows(4, na + nc).amax() <= 1e-12 * s_scale;
+        if stationarity.amax() <= 1e-12 * l_scale && held {
+            converged = true;
+            break;
         }
         // LU first (cheap); SVD least squares where the KKT matrix is
         // singular (more active rows than the face needs, or f flat along
@@ -881,18 +915,23 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
         if !step.iter().all(|x| x.is_finite()) {
             return None;
         }
-        let dz = Vector4::new(step[0], step[1], step[2], step[3]);
-        z += dz;
-        mu.iter_mut().zip(step.iter().skip(4)).for_each(|(m, s)| *m = *s);
+        // A singular system solved in the least-squares sense may leave the
+        // stationarity rows unsatisfied (the active set is then wrong).
+        let residual = &kkt * &step - &rhs;
+        if residual.rows(0, 4).amax() > 1e-10 * l_scale {
+            return None;
+        }
+        z += Vector4::new(step[0], step[1], step[2], step[3]);
+        mu.iter_mut()
+            .zip(step.iter().skip(4))
+            .for_each(|(m, s)| *m = *s);
         kappa
             .iter_mut()
             .zip(step.iter().skip(4 + na))
             .for_each(|(k, s)| *k = *s);
-        // Quadratic convergence: after a step this small the next one is
-        // below round-off.
-        if dz.amax() <= 1e-11 * z.amax().max(1.0) {
-            break;
-        }
+    }
+    if !converged {
+        return None;
     }
 
     let mut dual = vec![0.0; m + 3 * nk];
@@ -950,7 +989,10 @@ mod tests {
             let tol = 1e-9 / depth;
             // W λ = W⁻¹ s = λ̂, W symmetric.
             assert!((w * l - sc.lh).norm() <= tol * sc.lh.norm(), "{trial}");
-            assert!((sc.winv * s - sc.lh).norm() <= tol * sc.lh.norm(), "{trial}");
+            assert!(
+                (sc.winv * s - sc.lh).norm() <= tol * sc.lh.norm(),
+                "{trial}"
+            );
             assert!((sc.winv - sc.winv.transpose()).amax() <= 1e-12 * sc.winv.amax());
             // W⁻¹ scales the J-norm uniformly (an automorphism up to β), so
             // it maps the cone onto itself: ‖W⁻¹x‖_J ‖Wx‖_J = ‖x‖_J².
