@@ -72,7 +72,8 @@ pub(super) struct Settings {
 #[derive(Debug, Clone)]
 pub(super) struct Outcome {
     pub z: Vector4<f64>,
-    /// The epigraph variables `t_k`.
+    /// The epigraph variables `t_k` (the KKT tests need the full `x`).
+    #[cfg(test)]
     pub t: Vec<f64>,
     /// Primal slack `s`, in the row layout of [`ConeProgram`].
     pub slack: Vec<f64>,
@@ -320,7 +321,7 @@ impl Normal {
             if k < p.epigraph {
                 // Eliminating t_k leaves W⁻² − W⁻²e₀e₀ᵀW⁻²/(W⁻²)₀₀ =
                 // [[0, 0], [0, P]] between G_kᵀ and G_k: row 0 drops out.
-                if !(sc.v00 > 0.0) {
+                if sc.v00.is_nan() || sc.v00 <= 0.0 {
                     return false;
                 }
                 let g12 = g.fixed_rows::<2>(1);
@@ -611,12 +612,11 @@ impl<'a> Ipm<'a> {
         let (rc_lp, rc_soc, dir) = (&mut self.rc_lp, &mut self.rc_soc, &mut self.dir);
 
         // Predictor: λ̂ ∘ (Δs̃ + Δλ̃) = −λ̂ ∘ λ̂.
-        for r in 0..m {
-            rc_lp[r] = -kkt.lp_lh[r] * kkt.lp_lh[r];
+        for (rc, lh) in rc_lp.iter_mut().zip(kkt.lp_lh) {
+            *rc = -lh * lh;
         }
-        for k in 0..nk {
-            let lh = kkt.soc[k].lh;
-            rc_soc[k] = -jordan(&lh, &lh);
+        for (rc, sc) in rc_soc.iter_mut().zip(kkt.soc) {
+            *rc = -jordan(&sc.lh, &sc.lh);
         }
         kkt.direction(rc_lp, rc_soc, &mut self.u_soc, dir);
         let alpha_aff = kkt.max_step(dir).min(1.0);
@@ -632,16 +632,16 @@ impl<'a> Ipm<'a> {
         let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
 
         // Corrector: λ̂ ∘ (Δs̃ + Δλ̃) = −λ̂ ∘ λ̂ − Δs̃ₐ ∘ Δλ̃ₐ + σμe.
-        for r in 0..m {
-            rc_lp[r] += -dir.sds_lp[r] * dir.sdl_lp[r] + sigma * mu;
+        for ((rc, ds), dl) in rc_lp.iter_mut().zip(&dir.sds_lp).zip(&dir.sdl_lp) {
+            *rc += -ds * dl + sigma * mu;
         }
-        for k in 0..nk {
-            rc_soc[k] -= jordan(&dir.sds_soc[k], &dir.sdl_soc[k]);
-            rc_soc[k][0] += sigma * mu;
+        for ((rc, ds), dl) in rc_soc.iter_mut().zip(&dir.sds_soc).zip(&dir.sdl_soc) {
+            *rc -= jordan(ds, dl);
+            rc[0] += sigma * mu;
         }
         kkt.direction(rc_lp, rc_soc, &mut self.u_soc, dir);
         let alpha = (STEP_FRACTION * kkt.max_step(dir)).min(1.0);
-        if !(alpha > 0.0) {
+        if alpha.is_nan() || alpha <= 0.0 {
             return false;
         }
         x.z += dir.dz * alpha;
@@ -664,6 +664,7 @@ impl<'a> Ipm<'a> {
         let last = if converged { &self.x } else { &self.best };
         Outcome {
             z: last.z,
+            #[cfg(test)]
             t: last.t.clone(),
             slack: last
                 .s_lp
@@ -714,9 +715,9 @@ impl Kkt<'_> {
         let mut rz = -res.rd_z;
         // The scaled complementarity targets q are kept in the scaled-Δλ
         // slots until Δs̃ is known.
-        for r in 0..p.lp_c.len() {
+        for (r, rc) in rc_lp.iter().enumerate() {
             let w = self.lp_w[r];
-            let q = rc_lp[r] / self.lp_lh[r];
+            let q = rc / self.lp_lh[r];
             dir.sdl_lp[r] = q;
             rz -= p.lp_c[r] * ((res.rp_lp[r] / w + q) / w);
         }
@@ -727,8 +728,8 @@ impl Kkt<'_> {
             u_soc[k] = sc.winv * (sc.winv * res.rp_soc[k] + q);
             rz -= p.soc_g[k].transpose() * u_soc[k];
         }
-        for k in 0..p.epigraph {
-            dir.dt[k] = -res.rd_t[k] + u_soc[k][0];
+        for ((dt, rd), u) in dir.dt.iter_mut().zip(&res.rd_t).zip(u_soc.iter()) {
+            *dt = -rd + u[0];
         }
         dir.dz = self.normal.solve(&rz, &mut dir.dt);
         for r in 0..p.lp_c.len() {
@@ -844,7 +845,8 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             let b = nalgebra::Vector2::new(p.soc_h[k][1], p.soc_h[k][2]);
             let r = b - g12 * z;
             let rho = r.norm();
-            if !(rho > 1e-9 * (b.norm() + (g12 * z).norm())) {
+            // Also catches NaN: `f` is not smooth at an exact fit.
+            if rho.is_nan() || rho <= 1e-9 * (b.norm() + (g12 * z).norm()) {
                 return None;
             }
             let u = r / rho;
@@ -868,7 +870,7 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             let s = p.soc_h[k] - g * z;
             let s1 = nalgebra::Vector2::new(s[1], s[2]);
             let nu = s1.norm();
-            if !(nu > 1e-9 * s.norm()) {
+            if nu.is_nan() || nu <= 1e-9 * s.norm() {
                 return None;
             }
             let u = s1 / nu;
