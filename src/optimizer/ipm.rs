@@ -792,8 +792,12 @@ const POLISH_STEPS: usize = 8;
 /// the epigraph cones, the Newton multipliers for the rest (`κ(1, −ŝ₁)` for
 /// an active cone).
 ///
+/// Samples the iterate marks as fitted exactly (`s_k` at the apex, `λ_k`
+/// interior) enter as the equalities `A_k z = b_k` instead.
+///
 /// Returns `(z, λ)` in the row layout of [`ConeProgram`], or `None` when the
-/// objective is not smooth at the iterate (a residual `r_k ≈ 0`), an active
+/// objective is not smooth at the iterate (a residual `r_k ≈ 0` of a sample
+/// not marked exact), an active
 /// cone sits at its apex, an inactive one is left, or the Newton steps do
 /// not converge (a wrong active set typically makes them wander). The
 /// caller accepts the result only if the certified gap of these duals is
@@ -824,11 +828,25 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
         (s[0] - norm2(s[1], s[2])) * (l_scale / g) < l[0] * sk
     };
     let active_cones: Vec<usize> = (n..nk).filter(|&k| cone_active(k)).collect();
-    let (na, nc) = (active_lp.len(), active_cones.len());
-    let dim = 4 + na + nc;
+    // Samples fitted exactly at the optimum (common: Σ‖r_k‖ favours zero
+    // residuals like an L1 norm) sit at the apex of their cone with the dual
+    // interior; there f is not smooth, so `A_k z = b_k` is imposed instead,
+    // with multiplier ν_k (dual `λ_k = (1, ν_k)`, ‖ν_k‖ ≤ 1 checked by the
+    // certificate).
+    let apex: Vec<usize> = (0..n)
+        .filter(|&k| {
+            let (s, l) = (block(&out.slack, k), block(&out.dual, k));
+            let scale =
+                (p.soc_h[k].norm() + p.soc_g[k].norm() * out.z.norm()).max(f64::MIN_POSITIVE);
+            s[0] / scale < l[0] - norm2(l[1], l[2])
+        })
+        .collect();
+    let (na, nc, nx) = (active_lp.len(), active_cones.len(), apex.len());
+    let dim = 4 + na + nc + 2 * nx;
 
     let mut z = out.z;
     let mut mu = vec![0.0; na];
+    let mut nu_apex = vec![nalgebra::Vector2::zeros(); nx];
     let mut kappa: Vec<f64> = active_cones
         .iter()
         .map(|&k| block(&out.dual, k)[0])
@@ -839,7 +857,7 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
     for _ in 0..POLISH_STEPS {
         let mut grad = Vector4::zeros();
         let mut lag = Matrix4::zeros();
-        for k in 0..n {
+        for k in (0..n).filter(|k| !apex.contains(k)) {
             let g = &p.soc_g[k];
             let g12 = g.fixed_rows::<2>(1);
             let b = nalgebra::Vector2::new(p.soc_h[k][1], p.soc_h[k][2]);
@@ -884,6 +902,19 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             }
             rhs[row] = s[0] - nu;
         }
+        for (a, &k) in apex.iter().enumerate() {
+            let g12 = p.soc_g[k].fixed_rows::<2>(1);
+            let b = nalgebra::Vector2::new(p.soc_h[k][1], p.soc_h[k][2]);
+            let r = b - g12 * z;
+            for row in 0..2 {
+                let at = 4 + na + nc + 2 * a + row;
+                for i in 0..4 {
+                    kkt[(at, i)] = g12[(row, i)];
+                    kkt[(i, at)] = g12[(row, i)];
+                }
+                rhs[at] = r[row];
+            }
+        }
         for i in 0..4 {
             for j in 0..4 {
                 kkt[(i, j)] = lag[(i, j)];
@@ -893,12 +924,13 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
         // KKT test at the current point and multipliers: stationarity
         // ∇f + Cᵀμ + Σ κ∇φ = 0 and the active rows/cones held.
         let mut stationarity = grad;
-        for (a, &y) in mu.iter().chain(&kappa).enumerate() {
+        let apex_y = nu_apex.iter().flat_map(|v| v.iter());
+        for (a, &y) in mu.iter().chain(&kappa).chain(apex_y).enumerate() {
             for i in 0..4 {
                 stationarity[i] += kkt[(4 + a, i)] * y;
             }
         }
-        let held = rhs.rows(4, na + nc).amax() <= 1e-12 * s_scale;
+        let held = rhs.rows(4, na + nc + 2 * nx).amax() <= 1e-12 * s_scale;
         if stationarity.amax() <= 1e-12 * l_scale && held {
             converged = true;
             break;
@@ -931,6 +963,10 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
             .iter_mut()
             .zip(step.iter().skip(4 + na))
             .for_each(|(k, s)| *k = *s);
+        for (a, v) in nu_apex.iter_mut().enumerate() {
+            let at = 4 + na + nc + 2 * a;
+            *v = nalgebra::Vector2::new(step[at], step[at + 1]);
+        }
     }
     if !converged {
         return None;
@@ -940,7 +976,12 @@ pub(super) fn polish(p: &ConeProgram, out: &Outcome) -> Option<(Vector4<f64>, Ve
     for (a, &r) in active_lp.iter().enumerate() {
         dual[r] = mu[a];
     }
-    for k in 0..n {
+    for (a, &k) in apex.iter().enumerate() {
+        dual[m + 3 * k] = 1.0;
+        dual[m + 3 * k + 1] = nu_apex[a][0];
+        dual[m + 3 * k + 2] = nu_apex[a][1];
+    }
+    for k in (0..n).filter(|k| !apex.contains(k)) {
         let g12 = p.soc_g[k].fixed_rows::<2>(1);
         let r = nalgebra::Vector2::new(p.soc_h[k][1], p.soc_h[k][2]) - g12 * z;
         let u = r / r.norm();
