@@ -18,8 +18,9 @@
 //!
 //! Two solvers:
 //! - [`solve_socp`] (default): the problem is a sum of Euclidean norms of affine
-//!   maps under linear constraints, i.e. a second-order cone program; the
-//!   interior-point solver Clarabel returns the global optimum together with a
+//!   maps under linear constraints, i.e. a second-order cone program; an
+//!   interior-point method (a dense one specialised to this program, with
+//!   Clarabel as the fallback) returns the global optimum together with a
 //!   dual certificate, from which a certified duality gap is reported.
 //! - [`solve_nelder_mead`]: the paper's own method, an augmented Lagrangian over
 //!   the twelve inequalities of Eq. (19) whose inner problems are minimised by

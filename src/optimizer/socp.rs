@@ -1,4 +1,5 @@
-//! Second-order cone formulation of Eqs. (17)–(21), solved by Clarabel.
+//! Second-order cone formulation of Eqs. (17)–(21), solved by the dense
+//! interior-point method of `ipm.rs` (fast path) or Clarabel (fallback).
 //!
 //! With `v = B z` (`B` orthonormal basis of `ker W(θd)`), `A_i = W(θ_i) B` and
 //! `b_i = τ_d,i`, the epigraph form over `x = [z; t] ∈ R^{4+n}` is
