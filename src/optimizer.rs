@@ -18,8 +18,9 @@
 //!
 //! Two solvers:
 //! - [`solve_socp`] (default): the problem is a sum of Euclidean norms of affine
-//!   maps under linear constraints, i.e. a second-order cone program; the
-//!   interior-point solver Clarabel returns the global optimum together with a
+//!   maps under linear constraints, i.e. a second-order cone program; an
+//!   interior-point method (a dense one specialised to this program, with
+//!   Clarabel as the fallback) returns the global optimum together with a
 //!   dual certificate, from which a certified duality gap is reported.
 //! - [`solve_nelder_mead`]: the paper's own method, an augmented Lagrangian over
 //!   the twelve inequalities of Eq. (19) whose inner problems are minimised by
@@ -36,11 +37,14 @@
 
 use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector4, Vector6};
 
+mod ipm;
 mod nelder_mead;
 mod socp;
 
 pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
-pub use socp::{SocpOptions, solve_socp};
+pub use socp::{
+    BACKEND_CLARABEL, BACKEND_DENSE_IPM, IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp,
+};
 
 /// `W(θ) ∈ R^{2×6}`: joint torques per unit muscle tension (Eq. 3).
 pub type Matrix2x6 = SMatrix<f64, 2, 6>;
@@ -165,8 +169,8 @@ pub struct Solution {
     pub objective: f64,
     /// How the solve ended.
     pub status: Status,
-    /// SOCP: interior-point iterations; Nelder–Mead: outer augmented-Lagrangian
-    /// iterations.
+    /// SOCP: interior-point iterations of the backend that produced `v`
+    /// (see `backend`); Nelder–Mead: outer augmented-Lagrangian iterations.
     pub iterations: u32,
     /// Objective evaluations (Nelder–Mead); 0 for the SOCP, which never
     /// evaluates Eq. (17) pointwise.
@@ -187,6 +191,10 @@ pub struct Solution {
     /// round-off clip (≤ [`CLIP_TOLERANCE`]) for the SOCP, a feasibility repair
     /// for Nelder–Mead.
     pub repaired: bool,
+    /// Which solver produced `v`: [`BACKEND_DENSE_IPM`] (`"dense_ipm"`, the
+    /// SOCP's specialised interior-point fast path), [`BACKEND_CLARABEL`]
+    /// (`"clarabel"`, the SOCP's general fallback) or `"nelder_mead"`.
+    pub backend: &'static str,
     /// Wall-clock time of the solve (s).
     pub solve_seconds: f64,
 }

@@ -1,4 +1,5 @@
-//! Second-order cone formulation of Eqs. (17)–(21), solved by Clarabel.
+//! Second-order cone formulation of Eqs. (17)–(21), solved by the dense
+//! interior-point method of `ipm.rs` (fast path) or Clarabel (fallback).
 //!
 //! With `v = B z` (`B` orthonormal basis of `ker W(θd)`), `A_i = W(θ_i) B` and
 //! `b_i = τ_d,i`, the epigraph form over `x = [z; t] ∈ R^{4+n}` is
@@ -18,8 +19,9 @@ use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{Vector2, Vector3, Vector4, Vector6};
+use nalgebra::{Matrix3x4, Vector2, Vector3, Vector4, Vector6};
 
+use super::ipm;
 use super::{
     CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution, Status,
     max_violation, objective, reduce, stiffness_report,
@@ -117,10 +119,18 @@ fn status_str(status: SolverStatus) -> &'static str {
 /// Solves Eqs. (17)–(21) as a second-order cone program (the default solver).
 ///
 /// Returns the global optimum `v` (and `k_e = v`), the objective recomputed by
-/// [`objective`], Clarabel's iteration count and a certified duality gap
+/// [`objective`], the backend's iteration count and a certified duality gap
 /// (see [`Solution::gap`]). Bound violations up to [`CLIP_TOLERANCE`] left by
 /// the interior-point method are clipped back into the box; larger ones are
 /// left and reported in `max_violation`.
+///
+/// Two backends ([`Solution::backend`]): a dense interior-point method
+/// specialised to this program (`"dense_ipm"`, O(n) per iteration) is tried
+/// first; its answer is used only if it converged to
+/// [`IPM_TOLERANCE`] (or the options, if tighter), lies in the box and its
+/// certified gap is at most `tol_gap_abs + tol_gap_rel·f`. Otherwise — and
+/// always when some muscle has `lower = upper` — Clarabel solves the program
+/// (`"clarabel"`) and alone decides infeasibility.
 ///
 /// With a [`Stiffness`](super::Stiffness) the program gets one more cone,
 /// `[a + c − 2k_min; 2b; a − c] ∈ SOC(3)` for `H(Bz) = [[a, b], [b, c]]`, i.e.
@@ -142,6 +152,105 @@ pub fn solve_socp(
     red.check_constant_rows()?;
 
     let program = Program::new(&red, red.stiffness.as_ref());
+    if let Some(sol) = dense_ipm(problem, &program, opts, start) {
+        return Ok(sol);
+    }
+    clarabel(problem, &program, opts, start)
+}
+
+/// Stopping tolerance of the dense interior-point method on the relative
+/// gap and the residuals (the options' tolerances when those are tighter).
+/// Tighter than Clarabel's default 1e-10 because the optimum is flat along
+/// some tensions (v is only fixed to about √tolerance of the force scale),
+/// and the extra iterations cost a few microseconds here.
+pub const IPM_TOLERANCE: f64 = 1e-12;
+
+/// Newton-step cap of the dense interior-point method (the options' cap if
+/// lower); converged solves take about 10–20.
+pub const IPM_MAX_ITER: u32 = 60;
+
+/// The fast path: the dense interior-point method, or `None` to fall back.
+fn dense_ipm(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    start: Instant,
+) -> Option<Solution> {
+    let cone = program.cone_program()?;
+    let max_iter = opts.max_iter.min(IPM_MAX_ITER);
+    // Stage 1 stops early and polishes; stage 2 resumes to the tight
+    // tolerance if no polished point was certified.
+    let stages = [
+        ipm::Settings {
+            max_iter,
+            gap_abs: IPM_POLISH_TOLERANCE,
+            gap_rel: IPM_POLISH_TOLERANCE,
+            feas: IPM_POLISH_TOLERANCE,
+        },
+        ipm::Settings {
+            max_iter,
+            gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
+            gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
+            feas: opts.tol_feas.min(IPM_TOLERANCE),
+        },
+    ];
+    let mut solver = ipm::Ipm::new(&cone);
+    for settings in &stages {
+        let converged = solver.run(settings);
+        let out = solver.outcome(converged);
+        if !(out.converged || out.merit <= ipm::POLISH_MERIT) {
+            continue;
+        }
+        // The polished point first (more accurate where the optimum is
+        // flat), then the iterate itself; each only with its certificate.
+        let polished = ipm::polish(&cone, &out);
+        let candidates = polished
+            .iter()
+            .map(|(z, dual)| (z, dual.as_slice()))
+            .chain(std::iter::once((&out.z, out.dual.as_slice())));
+        for (z, dual) in candidates {
+            if !z.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let sol = finish(
+                problem,
+                program,
+                z,
+                dual,
+                Status::Optimal,
+                out.iterations,
+                BACKEND_DENSE_IPM,
+                start,
+            );
+            let certified = sol.gap.is_some_and(|gap| {
+                gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective.abs()
+            });
+            if certified && sol.max_violation == 0.0 {
+                return Some(sol);
+            }
+        }
+    }
+    None
+}
+
+/// Tolerance at which the dense interior-point method first stops to
+/// polish (see `ipm::polish`); resumed to [`IPM_TOLERANCE`] only if no
+/// polished point is certified.
+pub const IPM_POLISH_TOLERANCE: f64 = 1e-9;
+
+/// [`Solution::backend`] of the fast path.
+pub const BACKEND_DENSE_IPM: &str = "dense_ipm";
+/// [`Solution::backend`] of the Clarabel path.
+pub const BACKEND_CLARABEL: &str = "clarabel";
+
+/// The general path: Clarabel, which also classifies infeasibility.
+fn clarabel(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    start: Instant,
+) -> Result<Solution, OptimizerError> {
+    let red = program.red;
     let solver = program.solve(opts)?;
     let sol = &solver.solution;
     let iterations = sol.iterations;
@@ -151,7 +260,7 @@ pub fn solve_socp(
         SolverStatus::MaxIterations => Status::MaxIterations,
         SolverStatus::MaxTime => Status::MaxTime,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(infeasibility(&red, opts));
+            return Err(infeasibility(red, opts));
         }
         other => {
             return Err(OptimizerError::SolverFailed {
@@ -167,7 +276,32 @@ pub fn solve_socp(
             iterations,
         });
     }
+    Ok(finish(
+        problem,
+        program,
+        &z,
+        &sol.z,
+        status,
+        iterations,
+        BACKEND_CLARABEL,
+        start,
+    ))
+}
 
+/// The [`Solution`] of a backend's `z` and duals: `v = Bz` with round-off
+/// clipped into the box, Eq. (17) recomputed, the certified gap.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    problem: &ShapingProblem,
+    program: &Program,
+    z: &Vector4<f64>,
+    dual: &[f64],
+    status: Status,
+    iterations: u32,
+    backend: &'static str,
+    start: Instant,
+) -> Solution {
+    let red = program.red;
     let raw_v = red.basis * z;
     let mut v = raw_v;
     for j in 0..6 {
@@ -179,9 +313,9 @@ pub fn solve_socp(
         }
     }
     let f = objective(problem, &v);
-    let lb = program.dual_lower_bound(&sol.z);
+    let lb = program.dual_lower_bound(dual);
     let (min_eigenvalue, stiffness_shortfall) = stiffness_report(problem, &v);
-    Ok(Solution {
+    Solution {
         v,
         k_e: v,
         objective: f,
@@ -193,8 +327,9 @@ pub fn solve_socp(
         stiffness_shortfall,
         gap: lb.map(|lb| (f - lb).max(0.0)),
         repaired: v != raw_v,
+        backend,
         solve_seconds: start.elapsed().as_secs_f64(),
-    })
+    }
 }
 
 /// Which constraint made the program infeasible: the box alone
@@ -222,26 +357,33 @@ fn infeasibility(red: &Reduced, opts: &SocpOptions) -> OptimizerError {
     }
 }
 
-/// The conic program of one solve, kept to rebuild the dual bound.
+/// The stiffness cone as rows of `G z + s = e`: `s = e − G z =
+/// [a + c − 2k_min; 2b; a − c]` with `a = αᵀz`, `b = βᵀz`, `c = γᵀz`.
+fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
+    let g = Matrix3x4::from_rows(&[
+        (-(st.alpha + st.gamma)).transpose(),
+        (st.beta * -2.0).transpose(),
+        (-(st.alpha - st.gamma)).transpose(),
+    ]);
+    (g, Vector3::new(-2.0 * st.k_min, 0.0, 0.0))
+}
+
+/// The conic program of one solve, shared by both backends and the dual bound.
+///
+/// Constraint rows (`G x + s = h`, `x = [z; t]`): equalities first
+/// (ZeroCone), then inequalities (NonnegativeCone), then one SOC(3)
+/// `s = [t_i; b_i − A_i z]` per sample, then the stiffness SOC(3) if any.
+/// Constant rows (B_j ≈ 0) were checked by the caller and are left out: they
+/// would be all-zero rows.
 struct Program<'a> {
     red: &'a Reduced,
-    stiffness: Option<&'a ReducedStiffness>,
+    stiffness: Option<(Matrix3x4<f64>, Vector3<f64>)>,
     bound_rows: Vec<BoundRow>,
     equalities: usize,
-    /// Clarabel's `A` (as triplets) and `b`.
-    rows: Vec<usize>,
-    cols: Vec<usize>,
-    vals: Vec<f64>,
-    b: Vec<f64>,
 }
 
 impl<'a> Program<'a> {
-    /// Constraint rows: equalities first (ZeroCone), then inequalities
-    /// (NonnegativeCone), then one SOC(3) per sample, then the stiffness
-    /// SOC(3) if any. Constant rows (B_j ≈ 0) were checked by the caller and
-    /// are left out: they would be all-zero rows.
     fn new(red: &'a Reduced, stiffness: Option<&'a ReducedStiffness>) -> Self {
-        let n = red.a.len();
         let mut equalities = Vec::new();
         let mut inequalities = Vec::new();
         for j in 0..6 {
@@ -268,70 +410,99 @@ impl<'a> Program<'a> {
             }
         }
         let n_eq = equalities.len();
-        let bound_rows: Vec<BoundRow> = equalities.into_iter().chain(inequalities).collect();
-        let m = bound_rows.len() + 3 * n + 3;
-
-        let cap = 4 * bound_rows.len() + 9 * n + 12;
-        let mut p = Program {
+        Program {
             red,
-            stiffness,
-            bound_rows,
+            stiffness: stiffness.map(stiffness_cone),
+            bound_rows: equalities.into_iter().chain(inequalities).collect(),
             equalities: n_eq,
+        }
+    }
+
+    /// Number of constraint rows.
+    fn rows(&self) -> usize {
+        self.bound_rows.len() + 3 * self.red.a.len() + if self.stiffness.is_some() { 3 } else { 0 }
+    }
+
+    /// `c_r` of a bound row: `c_rᵀ z ≤ rhs` (or `=`).
+    fn bound_coefficients(&self, row: &BoundRow) -> Vector4<f64> {
+        self.red.basis.row(row.muscle).transpose() * row.sign
+    }
+
+    /// The program in the dense IPM's form, same row layout; `None` with
+    /// equality rows, which the dense method does not handle.
+    fn cone_program(&self) -> Option<ipm::ConeProgram> {
+        if self.equalities > 0 {
+            return None;
+        }
+        let red = self.red;
+        let n = red.a.len();
+        let k = n + usize::from(self.stiffness.is_some());
+        let mut cone = ipm::ConeProgram {
+            lp_c: Vec::with_capacity(self.bound_rows.len()),
+            lp_d: Vec::with_capacity(self.bound_rows.len()),
+            soc_g: Vec::with_capacity(k),
+            soc_h: Vec::with_capacity(k),
+            epigraph: n,
+        };
+        for row in &self.bound_rows {
+            cone.lp_c.push(self.bound_coefficients(row));
+            cone.lp_d.push(row.rhs);
+        }
+        for (a, b) in red.a.iter().zip(&red.b) {
+            let mut g = Matrix3x4::zeros();
+            g.fixed_rows_mut::<2>(1).copy_from(a);
+            cone.soc_g.push(g);
+            cone.soc_h.push(Vector3::new(0.0, b[0], b[1]));
+        }
+        if let Some((g, e)) = self.stiffness {
+            cone.soc_g.push(g);
+            cone.soc_h.push(e);
+        }
+        Some(cone)
+    }
+
+    /// Clarabel's `A` (as triplets, in the row layout of [`Program`]) and `b`.
+    fn clarabel_data(&self) -> (Triplets, Vec<f64>) {
+        let red = self.red;
+        let n = red.a.len();
+        let m = self.rows();
+        // Clarabel's `A` as triplets (non-zeros only) and `b`.
+        let cap = 4 * self.bound_rows.len() + 9 * n + 12;
+        let mut t = Triplets {
             rows: Vec::with_capacity(cap),
             cols: Vec::with_capacity(cap),
             vals: Vec::with_capacity(cap),
-            b: Vec::with_capacity(m),
         };
-        for r in 0..p.bound_rows.len() {
-            let row = p.bound_rows[r];
-            let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
-            p.push_z_row(r, &c);
-            p.b.push(row.rhs);
+        let mut b = Vec::with_capacity(m);
+        for (r, row) in self.bound_rows.iter().enumerate() {
+            t.push_z_row(r, &self.bound_coefficients(row));
+            b.push(row.rhs);
         }
-        for i in 0..n {
-            let r0 = p.bound_rows.len() + 3 * i;
-            p.rows.push(r0);
-            p.cols.push(4 + i);
-            p.vals.push(-1.0);
-            p.b.push(0.0);
+        let offset = self.bound_rows.len();
+        for (i, (a, bi)) in red.a.iter().zip(&red.b).enumerate() {
+            let r0 = offset + 3 * i;
+            t.push(r0, 4 + i, -1.0);
+            b.push(0.0);
             for k in 0..2 {
-                let a_row = red.a[i].row(k).transpose();
-                p.push_z_row(r0 + 1 + k, &a_row);
-                p.b.push(red.b[i][k]);
+                t.push_z_row(r0 + 1 + k, &a.row(k).transpose());
+                b.push(bi[k]);
             }
         }
-        if let Some(st) = stiffness {
-            // s = b − A z = [a + c − 2k_min; 2b; a − c] ∈ SOC(3).
-            let r0 = p.bound_rows.len() + 3 * n;
-            p.push_z_row(r0, &-(st.alpha + st.gamma));
-            p.push_z_row(r0 + 1, &(st.beta * -2.0));
-            p.push_z_row(r0 + 2, &-(st.alpha - st.gamma));
-            p.b.extend([-2.0 * st.k_min, 0.0, 0.0]);
-        }
-        p
-    }
-
-    /// Appends `A[r, 0..4] = coefficients` (non-zeros only).
-    fn push_z_row(&mut self, r: usize, coefficients: &Vector4<f64>) {
-        for (c, &value) in coefficients.iter().enumerate() {
-            if value != 0.0 {
-                self.rows.push(r);
-                self.cols.push(c);
-                self.vals.push(value);
+        if let Some((g, e)) = &self.stiffness {
+            let r0 = offset + 3 * n;
+            for k in 0..3 {
+                t.push_z_row(r0 + k, &g.row(k).transpose());
             }
+            b.extend(e.iter());
         }
+        (t, b)
     }
 
     fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
         let n = self.red.a.len();
         let nx = 4 + n;
-        let a_mat = CscMatrix::new_from_triplets(
-            self.b.len(),
-            nx,
-            self.rows.clone(),
-            self.cols.clone(),
-            self.vals.clone(),
-        );
+        let (t, b) = self.clarabel_data();
+        let a_mat = CscMatrix::new_from_triplets(b.len(), nx, t.rows, t.cols, t.vals);
         let p_mat = CscMatrix::<f64>::zeros((nx, nx));
         let mut q = vec![0.0; nx];
         q[4..].fill(1.0);
@@ -358,15 +529,19 @@ impl<'a> Program<'a> {
             tol_feas: opts.tol_feas,
             ..DefaultSettings::default()
         };
-        let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &self.b, &cones, settings)
-            .map_err(|e| OptimizerError::SolverSetup {
-                reason: e.to_string(),
+        let mut solver =
+            DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|e| {
+                OptimizerError::SolverSetup {
+                    reason: e.to_string(),
+                }
             })?;
         solver.solve();
         Ok(solver)
     }
 
-    /// Lower bound on the optimum from (possibly inexact) dual variables.
+    /// Lower bound on the optimum from (possibly inexact) dual variables of
+    /// either backend (both use the row layout of [`Program`], with Clarabel's
+    /// sign convention `G x + s = h`, `λ ∈ K*`).
     ///
     /// Lagrangian duality for `min Σ‖b_i − A_i z‖ s.t. C z ≤ d` (plus
     /// equalities, plus the stiffness cone `s(z) = e − G z ∈ SOC`): for any
@@ -375,7 +550,7 @@ impl<'a> Program<'a> {
     /// `f(z) ≥ Σ y_iᵀ(b_i − A_i z) − μᵀ(d − C z) − σᵀ(e − G z)`
     /// `     = Σ y_iᵀ b_i − μᵀ d − σᵀ e + zᵀ g`, `g = Cᵀμ + Gᵀσ − Σ A_iᵀ y_i`,
     /// since each subtracted product is ≥ 0 on the feasible set.
-    /// Clarabel's SOC duals are `[η_i; w_i]` with `y_i = −w_i`; its `g` is only
+    /// The SOC duals are `[η_i; w_i]` with `y_i = −w_i`; `g` is only
     /// zero to solver tolerance, so `zᵀ g` is bounded below over the box
     /// through `v = B z`: `zᵀ g = vᵀ (B g) ≥ Σ_j min(lower_j h_j, upper_j h_j)`,
     /// `h = B g` (valid because the stiff feasible set lies inside the box).
@@ -385,15 +560,14 @@ impl<'a> Program<'a> {
     /// round-off.
     fn dual_lower_bound(&self, dual: &[f64]) -> Option<f64> {
         let red = self.red;
-        if dual.len() != self.b.len() || !dual.iter().all(|x| x.is_finite()) {
+        if dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite()) {
             return None;
         }
         let mut value = 0.0;
         let mut g = Vector4::zeros();
         for (r, (row, &mu)) in self.bound_rows.iter().zip(dual).enumerate() {
             let mu = if r < self.equalities { mu } else { mu.max(0.0) };
-            let c: Vector4<f64> = red.basis.row(row.muscle).transpose() * row.sign;
-            g += c * mu;
+            g += self.bound_coefficients(row) * mu;
             value -= mu * row.rhs;
         }
         let offset = self.bound_rows.len();
@@ -407,20 +581,41 @@ impl<'a> Program<'a> {
             value += y.dot(b);
             g -= a.transpose() * y;
         }
-        if let Some(st) = self.stiffness {
+        if let Some((gs, e)) = &self.stiffness {
             let r0 = offset + 3 * red.a.len();
             let sigma = project_soc(&Vector3::new(dual[r0], dual[r0 + 1], dual[r0 + 2]));
-            // Gᵀσ with G the rows pushed in `new`, e = b[r0..r0 + 3].
-            g -= (st.alpha + st.gamma) * sigma[0]
-                + st.beta * (2.0 * sigma[1])
-                + (st.alpha - st.gamma) * sigma[2];
-            value -= sigma[0] * self.b[r0];
+            g += gs.transpose() * sigma;
+            value -= e.dot(&sigma);
         }
         let h: Vector6<f64> = red.basis * g;
         let slack: f64 = (0..6)
             .map(|j| (red.lower[j] * h[j]).min(red.upper[j] * h[j]))
             .sum();
         Some(value + slack)
+    }
+}
+
+/// Clarabel's constraint matrix under construction.
+struct Triplets {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl Triplets {
+    fn push(&mut self, r: usize, c: usize, value: f64) {
+        self.rows.push(r);
+        self.cols.push(c);
+        self.vals.push(value);
+    }
+
+    /// Appends `A[r, 0..4] = coefficients` (non-zeros only).
+    fn push_z_row(&mut self, r: usize, coefficients: &Vector4<f64>) {
+        for (c, &value) in coefficients.iter().enumerate() {
+            if value != 0.0 {
+                self.push(r, c, value);
+            }
+        }
     }
 }
 
@@ -995,5 +1190,350 @@ mod tests {
         assert!(goal_e_lambda(&nm.v) >= 0.5 - 1e-6);
         assert!(nm.objective >= stiff.objective - gap - 1e-9);
         assert!(nm.objective <= 1.02 * stiff.objective + 1e-6);
+    }
+}
+
+/// The dense interior-point fast path against Clarabel (independent second
+/// solver) and against the KKT conditions assembled from Clarabel's data.
+#[cfg(test)]
+mod dense_ipm_tests {
+    use super::super::testkit::*;
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// Both backends on one problem: `(fast path, Clarabel)`.
+    fn both(p: &ShapingProblem) -> (Option<Solution>, Solution) {
+        let opts = SocpOptions::default();
+        let red = reduce(p).unwrap();
+        let program = Program::new(&red, red.stiffness.as_ref());
+        let fast = dense_ipm(p, &program, &opts, Instant::now());
+        let slow = clarabel(p, &program, &opts, Instant::now()).unwrap();
+        (fast, slow)
+    }
+
+    /// ≥ 40 problems of the existing families: active bounds
+    /// (`cross_check_problem`), active stiffness (`active_stiffness_problem`),
+    /// and the paper's box with n from 1 to 200 (some with a stiffness floor).
+    fn families() -> Vec<ShapingProblem> {
+        let mut out = Vec::new();
+        let mut rng = Rng::new(4242);
+        for k in 0..24 {
+            out.push(cross_check_problem(&mut rng, k));
+        }
+        let mut rng = Rng::new(4343);
+        let mut k = 0;
+        let mut stiff = 0;
+        while stiff < 12 && k < 200 {
+            if let Some((p, _, _)) = active_stiffness_problem(&mut rng, k) {
+                out.push(p);
+                stiff += 1;
+            }
+            k += 1;
+        }
+        assert_eq!(stiff, 12);
+        let (lo, up) = paper_bounds();
+        for (i, n) in [1usize, 2, 3, 25, 50, 100, 200].into_iter().enumerate() {
+            let mut p = realistic(&mut rng, n, lo, up);
+            if i % 2 == 1 {
+                p.stiffness = Some(super::super::Stiffness {
+                    hessians: arm_hessians(&mut rng),
+                    min_eigenvalue: 0.0,
+                });
+            }
+            out.push(p);
+        }
+        out
+    }
+
+    #[test]
+    fn dense_ipm_agrees_with_clarabel() {
+        let problems = families();
+        assert!(problems.len() >= 40);
+        let opts = SocpOptions::default();
+        let (mut worst_rel, mut worst_dv) = (0.0f64, 0.0f64);
+        for (k, p) in problems.iter().enumerate() {
+            let (fast, slow) = both(p);
+            let fast = fast.unwrap_or_else(|| panic!("problem {k}: fast path declined"));
+            assert_eq!(fast.backend, BACKEND_DENSE_IPM);
+            assert_eq!(slow.backend, BACKEND_CLARABEL);
+            assert_eq!(fast.status, Status::Optimal);
+            // The public entry point takes the fast path and returns it.
+            let public = solve_socp(p, &opts).unwrap();
+            assert_eq!((public.backend, public.v), (fast.backend, fast.v));
+            // Objectives agree to 1e-9 relative …
+            let scale = slow.objective.abs().max(1.0);
+            let rel = (fast.objective - slow.objective).abs() / scale;
+            assert!(
+                rel <= 1e-9,
+                "problem {k}: {} vs {}",
+                fast.objective,
+                slow.objective
+            );
+            // … and neither beats the other's certified lower bound (weak
+            // duality across two independent solvers).
+            let (gf, gs) = (fast.gap.unwrap(), slow.gap.unwrap());
+            assert!(
+                fast.objective >= slow.objective - gs - 1e-12 * scale,
+                "problem {k}"
+            );
+            // Clarabel's point may violate the stiffness cone by its own
+            // feasibility tolerance (seen: 1e-10 N·m/rad), which can buy it
+            // ~1e-11 relative below the optimum; the fast path's point is
+            // feasible to round-off.
+            assert!(
+                slow.objective >= fast.objective - gf - 1e-10 * scale,
+                "problem {k}: {} < {} − {gf}",
+                slow.objective,
+                fast.objective
+            );
+            // The certificate the fast path was accepted on.
+            assert!(
+                gf <= opts.tol_gap_abs + opts.tol_gap_rel * fast.objective,
+                "{k}: {gf}"
+            );
+            assert_eq!(fast.max_violation, 0.0);
+            assert!(fast.stiffness_shortfall <= 1e-9, "problem {k}");
+            assert!((p.projector * fast.v - fast.v).amax() < 1e-8);
+            worst_rel = worst_rel.max(rel);
+            worst_dv = worst_dv.max((fast.v - slow.v).amax());
+        }
+        // Tensions: the optimum is unique but flat (docs/python-comparison.md:
+        // the ε-optimal set is 1e-2–0.3 N wide at ε = 1e-9), and Clarabel
+        // stops at ε ≈ 1e-10, so v agrees only to the width of that set.
+        assert!(worst_dv <= 0.5, "max |Δv| = {worst_dv} N");
+        eprintln!("dense IPM vs Clarabel: max rel Δf = {worst_rel:e}, max |Δv| = {worst_dv:e} N");
+    }
+
+    /// The cone program as dense `A`, `b` (Clarabel's assembly, not the fast
+    /// path's), the cone sizes, and `q`.
+    fn clarabel_dense(program: &Program) -> (DMatrix<f64>, DVector<f64>, usize, usize) {
+        let (t, b) = program.clarabel_data();
+        let nx = 4 + program.red.a.len();
+        let mut a = DMatrix::zeros(b.len(), nx);
+        for ((&r, &c), &v) in t.rows.iter().zip(&t.cols).zip(&t.vals) {
+            a[(r, c)] += v;
+        }
+        (a, DVector::from_vec(b), program.bound_rows.len(), nx)
+    }
+
+    /// Largest violation of `x ∈ K` (linear rows, then SOC(3) blocks).
+    fn cone_violation(x: &DVector<f64>, linear: usize) -> f64 {
+        let lp = (0..linear).map(|r| -x[r]).fold(0.0, f64::max);
+        (linear..x.len())
+            .step_by(3)
+            .fold(lp, |acc, r| acc.max(x[r + 1].hypot(x[r + 2]) - x[r]))
+    }
+
+    #[test]
+    fn dense_ipm_satisfies_the_kkt_conditions() {
+        for (k, p) in families().iter().enumerate() {
+            let red = reduce(p).unwrap();
+            let program = Program::new(&red, red.stiffness.as_ref());
+            let cone = program.cone_program().unwrap();
+            let mut solver = ipm::Ipm::new(&cone);
+            let settings = ipm::Settings {
+                max_iter: IPM_MAX_ITER,
+                gap_abs: IPM_TOLERANCE,
+                gap_rel: IPM_TOLERANCE,
+                feas: IPM_TOLERANCE,
+            };
+            let converged = solver.run(&settings);
+            let out = solver.outcome(converged);
+            assert!(
+                out.merit <= ipm::POLISH_MERIT,
+                "problem {k}: merit {}",
+                out.merit
+            );
+            let (a, b, linear, nx) = clarabel_dense(&program);
+            let mut q = DVector::zeros(nx);
+            q.rows_mut(4, nx - 4).fill(1.0);
+            let x = DVector::from_iterator(nx, out.z.iter().chain(&out.t).copied());
+            let s = DVector::from_vec(out.slack.clone());
+            let lam = DVector::from_vec(out.dual.clone());
+            let f = out.t.iter().sum::<f64>().max(1.0);
+            // A x + s = b, Aᵀλ + q = 0, s, λ ∈ K, sᵀλ ≈ 0.
+            let pres = (&a * &x + &s - &b).amax() / (1.0 + b.amax());
+            let dres = (a.transpose() * &lam + &q).amax();
+            assert!(pres <= 1e-9, "problem {k}: primal residual {pres}");
+            assert!(dres <= 1e-9, "problem {k}: dual residual {dres}");
+            assert!(cone_violation(&s, linear) <= 0.0 && cone_violation(&lam, linear) <= 0.0);
+            assert!(s.dot(&lam) <= 1e-8 * f, "problem {k}: gap {}", s.dot(&lam));
+
+            // The polished point: s = b − A x with t_i = ‖b_i − A_i z‖ is in
+            // K up to round-off, its duals in K, stationary and complementary.
+            let Some((z, dual)) = ipm::polish(&cone, &out) else {
+                continue;
+            };
+            let t = red
+                .a
+                .iter()
+                .zip(&red.b)
+                .map(|(ai, bi)| (bi - ai * z).norm());
+            let x = DVector::from_iterator(nx, z.iter().copied().chain(t));
+            let s = &b - &a * &x;
+            let lam = DVector::from_vec(dual);
+            assert!(
+                cone_violation(&s, linear) <= 1e-9 * (1.0 + b.amax()),
+                "problem {k}"
+            );
+            assert!(cone_violation(&lam, linear) <= 1e-12, "problem {k}");
+            let dres = (a.transpose() * &lam + &q).amax();
+            assert!(
+                dres <= 1e-10,
+                "problem {k}: polished dual residual {dres} {}",
+                (a.transpose() * &lam + &q).transpose()
+            );
+            assert!(
+                s.dot(&lam).abs() <= 1e-10 * f,
+                "problem {k}: {}",
+                s.dot(&lam)
+            );
+        }
+    }
+
+    /// The paper's nine presets (design.md §6, `crate::scenarios`), built as
+    /// the planner builds them.
+    fn preset_problem(req: &musculoplan_api::PlanRequest) -> ShapingProblem {
+        use crate::arm::{Arm, ElbowBranch};
+        use crate::internal_force::NullSpace;
+        use crate::muscles::Arrangement;
+        use crate::trajectory::CubicPath;
+        use musculoplan_api::Bound;
+        let arm = Arm::paper();
+        let muscles = Arrangement::paper(arm.links[0].length);
+        let branch = ElbowBranch::Positive;
+        let goal = Vector2::from(req.goal);
+        let theta_d = arm.inverse(&goal, branch).unwrap();
+        let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
+        let path = CubicPath {
+            start: Vector2::from(req.start),
+            goal,
+            arrival_time: req.arrival_time,
+        };
+        let samples = path.samples(&arm, branch, req.samples as usize).unwrap();
+        let (Bound::Scalar(lo), Bound::Scalar(up)) = (&req.v_min, &req.v_max) else {
+            panic!("presets use scalar bounds");
+        };
+        ShapingProblem {
+            w_samples: samples
+                .iter()
+                .map(|x| muscles.moment_arms(&arm, &x.theta))
+                .collect(),
+            tau_d: samples.iter().map(|x| x.torque).collect(),
+            projector: ns.projector,
+            null_basis: ns.basis,
+            lower: Vector6::repeat(*lo),
+            upper: Vector6::repeat(*up),
+            stiffness: req.min_stiffness.map(|k| super::super::Stiffness {
+                hessians: muscles.length_hessians(&arm, &theta_d),
+                min_eigenvalue: k,
+            }),
+        }
+    }
+
+    #[test]
+    fn fast_path_is_taken_on_every_paper_scenario() {
+        let opts = SocpOptions::default();
+        let presets = crate::scenarios::all();
+        assert_eq!(presets.len(), 9);
+        for (name, req) in &presets {
+            for k_min in [req.min_stiffness, None] {
+                let mut req = req.clone();
+                req.min_stiffness = k_min;
+                let p = preset_problem(&req);
+                let sol = solve_socp(&p, &opts).unwrap();
+                assert_eq!(sol.backend, BACKEND_DENSE_IPM, "{name} (k_min {k_min:?})");
+                let gap = sol.gap.unwrap();
+                assert!(
+                    gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective,
+                    "{name}"
+                );
+                let (_, slow) = both(&p);
+                let rel = (sol.objective - slow.objective).abs() / slow.objective.max(1.0);
+                assert!(
+                    rel <= 1e-9,
+                    "{name}: {} vs {}",
+                    sol.objective,
+                    slow.objective
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn declined_cases_keep_clarabels_answer() {
+        let opts = SocpOptions::default();
+        // Equality bounds: the dense method has no zero cone.
+        let mut rng = Rng::new(17);
+        let (lo, up) = paper_bounds();
+        let mut p = realistic(&mut rng, 10, lo, up);
+        let vf = interior_internal_force(&mut rng, &p, 20.0);
+        p.lower[2] = vf[2];
+        p.upper[2] = vf[2];
+        let red = reduce(&p).unwrap();
+        let program = Program::new(&red, red.stiffness.as_ref());
+        assert!(program.cone_program().is_none());
+        assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
+        let sol = solve_socp(&p, &opts).unwrap();
+        let reference = clarabel(&p, &program, &opts, Instant::now()).unwrap();
+        assert_eq!(sol.backend, BACKEND_CLARABEL);
+        assert_eq!(
+            (sol.v, sol.objective, sol.iterations, sol.gap),
+            (
+                reference.v,
+                reference.objective,
+                reference.iterations,
+                reference.gap
+            )
+        );
+        assert!((sol.v[2] - vf[2]).abs() <= 1e-6);
+
+        // An infeasible box: the fast path never converges, so it declines
+        // and Clarabel classifies.
+        let (mut lo, mut up) = paper_bounds();
+        lo[0] = 400.0;
+        lo[4] = 400.0;
+        up[1] = 1.0;
+        up[5] = 1.0;
+        let p = realistic(&mut Rng::new(1), 5, lo, up);
+        let red = reduce(&p).unwrap();
+        let program = Program::new(&red, None);
+        assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
+        assert!(matches!(
+            solve_socp(&p, &opts).unwrap_err(),
+            OptimizerError::Infeasible { .. }
+        ));
+
+        // Box feasible, stiffness out of reach: StiffnessInfeasible.
+        let mut p = realistic(&mut rng, 6, lo.map(|_| 0.0), up.map(|_| 500.0));
+        let hessians = arm_hessians(&mut rng);
+        let reach: f64 = hessians.iter().map(|h| 500.0 * h.norm()).sum();
+        p.stiffness = Some(super::super::Stiffness {
+            hessians,
+            min_eigenvalue: 2.0 * reach,
+        });
+        let red = reduce(&p).unwrap();
+        let program = Program::new(&red, red.stiffness.as_ref());
+        assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
+        assert!(matches!(
+            solve_socp(&p, &opts).unwrap_err(),
+            OptimizerError::StiffnessInfeasible { .. }
+        ));
+
+        // An iteration cap below what the dense method needs: Clarabel's
+        // MaxIterations status, as before.
+        let p = realistic(&mut rng, 4, lo.map(|_| 0.0), up.map(|_| 500.0));
+        let sol = solve_socp(
+            &p,
+            &SocpOptions {
+                max_iter: 1,
+                ..opts
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            (sol.status, sol.iterations, sol.backend),
+            (Status::MaxIterations, 1, BACKEND_CLARABEL)
+        );
     }
 }
