@@ -2222,6 +2222,16 @@ components:
       - max_violation
       - solve_seconds
       properties:
+        backend:
+          type:
+          - string
+          - 'null'
+          description: |-
+            Which implementation produced the answer: `dense_ipm` (the SOCP's
+            specialised interior point, accepted only with a certified gap),
+            `clarabel` (the SOCP's general fallback: equal bounds, infeasible
+            boxes, anything the fast path cannot certify) or `nelder_mead`;
+            absent for the conventional method.
         evaluations:
           type: integer
           format: int32

@@ -585,6 +585,7 @@ fn conventional(
     }
     let report = OptimizerReport {
         solver: "none".to_string(),
+        backend: None,
         objective: optimizer::objective(problem, &k_e),
         status: "given".to_string(),
         iterations: 0,
@@ -631,6 +632,7 @@ fn shaped(
     })?;
     let report = OptimizerReport {
         solver: name.to_string(),
+        backend: Some(sol.backend.to_string()),
         objective: sol.objective,
         status: sol.status.as_str().to_string(),
         iterations: sol.iterations,

@@ -315,6 +315,13 @@ pub struct PlanResponse {
 pub struct OptimizerReport {
     /// `socp`, `nelder_mead` or `none`.
     pub solver: String,
+    /// Which implementation produced the answer: `dense_ipm` (the SOCP's
+    /// specialised interior point, accepted only with a certified gap),
+    /// `clarabel` (the SOCP's general fallback: equal bounds, infeasible
+    /// boxes, anything the fast path cannot certify) or `nelder_mead`;
+    /// absent for the conventional method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backend: Option<String>,
     /// `f(k_e)` of Eq. (17) at the answer [N m].
     pub objective: f64,
     /// Solver status (`optimal`, ...; `given` for the conventional method).
