@@ -75,7 +75,7 @@ pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, env = "MUSCULOPLAN_LISTEN", default_value = "127.0.0.1:8080")]
     pub listen: SocketAddr,
-    /// Compute workers (concurrent plans); default: the number of cores.
+    /// Compute workers (concurrent plans); default: the number of cores + 1.
     #[arg(long, env = "MUSCULOPLAN_WORKERS")]
     pub workers: Option<NonZeroUsize>,
     /// Requests that may wait for a worker before the server answers 503.
@@ -167,8 +167,16 @@ impl From<&ServeArgs> for Config {
     }
 }
 
+/// One worker more than there are cores. A worker's permit is held from
+/// the moment its job is handed to a blocking thread until the job ends, so
+/// with `workers = cores` each hand-off (semaphore wake-up on the runtime,
+/// then the blocking thread's wake-up) leaves a core idle: under the issue-8
+/// load only 1.65 of 2 cores were busy (2,110 req/s). The extra worker keeps
+/// a job ready to fill that gap (2,535 req/s, p99 19.2 → 16.2 ms;
+/// docs/benchmarks.md), at the price of at most one job's worth of time
+/// slicing.
 fn default_workers() -> usize {
-    std::thread::available_parallelism().map_or(1, NonZeroUsize::get)
+    std::thread::available_parallelism().map_or(1, NonZeroUsize::get) + 1
 }
 
 /// Shared state of every handler: cheap to clone.

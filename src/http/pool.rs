@@ -4,7 +4,9 @@
 //! semaphores.
 //!
 //! - `running` has one permit per worker: at most `workers` jobs compute at
-//!   once, so the CPU is never oversubscribed however many requests arrive.
+//!   once, so however many requests arrive the CPU holds at most that many
+//!   computations (the server's default is one more than the cores, to
+//!   cover the hand-off between jobs: see `default_workers` in `http`).
 //! - `admitted` has `workers + queue` permits, taken with `try_acquire`: a
 //!   job that finds no permit is refused at once (503 + `Retry-After`)
 //!   instead of queueing without bound.
