@@ -14,8 +14,9 @@
 #      socket errors;
 #   5. times POST /v1/batch holding the nine paper presets exactly as
 #      GET /v1/scenarios returns them (each simulated 5 s at 1 ms, ~4 MB of
-#      JSON back), then the same nine with "simulate": false, BATCH_RUNS times
-#      each with curl (server plus transfer time, from curl's own clock: no
+#      JSON back), then the same nine with "simulate": false, then simulated
+#      like the /v1/plan load (3 s at dt = 0.01), BATCH_RUNS times each
+#      with curl (server plus transfer time, from curl's own clock: no
 #      process start-up);
 #   6. stops the server (SIGTERM, then SIGKILL after 10 s) and exits.
 #
@@ -181,5 +182,8 @@ time_batch presets "$WORK/batch.json"
 echo "the same 9 plans with \"simulate\": false (planning only)"
 jq -c '{requests: [.requests[] | .simulate = false]}' "$WORK/batch.json" >"$WORK/batch-nosim.json"
 time_batch presets-no-sim "$WORK/batch-nosim.json"
+echo "the same 9 plans simulated like the /v1/plan load above (3 s at dt = 0.01)"
+jq -c '{requests: [.requests[] | .simulate = {duration: 3.0, dt: 0.01}]}' "$WORK/batch.json" >"$WORK/batch-3s.json"
+time_batch presets-3s-10ms "$WORK/batch-3s.json"
 echo "idle after load:    $(mem)"
 echo "load at end: $(cut -d' ' -f1-3 /proc/loadavg)"
