@@ -22,6 +22,7 @@
 
 use std::time::Duration;
 
+use super::token::Token;
 use futures_util::{SinkExt, StreamExt};
 use musculoplan_api::bridge::{
     ClientHeartbeat, ClientMessage, ExecutionNotice, ExecutionState, Frame, FrameSource, Hello,
@@ -67,7 +68,7 @@ pub struct BridgeArgs {
     /// Bearer token (prefer the environment variable: command lines are
     /// visible to other users).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
-    pub token: String,
+    pub token: Token,
     /// Watchdog in ms: no frame for this long → the sink gets the safe set-point.
     #[arg(long, default_value_t = 50)]
     pub watchdog_ms: u64,
@@ -152,7 +153,7 @@ pub struct Config {
     /// WebSocket URL including `?rig=`.
     pub url: String,
     /// Bearer token.
-    pub token: String,
+    pub token: Token,
     /// Rig id.
     pub rig: String,
     /// The rig's limits.
@@ -174,7 +175,7 @@ impl Config {
                 reason: format!("{:?} is not 1–64 of A–Z a–z 0–9 . _ -", args.rig),
             });
         }
-        if args.token.trim().is_empty() {
+        if args.token.expose().trim().is_empty() {
             return Err(ClientError::Arg {
                 arg: "token",
                 reason: "empty".into(),
@@ -670,7 +671,7 @@ async fn connect(config: &Config) -> Result<Ws, String> {
         .as_str()
         .into_client_request()
         .map_err(|e| e.to_string())?;
-    let value = format!("Bearer {}", config.token)
+    let value = format!("Bearer {}", config.token.expose())
         .parse()
         .map_err(|_| "the token is not a valid header value".to_string())?;
     req.headers_mut().insert("authorization", value);
@@ -1074,7 +1075,7 @@ mod tests {
             server: "ws://127.0.0.1:8080".into(),
             rig: "lab-1".into(),
             sink: "stdout".into(),
-            token: "x".repeat(20),
+            token: "x".repeat(20).into(),
             watchdog_ms: 50,
             safe_tension: vec![0.0],
             v_min: vec![0.0],

@@ -37,6 +37,7 @@ use super::journal::{self, FRAME_BATCH, Journal, JournalError, JournalPath};
 use super::profile::{Profile, ProfileSpec};
 use super::safety::Limits;
 use super::timing::IntervalStats;
+use super::token::Token;
 
 /// Shortest accepted token \[bytes\]: a guessable token is no protection.
 pub const MIN_TOKEN_LEN: usize = 16;
@@ -180,7 +181,7 @@ impl HubError {
 #[derive(Debug, Clone)]
 pub struct HubConfig {
     /// Bearer token; `None` disables the bridge.
-    pub token: Option<String>,
+    pub token: Option<Token>,
     /// Server-side caps intersected with every rig's declared limits (their
     /// `safe` is not used: a rig's safe set-point is its own).
     pub caps: RigLimits,
@@ -327,7 +328,7 @@ impl Hub {
         if config
             .token
             .as_ref()
-            .is_some_and(|t| t.len() < MIN_TOKEN_LEN)
+            .is_some_and(|t| t.expose().len() < MIN_TOKEN_LEN)
         {
             return Err(HubStartError::WeakToken);
         }
@@ -342,7 +343,10 @@ impl Hub {
         let journal = Journal::open(config.journal.clone()).await?;
         Ok(Hub {
             inner: Arc::new(Inner {
-                token: config.token.as_ref().map(|t| t.as_bytes().to_vec()),
+                token: config
+                    .token
+                    .as_ref()
+                    .map(|t| t.expose().as_bytes().to_vec()),
                 caps,
                 config,
                 rigs: Mutex::new(HashMap::new()),

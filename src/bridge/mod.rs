@@ -10,7 +10,8 @@
 //! - [`profile`]: the set-point generator (smooth ramp, hold, release);
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
 //! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
-//! - [`timing`]: interval statistics (the jitter) of a frame stream.
+//! - [`timing`]: interval statistics (the jitter) of a frame stream;
+//! - [`token`]: the bearer token, which `Debug` never prints.
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
@@ -26,3 +27,4 @@ pub mod rig;
 pub mod safety;
 pub mod sink;
 pub mod timing;
+pub mod token;

@@ -94,7 +94,7 @@ pub struct ServeArgs {
     /// Bearer token of the motor bridge (≥ 16 bytes); unset → the bridge
     /// endpoints answer 503 (disabled, never open).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
-    pub bridge_token: Option<String>,
+    pub bridge_token: Option<crate::bridge::token::Token>,
     /// Execution journal (SQLite) of the motor bridge.
     #[arg(
         long,
@@ -113,7 +113,10 @@ pub struct ServeArgs {
 impl ServeArgs {
     /// The bridge's configuration, if a token is set.
     pub fn bridge_config(&self) -> Option<crate::bridge::hub::HubConfig> {
-        let token = self.bridge_token.clone().filter(|t| !t.is_empty())?;
+        let token = self
+            .bridge_token
+            .clone()
+            .filter(|t| !t.expose().is_empty())?;
         let mut config = crate::bridge::hub::HubConfig {
             token: Some(token),
             journal: crate::bridge::journal::JournalPath::File(self.journal.clone()),
@@ -521,5 +524,15 @@ mod tests {
         assert_eq!(cli.serve.log_format, LogFormat::Json);
         assert!(Cli::try_parse_from(["x", "--workers", "0"]).is_err());
         assert!(Cli::try_parse_from(["x", "--timeout-ms", "0"]).is_err());
+        // The bridge token reaches the hub, but never a `{:?}` of the flags.
+        let secret = "a-token-of-at-least-16-bytes";
+        let cli = Cli::try_parse_from(["x", "--bridge-token", secret]).unwrap();
+        let hub = cli
+            .serve
+            .bridge_config()
+            .expect("a token enables the bridge");
+        assert_eq!(hub.token.as_ref().map(|t| t.expose()), Some(secret));
+        let shown = format!("{:?} {hub:?}", cli.serve);
+        assert!(!shown.contains(secret), "{shown}");
     }
 }

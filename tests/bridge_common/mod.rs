@@ -36,7 +36,7 @@ impl Server {
         Server::start_with(
             "127.0.0.1:0".parse().unwrap(),
             HubConfig {
-                token: token.map(str::to_string),
+                token: token.map(Into::into),
                 // Shared CI cores stall processes for hundreds of ms; the
                 // silence tests set their own timeout.
                 timeout: Duration::from_secs(2),
