@@ -321,15 +321,23 @@ paths:
                   code: upgrade_required
                   message: 'not a WebSocket upgrade: Connection header did not include ''upgrade'''
         '503':
-          description: 'Bridge disabled: no token configured on the server'
+          description: 'Bridge disabled: no token configured on the server; Every rig slot of the server is taken'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
-              example:
-                error:
-                  code: bridge_disabled
-                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+              examples:
+                bridge_disabled:
+                  value:
+                    error:
+                      code: bridge_disabled
+                      message: 'the motor bridge is disabled: no bridge token is configured on the server'
+                too_many_rigs:
+                  value:
+                    error:
+                      code: too_many_rigs
+                      field: rig
+                      message: 'the bridge already serves 32 rigs, its limit: disconnect one first'
       security:
       - bridge_token: []
   /v1/bridge/estop:

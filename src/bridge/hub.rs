@@ -68,6 +68,12 @@ pub enum HubError {
         /// Rig id.
         rig: String,
     },
+    /// Every rig slot of the server is taken.
+    #[error("the bridge already serves {max} rigs, its limit: disconnect one first")]
+    TooManyRigs {
+        /// [`HubConfig::max_rigs`].
+        max: usize,
+    },
     /// The rig has no session.
     #[error("rig {rig:?} is not connected")]
     RigNotConnected {
@@ -108,8 +114,9 @@ pub enum HubError {
 
 /// Wire codes of the bridge's own errors (beyond the service's
 /// `ErrorCode`s) with their HTTP status.
-pub const BRIDGE_CODES: [(&str, u16); 8] = [
+pub const BRIDGE_CODES: [(&str, u16); 9] = [
     ("bridge_disabled", 503),
+    ("too_many_rigs", 503),
     ("unauthorized", 401),
     ("rig_connected", 409),
     ("rig_not_connected", 409),
@@ -131,7 +138,7 @@ impl HubError {
     /// HTTP status of the error.
     pub fn status(&self) -> u16 {
         match self {
-            HubError::Disabled => 503,
+            HubError::Disabled | HubError::TooManyRigs { .. } => 503,
             HubError::Unauthorized { .. } => 401,
             HubError::RigConnected { .. }
             | HubError::RigNotConnected { .. }
@@ -147,6 +154,7 @@ impl HubError {
     pub fn code(&self) -> &'static str {
         match self {
             HubError::Disabled => "bridge_disabled",
+            HubError::TooManyRigs { .. } => "too_many_rigs",
             HubError::Unauthorized { .. } => "unauthorized",
             HubError::RigConnected { .. } => "rig_connected",
             HubError::RigNotConnected { .. } => "rig_not_connected",
@@ -164,7 +172,8 @@ impl HubError {
             HubError::Invalid { field, .. } => Some(field),
             HubError::RigConnected { .. }
             | HubError::RigNotConnected { .. }
-            | HubError::RigBusy { .. } => Some("rig"),
+            | HubError::RigBusy { .. }
+            | HubError::TooManyRigs { .. } => Some("rig"),
             _ => None,
         }
     }
@@ -176,6 +185,9 @@ impl HubError {
         }
     }
 }
+
+/// Default of [`HubConfig::max_rigs`]: a lab's rigs, with room to spare.
+pub const MAX_RIGS: usize = 32;
 
 /// Bridge configuration.
 #[derive(Debug, Clone)]
@@ -193,6 +205,10 @@ pub struct HubConfig {
     pub hello_timeout: Duration,
     /// Where the journal lives.
     pub journal: JournalPath,
+    /// Most rigs connected (or connecting) at once: each holds a session
+    /// task, its channels and a slot, so their number is bounded like every
+    /// other cost a client can ask for.
+    pub max_rigs: usize,
 }
 
 impl Default for HubConfig {
@@ -209,6 +225,7 @@ impl Default for HubConfig {
             timeout: Duration::from_millis(500),
             hello_timeout: Duration::from_secs(2),
             journal: JournalPath::Memory,
+            max_rigs: MAX_RIGS,
         }
     }
 }
@@ -428,6 +445,11 @@ impl Hub {
         let mut rigs = lock(&self.inner.rigs);
         if rigs.contains_key(rig) {
             return Err(HubError::RigConnected { rig: rig.into() });
+        }
+        if rigs.len() >= self.inner.config.max_rigs {
+            return Err(HubError::TooManyRigs {
+                max: self.inner.config.max_rigs,
+            });
         }
         rigs.insert(rig.to_string(), Slot::Reserved);
         Ok(Reservation {
@@ -1239,6 +1261,39 @@ mod tests {
             assert!(n < 100_000);
         }
         unreachable!()
+    }
+
+    #[tokio::test]
+    async fn rig_slots_are_bounded_and_freed_on_disconnect() {
+        let h = Hub::new(HubConfig {
+            token: Some(TOKEN.into()),
+            max_rigs: 2,
+            ..HubConfig::default()
+        })
+        .await
+        .unwrap();
+        let (mut first, _rx) = connected(&h, "rig-a").await;
+        let pending = h.reserve("rig-b").unwrap();
+        // Connected or still connecting, both slots are taken.
+        let Err(err) = h.reserve("rig-c") else {
+            panic!("a third rig must be refused")
+        };
+        assert!(matches!(err, HubError::TooManyRigs { max: 2 }), "{err:?}");
+        assert_eq!(
+            (err.status(), err.code(), err.field()),
+            (503, "too_many_rigs", Some("rig"))
+        );
+        assert_eq!(bridge_code_status("too_many_rigs"), Some(503));
+        // A reservation that never says hello gives its slot back ...
+        drop(pending);
+        let (_second, _rx2) = connected(&h, "rig-c").await;
+        assert!(matches!(
+            h.reserve("rig-d"),
+            Err(HubError::TooManyRigs { .. })
+        ));
+        // ... and so does a session that ends.
+        first.on_disconnect("test");
+        assert!(h.reserve("rig-d").is_ok());
     }
 
     #[tokio::test]

@@ -330,6 +330,13 @@ impl IntoResponses for SocketErrors {
                 rig: "lab-arm-1".into(),
             }],
         );
+        document_hub(
+            &mut r,
+            "Every rig slot of the server is taken",
+            vec![HubError::TooManyRigs {
+                max: crate::bridge::hub::MAX_RIGS,
+            }],
+        );
         r
     }
 }
