@@ -21,7 +21,7 @@
 //! Every input is validated and every failure is a [`SimError`]; nothing here
 //! panics.
 
-use nalgebra::{SVector, Vector2, Vector6};
+use nalgebra::{Matrix2, SVector, Vector2, Vector6};
 use thiserror::Error;
 
 use crate::arm::{Arm, Pose};
@@ -306,17 +306,22 @@ pub fn dynamics<'a>(
         let rhs = muscles.torque_at(arm, &pose, &tension)
             - arm.velocity_terms_at(&pose, &theta_dot)
             - damping * theta_dot;
-        // Cramer's rule: exact for the symmetric 2×2 `M`, no allocation.
-        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-        let acc = if det > 0.0 {
-            Vector2::new(
-                (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
-                (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det,
-            )
-        } else {
-            Vector2::repeat(f64::NAN)
-        };
+        let acc = accelerations(&m, &rhs);
         State::new(theta_dot[0], theta_dot[1], acc[0], acc[1])
+    }
+}
+
+/// `θ̈ = M⁻¹ rhs` of Eq. (9) by Cramer's rule: exact for the symmetric 2×2
+/// `M`, no allocation; NaN when `M` is singular.
+fn accelerations(m: &Matrix2<f64>, rhs: &Vector2<f64>) -> Vector2<f64> {
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    if det > 0.0 {
+        Vector2::new(
+            (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
+            (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det,
+        )
+    } else {
+        Vector2::repeat(f64::NAN)
     }
 }
 
@@ -1438,15 +1443,8 @@ mod arm_tests {
             let rhs = per_point::moment_arms(muscles, arm, &theta) * tension
                 - per_call::velocity_terms(arm, &theta, &theta_dot)
                 - damping * theta_dot;
-            let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-            let acc = if det > 0.0 {
-                Vector2::new(
-                    (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
-                    (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det,
-                )
-            } else {
-                Vector2::repeat(f64::NAN)
-            };
+            // The solve for θ̈ did not change; only M, h and Wα are the reference.
+            let acc = accelerations(&m, &rhs);
             State::new(theta_dot[0], theta_dot[1], acc[0], acc[1])
         }
     }
