@@ -1111,26 +1111,29 @@ mod tests {
         ));
     }
 
-    /// Goal E of Table 3 on the paper's arm, built as the planner does:
-    /// start [−0.2, 0.3], goal [−0.306, 0.194], T = 1.4 s, n = 4, [0, 500] N.
-    pub(crate) fn goal_e_problem(min_stiffness: Option<f64>) -> ShapingProblem {
+    /// The paper's nine presets (design.md §6, `crate::scenarios`), built as
+    /// the planner builds them.
+    pub(super) fn preset_problem(req: &musculoplan_api::PlanRequest) -> ShapingProblem {
         use crate::arm::{Arm, ElbowBranch};
         use crate::internal_force::NullSpace;
         use crate::muscles::Arrangement;
         use crate::trajectory::CubicPath;
+        use musculoplan_api::Bound;
         let arm = Arm::paper();
         let muscles = Arrangement::paper(arm.links[0].length);
         let branch = ElbowBranch::Positive;
-        let goal = Vector2::new(-0.306, 0.194);
+        let goal = Vector2::from(req.goal);
         let theta_d = arm.inverse(&goal, branch).unwrap();
         let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
         let path = CubicPath {
-            start: Vector2::new(-0.2, 0.3),
+            start: Vector2::from(req.start),
             goal,
-            arrival_time: 1.4,
+            arrival_time: req.arrival_time,
         };
-        let samples = path.samples(&arm, branch, 4).unwrap();
-        let (lower, upper) = paper_bounds();
+        let samples = path.samples(&arm, branch, req.samples as usize).unwrap();
+        let (Bound::Scalar(lo), Bound::Scalar(up)) = (&req.v_min, &req.v_max) else {
+            panic!("presets use scalar bounds");
+        };
         ShapingProblem {
             w_samples: samples
                 .iter()
@@ -1139,13 +1142,22 @@ mod tests {
             tau_d: samples.iter().map(|x| x.torque).collect(),
             projector: ns.projector,
             null_basis: ns.basis,
-            lower,
-            upper,
-            stiffness: min_stiffness.map(|k| super::super::Stiffness {
+            lower: Vector6::repeat(*lo),
+            upper: Vector6::repeat(*up),
+            stiffness: req.min_stiffness.map(|k| super::super::Stiffness {
                 hessians: muscles.length_hessians(&arm, &theta_d),
                 min_eigenvalue: k,
             }),
         }
+    }
+
+    /// Goal E of Table 3 on the paper's arm, built as the planner does:
+    /// start [−0.2, 0.3], goal [−0.306, 0.194], T = 1.4 s, n = 4, [0, 500] N
+    /// (the `table3-e` preset), with the given stiffness floor.
+    pub(crate) fn goal_e_problem(min_stiffness: Option<f64>) -> ShapingProblem {
+        let mut req = crate::scenarios::get("table3-e").expect("table3-e preset");
+        req.min_stiffness = min_stiffness;
+        preset_problem(&req)
     }
 
     /// λ_min of the potential's Hessian at goal E, computed independently by
@@ -1391,46 +1403,6 @@ mod dense_ipm_tests {
         }
     }
 
-    /// The paper's nine presets (design.md §6, `crate::scenarios`), built as
-    /// the planner builds them.
-    fn preset_problem(req: &musculoplan_api::PlanRequest) -> ShapingProblem {
-        use crate::arm::{Arm, ElbowBranch};
-        use crate::internal_force::NullSpace;
-        use crate::muscles::Arrangement;
-        use crate::trajectory::CubicPath;
-        use musculoplan_api::Bound;
-        let arm = Arm::paper();
-        let muscles = Arrangement::paper(arm.links[0].length);
-        let branch = ElbowBranch::Positive;
-        let goal = Vector2::from(req.goal);
-        let theta_d = arm.inverse(&goal, branch).unwrap();
-        let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
-        let path = CubicPath {
-            start: Vector2::from(req.start),
-            goal,
-            arrival_time: req.arrival_time,
-        };
-        let samples = path.samples(&arm, branch, req.samples as usize).unwrap();
-        let (Bound::Scalar(lo), Bound::Scalar(up)) = (&req.v_min, &req.v_max) else {
-            panic!("presets use scalar bounds");
-        };
-        ShapingProblem {
-            w_samples: samples
-                .iter()
-                .map(|x| muscles.moment_arms(&arm, &x.theta))
-                .collect(),
-            tau_d: samples.iter().map(|x| x.torque).collect(),
-            projector: ns.projector,
-            null_basis: ns.basis,
-            lower: Vector6::repeat(*lo),
-            upper: Vector6::repeat(*up),
-            stiffness: req.min_stiffness.map(|k| super::super::Stiffness {
-                hessians: muscles.length_hessians(&arm, &theta_d),
-                min_eigenvalue: k,
-            }),
-        }
-    }
-
     #[test]
     fn fast_path_is_taken_on_every_paper_scenario() {
         let opts = SocpOptions::default();
@@ -1440,7 +1412,7 @@ mod dense_ipm_tests {
             for k_min in [req.min_stiffness, None] {
                 let mut req = req.clone();
                 req.min_stiffness = k_min;
-                let p = preset_problem(&req);
+                let p = super::tests::preset_problem(&req);
                 let sol = solve_socp(&p, &opts).unwrap();
                 assert_eq!(sol.backend, BACKEND_DENSE_IPM, "{name} (k_min {k_min:?})");
                 let gap = sol.gap.unwrap();
