@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Load test of the HTTP service (issue 8; figures in docs/benchmarks.md).
+# Load test of the HTTP service against its performance targets (figures in
+# docs/benchmarks.md).
 #
 #   scripts/loadtest.sh            # build the release server, run, print the figures
 #

@@ -38,17 +38,11 @@
 //! client-facing error with its wire code).
 #![warn(missing_docs)]
 
-pub mod arm;
+pub use musculoplan_core::{
+    arm, error, internal_force, muscles, optimizer, path_metrics, planner, potential, scenarios,
+    simulation, trajectory,
+};
+
 pub mod bridge;
-pub mod error;
 pub mod http;
-pub mod internal_force;
-pub mod muscles;
-pub mod optimizer;
-pub mod path_metrics;
-pub mod planner;
 pub mod plot;
-pub mod potential;
-pub mod scenarios;
-pub mod simulation;
-pub mod trajectory;

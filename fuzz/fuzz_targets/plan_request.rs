@@ -61,7 +61,7 @@ fuzz_target!(|data: &[u8]| {
     cap(&mut req);
     if let Ok(resp) = planner::plan(&req) {
         // serde_json writes a NaN or ∞ as `null`: a plan must carry `null`
-        // only where the contract allows it (design.md §7).
+        // only where the contract allows it (docs/model.md §17).
         let json = serde_json::to_value(&resp).expect("a plan serialises");
         check_nulls(&json, "", &req);
     }

@@ -1,5 +1,6 @@
-"""Timings of the Python reference pipeline (issue 8's "straightforward
-alternative a user might pick"): numpy + scipy + cvxpy, run in-process.
+"""Timings of the Python reference pipeline (the "straightforward
+alternative a user might pick" of the performance targets in
+docs/benchmarks.md): numpy + scipy + cvxpy, run in-process.
 
 Figures (Fig. 4 scenario: x0 = [0.2, 0.4], xf = [-0.2, 0.2], T = 0.5, n = 4,
 v_max = 500):

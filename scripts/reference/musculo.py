@@ -1,18 +1,20 @@
 """Independent Python reference implementation of the musculoplan model.
 
-Written from the specification only (`paper.md`, Matsutani/Tahara/Kino, and
-`design.md` sections 1-6), without reference to the Rust sources, so that the
-two implementations cross-check each other.  Equation numbers are the paper's.
+Written from the paper (Matsutani, Tahara and Kino, "End-point trajectory
+shaping based on an arbitrary vector for feedforward control of muscular
+internal forces") and the model description (docs/model.md) only, without
+reference to the Rust sources, so that the two implementations cross-check
+each other.  Equation numbers are the paper's.
 
-Conventions (design.md §1-2): SI units; shoulder at the origin; theta1 from the
-+x axis, theta2 the elbow angle relative to link 1 (counter-clockwise
-positive); default elbow branch theta2 > 0.  Bodies: 0 = base (world),
+Conventions (docs/model.md §2, §4-5): SI units; shoulder at the origin;
+theta1 from the +x axis, theta2 the elbow angle relative to link 1
+(counter-clockwise positive); default elbow branch theta2 > 0.  Bodies: 0 = base (world),
 1 = link 1 (origin at the shoulder), 2 = link 2 (origin at the elbow); a point
 on a body is [along, perpendicular] in that body's frame.
 
 Differentiation choices (deliberately different from the Rust service, which
-uses cross-product moment arms and, per design.md, tests against central
-differences):
+uses cross-product moment arms and tests them against central differences of
+q):
   * W(theta) = -(dq/dtheta)^T is computed by the chain rule through the
     *velocity of each attachment point* (dp/dtheta_k = R90 (p - pivot_k)),
     and cross-checked against a complex-step derivative of q (exact to
@@ -20,8 +22,8 @@ differences):
   * The muscle-length Hessians are analytic (second derivative of |d|), and
     cross-checked by complex-stepping the analytic gradient.
   * The potential Hessian reported as "stability" is obtained from P(theta)
-    alone by Richardson-extrapolated central differences (design: "finite
-    differences of P"), and compared to the analytic sum  sum_j v_j Hess q_j.
+    alone by Richardson-extrapolated central differences of P, and compared
+    to the analytic sum  sum_j v_j Hess q_j.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ Array = NDArray[np.float64]
 
 
 # ---------------------------------------------------------------------------
-# Arm (design.md §1, paper Table 1)
+# Arm (docs/model.md §2-3, paper Table 1)
 # ---------------------------------------------------------------------------
 
 
@@ -66,7 +68,7 @@ class Muscle:
 def default_muscles(
     a: float = 0.120, d: float = 0.020, h: float = 0.050, s: float = 0.010, l1: float = 0.315
 ) -> list[Muscle]:
-    """Default arrangement, design.md §2 table (reconstruction of Table 2)."""
+    """Default arrangement, docs/model.md §6 table (reconstruction of Table 2)."""
     return [
         Muscle("m1", 0, (-a, -d), 1, (d, s)),
         Muscle("m2", 0, (a, -d), 1, (d, -s)),
@@ -95,10 +97,9 @@ class Unreachable(ValueError):
 
 
 # Radial distance [m] from the annulus rims |l1 - l2| and l1 + l2 inside which
-# a point is refused: there sin(theta2) -> 0 and J is singular.  design.md only
-# says "a small margin"; 1 mm keeps sin(theta2) >= 0.047 for the default arm
-# and is the value the service was found to use (compare.py checks the
-# potential grid's null pattern against it).
+# a point is refused: there sin(theta2) -> 0 and J is singular.  1 mm
+# (docs/model.md §2) keeps sin(theta2) >= 0.047 for the default arm; compare.py
+# checks the potential grid's null pattern against the service's.
 IK_MARGIN = 1e-3
 
 
@@ -160,7 +161,7 @@ def jac_dot(arm: Arm, th: Array, thd: Array) -> Array:
 
 
 def mass_matrix(arm: Arm, th: Array) -> Array:
-    """Inertia matrix M(theta) of Eq. (9) (design.md §1)."""
+    """Inertia matrix M(theta) of Eq. (9) (docs/model.md §3)."""
     c2 = np.cos(th[1])
     m11 = (
         arm.m1 * arm.lg1**2
@@ -184,7 +185,7 @@ def damping(arm: Arm) -> Array:
 
 
 # ---------------------------------------------------------------------------
-# Muscles (design.md §2, Eqs. 1-3)
+# Muscles (docs/model.md §4-6, Eqs. 1-3)
 # ---------------------------------------------------------------------------
 
 
@@ -357,14 +358,14 @@ def potential_hessian_fd(model: Model, th_d: Array, v: Array, h: float = 1e-2) -
 
 
 def potential_hessian_analytic(model: Model, th_d: Array, v: Array) -> Array:
-    """Σ_j v_j ∇²q_j(θd) (design.md §3 stability criterion)."""
+    """Σ_j v_j ∇²q_j(θd) (docs/model.md §8 stability criterion)."""
     _, _, H = length_derivatives(model, th_d)
     return np.einsum("j,jkl->kl", v, H)
 
 
 def potential_grid(model: Model, th_d: Array, v: Array, xs: Array, ys: Array) -> Array:
     """P on a task-space grid, rows over y, columns over x; NaN where
-    unreachable (design.md §3)."""
+    unreachable (docs/model.md §8)."""
     X, Y = np.meshgrid(xs, ys)
     th = ik(model.arm, np.stack([X, Y], axis=-1), strict=False)
     return potential(model, th, th_d, v)
@@ -496,7 +497,7 @@ def optimal_set_extent(
 
 
 # ---------------------------------------------------------------------------
-# Simulation (design.md §5)
+# Simulation (docs/model.md §14-15)
 # ---------------------------------------------------------------------------
 
 
@@ -561,7 +562,7 @@ def _point_segment_distance(p: Array, a: Array, b: Array) -> Array:
 
 
 def path_metrics(sim: dict, x0, xf, T: float, converged_tol: float = 1e-3) -> dict:
-    """design.md §5 metrics on the sampled output.
+    """docs/model.md §15 metrics on the sampled output.
 
     settling_time: first output time after which |x − xf| ≤ 5% |xf − x0|
     holds for every later sample (None if not settled at the horizon).
@@ -570,8 +571,7 @@ def path_metrics(sim: dict, x0, xf, T: float, converged_tol: float = 1e-3) -> di
     peak_speed: max over samples of |J(θ) θ̇| (exact end-point speed);
     peak_speed_fd: max |x_{k+1} − x_k| / dt (the sampled-path estimate).
     settled: settling_time exists.  converged: settled and final error
-    ≤ converged_tol (design.md does not define "converged"; 1 mm matches the
-    service's verdicts on all 27 paper runs)."""
+    ≤ converged_tol (1 mm, the service's rule, docs/model.md §15)."""
     x0 = np.asarray(x0, float)
     xf = np.asarray(xf, float)
     t, x = sim["t"], sim["x"]
@@ -598,7 +598,7 @@ def path_metrics(sim: dict, x0, xf, T: float, converged_tol: float = 1e-3) -> di
 
 
 # ---------------------------------------------------------------------------
-# Whole pipeline, mirroring the service's response fields (design.md §7)
+# Whole pipeline, mirroring the service's response fields (docs/model.md §17)
 # ---------------------------------------------------------------------------
 
 

@@ -69,8 +69,11 @@ pub enum ModelError {
 }
 
 /// Machine-readable error class. The wire string is [`ErrorCode::as_str`].
+///
+/// Deliberately exhaustive (not `#[non_exhaustive]`): the codes are the wire
+/// contract, and the server's code → status map must fail to compile when a
+/// code is added without a status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
 pub enum ErrorCode {
     /// The body is not JSON, or not of the request's shape.
     InvalidJson,
