@@ -59,7 +59,7 @@ async fn plan_equals_the_library_for_every_method_and_solver() {
             &without_timing(as_json(&want)),
             &format!("{method:?}/{solver:?} plan"),
         );
-        // The wire shape of design.md §7, not merely equal to something.
+        // The wire shape of docs/model.md §17, not merely equal to something.
         assert_eq!(body["method"], as_json(&method));
         assert_eq!(body["tension"].as_array().unwrap().len(), 6);
         assert_eq!(

@@ -1,5 +1,5 @@
 //! Every error status the service can answer, provoked over real HTTP; each
-//! body must be the error object of design.md §7 (never plain text).
+//! body must be the error object of docs/model.md §17 (never plain text).
 
 mod support;
 

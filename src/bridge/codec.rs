@@ -262,6 +262,7 @@ pub fn decode_json(text: &str) -> Result<SinkFrame, CodecError> {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use proptest::test_runner::RngSeed;
 
     fn frame() -> SinkFrame {
         SinkFrame {
@@ -378,6 +379,12 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(ProptestConfig {
+            // A fixed seed: every run draws the same cases, so a failure
+            // reproduces and a pass means the same thing each time.
+            rng_seed: RngSeed::Fixed(0x636f_6465),
+            ..ProptestConfig::with_cases(256)
+        })]
         /// Narrowing never rounds a tension up (so never above v_max).
         #[test]
         fn narrowing_rounds_toward_zero(x in 0.0..1e5f64) {

@@ -351,6 +351,7 @@ mod tests {
     use super::*;
     use musculoplan_api::bridge::RigLimits;
     use proptest::prelude::*;
+    use proptest::test_runner::RngSeed;
 
     fn limits(slew: f64) -> Limits {
         Limits::new(RigLimits {
@@ -639,7 +640,12 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(64))]
+        #![proptest_config(ProptestConfig {
+            // A fixed seed: every run draws the same cases, so a failure
+            // reproduces and a pass means the same thing each time.
+            rng_seed: RngSeed::Fixed(0x7072_6f66),
+            ..ProptestConfig::with_cases(64)
+        })]
         /// Any admissible start and target, any rate and durations, any
         /// pattern of skipped ticks: every set-point is within the limits
         /// and moves at most slew·Δt; the last one is the safe set-point.

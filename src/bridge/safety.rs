@@ -363,6 +363,7 @@ impl SlewBudget {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use proptest::test_runner::RngSeed;
 
     pub(crate) fn rig() -> RigLimits {
         RigLimits {
@@ -495,6 +496,12 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(ProptestConfig {
+            // A fixed seed: every run draws the same cases, so a failure
+            // reproduces and a pass means the same thing each time.
+            rng_seed: RngSeed::Fixed(0x7361_6665),
+            ..ProptestConfig::with_cases(256)
+        })]
         /// Over any run of frames the budget moves each muscle at most
         /// slew·(elapsed + burst); the output is always bounded and finite.
         #[test]

@@ -62,8 +62,8 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
 ///
 /// Why not plan, then let axum's `Json` encode: the nine paper presets with
 /// their default 5 s simulations answer about 4 MB of JSON, and encoding it on
-/// one async thread took as long as planning on all cores (issue 8,
-/// docs/benchmarks.md). Encoding here spreads it over the cores and keeps
+/// one async thread took as long as planning on all cores
+/// (docs/benchmarks.md). Encoding here spreads it over the cores and keeps
 /// this CPU work inside the worker pool's accounting.
 pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<Vec<u8>>, serde_json::Error> {
     requests

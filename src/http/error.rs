@@ -1,5 +1,5 @@
 //! Error responses: the one mapping [`ErrorCode`] → HTTP status, and the
-//! guards that keep every error body the JSON object of design.md §7.
+//! guards that keep every error body the JSON object of docs/model.md §17.
 //!
 //! Server faults (a panic, a worker that died) are logged with their
 //! details and answered with a bare `internal` error: internals are never

@@ -1,7 +1,7 @@
 //! Request bodies: [`ApiJson`], the JSON extractor every POST route uses.
 //!
 //! It replaces axum's `Json`, whose rejections are plain text, with the
-//! error object of design.md §7:
+//! error object of docs/model.md §17:
 //! - no or wrong `Content-Type` → 415 `unsupported_media_type`;
 //! - body over the limit → 413 `payload_too_large`;
 //! - then [`decode_json`], shared with the CLI so that the same bytes give

@@ -1,4 +1,4 @@
-//! The HTTP service: the v1 wire contract (design.md §7) over axum.
+//! The HTTP service: the v1 wire contract (docs/model.md §17) over axum.
 //!
 //! One module per resource ([`plan`], [`batch`], [`potential`],
 //! [`scenarios`], [`health`], [`metrics`], the motor [`bridge`]), plus the plumbing every route

@@ -1,4 +1,4 @@
-//! `POST /v1/plan`: one plan, the v1 wire contract (design.md §7).
+//! `POST /v1/plan`: one plan, the v1 wire contract (docs/model.md §17).
 
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PlanResponse};

@@ -1,7 +1,7 @@
 //! Contour lines of a gridded field by marching squares, joined into
 //! polylines, and the band index of a value between levels.
 //!
-//! The potential grids of design.md §3 have `null` (unreachable) cells; a
+//! The potential grids of docs/model.md §8 have `null` (unreachable) cells; a
 //! square with any missing corner draws nothing, so no line crosses the
 //! edge of the workspace.
 

@@ -20,7 +20,7 @@ const TOLERANCE_PX: f64 = 0.3;
 /// Points on the drawn desired curve over `[0, T]`.
 const DESIRED_POINTS: usize = 200;
 
-/// The settling band of design.md §5: `|x − xf| ≤ 5% of |xf − x0|`.
+/// The settling band of docs/model.md §15: `|x − xf| ≤ 5% of |xf − x0|`.
 const SETTLING_FRACTION: f64 = 0.05;
 
 /// `x(t)` (top) and `y(t)` (bottom) of both simulations, the desired cubic

@@ -1,13 +1,14 @@
 //! Property tests of the model's invariants over random goals and random
 //! (valid) muscle arrangements.
 
-use musculoplan::arm::{Arm, ElbowBranch};
-use musculoplan::internal_force::NullSpace;
-use musculoplan::muscles::Arrangement;
-use musculoplan::potential::PotentialField;
 use musculoplan_api::PlanRequest;
+use musculoplan_core::arm::{Arm, ElbowBranch};
+use musculoplan_core::internal_force::NullSpace;
+use musculoplan_core::muscles::Arrangement;
+use musculoplan_core::potential::PotentialField;
 use nalgebra::{Vector2, Vector6};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 /// A point of the default arm's comfortable workspace (θ2 > 0 branch).
 fn reachable_point() -> impl Strategy<Value = Vector2<f64>> {
@@ -27,7 +28,12 @@ fn perturbed_arrangement() -> impl Strategy<Value = Arrangement> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig {
+        // A fixed seed: every run draws the same cases, so a failure
+        // reproduces and a pass means the same thing each time.
+        rng_seed: RngSeed::Fixed(0x6e75_6c6c),
+        ..ProptestConfig::with_cases(256)
+    })]
 
     /// Eq. (12): W(θd) N(θd) = 0 for any goal and arrangement, and N is a
     /// symmetric idempotent of rank 4.

@@ -1,14 +1,14 @@
 //! The paper's claims (§§5–6) reproduced on the default arrangement
-//! (design.md §6), planning and simulating each scenario three ways.
+//! (docs/model.md §16), planning and simulating each scenario three ways.
 
-use musculoplan::planner;
-use musculoplan::scenarios::{self, COMPARISON_HORIZON};
 use musculoplan_api::{PlanRequest, PlanResponse, Simulate};
+use musculoplan_core::planner;
+use musculoplan_core::scenarios::{self, COMPARISON_HORIZON};
 
 fn ok<'a>(
     name: &str,
     what: &str,
-    r: &'a Result<PlanResponse, musculoplan::error::Error>,
+    r: &'a Result<PlanResponse, musculoplan_core::error::Error>,
 ) -> &'a PlanResponse {
     r.as_ref().unwrap_or_else(|e| panic!("{name} {what}: {e}"))
 }
@@ -92,7 +92,7 @@ fn fig4_bulge_matches_the_design_figures() {
     let c = &rows[0];
     let conv = c.conventional.as_ref().unwrap().metrics.clone().unwrap();
     let socp = c.socp.as_ref().unwrap().metrics.clone().unwrap();
-    // design.md §2: 65 mm → 23 mm.
+    // docs/model.md §6: 65 mm → 23 mm.
     assert!(
         (conv.max_deviation - 0.065).abs() < 2e-3,
         "{}",

@@ -1,5 +1,5 @@
 //! Property: every solver respects the tension bounds of Eq. (21) (with the
-//! per-muscle pretension `v_min` generalisation, design.md §4) for any valid
+//! per-muscle pretension `v_min` generalisation, docs/model.md §11) for any valid
 //! request, or refuses it with a clean, typed error — never a panic, never a
 //! tension outside `[v_min, v_max]`.
 //!
@@ -15,21 +15,21 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use musculoplan::arm::{Arm, ElbowBranch};
-use musculoplan::error::ErrorCode;
-use musculoplan::muscles::Arrangement;
-use musculoplan::planner;
 use musculoplan_api::{Bound, Method, PlanRequest, PlanResponse, Simulate, Solver};
+use musculoplan_core::arm::{Arm, ElbowBranch};
+use musculoplan_core::error::ErrorCode;
+use musculoplan_core::muscles::Arrangement;
+use musculoplan_core::planner;
 use nalgebra::{Vector2, Vector6};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-/// Absolute slack on a bound [N] (the brief's 1e-6; SOCP's interior point
+/// Absolute slack on a bound [N] (docs/model.md §13: 1e-6 N; SOCP's interior point
 /// lands within ~1e-9 of an active bound, NM's repair within 1e-6).
 const SLACK: f64 = 1e-6;
 
 /// A point of the paper's workspace (the disc of radius 0.15 m around
-/// `[−0.2, 0.3]` and the band of Fig. 4, design.md §2) or, one time in four,
+/// `[−0.2, 0.3]` and the band of Fig. 4, docs/model.md §6) or, one time in four,
 /// anywhere in the reachable annulus of the default arm, where the default
 /// arrangement may not be able to hold a goal at all.
 fn workspace_point() -> impl Strategy<Value = [f64; 2]> {
