@@ -147,6 +147,16 @@ paths:
                 error:
                   code: invalid_json
                   message: EOF while parsing an object at line 1 column 19
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
         '413':
           description: Body larger than the server's limit (`--body-limit`)
           content:
@@ -158,15 +168,23 @@ paths:
                   code: payload_too_large
                   message: request body exceeds the limit of 1048576 bytes
         '415':
-          description: Missing or non-JSON Content-Type
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
-              example:
-                error:
-                  code: unsupported_media_type
-                  message: 'expected a body with Content-Type: application/json'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
         '422':
           description: 'Well-formed but invalid or infeasible: `field` names the culprit'
           content:
@@ -453,7 +471,7 @@ paths:
       tags:
       - presets
       summary: |-
-        The default arm (Table 1) and muscle arrangement (design.md §2), exactly
+        The default arm (Table 1) and muscle arrangement (docs/model.md §6), exactly
         as a request's `arm` field would carry them: edit and send back.
       operationId: defaults
       responses:
@@ -566,6 +584,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
         '409':
           description: Rig not connected, busy, or e-stop latched
           content:
@@ -601,15 +629,23 @@ paths:
                   code: payload_too_large
                   message: request body exceeds the limit of 1048576 bytes
         '415':
-          description: Missing or non-JSON Content-Type
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
-              example:
-                error:
-                  code: unsupported_media_type
-                  message: 'expected a body with Content-Type: application/json'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
         '422':
           description: 'Well-formed but invalid or infeasible: `field` names the culprit; Target outside the rig''s limits (refused, never clamped), or an invalid rate or duration'
           content:
@@ -962,6 +998,16 @@ paths:
                 error:
                   code: invalid_json
                   message: EOF while parsing an object at line 1 column 19
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
         '413':
           description: Body larger than the server's limit (`--body-limit`)
           content:
@@ -973,15 +1019,23 @@ paths:
                   code: payload_too_large
                   message: request body exceeds the limit of 1048576 bytes
         '415':
-          description: Missing or non-JSON Content-Type
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
-              example:
-                error:
-                  code: unsupported_media_type
-                  message: 'expected a body with Content-Type: application/json'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
         '422':
           description: 'Well-formed but invalid or infeasible: `field` names the culprit'
           content:
@@ -1138,6 +1192,16 @@ paths:
                   code: not_found
                   field: kind
                   message: unknown plot kind `fig7`; expected one of path, timeseries, tension, potential
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
         '413':
           description: Body larger than the server's limit (`--body-limit`)
           content:
@@ -1149,15 +1213,23 @@ paths:
                   code: payload_too_large
                   message: request body exceeds the limit of 1048576 bytes
         '415':
-          description: Missing or non-JSON Content-Type
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
-              example:
-                error:
-                  code: unsupported_media_type
-                  message: 'expected a body with Content-Type: application/json'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
         '422':
           description: 'Well-formed but invalid or infeasible: `field` names the culprit'
           content:
@@ -1293,6 +1365,16 @@ paths:
                 error:
                   code: invalid_json
                   message: EOF while parsing an object at line 1 column 19
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
         '413':
           description: Body larger than the server's limit (`--body-limit`)
           content:
@@ -1304,15 +1386,23 @@ paths:
                   code: payload_too_large
                   message: request body exceeds the limit of 1048576 bytes
         '415':
-          description: Missing or non-JSON Content-Type
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
-              example:
-                error:
-                  code: unsupported_media_type
-                  message: 'expected a body with Content-Type: application/json'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
         '422':
           description: 'Well-formed but invalid or infeasible: `field` names the culprit'
           content:
@@ -1401,7 +1491,7 @@ paths:
       tags:
       - presets
       summary: |-
-        The paper's scenarios (design.md §6): `fig4` and `table3-a` ..
+        The paper's scenarios (docs/model.md §16): `fig4` and `table3-a` ..
         `table3-h`, each a plan request ready to `POST /v1/plan`.
       operationId: list
       responses:
@@ -2050,8 +2140,10 @@ components:
           items:
             type: integer
             format: int32
-            minimum: 0
-          description: '`[nx, ny]` points; `nx·ny` ≤ 1 000 000.'
+            minimum: 2
+          description: '`[nx, ny]` points, each at least 2; `nx·ny` ≤ 1 000 000.'
+          maxItems: 2
+          minItems: 2
         x:
           type: array
           items:

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
-use musculoplan::error::{Error, decode_json};
+use musculoplan::error::{Error, decode_json, decode_object};
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::PlanRequest;
@@ -144,7 +144,7 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             };
-            match decode_json::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
+            match decode_object::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
                 Ok(resp) => print_json(&resp),
                 Err(e) => fail(&e),
             }
@@ -157,8 +157,13 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             };
-            match decode_json::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
-                Ok(svg) => emit(&svg),
+            match decode_object::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
+                Ok(figure) => {
+                    if let Some(omitted) = &figure.omitted {
+                        eprintln!("musculoplan: not drawn: {omitted} (the figure says why)");
+                    }
+                    emit(&figure.svg)
+                }
                 Err(e) => fail(&e),
             }
         }

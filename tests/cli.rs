@@ -91,7 +91,7 @@ fn every_validation_rule_names_its_field_and_exits_nonzero() {
             with(json!({"samples": -1})),
             "invalid_request",
             Some("samples"),
-            "u32",
+            "an integer from 1 to 1000",
         ),
         (
             with(json!({"arrival_time": 0.0})),

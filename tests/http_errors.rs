@@ -114,10 +114,16 @@ async fn invalid_requests_are_422_naming_the_field() {
     let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
     assert_eq!(e["error"]["field"], "goal[0]");
 
-    // /v1/potential without a grid.
+    // /v1/potential without a grid: a missing field, like serde's own.
     let r = post_raw(&server, "/v1/potential", &base.to_string()).await;
-    let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "out_of_range").await;
+    let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "invalid_request").await;
     assert_eq!(e["error"]["field"], "potential");
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("missing field")
+    );
     // Failed computations give their worker back.
     let stats = server.state.pool().stats();
     assert_eq!((stats.busy, stats.queued), (0, 0));

@@ -380,8 +380,12 @@ fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
     );
 
     for (r, colour, name) in [
-        (&c.shaped, palette::SHAPED, "shaped"),
-        (&c.conventional, palette::CONVENTIONAL, "conventional"),
+        (c.shaped.as_ref().unwrap(), palette::SHAPED, "shaped"),
+        (
+            c.conventional.as_ref().unwrap(),
+            palette::CONVENTIONAL,
+            "conventional",
+        ),
     ] {
         assert_traces(
             &chart,
@@ -398,7 +402,15 @@ fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
     // The desired path: x0, then the samples x_1..x_n (Eq. 23).
     let desired = svg.lines(palette::DESIRED)[0];
     let expect: Vec<(f64, f64)> = std::iter::once((0.2, 0.4))
-        .chain(c.shaped.desired.points.iter().map(|p| (p[0], p[1])))
+        .chain(
+            c.shaped
+                .as_ref()
+                .unwrap()
+                .desired
+                .points
+                .iter()
+                .map(|p| (p[0], p[1])),
+        )
         .collect();
     assert_eq!(desired.points.len(), expect.len());
     for (p, e) in desired.points.iter().zip(&expect) {
@@ -420,7 +432,10 @@ fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
 
     // Each muscle of each pose is drawn between its two attachment points.
     let muscles = svg.lines(palette::MUSCLE);
-    for theta in [c.shaped.start_joint, c.shaped.goal_joint] {
+    for theta in [
+        c.shaped.as_ref().unwrap().start_joint,
+        c.shaped.as_ref().unwrap().goal_joint,
+    ] {
         let ends = c
             .model
             .muscles
@@ -467,6 +482,8 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
     let half_band = 0.05 * (xf - x0).norm();
     let t_end = c
         .shaped
+        .as_ref()
+        .unwrap()
         .simulation
         .as_ref()
         .unwrap()
@@ -489,8 +506,8 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
         // Polylines of this panel lie between its top and its axis row.
         let in_panel = |l: &&Polyline| l.points.iter().all(|p| p.1 > above && p.1 < row_y);
         for (r, colour) in [
-            (&c.shaped, palette::SHAPED),
-            (&c.conventional, palette::CONVENTIONAL),
+            (c.shaped.as_ref().unwrap(), palette::SHAPED),
+            (c.conventional.as_ref().unwrap(), palette::CONVENTIONAL),
         ] {
             let lines: Vec<_> = svg.lines(colour).into_iter().filter(in_panel).collect();
             assert_eq!(lines.len(), 1);
@@ -534,7 +551,15 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
                 && (chart.x.px(t_end) - (r.x + r.w)).abs() <= TOL_PX
         );
     }
-    let ts = c.shaped.metrics.as_ref().unwrap().settling_time.unwrap();
+    let ts = c
+        .shaped
+        .as_ref()
+        .unwrap()
+        .metrics
+        .as_ref()
+        .unwrap()
+        .settling_time
+        .unwrap();
     assert!(svg.has_text(&format!("shaped, settles (5%) at {ts:.2} s")));
 }
 
@@ -545,7 +570,7 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
     req.v_min = Bound::Scalar(5.0);
     let c = Comparison::plan(PlotKind::Tension, &req).unwrap();
     assert!(
-        c.shaped.simulation.is_none(),
+        c.shaped.as_ref().unwrap().simulation.is_none(),
         "the tension figure needs no simulation"
     );
     let text = plot::tension(&c).unwrap();
@@ -572,8 +597,8 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
     let zero = y.px(0.0);
     let mut centres = Vec::new();
     for (r, colour) in [
-        (&c.shaped, palette::SHAPED),
-        (&c.conventional, palette::CONVENTIONAL),
+        (c.shaped.as_ref().unwrap(), palette::SHAPED),
+        (c.conventional.as_ref().unwrap(), palette::CONVENTIONAL),
     ] {
         // Bars stand on zero (the legend swatch does not).
         let mut bars: Vec<Rect> = svg
@@ -673,8 +698,8 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
         .collect();
     let mut checked = 0;
     for (k, (r, colour)) in [
-        (&c.shaped, palette::SHAPED),
-        (&c.conventional, palette::CONVENTIONAL),
+        (c.shaped.as_ref().unwrap(), palette::SHAPED),
+        (c.conventional.as_ref().unwrap(), palette::CONVENTIONAL),
     ]
     .into_iter()
     .enumerate()
@@ -805,7 +830,7 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
 fn potential_grids_are_bounded_and_default_when_omitted() {
     let req = scenarios::get("table3-g").unwrap();
     let c = Comparison::plan(PlotKind::Potential, &req).unwrap();
-    let g = c.shaped.potential.as_ref().unwrap();
+    let g = c.shaped.as_ref().unwrap().potential.as_ref().unwrap();
     let spec = plot::default_grid(req.start, req.goal);
     assert_eq!(
         (g.x.len() as u32, g.y.len() as u32),
@@ -825,22 +850,28 @@ fn potential_grids_are_bounded_and_default_when_omitted() {
         ..req
     };
     let c = Comparison::plan(PlotKind::Potential, &req).unwrap();
-    let g = c.conventional.potential.as_ref().unwrap();
+    let g = c.conventional.as_ref().unwrap().potential.as_ref().unwrap();
     assert_eq!((g.x.len() as u32, g.y.len()), (plot::MAX_PLOT_GRID, 7));
     assert_eq!(g.x[0], -0.4);
     assert!((g.y[6] - 0.5).abs() < 1e-12);
     assert!(
-        c.conventional.simulation.is_some(),
+        c.conventional.as_ref().unwrap().simulation.is_some(),
         "the figure turns the simulation back on"
     );
-    assert_eq!(c.conventional.method, musculoplan_api::Method::Conventional);
-    assert_eq!(c.shaped.method, musculoplan_api::Method::Shaped);
+    assert_eq!(
+        c.conventional.as_ref().unwrap().method,
+        musculoplan_api::Method::Conventional
+    );
+    assert_eq!(
+        c.shaped.as_ref().unwrap().method,
+        musculoplan_api::Method::Shaped
+    );
 }
 
 #[test]
 fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
     let mut c = fig4(PlotKind::Path);
-    let sim = c.conventional.simulation.take();
+    let sim = c.conventional.as_mut().unwrap().simulation.take();
     assert_eq!(
         plot::path(&c),
         Err(PlotError::MissingSimulation {
@@ -860,7 +891,7 @@ fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
     assert!(plot::tension(&c).is_ok(), "tensions need no simulation");
     let mut sim = sim.unwrap();
     sim.x[17][1] = f64::NAN;
-    c.conventional.simulation = Some(sim);
+    c.conventional.as_mut().unwrap().simulation = Some(sim);
     let e = plot::path(&c).unwrap_err();
     assert!(
         matches!(
@@ -875,7 +906,7 @@ fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
     );
     let wire = e.into_error();
     assert_eq!(wire.code.as_str(), "simulation_failed");
-    c.shaped.tension[3] = f64::INFINITY;
+    c.shaped.as_mut().unwrap().tension[3] = f64::INFINITY;
     assert!(matches!(
         plot::tension(&c),
         Err(PlotError::BadData {

@@ -44,7 +44,7 @@ async fn every_kind_is_the_library_figure_as_image_svg_xml() {
         // The same renderer on the same request: byte for byte.
         let local = tokio::task::spawn_blocking({
             let req = req.clone();
-            move || plot::render(kind, &req).unwrap()
+            move || plot::render(kind, &req).unwrap().svg
         })
         .await
         .unwrap();

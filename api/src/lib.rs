@@ -32,7 +32,7 @@ pub struct PlanRequest {
     #[schema(default = 0.5, minimum = 0.001, maximum = 60.0)]
     pub arrival_time: f64,
     /// Number `n` of end-point samples on the desired path, Eq. (23).
-    #[serde(default = "default_samples")]
+    #[serde(default = "default_samples", deserialize_with = "samples")]
     #[schema(default = 4, minimum = 1, maximum = 1000)]
     pub samples: u32,
     /// Upper bound on each internal force, Eq. (20) [N]: one number or six.
@@ -69,6 +69,26 @@ fn default_arrival_time() -> f64 {
 fn default_min_stiffness() -> Option<f64> {
     Some(0.5)
 }
+/// `samples` as an integer, with a message that says which integers:
+/// serde's own would say `expected u32` of `1e23` or `-1`.
+fn samples<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<u32, D::Error> {
+    struct Samples;
+    impl serde::de::Visitor<'_> for Samples {
+        type Value = u32;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("an integer from 1 to 1000")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<u32, E> {
+            u32::try_from(v)
+                .map_err(|_| E::invalid_value(serde::de::Unexpected::Unsigned(v), &self))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u32, E> {
+            u32::try_from(v).map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &self))
+        }
+    }
+    deserializer.deserialize_u32(Samples)
+}
+
 fn default_samples() -> u32 {
     4
 }
@@ -276,8 +296,27 @@ pub struct GridSpec {
     pub x: [f64; 2],
     /// `[y_min, y_max]` [m].
     pub y: [f64; 2],
-    /// `[nx, ny]` points; `nx·ny` ≤ 1 000 000.
+    /// `[nx, ny]` points, each at least 2; `nx·ny` ≤ 1 000 000.
+    #[schema(schema_with = resolution_schema)]
     pub resolution: [u32; 2],
+}
+
+/// `[nx, ny]`: two integers, each at least 2 (a grid needs both ends).
+fn resolution_schema() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, KnownFormat, ObjectBuilder, SchemaFormat, Type};
+    ArrayBuilder::new()
+        .items(
+            ObjectBuilder::new()
+                .schema_type(Type::Integer)
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int32)))
+                .minimum(Some(2)),
+        )
+        .min_items(Some(2))
+        .max_items(Some(2))
+        .description(Some(
+            "`[nx, ny]` points, each at least 2; `nx·ny` ≤ 1 000 000.",
+        ))
+        .build()
 }
 
 /// The planner's answer.

@@ -103,22 +103,47 @@ impl Arm {
     pub fn validate(&self) -> Result<(), ModelError> {
         for (i, link) in self.links.iter().enumerate() {
             let checks = [
-                ("mass", link.mass, link.mass > 0.0),
+                (
+                    "mass",
+                    link.mass,
+                    link.mass > 0.0,
+                    "must be > 0 kg".to_string(),
+                ),
                 (
                     "length",
                     link.length,
                     link.length > 0.0 && link.length <= 10.0,
+                    "must be in (0, 10] m".to_string(),
                 ),
-                ("com", link.com, link.com >= 0.0 && link.com <= link.length),
-                ("inertia", link.inertia, link.inertia >= 0.0),
-                ("viscosity", link.viscosity, link.viscosity >= 0.0),
+                (
+                    "com",
+                    link.com,
+                    link.com >= 0.0 && link.com <= link.length,
+                    format!(
+                        "must satisfy 0 ≤ com ≤ length = {} m",
+                        crate::error::Num(link.length)
+                    ),
+                ),
+                (
+                    "inertia",
+                    link.inertia,
+                    link.inertia >= 0.0,
+                    "must be ≥ 0 kg m²".to_string(),
+                ),
+                (
+                    "viscosity",
+                    link.viscosity,
+                    link.viscosity >= 0.0,
+                    "must be ≥ 0 N m s/rad".to_string(),
+                ),
             ];
-            for (name, value, ok) in checks {
+            for (name, value, ok, valid) in checks {
                 if !value.is_finite() || !ok {
                     return Err(ModelError::InvalidLink {
                         link: i,
                         parameter: name,
                         value,
+                        valid,
                     });
                 }
             }

@@ -11,7 +11,7 @@ use std::fmt;
 #[non_exhaustive]
 pub enum ModelError {
     /// A link parameter of Table 1 is missing its physical meaning.
-    #[error("link {link} {parameter} = {value} is not valid")]
+    #[error("link {} {parameter} = {} is not valid: {valid}", .link + 1, Num(*.value))]
     InvalidLink {
         /// 0 = link 1, 1 = link 2.
         link: usize,
@@ -19,6 +19,8 @@ pub enum ModelError {
         parameter: &'static str,
         /// The offending value.
         value: f64,
+        /// The valid range, in words (`must satisfy 0 ≤ com ≤ length = 0.25 m`).
+        valid: String,
     },
     /// A coordinate is NaN or infinite.
     #[error("{what} is not a finite number")]
@@ -66,6 +68,22 @@ pub enum ModelError {
         /// Smallest singular value of `W` [m].
         sigma_min: f64,
     },
+}
+
+/// A number as a message shows it: plain where that is short (`0.25`,
+/// `300`), in scientific notation otherwise (`1e308`, not 309 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0.abs();
+        if x == 0.0 || !x.is_finite() || (1e-4..1e7).contains(&x) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
 }
 
 /// Machine-readable error class. The wire string is [`ErrorCode::as_str`].
@@ -185,6 +203,12 @@ impl Error {
         Error::field(code, field, err.to_string())
     }
 
+    /// Appends a hint on what to change to the message.
+    pub fn with_hint(mut self, hint: &str) -> Self {
+        self.message = format!("{} ({hint})", self.message);
+        self
+    }
+
     /// Prefixes the message with what was being done.
     pub fn with_context(mut self, context: &str) -> Self {
         self.message = format!("{context}: {}", self.message);
@@ -209,17 +233,31 @@ impl Error {
 /// Syntax errors (not JSON at all, truncated) are [`ErrorCode::InvalidJson`]
 /// with no field; well-formed JSON of the wrong shape (unknown field, wrong
 /// type, missing field) is [`ErrorCode::InvalidRequest`] with the path.
+///
+/// A leading UTF-8 byte-order mark (which some Windows editors write) is
+/// skipped. An array longer than its schema allows (`start: [x, y, z]`) is a
+/// shape error too, not the syntax error serde_json classes it as.
 pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Error> {
+    let bytes = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let result: Result<T, _> = serde_path_to_error::deserialize(&mut de);
     let value = result.map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
+        let mut message = inner.to_string();
         let code = match inner.classify() {
             serde_json::error::Category::Data => ErrorCode::InvalidRequest,
+            // Inside a value, "trailing characters" can only be the end of
+            // a fixed-length array that is not there: well-formed JSON of
+            // the wrong shape.
+            serde_json::error::Category::Syntax
+                if path != "." && message.starts_with("trailing characters") =>
+            {
+                message = format!("too many elements for this array ({message})");
+                ErrorCode::InvalidRequest
+            }
             _ => ErrorCode::InvalidJson,
         };
-        let message = inner.to_string();
         // serde reports a missing field at its parent's path; name the
         // field itself (`goal`, `arm.links[0].mass`).
         let missing = message
@@ -243,4 +281,33 @@ pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Er
         message: e.to_string(),
     })?;
     Ok(value)
+}
+
+/// The UTF-8 byte-order mark.
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
+/// Decodes a request body, which must be a JSON object: serde would
+/// otherwise read an array positionally as a request (`[null, [0.2, 0.4],
+/// [-0.2, 0.2]]` as `arm`, `start`, `goal`), which the contract does not
+/// allow. Syntax errors keep their [`ErrorCode::InvalidJson`].
+pub fn decode_object<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Error> {
+    let text = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
+    if text.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{') {
+        return decode_json(text);
+    }
+    let got = match decode_json::<serde_json::Value>(text)? {
+        serde_json::Value::Array(_) => {
+            "an array (several plan requests go to /v1/batch as {\"requests\": [...]})"
+        }
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Null => "null",
+        serde_json::Value::Object(_) => return decode_json(text),
+    };
+    Err(Error {
+        code: ErrorCode::InvalidRequest,
+        field: None,
+        message: format!("expected an object, got {got}"),
+    })
 }

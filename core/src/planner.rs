@@ -14,7 +14,7 @@ use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
 
 use crate::arm::{Arm, ElbowBranch, Link, Pose};
-use crate::error::{Error, ErrorCode};
+use crate::error::{Error, ErrorCode, Num};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
 use crate::optimizer::{
@@ -240,7 +240,7 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
             "arrival_time",
             format!(
                 "must be in [{MIN_ARRIVAL_TIME}, {MAX_ARRIVAL_TIME}] s, got {}",
-                req.arrival_time
+                Num(req.arrival_time)
             ),
         ));
     }
@@ -261,7 +261,7 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
                 format!(
                     "m{} bound must be in (0, {MAX_TENSION}] N, got {}",
                     j + 1,
-                    upper[j]
+                    Num(upper[j])
                 ),
             ));
         }
@@ -271,7 +271,7 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
                 format!(
                     "m{} bound must be ≥ 0 N (muscles only pull), got {}",
                     j + 1,
-                    lower[j]
+                    Num(lower[j])
                 ),
             ));
         }
@@ -281,21 +281,34 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
                 format!(
                     "m{}: v_min = {} N exceeds v_max = {} N",
                     j + 1,
-                    lower[j],
-                    upper[j]
+                    Num(lower[j]),
+                    Num(upper[j])
                 ),
             ));
         }
     }
     if let Some(k) = &req.k_e {
         finite("k_e", k)?;
+        if req.method == Method::Shaped {
+            // Never ignore a field the user typed: the shaped method
+            // computes k_e, so a given one would silently not be used.
+            return Err(Error::field(
+                ErrorCode::InvalidRequest,
+                "k_e",
+                "is used only by \"method\": \"conventional\"; the shaped method computes k_e \
+                 itself (drop k_e, or ask for the conventional method)",
+            ));
+        }
     }
     if let Some(k) = req.min_stiffness {
         finite("min_stiffness", &[k])?;
         if !(0.0..=MAX_STIFFNESS).contains(&k) {
             return Err(out_of_range(
                 "min_stiffness",
-                format!("must be in [0, {MAX_STIFFNESS}] N m/rad (or null), got {k}"),
+                format!(
+                    "must be in [0, {MAX_STIFFNESS}] N m/rad (or null), got {}",
+                    Num(k)
+                ),
             ));
         }
     }
@@ -459,7 +472,22 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     };
     let (v, optimizer) = match req.method {
         Method::Conventional => conventional(req, &problem)?,
-        Method::Shaped => shaped(req.solver, &problem)?,
+        Method::Shaped => shaped(req.solver, &problem).map_err(|e| {
+            let default_muscles = req.arm.as_ref().is_none_or(|a| a.muscles.is_none());
+            if e.code == ErrorCode::Infeasible
+                && default_muscles
+                && s.model.branch == ElbowBranch::Negative
+            {
+                // The default arrangement's moment arms are laid out for
+                // θ2 > 0; mirrored, the elbow wires cannot make it stiff.
+                e.with_hint(
+                    "the default muscle arrangement is built for the positive elbow branch \
+                     (θ2 > 0); for elbow: negative send your rig's own arm.muscles",
+                )
+            } else {
+                e
+            }
+        })?,
     };
     let field = PotentialField::new(arm, muscles, &s.theta_d, v);
     let stability = field.stability(&s.theta_d);
@@ -613,9 +641,15 @@ fn shaped(
         ),
     };
     let sol = result.map_err(|e| match e {
-        OptimizerError::StiffnessInfeasible { .. } => {
-            Error::field(ErrorCode::Infeasible, "min_stiffness", e.to_string())
-        }
+        // The bound is what keeps the tension from reaching the floor:
+        // name it, and say which two knobs there are.
+        OptimizerError::StiffnessInfeasible { .. } => Error::field(
+            ErrorCode::Infeasible,
+            "v_max",
+            format!(
+                "{e}; raise v_max, or lower min_stiffness (null: no floor, the paper's problem)"
+            ),
+        ),
         OptimizerError::Infeasible { .. } => {
             let field = if problem.lower.max() > 0.0 {
                 "v_min"
@@ -648,9 +682,9 @@ fn shaped(
 pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
     let spec = req.potential.as_ref().ok_or_else(|| {
         Error::field(
-            ErrorCode::OutOfRange,
+            ErrorCode::InvalidRequest,
             "potential",
-            "a grid {x, y, resolution} is required",
+            "missing field `potential`: this route needs a grid {x, y, resolution}",
         )
     })?;
     let mut req = req.clone();

@@ -240,6 +240,9 @@ fn every_solver_respects_the_tension_bounds_or_refuses_cleanly() {
                 let req = PlanRequest {
                     method: *method,
                     solver: *solver,
+                    // k_e belongs to the conventional method only (the
+                    // shaped one refuses it rather than ignore it).
+                    k_e: req.k_e.filter(|_| *method == Method::Conventional),
                     ..req.clone()
                 };
                 let before = tally.get();

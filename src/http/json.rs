@@ -3,12 +3,17 @@
 //! It replaces axum's `Json`, whose rejections are plain text, with the
 //! error object of docs/model.md §17:
 //! - no or wrong `Content-Type` → 415 `unsupported_media_type`;
+//! - `Content-Encoding: gzip` is decompressed, bounded by the same body
+//!   limit on the decompressed size (a small zip bomb is a 413, not 1 GB of
+//!   memory); any other encoding → 415 naming it;
 //! - body over the limit → 413 `payload_too_large`;
-//! - then [`decode_json`], shared with the CLI so that the same bytes give
+//! - then [`decode_object`], shared with the CLI so that the same bytes give
 //!   the same error: not JSON (syntax, truncated, trailing bytes, a number
 //!   beyond `f64`) → 400 `invalid_json`; JSON of the wrong shape (unknown
 //!   field, wrong type, missing field) → 422 `invalid_request` with the path
 //!   of the field (`arm.muscles[2].origin.body`).
+
+use std::io::Read;
 
 use axum::body::Bytes;
 use axum::extract::{FromRequest, Request};
@@ -18,7 +23,13 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
-use crate::error::{ErrorCode, decode_json};
+use crate::error::{ErrorCode, decode_object};
+
+/// The largest request body [bytes], compressed or not, as a request
+/// extension: the router sets it from the server's configuration, so the
+/// decompressed size obeys the same limit as the transferred one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BodyLimit(pub usize);
 
 /// A JSON request body decoded into `T`, or an [`ApiError`].
 #[derive(Debug, Clone, Copy, Default)]
@@ -38,14 +49,13 @@ where
                 "expected a body with Content-Type: application/json",
             ));
         }
+        let gzip = is_gzip(request.headers())?;
+        let limit = request.extensions().get::<BodyLimit>().map(|l| l.0);
         let bytes = Bytes::from_request(request, state)
             .await
             .map_err(|rejection| {
                 if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                    ApiError::new(
-                        ErrorCode::PayloadTooLarge,
-                        "request body exceeds the server's limit",
-                    )
+                    too_large()
                 } else {
                     ApiError::new(
                         ErrorCode::InvalidJson,
@@ -53,8 +63,62 @@ where
                     )
                 }
             })?;
-        Ok(ApiJson(decode_json(&bytes)?))
+        let bytes = if gzip {
+            gunzip(&bytes, limit.unwrap_or(usize::MAX))?.into()
+        } else {
+            bytes
+        };
+        Ok(ApiJson(decode_object(&bytes)?))
     }
+}
+
+fn too_large() -> ApiError {
+    ApiError::new(
+        ErrorCode::PayloadTooLarge,
+        "request body exceeds the server's limit",
+    )
+}
+
+/// Whether the body is gzip-compressed; an encoding the server cannot
+/// decode is refused by name rather than read as garbage JSON.
+fn is_gzip(headers: &axum::http::HeaderMap) -> Result<bool, ApiError> {
+    let Some(value) = headers.get(header::CONTENT_ENCODING) else {
+        return Ok(false);
+    };
+    let encoding = value.to_str().unwrap_or("").trim().to_ascii_lowercase();
+    match encoding.as_str() {
+        "identity" | "" => Ok(false),
+        "gzip" | "x-gzip" => Ok(true),
+        _ => Err(ApiError(crate::error::Error::field(
+            ErrorCode::UnsupportedMediaType,
+            "Content-Encoding",
+            format!(
+                "Content-Encoding {:?} is not supported; send the body uncompressed or as gzip",
+                value.to_str().unwrap_or("(not text)")
+            ),
+        ))),
+    }
+}
+
+/// Decompresses a gzip body, reading at most `limit` bytes of output: the
+/// limit bounds memory and time whatever the compression ratio.
+fn gunzip(bytes: &[u8], limit: usize) -> Result<Vec<u8>, ApiError> {
+    let mut out = Vec::new();
+    let cap = u64::try_from(limit).unwrap_or(u64::MAX).saturating_add(1);
+    flate2::read::GzDecoder::new(bytes)
+        .take(cap)
+        .read_to_end(&mut out)
+        .map_err(|e| {
+            ApiError(crate::error::Error::field(
+                ErrorCode::InvalidJson,
+                "Content-Encoding",
+                format!("the body is not valid gzip: {e}"),
+            ))
+        })?;
+    if out.len() > limit {
+        return Err(too_large());
+    }
+    Ok(out)
 }
 
 /// A response body already serialised to JSON. Handlers build it inside

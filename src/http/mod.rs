@@ -309,7 +309,8 @@ pub fn with_middleware<S: Clone + Send + Sync + 'static>(
             transfer_timeout,
         ))
         .layer(RequestBodyLimitLayer::new(limit))
-        .layer(DefaultBodyLimit::max(limit));
+        .layer(DefaultBodyLimit::max(limit))
+        .layer(axum::Extension(json::BodyLimit(limit)));
     routes.layer(middleware)
 }
 

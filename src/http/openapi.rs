@@ -124,7 +124,15 @@ fn error_response(
             if let Some(f) = field {
                 detail["field"] = json!(f);
             }
-            (code.as_str().to_owned(), json!({ "error": detail }))
+            // Examples are keyed by name: a second example of one code is
+            // told apart by its field.
+            let name = match field {
+                Some(f) if examples.iter().filter(|e| e.0 == code).count() > 1 => {
+                    format!("{}_{f}", code.as_str())
+                }
+                _ => code.as_str().to_owned(),
+            };
+            (name, json!({ "error": detail }))
         })
         .collect();
     if let [(_, only)] = bodies.as_slice() {
@@ -183,11 +191,27 @@ impl IntoResponses for JsonBodyErrors {
         );
         error_response(
             &mut r,
-            "Missing or non-JSON Content-Type",
+            "Missing or non-JSON Content-Type, or a Content-Encoding other than gzip",
+            &[
+                (
+                    ErrorCode::UnsupportedMediaType,
+                    None,
+                    "expected a body with Content-Type: application/json",
+                ),
+                (
+                    ErrorCode::UnsupportedMediaType,
+                    Some("Content-Encoding"),
+                    "Content-Encoding \"br\" is not supported; send the body uncompressed or as gzip",
+                ),
+            ],
+        );
+        error_response(
+            &mut r,
+            "The body did not arrive in time (a client that stalls half-way)",
             &[(
-                ErrorCode::UnsupportedMediaType,
+                ErrorCode::RequestTimeout,
                 None,
-                "expected a body with Content-Type: application/json",
+                "the request was not completed in time",
             )],
         );
         error_response(

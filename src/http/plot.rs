@@ -13,6 +13,10 @@ use super::openapi::{JsonBodyErrors, UnknownPlotKind};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
 
+/// Response header naming the method missing from a figure, and why
+/// (`conventional: infeasible`), when the method not asked for failed.
+pub const OMITTED_METHOD: &str = "musculoplan-omitted-method";
+
 /// Draw a figure: the request is planned with both methods (shaped and
 /// conventional, `k_e` as given or `50·1`) and drawn as `path` (end-point
 /// paths with the arm and its muscles, Figs. 4/8), `timeseries` (x and y
@@ -45,7 +49,7 @@ pub async fn plot(
     let kind: PlotKind = kind
         .parse()
         .map_err(|e: plot::PlotError| Error::field(ErrorCode::NotFound, "kind", e.to_string()))?;
-    let svg = state
+    let figure = state
         .pool()
         .run(1, move || plot::render(kind, &request))
         .await?
@@ -54,5 +58,13 @@ pub async fn plot(
             ErrorCode::Internal => ApiError::internal(e),
             _ => ApiError(e),
         })?;
-    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+    let mut response = ([(header::CONTENT_TYPE, "image/svg+xml")], figure.svg).into_response();
+    if let Some(omitted) = figure.omitted {
+        // `conventional: infeasible`: ASCII by construction (a method name
+        // and an error code); the full reason is written on the figure.
+        if let Ok(value) = header::HeaderValue::from_str(&omitted) {
+            response.headers_mut().insert(OMITTED_METHOD, value);
+        }
+    }
+    Ok(response)
 }

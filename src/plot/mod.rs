@@ -199,15 +199,18 @@ fn rgb(c: (u8, u8, u8)) -> RGBColor {
 /// Both methods planned on one request: what every figure compares.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Comparison {
-    /// The request (its `method` is ignored: both are run).
+    /// The request; its `method` must plan, the other is drawn when it can.
     pub request: PlanRequest,
     /// The arm and muscles it describes (for drawing the arm).
     pub model: Model,
-    /// The request planned with `method: shaped`.
-    pub shaped: PlanResponse,
+    /// The request planned with `method: shaped`, if that succeeded.
+    pub shaped: Option<PlanResponse>,
     /// The same request with `method: conventional` (`k_e` as given, default
-    /// `50·1`, Eq. 28).
-    pub conventional: PlanResponse,
+    /// `50·1`, Eq. 28), if that succeeded.
+    pub conventional: Option<PlanResponse>,
+    /// The method the request did not ask for and that could not be
+    /// planned, with the reason (shown on the figure, not an error).
+    pub omitted: Option<(Method, Error)>,
 }
 
 /// Longest side of the potential grid a figure evaluates when the request
@@ -241,32 +244,72 @@ impl Comparison {
             }),
             _ => None,
         };
-        let shaped = PlanRequest {
-            method: Method::Shaped,
-            ..base.clone()
-        };
-        let conventional = PlanRequest {
-            method: Method::Conventional,
-            ..base
-        };
         let model = Model::from_spec(req.arm.as_ref())?;
-        let shaped = planner::plan(&shaped).map_err(|e| e.with_context("shaped method"))?;
-        let conventional =
-            planner::plan(&conventional).map_err(|e| e.with_context("conventional method"))?;
+        let run = |method: Method| {
+            planner::plan(&PlanRequest {
+                method,
+                ..base.clone()
+            })
+            .map_err(|e| e.with_context(&format!("{} method", method_name(method))))
+        };
+        let other = match req.method {
+            Method::Shaped => Method::Conventional,
+            Method::Conventional => Method::Shaped,
+        };
+        // The requested method must plan; the other is only a comparison,
+        // so its failure is shown on the figure instead of failing it.
+        let asked = run(req.method)?;
+        let (compared, omitted) = match run(other) {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some((other, e))),
+        };
+        let (shaped, conventional) = match req.method {
+            Method::Shaped => (Some(asked), compared),
+            Method::Conventional => (compared, Some(asked)),
+        };
         Ok(Comparison {
             request: req.clone(),
             model,
             shaped,
             conventional,
+            omitted,
         })
     }
 
-    /// The two responses with their names, shaped first.
-    fn methods(&self) -> [(&'static str, &PlanResponse, (u8, u8, u8)); 2] {
-        [
-            ("shaped", &self.shaped, palette::SHAPED),
-            ("conventional", &self.conventional, palette::CONVENTIONAL),
-        ]
+    /// The planned responses with their names and colours, shaped first.
+    fn methods(&self) -> Vec<(&'static str, &PlanResponse, (u8, u8, u8))> {
+        let shaped = self.shaped.iter().map(|r| ("shaped", r, palette::SHAPED));
+        let conventional = self
+            .conventional
+            .iter()
+            .map(|r| ("conventional", r, palette::CONVENTIONAL));
+        shaped.chain(conventional).collect()
+    }
+
+    /// The response of the method the request asked for (always planned).
+    fn requested(&self) -> &PlanResponse {
+        let asked = match self.request.method {
+            Method::Shaped => self.shaped.as_ref(),
+            Method::Conventional => self.conventional.as_ref(),
+        };
+        asked
+            .or(self.shaped.as_ref())
+            .or(self.conventional.as_ref())
+            .expect("Comparison::plan always holds the requested method's response")
+    }
+
+    /// One line on why a method is missing from the figure, if one is.
+    pub fn omission(&self) -> Option<String> {
+        self.omitted
+            .as_ref()
+            .map(|(m, e)| format!("{} method not shown: {}", method_name(*m), e.message))
+    }
+}
+
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::Shaped => "shaped",
+        Method::Conventional => "conventional",
     }
 }
 
@@ -289,10 +332,26 @@ pub fn default_grid(start: [f64; 2], goal: [f64; 2]) -> GridSpec {
     GridSpec { x, y, resolution }
 }
 
-/// Plans `req` with both methods and draws figure `kind` (SVG text).
-pub fn render(kind: PlotKind, req: &PlanRequest) -> Result<String, Error> {
+/// A drawn figure, and why a method is missing from it (if one is).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// SVG text.
+    pub svg: String,
+    /// The method the request did not ask for, when it could not be
+    /// planned: its name and error code (`conventional: infeasible`).
+    pub omitted: Option<String>,
+}
+
+/// Plans `req` with both methods and draws figure `kind`: both methods when
+/// both plan, the requested one alone (saying why on the figure) otherwise.
+pub fn render(kind: PlotKind, req: &PlanRequest) -> Result<Figure, Error> {
     let c = Comparison::plan(kind, req)?;
-    draw(kind, &c).map_err(PlotError::into_error)
+    let svg = draw(kind, &c).map_err(PlotError::into_error)?;
+    let omitted = c
+        .omitted
+        .as_ref()
+        .map(|(m, e)| format!("{}: {}", method_name(*m), e.code));
+    Ok(Figure { svg, omitted })
 }
 
 /// Draws figure `kind` of an already planned comparison (SVG text).
@@ -342,10 +401,16 @@ fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>,
         r.samples,
         bound(&r.v_min),
         bound(&r.v_max),
-        c.shaped.optimizer.solver,
+        c.shaped
+            .as_ref()
+            .map_or("(not planned)", |s| s.optimizer.solver.as_str()),
     );
     let area = root.titled(title, title_style())?;
-    Ok(area.titled(&line, (FONT, 15).into_font().color(&BLACK.mix(0.7)))?)
+    let area = area.titled(&line, (FONT, 15).into_font().color(&BLACK.mix(0.7)))?;
+    Ok(match c.omission() {
+        Some(why) => area.titled(&why, (FONT, 15).into_font().color(&RED))?,
+        None => area,
+    })
 }
 
 /// Draws a whole document of `size` pixels with `body` and returns it.

@@ -72,11 +72,12 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         let pts: Vec<(f64, f64)> = sim.x.iter().map(|p| (p[0], p[1])).collect();
         traces.push((name, r, colour, pts));
     }
-    check_finite("shaped", "desired.points", &c.shaped.desired.points)?;
-    let desired = desired_points(start, &c.shaped);
+    let asked = c.requested();
+    check_finite("requested", "desired.points", &asked.desired.points)?;
+    let desired = desired_points(start, asked);
     let arms = [
-        ArmPicture::at(&c.model, c.shaped.start_joint),
-        ArmPicture::at(&c.model, c.shaped.goal_joint),
+        ArmPicture::at(&c.model, asked.start_joint),
+        ArmPicture::at(&c.model, asked.goal_joint),
     ];
 
     let (x, y) = bounds(
@@ -162,7 +163,7 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
             Glyph::Bar(palette::DESIRED),
             format!(
                 "desired path, n = {} samples (Eqs. 22–23)",
-                c.shaped.desired.points.len()
+                asked.desired.points.len()
             ),
         ));
 

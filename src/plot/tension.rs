@@ -34,7 +34,7 @@ pub fn tension(c: &Comparison) -> Result<String, PlotError> {
     let lower = c.request.v_min.per_muscle();
     let upper = c.request.v_max.per_muscle();
     let methods = c.methods();
-    for (name, r, _) in methods {
+    for &(name, r, _) in &methods {
         if let Some(j) = r.tension.iter().position(|v| !v.is_finite()) {
             return Err(PlotError::BadData {
                 method: name,
@@ -99,7 +99,9 @@ pub fn tension(c: &Comparison) -> Result<String, PlotError> {
             .light_line_style(TRANSPARENT)
             .draw()?;
 
-        for (m, (name, r, colour)) in methods.iter().enumerate() {
+        for (name, r, colour) in &methods {
+            // Each method keeps its side of the slot, drawn alone or not.
+            let m = usize::from(*name != "shaped");
             chart
                 .draw_series((0..6).map(|j| {
                     let (x0, x1) = bar_extent(j, m);
