@@ -136,10 +136,6 @@ fn error_examples_use_the_wire_codes() {
 /// The status of a wire code, by way of the server's own mapping.
 fn status_for(code: &str) -> u16 {
     use musculoplan::error::ErrorCode::*;
-    // The motor bridge's own codes (unauthorized, rig_busy, ...).
-    if let Some(status) = musculoplan::bridge::hub::bridge_code_status(code) {
-        return status;
-    }
     let all = [
         InvalidJson,
         InvalidRequest,
@@ -161,6 +157,15 @@ fn status_for(code: &str) -> u16 {
         Overloaded,
         Timeout,
         Internal,
+        BridgeDisabled,
+        Unauthorized,
+        TooManyRigs,
+        RigConnected,
+        RigNotConnected,
+        RigBusy,
+        EstopLatched,
+        InvalidRig,
+        UpgradeRequired,
     ];
     let c = all.into_iter().find(|c| c.as_str() == code).unwrap();
     musculoplan::http::error::status_of(c).as_u16()

@@ -115,6 +115,24 @@ pub enum ErrorCode {
     Timeout,
     /// An unexpected server fault (details are logged, never returned).
     Internal,
+    /// The motor bridge has no bearer token configured: it is off, never open.
+    BridgeDisabled,
+    /// The bearer token of the motor bridge is missing or wrong.
+    Unauthorized,
+    /// Every rig slot of the motor bridge is taken.
+    TooManyRigs,
+    /// The rig already has a controller connected (one per rig).
+    RigConnected,
+    /// The rig has no controller connected.
+    RigNotConnected,
+    /// The rig is running another execution.
+    RigBusy,
+    /// The motor bridge's e-stop is latched until it is reset.
+    EstopLatched,
+    /// A rig id is missing or not of the allowed characters.
+    InvalidRig,
+    /// The bridge's socket route was called without a WebSocket upgrade.
+    UpgradeRequired,
 }
 
 impl ErrorCode {
@@ -141,6 +159,15 @@ impl ErrorCode {
             ErrorCode::Overloaded => "overloaded",
             ErrorCode::Timeout => "timeout",
             ErrorCode::Internal => "internal",
+            ErrorCode::BridgeDisabled => "bridge_disabled",
+            ErrorCode::Unauthorized => "unauthorized",
+            ErrorCode::TooManyRigs => "too_many_rigs",
+            ErrorCode::RigConnected => "rig_connected",
+            ErrorCode::RigNotConnected => "rig_not_connected",
+            ErrorCode::RigBusy => "rig_busy",
+            ErrorCode::EstopLatched => "estop_latched",
+            ErrorCode::InvalidRig => "invalid_rig",
+            ErrorCode::UpgradeRequired => "upgrade_required",
         }
     }
 }
@@ -191,7 +218,7 @@ impl Error {
         self
     }
 
-    /// The wire form of this error (design.md §7).
+    /// The wire form of this error (docs/model.md §17).
     pub fn to_body(&self) -> musculoplan_api::ErrorBody {
         musculoplan_api::ErrorBody {
             error: musculoplan_api::ErrorDetail {

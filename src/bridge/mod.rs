@@ -16,11 +16,15 @@
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
 //! - [`hub`] and [`journal`]: the server side (rigs, executions, e-stop,
-//!   the SQLite journal); its endpoints are `crate::http::bridge`.
+//!   the SQLite journal); its endpoints are `crate::http::bridge`. Both
+//!   need the `server` feature: the controller PC's lean build
+//!   (`--no-default-features`) has only the client side and the pure logic.
 
 pub mod client;
 pub mod codec;
+#[cfg(feature = "server")]
 pub mod hub;
+#[cfg(feature = "server")]
 pub mod journal;
 pub mod profile;
 pub mod rig;

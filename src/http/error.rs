@@ -1,5 +1,5 @@
 //! Error responses: the one mapping [`ErrorCode`] → HTTP status, and the
-//! guards that keep every error body the JSON object of design.md §7.
+//! guards that keep every error body the JSON object of docs/model.md §17.
 //!
 //! Server faults (a panic, a worker that died) are logged with their
 //! details and answered with a bare `internal` error: internals are never
@@ -45,6 +45,17 @@ pub fn status_of(code: ErrorCode) -> StatusCode {
         ErrorCode::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
         ErrorCode::Timeout => StatusCode::GATEWAY_TIMEOUT,
         ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+        // The motor bridge: off without a token, or out of rig slots, is the
+        // server's state, not the request's; a rig's own state (connected,
+        // busy) or the e-stop latch is a conflict the client can resolve.
+        ErrorCode::BridgeDisabled | ErrorCode::TooManyRigs => StatusCode::SERVICE_UNAVAILABLE,
+        ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
+        ErrorCode::RigConnected
+        | ErrorCode::RigNotConnected
+        | ErrorCode::RigBusy
+        | ErrorCode::EstopLatched => StatusCode::CONFLICT,
+        ErrorCode::InvalidRig => StatusCode::BAD_REQUEST,
+        ErrorCode::UpgradeRequired => StatusCode::UPGRADE_REQUIRED,
     }
 }
 
@@ -81,14 +92,35 @@ impl From<super::pool::PoolError> for ApiError {
     }
 }
 
+impl From<crate::bridge::hub::HubError> for ApiError {
+    fn from(e: crate::bridge::hub::HubError) -> Self {
+        match e.into_error() {
+            Ok(e) => ApiError(e),
+            Err(fault) => ApiError::internal(format_args!("bridge journal: {fault}")),
+        }
+    }
+}
+
+/// The challenge of a 401 (RFC 9110 requires one): the bridge's bearer token.
+pub const BRIDGE_CHALLENGE: &str = "Bearer realm=\"musculoplan-bridge\"";
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let status = status_of(self.0.code);
         let mut response = (status, Json(self.0.to_body())).into_response();
-        if self.0.code == ErrorCode::Overloaded {
-            response
-                .headers_mut()
-                .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));
+        match self.0.code {
+            ErrorCode::Overloaded => {
+                response
+                    .headers_mut()
+                    .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));
+            }
+            ErrorCode::Unauthorized => {
+                response.headers_mut().insert(
+                    header::WWW_AUTHENTICATE,
+                    HeaderValue::from_static(BRIDGE_CHALLENGE),
+                );
+            }
+            _ => {}
         }
         response
     }
@@ -216,10 +248,24 @@ mod tests {
             NotFound,
             MethodNotAllowed,
             RequestTimeout,
+            Unauthorized,
+            RigConnected,
+            RigNotConnected,
+            RigBusy,
+            EstopLatched,
+            InvalidRig,
+            UpgradeRequired,
         ] {
             assert!(status_of(c).is_client_error(), "{c}");
         }
-        for c in [NotImplemented, Overloaded, Timeout, Internal] {
+        for c in [
+            NotImplemented,
+            Overloaded,
+            Timeout,
+            Internal,
+            BridgeDisabled,
+            TooManyRigs,
+        ] {
             assert!(status_of(c).is_server_error(), "{c}");
         }
     }

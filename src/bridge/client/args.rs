@@ -1,0 +1,248 @@
+//! `musculoplan bridge`'s command line ([`BridgeArgs`]) and its validation
+//! into the [`Config`] the loop runs with: rig id, server URL, token, the
+//! rig's limits, watchdog, sink and backoff.
+
+use std::time::Duration;
+
+use musculoplan_api::bridge::RigLimits;
+
+use super::super::safety::{LimitError, Limits};
+use super::super::sink::{SinkError, SinkSpec};
+use super::super::token::Token;
+
+/// Rig ids: 1–64 of `A–Z a–z 0–9 . _ -` (they travel in a URL and a log).
+pub const MAX_RIG_ID: usize = 64;
+
+/// Command-line arguments of `musculoplan bridge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BridgeArgs {
+    /// Server base URL, e.g. `ws://10.0.0.2:8080` (`/v1/bridge` is appended
+    /// when the URL has no path).
+    #[arg(long)]
+    pub server: String,
+    /// Rig id (`A–Z a–z 0–9 . _ -`, at most 64).
+    #[arg(long)]
+    pub rig: String,
+    /// Sink: `udp://HOST:PORT[?format=json]`, `serial:///dev/…[?baud=N][&format=json]`,
+    /// `stdout` or `sim[?start=X,Y]`.
+    #[arg(long)]
+    pub sink: String,
+    /// Bearer token (prefer the environment variable: command lines are
+    /// visible to other users).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
+    pub token: Token,
+    /// Watchdog in ms: no frame for this long → the sink gets the safe set-point.
+    #[arg(long, default_value_t = 50)]
+    pub watchdog_ms: u64,
+    /// Safe set-point in N: one value for all muscles or six, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0",
+        allow_negative_numbers = true
+    )]
+    pub safe_tension: Vec<f64>,
+    /// Lowest tension in N: one value or six.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0",
+        allow_negative_numbers = true
+    )]
+    pub v_min: Vec<f64>,
+    /// Highest tension in N: one value or six.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "500",
+        allow_negative_numbers = true
+    )]
+    pub v_max: Vec<f64>,
+    /// Slew limit in N/s.
+    #[arg(long, default_value_t = 2000.0)]
+    pub slew: f64,
+    /// First reconnection delay in ms; doubles per failure.
+    #[arg(long, default_value_t = 100)]
+    pub backoff_min_ms: u64,
+    /// Longest reconnection delay in ms.
+    #[arg(long, default_value_t = 5000)]
+    pub backoff_max_ms: u64,
+}
+
+/// A bridge that cannot start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ClientError {
+    /// An argument is invalid.
+    #[error("--{arg}: {reason}")]
+    Arg {
+        /// The argument.
+        arg: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The limits are inconsistent.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
+    /// The sink cannot be opened.
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+}
+
+/// Checks a rig id.
+pub fn valid_rig_id(id: &str) -> bool {
+    !id.is_empty()
+        && id.len() <= MAX_RIG_ID
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'_' || b == b'-')
+}
+
+fn six(arg: &'static str, v: &[f64]) -> Result<[f64; 6], ClientError> {
+    match *v {
+        [x] => Ok([x; 6]),
+        [a, b, c, d, e, f] => Ok([a, b, c, d, e, f]),
+        _ => Err(ClientError::Arg {
+            arg,
+            reason: format!("give 1 or 6 values, not {}", v.len()),
+        }),
+    }
+}
+
+/// The validated configuration of a bridge.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// WebSocket URL including `?rig=`.
+    pub url: String,
+    /// Bearer token.
+    pub token: Token,
+    /// Rig id.
+    pub rig: String,
+    /// The rig's limits.
+    pub limits: Limits,
+    /// Watchdog timeout.
+    pub watchdog: Duration,
+    /// Sink.
+    pub sink: SinkSpec,
+    /// Backoff bounds.
+    pub backoff: (Duration, Duration),
+}
+
+impl Config {
+    /// Validates the arguments.
+    pub fn from_args(args: &BridgeArgs) -> Result<Config, ClientError> {
+        if !valid_rig_id(&args.rig) {
+            return Err(ClientError::Arg {
+                arg: "rig",
+                reason: format!("{:?} is not 1–64 of A–Z a–z 0–9 . _ -", args.rig),
+            });
+        }
+        if args.token.expose().trim().is_empty() {
+            return Err(ClientError::Arg {
+                arg: "token",
+                reason: "empty".into(),
+            });
+        }
+        let base = args.server.trim_end_matches('/');
+        let Some(rest) = base.strip_prefix("ws://") else {
+            return Err(ClientError::Arg {
+                arg: "server",
+                reason: format!(
+                    "{base:?} must start with ws:// (TLS is not built in: tunnel or proxy it)"
+                ),
+            });
+        };
+        if rest.is_empty() || rest.contains('?') {
+            return Err(ClientError::Arg {
+                arg: "server",
+                reason: format!("{base:?} needs HOST:PORT and no query"),
+            });
+        }
+        let url = if rest.contains('/') {
+            format!("{base}?rig={}", args.rig)
+        } else {
+            format!("{base}/v1/bridge?rig={}", args.rig)
+        };
+        if !(1..=60_000).contains(&args.watchdog_ms) {
+            return Err(ClientError::Arg {
+                arg: "watchdog-ms",
+                reason: format!("{} is outside 1..60000", args.watchdog_ms),
+            });
+        }
+        if args.backoff_min_ms == 0 || args.backoff_min_ms > args.backoff_max_ms {
+            return Err(ClientError::Arg {
+                arg: "backoff-min-ms",
+                reason: "need 0 < backoff-min-ms ≤ backoff-max-ms".into(),
+            });
+        }
+        let limits = Limits::new(RigLimits {
+            v_min: six("v-min", &args.v_min)?,
+            v_max: six("v-max", &args.v_max)?,
+            slew: args.slew,
+            safe: six("safe-tension", &args.safe_tension)?,
+        })?;
+        Ok(Config {
+            url,
+            token: args.token.clone(),
+            rig: args.rig.clone(),
+            limits,
+            watchdog: Duration::from_millis(args.watchdog_ms),
+            sink: args.sink.parse()?,
+            backoff: (
+                Duration::from_millis(args.backoff_min_ms),
+                Duration::from_millis(args.backoff_max_ms),
+            ),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args() -> BridgeArgs {
+        BridgeArgs {
+            server: "ws://127.0.0.1:8080".into(),
+            rig: "lab-1".into(),
+            sink: "stdout".into(),
+            token: "x".repeat(20).into(),
+            watchdog_ms: 50,
+            safe_tension: vec![0.0],
+            v_min: vec![0.0],
+            v_max: vec![500.0],
+            slew: 2000.0,
+            backoff_min_ms: 100,
+            backoff_max_ms: 5000,
+        }
+    }
+
+    #[test]
+    fn arguments_are_validated() {
+        let c = Config::from_args(&args()).unwrap();
+        assert_eq!(c.url, "ws://127.0.0.1:8080/v1/bridge?rig=lab-1");
+        let mut a = args();
+        a.server = "ws://h:1/custom/".into();
+        assert_eq!(
+            Config::from_args(&a).unwrap().url,
+            "ws://h:1/custom?rig=lab-1"
+        );
+        for tweak in [
+            (|a: &mut BridgeArgs| a.rig = "lab 1".into()) as fn(&mut BridgeArgs),
+            |a| a.rig = String::new(),
+            |a| a.server = "http://h:1".into(),
+            |a| a.server = "wss://h:1".into(),
+            |a| a.token = " ".into(),
+            |a| a.v_max = vec![1.0, 2.0],
+            |a| a.safe_tension = vec![600.0],
+            |a| a.v_min = vec![-1.0],
+            |a| a.slew = 0.0,
+            |a| a.watchdog_ms = 0,
+            |a| a.backoff_min_ms = 10_000,
+            |a| a.sink = "can://can0".into(),
+        ] {
+            let mut a = args();
+            tweak(&mut a);
+            assert!(Config::from_args(&a).is_err(), "{a:?}");
+        }
+    }
+}

@@ -1,0 +1,298 @@
+//! Executions: a tension command run on one rig. [`Hub::start`] validates
+//! the request against the rig's limits and hands the session a
+//! [`Profile`]; the live record ([`ExecShared`]) is shared with the session
+//! that streams it and overlaid on the journal for reads; stopping asks the
+//! session for a smooth release.
+
+use std::sync::{Arc, Mutex};
+
+use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus};
+
+use super::super::profile::{Profile, ProfileError, ProfileSpec};
+use super::super::safety::LimitError;
+use super::config::{FRAMES_PER_WATCHDOG, KEEP_FINISHED, SLEW_HEADROOM};
+use super::error::HubError;
+use super::registry::Hub;
+use super::session::Command;
+use super::{lock, unix_now};
+
+/// Live record of one execution, shared by the hub and the session.
+#[derive(Debug)]
+pub struct ExecShared {
+    pub(super) status: Mutex<ExecutionStatus>,
+}
+
+impl ExecShared {
+    /// A snapshot of the status.
+    pub fn status(&self) -> ExecutionStatus {
+        lock(&self.status).clone()
+    }
+
+    pub(super) fn update<T>(&self, f: impl FnOnce(&mut ExecutionStatus) -> T) -> T {
+        f(&mut lock(&self.status))
+    }
+}
+
+impl Hub {
+    /// Starts an execution of `target` on the rig of `req`. `request` is
+    /// the request body as the client sent it (for the journal).
+    pub async fn start(
+        &self,
+        req: &ExecutionRequest,
+        target: [f64; 6],
+        request: String,
+    ) -> Result<ExecutionStatus, HubError> {
+        if self.estopped() {
+            return Err(HubError::Estopped);
+        }
+        let (info, commands) = self
+            .rig(&req.rig)
+            .ok_or_else(|| HubError::RigNotConnected {
+                rig: req.rig.clone(),
+            })?;
+        // Validate and reserve the rig under one lock, so that two requests
+        // cannot both start.
+        let (profile, status) = {
+            let mut i = lock(&info);
+            if i.busy {
+                return Err(HubError::RigBusy {
+                    rig: req.rig.clone(),
+                    execution: i.execution,
+                });
+            }
+            let headroom = i.limits.slew() * SLEW_HEADROOM;
+            let limits = i
+                .limits
+                .narrow(
+                    req.v_min.map(|b| b.per_muscle()).as_ref(),
+                    req.v_max.map(|b| b.per_muscle()).as_ref(),
+                    Some(req.slew.map_or(headroom, |s| s.min(headroom))),
+                )
+                .map_err(|e| HubError::invalid("v_min/v_max/slew", e))?;
+            let min_rate = (FRAMES_PER_WATCHDOG * 1000.0 / i.watchdog_ms as f64).max(1.0);
+            if req.rate_hz.is_nan() || req.rate_hz < min_rate {
+                return Err(HubError::invalid(
+                    "rate_hz",
+                    format!(
+                        "{} Hz is below {min_rate:.1} Hz: the rig's {} ms watchdog needs a frame at least every {:.1} ms",
+                        req.rate_hz,
+                        i.watchdog_ms,
+                        i.watchdog_ms as f64 / FRAMES_PER_WATCHDOG
+                    ),
+                ));
+            }
+            let spec = ProfileSpec {
+                start: i.setpoint,
+                target,
+                ramp: req.ramp,
+                hold: req.hold,
+                release: req.release.unwrap_or(req.ramp),
+                rate_hz: req.rate_hz,
+            };
+            let profile = Profile::new(limits, &spec).map_err(|e| {
+                let field = match &e {
+                    ProfileError::NotFinite { what } | ProfileError::OutOfRange { what, .. } => {
+                        (*what).to_string()
+                    }
+                    ProfileError::Limit(l) => match l {
+                        LimitError::OutOfRange { what: "target", .. } => {
+                            if req.plan.is_some() {
+                                "plan".into()
+                            } else {
+                                "tension".into()
+                            }
+                        }
+                        _ => "rig".into(),
+                    },
+                };
+                HubError::invalid(field, e)
+            })?;
+            i.busy = true;
+            let status = ExecutionStatus {
+                id: 0,
+                rig: req.rig.clone(),
+                state: ExecutionState::Pending,
+                reason: None,
+                created: unix_now(),
+                started: None,
+                ended: None,
+                frames_sent: 0,
+                first_seq: None,
+                last_seq: None,
+                phase: None,
+                target,
+                start_setpoint: Some(spec.start),
+                last_setpoint: None,
+                limits: *limits.raw(),
+                rate_hz: req.rate_hz,
+                ramp: profile.ramp(),
+                hold: profile.hold(),
+                release: profile.release(),
+                timing: None,
+            };
+            (profile, status)
+        };
+        let unbusy = || lock(&info).busy = false;
+        let id = match self.inner.journal.create(request, &status).await {
+            Ok(id) => id,
+            Err(e) => {
+                unbusy();
+                return Err(e.into());
+            }
+        };
+        let status = ExecutionStatus { id, ..status };
+        let shared = Arc::new(ExecShared {
+            status: Mutex::new(status.clone()),
+        });
+        lock(&info).execution = Some(id);
+        self.remember(id, shared.clone());
+        if commands
+            .send(Command::Start(Box::new(profile), shared.clone()))
+            .is_err()
+        {
+            let s = shared.update(|s| {
+                s.state = ExecutionState::Aborted;
+                s.reason = Some("rig disconnected before the start".into());
+                s.ended = Some(unix_now());
+                s.clone()
+            });
+            self.inner.journal.update(&s);
+            return Err(HubError::RigNotConnected {
+                rig: req.rig.clone(),
+            });
+        }
+        Ok(shared.status())
+    }
+
+    fn remember(&self, id: u64, shared: Arc<ExecShared>) {
+        let mut map = lock(&self.inner.executions);
+        map.insert(id, shared);
+        if map.len() > KEEP_FINISHED {
+            let mut finished: Vec<u64> = map
+                .iter()
+                .filter(|(_, e)| e.status().state.is_terminal())
+                .map(|(&id, _)| id)
+                .collect();
+            finished.sort_unstable();
+            let excess = map.len().saturating_sub(KEEP_FINISHED);
+            for id in finished.into_iter().take(excess) {
+                map.remove(&id);
+            }
+        }
+    }
+
+    fn live(&self, id: u64) -> Option<Arc<ExecShared>> {
+        lock(&self.inner.executions).get(&id).cloned()
+    }
+
+    /// An execution's status (live, else from the journal).
+    pub async fn get(&self, id: u64) -> Result<ExecutionStatus, HubError> {
+        if let Some(e) = self.live(id) {
+            return Ok(e.status());
+        }
+        self.inner
+            .journal
+            .get(id)
+            .await?
+            .ok_or(HubError::NotFound { id })
+    }
+
+    /// Executions, newest first (journal, overlaid with live state).
+    pub async fn list(
+        &self,
+        rig: Option<String>,
+        limit: usize,
+    ) -> Result<Vec<ExecutionStatus>, HubError> {
+        let mut rows = self.inner.journal.list(rig, limit).await?;
+        for row in &mut rows {
+            if let Some(e) = self.live(row.id) {
+                *row = e.status();
+            }
+        }
+        Ok(rows)
+    }
+
+    /// Asks the session to release the execution smoothly.
+    pub async fn stop(&self, id: u64) -> Result<ExecutionStatus, HubError> {
+        let Some(exec) = self.live(id) else {
+            // Finished long ago (or never existed).
+            return self.get(id).await;
+        };
+        let status = exec.status();
+        if status.state.is_terminal() {
+            return Ok(status);
+        }
+        if let Some((_, commands)) = self.rig(&status.rig) {
+            let _ = commands.send(Command::Stop(id));
+        }
+        Ok(exec.status())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::{connected, hub, request};
+    use super::*;
+    use crate::http::error::status_of;
+
+    #[tokio::test]
+    async fn invalid_executions_are_refused_with_the_field() {
+        let h = hub().await;
+        assert!(matches!(
+            h.start(&request("ghost"), [0.0; 6], "{}".into()).await,
+            Err(HubError::RigNotConnected { .. })
+        ));
+        let (_core, _rx) = connected(&h, "r").await;
+        let mut too_big = [10.0; 6];
+        too_big[3] = 200.5;
+        let e = h
+            .start(&request("r"), too_big, "{}".into())
+            .await
+            .unwrap_err();
+        assert_eq!(
+            (status_of(e.code()).as_u16(), e.field()),
+            (422, Some("tension"))
+        );
+        assert!(e.to_string().contains("m4"), "{e}");
+        let e = h
+            .start(&request("r"), [f64::NAN; 6], "{}".into())
+            .await
+            .unwrap_err();
+        assert_eq!(e.field(), Some("tension"));
+        let mut slow = request("r");
+        slow.rate_hz = 30.0; // < 2 frames per 50 ms watchdog
+        let e = h.start(&slow, [1.0; 6], "{}".into()).await.unwrap_err();
+        assert_eq!(e.field(), Some("rate_hz"));
+        let mut fast = request("r");
+        fast.rate_hz = 1001.0;
+        assert_eq!(
+            h.start(&fast, [1.0; 6], "{}".into())
+                .await
+                .unwrap_err()
+                .field(),
+            Some("rate_hz")
+        );
+        let mut narrow = request("r");
+        narrow.v_max = Some(musculoplan_api::Bound::Scalar(100.0));
+        assert_eq!(
+            h.start(&narrow, [150.0; 6], "{}".into())
+                .await
+                .unwrap_err()
+                .field(),
+            Some("tension")
+        );
+        // Nothing was reserved by the refusals.
+        assert!(h.start(&request("r"), [1.0; 6], "{}".into()).await.is_ok());
+        let e = h
+            .start(&request("r"), [1.0; 6], "{}".into())
+            .await
+            .unwrap_err();
+        assert!(matches!(
+            e,
+            HubError::RigBusy {
+                execution: Some(_),
+                ..
+            }
+        ));
+    }
+}

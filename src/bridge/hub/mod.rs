@@ -1,0 +1,60 @@
+//! Server-side state of the bridge: connected rigs, executions, the e-stop
+//! latch and the journal. Transport-free: the WebSocket loop
+//! (`crate::http::bridge`) feeds a [`SessionCore`] with client messages,
+//! ticks and commands, and sends what it returns.
+//!
+//! Safety rules enforced here:
+//! - without a configured token the bridge is disabled (every call fails
+//!   with [`HubError::Disabled`]); the token is compared in constant time;
+//! - one session per rig; one execution per rig at a time;
+//! - a target outside the rig's limits is refused, never clamped (clamping
+//!   would move the equilibrium the plan computed), and every set-point
+//!   passes the profile's limiter ([`Profile`](super::profile::Profile));
+//! - an execution is streamed at a steady rate fast enough to feed the
+//!   client's watchdog at least twice per timeout;
+//! - a silent or vanished client, a watchdog trip reported by the client,
+//!   an e-stop and shutdown abort the execution;
+//! - the e-stop latches: new executions are refused until it is reset.
+//!
+//! One file per part of that state:
+//! - [`config`](self::config): the configuration and the fixed limits;
+//! - [`error`](self::error): what the hub refuses, as typed errors whose
+//!   [`ErrorCode`](crate::error::ErrorCode) the HTTP layer maps to a status;
+//! - [`registry`](self::registry): the [`Hub`] itself — authorisation, the rig
+//!   slots and their [`Reservation`]s, the e-stop latch, status, shutdown;
+//! - [`execution`](self::execution): starting, listing and stopping
+//!   executions;
+//! - [`session`](self::session): one rig's [`SessionCore`], the streaming
+//!   logic of a connection.
+
+mod config;
+mod error;
+mod execution;
+mod registry;
+mod session;
+#[cfg(test)]
+mod testing;
+
+use std::sync::Mutex;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+pub use config::{
+    FRAMES_PER_WATCHDOG, HubConfig, KEEP_FINISHED, MAX_RIGS, MIN_TOKEN_LEN, SLEW_HEADROOM,
+};
+pub use error::{HubError, HubStartError};
+pub use execution::ExecShared;
+pub use registry::{Hub, Reservation};
+pub use session::{Command, Replies, SessionCore};
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    // Every critical section here only assigns plain fields, so a panic
+    // elsewhere cannot leave the data inconsistent: take over the lock.
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Seconds since the Unix epoch.
+pub fn unix_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}

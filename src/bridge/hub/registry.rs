@@ -1,0 +1,533 @@
+//! The [`Hub`]: the bridge's shared state, and the rig registry at its
+//! core — authorisation, one slot per rig (reserved while a controller
+//! says hello, then connected), the e-stop latch that reaches every
+//! connected rig, the status snapshot, and shutdown.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use musculoplan_api::bridge::{
+    BridgeStatus, EstopResponse, Hello, LinkState, PROTOCOL_VERSION, RigLimits, RigStatus,
+    Telemetry, Welcome,
+};
+use subtle::ConstantTimeEq;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+
+use super::super::client::valid_rig_id;
+use super::super::journal::Journal;
+use super::super::safety::Limits;
+use super::config::{HubConfig, MIN_TOKEN_LEN};
+use super::error::{HubError, HubStartError};
+use super::execution::ExecShared;
+use super::session::{Command, SessionCore};
+use super::{lock, unix_now};
+
+#[derive(Debug)]
+pub(super) struct RigInfo {
+    pub(super) session: u64,
+    pub(super) connected: f64,
+    pub(super) limits: Limits,
+    pub(super) sink: String,
+    pub(super) watchdog_ms: u64,
+    pub(super) setpoint: [f64; 6],
+    pub(super) state: LinkState,
+    pub(super) telemetry: Option<Telemetry>,
+    pub(super) busy: bool,
+    pub(super) execution: Option<u64>,
+}
+
+#[derive(Debug)]
+pub(super) enum Slot {
+    Reserved,
+    Connected {
+        info: Arc<Mutex<RigInfo>>,
+        commands: mpsc::UnboundedSender<Command>,
+    },
+}
+
+pub(super) struct Inner {
+    pub(super) config: HubConfig,
+    pub(super) caps: Limits,
+    pub(super) token: Option<Vec<u8>>,
+    pub(super) rigs: Mutex<HashMap<String, Slot>>,
+    pub(super) executions: Mutex<HashMap<u64, Arc<ExecShared>>>,
+    pub(super) estop: AtomicBool,
+    pub(super) sessions: AtomicU64,
+    pub(super) journal: Journal,
+    pub(super) tracker: TaskTracker,
+    pub(super) cancel: CancellationToken,
+}
+
+/// The bridge's shared state (cheap to clone).
+#[derive(Clone)]
+pub struct Hub {
+    pub(super) inner: Arc<Inner>,
+}
+
+impl std::fmt::Debug for Hub {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hub")
+            .field("enabled", &self.enabled())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Hub {
+    /// Validates the configuration and opens the journal.
+    pub async fn new(config: HubConfig) -> Result<Hub, HubStartError> {
+        if config
+            .token
+            .as_ref()
+            .is_some_and(|t| t.expose().len() < MIN_TOKEN_LEN)
+        {
+            return Err(HubStartError::WeakToken);
+        }
+        if config.timeout < config.heartbeat * 2 || config.heartbeat.is_zero() {
+            return Err(HubStartError::Timing);
+        }
+        // The caps' own safe set-point is unused; v_min is always valid.
+        let caps = Limits::new(RigLimits {
+            safe: config.caps.v_min,
+            ..config.caps
+        })?;
+        let journal = Journal::open(config.journal.clone()).await?;
+        Ok(Hub {
+            inner: Arc::new(Inner {
+                token: config
+                    .token
+                    .as_ref()
+                    .map(|t| t.expose().as_bytes().to_vec()),
+                caps,
+                config,
+                rigs: Mutex::new(HashMap::new()),
+                executions: Mutex::new(HashMap::new()),
+                estop: AtomicBool::new(false),
+                sessions: AtomicU64::new(0),
+                journal,
+                tracker: TaskTracker::new(),
+                cancel: CancellationToken::new(),
+            }),
+        })
+    }
+
+    /// Whether a token is configured.
+    pub fn enabled(&self) -> bool {
+        self.inner.token.is_some()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &HubConfig {
+        &self.inner.config
+    }
+
+    /// The journal.
+    pub fn journal(&self) -> &Journal {
+        &self.inner.journal
+    }
+
+    /// Tracks the sessions, so that shutdown waits for them (axum's graceful
+    /// shutdown does not wait for upgraded connections, axum#3003).
+    pub fn tracker(&self) -> &TaskTracker {
+        &self.inner.tracker
+    }
+
+    /// Cancelled when the server shuts down.
+    pub fn cancelled(&self) -> tokio_util::sync::WaitForCancellationFuture<'_> {
+        self.inner.cancel.cancelled()
+    }
+
+    /// Checks an `Authorization` header value (`Bearer TOKEN`) in constant
+    /// time (in the token's content; lengths may differ in time).
+    pub fn authorize(&self, header: Option<&[u8]>) -> Result<(), HubError> {
+        let Some(token) = &self.inner.token else {
+            return Err(HubError::Disabled);
+        };
+        let Some(value) = header else {
+            return Err(HubError::Unauthorized {
+                reason: "missing Authorization: Bearer token",
+            });
+        };
+        let given = value
+            .strip_prefix(b"Bearer ")
+            .or_else(|| value.strip_prefix(b"bearer "))
+            .ok_or(HubError::Unauthorized {
+                reason: "the Authorization header must be `Bearer TOKEN`",
+            })?;
+        if bool::from(given.ct_eq(token)) {
+            Ok(())
+        } else {
+            Err(HubError::Unauthorized {
+                reason: "invalid bridge token",
+            })
+        }
+    }
+
+    /// Whether the e-stop is latched.
+    pub fn estopped(&self) -> bool {
+        self.inner.estop.load(Ordering::SeqCst)
+    }
+
+    /// Reserves the rig's slot for a connecting controller.
+    pub fn reserve(&self, rig: &str) -> Result<Reservation, HubError> {
+        if !valid_rig_id(rig) {
+            return Err(HubError::invalid(
+                "rig",
+                format!("{rig:?} is not 1–64 of A–Z a–z 0–9 . _ -"),
+            ));
+        }
+        let mut rigs = lock(&self.inner.rigs);
+        if rigs.contains_key(rig) {
+            return Err(HubError::RigConnected { rig: rig.into() });
+        }
+        if rigs.len() >= self.inner.config.max_rigs {
+            return Err(HubError::TooManyRigs {
+                max: self.inner.config.max_rigs,
+            });
+        }
+        rigs.insert(rig.to_string(), Slot::Reserved);
+        Ok(Reservation {
+            hub: self.clone(),
+            rig: rig.to_string(),
+            active: false,
+        })
+    }
+
+    pub(super) fn rig(
+        &self,
+        rig: &str,
+    ) -> Option<(Arc<Mutex<RigInfo>>, mpsc::UnboundedSender<Command>)> {
+        match lock(&self.inner.rigs).get(rig) {
+            Some(Slot::Connected { info, commands }) => Some((info.clone(), commands.clone())),
+            _ => None,
+        }
+    }
+
+    /// E-stop: latch, and tell every rig to drop to safe at once.
+    pub fn estop(&self, reason: &str) -> EstopResponse {
+        self.inner.estop.store(true, Ordering::SeqCst);
+        let mut rigs = Vec::new();
+        let mut aborted = Vec::new();
+        for (rig, slot) in lock(&self.inner.rigs).iter() {
+            if let Slot::Connected { info, commands } = slot {
+                if let Some(id) = lock(info).execution {
+                    aborted.push(id);
+                }
+                if commands.send(Command::Estop(reason.to_string())).is_ok() {
+                    rigs.push(rig.clone());
+                }
+            }
+        }
+        rigs.sort();
+        aborted.sort_unstable();
+        tracing::warn!(?rigs, ?aborted, "E-STOP: {reason}");
+        EstopResponse {
+            estop: true,
+            rigs,
+            aborted,
+        }
+    }
+
+    /// Releases the e-stop latch.
+    pub fn reset_estop(&self) {
+        self.inner.estop.store(false, Ordering::SeqCst);
+        tracing::warn!("e-stop reset");
+    }
+
+    /// Rigs and the latch.
+    pub fn status(&self) -> BridgeStatus {
+        let mut rigs: Vec<RigStatus> = lock(&self.inner.rigs)
+            .iter()
+            .filter_map(|(rig, slot)| match slot {
+                Slot::Connected { info, .. } => {
+                    let i = lock(info);
+                    Some(RigStatus {
+                        rig: rig.clone(),
+                        session: i.session,
+                        connected: i.connected,
+                        limits: *i.limits.raw(),
+                        sink: i.sink.clone(),
+                        setpoint: i.setpoint,
+                        state: i.state,
+                        execution: i.execution,
+                        telemetry: i.telemetry,
+                    })
+                }
+                Slot::Reserved => None,
+            })
+            .collect();
+        rigs.sort_by(|a, b| a.rig.cmp(&b.rig));
+        BridgeStatus {
+            estop: self.estopped(),
+            rigs,
+        }
+    }
+
+    /// Shutdown: sessions abort their executions and close; waits for them
+    /// (at most 5 s), then for the journal's queue.
+    pub async fn shutdown(&self) {
+        self.inner.cancel.cancel();
+        self.inner.tracker.close();
+        if tokio::time::timeout(Duration::from_secs(5), self.inner.tracker.wait())
+            .await
+            .is_err()
+        {
+            tracing::error!("bridge sessions did not end within 5 s of shutdown");
+        }
+        if let Err(e) = self.inner.journal.flush().await {
+            tracing::error!("journal flush at shutdown failed: {e}");
+        }
+    }
+}
+
+/// A reserved rig slot; released on drop unless activated.
+#[derive(Debug)]
+pub struct Reservation {
+    hub: Hub,
+    rig: String,
+    active: bool,
+}
+
+impl Reservation {
+    /// The rig id.
+    pub fn rig(&self) -> &str {
+        &self.rig
+    }
+
+    /// Validates the hello and turns the reservation into a session.
+    /// On error the slot is released (when the reservation drops).
+    pub fn activate(
+        mut self,
+        hello: &Hello,
+    ) -> Result<(SessionCore, mpsc::UnboundedReceiver<Command>, Welcome), String> {
+        if hello.protocol != PROTOCOL_VERSION {
+            return Err(format!(
+                "protocol {} not supported (server speaks {PROTOCOL_VERSION})",
+                hello.protocol
+            ));
+        }
+        let limits = self
+            .hub
+            .inner
+            .caps
+            .intersect(&hello.limits)
+            .map_err(|e| format!("invalid limits: {e}"))?;
+        if !(1..=60_000).contains(&hello.watchdog_ms) {
+            return Err(format!(
+                "watchdog_ms {} is outside 1..60000",
+                hello.watchdog_ms
+            ));
+        }
+        let setpoint = limits
+            .check("setpoint", &hello.setpoint)
+            .map(|()| hello.setpoint)
+            .map_err(|e| e.to_string())?;
+        let session = self.hub.inner.sessions.fetch_add(1, Ordering::SeqCst) + 1;
+        let info = Arc::new(Mutex::new(RigInfo {
+            session,
+            connected: unix_now(),
+            limits,
+            sink: hello.sink.chars().take(32).collect(),
+            watchdog_ms: hello.watchdog_ms,
+            setpoint,
+            state: LinkState::Idle,
+            telemetry: None,
+            busy: false,
+            execution: None,
+        }));
+        let (tx, rx) = mpsc::unbounded_channel();
+        lock(&self.hub.inner.rigs).insert(
+            self.rig.clone(),
+            Slot::Connected {
+                info: info.clone(),
+                commands: tx,
+            },
+        );
+        self.active = true;
+        let config = &self.hub.inner.config;
+        let welcome = Welcome {
+            protocol: PROTOCOL_VERSION,
+            rig: self.rig.clone(),
+            session,
+            heartbeat_ms: config.heartbeat.as_millis() as u64,
+            timeout_ms: config.timeout.as_millis() as u64,
+            limits: *limits.raw(),
+        };
+        let core = SessionCore::new(
+            self.hub.clone(),
+            std::mem::take(&mut self.rig),
+            session,
+            info,
+        );
+        Ok((core, rx, welcome))
+    }
+}
+
+impl Drop for Reservation {
+    fn drop(&mut self) {
+        if !self.active {
+            let mut rigs = lock(&self.hub.inner.rigs);
+            if matches!(rigs.get(&self.rig), Some(Slot::Reserved)) {
+                rigs.remove(&self.rig);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::{TOKEN, connected, hello, hub, request};
+    use super::*;
+    use crate::http::error::status_of;
+    use musculoplan_api::bridge::{ExecutionState, ServerMessage};
+    use tokio::time::Instant;
+
+    #[tokio::test]
+    async fn rig_slots_are_bounded_and_freed_on_disconnect() {
+        let h = Hub::new(HubConfig {
+            token: Some(TOKEN.into()),
+            max_rigs: 2,
+            ..HubConfig::default()
+        })
+        .await
+        .unwrap();
+        let (mut first, _rx) = connected(&h, "rig-a").await;
+        let pending = h.reserve("rig-b").unwrap();
+        // Connected or still connecting, both slots are taken.
+        let Err(err) = h.reserve("rig-c") else {
+            panic!("a third rig must be refused")
+        };
+        assert!(matches!(err, HubError::TooManyRigs { max: 2 }), "{err:?}");
+        assert_eq!(
+            (
+                status_of(err.code()).as_u16(),
+                err.code().as_str(),
+                err.field()
+            ),
+            (503, "too_many_rigs", Some("rig"))
+        );
+        // A reservation that never says hello gives its slot back ...
+        drop(pending);
+        let (_second, _rx2) = connected(&h, "rig-c").await;
+        assert!(matches!(
+            h.reserve("rig-d"),
+            Err(HubError::TooManyRigs { .. })
+        ));
+        // ... and so does a session that ends.
+        first.on_disconnect("test");
+        assert!(h.reserve("rig-d").is_ok());
+    }
+
+    #[tokio::test]
+    async fn authorization_is_required_and_checked() {
+        let disabled = Hub::new(HubConfig::default()).await.unwrap();
+        assert!(matches!(
+            disabled.authorize(Some(b"Bearer x")),
+            Err(HubError::Disabled)
+        ));
+        assert!(!disabled.enabled());
+        let h = hub().await;
+        assert!(matches!(
+            h.authorize(None),
+            Err(HubError::Unauthorized { .. })
+        ));
+        assert!(matches!(
+            h.authorize(Some(b"Bearer wrong-token-000000")),
+            Err(HubError::Unauthorized { .. })
+        ));
+        assert!(matches!(
+            h.authorize(Some(format!("Basic {TOKEN}").as_bytes())),
+            Err(HubError::Unauthorized { .. })
+        ));
+        assert!(matches!(
+            h.authorize(Some(format!("Bearer {TOKEN}x").as_bytes())),
+            Err(HubError::Unauthorized { .. })
+        ));
+        assert!(
+            h.authorize(Some(format!("Bearer {TOKEN}").as_bytes()))
+                .is_ok()
+        );
+        assert!(matches!(
+            Hub::new(HubConfig {
+                token: Some("short".into()),
+                ..HubConfig::default()
+            })
+            .await,
+            Err(HubStartError::WeakToken)
+        ));
+    }
+
+    #[tokio::test]
+    async fn one_session_per_rig_and_bad_hellos_free_the_slot() {
+        let h = hub().await;
+        let r = h.reserve("rig-1").unwrap();
+        assert!(matches!(
+            h.reserve("rig-1"),
+            Err(HubError::RigConnected { .. })
+        ));
+        drop(r);
+        let mut bad = hello();
+        bad.protocol = 99;
+        assert!(h.reserve("rig-1").unwrap().activate(&bad).is_err());
+        let mut bad = hello();
+        bad.setpoint[0] = 300.0;
+        assert!(
+            h.reserve("rig-1")
+                .unwrap()
+                .activate(&bad)
+                .unwrap_err()
+                .contains("setpoint")
+        );
+        let mut bad = hello();
+        bad.limits.v_min[1] = 300.0;
+        assert!(h.reserve("rig-1").unwrap().activate(&bad).is_err());
+        let (mut core, _rx) = connected(&h, "rig-1").await;
+        assert!(matches!(
+            h.reserve("rig-1"),
+            Err(HubError::RigConnected { .. })
+        ));
+        assert_eq!(h.status().rigs.len(), 1);
+        core.on_disconnect("test");
+        assert!(h.reserve("rig-1").is_ok());
+        assert!(matches!(
+            h.reserve("bad id!"),
+            Err(HubError::Invalid { .. })
+        ));
+    }
+
+    #[tokio::test]
+    async fn estop_aborts_everything_latches_and_resets() {
+        let h = hub().await;
+        let (mut a, mut rx_a) = connected(&h, "a").await;
+        let (mut b, mut rx_b) = connected(&h, "b").await;
+        let st = h
+            .start(&request("a"), [50.0; 6], "{}".into())
+            .await
+            .unwrap();
+        let t0 = Instant::now();
+        a.on_command(rx_a.try_recv().unwrap(), t0);
+        a.on_tick(t0, t0);
+        let resp = h.estop("operator");
+        assert_eq!(
+            (resp.rigs.clone(), resp.aborted.clone()),
+            (vec!["a".to_string(), "b".to_string()], vec![st.id])
+        );
+        let ra = a.on_command(rx_a.try_recv().unwrap(), t0);
+        assert!(matches!(&ra.messages[0], ServerMessage::Estop(e) if e.reason == "operator"));
+        assert!(
+            matches!(&ra.messages[1], ServerMessage::Execution(n) if n.state == ExecutionState::Aborted)
+        );
+        let rb = b.on_command(rx_b.try_recv().unwrap(), t0);
+        assert_eq!(rb.messages.len(), 1, "idle rig gets the e-stop only");
+        assert_eq!(h.get(st.id).await.unwrap().state, ExecutionState::Aborted);
+        assert!(matches!(
+            h.start(&request("a"), [1.0; 6], "{}".into()).await,
+            Err(HubError::Estopped)
+        ));
+        h.reset_estop();
+        assert!(h.start(&request("a"), [1.0; 6], "{}".into()).await.is_ok());
+    }
+}

@@ -1,0 +1,80 @@
+//! Shared fixtures of the hub's unit tests: a hub with a token, a rig's
+//! hello, an execution request, a connected session, and an exact clock
+//! that streams a session's execution to its end.
+
+use musculoplan_api::bridge::{
+    ExecutionNotice, ExecutionRequest, Frame, Hello, PROTOCOL_VERSION, RigLimits, ServerMessage,
+};
+use tokio::sync::mpsc;
+use tokio::time::Instant;
+
+use super::{Command, Hub, HubConfig, SessionCore};
+
+pub(super) const TOKEN: &str = "0123456789abcdef-test";
+
+pub(super) async fn hub() -> Hub {
+    Hub::new(HubConfig {
+        token: Some(TOKEN.into()),
+        ..HubConfig::default()
+    })
+    .await
+    .unwrap()
+}
+
+pub(super) fn hello() -> Hello {
+    Hello {
+        protocol: PROTOCOL_VERSION,
+        limits: RigLimits {
+            v_min: [0.0; 6],
+            v_max: [200.0; 6],
+            slew: 2000.0,
+            safe: [0.0; 6],
+        },
+        setpoint: [0.0; 6],
+        watchdog_ms: 50,
+        sink: "sim".into(),
+        agent: "test".into(),
+    }
+}
+
+pub(super) fn request(rig: &str) -> ExecutionRequest {
+    ExecutionRequest {
+        ramp: 0.2,
+        hold: 0.3,
+        release: Some(0.1),
+        rate_hz: 100.0,
+        ..ExecutionRequest::with_tension(rig, [10.0, 150.0, 0.0, 5.0, 60.0, 200.0])
+    }
+}
+
+pub(super) async fn connected(
+    h: &Hub,
+    rig: &str,
+) -> (SessionCore, mpsc::UnboundedReceiver<Command>) {
+    let (core, rx, welcome) = h.reserve(rig).unwrap().activate(&hello()).unwrap();
+    assert_eq!(welcome.rig, rig);
+    assert_eq!(welcome.limits.v_max, [200.0; 6]);
+    (core, rx)
+}
+
+/// Runs the session's ticks on an exact clock until the execution ends.
+pub(super) fn stream(
+    core: &mut SessionCore,
+    t0: Instant,
+    from_tick: u32,
+) -> (Vec<Frame>, Option<ExecutionNotice>) {
+    let period = core.tick_period().unwrap();
+    let mut frames = Vec::new();
+    for n in from_tick.. {
+        let at = t0 + period * n;
+        for m in core.on_tick(at, at).messages {
+            match m {
+                ServerMessage::Frame(f) => frames.push(f),
+                ServerMessage::Execution(e) => return (frames, Some(e)),
+                other => panic!("unexpected {other:?}"),
+            }
+        }
+        assert!(n < 100_000);
+    }
+    unreachable!()
+}

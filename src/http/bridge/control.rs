@@ -1,0 +1,57 @@
+//! The operator's view and the emergency stop: `GET /v1/bridge/status`,
+//! `POST /v1/bridge/estop`, `POST /v1/bridge/estop/reset`.
+
+use axum::Json;
+use musculoplan_api::bridge::{BridgeStatus, EstopResponse};
+
+use super::auth::BearerAuth;
+use super::examples::AuthErrors;
+use crate::http::error::ApiError;
+
+/// Connected rigs (limits, set-point, link state, telemetry) and the e-stop latch.
+#[utoipa::path(
+    get,
+    path = "/v1/bridge/status",
+    tag = "bridge",
+    responses(
+        (status = 200, description = "Bridge state", body = BridgeStatus),
+        AuthErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn bridge_status(BearerAuth(hub): BearerAuth) -> Result<Json<BridgeStatus>, ApiError> {
+    Ok(Json(hub.status()))
+}
+
+/// Emergency stop: every connected rig drops to its safe set-point at once
+/// (no ramp), every running execution is aborted, and the latch refuses new
+/// executions until `POST /v1/bridge/estop/reset`.
+#[utoipa::path(
+    post,
+    path = "/v1/bridge/estop",
+    tag = "bridge",
+    responses(
+        (status = 200, description = "E-stop sent", body = EstopResponse),
+        AuthErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn estop(BearerAuth(hub): BearerAuth) -> Result<Json<EstopResponse>, ApiError> {
+    Ok(Json(hub.estop("POST /v1/bridge/estop")))
+}
+
+/// Releases the e-stop latch (rigs stay at their safe set-points).
+#[utoipa::path(
+    post,
+    path = "/v1/bridge/estop/reset",
+    tag = "bridge",
+    responses(
+        (status = 200, description = "Latch released", body = BridgeStatus),
+        AuthErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn estop_reset(BearerAuth(hub): BearerAuth) -> Result<Json<BridgeStatus>, ApiError> {
+    hub.reset_estop();
+    Ok(Json(hub.status()))
+}

@@ -1,0 +1,221 @@
+//! The documented error responses of the bridge routes: each group of
+//! errors a route can answer, as OpenAPI examples built from the very
+//! errors the hub and the handlers return, so that a documented code,
+//! status and message cannot drift from the served ones. The status of
+//! each example is [`status_of`] its code, as for a served error.
+
+use std::collections::BTreeMap;
+
+use musculoplan_api::ErrorBody;
+use utoipa::openapi::example::ExampleBuilder;
+use utoipa::openapi::response::{Response as DocResponse, ResponseBuilder};
+use utoipa::openapi::{ContentBuilder, Ref, RefOr};
+use utoipa::{IntoResponses, ToSchema};
+
+use super::executions::limit_error;
+use super::socket::{missing_upgrade, rig_error};
+use crate::bridge::hub::{HubError, MAX_RIGS};
+use crate::error::{Error, ErrorCode};
+use crate::http::error::status_of;
+
+type Responses = BTreeMap<String, RefOr<DocResponse>>;
+
+/// Adds `errors` as examples to the documented responses of their statuses
+/// (creating a response, or merging into one that another group of errors
+/// already documents).
+fn document(responses: &mut Responses, description: &str, errors: &[Error]) {
+    for error in errors {
+        let key = status_of(error.code).as_u16().to_string();
+        let entry = responses.entry(key).or_insert_with(|| {
+            ResponseBuilder::new()
+                .description(description)
+                .content(
+                    "application/json",
+                    ContentBuilder::new()
+                        .schema(Some(Ref::from_schema_name(ErrorBody::name().as_ref())))
+                        .build(),
+                )
+                .build()
+                .into()
+        });
+        let RefOr::T(response) = entry else { continue };
+        if !response.description.contains(description) {
+            response.description = format!("{}; {description}", response.description);
+        }
+        let Some(RefOr::T(content)) = response.content.get_mut("application/json") else {
+            continue;
+        };
+        if let Some(single) = content.example.take() {
+            let name = single["error"]["code"]
+                .as_str()
+                .unwrap_or("example")
+                .to_string();
+            content.examples.insert(
+                name,
+                ExampleBuilder::new().value(Some(single)).build().into(),
+            );
+        }
+        let code = error.code.as_str();
+        let mut detail = serde_json::json!({"code": code, "message": error.message});
+        if let Some(f) = &error.field {
+            detail["field"] = serde_json::json!(f);
+        }
+        let value = serde_json::json!({ "error": detail });
+        content.examples.insert(
+            code.to_string(),
+            ExampleBuilder::new().value(Some(value)).build().into(),
+        );
+        if content.examples.len() == 1
+            && let Some((_, RefOr::T(only))) = content.examples.pop_first()
+        {
+            content.example = only.value;
+        }
+    }
+}
+
+/// Documents refusals of the hub, as the client receives them.
+fn document_hub(responses: &mut Responses, description: &str, errors: Vec<HubError>) {
+    // A journal fault is never documented with its details: it is `internal`.
+    let errors: Vec<Error> = errors
+        .into_iter()
+        .filter_map(|e| e.into_error().ok())
+        .collect();
+    document(responses, description, &errors);
+}
+
+fn auth_errors(r: &mut Responses) {
+    document_hub(
+        r,
+        "Missing or wrong bearer token",
+        vec![HubError::Unauthorized {
+            reason: "invalid bridge token",
+        }],
+    );
+    document_hub(
+        r,
+        "Bridge disabled: no token configured on the server",
+        vec![HubError::Disabled],
+    );
+}
+
+/// Errors of every authenticated bridge route.
+pub struct AuthErrors;
+
+impl IntoResponses for AuthErrors {
+    fn responses() -> Responses {
+        let mut r = BTreeMap::new();
+        auth_errors(&mut r);
+        r
+    }
+}
+
+/// Errors of `GET /v1/executions`.
+pub struct ListErrors;
+
+impl IntoResponses for ListErrors {
+    fn responses() -> Responses {
+        let mut r = AuthErrors::responses();
+        document(&mut r, "Invalid query", &[limit_error()]);
+        r
+    }
+}
+
+/// Errors of the WebSocket upgrade.
+pub struct SocketErrors;
+
+impl IntoResponses for SocketErrors {
+    fn responses() -> Responses {
+        let mut r = AuthErrors::responses();
+        document(
+            &mut r,
+            "Missing or invalid rig id",
+            &[rig_error("\"lab arm\" is not 1–64 of A–Z a–z 0–9 . _ -")],
+        );
+        document(
+            &mut r,
+            "Not a WebSocket upgrade",
+            &[missing_upgrade(
+                "Connection header did not include 'upgrade'",
+            )],
+        );
+        document_hub(
+            &mut r,
+            "The rig already has a controller connected",
+            vec![HubError::RigConnected {
+                rig: "lab-arm-1".into(),
+            }],
+        );
+        document_hub(
+            &mut r,
+            "Every rig slot of the server is taken",
+            vec![HubError::TooManyRigs { max: MAX_RIGS }],
+        );
+        r
+    }
+}
+
+/// Errors of routes naming one execution.
+pub struct LookupErrors;
+
+impl IntoResponses for LookupErrors {
+    fn responses() -> Responses {
+        let mut r = AuthErrors::responses();
+        // axum's `Path<u64>` rejection (a JSON body via `json_errors`).
+        document(
+            &mut r,
+            "The execution id is not an integer in 0..2⁶⁴",
+            &[Error {
+                code: ErrorCode::BadRequest,
+                field: None,
+                message: "the request line or a path parameter is malformed".into(),
+            }],
+        );
+        document_hub(
+            &mut r,
+            "No such execution",
+            vec![HubError::NotFound { id: 42 }],
+        );
+        r
+    }
+}
+
+/// Errors of `POST /v1/executions`: the JSON body's and the planner's (a
+/// `plan` is planned first, on the worker pool), and the bridge's.
+pub struct ExecutionErrors;
+
+impl IntoResponses for ExecutionErrors {
+    fn responses() -> Responses {
+        let mut r = crate::http::openapi::JsonBodyErrors::responses();
+        auth_errors(&mut r);
+        document_hub(
+            &mut r,
+            "Rig not connected, busy, or e-stop latched",
+            vec![
+                HubError::RigNotConnected {
+                    rig: "lab-arm-1".into(),
+                },
+                HubError::RigBusy {
+                    rig: "lab-arm-1".into(),
+                    execution: Some(7),
+                },
+                HubError::Estopped,
+            ],
+        );
+        document_hub(
+            &mut r,
+            "Target outside the rig's limits (refused, never clamped), or an invalid rate or duration",
+            vec![HubError::Invalid {
+                field: "tension".into(),
+                message: crate::bridge::safety::LimitError::OutOfRange {
+                    what: "target",
+                    muscle: 2,
+                    value: 604.3,
+                    v_min: 0.0,
+                    v_max: 500.0,
+                }
+                .to_string(),
+            }],
+        );
+        r
+    }
+}

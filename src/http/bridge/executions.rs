@@ -1,0 +1,201 @@
+//! The execution routes: `POST /v1/executions` (plan or take a tension and
+//! stream it to a rig), `GET /v1/executions` (the journal, newest first),
+//! `GET /v1/executions/{id}`, `GET /v1/executions/{id}/frames` and
+//! `POST /v1/executions/{id}/stop`.
+
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, Frame};
+
+use super::auth::BearerAuth;
+use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
+use super::query::{BridgeParams, BridgeQuery};
+use crate::bridge::hub::HubError;
+use crate::error::{Error, ErrorCode};
+use crate::http::AppState;
+use crate::http::error::ApiError;
+use crate::http::json::ApiJson;
+
+/// Default and largest page of `GET /v1/executions`.
+pub const LIST_DEFAULT: usize = 100;
+/// Largest page of `GET /v1/executions`.
+pub const LIST_MAX: usize = 1000;
+
+/// The query of `GET /v1/executions`.
+#[derive(Debug, serde::Deserialize)]
+pub struct ListQuery {
+    /// Only this rig.
+    rig: Option<String>,
+    /// At most this many, 1..=[`LIST_MAX`].
+    limit: Option<usize>,
+}
+
+impl BridgeParams for ListQuery {
+    // `limit` is the one parameter whose value can fail to parse.
+    fn rejection(_detail: &str) -> Error {
+        limit_error()
+    }
+}
+
+/// A `limit` that is not a whole number in 1..=[`LIST_MAX`].
+pub(super) fn limit_error() -> Error {
+    Error::field(
+        ErrorCode::OutOfRange,
+        "limit",
+        format!("limit must be 1..{LIST_MAX}"),
+    )
+}
+
+/// Run a tension command on a rig: ramp from the rig's current set-point,
+/// hold, release to its safe set-point, streamed at `rate_hz`.
+///
+/// Give `tension` (a plan response's) or `plan` (a plan request, planned
+/// first). A target outside the rig's limits is refused (422), not clamped.
+#[utoipa::path(
+    post,
+    path = "/v1/executions",
+    tag = "bridge",
+    request_body = ExecutionRequest,
+    responses(
+        (status = 201, description = "Accepted; streaming starts at once", body = ExecutionStatus),
+        ExecutionErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn create_execution(
+    State(state): State<AppState>,
+    BearerAuth(hub): BearerAuth,
+    ApiJson(req): ApiJson<ExecutionRequest>,
+) -> Result<Response, ApiError> {
+    let target = match (&req.tension, &req.plan) {
+        (Some(t), None) => *t,
+        (None, Some(plan)) => {
+            let plan = plan.clone();
+            let resp = state
+                .pool()
+                .run(1, move || crate::planner::plan(&plan))
+                .await?
+                .map_err(|mut e| {
+                    e.field = Some(match e.field.take() {
+                        Some(f) => format!("plan.{f}"),
+                        None => "plan".into(),
+                    });
+                    e
+                })?;
+            resp.tension
+        }
+        _ => {
+            return Err(ApiError(Error::field(
+                ErrorCode::InvalidRequest,
+                "tension",
+                "give exactly one of `tension` and `plan`",
+            )));
+        }
+    };
+    // The journal keeps the request as accepted, defaults filled in.
+    let raw = serde_json::to_string(&req).unwrap_or_default();
+    let status = hub.start(&req, target, raw).await?;
+    let location = format!("/v1/executions/{}", status.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(status),
+    )
+        .into_response())
+}
+
+/// Executions, newest first, from the journal (`?rig=ID`, `?limit=N` ≤ 1000).
+#[utoipa::path(
+    get,
+    path = "/v1/executions",
+    tag = "bridge",
+    params(
+        ("rig" = Option<String>, Query, description = "Only this rig"),
+        ("limit" = Option<usize>, Query, description = "At most this many (default 100, max 1000)"),
+    ),
+    responses(
+        (status = 200, description = "Executions", body = ExecutionList),
+        ListErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn list_executions(
+    BearerAuth(hub): BearerAuth,
+    BridgeQuery(query): BridgeQuery<ListQuery>,
+) -> Result<Json<ExecutionList>, ApiError> {
+    let limit = match query.limit {
+        None => LIST_DEFAULT,
+        Some(l) if (1..=LIST_MAX).contains(&l) => l,
+        Some(_) => return Err(ApiError(limit_error())),
+    };
+    Ok(Json(ExecutionList {
+        executions: hub.list(query.rig, limit).await?,
+    }))
+}
+
+/// One execution: state, frames sent, timing, reason.
+#[utoipa::path(
+    get,
+    path = "/v1/executions/{id}",
+    tag = "bridge",
+    params(("id" = u64, Path, description = "Execution id")),
+    responses(
+        (status = 200, description = "The execution", body = ExecutionStatus),
+        LookupErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn get_execution(
+    // The id is parsed before the token is checked: a malformed request
+    // line is 400 whoever sends it.
+    Path(id): Path<u64>,
+    BearerAuth(hub): BearerAuth,
+) -> Result<Json<ExecutionStatus>, ApiError> {
+    Ok(Json(hub.get(id).await?))
+}
+
+/// Every frame the server sent for an execution, from the journal (what
+/// the motors were told, before the controller PC's own limits).
+#[utoipa::path(
+    get,
+    path = "/v1/executions/{id}/frames",
+    tag = "bridge",
+    params(("id" = u64, Path, description = "Execution id")),
+    responses(
+        (status = 200, description = "Frames in order", body = Vec<Frame>),
+        LookupErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn execution_frames(
+    Path(id): Path<u64>,
+    BearerAuth(hub): BearerAuth,
+) -> Result<Json<Vec<Frame>>, ApiError> {
+    hub.get(id).await?;
+    hub.journal().flush().await.map_err(HubError::from)?;
+    Ok(Json(
+        hub.journal().frames_of(id).await.map_err(HubError::from)?,
+    ))
+}
+
+/// Stop an execution: release smoothly from where it is to the safe
+/// set-point (state `stopped` once released).
+#[utoipa::path(
+    post,
+    path = "/v1/executions/{id}/stop",
+    tag = "bridge",
+    params(("id" = u64, Path, description = "Execution id")),
+    responses(
+        (status = 202, description = "Stop requested (or already ended)", body = ExecutionStatus),
+        LookupErrors,
+    ),
+    security(("bridge_token" = []))
+)]
+pub async fn stop_execution(
+    Path(id): Path<u64>,
+    BearerAuth(hub): BearerAuth,
+) -> Result<(StatusCode, Json<ExecutionStatus>), ApiError> {
+    Ok((StatusCode::ACCEPTED, Json(hub.stop(id).await?)))
+}
