@@ -1,15 +1,22 @@
 //! The `musculoplan` command: the planner on the command line (same JSON as
-//! the HTTP API, design.md §7) and the HTTP server. With no subcommand it
-//! serves HTTP (so `cargo run --release` starts the server).
+//! the HTTP API, docs/model.md §17), the controller PC's motor bridge, and
+//! the HTTP server. With no subcommand it serves HTTP (so `cargo run
+//! --release` starts the server).
+//!
+//! Built without the `server` feature (the lean controller-PC binary), it
+//! has no server, figures or OpenAPI document: `serve`, `openapi`, `plot`,
+//! `healthcheck` and the bare command say so and exit 2.
 
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
+#[cfg(feature = "server")]
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
 use musculoplan::error::{Error, decode_json};
+#[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::PlanRequest;
@@ -26,6 +33,7 @@ struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
     /// Flags of `serve`, accepted without the subcommand too.
+    #[cfg(feature = "server")]
     #[command(flatten)]
     serve: musculoplan::http::ServeArgs,
 }
@@ -58,6 +66,7 @@ enum Command {
     /// Plan one request with both methods (shaped and conventional) and
     /// print figure KIND (`path`, `timeseries`, `tension`, `potential`) as
     /// SVG.
+    #[cfg(feature = "server")]
     Plot {
         /// Which figure.
         kind: PlotKind,
@@ -73,16 +82,54 @@ enum Command {
     /// `/v1/bridge` to a rig (UDP, serial, stdout or a simulated rig).
     Bridge(BridgeArgs),
     /// Serve the HTTP API (the default when no subcommand is given).
+    #[cfg(feature = "server")]
     Serve(musculoplan::http::ServeArgs),
     /// Print the OpenAPI document as YAML (`musculoplan openapi > openapi.yaml`).
+    #[cfg(feature = "server")]
     Openapi,
     /// Exit 0 if the server at `--listen` answers `GET /healthz` with 200
     /// (the container health check; the image has no curl).
+    #[cfg(feature = "server")]
     Healthcheck {
         /// The server's listen address (unspecified IPs are probed on loopback).
         #[arg(long, env = "MUSCULOPLAN_LISTEN", default_value = "127.0.0.1:8080")]
         listen: std::net::SocketAddr,
     },
+    /// The server's subcommands, in a build without them: each explains
+    /// that and exits 2 instead of clap's "unrecognized subcommand".
+    #[cfg(not(feature = "server"))]
+    #[command(hide = true)]
+    Serve(ServerOnly),
+    #[cfg(not(feature = "server"))]
+    #[command(hide = true)]
+    Openapi(ServerOnly),
+    #[cfg(not(feature = "server"))]
+    #[command(hide = true)]
+    Plot(ServerOnly),
+    #[cfg(not(feature = "server"))]
+    #[command(hide = true)]
+    Healthcheck(ServerOnly),
+}
+
+/// Whatever arguments a server subcommand was given, in a build without it.
+#[cfg(not(feature = "server"))]
+#[derive(clap::Args)]
+struct ServerOnly {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    _args: Vec<String>,
+}
+
+/// The answer of a server subcommand in the lean build: what is missing
+/// and how to get it, exit 2 (a usage error, like clap's).
+#[cfg(not(feature = "server"))]
+fn server_only(what: &str) -> ExitCode {
+    eprintln!(
+        "musculoplan: {what} needs the `server` feature, which this build (the \
+         controller-PC bridge build, --no-default-features) leaves out; it has \
+         `bridge`, `plan`, `defaults`, `scenarios`, `scenario` and `batch`. Build \
+         with default features for the server."
+    );
+    ExitCode::from(2)
 }
 
 /// Reads a request document from a file or standard input.
@@ -133,7 +180,10 @@ fn fail(err: &Error) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let Some(command) = cli.command else {
+        #[cfg(feature = "server")]
         return serve(cli.serve);
+        #[cfg(not(feature = "server"))]
+        return server_only("serving HTTP (the command without a subcommand)");
     };
     match command {
         Command::Plan { file } => {
@@ -149,6 +199,7 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
+        #[cfg(feature = "server")]
         Command::Plot { kind, file } => {
             let bytes = match read_input(file.as_ref()) {
                 Ok(b) => b,
@@ -225,8 +276,11 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        #[cfg(feature = "server")]
         Command::Serve(args) => serve(args),
+        #[cfg(feature = "server")]
         Command::Openapi => emit(&musculoplan::http::openapi::yaml()),
+        #[cfg(feature = "server")]
         Command::Healthcheck { listen } => {
             match musculoplan::http::health::probe(listen, Duration::from_secs(3)) {
                 Ok(()) => ExitCode::SUCCESS,
@@ -236,10 +290,19 @@ fn main() -> ExitCode {
                 }
             }
         }
+        #[cfg(not(feature = "server"))]
+        Command::Serve(_) => server_only("`serve`"),
+        #[cfg(not(feature = "server"))]
+        Command::Openapi(_) => server_only("`openapi`"),
+        #[cfg(not(feature = "server"))]
+        Command::Plot(_) => server_only("`plot`"),
+        #[cfg(not(feature = "server"))]
+        Command::Healthcheck(_) => server_only("`healthcheck`"),
     }
 }
 
 /// Runs the HTTP server until SIGINT/SIGTERM.
+#[cfg(feature = "server")]
 fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
