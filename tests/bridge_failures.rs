@@ -1,4 +1,5 @@
-//! Failure paths of the motor bridge (issue 6): authentication, one
+//! Failure paths of the motor bridge, each of which must end with the rig at
+//! its safe set-point or the request refused: authentication, one
 //! controller per rig, a killed client, a stopped or silent server, e-stop,
 //! and out-of-range set-points.
 

@@ -1,6 +1,6 @@
-//! Interval statistics of a frame stream (the jitter the issue asks to
-//! report), by Welford's running mean and variance: constant memory at any
-//! rate.
+//! Interval statistics of a frame stream — the jitter an execution's status
+//! and the controller PC's receipts report (docs/bridge.md, "Timing") — by
+//! Welford's running mean and variance: constant memory at any rate.
 
 use musculoplan_api::bridge::TimingStats;
 
