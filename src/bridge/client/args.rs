@@ -6,9 +6,9 @@ use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
 
-use super::super::safety::{LimitError, Limits};
-use super::super::sink::{SinkError, SinkSpec};
-use super::super::token::Token;
+use crate::bridge::safety::{LimitError, Limits};
+use crate::bridge::sink::{SinkError, SinkSpec};
+use crate::bridge::token::Token;
 
 /// Rig ids: 1–64 of `A–Z a–z 0–9 . _ -` (they travel in a URL and a log).
 pub const MAX_RIG_ID: usize = 64;

@@ -13,8 +13,8 @@ use musculoplan_api::bridge::{
 };
 use tokio::time::Instant;
 
-use super::super::safety::{Limits, SlewBudget};
-use super::super::timing::IntervalStats;
+use crate::bridge::safety::{Limits, SlewBudget};
+use crate::bridge::timing::IntervalStats;
 
 /// Burst of the bridge's slew budget ([`SlewBudget`]): the arrival jitter
 /// a well-formed stream may have without being limited, and the most a

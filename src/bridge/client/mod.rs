@@ -21,10 +21,10 @@
 //! error, so that standard output stays free for the `stdout` sink.
 //!
 //! One file per part:
-//! - [`args`](self::args): the command line and its validation into a [`Config`];
-//! - [`core`](self::core): [`ClientCore`], every decision about a frame, the
+//! - `args`: the command line and its validation into a [`Config`];
+//! - `core`: [`ClientCore`], every decision about a frame, the
 //!   watchdog and the latch, free of I/O (time is passed in);
-//! - [`run`](self::run): the async loop — connection, reconnection with
+//! - `run`: the async loop — connection, reconnection with
 //!   [`Backoff`], heartbeats, the event lines — that feeds the core and the
 //!   sink.
 

@@ -15,9 +15,9 @@ use tokio::time::Instant;
 use tokio_tungstenite::tungstenite::{self, Message, client::IntoClientRequest};
 use tokio_util::sync::CancellationToken;
 
-use super::super::sink::SinkRunner;
 use super::args::{ClientError, Config};
 use super::core::ClientCore;
+use crate::bridge::sink::SinkRunner;
 
 /// How often a lagging bridge moves on towards the last frame's set-point.
 pub const CATCH_UP_EVERY: Duration = Duration::from_millis(2);
@@ -77,7 +77,7 @@ pub struct Summary {
     /// E-stops received.
     pub estops: u64,
     /// Sink counters.
-    pub sink: super::super::sink::SinkStats,
+    pub sink: crate::bridge::sink::SinkStats,
     /// Final telemetry (simulated rig).
     pub telemetry: Option<Telemetry>,
     /// Final set-point \[N\].

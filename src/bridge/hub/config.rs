@@ -5,8 +5,8 @@ use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
 
-use super::super::journal::JournalPath;
-use super::super::token::Token;
+use crate::bridge::journal::JournalPath;
+use crate::bridge::token::Token;
 
 /// Shortest accepted token \[bytes\]: a guessable token is no protection.
 pub const MIN_TOKEN_LEN: usize = 16;

@@ -6,8 +6,8 @@
 //! layer alone turns that code into a status (`crate::http::error::status_of`),
 //! so the bridge has no table of statuses of its own.
 
-use super::super::journal::JournalError;
 use super::config::MIN_TOKEN_LEN;
+use crate::bridge::journal::JournalError;
 use crate::error::{Error, ErrorCode};
 
 /// A request the bridge refuses.
@@ -132,7 +132,7 @@ pub enum HubStartError {
     WeakToken,
     /// The caps are invalid.
     #[error("bridge caps: {0}")]
-    Caps(#[from] super::super::safety::LimitError),
+    Caps(#[from] crate::bridge::safety::LimitError),
     /// Heartbeat and timeout are inconsistent.
     #[error("bridge timeout must exceed twice the heartbeat interval")]
     Timing,

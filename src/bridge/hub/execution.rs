@@ -8,13 +8,13 @@ use std::sync::{Arc, Mutex};
 
 use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus};
 
-use super::super::profile::{Profile, ProfileError, ProfileSpec};
-use super::super::safety::LimitError;
 use super::config::{FRAMES_PER_WATCHDOG, KEEP_FINISHED, SLEW_HEADROOM};
 use super::error::HubError;
 use super::registry::Hub;
 use super::session::Command;
 use super::{lock, unix_now};
+use crate::bridge::profile::{Profile, ProfileError, ProfileSpec};
+use crate::bridge::safety::LimitError;
 
 /// Live record of one execution, shared by the hub and the session.
 #[derive(Debug)]
@@ -231,8 +231,8 @@ impl Hub {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::{connected, hub, request};
     use super::*;
+    use crate::bridge::hub::testing::{connected, hub, request};
     use crate::http::error::status_of;
 
     #[tokio::test]

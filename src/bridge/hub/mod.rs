@@ -17,15 +17,14 @@
 //! - the e-stop latches: new executions are refused until it is reset.
 //!
 //! One file per part of that state:
-//! - [`config`](self::config): the configuration and the fixed limits;
-//! - [`error`](self::error): what the hub refuses, as typed errors whose
+//! - `config`: the configuration and the fixed limits;
+//! - `error`: what the hub refuses, as typed errors whose
 //!   [`ErrorCode`](crate::error::ErrorCode) the HTTP layer maps to a status;
-//! - [`registry`](self::registry): the [`Hub`] itself — authorisation, the rig
-//!   slots and their [`Reservation`]s, the e-stop latch, status, shutdown;
-//! - [`execution`](self::execution): starting, listing and stopping
-//!   executions;
-//! - [`session`](self::session): one rig's [`SessionCore`], the streaming
-//!   logic of a connection.
+//! - `registry`: the [`Hub`] itself — authorisation, the rig slots and
+//!   their [`Reservation`]s, the e-stop latch, status, shutdown;
+//! - `execution`: starting, listing and stopping executions;
+//! - `session`: one rig's [`SessionCore`], the streaming logic of a
+//!   connection.
 
 mod config;
 mod error;

@@ -17,14 +17,14 @@ use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
-use super::super::client::valid_rig_id;
-use super::super::journal::Journal;
-use super::super::safety::Limits;
 use super::config::{HubConfig, MIN_TOKEN_LEN};
 use super::error::{HubError, HubStartError};
 use super::execution::ExecShared;
 use super::session::{Command, SessionCore};
 use super::{lock, unix_now};
+use crate::bridge::client::valid_rig_id;
+use crate::bridge::journal::Journal;
+use crate::bridge::safety::Limits;
 
 #[derive(Debug)]
 pub(super) struct RigInfo {
@@ -379,8 +379,8 @@ impl Drop for Reservation {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::{TOKEN, connected, hello, hub, request};
     use super::*;
+    use crate::bridge::hub::testing::{TOKEN, connected, hello, hub, request};
     use crate::http::error::status_of;
     use musculoplan_api::bridge::{ExecutionState, ServerMessage};
     use tokio::time::Instant;

@@ -13,12 +13,12 @@ use musculoplan_api::bridge::{
 };
 use tokio::time::Instant;
 
-use super::super::journal::{self, FRAME_BATCH};
-use super::super::profile::Profile;
-use super::super::timing::IntervalStats;
 use super::execution::ExecShared;
 use super::registry::{Hub, RigInfo, Slot};
 use super::{lock, unix_now};
+use crate::bridge::journal::{self, FRAME_BATCH};
+use crate::bridge::profile::Profile;
+use crate::bridge::timing::IntervalStats;
 
 /// Commands to a rig's session.
 #[derive(Debug)]
@@ -405,9 +405,9 @@ impl Drop for SessionCore {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::{connected, hello, hub, request, stream};
     use super::*;
     use crate::bridge::hub::SLEW_HEADROOM;
+    use crate::bridge::hub::testing::{connected, hello, hub, request, stream};
     use crate::bridge::profile::ProfileSpec;
     use crate::bridge::safety::Limits;
     use musculoplan_api::bridge::Phase;
