@@ -795,6 +795,55 @@ pub(crate) mod testkit {
         }
         p
     }
+
+    /// The paper's nine presets (docs/model.md §16, `crate::scenarios`), built as
+    /// the planner builds them.
+    pub fn preset_problem(req: &musculoplan_api::PlanRequest) -> ShapingProblem {
+        use crate::arm::{Arm, ElbowBranch};
+        use crate::internal_force::NullSpace;
+        use crate::muscles::Arrangement;
+        use crate::trajectory::CubicPath;
+        use musculoplan_api::Bound;
+        let arm = Arm::paper();
+        let muscles = Arrangement::paper(arm.links[0].length);
+        let branch = ElbowBranch::Positive;
+        let goal = Vector2::from(req.goal);
+        let theta_d = arm.inverse(&goal, branch).unwrap();
+        let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
+        let path = CubicPath {
+            start: Vector2::from(req.start),
+            goal,
+            arrival_time: req.arrival_time,
+        };
+        let samples = path.samples(&arm, branch, req.samples as usize).unwrap();
+        let (Bound::Scalar(lo), Bound::Scalar(up)) = (&req.v_min, &req.v_max) else {
+            panic!("presets use scalar bounds");
+        };
+        ShapingProblem {
+            w_samples: samples
+                .iter()
+                .map(|x| muscles.moment_arms(&arm, &x.theta))
+                .collect(),
+            tau_d: samples.iter().map(|x| x.torque).collect(),
+            projector: ns.projector,
+            null_basis: ns.basis,
+            lower: Vector6::repeat(*lo),
+            upper: Vector6::repeat(*up),
+            stiffness: req.min_stiffness.map(|k| Stiffness {
+                hessians: muscles.length_hessians(&arm, &theta_d),
+                min_eigenvalue: k,
+            }),
+        }
+    }
+
+    /// Goal E of Table 3 on the paper's arm, built as the planner does:
+    /// start [−0.2, 0.3], goal [−0.306, 0.194], T = 1.4 s, n = 4, [0, 500] N
+    /// (the `table3-e` preset), with the given stiffness floor.
+    pub fn goal_e_problem(min_stiffness: Option<f64>) -> ShapingProblem {
+        let mut req = crate::scenarios::get("table3-e").expect("table3-e preset");
+        req.min_stiffness = min_stiffness;
+        preset_problem(&req)
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,190 @@
+//! The linearised KKT system of one interior-point iterate and its solution.
+//!
+//! The scaled Newton equations reduce to the normal equations
+//! `Gᵀ W⁻² G Δx = r`. Each epigraph variable `t_k` enters only its own cone,
+//! so that matrix is an arrow: eliminating every `t_k` (a scalar pivot
+//! `(W_k⁻²)₀₀ > 0`) leaves a 4×4 Schur complement in `z`, factored by
+//! Cholesky ([`Normal`]). [`Kkt::direction`] recovers `Δs`, `Δλ` and their
+//! scaled forms from `Δx`; [`Kkt::max_step`] is the line search.
+
+use nalgebra::{Matrix4, Vector3, Vector4};
+
+use super::ConeProgram;
+use super::cones::{SocScaling, jordan_solve, lp_max_step, soc_max_step};
+use super::iteration::{Residuals, soc_gx};
+
+/// A search direction: `Δx`, `Δs`, `Δλ` and the scaled `Δs̃ = W⁻¹Δs`,
+/// `Δλ̃ = WΔλ` (in which the line search and the corrector are computed:
+/// the scaled point `λ̂` is well centred, the unscaled `s`, `λ` are not).
+#[derive(Debug, Clone)]
+pub(super) struct Direction {
+    pub(super) dz: Vector4<f64>,
+    pub(super) dt: Vec<f64>,
+    pub(super) ds_lp: Vec<f64>,
+    pub(super) dl_lp: Vec<f64>,
+    pub(super) ds_soc: Vec<Vector3<f64>>,
+    pub(super) dl_soc: Vec<Vector3<f64>>,
+    pub(super) sds_lp: Vec<f64>,
+    pub(super) sdl_lp: Vec<f64>,
+    pub(super) sds_soc: Vec<Vector3<f64>>,
+    pub(super) sdl_soc: Vec<Vector3<f64>>,
+}
+
+impl Direction {
+    pub(super) fn sized(p: &ConeProgram) -> Self {
+        let (m, k) = (p.lp_c.len(), p.soc_g.len());
+        Direction {
+            dz: Vector4::zeros(),
+            dt: vec![0.0; p.epigraph],
+            ds_lp: vec![0.0; m],
+            dl_lp: vec![0.0; m],
+            ds_soc: vec![Vector3::zeros(); k],
+            dl_soc: vec![Vector3::zeros(); k],
+            sds_lp: vec![0.0; m],
+            sdl_lp: vec![0.0; m],
+            sds_soc: vec![Vector3::zeros(); k],
+            sdl_soc: vec![Vector3::zeros(); k],
+        }
+    }
+}
+
+/// The factored normal matrix `Gᵀ W⁻² G`: per epigraph block the `t_k`
+/// pivot `d_k = (W⁻²)₀₀` and the coupling `m_k = −G_kᵀ W⁻² e₀`, and the
+/// Cholesky factor of the Schur complement
+/// `S = Σ (Gᵀ W⁻² G)|_zz − Σ m_k m_kᵀ / d_k`.
+pub(super) struct Normal {
+    pub(super) m: Vec<Vector4<f64>>,
+    pub(super) d: Vec<f64>,
+    /// `None` until a factorisation succeeded.
+    pub(super) chol: Option<nalgebra::Cholesky<f64, nalgebra::U4>>,
+}
+
+impl Normal {
+    pub(super) fn factor(&mut self, p: &ConeProgram, lp_w: &[f64], soc: &[SocScaling]) -> bool {
+        let mut s = Matrix4::zeros();
+        for (c, &w) in p.lp_c.iter().zip(lp_w) {
+            s.ger(1.0 / (w * w), c, c, 1.0);
+        }
+        self.m.clear();
+        self.d.clear();
+        for (k, (g, sc)) in p.soc_g.iter().zip(soc).enumerate() {
+            if k < p.epigraph {
+                // Eliminating t_k leaves W⁻² − W⁻²e₀e₀ᵀW⁻²/(W⁻²)₀₀ =
+                // [[0, 0], [0, P]] between G_kᵀ and G_k: row 0 drops out.
+                if sc.v00.is_nan() || sc.v00 <= 0.0 {
+                    return false;
+                }
+                let g12 = g.fixed_rows::<2>(1);
+                s += g12.transpose() * sc.p * g12;
+                self.m.push(-(g.transpose() * sc.v_e0));
+                self.d.push(sc.v00);
+            } else {
+                let wg = sc.winv * g;
+                s += wg.transpose() * wg;
+            }
+        }
+        self.chol = nalgebra::Cholesky::new(s);
+        self.chol.is_some()
+    }
+
+    /// Solves `Gᵀ W⁻² G [Δz; Δt] = [rz; rt]` (`rt` overwritten by `Δt`);
+    /// zero without a factorisation (callers check [`Normal::factor`]).
+    pub(super) fn solve(&self, rz: &Vector4<f64>, rt: &mut [f64]) -> Vector4<f64> {
+        let mut rhs = *rz;
+        for ((m, d), r) in self.m.iter().zip(&self.d).zip(rt.iter()) {
+            rhs -= m * (r / d);
+        }
+        let dz = self
+            .chol
+            .as_ref()
+            .map_or(Vector4::zeros(), |c| c.solve(&rhs));
+        for ((m, d), r) in self.m.iter().zip(&self.d).zip(rt.iter_mut()) {
+            *r = (*r - m.dot(&dz)) / d;
+        }
+        dz
+    }
+}
+
+/// The linearised KKT system at one iterate.
+pub(super) struct Kkt<'a> {
+    pub(super) p: &'a ConeProgram,
+    pub(super) lp_w: &'a [f64],
+    pub(super) lp_lh: &'a [f64],
+    pub(super) soc: &'a [SocScaling],
+    pub(super) normal: &'a Normal,
+    pub(super) res: &'a Residuals,
+}
+
+impl Kkt<'_> {
+    /// Solves `Gᵀ Δλ = −r_d`, `G Δx + Δs = −r_p`,
+    /// `λ̂ ∘ (W⁻¹Δs + WΔλ) = r_c`. With `q = λ̂ \ r_c` the last is
+    /// `Δλ̃ = q − Δs̃`, so `Δλ = W⁻²(GΔx + r_p) + W⁻¹q` and
+    /// `Gᵀ W⁻² G Δx = −r_d − Gᵀ W⁻¹(W⁻¹r_p + q)`; `Δs = −r_p − GΔx`.
+    pub(super) fn direction(
+        &self,
+        rc_lp: &[f64],
+        rc_soc: &[Vector3<f64>],
+        u_soc: &mut [Vector3<f64>],
+        dir: &mut Direction,
+    ) {
+        let (p, res) = (self.p, self.res);
+        let mut rz = -res.rd_z;
+        // The scaled complementarity targets q are kept in the scaled-Δλ
+        // slots until Δs̃ is known.
+        for (r, rc) in rc_lp.iter().enumerate() {
+            let w = self.lp_w[r];
+            let q = rc / self.lp_lh[r];
+            dir.sdl_lp[r] = q;
+            rz -= p.lp_c[r] * ((res.rp_lp[r] / w + q) / w);
+        }
+        for k in 0..p.soc_g.len() {
+            let sc = &self.soc[k];
+            let q = jordan_solve(&sc.lh, &rc_soc[k]);
+            dir.sdl_soc[k] = q;
+            u_soc[k] = sc.winv * (sc.winv * res.rp_soc[k] + q);
+            rz -= p.soc_g[k].transpose() * u_soc[k];
+        }
+        for ((dt, rd), u) in dir.dt.iter_mut().zip(&res.rd_t).zip(u_soc.iter()) {
+            *dt = -rd + u[0];
+        }
+        dir.dz = self.normal.solve(&rz, &mut dir.dt);
+        for r in 0..p.lp_c.len() {
+            let w = self.lp_w[r];
+            let ds = -res.rp_lp[r] - p.lp_c[r].dot(&dir.dz);
+            let sds = ds / w;
+            let sdl = dir.sdl_lp[r] - sds;
+            dir.ds_lp[r] = ds;
+            dir.sds_lp[r] = sds;
+            dir.sdl_lp[r] = sdl;
+            dir.dl_lp[r] = sdl / w;
+        }
+        for k in 0..p.soc_g.len() {
+            let sc = &self.soc[k];
+            let ds = -res.rp_soc[k] - soc_gx(p, k, &dir.dz, &dir.dt);
+            let sds = sc.winv * ds;
+            let sdl = dir.sdl_soc[k] - sds;
+            dir.ds_soc[k] = ds;
+            dir.sds_soc[k] = sds;
+            dir.sdl_soc[k] = sdl;
+            dir.dl_soc[k] = sc.winv * sdl;
+        }
+    }
+
+    /// Largest common step keeping `λ̂ + αΔs̃` and `λ̂ + αΔλ̃` in `K` (the
+    /// same as for `s`, `λ`, since `W` is an automorphism of `K`, but
+    /// computed where the point is well centred).
+    pub(super) fn max_step(&self, dir: &Direction) -> f64 {
+        let mut a = f64::INFINITY;
+        for r in 0..self.lp_lh.len() {
+            a = a
+                .min(lp_max_step(self.lp_lh[r], dir.sds_lp[r]))
+                .min(lp_max_step(self.lp_lh[r], dir.sdl_lp[r]));
+        }
+        for (k, sc) in self.soc.iter().enumerate() {
+            a = a
+                .min(soc_max_step(&sc.lh, &dir.sds_soc[k]))
+                .min(soc_max_step(&sc.lh, &dir.sdl_soc[k]));
+        }
+        a
+    }
+}
