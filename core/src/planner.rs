@@ -22,7 +22,7 @@ use crate::optimizer::{
 };
 use crate::path_metrics::path_metrics;
 use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
-use crate::simulation::{self, Integrator, SimError, SimOptions};
+use crate::simulation::{self, IntegrationError, Integrator, SimOptions};
 use crate::trajectory::CubicPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
@@ -387,12 +387,12 @@ fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
         ..SimOptions::default()
     };
     // Refuse before any work; the integrator re-checks the same limits.
-    let field = |e: &SimError| match e {
-        SimError::Duration { .. } => "simulate.duration",
+    let field = |e: &IntegrationError| match e {
+        IntegrationError::Duration { .. } => "simulate.duration",
         _ => "simulate.dt",
     };
     if !(o.duration > 0.0 && o.duration <= simulation::MAX_DURATION) {
-        let e = SimError::Duration {
+        let e = IntegrationError::Duration {
             value: o.duration,
             max: simulation::MAX_DURATION,
         };
