@@ -1493,6 +1493,15 @@ components:
           maximum: 2
           minimum: 0
       additionalProperties: false
+    Backend:
+      type: string
+      description: |-
+        The implementation that produced an optimiser answer (the `backend` of
+        an optimiser report).
+      enum:
+      - dense_ipm
+      - clarabel
+      - nelder_mead
     BatchRequest:
       type: object
       description: A list of plan requests.
@@ -2231,15 +2240,15 @@ components:
       - solve_seconds
       properties:
         backend:
-          type:
-          - string
-          - 'null'
-          description: |-
-            Which implementation produced the answer: `dense_ipm` (the SOCP's
-            specialised interior point, accepted only with a certified gap),
-            `clarabel` (the SOCP's general fallback: equal bounds, infeasible
-            boxes, anything the fast path cannot certify) or `nelder_mead`;
-            absent for the conventional method.
+          oneOf:
+          - $ref: '#/components/schemas/Backend'
+            description: |-
+              Which implementation produced the answer: `dense_ipm` (the SOCP's
+              specialised interior point, accepted only with a certified gap),
+              `clarabel` (the SOCP's general fallback: equal bounds, infeasible
+              boxes, anything the fast path cannot certify) or `nelder_mead`;
+              absent for the conventional method.
+          - type: 'null'
         evaluations:
           type: integer
           format: int32

@@ -321,7 +321,7 @@ pub struct OptimizerReport {
     /// boxes, anything the fast path cannot certify) or `nelder_mead`;
     /// absent for the conventional method.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backend: Option<String>,
+    pub backend: Option<Backend>,
     /// `f(k_e)` of Eq. (17) at the answer [N m].
     pub objective: f64,
     /// Solver status (`optimal`, ...; `given` for the conventional method).
@@ -338,6 +338,21 @@ pub struct OptimizerReport {
     pub gap: Option<f64>,
     /// Wall time of the solve [s].
     pub solve_seconds: f64,
+}
+
+/// The implementation that produced an optimiser answer (the `backend` of
+/// an optimiser report).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// The SOCP's specialised dense interior point, accepted only with a
+    /// certified duality gap.
+    DenseIpm,
+    /// Clarabel, the SOCP's general fallback (equal bounds, infeasible
+    /// boxes, anything the fast path cannot certify).
+    Clarabel,
+    /// The paper's augmented Lagrangian with Nelder–Mead.
+    NelderMead,
 }
 
 /// The desired path samples (Eq. 23) and torques (Eq. 26).

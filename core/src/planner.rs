@@ -632,7 +632,7 @@ fn shaped(
     })?;
     let report = OptimizerReport {
         solver: name.to_string(),
-        backend: Some(sol.backend.to_string()),
+        backend: Some(sol.backend),
         objective: sol.objective,
         status: sol.status.as_str().to_string(),
         iterations: sol.iterations,

@@ -41,10 +41,9 @@ mod ipm;
 mod nelder_mead;
 mod socp;
 
+pub use musculoplan_api::Backend;
 pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
-pub use socp::{
-    BACKEND_CLARABEL, BACKEND_DENSE_IPM, IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp,
-};
+pub use socp::{IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp};
 
 /// `W(θ) ∈ R^{2×6}`: joint torques per unit muscle tension (Eq. 3).
 pub type Matrix2x6 = SMatrix<f64, 2, 6>;
@@ -191,10 +190,10 @@ pub struct Solution {
     /// round-off clip (≤ [`CLIP_TOLERANCE`]) for the SOCP, a feasibility repair
     /// for Nelder–Mead.
     pub repaired: bool,
-    /// Which solver produced `v`: [`BACKEND_DENSE_IPM`] (`"dense_ipm"`, the
-    /// SOCP's specialised interior-point fast path), [`BACKEND_CLARABEL`]
-    /// (`"clarabel"`, the SOCP's general fallback) or `"nelder_mead"`.
-    pub backend: &'static str,
+    /// Which solver produced `v`: [`Backend::DenseIpm`] (the SOCP's
+    /// specialised interior-point fast path), [`Backend::Clarabel`] (the
+    /// SOCP's general fallback) or [`Backend::NelderMead`].
+    pub backend: Backend,
     /// Wall-clock time of the solve (s).
     pub solve_seconds: f64,
 }

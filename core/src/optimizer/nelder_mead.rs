@@ -21,8 +21,8 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector, Vector4, Vector6};
 
 use super::{
-    OptimizerError, Reduced, ShapingProblem, Solution, Status, max_violation, objective, reduce,
-    stiffness_report,
+    Backend, OptimizerError, Reduced, ShapingProblem, Solution, Status, max_violation, objective,
+    reduce, stiffness_report,
 };
 
 /// A Nelder–Mead result is accepted only if, after repair, no bound is
@@ -407,7 +407,7 @@ pub fn solve_nelder_mead(
         stiffness_shortfall,
         gap: None,
         repaired: z != z_raw,
-        backend: "nelder_mead",
+        backend: Backend::NelderMead,
         solve_seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -23,8 +23,8 @@ use nalgebra::{Matrix3x4, Vector2, Vector3, Vector4, Vector6};
 
 use super::ipm;
 use super::{
-    CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution, Status,
-    max_violation, objective, reduce, stiffness_report,
+    Backend, CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution,
+    Status, max_violation, objective, reduce, stiffness_report,
 };
 
 /// Settings of [`solve_socp`]. Defaults are Clarabel's own tolerances with a
@@ -125,12 +125,12 @@ fn status_str(status: SolverStatus) -> &'static str {
 /// left and reported in `max_violation`.
 ///
 /// Two backends ([`Solution::backend`]): a dense interior-point method
-/// specialised to this program (`"dense_ipm"`, O(n) per iteration) is tried
+/// specialised to this program ([`Backend::DenseIpm`], O(n) per iteration) is tried
 /// first; its answer is used only if it converged to
 /// [`IPM_TOLERANCE`] (or the options, if tighter), lies in the box and its
 /// certified gap is at most `tol_gap_abs + tol_gap_rel·f`. Otherwise — and
 /// always when some muscle has `lower = upper` — Clarabel solves the program
-/// (`"clarabel"`) and alone decides infeasibility.
+/// ([`Backend::Clarabel`]) and alone decides infeasibility.
 ///
 /// With a [`Stiffness`](super::Stiffness) the program gets one more cone,
 /// `[a + c − 2k_min; 2b; a − c] ∈ SOC(3)` for `H(Bz) = [[a, b], [b, c]]`, i.e.
@@ -219,7 +219,7 @@ pub(super) fn dense_ipm(
                 dual,
                 Status::Optimal,
                 out.iterations,
-                BACKEND_DENSE_IPM,
+                Backend::DenseIpm,
                 start,
             );
             let certified = sol.gap.is_some_and(|gap| {
@@ -237,11 +237,6 @@ pub(super) fn dense_ipm(
 /// polish (see `ipm::polish`); resumed to [`IPM_TOLERANCE`] only if no
 /// polished point is certified.
 pub const IPM_POLISH_TOLERANCE: f64 = 1e-9;
-
-/// [`Solution::backend`] of the fast path.
-pub const BACKEND_DENSE_IPM: &str = "dense_ipm";
-/// [`Solution::backend`] of the Clarabel path.
-pub const BACKEND_CLARABEL: &str = "clarabel";
 
 /// The general path: Clarabel, which also classifies infeasibility.
 pub(super) fn clarabel(
@@ -283,7 +278,7 @@ pub(super) fn clarabel(
         &sol.z,
         status,
         iterations,
-        BACKEND_CLARABEL,
+        Backend::Clarabel,
         start,
     ))
 }
@@ -298,7 +293,7 @@ fn finish(
     dual: &[f64],
     status: Status,
     iterations: u32,
-    backend: &'static str,
+    backend: Backend,
     start: Instant,
 ) -> Solution {
     let red = program.red;

@@ -13,8 +13,8 @@ use nalgebra::{DMatrix, DVector};
 use super::super::socp::{Program, clarabel, dense_ipm};
 use super::super::testkit::*;
 use super::super::{
-    BACKEND_CLARABEL, BACKEND_DENSE_IPM, IPM_MAX_ITER, IPM_TOLERANCE, OptimizerError,
-    ShapingProblem, SocpOptions, Solution, Status, Stiffness, reduce, solve_socp,
+    Backend, IPM_MAX_ITER, IPM_TOLERANCE, OptimizerError, ShapingProblem, SocpOptions, Solution,
+    Status, Stiffness, reduce, solve_socp,
 };
 use super::{Ipm, POLISH_MERIT, Settings, polish};
 
@@ -71,8 +71,8 @@ fn dense_ipm_agrees_with_clarabel() {
     for (k, p) in problems.iter().enumerate() {
         let (fast, slow) = both(p);
         let fast = fast.unwrap_or_else(|| panic!("problem {k}: fast path declined"));
-        assert_eq!(fast.backend, BACKEND_DENSE_IPM);
-        assert_eq!(slow.backend, BACKEND_CLARABEL);
+        assert_eq!(fast.backend, Backend::DenseIpm);
+        assert_eq!(slow.backend, Backend::Clarabel);
         assert_eq!(fast.status, Status::Optimal);
         // The public entry point takes the fast path and returns it.
         let public = solve_socp(p, &opts).unwrap();
@@ -219,7 +219,7 @@ fn fast_path_is_taken_on_every_paper_scenario() {
             req.min_stiffness = k_min;
             let p = preset_problem(&req);
             let sol = solve_socp(&p, &opts).unwrap();
-            assert_eq!(sol.backend, BACKEND_DENSE_IPM, "{name} (k_min {k_min:?})");
+            assert_eq!(sol.backend, Backend::DenseIpm, "{name} (k_min {k_min:?})");
             let gap = sol.gap.unwrap();
             assert!(
                 gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective,
@@ -253,7 +253,7 @@ fn declined_cases_keep_clarabels_answer() {
     assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
     let sol = solve_socp(&p, &opts).unwrap();
     let reference = clarabel(&p, &program, &opts, Instant::now()).unwrap();
-    assert_eq!(sol.backend, BACKEND_CLARABEL);
+    assert_eq!(sol.backend, Backend::Clarabel);
     assert_eq!(
         (sol.v, sol.objective, sol.iterations, sol.gap),
         (
@@ -310,6 +310,6 @@ fn declined_cases_keep_clarabels_answer() {
     .unwrap();
     assert_eq!(
         (sol.status, sol.iterations, sol.backend),
-        (Status::MaxIterations, 1, BACKEND_CLARABEL)
+        (Status::MaxIterations, 1, Backend::Clarabel)
     );
 }
