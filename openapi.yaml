@@ -453,7 +453,7 @@ paths:
       tags:
       - presets
       summary: |-
-        The default arm (Table 1) and muscle arrangement (design.md §2), exactly
+        The default arm (Table 1) and muscle arrangement (docs/model.md §6), exactly
         as a request's `arm` field would carry them: edit and send back.
       operationId: defaults
       responses:
@@ -1401,7 +1401,7 @@ paths:
       tags:
       - presets
       summary: |-
-        The paper's scenarios (design.md §6): `fig4` and `table3-a` ..
+        The paper's scenarios (docs/model.md §16): `fig4` and `table3-a` ..
         `table3-h`, each a plan request ready to `POST /v1/plan`.
       operationId: list
       responses:
@@ -2177,7 +2177,7 @@ components:
       - conventional
     Metrics:
       type: object
-      description: Path metrics (design.md §5).
+      description: Path metrics (docs/model.md §15).
       required:
       - final_error
       - max_deviation
@@ -2303,7 +2303,7 @@ components:
           - $ref: '#/components/schemas/ArmSpec'
             description: |-
               Arm and muscle arrangement; omitted → the paper's arm (Table 1) and
-              the default arrangement (design.md §2).
+              the default arrangement (docs/model.md §6).
           - type: 'null'
         arrival_time:
           type: number
@@ -2717,7 +2717,7 @@ components:
       description: '`simulate`: `true`/`false`, or options.'
     SimulateOptions:
       type: object
-      description: Simulation options (design.md §5).
+      description: Simulation options (docs/model.md §14).
       properties:
         dt:
           type: number

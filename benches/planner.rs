@@ -1,9 +1,9 @@
-//! In-process figures of issue 8 (docs/benchmarks.md):
+//! In-process figures for the performance targets (docs/benchmarks.md):
 //! `cargo bench --bench planner`, or one group, e.g.
 //! `cargo bench --bench planner -- simulate/`.
 //!
 //! Every benchmark runs the same code path a request does; the inputs are
-//! the paper's Fig. 4 scenario (design.md §6) unless the name says otherwise.
+//! the paper's Fig. 4 scenario (docs/model.md §16) unless the name says otherwise.
 //! Timing lives here only: the test suite asserts results, never durations.
 
 use criterion::{Criterion, criterion_group, criterion_main};

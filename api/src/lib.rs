@@ -1,4 +1,4 @@
-//! Wire types of the musculoplan v1 contract (design.md §7).
+//! Wire types of the musculoplan v1 contract (docs/model.md §17).
 //!
 //! This crate has no HTTP or numerics dependency so that any client (a lab
 //! tool, the controller PC's bridge) can depend on it alone. Field names are
@@ -17,7 +17,7 @@ pub mod bridge;
 #[schema(example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "samples": 4, "arrival_time": 0.5, "v_max": 500.0, "simulate": {"duration": 3.0, "dt": 0.01}}))]
 pub struct PlanRequest {
     /// Arm and muscle arrangement; omitted → the paper's arm (Table 1) and
-    /// the default arrangement (design.md §2).
+    /// the default arrangement (docs/model.md §6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arm: Option<ArmSpec>,
     /// Initial end-point position `x0` [m].
@@ -223,7 +223,7 @@ pub enum Simulate {
     Options(SimulateOptions),
 }
 
-/// Simulation options (design.md §5).
+/// Simulation options (docs/model.md §14).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulateOptions {
@@ -392,7 +392,7 @@ pub struct SimulationReport {
     pub x: Vec<[f64; 2]>,
 }
 
-/// Path metrics (design.md §5).
+/// Path metrics (docs/model.md §15).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Metrics {
     /// `|x(end) − xf|` [m].

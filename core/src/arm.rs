@@ -1,7 +1,7 @@
 //! The planar two-link arm (paper §"Relationship between task and joint
 //! spaces", Eqs. 6–9; parameters of Table 1).
 //!
-//! Conventions (design.md §1): shoulder at the origin, `θ1` from the +x
+//! Conventions (docs/model.md §2): shoulder at the origin, `θ1` from the +x
 //! axis, `θ2` relative to link 1, counter-clockwise positive; horizontal
 //! plane, so there is no gravity term.
 
@@ -217,7 +217,7 @@ impl Arm {
         )
     }
 
-    /// Inertia matrix `M(θ)` of Eq. (9) (design.md §1).
+    /// Inertia matrix `M(θ)` of Eq. (9) (docs/model.md §3).
     pub fn mass_matrix(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
         self.mass_matrix_at(&Pose::new(theta))
     }
@@ -296,9 +296,9 @@ impl Arm {
 pub(crate) mod tests {
     use super::*;
 
-    /// The per-call evaluation the kinematics and dynamics had before
-    /// [`Pose`] shared the trigonometry (issue 8), kept verbatim as the
-    /// reference the faster code must reproduce.
+    /// The kinematics and dynamics evaluated call by call, each computing its
+    /// own sines and cosines: the reference that the code sharing them
+    /// through [`Pose`] must reproduce.
     pub(crate) mod per_call {
         use super::super::*;
 
@@ -386,8 +386,9 @@ pub(crate) mod tests {
 
     #[test]
     fn shared_pose_reproduces_the_per_call_evaluation_exactly() {
-        // Issue 8 allows < 1e-12 relative; the shared `Pose` makes the very
-        // same sin/cos calls, so every result is identical to the bit.
+        // Performance work may change results by < 1e-12 relative (the
+        // performance targets, docs/benchmarks.md); the shared `Pose` makes
+        // the very same sin/cos calls, so every result is identical to the bit.
         let mut arms = vec![Arm::paper()];
         let mut other = Arm::paper();
         other.links[0].length = 0.29;

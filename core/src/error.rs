@@ -191,7 +191,7 @@ impl Error {
         self
     }
 
-    /// The wire form of this error (design.md §7).
+    /// The wire form of this error (docs/model.md §17).
     pub fn to_body(&self) -> musculoplan_api::ErrorBody {
         musculoplan_api::ErrorBody {
             error: musculoplan_api::ErrorDetail {

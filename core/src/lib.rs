@@ -12,7 +12,7 @@
 //! One module per concept of the paper, in the order the planner uses them:
 //! - [`arm`]: two-link kinematics and dynamics (Eqs. 6–9, Table 1);
 //! - [`muscles`]: the six wires, lengths `q(θ)` and moment arms `W(θ)`
-//!   (Eqs. 1–3; the default arrangement of `docs/model.md` §3);
+//!   (Eqs. 1–3; the default arrangement of `docs/model.md` §6);
 //! - [`internal_force`]: the null-space projector and `v = N k_e`
 //!   (Eqs. 4–5, 10–12);
 //! - [`potential`]: the potential field `P(θ)` and its stability (Eq. 14);

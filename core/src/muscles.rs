@@ -1,5 +1,5 @@
 //! The six straight-line muscles (paper Fig. 1, Eqs. 1–3) and the default
-//! arrangement reconstructed from Table 2 (design.md §2).
+//! arrangement reconstructed from Table 2 (docs/model.md §6).
 //!
 //! A muscle runs from an *origin* on a proximal body to an *insertion* on a
 //! distal body; bodies are 0 = base, 1 = link 1 (frame at the shoulder,
@@ -242,7 +242,7 @@ fn spans(bodies: (Body, Body), k: usize) -> bool {
 }
 
 impl Arrangement {
-    /// The default arrangement: design.md §2's reconstruction of Table 2
+    /// The default arrangement: docs/model.md §6's reconstruction of Table 2
     /// (`a` = 120 mm, `d` = 20 mm, `h` = 50 mm, `s` = 10 mm). `l1` is the
     /// length of link 1 (the elbow muscles' origin sits `a` back from the
     /// elbow).
@@ -399,7 +399,7 @@ pub(crate) mod tests {
     use crate::arm::ElbowBranch;
 
     /// Joint poses covering the paper's workspace: the Fig. 4 segment and the
-    /// disc of radius 0.15 m around [−0.2, 0.3] (design.md §2).
+    /// disc of radius 0.15 m around [−0.2, 0.3] (docs/model.md §6).
     pub(crate) fn workspace_poses(arm: &Arm) -> Vec<Vector2<f64>> {
         let mut pts = Vec::new();
         for i in 0..=40 {
@@ -453,9 +453,10 @@ pub(crate) mod tests {
         }
     }
 
-    /// The per-point evaluation `q`, `W` and `∇²q` had before [`Frames`]
-    /// hoisted the trigonometry out of the muscle loop (issue 8), kept
-    /// verbatim as the reference the faster code must reproduce.
+    /// `q`, `W` and `∇²q` evaluated point by point, each attachment
+    /// computing its own sines and cosines: the reference that the code
+    /// hoisting them out of the muscle loop through [`Frames`] must
+    /// reproduce.
     pub(crate) mod per_point {
         use super::super::*;
 
@@ -560,8 +561,9 @@ pub(crate) mod tests {
 
     #[test]
     fn shared_frames_reproduce_the_per_point_evaluation_exactly() {
-        // The optimisation must not change results (issue 8 allows < 1e-12
-        // relative); it reuses the very same sin/cos calls, so it is exact.
+        // Hoisting the trigonometry must not change results (the performance
+        // targets, docs/benchmarks.md, allow < 1e-12 relative); it reuses the
+        // very same sin/cos calls, so it is exact.
         let arm = Arm::paper();
         let mut arrangements = vec![Arrangement::paper(arm.links[0].length)];
         // A rig of its own: every attachment moved, so no coordinate is special.

@@ -1,4 +1,4 @@
-//! Path metrics of a simulated point-to-point movement (design.md §5).
+//! Path metrics of a simulated point-to-point movement (docs/model.md §15).
 //!
 //! The paper judges its shaped input by the end-point path: whether it
 //! converges to the goal `x_f` (Eqs. 10–14 guarantee it only for a stable

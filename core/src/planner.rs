@@ -45,7 +45,7 @@ pub const MAX_STIFFNESS: f64 = 1000.0;
 pub struct Model {
     /// Links (Table 1).
     pub arm: Arm,
-    /// Muscle arrangement (Table 2 / design.md §2).
+    /// Muscle arrangement (Table 2 / docs/model.md §6).
     pub muscles: Arrangement,
     /// Inverse-kinematics branch.
     pub branch: ElbowBranch,
@@ -360,7 +360,7 @@ fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> {
     ))
 }
 
-/// Fixed RK4 step [s] of `"integrator": "rk4"` (design.md §5's comparison).
+/// Fixed RK4 step [s] of `"integrator": "rk4"` (docs/model.md §14's comparison).
 pub const RK4_STEP: f64 = 1e-4;
 
 /// End-point distance to the goal [m] within which a run counts as converged.
@@ -424,7 +424,7 @@ fn six(v: &Vector6<f64>) -> [f64; 6] {
     std::array::from_fn(|j| v[j])
 }
 
-/// Plans one request (design.md §7).
+/// Plans one request (docs/model.md §17).
 pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     let s = setup(req)?;
     let (arm, muscles) = (&s.model.arm, &s.model.muscles);
@@ -480,7 +480,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     };
     Ok(PlanResponse {
         method: req.method,
-        // The minimum-norm k_e giving v is v itself (N v = v, design.md §4).
+        // The minimum-norm k_e giving v is v itself (N v = v, docs/model.md §7).
         k_e: six(&v),
         tension: six(&v),
         goal_joint: pair(&s.theta_d),

@@ -74,7 +74,7 @@ impl<'a> PotentialField<'a> {
     }
 
     /// `P` over a task-space grid: row `r` is `y[r]`, column `c` is `x[c]`;
-    /// `None` where the point cannot be reached on `branch` (design.md §3).
+    /// `None` where the point cannot be reached on `branch` (docs/model.md §8).
     pub fn grid(&self, xs: &[f64], ys: &[f64], branch: ElbowBranch) -> Vec<Vec<Option<f64>>> {
         ys.iter()
             .map(|&y| {
@@ -203,7 +203,7 @@ mod tests {
                 assert!(p.at(&t) > 0.0);
             }
         }
-        // design.md §2 quotes ≈ 0.76 N·m/rad for the least stiff goal.
+        // docs/model.md §6 quotes ≈ 0.76 N·m/rad for the least stiff goal.
         assert!((0.5..1.0).contains(&smallest), "{smallest}");
     }
 

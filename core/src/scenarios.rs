@@ -1,4 +1,4 @@
-//! The paper's reference cases (design.md §6), shipped as ready-to-POST
+//! The paper's reference cases (docs/model.md §16), shipped as ready-to-POST
 //! requests: Fig. 4–7 and the eight directions of Table 3.
 
 use musculoplan_api::{
@@ -79,7 +79,7 @@ pub struct Comparison {
 }
 
 /// Horizon used for the comparisons [s]: long enough for the conventional
-/// input's slow settling (design.md §2: up to ≈ 3 s).
+/// input's slow settling (docs/model.md §6: up to ≈ 3.4 s).
 pub const COMPARISON_HORIZON: f64 = 10.0;
 
 /// Plans and simulates the presets named (`fig4`, `table3` for all eight

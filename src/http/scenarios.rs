@@ -14,7 +14,7 @@ use crate::error::{Error, ErrorCode};
 /// Every paper preset by name, as `musculoplan scenarios` prints them.
 pub type ScenarioMap = BTreeMap<String, PlanRequest>;
 
-/// The default arm (Table 1) and muscle arrangement (design.md §2), exactly
+/// The default arm (Table 1) and muscle arrangement (docs/model.md §6), exactly
 /// as a request's `arm` field would carry them: edit and send back.
 #[utoipa::path(
     get,
@@ -26,7 +26,7 @@ pub async fn defaults() -> Json<ArmSpec> {
     Json(crate::planner::defaults())
 }
 
-/// The paper's scenarios (design.md §6): `fig4` and `table3-a` ..
+/// The paper's scenarios (docs/model.md §16): `fig4` and `table3-a` ..
 /// `table3-h`, each a plan request ready to `POST /v1/plan`.
 #[utoipa::path(
     get,

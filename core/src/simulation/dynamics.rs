@@ -57,9 +57,9 @@ mod tests {
     use super::super::{SimOptions, integrate, simulate};
     use super::*;
 
-    /// The right-hand side as it was before the shared [`Pose`] and the
-    /// fused `τ = Wα` (issue 8): `M`, `h` and `W` from the verbatim per-call
-    /// formulas, `W` built whole and multiplied by the tension.
+    /// The right-hand side without the shared [`Pose`] and the fused
+    /// `τ = Wα`: `M`, `h` and `W` from the per-call reference formulas, `W`
+    /// built whole and multiplied by the tension.
     fn reference_dynamics<'a>(
         arm: &'a Arm,
         muscles: &'a Arrangement,
@@ -83,8 +83,8 @@ mod tests {
 
     #[test]
     fn fast_dynamics_reproduce_the_reference_trajectory() {
-        // Issue 8: optimisations may change results by at most 1e-12
-        // relative. The shared trigonometry and the fused torque make the
+        // Performance work may change results by at most 1e-12 relative
+        // (the performance targets, docs/benchmarks.md). The shared trigonometry and the fused torque make the
         // same floating-point operations as the reference, so the whole 3 s
         // Fig. 4 run (shaped and conventional tension) is identical to the
         // bit: same steps, same rejections, same samples.

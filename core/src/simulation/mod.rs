@@ -279,7 +279,7 @@ mod tests {
         let m = path_metrics(&tr.t, &x, s.x0, s.xf, |t| desired.position(t), 1e-3).unwrap();
         assert!(m.final_error < 1e-3, "final error {} m", m.final_error);
         assert!(m.converged);
-        // design.md §2 for the default arrangement under `k_e = 50·1`: 5%
+        // docs/model.md §6 for the default arrangement under `k_e = 50·1`: 5%
         // settling within 1.6–2.9 s, and Fig. 4's conventional bulge ≈ 65 mm.
         let settle = m.settling_time.unwrap();
         assert!((1.6..2.9).contains(&settle), "settling time {settle} s");
