@@ -1583,6 +1583,15 @@ components:
           maximum: 2
           minimum: 0
       additionalProperties: false
+    Backend:
+      type: string
+      description: |-
+        The implementation that produced an optimiser answer (the `backend` of
+        an optimiser report).
+      enum:
+      - dense_ipm
+      - clarabel
+      - nelder_mead
     BatchRequest:
       type: object
       description: A list of plan requests.
@@ -2260,7 +2269,7 @@ components:
       - conventional
     Metrics:
       type: object
-      description: Path metrics (design.md §5).
+      description: Path metrics (docs/model.md §15).
       required:
       - final_error
       - max_deviation
@@ -2323,15 +2332,15 @@ components:
       - solve_seconds
       properties:
         backend:
-          type:
-          - string
-          - 'null'
-          description: |-
-            Which implementation produced the answer: `dense_ipm` (the SOCP's
-            specialised interior point, accepted only with a certified gap),
-            `clarabel` (the SOCP's general fallback: equal bounds, infeasible
-            boxes, anything the fast path cannot certify) or `nelder_mead`;
-            absent for the conventional method.
+          oneOf:
+          - $ref: '#/components/schemas/Backend'
+            description: |-
+              Which implementation produced the answer: `dense_ipm` (the SOCP's
+              specialised interior point, accepted only with a certified gap),
+              `clarabel` (the SOCP's general fallback: equal bounds, infeasible
+              boxes, anything the fast path cannot certify) or `nelder_mead`;
+              absent for the conventional method.
+          - type: 'null'
         evaluations:
           type: integer
           format: int32
@@ -2386,7 +2395,7 @@ components:
           - $ref: '#/components/schemas/ArmSpec'
             description: |-
               Arm and muscle arrangement; omitted → the paper's arm (Table 1) and
-              the default arrangement (design.md §2).
+              the default arrangement (docs/model.md §6).
           - type: 'null'
         arrival_time:
           type: number
@@ -2800,7 +2809,7 @@ components:
       description: '`simulate`: `true`/`false`, or options.'
     SimulateOptions:
       type: object
-      description: Simulation options (design.md §5).
+      description: Simulation options (docs/model.md §14).
       properties:
         dt:
           type: number

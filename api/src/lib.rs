@@ -1,4 +1,4 @@
-//! Wire types of the musculoplan v1 contract (design.md §7).
+//! Wire types of the musculoplan v1 contract (docs/model.md §17).
 //!
 //! This crate has no HTTP or numerics dependency so that any client (a lab
 //! tool, the controller PC's bridge) can depend on it alone. Field names are
@@ -17,7 +17,7 @@ pub mod bridge;
 #[schema(example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "samples": 4, "arrival_time": 0.5, "v_max": 500.0, "simulate": {"duration": 3.0, "dt": 0.01}}))]
 pub struct PlanRequest {
     /// Arm and muscle arrangement; omitted → the paper's arm (Table 1) and
-    /// the default arrangement (design.md §2).
+    /// the default arrangement (docs/model.md §6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arm: Option<ArmSpec>,
     /// Initial end-point position `x0` [m].
@@ -243,7 +243,7 @@ pub enum Simulate {
     Options(SimulateOptions),
 }
 
-/// Simulation options (design.md §5).
+/// Simulation options (docs/model.md §14).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulateOptions {
@@ -360,7 +360,7 @@ pub struct OptimizerReport {
     /// boxes, anything the fast path cannot certify) or `nelder_mead`;
     /// absent for the conventional method.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backend: Option<String>,
+    pub backend: Option<Backend>,
     /// `f(k_e)` of Eq. (17) at the answer [N m].
     pub objective: f64,
     /// Solver status (`optimal`, ...; `given` for the conventional method).
@@ -377,6 +377,21 @@ pub struct OptimizerReport {
     pub gap: Option<f64>,
     /// Wall time of the solve [s].
     pub solve_seconds: f64,
+}
+
+/// The implementation that produced an optimiser answer (the `backend` of
+/// an optimiser report).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// The SOCP's specialised dense interior point, accepted only with a
+    /// certified duality gap.
+    DenseIpm,
+    /// Clarabel, the SOCP's general fallback (equal bounds, infeasible
+    /// boxes, anything the fast path cannot certify).
+    Clarabel,
+    /// The paper's augmented Lagrangian with Nelder–Mead.
+    NelderMead,
 }
 
 /// The desired path samples (Eq. 23) and torques (Eq. 26).
@@ -416,7 +431,7 @@ pub struct SimulationReport {
     pub x: Vec<[f64; 2]>,
 }
 
-/// Path metrics (design.md §5).
+/// Path metrics (docs/model.md §15).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Metrics {
     /// `|x(end) − xf|` [m].

@@ -22,7 +22,7 @@ use crate::optimizer::{
 };
 use crate::path_metrics::path_metrics;
 use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
-use crate::simulation::{self, Integrator, SimError, SimOptions};
+use crate::simulation::{self, IntegrationError, Integrator, SimOptions};
 use crate::trajectory::CubicPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
@@ -45,7 +45,7 @@ pub const MAX_STIFFNESS: f64 = 1000.0;
 pub struct Model {
     /// Links (Table 1).
     pub arm: Arm,
-    /// Muscle arrangement (Table 2 / design.md §2).
+    /// Muscle arrangement (Table 2 / docs/model.md §6).
     pub muscles: Arrangement,
     /// Inverse-kinematics branch.
     pub branch: ElbowBranch,
@@ -373,7 +373,7 @@ fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> {
     ))
 }
 
-/// Fixed RK4 step [s] of `"integrator": "rk4"` (design.md §5's comparison).
+/// Fixed RK4 step [s] of `"integrator": "rk4"` (docs/model.md §14's comparison).
 pub const RK4_STEP: f64 = 1e-4;
 
 /// End-point distance to the goal [m] within which a run counts as converged.
@@ -400,12 +400,12 @@ fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
         ..SimOptions::default()
     };
     // Refuse before any work; the integrator re-checks the same limits.
-    let field = |e: &SimError| match e {
-        SimError::Duration { .. } => "simulate.duration",
+    let field = |e: &IntegrationError| match e {
+        IntegrationError::Duration { .. } => "simulate.duration",
         _ => "simulate.dt",
     };
     if !(o.duration > 0.0 && o.duration <= simulation::MAX_DURATION) {
-        let e = SimError::Duration {
+        let e = IntegrationError::Duration {
             value: o.duration,
             max: simulation::MAX_DURATION,
         };
@@ -437,7 +437,7 @@ fn six(v: &Vector6<f64>) -> [f64; 6] {
     std::array::from_fn(|j| v[j])
 }
 
-/// Plans one request (design.md §7).
+/// Plans one request (docs/model.md §17).
 pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     let s = setup(req)?;
     let (arm, muscles) = (&s.model.arm, &s.model.muscles);
@@ -508,7 +508,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     };
     Ok(PlanResponse {
         method: req.method,
-        // The minimum-norm k_e giving v is v itself (N v = v, design.md §4).
+        // The minimum-norm k_e giving v is v itself (N v = v, docs/model.md §7).
         k_e: six(&v),
         tension: six(&v),
         goal_joint: pair(&s.theta_d),
@@ -666,7 +666,7 @@ fn shaped(
     })?;
     let report = OptimizerReport {
         solver: name.to_string(),
-        backend: Some(sol.backend.to_string()),
+        backend: Some(sol.backend),
         objective: sol.objective,
         status: sol.status.as_str().to_string(),
         iterations: sol.iterations,
