@@ -25,7 +25,7 @@ use serde::de::DeserializeOwned;
 use super::error::ApiError;
 use crate::error::{ErrorCode, decode_object};
 
-/// The largest request body [bytes], compressed or not, as a request
+/// The largest request body \[bytes\], compressed or not, as a request
 /// extension: the router sets it from the server's configuration, so the
 /// decompressed size obeys the same limit as the transferred one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
