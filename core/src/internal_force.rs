@@ -49,20 +49,17 @@ impl NullSpace {
                 sigma_min: s_min,
             });
         }
-        // The null space basis could be taken from the four small
-        // eigenvectors, but their accuracy is limited by the eigen solver's
-        // absolute tolerance on σ² (≈ 1e-16 · σ_max²); projecting with the
-        // pseudo-inverse keeps W N = 0 to machine precision relative to σ.
-        let pinv =
-            w.pseudo_inverse(RANK_TOLERANCE * s_max)
-                .map_err(|_| ModelError::RankDeficient {
-                    theta: [theta[0], theta[1]],
-                    sigma_min: s_min,
-                })?;
-        let projector = {
-            let n = Matrix6::identity() - pinv * w;
-            (n + n.transpose()) * 0.5
-        };
+        // N = I − QQᵀ with Wᵀ = QR (Householder): Q has orthonormal columns
+        // to rounding, so N is idempotent to a few ε and W N = Rᵀ(Qᵀ − QᵀQQᵀ)
+        // vanishes to ε‖W‖, at every pose. The textbook I − W⁺W inherits the
+        // accuracy of the SVD behind W⁺, and nalgebra's SVD of some 2×6
+        // moment-arm matrices stops with a reconstruction error of 1e-11
+        // relative (whatever their conditioning: κ ≤ 3 at the worst such
+        // pose found), which left N idempotent only to 4e-12.
+        // QQᵀ sums the same products in the same order for (i, j) and
+        // (j, i), so N is exactly symmetric.
+        let q = w.transpose().qr().q();
+        let projector = Matrix6::identity() - q * q.transpose();
         let mut basis = Matrix6x4::from_fn(|r, c| eig.eigenvectors[(r, order[c + 2])]);
         // One Gram–Schmidt pass through N cleans the basis to the same
         // precision as the projector.
