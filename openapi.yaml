@@ -2814,7 +2814,7 @@ components:
         dt:
           type: number
           format: double
-          description: Output step [s], at least 1e-4; at most 100 000 output samples.
+          description: Output step [s], at least 1e-4; at most 100 001 output samples (`t = 0` and `t = duration` included).
           default: 0.001
           minimum: 0.0001
         duration:

@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
-use musculoplan::error::{Error, decode_json, decode_object};
+use musculoplan::error::{Error, ErrorCode, decode_json, decode_object};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{planner, scenarios};
@@ -133,14 +133,23 @@ fn server_only(what: &str) -> ExitCode {
 }
 
 /// Reads a request document from a file or standard input.
-fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, String> {
+/// The request bytes of `file`, or of standard input. A file that cannot be
+/// read is a failed request like any other: the JSON error object, exit 2.
+fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, Error> {
+    let unreadable = |what: String, e: std::io::Error| {
+        Error::field(
+            ErrorCode::BadRequest,
+            "file",
+            format!("cannot read {what}: {e}"),
+        )
+    };
     match file {
-        Some(path) => std::fs::read(path).map_err(|e| format!("{}: {e}", path.display())),
+        Some(path) => std::fs::read(path).map_err(|e| unreadable(path.display().to_string(), e)),
         None => {
             let mut buf = Vec::new();
             std::io::stdin()
                 .read_to_end(&mut buf)
-                .map_err(|e| format!("standard input: {e}"))?;
+                .map_err(|e| unreadable("standard input".to_owned(), e))?;
             Ok(buf)
         }
     }
@@ -189,10 +198,7 @@ fn main() -> ExitCode {
         Command::Plan { file } => {
             let bytes = match read_input(file.as_ref()) {
                 Ok(b) => b,
-                Err(e) => {
-                    eprintln!("musculoplan: {e}");
-                    return ExitCode::FAILURE;
-                }
+                Err(e) => return fail(&e),
             };
             match decode_object::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
                 Ok(resp) => print_json(&resp),
@@ -203,10 +209,7 @@ fn main() -> ExitCode {
         Command::Plot { kind, file } => {
             let bytes = match read_input(file.as_ref()) {
                 Ok(b) => b,
-                Err(e) => {
-                    eprintln!("musculoplan: {e}");
-                    return ExitCode::FAILURE;
-                }
+                Err(e) => return fail(&e),
             };
             match decode_object::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
                 Ok(figure) => {
@@ -221,10 +224,7 @@ fn main() -> ExitCode {
         Command::Batch { file } => {
             let bytes = match read_input(file.as_ref()) {
                 Ok(b) => b,
-                Err(e) => {
-                    eprintln!("musculoplan: {e}");
-                    return ExitCode::FAILURE;
-                }
+                Err(e) => return fail(&e),
             };
             let requests = match decode_json::<Vec<PlanRequest>>(&bytes) {
                 Ok(r) => r,

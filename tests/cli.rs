@@ -260,3 +260,26 @@ fn a_missing_field_is_named_at_its_full_path() {
     );
     assert_eq!(out["error"]["field"], "arm.links[0].length");
 }
+
+#[test]
+fn a_file_that_cannot_be_read_is_a_json_error_with_exit_2() {
+    for cmd in ["plan", "batch", "plot path"] {
+        let mut args: Vec<&str> = cmd.split(' ').collect();
+        args.push("/nonexistent/request.json");
+        let (code, body) = run(&args, "");
+        assert_eq!(code, 2, "{cmd}");
+        let e = &body["error"];
+        assert_eq!(
+            (e["code"].as_str(), e["field"].as_str()),
+            (Some("bad_request"), Some("file")),
+            "{cmd}: {body}"
+        );
+        assert!(
+            e["message"]
+                .as_str()
+                .unwrap()
+                .contains("/nonexistent/request.json"),
+            "{body}"
+        );
+    }
+}

@@ -251,7 +251,7 @@ pub struct SimulateOptions {
     #[serde(default = "default_duration")]
     #[schema(default = 5.0, minimum = 0.001, maximum = 60.0)]
     pub duration: f64,
-    /// Output step [s], at least 1e-4; at most 100 000 output samples.
+    /// Output step [s], at least 1e-4; at most 100 001 output samples (`t = 0` and `t = duration` included).
     #[serde(default = "default_dt")]
     #[schema(default = 0.001, minimum = 0.0001)]
     pub dt: f64,

@@ -399,30 +399,19 @@ fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
         integrator,
         ..SimOptions::default()
     };
-    // Refuse before any work; the integrator re-checks the same limits.
-    let field = |e: &IntegrationError| match e {
-        IntegrationError::Duration { .. } => "simulate.duration",
-        _ => "simulate.dt",
-    };
-    if !(o.duration > 0.0 && o.duration <= simulation::MAX_DURATION) {
-        let e = IntegrationError::Duration {
-            value: o.duration,
-            max: simulation::MAX_DURATION,
+    // Refuse before any work, by the integrator's own grid rule (a float
+    // count here once refused 60 s at 0.6 ms, exactly 100,001 samples).
+    if let Err(e) = simulation::output_samples(o.duration, o.dt) {
+        let field = match e {
+            IntegrationError::Duration { .. } => "simulate.duration",
+            _ => "simulate.dt",
         };
-        return Err(out_of_range(field(&e), e.to_string()));
-    }
-    let samples = (o.duration / o.dt).ceil() + 1.0;
-    if !(o.dt >= simulation::MIN_DT && o.dt <= o.duration)
-        || samples > simulation::MAX_SAMPLES as f64
-    {
         return Err(out_of_range(
-            "simulate.dt",
+            field,
             format!(
-                "must be in [{}, duration] s with at most {} output samples, got dt = {} s for {} s",
+                "{e} (dt ≥ {} s, at most {} output samples)",
                 simulation::MIN_DT,
-                simulation::MAX_SAMPLES,
-                o.dt,
-                o.duration
+                simulation::MAX_SAMPLES
             ),
         ));
     }

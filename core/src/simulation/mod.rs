@@ -24,7 +24,7 @@ pub mod integrator;
 pub use dynamics::dynamics;
 pub use integrator::{
     DEFAULT_ATOL, DEFAULT_MAX_STEPS, DEFAULT_RTOL, IntegrationError, Integrator, MAX_DURATION,
-    MAX_SAMPLES, MIN_DT, MIN_RTOL, SimOptions, integrate,
+    MAX_SAMPLES, MIN_DT, MIN_RTOL, SimOptions, integrate, output_samples,
 };
 
 /// Arm state `[θ1, θ2, θ̇1, θ̇2]` (rad, rad/s).

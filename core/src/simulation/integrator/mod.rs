@@ -269,6 +269,14 @@ fn whole_intervals(span: f64, unit: f64) -> Option<usize> {
     Some((n as usize).max(1))
 }
 
+/// The number of output samples of a simulation of `duration` at output
+/// step `dt` (`t = 0` and `t = duration` included), or why that grid is
+/// refused. The planner validates requests with this very function, so a
+/// request is accepted exactly when the integrator accepts its grid.
+pub fn output_samples(duration: f64, dt: f64) -> Result<usize, IntegrationError> {
+    Grid::new(duration, dt).map(|g| g.len())
+}
+
 /// The output grid `t_k = k·dt` (`k < n`), `t_n = duration`.
 struct Grid {
     duration: f64,
