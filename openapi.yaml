@@ -2275,15 +2275,23 @@ components:
       - max_deviation
       - rms_path_error
       - peak_speed
+      - final_speed
       - converged
       properties:
         converged:
           type: boolean
-          description: Whether it settled and ended within 1 mm of the goal.
+          description: |-
+            Whether it settled, ended within 1 mm of the goal and at rest there
+            (`final_speed` ≤ 1 mm/s). All metrics are measured on a grid of at
+            most 2 ms, whatever the output step `dt`.
         final_error:
           type: number
           format: double
           description: '`|x(end) − xf|` [m].'
+        final_speed:
+          type: number
+          format: double
+          description: End-point speed at the end of the run [m/s].
         max_deviation:
           type: number
           format: double

@@ -444,7 +444,11 @@ pub struct Metrics {
     pub rms_path_error: f64,
     /// Peak end-point speed [m/s].
     pub peak_speed: f64,
-    /// Whether it settled and ended within 1 mm of the goal.
+    /// End-point speed at the end of the run [m/s].
+    pub final_speed: f64,
+    /// Whether it settled, ended within 1 mm of the goal and at rest there
+    /// (`final_speed` ≤ 1 mm/s). All metrics are measured on a grid of at
+    /// most 2 ms, whatever the output step `dt`.
     pub converged: bool,
 }
 

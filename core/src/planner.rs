@@ -379,6 +379,19 @@ pub const RK4_STEP: f64 = 1e-4;
 /// End-point distance to the goal [m] within which a run counts as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 1e-3;
 
+/// End-point speed [m/s] at the end of the run below which the arm counts as
+/// at rest: with the distance rule alone, a heavily damped arm still moving
+/// at 2 cm/s through the 1 mm disc was called converged and drifted 5 mm
+/// away afterwards.
+pub const REST_SPEED: f64 = 1e-3;
+
+/// Coarsest time step [s] on which the metrics are measured, whatever the
+/// output step: a 0.5 s output grid read the bulge as 13 mm (23 mm at 1 ms)
+/// and the peak speed as 0.30 m/s (1.25 m/s). The simulation is sampled at
+/// `dt / m` with `m = ⌊dt / METRIC_DT⌋` (so 1–2 ms), the response keeps every
+/// `m`-th sample.
+pub const METRIC_DT: f64 = 1e-3;
+
 /// The simulation a request asks for: omitted or `true` → defaults,
 /// `false` → none.
 fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
@@ -531,21 +544,28 @@ fn simulate(
     opts: &SimOptions,
 ) -> Result<(SimulationReport, Metrics), Error> {
     let arm = &s.model.arm;
-    let traj = simulation::simulate(arm, &s.model.muscles, v, s.theta0, opts)
+    // Metrics on a grid of at most 2 ms whatever the output step; at the
+    // default 1 ms output (m = 1) this is the output grid itself.
+    let m = ((opts.dt / METRIC_DT).floor() as usize).max(1);
+    let fine = SimOptions {
+        dt: opts.dt / m as f64,
+        ..*opts
+    };
+    let traj = simulation::simulate(arm, &s.model.muscles, v, s.theta0, &fine)
         .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
-    let mut theta = Vec::with_capacity(traj.y.len());
     let mut x = Vec::with_capacity(traj.y.len());
     let mut peak_speed: f64 = 0.0;
+    let mut final_speed = 0.0;
     for y in &traj.y {
         // One set of sines and cosines per sample for Eq. (6) and Eq. (7).
         let pose = Pose::new(&Vector2::new(y[0], y[1]));
         // End-point speed |J(θ)θ̇| from the state itself: exact at every
         // sample, unlike chords between samples, which read low by O(dt²).
-        peak_speed = peak_speed.max((arm.jacobian_at(&pose) * Vector2::new(y[2], y[3])).norm());
-        theta.push([y[0], y[1]]);
+        final_speed = (arm.jacobian_at(&pose) * Vector2::new(y[2], y[3])).norm();
+        peak_speed = peak_speed.max(final_speed);
         x.push(arm.forward_at(&pose));
     }
-    let m = path_metrics(
+    let metrics = path_metrics(
         &traj.t,
         &x,
         s.path.start,
@@ -554,19 +574,30 @@ fn simulate(
         CONVERGENCE_TOLERANCE,
     )
     .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
+    // The output grid: every m-th fine sample (k·dt, k < n) and the last
+    // one (t = duration), which is also the last fine sample.
+    let last = traj.t.len() - 1;
+    let keep = (0..last).step_by(m).chain(std::iter::once(last));
+    let (mut t, mut theta, mut points) = (Vec::new(), Vec::new(), Vec::new());
+    for i in keep {
+        t.push(traj.t[i]);
+        theta.push([traj.y[i][0], traj.y[i][1]]);
+        points.push(pair(&x[i]));
+    }
     Ok((
         SimulationReport {
-            x: x.iter().map(pair).collect(),
-            t: traj.t,
+            x: points,
+            t,
             theta,
         },
         Metrics {
-            final_error: m.final_error,
-            settling_time: m.settling_time,
-            max_deviation: m.max_deviation,
-            rms_path_error: m.rms_path_error,
+            final_error: metrics.final_error,
+            settling_time: metrics.settling_time,
+            max_deviation: metrics.max_deviation,
+            rms_path_error: metrics.rms_path_error,
             peak_speed,
-            converged: m.converged,
+            final_speed,
+            converged: metrics.converged && final_speed <= REST_SPEED,
         },
     ))
 }
