@@ -361,8 +361,14 @@ pub struct OptimizerReport {
     /// absent for the conventional method.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backend: Option<Backend>,
-    /// `f(k_e)` of Eq. (17) at the answer [N m].
+    /// `f(k_e)` of Eq. (17) at the answer [N m]: the value of the returned
+    /// tension, after the least-tension stage.
     pub objective: f64,
+    /// The Eq. (17) optimum before the least-tension stage [N m]; `objective`
+    /// is the returned tension's value, at most `first_stage_objective ·
+    /// (1 + 1e-3) + 1e-6`. Absent for the conventional method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_stage_objective: Option<f64>,
     /// Solver status (`optimal`, ...; `given` for the conventional method).
     pub status: String,
     /// Solver iterations.
@@ -372,7 +378,8 @@ pub struct OptimizerReport {
     pub evaluations: u32,
     /// Largest violation of `v_min ≤ v ≤ v_max` [N].
     pub max_violation: f64,
-    /// Duality gap (SOCP).
+    /// Certified duality gap of the first stage, i.e. of
+    /// `first_stage_objective` (SOCP).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gap: Option<f64>,
     /// Wall time of the solve [s].

@@ -38,6 +38,8 @@
 use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector4, Vector6};
 
 mod ipm;
+#[cfg(test)]
+mod least_tension_tests;
 mod nelder_mead;
 mod socp;
 
@@ -55,6 +57,29 @@ pub(crate) type Matrix2x4 = SMatrix<f64, 2, 4>;
 /// Violations up to this size (N) are interior-point round-off and are clipped
 /// back into the box after the SOCP solve; larger ones are reported as they are.
 pub const CLIP_TOLERANCE: f64 = 1e-9;
+
+/// Relative slack `ε` of the least-tension stage: among tensions whose
+/// Eq. (17) value is at most `f*·(1 + ε) + δ` (`f*` = the first-stage
+/// optimum, `δ` = [`LEAST_TENSION_ABS`]) both solvers return the one of least
+/// norm `‖v‖`.
+///
+/// Why: the optimum of Eq. (17) is often flat along some internal forces
+/// (with goal = start every feasible tension is optimal), and an interior
+/// point then stops at an arbitrary, typically large, co-contraction. On a
+/// real rig that is wasted actuator effort and wire load for no gain in the
+/// fit; giving up 0.1 % of the objective buys the smallest tensions.
+pub const LEAST_TENSION_REL: f64 = 1e-3;
+
+/// Absolute slack `δ` (N·m) of the least-tension stage (see
+/// [`LEAST_TENSION_REL`]): it keeps the cap meaningful when `f* ≈ 0`
+/// (an exact fit, e.g. goal = start), where a relative slack alone would
+/// demand a bit-exact optimum.
+pub const LEAST_TENSION_ABS: f64 = 1e-6;
+
+/// The cap of the least-tension stage, `f*·(1 + ε) + δ` (N·m).
+pub fn least_tension_cap(first_stage_objective: f64) -> f64 {
+    first_stage_objective * (1.0 + LEAST_TENSION_REL) + LEAST_TENSION_ABS
+}
 
 /// Entry-wise tolerance for `BᵀB = I` and `N = B Bᵀ` when validating a problem.
 pub const BASIS_TOLERANCE: f64 = 1e-8;
@@ -164,12 +189,25 @@ pub struct Solution {
     pub v: Vector6<f64>,
     /// Minimum-norm arbitrary vector giving `v`; equal to `v` since `N v = v`.
     pub k_e: Vector6<f64>,
-    /// Eq. (17) recomputed with [`objective`] at `k_e` (N·m).
+    /// Eq. (17) recomputed with [`objective`] at `k_e` (N·m): the value of
+    /// the returned tension, i.e. after the least-tension stage.
     pub objective: f64,
+    /// The first-stage optimum `f*` of Eq. (17) (N·m), before the
+    /// least-tension stage; `objective ≤ f*·(1 + ε) + δ`
+    /// ([`LEAST_TENSION_REL`], [`LEAST_TENSION_ABS`]).
+    pub first_stage_objective: f64,
+    /// The first-stage answer (N); equal to `v` unless the least-tension stage
+    /// found a feasible tension of smaller norm (`least_tension`).
+    pub first_stage_v: Vector6<f64>,
+    /// `true` when the least-tension stage replaced the first-stage answer
+    /// (it is kept when the second stage fails, is infeasible, or is not
+    /// smaller in norm).
+    pub least_tension: bool,
     /// How the solve ended.
     pub status: Status,
-    /// SOCP: interior-point iterations of the backend that produced `v`
-    /// (see `backend`); Nelder–Mead: outer augmented-Lagrangian iterations.
+    /// SOCP: interior-point iterations of the first-stage backend (see
+    /// `backend`; the least-tension stage is not counted); Nelder–Mead: outer
+    /// augmented-Lagrangian iterations of both stages.
     pub iterations: u32,
     /// Objective evaluations (Nelder–Mead); 0 for the SOCP, which never
     /// evaluates Eq. (17) pointwise.
@@ -182,19 +220,22 @@ pub struct Solution {
     /// `max(0, k_min − λ_min(H(v)))` [N·m/rad]; 0 without a [`Stiffness`].
     /// Kept apart from `max_violation` because the units differ.
     pub stiffness_shortfall: f64,
-    /// SOCP: certified duality gap `f(v) − LB` where `LB` is a lower bound on
-    /// the optimum built from the solver's dual variables (N·m). `None` for
+    /// SOCP: certified duality gap `f*₁ − LB` of the *first stage*, where
+    /// `f*₁` is `first_stage_objective` and `LB` a lower bound on the optimum
+    /// of Eq. (17) built from the solver's dual variables (N·m). The returned
+    /// `v` is then within `gap + ε·f* + δ` of the optimum. `None` for
     /// Nelder–Mead.
     pub gap: Option<f64>,
     /// `true` when `v` was moved after the solver returned: an interior-point
     /// round-off clip (≤ [`CLIP_TOLERANCE`]) for the SOCP, a feasibility repair
     /// for Nelder–Mead.
     pub repaired: bool,
-    /// Which solver produced `v`: [`Backend::DenseIpm`] (the SOCP's
-    /// specialised interior-point fast path), [`Backend::Clarabel`] (the
-    /// SOCP's general fallback) or [`Backend::NelderMead`].
+    /// Which solver produced the first-stage answer: [`Backend::DenseIpm`]
+    /// (the SOCP's specialised interior-point fast path), [`Backend::Clarabel`]
+    /// (the SOCP's general fallback) or [`Backend::NelderMead`]. The SOCP's
+    /// least-tension stage always runs on Clarabel.
     pub backend: Backend,
-    /// Wall-clock time of the solve (s).
+    /// Wall-clock time of the solve, both stages (s).
     pub solve_seconds: f64,
 }
 

@@ -21,8 +21,8 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector, Vector4, Vector6};
 
 use super::{
-    Backend, OptimizerError, Reduced, ShapingProblem, Solution, Status, max_violation, objective,
-    reduce, stiffness_report,
+    Backend, LEAST_TENSION_ABS, OptimizerError, Reduced, ShapingProblem, Solution, Status,
+    least_tension_cap, max_violation, objective, reduce, stiffness_report,
 };
 
 /// A Nelder–Mead result is accepted only if, after repair, no bound is
@@ -300,22 +300,101 @@ pub fn solve_nelder_mead(
     let s = red.scale;
 
     let centre = (red.lower + red.upper) * 0.5;
-    let mut u = red.basis.transpose() * centre / s;
-    let f_init = red.f(&(u * s));
+    let u0 = red.basis.transpose() * centre / s;
+    let f_init = red.f(&(u0 * s));
     let tau_sum: f64 = red.b.iter().map(|b| b.norm()).sum();
     let f_scale = if f_init.max(tau_sum) > 0.0 {
         f_init.max(tau_sum)
     } else {
         1.0
     };
-
-    let mut lambda = [0.0; ROWS];
-    let mut rho = opts.initial_penalty;
-    let mut prev_measure = f64::INFINITY;
     let mut budget = Budget {
         used: 0,
         cap: opts.max_evaluations,
     };
+    let fit = |x: &Vector4<f64>| red.f(&(x * s)) / f_scale;
+    let (u, status, outer) = augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget);
+    let first = finish_stage(problem, &red, u, status, outer, budget.used, start)?;
+    Ok(least_tension(problem, &red, opts, first, f_scale, start))
+}
+
+/// The least-tension stage of Nelder–Mead: the same augmented Lagrangian
+/// with objective `‖u‖²/‖u₁‖²` (`u₁` the first-stage point, where it starts)
+/// and a fourteenth inequality `(f(Bz) − cap)/f_scale ≤ 0`, `cap =
+/// f*·(1 + ε) + δ` less `δ/2` so the stage ends inside the advertised cap.
+/// A fresh evaluation budget of `max_evaluations`. The result replaces
+/// `first` only if it is feasible after repair (the first stage's
+/// tolerances), meets `f(v) ≤ f*·(1 + ε) + δ + 1e-9` and is smaller in norm.
+/// `status` stays the first stage's; `iterations` and `evaluations` add both.
+fn least_tension(
+    problem: &ShapingProblem,
+    red: &Reduced,
+    opts: &NelderMeadOptions,
+    mut first: Solution,
+    f_scale: f64,
+    start: Instant,
+) -> Solution {
+    let s = red.scale;
+    let cap = least_tension_cap(first.objective);
+    let u1 = red.basis.transpose() * first.v / s;
+    let norm1 = u1.norm_squared();
+    if norm1 == 0.0 {
+        return first;
+    }
+    let mut budget = Budget {
+        used: 0,
+        cap: opts.max_evaluations,
+    };
+    let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
+    let extra = (cap - 0.5 * LEAST_TENSION_ABS, f_scale);
+    let (u, status, outer) =
+        augmented_lagrangian(red, opts, u1, &tension, Some(extra), &mut budget);
+    first.evaluations += budget.used;
+    first.iterations += outer;
+    first.solve_seconds = start.elapsed().as_secs_f64();
+    let Ok(second) = finish_stage(problem, red, u, status, outer, 0, start) else {
+        return first;
+    };
+    if second.objective <= cap + 1e-9 && second.v.norm() < first.v.norm() {
+        first.v = second.v;
+        first.k_e = second.v;
+        first.objective = second.objective;
+        first.max_violation = second.max_violation;
+        first.min_eigenvalue = second.min_eigenvalue;
+        first.stiffness_shortfall = second.stiffness_shortfall;
+        first.repaired = second.repaired;
+        first.least_tension = true;
+    }
+    first.solve_seconds = start.elapsed().as_secs_f64();
+    first
+}
+
+/// The augmented-Lagrangian loop shared by both stages: minimises
+/// `objective(u)` (already normalised) subject to the rows of
+/// [`constraints`] and, with `extra = Some((cap, f_scale))`, the row
+/// `(f(B u s) − cap)/f_scale ≤ 0`. Returns the final `u`, the status and the
+/// outer iterations.
+fn augmented_lagrangian(
+    red: &Reduced,
+    opts: &NelderMeadOptions,
+    mut u: Vector4<f64>,
+    objective: &dyn Fn(&Vector4<f64>) -> f64,
+    extra: Option<(f64, f64)>,
+    budget: &mut Budget,
+) -> (Vector4<f64>, Status, u32) {
+    let s = red.scale;
+    let rows = |x: &Vector4<f64>| {
+        let g = constraints(red, x);
+        let mut all = [0.0; ROWS + 1];
+        all[..ROWS].copy_from_slice(&g);
+        if let Some((cap, f_scale)) = extra {
+            all[ROWS] = (red.f(&(x * s)) - cap) / f_scale;
+        }
+        all
+    };
+    let mut lambda = [0.0; ROWS + 1];
+    let mut rho = opts.initial_penalty;
+    let mut prev_measure = f64::INFINITY;
     let mut status = Status::MaxIterations;
     let mut outer = 0;
     while outer < opts.max_outer_iterations {
@@ -326,13 +405,13 @@ pub fn solve_nelder_mead(
         outer += 1;
         let (lam, r) = (lambda, rho);
         let mut phi = |x: &Vector4<f64>| {
-            let g = constraints(&red, x);
+            let g = rows(x);
             let penalty: f64 = g
                 .iter()
                 .zip(&lam)
                 .map(|(&g, &l)| (l + r * g).max(0.0).powi(2) - l * l)
                 .sum();
-            red.f(&(x * s)) / f_scale + penalty / (2.0 * r)
+            objective(x) + penalty / (2.0 * r)
         };
         budget.used += 1;
         let mut best = phi(&u);
@@ -346,7 +425,7 @@ pub fn solve_nelder_mead(
                 opts.initial_step,
                 opts.f_tol,
                 opts.x_tol,
-                &mut budget,
+                budget,
             );
             (u, best, converged) = (x, value, ok);
             // A restart that no longer improves means the simplex did not stop
@@ -355,7 +434,7 @@ pub fn solve_nelder_mead(
                 break;
             }
         }
-        let g = constraints(&red, &u);
+        let g = rows(&u);
         let measure = g
             .iter()
             .zip(&lambda)
@@ -377,9 +456,23 @@ pub fn solve_nelder_mead(
         }
         prev_measure = measure;
     }
+    (u, status, outer)
+}
 
+/// Repairs a stage's final `u` into the box (and up to the stiffness) and
+/// builds its [`Solution`], or the repair error.
+fn finish_stage(
+    problem: &ShapingProblem,
+    red: &Reduced,
+    u: Vector4<f64>,
+    status: Status,
+    outer: u32,
+    evaluations: u32,
+    start: Instant,
+) -> Result<Solution, OptimizerError> {
+    let s = red.scale;
     let z_raw = u * s;
-    let z = repair(&red, z_raw);
+    let z = repair(red, z_raw);
     let v: Vector6<f64> = red.basis * z;
     let violation = max_violation(problem, &v);
     if violation > REPAIR_TOLERANCE {
@@ -399,9 +492,12 @@ pub fn solve_nelder_mead(
         v,
         k_e: v,
         objective: objective(problem, &v),
+        first_stage_objective: objective(problem, &v),
+        first_stage_v: v,
+        least_tension: false,
         status,
         iterations: outer,
-        evaluations: budget.used,
+        evaluations,
         max_violation: violation,
         min_eigenvalue,
         stiffness_shortfall,

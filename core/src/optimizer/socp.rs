@@ -23,8 +23,9 @@ use nalgebra::{Matrix3x4, Vector2, Vector3, Vector4, Vector6};
 
 use super::ipm;
 use super::{
-    Backend, CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution,
-    Status, max_violation, objective, reduce, stiffness_report,
+    Backend, CLIP_TOLERANCE, LEAST_TENSION_ABS, OptimizerError, Reduced, ReducedStiffness,
+    ShapingProblem, Solution, Status, least_tension_cap, max_violation, objective, reduce,
+    stiffness_report,
 };
 
 /// Settings of [`solve_socp`]. Defaults are Clarabel's own tolerances with a
@@ -152,10 +153,94 @@ pub fn solve_socp(
     red.check_constant_rows()?;
 
     let program = Program::new(&red, red.stiffness.as_ref());
-    if let Some(sol) = dense_ipm(problem, &program, opts, start) {
-        return Ok(sol);
+    let first = match dense_ipm(problem, &program, opts, start) {
+        Some(sol) => sol,
+        None => clarabel(problem, &program, opts, start)?,
+    };
+    Ok(least_tension(problem, &program, opts, first, start))
+}
+
+/// Bound violation (N) and stiffness shortfall (N·m/rad) a least-tension
+/// answer may leave; the same as the slack Nelder–Mead's repaired answers get.
+pub const LEAST_TENSION_SLACK: f64 = 1e-6;
+
+/// The least-tension stage: among tensions with Eq. (17) at most
+/// `f*·(1 + ε) + δ` (plus the bounds and the stiffness cone of the first
+/// stage), the one of least `‖v‖ = ‖z‖`, solved by Clarabel as
+///
+/// ```text
+/// min s  s.t.  ‖z‖ ≤ s,  ‖b_i − A_i z‖ ≤ t_i,  Σ t_i ≤ cap,  bounds,  stiffness
+/// ```
+///
+/// over `[z; t; s]`. Clarabel is given the cap moved inwards by `δ/2` so that
+/// its round-off cannot end just outside the advertised one. The answer
+/// replaces `first` only if Clarabel reports it solved, it keeps the bounds
+/// (after the round-off clip of the first stage) and the stiffness floor to
+/// [`LEAST_TENSION_SLACK`] (no worse than `first`), meets
+/// `f(v) ≤ f*·(1 + ε) + δ + 1e-9` recomputed with [`objective`], and is
+/// smaller in norm than `first.v`. Skipped unless the first stage is
+/// (almost) optimal.
+fn least_tension(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    mut first: Solution,
+    start: Instant,
+) -> Solution {
+    first.first_stage_objective = first.objective;
+    first.first_stage_v = first.v;
+    if !matches!(first.status, Status::Optimal | Status::AlmostOptimal) {
+        return first;
     }
-    clarabel(problem, &program, opts, start)
+    let cap = least_tension_cap(first.objective);
+    let stage = Program {
+        cap: Some(cap - 0.5 * LEAST_TENSION_ABS),
+        ..program.clone()
+    };
+    let accepted = stage.solve(opts).ok().and_then(|solver| {
+        let sol = &solver.solution;
+        if sol.status != SolverStatus::Solved {
+            return None;
+        }
+        let z = Vector4::from_column_slice(&sol.x[..4]);
+        if !z.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let v = clip(program.red, &(program.red.basis * z));
+        let violation = max_violation(problem, &v);
+        let (min_eigenvalue, shortfall) = stiffness_report(problem, &v);
+        let f = objective(problem, &v);
+        let ok = violation <= LEAST_TENSION_SLACK.max(first.max_violation)
+            && shortfall <= LEAST_TENSION_SLACK.max(first.stiffness_shortfall)
+            && f <= cap + 1e-9
+            && v.norm() < first.v.norm();
+        ok.then_some((v, f, violation, min_eigenvalue, shortfall))
+    });
+    if let Some((v, f, violation, min_eigenvalue, shortfall)) = accepted {
+        first.v = v;
+        first.k_e = v;
+        first.objective = f;
+        first.max_violation = violation;
+        first.min_eigenvalue = min_eigenvalue;
+        first.stiffness_shortfall = shortfall;
+        first.least_tension = true;
+    }
+    first.solve_seconds = start.elapsed().as_secs_f64();
+    first
+}
+
+/// `v` with interior-point round-off (≤ [`CLIP_TOLERANCE`]) clipped into the box.
+fn clip(red: &Reduced, raw_v: &Vector6<f64>) -> Vector6<f64> {
+    let mut v = *raw_v;
+    for j in 0..6 {
+        let (lo, up) = (red.lower[j], red.upper[j]);
+        if v[j] < lo && lo - v[j] <= CLIP_TOLERANCE {
+            v[j] = lo;
+        } else if v[j] > up && v[j] - up <= CLIP_TOLERANCE {
+            v[j] = up;
+        }
+    }
+    v
 }
 
 /// Stopping tolerance of the dense interior-point method on the relative
@@ -298,15 +383,7 @@ fn finish(
 ) -> Solution {
     let red = program.red;
     let raw_v = red.basis * z;
-    let mut v = raw_v;
-    for j in 0..6 {
-        let (lo, up) = (red.lower[j], red.upper[j]);
-        if v[j] < lo && lo - v[j] <= CLIP_TOLERANCE {
-            v[j] = lo;
-        } else if v[j] > up && v[j] - up <= CLIP_TOLERANCE {
-            v[j] = up;
-        }
-    }
+    let v = clip(red, &raw_v);
     let f = objective(problem, &v);
     let lb = program.dual_lower_bound(dual);
     let (min_eigenvalue, stiffness_shortfall) = stiffness_report(problem, &v);
@@ -314,6 +391,9 @@ fn finish(
         v,
         k_e: v,
         objective: f,
+        first_stage_objective: f,
+        first_stage_v: v,
+        least_tension: false,
         status,
         iterations,
         evaluations: 0,
@@ -370,11 +450,18 @@ fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
 /// `s = [t_i; b_i − A_i z]` per sample, then the stiffness SOC(3) if any.
 /// Constant rows (B_j ≈ 0) were checked by the caller and are left out: they
 /// would be all-zero rows.
+///
+/// With `cap` (the least-tension stage) the variables are `x = [z; t; s]`,
+/// the objective is `s`, and two cones follow the rows above: one
+/// NonnegativeCone row `cap − Σ t_i ≥ 0` and `[s; z] ∈ SOC(5)`. Only
+/// Clarabel solves that program, and it has no dual bound.
+#[derive(Clone)]
 pub(super) struct Program<'a> {
     pub(super) red: &'a Reduced,
     stiffness: Option<(Matrix3x4<f64>, Vector3<f64>)>,
     pub(super) bound_rows: Vec<BoundRow>,
     equalities: usize,
+    cap: Option<f64>,
 }
 
 impl<'a> Program<'a> {
@@ -410,12 +497,16 @@ impl<'a> Program<'a> {
             stiffness: stiffness.map(stiffness_cone),
             bound_rows: equalities.into_iter().chain(inequalities).collect(),
             equalities: n_eq,
+            cap: None,
         }
     }
 
     /// Number of constraint rows.
     fn rows(&self) -> usize {
-        self.bound_rows.len() + 3 * self.red.a.len() + if self.stiffness.is_some() { 3 } else { 0 }
+        self.bound_rows.len()
+            + 3 * self.red.a.len()
+            + if self.stiffness.is_some() { 3 } else { 0 }
+            + if self.cap.is_some() { 6 } else { 0 }
     }
 
     /// `c_r` of a bound row: `c_rᵀ z ≤ rhs` (or `=`).
@@ -426,7 +517,7 @@ impl<'a> Program<'a> {
     /// The program in the dense IPM's form, same row layout; `None` with
     /// equality rows, which the dense method does not handle.
     pub(super) fn cone_program(&self) -> Option<ipm::ConeProgram> {
-        if self.equalities > 0 {
+        if self.equalities > 0 || self.cap.is_some() {
             return None;
         }
         let red = self.red;
@@ -490,17 +581,34 @@ impl<'a> Program<'a> {
             }
             b.extend(e.iter());
         }
+        if let Some(cap) = self.cap {
+            // cap − Σ t_i ≥ 0, then s_cone = [s; z] ∈ SOC(5).
+            let r0 = b.len();
+            for i in 0..n {
+                t.push(r0, 4 + i, 1.0);
+            }
+            b.push(cap);
+            t.push(r0 + 1, 4 + n, -1.0);
+            for k in 0..4 {
+                t.push(r0 + 2 + k, k, -1.0);
+            }
+            b.extend([0.0; 5]);
+        }
         (t, b)
     }
 
     fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
         let n = self.red.a.len();
-        let nx = 4 + n;
+        let nx = 4 + n + usize::from(self.cap.is_some());
         let (t, b) = self.clarabel_data();
         let a_mat = CscMatrix::new_from_triplets(b.len(), nx, t.rows, t.cols, t.vals);
         let p_mat = CscMatrix::<f64>::zeros((nx, nx));
         let mut q = vec![0.0; nx];
-        q[4..].fill(1.0);
+        if self.cap.is_some() {
+            q[4 + n] = 1.0;
+        } else {
+            q[4..].fill(1.0);
+        }
 
         let inequalities = self.bound_rows.len() - self.equalities;
         let mut cones = Vec::with_capacity(3 + n);
@@ -513,6 +621,10 @@ impl<'a> Program<'a> {
         cones.extend(std::iter::repeat_n(SupportedConeT::SecondOrderConeT(3), n));
         if self.stiffness.is_some() {
             cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+        if self.cap.is_some() {
+            cones.push(SupportedConeT::NonnegativeConeT(1));
+            cones.push(SupportedConeT::SecondOrderConeT(5));
         }
 
         let settings = DefaultSettings {
@@ -555,7 +667,7 @@ impl<'a> Program<'a> {
     /// round-off.
     fn dual_lower_bound(&self, dual: &[f64]) -> Option<f64> {
         let red = self.red;
-        if dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite()) {
+        if self.cap.is_some() || dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite()) {
             return None;
         }
         let mut value = 0.0;
