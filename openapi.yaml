@@ -2354,12 +2354,23 @@ components:
           format: int32
           description: Objective evaluations (Nelder–Mead).
           minimum: 0
+        first_stage_objective:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            The Eq. (17) optimum before the least-tension stage [N m]; `objective`
+            is the returned tension's value, at most `first_stage_objective ·
+            (1 + 1e-3) + 1e-6`. Absent for the conventional method.
         gap:
           type:
           - number
           - 'null'
           format: double
-          description: Duality gap (SOCP).
+          description: |-
+            Certified duality gap of the first stage, i.e. of
+            `first_stage_objective` (SOCP).
         iterations:
           type: integer
           format: int32
@@ -2372,7 +2383,9 @@ components:
         objective:
           type: number
           format: double
-          description: '`f(k_e)` of Eq. (17) at the answer [N m].'
+          description: |-
+            `f(k_e)` of Eq. (17) at the answer [N m]: the value of the returned
+            tension, after the least-tension stage.
         solve_seconds:
           type: number
           format: double

@@ -71,8 +71,10 @@ fn both_methods_converge_within_bounds_and_shaping_reduces_the_bulge() {
             );
         }
         // The paper's Nelder–Mead reaches the certified SOCP optimum: never
-        // below its lower bound, within 2 % of it.
-        let (fs, fn_) = (socp.optimizer.objective, nm.optimizer.objective);
+        // below its lower bound, within 2 % of it. The certificate is the
+        // first stage's (before the least-tension stage).
+        let first = |r: &PlanResponse| r.optimizer.first_stage_objective.unwrap();
+        let (fs, fn_) = (first(socp), first(nm));
         let gap = socp.optimizer.gap.expect("SOCP certifies its gap");
         assert!(
             fn_ >= fs - gap - 1e-9,

@@ -629,6 +629,24 @@ pub(crate) mod testkit {
     use nalgebra::Matrix2;
     use nalgebra::SymmetricEigen;
 
+    /// Options of the first stage alone: the optimality tests (certified
+    /// gap, weak duality, agreement between solvers) are about the Eq. (17)
+    /// optimum, which the least-tension stage leaves by design.
+    pub fn first_stage_socp() -> SocpOptions {
+        SocpOptions {
+            least_tension: false,
+            ..SocpOptions::default()
+        }
+    }
+
+    /// [`first_stage_socp`] for Nelder–Mead.
+    pub fn first_stage_nm() -> NelderMeadOptions {
+        NelderMeadOptions {
+            least_tension: false,
+            ..NelderMeadOptions::default()
+        }
+    }
+
     /// SplitMix64: tiny, deterministic, good enough for test data.
     pub struct Rng(u64);
 

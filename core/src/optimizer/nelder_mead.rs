@@ -44,7 +44,8 @@ pub struct NelderMeadOptions {
     /// Outer augmented-Lagrangian iterations (default 30).
     pub max_outer_iterations: u32,
     /// Hard cap on evaluations of the augmented Lagrangian, summed over all
-    /// inner solves (default 20 000).
+    /// inner solves of both stages (default 40 000; the first stage takes
+    /// 5,000–13,000 on the paper's scenarios).
     pub max_evaluations: u32,
     /// Restarts of each inner Nelder–Mead from its best vertex with a fresh
     /// simplex, needed because Eq. (17) is non-smooth where a residual vanishes
@@ -68,13 +69,16 @@ pub struct NelderMeadOptions {
     pub penalty_growth: f64,
     /// Upper limit of ρ (default 1e10).
     pub max_penalty: f64,
+    /// Run the least-tension stage after the first (default `true`), on
+    /// what is left of `max_evaluations`.
+    pub least_tension: bool,
 }
 
 impl Default for NelderMeadOptions {
     fn default() -> Self {
         NelderMeadOptions {
             max_outer_iterations: 30,
-            max_evaluations: 20_000,
+            max_evaluations: 40_000,
             max_restarts: 3,
             initial_step: 0.1,
             f_tol: 1e-12,
@@ -83,6 +87,7 @@ impl Default for NelderMeadOptions {
             initial_penalty: 10.0,
             penalty_growth: 10.0,
             max_penalty: 1e10,
+            least_tension: true,
         }
     }
 }
@@ -315,14 +320,23 @@ pub fn solve_nelder_mead(
     let fit = |x: &Vector4<f64>| red.f(&(x * s)) / f_scale;
     let (u, status, outer) = augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget);
     let first = finish_stage(problem, &red, u, status, outer, budget.used, start)?;
-    Ok(least_tension(problem, &red, opts, first, f_scale, start))
+    Ok(least_tension(
+        problem,
+        &red,
+        opts,
+        first,
+        f_scale,
+        &mut budget,
+        start,
+    ))
 }
 
 /// The least-tension stage of Nelder–Mead: the same augmented Lagrangian
 /// with objective `‖u‖²/‖u₁‖²` (`u₁` the first-stage point, where it starts)
 /// and a fourteenth inequality `(f(Bz) − cap)/f_scale ≤ 0`, `cap =
 /// f*·(1 + ε) + δ` less `δ/2` so the stage ends inside the advertised cap.
-/// A fresh evaluation budget of `max_evaluations`. The result replaces
+/// It spends what is left of the first stage's budget, so
+/// `max_evaluations` bounds both stages together. The result replaces
 /// `first` only if it is feasible after repair (the first stage's
 /// tolerances), meets `f(v) ≤ f*·(1 + ε) + δ + 1e-9` and is smaller in norm.
 /// `status` stays the first stage's; `iterations` and `evaluations` add both.
@@ -332,24 +346,20 @@ fn least_tension(
     opts: &NelderMeadOptions,
     mut first: Solution,
     f_scale: f64,
+    budget: &mut Budget,
     start: Instant,
 ) -> Solution {
     let s = red.scale;
     let cap = least_tension_cap(first.objective);
     let u1 = red.basis.transpose() * first.v / s;
     let norm1 = u1.norm_squared();
-    if norm1 == 0.0 {
+    if !opts.least_tension || norm1 == 0.0 || budget.exhausted() {
         return first;
     }
-    let mut budget = Budget {
-        used: 0,
-        cap: opts.max_evaluations,
-    };
     let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
     let extra = (cap - 0.5 * LEAST_TENSION_ABS, f_scale);
-    let (u, status, outer) =
-        augmented_lagrangian(red, opts, u1, &tension, Some(extra), &mut budget);
-    first.evaluations += budget.used;
+    let (u, status, outer) = augmented_lagrangian(red, opts, u1, &tension, Some(extra), budget);
+    first.evaluations = budget.used;
     first.iterations += outer;
     first.solve_seconds = start.elapsed().as_secs_f64();
     let Ok(second) = finish_stage(problem, red, u, status, outer, 0, start) else {
@@ -583,16 +593,16 @@ fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::solve_socp;
     use super::super::testkit::*;
-    use super::super::{SocpOptions, solve_socp};
     use super::*;
     use nalgebra::Vector2;
 
     /// NM may not beat the SOCP's certified lower bound `f − gap`, and is
     /// asked to come within 2 % of the optimum.
     fn assert_close_to_socp(p: &ShapingProblem, label: &str) -> (Solution, Solution) {
-        let socp = solve_socp(p, &SocpOptions::default()).unwrap();
-        let nm = solve_nelder_mead(p, &NelderMeadOptions::default()).unwrap();
+        let socp = solve_socp(p, &first_stage_socp()).unwrap();
+        let nm = solve_nelder_mead(p, &first_stage_nm()).unwrap();
         let lb = socp.objective - socp.gap.unwrap();
         assert!(
             nm.objective >= lb - 1e-9 * (1.0 + lb),
@@ -616,7 +626,7 @@ mod tests {
         );
         assert_eq!(nm.k_e, nm.v);
         assert!(nm.gap.is_none());
-        assert!(nm.evaluations <= NelderMeadOptions::default().max_evaluations);
+        assert!(nm.evaluations <= first_stage_nm().max_evaluations);
         (socp, nm)
     }
 
@@ -663,7 +673,7 @@ mod tests {
         for t in &mut p.tau_d {
             *t = Vector2::zeros();
         }
-        let nm = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+        let nm = solve_nelder_mead(&p, &first_stage_nm()).unwrap();
         // Optimum is v = 0 (objective 0); the first term scale is ~10 N·m.
         assert!(nm.objective <= 1e-5, "{}", nm.objective);
         assert!(nm.max_violation <= 1e-6);
@@ -679,7 +689,7 @@ mod tests {
             let mut p = realistic(&mut rng, 12, lo, up);
             let v_star = interior_internal_force(&mut rng, &p, 20.0);
             p.tau_d = p.w_samples.iter().map(|w| w * v_star).collect();
-            let nm = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+            let nm = solve_nelder_mead(&p, &first_stage_nm()).unwrap();
             let scale: f64 = p.tau_d.iter().map(|t| t.norm()).sum();
             assert!(
                 nm.objective <= 1e-6 * scale,
@@ -700,8 +710,8 @@ mod tests {
         let mut rng = Rng::new(12);
         let (lo, up) = paper_bounds();
         let p = realistic(&mut rng, 15, lo, up);
-        let a = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
-        let b = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+        let a = solve_nelder_mead(&p, &first_stage_nm()).unwrap();
+        let b = solve_nelder_mead(&p, &first_stage_nm()).unwrap();
         assert_eq!(a.v, b.v);
         assert_eq!((a.iterations, a.evaluations), (b.iterations, b.evaluations));
     }
@@ -713,7 +723,7 @@ mod tests {
         let p = realistic(&mut rng, 15, lo, up);
         let opts = NelderMeadOptions {
             max_evaluations: 40,
-            ..NelderMeadOptions::default()
+            ..first_stage_nm()
         };
         // A starved run either returns a feasible iterate flagged
         // max_evaluations or refuses with RepairFailed; never a silent
@@ -734,7 +744,7 @@ mod tests {
         let mut repaired = 0;
         for k in 0..12 {
             let p = cross_check_problem(&mut rng, k);
-            let socp = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let socp = solve_socp(&p, &first_stage_socp()).unwrap();
             let red = reduce(&p).unwrap();
             // Push the optimum 1e-3·s out of the box along a random direction.
             let z0 = p.null_basis.transpose() * socp.v;
@@ -772,13 +782,13 @@ mod tests {
         // NM has no infeasibility certificate: it must refuse rather than
         // return a v outside the box.
         assert!(matches!(
-            solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap_err(),
+            solve_nelder_mead(&p, &first_stage_nm()).unwrap_err(),
             OptimizerError::RepairFailed { .. }
         ));
 
         let (lo, up) = paper_bounds();
         let base = realistic(&mut rng, 4, lo, up);
-        let opts = NelderMeadOptions::default();
+        let opts = first_stage_nm();
         let mut p = base.clone();
         p.w_samples.clear();
         p.tau_d.clear();
@@ -859,7 +869,7 @@ mod tests {
                 continue;
             };
             k += 1;
-            let socp = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let socp = solve_socp(&p, &first_stage_socp()).unwrap();
             let red = reduce(&p).unwrap();
             let st = red.stiffness.unwrap();
             // The SOCP optimum sits on the stiffness boundary: a push along
@@ -898,7 +908,7 @@ mod tests {
             min_eigenvalue: 2.0 * reach,
         });
         // No certificate: NM must refuse rather than return a soft v.
-        let err = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap_err();
+        let err = solve_nelder_mead(&p, &first_stage_nm()).unwrap_err();
         assert!(
             matches!(
                 err,

@@ -43,6 +43,9 @@ pub struct SocpOptions {
     pub tol_gap_rel: f64,
     /// Primal/dual feasibility tolerance (default 1e-10).
     pub tol_feas: f64,
+    /// Run the least-tension stage after the first (default `true`); off,
+    /// the answer is the Eq. (17) optimum the interior point stopped at.
+    pub least_tension: bool,
 }
 
 impl Default for SocpOptions {
@@ -53,6 +56,7 @@ impl Default for SocpOptions {
             tol_gap_abs: 1e-10,
             tol_gap_rel: 1e-10,
             tol_feas: 1e-10,
+            least_tension: true,
         }
     }
 }
@@ -189,7 +193,7 @@ fn least_tension(
 ) -> Solution {
     first.first_stage_objective = first.objective;
     first.first_stage_v = first.v;
-    if !matches!(first.status, Status::Optimal | Status::AlmostOptimal) {
+    if !opts.least_tension || !matches!(first.status, Status::Optimal | Status::AlmostOptimal) {
         return first;
     }
     let cap = least_tension_cap(first.objective);
@@ -809,7 +813,7 @@ mod tests {
         let mut with_active = 0;
         for k in 0..24 {
             let p = cross_check_problem(&mut rng, k);
-            let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let sol = solve_socp(&p, &first_stage_socp()).unwrap();
             assert_eq!(sol.status, Status::Optimal, "problem {k}");
             assert!(
                 sol.max_violation <= 1e-6,
@@ -846,7 +850,7 @@ mod tests {
         let mut rng = Rng::new(99);
         for k in 0..6 {
             let p = cross_check_problem(&mut rng, k);
-            let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let sol = solve_socp(&p, &first_stage_socp()).unwrap();
             let lb = sol.objective - sol.gap.unwrap();
             for _ in 0..2000 {
                 let q = Vector6::from_fn(|j, _| rng.uniform(p.lower[j], p.upper[j]));
@@ -866,7 +870,7 @@ mod tests {
             let mut p = realistic(&mut rng, 12, lo, up);
             let v_star = interior_internal_force(&mut rng, &p, 20.0);
             p.tau_d = p.w_samples.iter().map(|w| w * v_star).collect();
-            let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let sol = solve_socp(&p, &first_stage_socp()).unwrap();
             let scale: f64 = p.tau_d.iter().map(|t| t.norm()).sum();
             assert!(sol.objective <= 1e-7 * scale, "objective {}", sol.objective);
             assert!((sol.v - v_star).amax() <= 1e-4, "{} vs {}", sol.v, v_star);
@@ -882,7 +886,7 @@ mod tests {
         for t in &mut p.tau_d {
             *t = Vector2::zeros();
         }
-        let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+        let sol = solve_socp(&p, &first_stage_socp()).unwrap();
         assert!(sol.objective <= 1e-7, "{}", sol.objective);
         assert!(sol.max_violation <= 1e-9);
     }
@@ -893,12 +897,12 @@ mod tests {
         for k in 0..5 {
             let (lo, up) = paper_bounds();
             let mut p = realistic(&mut rng, 10, lo, up);
-            let relaxed = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let relaxed = solve_socp(&p, &first_stage_socp()).unwrap();
             let vf = interior_internal_force(&mut rng, &p, 20.0);
             let j = k % 6;
             p.lower[j] = vf[j];
             p.upper[j] = vf[j];
-            let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let sol = solve_socp(&p, &first_stage_socp()).unwrap();
             assert!(matches!(
                 sol.status,
                 Status::Optimal | Status::AlmostOptimal
@@ -931,7 +935,7 @@ mod tests {
     #[test]
     fn infeasible_bounds_are_reported() {
         let p = infeasible_problem();
-        let err = solve_socp(&p, &SocpOptions::default()).unwrap_err();
+        let err = solve_socp(&p, &first_stage_socp()).unwrap_err();
         assert!(matches!(err, OptimizerError::Infeasible { .. }), "{err:?}");
         assert!(err.to_string().contains("lower"));
 
@@ -945,7 +949,7 @@ mod tests {
         p.lower = c;
         p.upper = c;
         assert!(matches!(
-            solve_socp(&p, &SocpOptions::default()).unwrap_err(),
+            solve_socp(&p, &first_stage_socp()).unwrap_err(),
             OptimizerError::Infeasible { .. }
         ));
     }
@@ -955,7 +959,7 @@ mod tests {
         let mut rng = Rng::new(4);
         let (lo, up) = paper_bounds();
         let base = realistic(&mut rng, 4, lo, up);
-        let opts = SocpOptions::default();
+        let opts = first_stage_socp();
 
         let mut p = base.clone();
         p.w_samples.clear();
@@ -1084,7 +1088,7 @@ mod tests {
             if lam(&p, &free.v) < 0.0 {
                 unstable += 1;
             }
-            let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+            let sol = solve_socp(&p, &first_stage_socp()).unwrap();
             assert_eq!(sol.status, Status::Optimal, "case {k}");
             let l = lam(&p, &sol.v);
             assert!(l >= k_min - 1e-6, "case {k}: λ_min {l} < {k_min}");
@@ -1138,7 +1142,7 @@ mod tests {
             tol_gap_abs: 1e-10,
             tol_gap_rel: 1e-10,
             tol_feas: 1e-10,
-            ..SocpOptions::default()
+            ..first_stage_socp()
         };
         for k in 0..200 {
             if cases == 10 {
@@ -1195,7 +1199,7 @@ mod tests {
             hessians,
             min_eigenvalue: k_min,
         });
-        let err = solve_socp(&p, &SocpOptions::default()).unwrap_err();
+        let err = solve_socp(&p, &first_stage_socp()).unwrap_err();
         assert_eq!(
             err,
             OptimizerError::StiffnessInfeasible {
@@ -1213,7 +1217,7 @@ mod tests {
             min_eigenvalue: 0.1,
         });
         assert!(matches!(
-            solve_socp(&p, &SocpOptions::default()).unwrap_err(),
+            solve_socp(&p, &first_stage_socp()).unwrap_err(),
             OptimizerError::Infeasible { .. }
         ));
     }
@@ -1237,14 +1241,14 @@ mod tests {
     #[test]
     fn goal_e_is_unstable_unless_stiffness_is_required() {
         // The finding: the paper's optimum for goal E is a saddle of P.
-        let free = solve_socp(&goal_e_problem(None), &SocpOptions::default()).unwrap();
+        let free = solve_socp(&goal_e_problem(None), &first_stage_socp()).unwrap();
         assert_eq!(free.status, Status::Optimal);
         let l_free = goal_e_lambda(&free.v);
         assert!(l_free < 0.0, "λ_min {l_free} (expected unstable)");
         assert!(free.min_eigenvalue.is_none());
 
         let p = goal_e_problem(Some(0.5));
-        let stiff = solve_socp(&p, &SocpOptions::default()).unwrap();
+        let stiff = solve_socp(&p, &first_stage_socp()).unwrap();
         assert_eq!(stiff.status, Status::Optimal);
         let l_stiff = goal_e_lambda(&stiff.v);
         assert!(l_stiff >= 0.5 - 1e-6, "λ_min {l_stiff}");
@@ -1255,8 +1259,7 @@ mod tests {
         // Stability costs torque fit, but the fit is still certified optimal.
         assert!(stiff.objective >= free.objective);
         // And the paper's solver agrees.
-        let nm = super::super::solve_nelder_mead(&p, &super::super::NelderMeadOptions::default())
-            .unwrap();
+        let nm = super::super::solve_nelder_mead(&p, &first_stage_nm()).unwrap();
         assert!(goal_e_lambda(&nm.v) >= 0.5 - 1e-6);
         assert!(nm.objective >= stiff.objective - gap - 1e-9);
         assert!(nm.objective <= 1.02 * stiff.objective + 1e-6);

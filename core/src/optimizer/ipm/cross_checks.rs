@@ -20,7 +20,7 @@ use super::{Ipm, POLISH_MERIT, Settings, polish};
 
 /// Both backends on one problem: `(fast path, Clarabel)`.
 fn both(p: &ShapingProblem) -> (Option<Solution>, Solution) {
-    let opts = SocpOptions::default();
+    let opts = first_stage_socp();
     let red = reduce(p).unwrap();
     let program = Program::new(&red, red.stiffness.as_ref());
     let fast = dense_ipm(p, &program, &opts, Instant::now());
@@ -66,7 +66,7 @@ fn families() -> Vec<ShapingProblem> {
 fn dense_ipm_agrees_with_clarabel() {
     let problems = families();
     assert!(problems.len() >= 40);
-    let opts = SocpOptions::default();
+    let opts = first_stage_socp();
     let (mut worst_rel, mut worst_dv) = (0.0f64, 0.0f64);
     for (k, p) in problems.iter().enumerate() {
         let (fast, slow) = both(p);
@@ -210,7 +210,7 @@ fn dense_ipm_satisfies_the_kkt_conditions() {
 
 #[test]
 fn fast_path_is_taken_on_every_paper_scenario() {
-    let opts = SocpOptions::default();
+    let opts = first_stage_socp();
     let presets = crate::scenarios::all();
     assert_eq!(presets.len(), 9);
     for (name, req) in &presets {
@@ -239,7 +239,7 @@ fn fast_path_is_taken_on_every_paper_scenario() {
 
 #[test]
 fn declined_cases_keep_clarabels_answer() {
-    let opts = SocpOptions::default();
+    let opts = first_stage_socp();
     // Equality bounds: the dense method has no zero cone.
     let mut rng = Rng::new(17);
     let (lo, up) = paper_bounds();
