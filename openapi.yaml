@@ -2529,7 +2529,11 @@ components:
           items:
             type: number
             format: double
-          description: Minimum-norm arbitrary vector giving `tension` [N].
+          description: |-
+            Minimum-norm arbitrary vector giving `tension` [N]: `N(θd) k_e = v`
+            has many solutions, and this is the one equal to `v` itself. A
+            conventional request's own `k_e` gives the same tension, so the two
+            differ by a vector in the row space of `W(θd)`.
         method:
           $ref: '#/components/schemas/Method'
           description: The method used.

@@ -73,6 +73,11 @@ function fillForm(req) {
   $("samples").value = req.samples ?? 4;
   const vmax = req.v_max ?? 500;
   $("v-max").value = Array.isArray(vmax) ? Math.min(...vmax) : vmax;
+  const vmin = req.v_min ?? 0;
+  $("v-min").value = Array.isArray(vmin) ? Math.max(...vmin) : vmin;
+  const k = req.min_stiffness === undefined ? 0.5 : req.min_stiffness;
+  $("min-stiffness").value = k === null ? "" : k;
+  $("method").value = req.method ?? "shaped";
   $("solver").value = req.solver ?? "socp";
 }
 
@@ -86,9 +91,12 @@ function readForm() {
     arrival_time: number("arrival-time"),
     samples: Math.round(number("samples")),
     v_max: number("v-max"),
+    v_min: number("v-min"),
+    // Empty: no stiffness floor, the paper's problem exactly.
+    min_stiffness: $("min-stiffness").value === "" ? null : number("min-stiffness"),
+    method: $("method").value,
     solver: $("solver").value,
   });
-  delete req.method;
   return req;
 }
 
@@ -107,7 +115,7 @@ function fixed(v, digits) {
 function showValues(plans) {
   const body = $("values").tBodies[0];
   body.replaceChildren();
-  for (const m of METHODS) {
+  for (const m of METHODS.filter((m) => plans[m])) {
     for (const [field, label] of [["k_e", "k_e"], ["tension", "v [N]"]]) {
       const tr = document.createElement("tr");
       tr.appendChild(cell("th", m + " " + label));
@@ -117,7 +125,7 @@ function showValues(plans) {
   }
   const mbody = $("metrics").tBodies[0];
   mbody.replaceChildren();
-  for (const m of METHODS) {
+  for (const m of METHODS.filter((m) => plans[m])) {
     const p = plans[m];
     const k = p.metrics || {};
     const tr = document.createElement("tr");
@@ -144,10 +152,25 @@ async function run() {
   }
   setStatus("running", "Planning…");
   try {
+    // The requested method must plan; the other is a comparison, shown
+    // when it plans and explained when it does not (as the figures do).
     const plans = {};
-    await Promise.all(METHODS.map(async (m) => {
-      plans[m] = await post("/v1/plan", Object.assign({}, req, { method: m }), "application/json");
+    const outcomes = await Promise.allSettled(METHODS.map((m) => {
+      // k_e belongs to the conventional method only.
+      const body = Object.assign({}, req, { method: m });
+      if (m !== "conventional") delete body.k_e;
+      return post("/v1/plan", body, "application/json");
     }));
+    outcomes.forEach((o, i) => {
+      const m = METHODS[i];
+      if (o.status === "fulfilled") {
+        plans[m] = o.value;
+      } else if (m === req.method) {
+        throw o.reason;
+      } else {
+        showError(m + " method not shown: " + o.reason.message);
+      }
+    });
     showValues(plans);
     last = { request: req, shaped: plans.shaped, conventional: plans.conventional };
     $("download").disabled = false;
@@ -156,7 +179,10 @@ async function run() {
       const svg = await post("/v1/plot/" + kind, req, "image/svg+xml");
       $("plot-" + kind).innerHTML = svg;
     }));
-    setStatus("done", "Done: both methods planned, four figures drawn.");
+    const planned = METHODS.filter((m) => plans[m]).length;
+    setStatus("done", planned === 2
+      ? "Done: both methods planned, four figures drawn."
+      : "Done: " + req.method + " planned, four figures drawn (the other method could not be planned: see above).");
   } catch (e) {
     showError(e.message);
   }

@@ -324,7 +324,10 @@ fn resolution_schema() -> utoipa::openapi::schema::Array {
 pub struct PlanResponse {
     /// The method used.
     pub method: Method,
-    /// Minimum-norm arbitrary vector giving `tension` [N].
+    /// Minimum-norm arbitrary vector giving `tension` [N]: `N(θd) k_e = v`
+    /// has many solutions, and this is the one equal to `v` itself. A
+    /// conventional request's own `k_e` gives the same tension, so the two
+    /// differ by a vector in the row space of `W(θd)`.
     pub k_e: [f64; 6],
     /// Internal force `v = N(θd) k_e` = the constant tension command (Eqs. 5, 11) [N].
     pub tension: [f64; 6],

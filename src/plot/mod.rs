@@ -389,10 +389,13 @@ fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>,
     let r = &c.request;
     let bound = |b: &musculoplan_api::Bound| match b {
         musculoplan_api::Bound::Scalar(v) => format!("{v} N"),
-        musculoplan_api::Bound::PerMuscle(v) => format!("{v:?} N"),
+        musculoplan_api::Bound::PerMuscle(v) => {
+            let each: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+            format!("({}) N for m1..m6", each.join(", "))
+        }
     };
     let line = format!(
-        "x0 = [{}, {}] m → xf = [{}, {}] m · T = {} s · n = {} · v ∈ [{}, {}] · shaped solver: {}",
+        "x0 = [{}, {}] m → xf = [{}, {}] m · T = {} s · n = {} · v_min = {} · v_max = {} · shaped solver: {}",
         r.start[0],
         r.start[1],
         r.goal[0],

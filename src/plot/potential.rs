@@ -137,7 +137,7 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
     document(SIZE, |root| {
         let area = heading(
             root,
-            "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14; cf. Figs. 7, 11)",
+            "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14; cf. Figs. 7, 11) · each panel has its own colour scale",
             c,
         )?;
         let halves = area.split_evenly((1, 2));
