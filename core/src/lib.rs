@@ -45,6 +45,7 @@ pub mod optimizer;
 pub mod path_metrics;
 pub mod planner;
 pub mod potential;
+pub mod robustness;
 pub mod scenarios;
 pub mod simulation;
 pub mod trajectory;
