@@ -2456,6 +2456,18 @@ components:
           default: 0.5
           maximum: 1000
           minimum: 0
+        plant:
+          oneOf:
+          - $ref: '#/components/schemas/ArmSpec'
+            description: |-
+              The arm the simulation runs on, when it differs from the planning
+              model `arm` (e.g. the rig as measured, or `arm` with attachment
+              errors): the plan (tension, desired path, stability) is computed on
+              `arm`, `simulation` and `metrics` come from running that tension on
+              `plant`, and `plant_equilibrium` reports where it really settles.
+              Same schema and defaults as `arm`; its `elbow`, if given, must equal
+              `arm`'s. Omitted → `arm` (docs/model.md §19).
+          - type: 'null'
         potential:
           oneOf:
           - $ref: '#/components/schemas/GridSpec'
@@ -2514,6 +2526,7 @@ components:
       - optimizer
       - desired
       - stability
+      - sensitivity
       properties:
         desired:
           $ref: '#/components/schemas/DesiredReport'
@@ -2541,11 +2554,24 @@ components:
         optimizer:
           $ref: '#/components/schemas/OptimizerReport'
           description: Optimiser report.
+        plant_equilibrium:
+          oneOf:
+          - $ref: '#/components/schemas/PlantEquilibrium'
+            description: |-
+              With a `plant`: the rest point the tension settles at on the plant
+              (Newton on `W_plant(θ) v = 0` from `θd`). Absent without a plant, or
+              when Newton finds no rest point (docs/model.md §19).
+          - type: 'null'
         potential:
           oneOf:
           - $ref: '#/components/schemas/PotentialGrid'
             description: Potential grid, if requested.
           - type: 'null'
+        sensitivity:
+          $ref: '#/components/schemas/Sensitivity'
+          description: |-
+            Linearised drift of the rest point per unit attachment error
+            (docs/model.md §19).
         simulation:
           oneOf:
           - $ref: '#/components/schemas/SimulationReport'
@@ -2566,6 +2592,31 @@ components:
             type: number
             format: double
           description: Internal force `v = N(θd) k_e` = the constant tension command (Eqs. 5, 11) [N].
+    PlantEquilibrium:
+      type: object
+      description: The rest point of the planned tension on the plant.
+      required:
+      - joint
+      - point
+      - stable
+      properties:
+        joint:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Joint angles `θ*` [rad] where `W_plant(θ*) v = 0`.
+        point:
+          type: array
+          items:
+            type: number
+            format: double
+          description: End point of `θ*` on the plant (forward kinematics) [m].
+        stable:
+          type: boolean
+          description: |-
+            Whether `θ*` is a strict minimum of the plant's potential (both
+            eigenvalues of `K_plant(θ*)` positive).
     PoolStats:
       type: object
       description: A snapshot of the pool's occupancy.
@@ -2742,6 +2793,33 @@ components:
           - $ref: '#/components/schemas/Telemetry'
             description: Telemetry from the last heartbeat (simulated rigs).
           - type: 'null'
+    Sensitivity:
+      type: object
+      description: |-
+        How far the rest point drifts when the rig's attachment points differ
+        from the model's (docs/model.md §19): the linearisation of
+        `W(θ; p) v = 0` at the goal, `δx = J K⁻¹ S(v) δp`.
+      properties:
+        drift_per_mm:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            RMS end-point drift of the rest point for independent errors of
+            1 mm in each of the 24 attachment coordinates, `‖J K⁻¹ S(v)‖_F ·
+            1e-3` [m per mm]; `null` when the goal is not a stable equilibrium
+            (`K` not positive definite).
+        muscles:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: |-
+            Each muscle's share of the squared drift, m1..m6 (sums to 1);
+            `null` with `drift_per_mm`.
     ServerHeartbeat:
       type: object
       description: Server `heartbeat`.

@@ -94,6 +94,20 @@ async fn invalid_requests_are_422_naming_the_field() {
             "invalid_arrangement",
             "arm.muscles",
         ),
+        // The plant is validated exactly like the arm, under its own name.
+        (
+            with(json!({"plant": {"muscles": []}})),
+            "invalid_arrangement",
+            "plant.muscles",
+        ),
+        (
+            with(json!({"plant": {"links": [
+                {"mass": -1.0, "length": 0.315, "com": 0.1575, "inertia": 0.011, "viscosity": 1.0},
+                {"mass": 0.95, "length": 0.234, "com": 0.117, "inertia": 0.004, "viscosity": 1.0}
+            ]}})),
+            "out_of_range",
+            "plant.links[0].mass",
+        ),
     ];
     for (body, code, field) in cases {
         let r = post_raw(&server, "/v1/plan", &body.to_string()).await;

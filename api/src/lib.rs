@@ -20,6 +20,15 @@ pub struct PlanRequest {
     /// the default arrangement (docs/model.md §6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arm: Option<ArmSpec>,
+    /// The arm the simulation runs on, when it differs from the planning
+    /// model `arm` (e.g. the rig as measured, or `arm` with attachment
+    /// errors): the plan (tension, desired path, stability) is computed on
+    /// `arm`, `simulation` and `metrics` come from running that tension on
+    /// `plant`, and `plant_equilibrium` reports where it really settles.
+    /// Same schema and defaults as `arm`; its `elbow`, if given, must equal
+    /// `arm`'s. Omitted → `arm` (docs/model.md §19).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<ArmSpec>,
     /// Initial end-point position `x0` [m].
     pub start: [f64; 2],
     /// Desired end-point position `xf` [m].
@@ -104,6 +113,7 @@ impl PlanRequest {
     pub fn new(start: [f64; 2], goal: [f64; 2]) -> Self {
         PlanRequest {
             arm: None,
+            plant: None,
             start,
             goal,
             method: Method::default(),
@@ -338,6 +348,14 @@ pub struct PlanResponse {
     pub desired: DesiredReport,
     /// Stability of the goal under `tension`.
     pub stability: StabilityReport,
+    /// Linearised drift of the rest point per unit attachment error
+    /// (docs/model.md §19).
+    pub sensitivity: Sensitivity,
+    /// With a `plant`: the rest point the tension settles at on the plant
+    /// (Newton on `W_plant(θ) v = 0` from `θd`). Absent without a plant, or
+    /// when Newton finds no rest point (docs/model.md §19).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant_equilibrium: Option<PlantEquilibrium>,
     /// Simulated motion, if requested.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub simulation: Option<SimulationReport>,
@@ -424,6 +442,33 @@ pub struct StabilityReport {
     /// Its eigenvalues, ascending.
     pub eigenvalues: [f64; 2],
     /// Whether the goal is a strict local minimum of P.
+    pub stable: bool,
+}
+
+/// How far the rest point drifts when the rig's attachment points differ
+/// from the model's (docs/model.md §19): the linearisation of
+/// `W(θ; p) v = 0` at the goal, `δx = J K⁻¹ S(v) δp`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Sensitivity {
+    /// RMS end-point drift of the rest point for independent errors of
+    /// 1 mm in each of the 24 attachment coordinates, `‖J K⁻¹ S(v)‖_F ·
+    /// 1e-3` [m per mm]; `null` when the goal is not a stable equilibrium
+    /// (`K` not positive definite).
+    pub drift_per_mm: Option<f64>,
+    /// Each muscle's share of the squared drift, m1..m6 (sums to 1);
+    /// `null` with `drift_per_mm`.
+    pub muscles: Option<[f64; 6]>,
+}
+
+/// The rest point of the planned tension on the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlantEquilibrium {
+    /// Joint angles `θ*` [rad] where `W_plant(θ*) v = 0`.
+    pub joint: [f64; 2],
+    /// End point of `θ*` on the plant (forward kinematics) [m].
+    pub point: [f64; 2],
+    /// Whether `θ*` is a strict minimum of the plant's potential (both
+    /// eigenvalues of `K_plant(θ*)` positive).
     pub stable: bool,
 }
 

@@ -22,7 +22,9 @@
 //!   the paper's augmented-Lagrangian Nelder–Mead;
 //! - [`simulation`]: forward dynamics under the step tension input
 //!   (Eqs. 9–11), Dormand–Prince 5(4) or RK4;
-//! - [`path_metrics`]: settling time, bulge and tracking error of a path.
+//! - [`path_metrics`]: settling time, bulge and tracking error of a path;
+//! - [`equilibrium`]: where a tension really settles on another arm (the
+//!   rig, the `plant`) and the drift of that rest point per attachment error.
 //!
 //! [`planner`] is the request → response pipeline (validation naming the
 //! request field, then the modules above); [`scenarios`] holds the paper's
@@ -38,6 +40,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod equilibrium;
 pub mod error;
 pub mod internal_force;
 pub mod muscles;

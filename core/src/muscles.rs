@@ -391,6 +391,63 @@ impl Arrangement {
             })
         })
     }
+
+    /// Derivatives of each moment-arm column with respect to the muscle's
+    /// own attachment coordinates, `∂w_j/∂p_j` (2 joints × 4), with
+    /// `p_j = [origin x, origin y, insertion x, insertion y]` in their body
+    /// frames (docs/model.md §19). Exact: the moment arm of Eq. (2) is
+    /// `w_k = −u·r_k` with `r = p_ins − p_org` (Eq. 1), `u = r/q` and
+    /// `r_k = ∂r/∂θ_k`; a body point `c + R a` gives `∂r/∂a_ins = R_ins`,
+    /// `∂r/∂a_org = −R_org`, and `∂r_k/∂a = ±P R` (P the +90° rotation) for
+    /// an end that turns with joint k, so
+    ///
+    /// `∂w_k/∂a_ins = −r_kᵀ (I − u uᵀ) R_ins / q − [ins turns with k] uᵀ P R_ins`,
+    /// `∂w_k/∂a_org = +r_kᵀ (I − u uᵀ) R_org / q + [org turns with k] uᵀ P R_org`.
+    ///
+    /// Rows of joints the muscle does not cross are exactly zero (their
+    /// `w_k` is identically zero, Eq. 3), as is a wire of (near) zero length.
+    /// Tested against central differences of [`Arrangement::moment_arms`].
+    pub fn moment_arm_gradients(&self, arm: &Arm, theta: &Vector2<f64>) -> [SMatrix<f64, 2, 4>; 6] {
+        let f = Frames::new(arm, &Pose::new(theta));
+        let rotation = |body: Body| {
+            let (s, c) = f.rotations[body as usize];
+            Matrix2::new(c, -s, s, c)
+        };
+        let quarter = Matrix2::new(0.0, -1.0, 1.0, 0.0);
+        std::array::from_fn(|j| {
+            let m = &self.muscles[j];
+            let mut g = SMatrix::<f64, 2, 4>::zeros();
+            let o = f.point(&m.origin);
+            let i = f.point(&m.insertion);
+            let r = i.p - o.p;
+            let q = r.norm();
+            if q < MIN_LENGTH {
+                return g;
+            }
+            let u = r / q;
+            let proj = (Matrix2::identity() - u * u.transpose()) / q;
+            let (r_org, r_ins) = (rotation(m.origin.body), rotation(m.insertion.body));
+            let turns = |body: Body, k: usize| (body as usize) > k;
+            for k in 0..2 {
+                if !crosses(m, k) {
+                    continue;
+                }
+                let rk = i.d[k] - o.d[k];
+                let lever = (proj * rk).transpose();
+                let mut d_org = lever * r_org;
+                if turns(m.origin.body, k) {
+                    d_org += u.transpose() * quarter * r_org;
+                }
+                let mut d_ins = -lever * r_ins;
+                if turns(m.insertion.body, k) {
+                    d_ins -= u.transpose() * quarter * r_ins;
+                }
+                g.fixed_view_mut::<1, 2>(k, 0).copy_from(&d_org);
+                g.fixed_view_mut::<1, 2>(k, 2).copy_from(&d_ins);
+            }
+            g
+        })
+    }
 }
 
 #[cfg(test)]
@@ -451,6 +508,55 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn analytic_attachment_gradients_match_central_differences_of_w() {
+        let arm = Arm::paper();
+        let mus = Arrangement::paper(arm.links[0].length);
+        let h = 1e-6;
+        let mut poses = workspace_poses(&arm);
+        poses.extend(random_poses());
+        let mut worst: f64 = 0.0;
+        for th in poses {
+            let g = mus.moment_arm_gradients(&arm, &th);
+            for j in 0..6 {
+                for c in 0..4 {
+                    let shifted = |d: f64| {
+                        let mut m = mus.clone();
+                        let a = if c < 2 {
+                            &mut m.muscles[j].origin
+                        } else {
+                            &mut m.muscles[j].insertion
+                        };
+                        a.at[c % 2] += d;
+                        m.moment_arms(&arm, &th)
+                    };
+                    let fd = (shifted(h) - shifted(-h)) / (2.0 * h);
+                    // Only muscle j's column depends on its own attachments.
+                    for other in (0..6).filter(|&o| o != j) {
+                        assert_eq!(fd.column(other).norm(), 0.0);
+                    }
+                    for k in 0..2 {
+                        let (num, exact) = (fd[(k, j)], g[j][(k, c)]);
+                        let rel = (num - exact).abs() / exact.abs().max(1e-3);
+                        worst = worst.max(rel);
+                        assert!(
+                            rel < 1e-6,
+                            "θ={th:?} m{} coordinate {c} joint {k}: {num} vs {exact}",
+                            j + 1
+                        );
+                        if !crosses(&mus.muscles[j], k) {
+                            assert_eq!(exact, 0.0);
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            worst > 0.0 && worst < 1e-6,
+            "worst relative error {worst:e}"
+        );
     }
 
     /// `q`, `W` and `∇²q` evaluated point by point, each attachment

@@ -7,13 +7,15 @@
 
 use musculoplan_api::{
     ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, IntegratorKind, LinkSpec, Method,
-    Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PotentialGrid, Simulate,
-    SimulateOptions, SimulationReport, Solver, StabilityReport,
+    Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PlantEquilibrium,
+    PotentialGrid, Sensitivity, Simulate, SimulateOptions, SimulationReport, Solver,
+    StabilityReport,
 };
 use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
 
 use crate::arm::{Arm, ElbowBranch, Link, Pose};
+use crate::equilibrium;
 use crate::error::{Error, ErrorCode, Num};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
@@ -64,6 +66,12 @@ impl Model {
 
     /// The model a request describes (defaults for whatever it omits).
     pub fn from_spec(spec: Option<&ArmSpec>) -> Result<Self, Error> {
+        Self::from_spec_at(spec, "arm")
+    }
+
+    /// [`Model::from_spec`] of the request field `prefix` (`arm` or
+    /// `plant`): errors name `prefix.links[0].mass`, `prefix.muscles[2]`, ...
+    pub fn from_spec_at(spec: Option<&ArmSpec>, prefix: &str) -> Result<Self, Error> {
         let mut model = Model::paper();
         let Some(spec) = spec else {
             return Ok(model);
@@ -81,9 +89,9 @@ impl Model {
                     crate::error::ModelError::InvalidLink {
                         link, parameter, ..
                     } => {
-                        format!("arm.links[{link}].{parameter}")
+                        format!("{prefix}.links[{link}].{parameter}")
                     }
-                    _ => "arm.links".to_string(),
+                    _ => format!("{prefix}.links"),
                 };
                 Error::model(field, &e)
             })?;
@@ -92,7 +100,7 @@ impl Model {
             model.muscles = Arrangement::paper(model.arm.links[0].length);
         }
         if let Some(muscles) = &spec.muscles {
-            model.muscles = arrangement_from_spec(muscles)?;
+            model.muscles = arrangement_from_spec(muscles, prefix)?;
         }
         model.branch = match spec.elbow.unwrap_or_default() {
             Elbow::Positive => ElbowBranch::Positive,
@@ -134,11 +142,11 @@ impl Model {
     }
 }
 
-fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
+fn arrangement_from_spec(muscles: &[MuscleSpec], prefix: &str) -> Result<Arrangement, Error> {
     if muscles.len() != 6 {
         return Err(Error::field(
             ErrorCode::InvalidArrangement,
-            "arm.muscles",
+            format!("{prefix}.muscles"),
             format!(
                 "exactly six muscles m1..m6 are required, got {}",
                 muscles.len()
@@ -149,7 +157,7 @@ fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
         let body = Body::from_index(a.body).ok_or_else(|| {
             Error::field(
                 ErrorCode::InvalidArrangement,
-                format!("arm.muscles[{j}].{end}.body"),
+                format!("{prefix}.muscles[{j}].{end}.body"),
                 format!(
                     "body must be 0 (base), 1 (link 1) or 2 (link 2), got {}",
                     a.body
@@ -171,21 +179,26 @@ fn arrangement_from_spec(muscles: &[MuscleSpec]) -> Result<Arrangement, Error> {
     }
     let arrangement = Arrangement {
         muscles: out.try_into().map_err(|_| {
-            Error::field(ErrorCode::InvalidArrangement, "arm.muscles", "six muscles")
+            Error::field(
+                ErrorCode::InvalidArrangement,
+                format!("{prefix}.muscles"),
+                "six muscles",
+            )
         })?,
     };
     arrangement
         .validate()
-        .map_err(|e| muscle_error("arm.muscles", &e))?;
+        .map_err(|e| muscle_error(prefix, &format!("{prefix}.muscles"), &e))?;
     Ok(arrangement)
 }
 
-/// A model error attributed to the muscle it names (`arm.muscles[j]`), or
-/// to `otherwise` when it names none.
-fn muscle_error(otherwise: &str, e: &crate::error::ModelError) -> Error {
+/// A model error attributed to the muscle it names (`arm.muscles[j]`, or
+/// `plant.muscles[j]` with `prefix` `plant`), or to `otherwise` when it
+/// names none.
+fn muscle_error(prefix: &str, otherwise: &str, e: &crate::error::ModelError) -> Error {
     match e {
         crate::error::ModelError::InvalidMuscle { muscle, .. } => {
-            Error::model(format!("arm.muscles[{muscle}]"), e)
+            Error::model(format!("{prefix}.muscles[{muscle}]"), e)
         }
         _ => Error::model(otherwise, e),
     }
@@ -216,6 +229,9 @@ fn out_of_range(field: &str, message: String) -> Error {
 /// A request after validation, with its model and the goal's null space.
 struct Setup {
     model: Model,
+    /// The arm the simulation runs on and its start pose: `plant`, or the
+    /// model itself (docs/model.md §19).
+    plant: Option<(Model, Vector2<f64>)>,
     theta0: Vector2<f64>,
     theta_d: Vector2<f64>,
     null_space: NullSpace,
@@ -324,13 +340,19 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
         .map_err(|e| Error::model("goal", &e))?;
     muscles
         .check_pose(arm, &theta0)
-        .map_err(|e| muscle_error("start", &e))?;
+        .map_err(|e| muscle_error("arm", "start", &e))?;
     muscles
         .check_pose(arm, &theta_d)
-        .map_err(|e| muscle_error("goal", &e))?;
+        .map_err(|e| muscle_error("arm", "goal", &e))?;
     let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta_d), &theta_d)
         .map_err(|e| Error::model("goal", &e))?;
+    let plant = req
+        .plant
+        .as_ref()
+        .map(|spec| plant_setup(spec, model.branch, &start))
+        .transpose()?;
     Ok(Setup {
+        plant,
         path: CubicPath {
             start,
             goal,
@@ -343,6 +365,34 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
         lower: Vector6::from(lower),
         upper: Vector6::from(upper),
     })
+}
+
+/// The plant of a request and its start pose: the plant's inverse
+/// kinematics of `start` on the planning model's elbow branch.
+fn plant_setup(
+    spec: &ArmSpec,
+    branch: ElbowBranch,
+    start: &Vector2<f64>,
+) -> Result<(Model, Vector2<f64>), Error> {
+    let mut plant = Model::from_spec_at(Some(spec), "plant")?;
+    if spec.elbow.is_some() && plant.branch != branch {
+        // Never ignore a field the user typed: the simulation starts on the
+        // plan's branch, so a different one would silently not be used.
+        return Err(Error::field(
+            ErrorCode::InvalidRequest,
+            "plant.elbow",
+            "must equal arm.elbow: the plant runs the plan from the same elbow branch              (drop plant.elbow)",
+        ));
+    }
+    plant.branch = branch;
+    let theta0 = plant.arm.inverse(start, branch).map_err(|e| {
+        Error::model("plant", &e).with_context("the start cannot be reached on the plant")
+    })?;
+    plant
+        .muscles
+        .check_pose(&plant.arm, &theta0)
+        .map_err(|e| muscle_error("plant", "plant", &e).with_context("at the start"))?;
+    Ok((plant, theta0))
 }
 
 /// Validates a potential grid spec.
@@ -493,6 +543,22 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     };
     let field = PotentialField::new(arm, muscles, &s.theta_d, v);
     let stability = field.stability(&s.theta_d);
+    let drift = equilibrium::sensitivity(arm, muscles, &s.theta_d, &v);
+    let sensitivity = Sensitivity {
+        drift_per_mm: drift.as_ref().map(|d| d.drift_per_mm),
+        muscles: drift.as_ref().map(|d| d.shares),
+    };
+    // Where the command really settles on the plant; omitted when Newton
+    // finds no rest point, or one where a wire has collapsed.
+    let plant_equilibrium = s.plant.as_ref().and_then(|(plant, _)| {
+        let rest = equilibrium::rest_point(&plant.arm, &plant.muscles, &v, &s.theta_d).ok()?;
+        plant.muscles.check_pose(&plant.arm, &rest.theta).ok()?;
+        Some(PlantEquilibrium {
+            joint: pair(&rest.theta),
+            point: pair(&rest.point),
+            stable: rest.stable,
+        })
+    });
     let potential = grid.map(|(xs, ys)| {
         let values = field.grid(&xs, &ys, s.model.branch);
         PotentialGrid {
@@ -531,6 +597,8 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             eigenvalues: stability.eigenvalues,
             stable: stability.stable,
         },
+        sensitivity,
+        plant_equilibrium,
         simulation,
         metrics,
         potential,
@@ -543,7 +611,12 @@ fn simulate(
     v: &Vector6<f64>,
     opts: &SimOptions,
 ) -> Result<(SimulationReport, Metrics), Error> {
-    let arm = &s.model.arm;
+    // The plant when there is one, else the model itself.
+    let (model, theta0) = match &s.plant {
+        Some((plant, theta0)) => (plant, *theta0),
+        None => (&s.model, s.theta0),
+    };
+    let arm = &model.arm;
     // Metrics on a grid of at most 2 ms whatever the output step; at the
     // default 1 ms output (m = 1) this is the output grid itself.
     let m = ((opts.dt / METRIC_DT).floor() as usize).max(1);
@@ -551,7 +624,7 @@ fn simulate(
         dt: opts.dt / m as f64,
         ..*opts
     };
-    let traj = simulation::simulate(arm, &s.model.muscles, v, s.theta0, &fine)
+    let traj = simulation::simulate(arm, &model.muscles, v, theta0, &fine)
         .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
     let mut x = Vec::with_capacity(traj.y.len());
     let mut peak_speed: f64 = 0.0;

@@ -67,12 +67,15 @@ fuzz_target!(|data: &[u8]| {
     }
 });
 
-/// Panics on a `null` outside an unreachable potential cell or a run that
-/// never settled.
+/// Panics on a `null` outside an unreachable potential cell, a run that
+/// never settled or the sensitivity of an unstable goal.
 fn check_nulls(v: &serde_json::Value, path: &str, req: &PlanRequest) {
     match v {
         serde_json::Value::Null => assert!(
-            path.starts_with("potential.values") || path == "metrics.settling_time",
+            path.starts_with("potential.values")
+                || path == "metrics.settling_time"
+                || path == "sensitivity.drift_per_mm"
+                || path == "sensitivity.muscles",
             "null at {path} for {req:?}"
         ),
         serde_json::Value::Array(a) => a.iter().for_each(|x| check_nulls(x, path, req)),
