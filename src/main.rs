@@ -45,6 +45,13 @@ enum Command {
         /// Request JSON file; standard input if omitted.
         file: Option<PathBuf>,
     },
+    /// Run the Monte Carlo robustness study of a request with a
+    /// `robustness` object (a file, or standard input): the same JSON as
+    /// `POST /v1/robustness`.
+    Robustness {
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
     /// Print the default arm (links, six muscles, elbow branch) as a request carries it.
     Defaults,
     /// Plan a JSON array of requests in parallel; prints an array of
@@ -202,6 +209,18 @@ fn main() -> ExitCode {
             };
             match decode_object::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
                 Ok(resp) => print_json(&resp),
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Robustness { file } => {
+            let bytes = match read_input(file.as_ref()) {
+                Ok(b) => b,
+                Err(e) => return fail(&e),
+            };
+            match decode_object::<PlanRequest>(&bytes)
+                .and_then(|r| musculoplan::robustness::study(&r))
+            {
+                Ok(report) => print_json(&report),
                 Err(e) => fail(&e),
             }
         }

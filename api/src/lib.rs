@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 pub mod bridge;
+pub mod robustness;
 
 /// A planning request: the arm, start and goal, and the paper's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -29,6 +30,10 @@ pub struct PlanRequest {
     /// `arm`'s. Omitted → `arm` (docs/model.md §19).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant: Option<ArmSpec>,
+    /// The Monte Carlo study of `POST /v1/robustness` (read by that route
+    /// only; a plan refuses it rather than ignore it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robustness: Option<robustness::RobustnessSpec>,
     /// Initial end-point position `x0` [m].
     pub start: [f64; 2],
     /// Desired end-point position `xf` [m].
@@ -114,6 +119,7 @@ impl PlanRequest {
         PlanRequest {
             arm: None,
             plant: None,
+            robustness: None,
             start,
             goal,
             method: Method::default(),

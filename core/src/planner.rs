@@ -242,6 +242,13 @@ struct Setup {
 
 /// Checks the request and builds the model; every failure names its field.
 fn setup(req: &PlanRequest) -> Result<Setup, Error> {
+    if req.robustness.is_some() {
+        return Err(Error::field(
+            ErrorCode::InvalidRequest,
+            "robustness",
+            "is read by POST /v1/robustness (musculoplan robustness), not by a plan",
+        ));
+    }
     finite("start", &req.start)?;
     finite("goal", &req.goal)?;
     if !(req.arrival_time.is_finite()) {

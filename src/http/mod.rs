@@ -25,6 +25,7 @@ pub mod plan;
 pub mod plot;
 pub mod pool;
 pub mod potential;
+pub mod robustness;
 pub mod scenarios;
 pub mod ui;
 

@@ -66,6 +66,7 @@ impl utoipa::Modify for BridgeSecurity {
 pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(super::plan::plan))
+        .routes(routes!(super::robustness::robustness))
         .routes(routes!(super::batch::batch))
         .routes(routes!(super::potential::potential))
         .routes(routes!(super::plot::plot))

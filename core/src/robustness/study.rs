@@ -1,0 +1,259 @@
+//! The Monte Carlo study of `POST /v1/robustness`: plan once per method on
+//! the model, draw random plants around it, and run each method's tension
+//! on each plant exactly as `POST /v1/plan` with that `plant` would.
+
+use musculoplan_api::robustness::{
+    FailedSample, MethodStudies, MethodStudy, Percentiles as WirePercentiles, RobustnessReport,
+    RobustnessSpec, SampleRecord,
+};
+use musculoplan_api::{Method, Metrics, PlanRequest, PlanResponse, Simulate, SimulateOptions};
+use rayon::prelude::*;
+
+use super::sampling::{Percentiles, Perturbation, Rng, perturbed};
+use crate::error::{Error, ErrorCode, Num};
+use crate::planner::{self, Model};
+
+/// Most plants one study may draw.
+pub const MAX_STUDY_SAMPLES: u32 = 5_000;
+
+/// Most simulated time one study may ask for, `samples × methods ×
+/// duration` [s]: 5,000 plants × 2 methods × 5 s. A 60 s horizon therefore
+/// allows about 830 plants; beyond, the request is refused before any work.
+pub const MAX_SIMULATED_SECONDS: f64 = 50_000.0;
+
+/// Runs the study `req.robustness` describes (default: 500 plants, 1 mm
+/// attachment error, both methods). Errors name the request field.
+pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
+    let default_spec = RobustnessSpec::default();
+    let spec = req.robustness.as_ref().unwrap_or(&default_spec);
+    let pert = perturbation(spec)?;
+    if !(1..=MAX_STUDY_SAMPLES).contains(&spec.samples) {
+        return Err(Error::field(
+            ErrorCode::OutOfRange,
+            "robustness.samples",
+            format!("must be in 1..={MAX_STUDY_SAMPLES}, got {}", spec.samples),
+        ));
+    }
+    let methods = methods(spec)?;
+    if req.plant.is_some() {
+        return Err(Error::field(
+            ErrorCode::InvalidRequest,
+            "plant",
+            "a study draws its own plants around `arm`; send the rig's model as `arm`",
+        ));
+    }
+    let simulate = match req.simulate {
+        None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
+        Some(Simulate::Options(o)) => o,
+        Some(Simulate::Enabled(false)) => {
+            return Err(Error::field(
+                ErrorCode::InvalidRequest,
+                "simulate",
+                "a study simulates every plant: omit simulate or give its options",
+            ));
+        }
+    };
+    let seconds = f64::from(spec.samples) * methods.len() as f64 * simulate.duration;
+    if !(seconds <= MAX_SIMULATED_SECONDS) {
+        return Err(Error::field(
+            ErrorCode::OutOfRange,
+            "robustness.samples",
+            format!(
+                "samples × methods × simulate.duration = {} s exceeds the {} s a study may simulate",
+                Num(seconds),
+                Num(MAX_SIMULATED_SECONDS)
+            ),
+        ));
+    }
+    let base = PlanRequest {
+        robustness: None,
+        simulate: Some(Simulate::Options(simulate)),
+        potential: None,
+        ..req.clone()
+    };
+    // The nominal plans: the request's own errors surface here, with their
+    // fields, before any plant is drawn.
+    let nominal: Vec<(Method, PlanResponse)> = methods
+        .iter()
+        .map(|&m| {
+            planner::plan(&PlanRequest {
+                method: m,
+                k_e: base.k_e.filter(|_| m == Method::Conventional),
+                simulate: Some(Simulate::Enabled(false)),
+                ..base.clone()
+            })
+            .map(|r| (m, r))
+        })
+        .collect::<Result<_, _>>()?;
+    let model = Model::from_spec(req.arm.as_ref())?.to_spec();
+    let mut rng = Rng::new(spec.seed);
+    let plants: Vec<_> = (0..spec.samples)
+        .map(|_| perturbed(&model, &pert, &mut rng))
+        .collect();
+    // Each plant is planned and simulated as `POST /v1/plan` would with that
+    // plant, so a record replays exactly; the plan itself is the same on
+    // every plant (it is computed on `arm`).
+    let runs: Vec<Vec<Result<Metrics, Error>>> = plants
+        .par_iter()
+        .map(|plant| {
+            methods
+                .iter()
+                .map(|&m| {
+                    let r = planner::plan(&PlanRequest {
+                        method: m,
+                        plant: Some(plant.clone()),
+                        k_e: base.k_e.filter(|_| m == Method::Conventional),
+                        ..base.clone()
+                    })?;
+                    r.metrics.ok_or_else(|| {
+                        Error::field(ErrorCode::SimulationFailed, "simulate", "no metrics")
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let mut studies = MethodStudies {
+        conventional: None,
+        shaped: None,
+    };
+    for (k, (method, plan)) in nominal.iter().enumerate() {
+        let outcome = runs.iter().map(|r| &r[k]);
+        let study = summarise(plan, outcome, pert.attachment);
+        match method {
+            Method::Conventional => studies.conventional = Some(study),
+            Method::Shaped => studies.shaped = Some(study),
+        }
+    }
+    let records = spec.include_samples.then(|| {
+        plants
+            .into_iter()
+            .zip(&runs)
+            .map(|(plant, r)| {
+                let of = |m: Method| {
+                    methods
+                        .iter()
+                        .position(|&x| x == m)
+                        .and_then(|k| r[k].as_ref().ok().cloned())
+                };
+                SampleRecord {
+                    plant,
+                    conventional: of(Method::Conventional),
+                    shaped: of(Method::Shaped),
+                }
+            })
+            .collect()
+    });
+    Ok(RobustnessReport {
+        samples: spec.samples,
+        seed: spec.seed,
+        methods: studies,
+        plants: records,
+    })
+}
+
+fn perturbation(spec: &RobustnessSpec) -> Result<Perturbation, Error> {
+    let p = &spec.perturbation;
+    for (name, value) in [
+        ("attachment", p.attachment),
+        ("mass", p.mass),
+        ("inertia", p.inertia),
+        ("viscosity", p.viscosity),
+        ("length", p.length),
+    ] {
+        let field = format!("robustness.perturbation.{name}");
+        if !value.is_finite() {
+            return Err(Error::field(ErrorCode::NotFinite, field, "must be a finite number"));
+        }
+        if value < 0.0 {
+            return Err(Error::field(
+                ErrorCode::OutOfRange,
+                field,
+                format!("a standard deviation must be ≥ 0, got {}", Num(value)),
+            ));
+        }
+    }
+    Ok(Perturbation {
+        attachment: p.attachment,
+        mass: p.mass,
+        inertia: p.inertia,
+        viscosity: p.viscosity,
+        length: p.length,
+    })
+}
+
+fn methods(spec: &RobustnessSpec) -> Result<Vec<Method>, Error> {
+    let mut out: Vec<Method> = Vec::new();
+    for &m in &spec.methods {
+        if out.contains(&m) {
+            return Err(Error::field(
+                ErrorCode::InvalidRequest,
+                "robustness.methods",
+                "each method at most once",
+            ));
+        }
+        out.push(m);
+    }
+    if out.is_empty() {
+        return Err(Error::field(
+            ErrorCode::InvalidRequest,
+            "robustness.methods",
+            "name at least one method",
+        ));
+    }
+    Ok(out)
+}
+
+fn summarise<'a>(
+    plan: &PlanResponse,
+    outcomes: impl Iterator<Item = &'a Result<Metrics, Error>>,
+    attachment: f64,
+) -> MethodStudy {
+    let (mut ok, mut failed) = (Vec::new(), Vec::new());
+    for (i, o) in outcomes.enumerate() {
+        match o {
+            Ok(m) => ok.push(m),
+            Err(e) => failed.push(FailedSample {
+                sample: i as u32,
+                code: e.code.as_str().to_owned(),
+                reason: e.to_string(),
+            }),
+        }
+    }
+    let stat = |f: fn(&Metrics) -> f64| {
+        let v: Vec<f64> = ok.iter().map(|m| f(m)).collect();
+        Percentiles::of(&v).map(wire)
+    };
+    let settled: Vec<f64> = ok.iter().filter_map(|m| m.settling_time).collect();
+    let rms_final = if ok.is_empty() {
+        None
+    } else {
+        Some((ok.iter().map(|m| m.final_error.powi(2)).sum::<f64>() / ok.len() as f64).sqrt())
+    };
+    MethodStudy {
+        tension: plan.tension,
+        convergence_rate: if ok.is_empty() {
+            0.0
+        } else {
+            ok.iter().filter(|m| m.converged).count() as f64 / ok.len() as f64
+        },
+        final_error: stat(|m| m.final_error),
+        max_deviation: stat(|m| m.max_deviation),
+        rms_path_error: stat(|m| m.rms_path_error),
+        settling_time: Percentiles::of(&settled).map(wire),
+        settled: settled.len() as u32,
+        drift_per_mm: plan.sensitivity.drift_per_mm,
+        final_error_rms_per_mm: rms_final
+            .filter(|_| attachment > 0.0)
+            .map(|r| r / (attachment * 1e3)),
+        failed,
+    }
+}
+
+fn wire(p: Percentiles) -> WirePercentiles {
+    WirePercentiles {
+        p50: p.p50,
+        p90: p.p90,
+        p99: p.p99,
+        max: p.max,
+    }
+}

@@ -1,0 +1,173 @@
+//! The Monte Carlo robustness study: reproducible, exact at zero error,
+//! replayable through a plan, and in agreement with the linearised drift.
+
+use musculoplan_api::robustness::{PerturbationSpec, RobustnessSpec};
+use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions};
+use musculoplan_core::{planner, robustness};
+
+fn request(spec: RobustnessSpec) -> PlanRequest {
+    PlanRequest {
+        robustness: Some(spec),
+        simulate: Some(Simulate::Options(SimulateOptions {
+            duration: 5.0,
+            dt: 0.01,
+            ..SimulateOptions::default()
+        })),
+        ..PlanRequest::new([0.2, 0.4], [-0.2, 0.2])
+    }
+}
+
+fn nominal(req: &PlanRequest, method: Method) -> musculoplan_api::Metrics {
+    planner::plan(&PlanRequest {
+        robustness: None,
+        method,
+        ..req.clone()
+    })
+    .unwrap()
+    .metrics
+    .unwrap()
+}
+
+#[test]
+fn zero_error_gives_every_sample_the_nominal_simulation_bit_for_bit() {
+    let req = request(RobustnessSpec {
+        samples: 4,
+        perturbation: PerturbationSpec {
+            attachment: 0.0,
+            ..PerturbationSpec::default()
+        },
+        include_samples: true,
+        ..RobustnessSpec::default()
+    });
+    let report = robustness::study(&req).unwrap();
+    let (conv, shaped) = (nominal(&req, Method::Conventional), nominal(&req, Method::Shaped));
+    let plants = report.plants.unwrap();
+    assert_eq!(plants.len(), 4);
+    for rec in &plants {
+        assert_eq!(rec.conventional.as_ref(), Some(&conv));
+        assert_eq!(rec.shaped.as_ref(), Some(&shaped));
+    }
+    let s = report.methods.shaped.unwrap();
+    assert_eq!(s.final_error.unwrap().max, shaped.final_error);
+    assert!(s.failed.is_empty());
+}
+
+#[test]
+fn the_same_seed_gives_the_same_study_and_a_sample_replays_through_a_plan() {
+    let spec = RobustnessSpec {
+        samples: 12,
+        seed: 2026,
+        perturbation: PerturbationSpec {
+            attachment: 0.0005,
+            mass: 0.1,
+            ..PerturbationSpec::default()
+        },
+        include_samples: true,
+        ..RobustnessSpec::default()
+    };
+    let req = request(spec.clone());
+    let a = robustness::study(&req).unwrap();
+    let b = robustness::study(&req).unwrap();
+    assert_eq!(a, b);
+    // Another seed draws other plants.
+    let other = robustness::study(&request(RobustnessSpec { seed: 2027, ..spec })).unwrap();
+    assert_ne!(a.plants, other.plants);
+    // Replay sample 5 through an ordinary plan on its plant.
+    let rec = &a.plants.as_ref().unwrap()[5];
+    for (method, recorded) in [
+        (Method::Conventional, &rec.conventional),
+        (Method::Shaped, &rec.shaped),
+    ] {
+        let replay = planner::plan(&PlanRequest {
+            robustness: None,
+            method,
+            plant: Some(rec.plant.clone()),
+            ..req.clone()
+        })
+        .unwrap();
+        assert_eq!(replay.metrics.as_ref(), recorded.as_ref(), "{method:?}");
+    }
+}
+
+#[test]
+fn the_monte_carlo_drift_agrees_with_the_linearised_prediction_at_small_error() {
+    // σ = 0.05 mm: the rest point moves ~1 mm, well inside the linear
+    // range; 20 s lets every plant settle at its rest point. With 200
+    // plants the RMS is known to about 1/√(2·200) = 5 %.
+    let mut req = request(RobustnessSpec {
+        samples: 200,
+        seed: 11,
+        perturbation: PerturbationSpec {
+            attachment: 5e-5,
+            ..PerturbationSpec::default()
+        },
+        ..RobustnessSpec::default()
+    });
+    req.simulate = Some(Simulate::Options(SimulateOptions {
+        duration: 20.0,
+        dt: 0.01,
+        ..SimulateOptions::default()
+    }));
+    let report = robustness::study(&req).unwrap();
+    for (name, study) in [
+        ("conventional", report.methods.conventional.unwrap()),
+        ("shaped", report.methods.shaped.unwrap()),
+    ] {
+        let predicted = study.drift_per_mm.unwrap();
+        let measured = study.final_error_rms_per_mm.unwrap();
+        let ratio = measured / predicted;
+        println!("{name}: linearised {predicted:.4} m/mm, Monte Carlo {measured:.4} m/mm, ratio {ratio:.3}");
+        assert!((0.85..1.15).contains(&ratio), "{name}: ratio {ratio}");
+        assert!(study.failed.is_empty());
+    }
+}
+
+#[test]
+fn bad_studies_are_refused_naming_the_field() {
+    let with = |f: fn(&mut RobustnessSpec)| {
+        let mut spec = RobustnessSpec::default();
+        f(&mut spec);
+        request(spec)
+    };
+    let cases: Vec<(PlanRequest, &str)> = vec![
+        (with(|s| s.samples = 0), "robustness.samples"),
+        (with(|s| s.samples = 1_000_000), "robustness.samples"),
+        (with(|s| s.perturbation.attachment = -1e-3), "robustness.perturbation.attachment"),
+        (with(|s| s.perturbation.mass = f64::NAN), "robustness.perturbation.mass"),
+        (with(|s| s.methods = vec![]), "robustness.methods"),
+        (with(|s| s.methods = vec![Method::Shaped, Method::Shaped]), "robustness.methods"),
+        (
+            PlanRequest {
+                plant: Some(planner::defaults()),
+                ..request(RobustnessSpec::default())
+            },
+            "plant",
+        ),
+        (
+            PlanRequest {
+                simulate: Some(Simulate::Enabled(false)),
+                ..request(RobustnessSpec::default())
+            },
+            "simulate",
+        ),
+        (
+            // 5,000 plants × 2 methods × 60 s is more than a study may simulate.
+            PlanRequest {
+                simulate: Some(Simulate::Options(SimulateOptions {
+                    duration: 60.0,
+                    dt: 0.01,
+                    ..SimulateOptions::default()
+                })),
+                ..with(|s| s.samples = 5_000)
+            },
+            "robustness.samples",
+        ),
+    ];
+    for (req, field) in cases {
+        let e = robustness::study(&req).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(field), "{}", e.message);
+    }
+    // A plan never ignores a study it was sent.
+    let e = planner::plan(&request(RobustnessSpec::default())).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("robustness"));
+}
