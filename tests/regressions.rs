@@ -138,11 +138,16 @@ fn the_line_format_never_rounds_a_tension_up() {
 }
 
 /// Every number of a plan's JSON, with its path, that is `null` where the
-/// contract wants a number (serde_json writes NaN and ∞ as `null`).
+/// contract wants a number (serde_json writes NaN and ∞ as `null`). The
+/// sensitivity's `null`s are the contract's for an unstable goal; callers
+/// check that they come only with one.
 fn nulls(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
     match v {
         serde_json::Value::Null
-            if !(path.starts_with("potential.values") || path == "metrics.settling_time") =>
+            if !(path.starts_with("potential.values")
+                || path == "metrics.settling_time"
+                || path == "sensitivity.drift_per_mm"
+                || path == "sensitivity.muscles") =>
         {
             out.push(path.to_string())
         }
@@ -196,6 +201,16 @@ fn arrival_times_below_one_millisecond_are_refused_and_the_minimum_plans_finitel
                     let mut bad = Vec::new();
                     nulls(&serde_json::to_value(&resp).unwrap(), "", &mut bad);
                     assert!(bad.is_empty(), "{body}: null at {bad:?}");
+                    // No drift is reported exactly when the goal is unstable.
+                    assert_eq!(
+                        resp.sensitivity.drift_per_mm.is_none(),
+                        !resp.stability.stable,
+                        "{body}"
+                    );
+                    assert_eq!(
+                        resp.sensitivity.muscles.is_none(),
+                        resp.sensitivity.drift_per_mm.is_none()
+                    );
                 }
                 // Refusing is fine; a 200 with a null where a number belongs is not.
                 Err(e) => assert_ne!(e.code, ErrorCode::Internal, "{body}: {e:?}"),
