@@ -313,9 +313,14 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
     let _serial = bridge_common::serial().await;
     let mut fake = FakeServer::start().await;
     let probe = UdpProbe::bind().await;
-    let mut bridge = Bridge::spawn(&fake.ws(), "quiet", &probe.url(), &["--watchdog-ms", "50"]);
+    // A 250 ms watchdog, not the default 50 ms: with 50 ms, a scheduling
+    // stall of the bridge process on a loaded 2-core machine tripped the
+    // watchdog in the middle of the 5 ms stream (rightly: no frame had come
+    // for 50 ms), and the timing below failed 1 run in 20. The timing of the
+    // trip itself is tested exactly, without sleeping, in the client core.
+    let mut bridge = Bridge::spawn(&fake.ws(), "quiet", &probe.url(), &["--watchdog-ms", "250"]);
     let mut conn = fake.accept().await;
-    assert_eq!(conn.hello.watchdog_ms, 50);
+    assert_eq!(conn.hello.watchdog_ms, 250);
     probe
         .until(SECS, |f| f.source == FrameSource::Startup)
         .await;
@@ -339,11 +344,11 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
         .0;
     let gap = at_safe.duration_since(last);
     eprintln!(
-        "silent server: watchdog safe set-point {:.1} ms after the last frame (timeout 50 ms)",
+        "silent server: watchdog safe set-point {:.1} ms after the last frame (timeout 250 ms)",
         gap.as_secs_f64() * 1e3
     );
     assert!(
-        gap >= Duration::from_millis(45) && gap < Duration::from_secs(1),
+        gap >= Duration::from_millis(240) && gap < Duration::from_secs(2),
         "{gap:?}"
     );
     bridge.event("watchdog", SECS).await;
