@@ -1486,6 +1486,175 @@ paths:
                 error:
                   code: timeout
                   message: the computation did not finish within 30000 ms
+  /v1/robustness:
+    post:
+      tags:
+      - planning
+      summary: |-
+        Plan once per method on `arm`, draw `robustness.samples` random plants
+        around it (seeded: the same seed gives the same plants), run each
+        method's tension on each plant as `POST /v1/plan` with that `plant`
+        would, and summarise final error, bulge, path error and settling time.
+        The study takes every worker of the pool at once (it computes its plants
+        in parallel), so a full pool answers 503 rather than stalling.
+      operationId: robustness
+      requestBody:
+        description: A plan request with a `robustness` object (all of its fields have defaults); `plant` is not allowed (the study draws the plants).
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/PlanRequest'
+            example:
+              goal:
+              - -0.2
+              - 0.2
+              robustness:
+                perturbation:
+                  attachment: 0.0005
+                samples: 200
+                seed: 7
+              start:
+              - 0.2
+              - 0.4
+        required: true
+      responses:
+        '200':
+          description: The study
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RobustnessReport'
+        '400':
+          description: Malformed JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_json
+                  message: EOF while parsing an object at line 1 column 19
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
+        '413':
+          description: Body larger than the server's limit (`--body-limit`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: payload_too_large
+                  message: request body exceeds the limit of 1048576 bytes
+        '415':
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
+        '422':
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                infeasible:
+                  value:
+                    error:
+                      code: infeasible
+                      field: v_max
+                      message: no tension satisfies v_min ≤ v ≤ v_max
+                invalid_request:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: sample
+                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                not_finite:
+                  value:
+                    error:
+                      code: not_finite
+                      field: goal[0]
+                      message: number out of range at line 1 column 37
+                out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: arrival_time
+                      message: arrival_time must be in 0.001..=60 s
+                unreachable:
+                  value:
+                    error:
+                      code: unreachable
+                      field: goal
+                      message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+        '500':
+          description: Server fault (details are in the server log, never in the response)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: internal
+                  message: internal server error
+        '501':
+          description: A requested feature is not available in this build
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_implemented
+                  field: solver
+                  message: this solver is not available
+        '503':
+          description: 'Compute pool and queue full: retry after `Retry-After` seconds'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before retrying
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: overloaded
+                  message: all 2 workers are busy and the queue of 64 is full; retry later
+        '504':
+          description: The computation exceeded the server's limit (`--timeout-ms`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: timeout
+                  message: the computation did not finish within 30000 ms
   /v1/scenarios:
     get:
       tags:
@@ -2088,6 +2257,25 @@ components:
           - $ref: '#/components/schemas/TimingStats'
             description: Send-side timing, once frames flowed.
           - type: 'null'
+    FailedSample:
+      type: object
+      description: A plant the study could not simulate.
+      required:
+      - sample
+      - code
+      - reason
+      properties:
+        code:
+          type: string
+          description: The planner's error code (`out_of_range`, `simulation_failed`, …).
+        reason:
+          type: string
+          description: Its message, with the field.
+        sample:
+          type: integer
+          format: int32
+          description: Index of the plant in draw order (0-based).
+          minimum: 0
     Frame:
       type: object
       description: One tension set-point streamed by the server.
@@ -2267,6 +2455,87 @@ components:
       enum:
       - shaped
       - conventional
+    MethodStudies:
+      type: object
+      description: Per-method studies; a method not asked for is absent.
+      properties:
+        conventional:
+          oneOf:
+          - $ref: '#/components/schemas/MethodStudy'
+            description: The conventional method.
+          - type: 'null'
+        shaped:
+          oneOf:
+          - $ref: '#/components/schemas/MethodStudy'
+            description: The shaped method.
+          - type: 'null'
+    MethodStudy:
+      type: object
+      description: What one method's constant tension does over the random plants.
+      required:
+      - tension
+      - convergence_rate
+      - settled
+      - failed
+      properties:
+        convergence_rate:
+          type: number
+          format: double
+          description: Fraction of the simulated plants that converged (`metrics.converged`).
+        drift_per_mm:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            The linearised prediction on `arm`: RMS end-point drift of the rest
+            point per mm of attachment error (`sensitivity.drift_per_mm` of the
+            nominal plan) [m per mm].
+        failed:
+          type: array
+          items:
+            $ref: '#/components/schemas/FailedSample'
+          description: Plants that could not be simulated, and why.
+        final_error:
+          oneOf:
+          - $ref: '#/components/schemas/Percentiles'
+            description: '`final_error` over the simulated plants [m]; `null` if none was.'
+          - type: 'null'
+        final_error_rms_per_mm:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            The Monte Carlo counterpart: RMS over the simulated plants of the
+            final error, divided by `perturbation.attachment` in mm [m per mm];
+            `null` without attachment error.
+        max_deviation:
+          oneOf:
+          - $ref: '#/components/schemas/Percentiles'
+            description: '`max_deviation` [m].'
+          - type: 'null'
+        rms_path_error:
+          oneOf:
+          - $ref: '#/components/schemas/Percentiles'
+            description: '`rms_path_error` [m].'
+          - type: 'null'
+        settled:
+          type: integer
+          format: int32
+          description: Plants that settled within the horizon.
+          minimum: 0
+        settling_time:
+          oneOf:
+          - $ref: '#/components/schemas/Percentiles'
+            description: '`settling_time` over the plants that settled [s].'
+          - type: 'null'
+        tension:
+          type: array
+          items:
+            type: number
+            format: double
+          description: The tension planned on `arm` and run on every plant [N].
     Metrics:
       type: object
       description: Path metrics (docs/model.md §15).
@@ -2396,6 +2665,68 @@ components:
         status:
           type: string
           description: Solver status (`optimal`, ...; `given` for the conventional method).
+    Percentiles:
+      type: object
+      description: Nearest-rank percentiles of a metric over the plants.
+      required:
+      - p50
+      - p90
+      - p99
+      - max
+      properties:
+        max:
+          type: number
+          format: double
+          description: Largest value.
+        p50:
+          type: number
+          format: double
+          description: Median.
+        p90:
+          type: number
+          format: double
+          description: 90th percentile.
+        p99:
+          type: number
+          format: double
+          description: 99th percentile.
+    PerturbationSpec:
+      type: object
+      description: Gaussian errors of a plant against the model, each parameter independent.
+      properties:
+        attachment:
+          type: number
+          format: double
+          description: σ of each of the 24 attachment coordinates [m] (default 0.001).
+          default: 0.001
+          minimum: 0
+        inertia:
+          type: number
+          format: double
+          description: σ of each link inertia, relative (default 0).
+          default: 0.0
+          minimum: 0
+        length:
+          type: number
+          format: double
+          description: |-
+            σ of each link length [m] (default 0); the centre of gravity keeps
+            its fraction of the length.
+          default: 0.0
+          minimum: 0
+        mass:
+          type: number
+          format: double
+          description: σ of each link mass, relative (0.1 = 10 %; default 0).
+          default: 0.0
+          minimum: 0
+        viscosity:
+          type: number
+          format: double
+          description: σ of each joint viscosity, relative (default 0).
+          default: 0.0
+          minimum: 0
+      additionalProperties: false
     Phase:
       type: string
       description: Phase of an execution a set-point belongs to.
@@ -2472,6 +2803,13 @@ components:
           oneOf:
           - $ref: '#/components/schemas/GridSpec'
             description: Task-space potential grid; omitted → none.
+          - type: 'null'
+        robustness:
+          oneOf:
+          - $ref: '#/components/schemas/RobustnessSpec'
+            description: |-
+              The Monte Carlo study of `POST /v1/robustness` (read by that route
+              only; a plan refuses it rather than ignore it).
           - type: 'null'
         samples:
           type: integer
@@ -2796,6 +3134,87 @@ components:
           oneOf:
           - $ref: '#/components/schemas/Telemetry'
             description: Telemetry from the last heartbeat (simulated rigs).
+          - type: 'null'
+    RobustnessReport:
+      type: object
+      description: The answer of a study.
+      required:
+      - samples
+      - seed
+      - methods
+      properties:
+        methods:
+          $ref: '#/components/schemas/MethodStudies'
+          description: One study per method asked for.
+        plants:
+          type:
+          - array
+          - 'null'
+          items:
+            $ref: '#/components/schemas/SampleRecord'
+          description: 'With `include_samples`: every plant and its metrics, in draw order.'
+        samples:
+          type: integer
+          format: int32
+          description: Plants drawn.
+          minimum: 0
+        seed:
+          type: integer
+          format: int64
+          description: The seed used.
+          minimum: 0
+    RobustnessSpec:
+      type: object
+      description: |-
+        What a study draws and runs; the `robustness` field of a request to
+        `POST /v1/robustness`.
+      properties:
+        include_samples:
+          type: boolean
+          description: |-
+            Also return every plant (in `arm` format) and its metrics, so any
+            sample can be replayed through `POST /v1/plan` with `plant`.
+        methods:
+          type: array
+          items:
+            $ref: '#/components/schemas/Method'
+          description: 'Methods to plan and run on every plant (default: both).'
+        perturbation:
+          $ref: '#/components/schemas/PerturbationSpec'
+          description: Standard deviations of the plant's errors against `arm`.
+        samples:
+          type: integer
+          format: int32
+          description: Random plants to draw, 1–5,000.
+          default: 500
+          maximum: 5000
+          minimum: 1
+        seed:
+          type: integer
+          format: int64
+          description: |-
+            Seed of the generator (SplitMix64, documented in docs/model.md §20):
+            the same seed gives the same plants on every run and platform.
+          minimum: 0
+      additionalProperties: false
+    SampleRecord:
+      type: object
+      description: One plant and what each method did on it.
+      required:
+      - plant
+      properties:
+        conventional:
+          oneOf:
+          - $ref: '#/components/schemas/Metrics'
+            description: The conventional method's metrics on it (`null` if it failed).
+          - type: 'null'
+        plant:
+          $ref: '#/components/schemas/ArmSpec'
+          description: The plant, ready to send as a request's `plant`.
+        shaped:
+          oneOf:
+          - $ref: '#/components/schemas/Metrics'
+            description: The shaped method's metrics on it.
           - type: 'null'
     Sensitivity:
       type: object

@@ -27,6 +27,7 @@ fn every_route_is_documented_with_its_errors() {
         ("post", "/v1/potential"),
         ("post", "/v1/plot/{kind}"),
         ("get", "/v1/defaults"),
+        ("post", "/v1/robustness"),
         ("get", "/v1/scenarios"),
         ("get", "/v1/scenarios/{name}"),
         ("get", "/healthz"),

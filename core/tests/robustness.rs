@@ -40,7 +40,10 @@ fn zero_error_gives_every_sample_the_nominal_simulation_bit_for_bit() {
         ..RobustnessSpec::default()
     });
     let report = robustness::study(&req).unwrap();
-    let (conv, shaped) = (nominal(&req, Method::Conventional), nominal(&req, Method::Shaped));
+    let (conv, shaped) = (
+        nominal(&req, Method::Conventional),
+        nominal(&req, Method::Shaped),
+    );
     let plants = report.plants.unwrap();
     assert_eq!(plants.len(), 4);
     for rec in &plants {
@@ -116,7 +119,9 @@ fn the_monte_carlo_drift_agrees_with_the_linearised_prediction_at_small_error() 
         let predicted = study.drift_per_mm.unwrap();
         let measured = study.final_error_rms_per_mm.unwrap();
         let ratio = measured / predicted;
-        println!("{name}: linearised {predicted:.4} m/mm, Monte Carlo {measured:.4} m/mm, ratio {ratio:.3}");
+        println!(
+            "{name}: linearised {predicted:.4} m/mm, Monte Carlo {measured:.4} m/mm, ratio {ratio:.3}"
+        );
         assert!((0.85..1.15).contains(&ratio), "{name}: ratio {ratio}");
         assert!(study.failed.is_empty());
     }
@@ -132,10 +137,19 @@ fn bad_studies_are_refused_naming_the_field() {
     let cases: Vec<(PlanRequest, &str)> = vec![
         (with(|s| s.samples = 0), "robustness.samples"),
         (with(|s| s.samples = 1_000_000), "robustness.samples"),
-        (with(|s| s.perturbation.attachment = -1e-3), "robustness.perturbation.attachment"),
-        (with(|s| s.perturbation.mass = f64::NAN), "robustness.perturbation.mass"),
+        (
+            with(|s| s.perturbation.attachment = -1e-3),
+            "robustness.perturbation.attachment",
+        ),
+        (
+            with(|s| s.perturbation.mass = f64::NAN),
+            "robustness.perturbation.mass",
+        ),
         (with(|s| s.methods = vec![]), "robustness.methods"),
-        (with(|s| s.methods = vec![Method::Shaped, Method::Shaped]), "robustness.methods"),
+        (
+            with(|s| s.methods = vec![Method::Shaped, Method::Shaped]),
+            "robustness.methods",
+        ),
         (
             PlanRequest {
                 plant: Some(planner::defaults()),

@@ -54,7 +54,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
         }
     };
     let seconds = f64::from(spec.samples) * methods.len() as f64 * simulate.duration;
-    if !(seconds <= MAX_SIMULATED_SECONDS) {
+    if seconds > MAX_SIMULATED_SECONDS {
         return Err(Error::field(
             ErrorCode::OutOfRange,
             "robustness.samples",
@@ -162,7 +162,11 @@ fn perturbation(spec: &RobustnessSpec) -> Result<Perturbation, Error> {
     ] {
         let field = format!("robustness.perturbation.{name}");
         if !value.is_finite() {
-            return Err(Error::field(ErrorCode::NotFinite, field, "must be a finite number"));
+            return Err(Error::field(
+                ErrorCode::NotFinite,
+                field,
+                "must be a finite number",
+            ));
         }
         if value < 0.0 {
             return Err(Error::field(
