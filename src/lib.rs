@@ -19,7 +19,8 @@
 //!   (Eqs. 15–21: a dense interior point with Clarabel as its fallback, and
 //!   the paper's Nelder–Mead), [`simulation`] (Eqs. 9–11 on generic
 //!   Dormand–Prince / RK4 integrators), [`path_metrics`]; then [`planner`]
-//!   (request → response, validation naming the field), [`scenarios`] (the
+//!   (request → response, validation naming the field), [`robustness`]
+//!   (the Monte Carlo study over random plants), [`scenarios`] (the
 //!   paper's presets) and [`error`] (model errors with structured fields, and
 //!   the one client-facing error with its wire code). They are re-exported
 //!   here under the same names;

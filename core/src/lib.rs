@@ -27,8 +27,8 @@
 //!   rig, the `plant`) and the drift of that rest point per attachment error.
 //!
 //! [`planner`] is the request → response pipeline (validation naming the
-//! request field, then the modules above); [`scenarios`] holds the paper's
-//! presets. [`error`] has the model errors, with structured fields, and the
+//! request field, then the modules above); [`robustness`] runs a plan on
+//! random plants (Monte Carlo); [`scenarios`] holds the paper's presets. [`error`] has the model errors, with structured fields, and the
 //! one client-facing error with its wire code.
 //!
 //! A lab can call the planner from its own Rust code:
