@@ -180,6 +180,10 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
             .parse()
             .unwrap();
         assert_eq!(obj, plan["optimizer"]["objective"].as_f64().unwrap());
+        let drift: f64 = data_value(&dom, &format!("{method}-drift"))
+            .parse()
+            .unwrap();
+        assert_eq!(drift, plan["sensitivity"]["drift_per_mm"].as_f64().unwrap());
     }
 
     // No request outside this server: everything the page (or its

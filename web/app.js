@@ -135,6 +135,8 @@ function showValues(plans) {
     tr.appendChild(cell("td", fixed(k.final_error * 1e3, 2), m + "-final-error", k.final_error));
     tr.appendChild(cell("td", fixed(p.optimizer.objective, 3), m + "-objective", p.optimizer.objective));
     tr.appendChild(cell("td", p.stability.stable ? "yes" : "no", m + "-stable", p.stability.stable));
+    const drift = p.sensitivity ? p.sensitivity.drift_per_mm : null;
+    tr.appendChild(cell("td", fixed(drift === null ? null : drift * 1e3, 1), m + "-drift", drift));
     mbody.appendChild(tr);
   }
   $("results").hidden = false;
