@@ -915,6 +915,18 @@ fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
         })
     ));
 
+    // A comparison without any planned method is an error, never a panic.
+    let mut none = c.clone();
+    none.shaped = None;
+    none.conventional = None;
+    assert!(matches!(
+        plot::path(&none),
+        Err(PlotError::BadData {
+            what: "response",
+            ..
+        })
+    ));
+
     // Planner errors come through render with their field.
     let bad = PlanRequest::new([0.2, 0.4], [0.9, 0.2]);
     let e = plot::render(PlotKind::Path, &bad).unwrap_err();

@@ -286,8 +286,10 @@ impl Comparison {
         shaped.chain(conventional).collect()
     }
 
-    /// The response of the method the request asked for (always planned).
-    fn requested(&self) -> &PlanResponse {
+    /// The response of the method the request asked for ([`Comparison::plan`]
+    /// always holds it), or else the other one; an error for a comparison
+    /// built by hand with neither.
+    fn requested(&self) -> Result<&PlanResponse, PlotError> {
         let asked = match self.request.method {
             Method::Shaped => self.shaped.as_ref(),
             Method::Conventional => self.conventional.as_ref(),
@@ -295,7 +297,11 @@ impl Comparison {
         asked
             .or(self.shaped.as_ref())
             .or(self.conventional.as_ref())
-            .expect("Comparison::plan always holds the requested method's response")
+            .ok_or_else(|| PlotError::BadData {
+                method: method_name(self.request.method),
+                what: "response",
+                reason: "no method was planned".to_string(),
+            })
     }
 
     /// One line on why a method is missing from the figure, if one is.

@@ -72,7 +72,7 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         let pts: Vec<(f64, f64)> = sim.x.iter().map(|p| (p[0], p[1])).collect();
         traces.push((name, r, colour, pts));
     }
-    let asked = c.requested();
+    let asked = c.requested()?;
     check_finite("requested", "desired.points", &asked.desired.points)?;
     let desired = desired_points(start, asked);
     let arms = [
