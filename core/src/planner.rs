@@ -388,7 +388,7 @@ fn plant_setup(
         return Err(Error::field(
             ErrorCode::InvalidRequest,
             "plant.elbow",
-            "must equal arm.elbow: the plant runs the plan from the same elbow branch              (drop plant.elbow)",
+            "must equal arm.elbow: the plant runs the plan from the same elbow branch (drop plant.elbow)",
         ));
     }
     plant.branch = branch;
@@ -795,6 +795,23 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
     plan(&req)?
         .potential
         .ok_or_else(|| Error::field(ErrorCode::OutOfRange, "potential", "no grid was computed"))
+}
+
+/// The metrics of running the constant tension `v` on the request's `plant`
+/// (or `arm`) exactly as [`plan`] simulates its own tension: the same
+/// validation, start pose and simulation, without planning. For studies
+/// that run one plan on many plants; with `v` = `plan(req).tension` the
+/// result equals `plan(req).metrics` bit for bit.
+pub fn run_tension(req: &PlanRequest, v: &[f64; 6]) -> Result<Metrics, Error> {
+    let s = setup(req)?;
+    let opts = sim_options(req.simulate.as_ref())?.ok_or_else(|| {
+        Error::field(
+            ErrorCode::InvalidRequest,
+            "simulate",
+            "running a tension needs a simulation",
+        )
+    })?;
+    simulate(&s, &Vector6::from(*v), &opts).map(|(_, metrics)| metrics)
 }
 
 /// Plans many requests in parallel (rayon), results in request order.

@@ -90,24 +90,22 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     let plants: Vec<_> = (0..spec.samples)
         .map(|_| perturbed(&model, &pert, &mut rng))
         .collect();
-    // Each plant is planned and simulated as `POST /v1/plan` would with that
-    // plant, so a record replays exactly; the plan itself is the same on
-    // every plant (it is computed on `arm`).
+    // The plan is computed on `arm`, so it is the same on every plant: each
+    // plant only runs the nominal tension, through the very simulation
+    // `POST /v1/plan` with that plant uses (a record replays exactly).
     let runs: Vec<Vec<Result<Metrics, Error>>> = plants
         .par_iter()
         .map(|plant| {
-            methods
+            nominal
                 .iter()
-                .map(|&m| {
-                    let r = planner::plan(&PlanRequest {
-                        method: m,
+                .map(|(m, plan)| {
+                    let on_plant = PlanRequest {
+                        method: *m,
                         plant: Some(plant.clone()),
-                        k_e: base.k_e.filter(|_| m == Method::Conventional),
+                        k_e: base.k_e.filter(|_| *m == Method::Conventional),
                         ..base.clone()
-                    })?;
-                    r.metrics.ok_or_else(|| {
-                        Error::field(ErrorCode::SimulationFailed, "simulate", "no metrics")
-                    })
+                    };
+                    planner::run_tension(&on_plant, &plan.tension)
                 })
                 .collect()
         })
