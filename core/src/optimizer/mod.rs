@@ -81,6 +81,17 @@ pub fn least_tension_cap(first_stage_objective: f64) -> f64 {
     first_stage_objective * (1.0 + LEAST_TENSION_REL) + LEAST_TENSION_ABS
 }
 
+/// What the least-tension stage's solvers are given as their cap: the cap
+/// less `δ/2`, so that their round-off cannot end just outside the
+/// advertised one.
+fn least_tension_aim(cap: f64) -> f64 {
+    cap - 0.5 * LEAST_TENSION_ABS
+}
+
+/// Bound violation (N) and stiffness shortfall (N·m/rad) a least-tension
+/// answer may leave; the same as the slack Nelder–Mead's repaired answers get.
+pub const LEAST_TENSION_SLACK: f64 = 1e-6;
+
 /// Entry-wise tolerance for `BᵀB = I` and `N = B Bᵀ` when validating a problem.
 pub const BASIS_TOLERANCE: f64 = 1e-8;
 
@@ -237,6 +248,35 @@ pub struct Solution {
     pub backend: Backend,
     /// Wall-clock time of the solve, both stages (s).
     pub solve_seconds: f64,
+}
+
+impl Solution {
+    /// Takes `v`, the least-tension stage's answer, in place of this
+    /// first-stage answer when it keeps the bounds and the stiffness floor
+    /// to [`LEAST_TENSION_SLACK`] (or no worse than the first stage), stays
+    /// within [`least_tension_cap`] of `first_stage_objective` (recomputed
+    /// with [`objective`], 1e-9 N·m of round-off) and carries less tension.
+    /// The status, certificate, backend and counts stay the first stage's.
+    /// Returns whether `v` was taken. Both solvers' second stages end here.
+    fn adopt_least_tension(&mut self, problem: &ShapingProblem, v: Vector6<f64>) -> bool {
+        let violation = max_violation(problem, &v);
+        let (min_eigenvalue, shortfall) = stiffness_report(problem, &v);
+        let f = objective(problem, &v);
+        let taken = violation <= LEAST_TENSION_SLACK.max(self.max_violation)
+            && shortfall <= LEAST_TENSION_SLACK.max(self.stiffness_shortfall)
+            && f <= least_tension_cap(self.first_stage_objective) + 1e-9
+            && v.norm() < self.v.norm();
+        if taken {
+            self.v = v;
+            self.k_e = v;
+            self.objective = f;
+            self.max_violation = violation;
+            self.min_eigenvalue = min_eigenvalue;
+            self.stiffness_shortfall = shortfall;
+            self.least_tension = true;
+        }
+        taken
+    }
 }
 
 /// Errors of the shaping optimiser.

@@ -21,7 +21,7 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector, Vector4, Vector6};
 
 use super::{
-    Backend, LEAST_TENSION_ABS, OptimizerError, Reduced, ShapingProblem, Solution, Status,
+    Backend, OptimizerError, Reduced, ShapingProblem, Solution, Status, least_tension_aim,
     least_tension_cap, max_violation, objective, reduce, stiffness_report,
 };
 
@@ -336,9 +336,9 @@ pub fn solve_nelder_mead(
 /// and a fourteenth inequality `(f(Bz) − cap)/f_scale ≤ 0`, `cap =
 /// f*·(1 + ε) + δ` less `δ/2` so the stage ends inside the advertised cap.
 /// It spends what is left of the first stage's budget, so
-/// `max_evaluations` bounds both stages together. The result replaces
-/// `first` only if it is feasible after repair (the first stage's
-/// tolerances), meets `f(v) ≤ f*·(1 + ε) + δ + 1e-9` and is smaller in norm.
+/// `max_evaluations` bounds both stages together. A result that repairs
+/// into the box replaces `first` by the acceptance rule both solvers share
+/// ([`Solution::adopt_least_tension`]).
 /// `status` stays the first stage's; `iterations` and `evaluations` add both.
 fn least_tension(
     problem: &ShapingProblem,
@@ -357,23 +357,15 @@ fn least_tension(
         return first;
     }
     let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
-    let extra = (cap - 0.5 * LEAST_TENSION_ABS, f_scale);
+    let extra = (least_tension_aim(cap), f_scale);
     let (u, status, outer) = augmented_lagrangian(red, opts, u1, &tension, Some(extra), budget);
     first.evaluations = budget.used;
     first.iterations += outer;
-    first.solve_seconds = start.elapsed().as_secs_f64();
-    let Ok(second) = finish_stage(problem, red, u, status, outer, 0, start) else {
-        return first;
-    };
-    if second.objective <= cap + 1e-9 && second.v.norm() < first.v.norm() {
-        first.v = second.v;
-        first.k_e = second.v;
-        first.objective = second.objective;
-        first.max_violation = second.max_violation;
-        first.min_eigenvalue = second.min_eigenvalue;
-        first.stiffness_shortfall = second.stiffness_shortfall;
+    // A second stage that cannot be repaired into the box leaves the first.
+    if let Ok(second) = finish_stage(problem, red, u, status, outer, 0, start)
+        && first.adopt_least_tension(problem, second.v)
+    {
         first.repaired = second.repaired;
-        first.least_tension = true;
     }
     first.solve_seconds = start.elapsed().as_secs_f64();
     first
@@ -498,11 +490,12 @@ fn finish_stage(
             tolerance: STIFFNESS_REPAIR_TOLERANCE,
         });
     }
+    let f = objective(problem, &v);
     Ok(Solution {
         v,
         k_e: v,
-        objective: objective(problem, &v),
-        first_stage_objective: objective(problem, &v),
+        objective: f,
+        first_stage_objective: f,
         first_stage_v: v,
         least_tension: false,
         status,

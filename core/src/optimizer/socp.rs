@@ -23,8 +23,8 @@ use nalgebra::{Matrix3x4, Vector2, Vector3, Vector4, Vector6};
 
 use super::ipm;
 use super::{
-    Backend, CLIP_TOLERANCE, LEAST_TENSION_ABS, OptimizerError, Reduced, ReducedStiffness,
-    ShapingProblem, Solution, Status, least_tension_cap, max_violation, objective, reduce,
+    Backend, CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution,
+    Status, least_tension_aim, least_tension_cap, max_violation, objective, reduce,
     stiffness_report,
 };
 
@@ -164,10 +164,6 @@ pub fn solve_socp(
     Ok(least_tension(problem, &program, opts, first, start))
 }
 
-/// Bound violation (N) and stiffness shortfall (N·m/rad) a least-tension
-/// answer may leave; the same as the slack Nelder–Mead's repaired answers get.
-pub const LEAST_TENSION_SLACK: f64 = 1e-6;
-
 /// The least-tension stage: among tensions with Eq. (17) at most
 /// `f*·(1 + ε) + δ` (plus the bounds and the stiffness cone of the first
 /// stage), the one of least `‖v‖ = ‖z‖`, solved by Clarabel as
@@ -176,14 +172,10 @@ pub const LEAST_TENSION_SLACK: f64 = 1e-6;
 /// min s  s.t.  ‖z‖ ≤ s,  ‖b_i − A_i z‖ ≤ t_i,  Σ t_i ≤ cap,  bounds,  stiffness
 /// ```
 ///
-/// over `[z; t; s]`. Clarabel is given the cap moved inwards by `δ/2` so that
-/// its round-off cannot end just outside the advertised one. The answer
-/// replaces `first` only if Clarabel reports it solved, it keeps the bounds
-/// (after the round-off clip of the first stage) and the stiffness floor to
-/// [`LEAST_TENSION_SLACK`] (no worse than `first`), meets
-/// `f(v) ≤ f*·(1 + ε) + δ + 1e-9` recomputed with [`objective`], and is
-/// smaller in norm than `first.v`. Skipped unless the first stage is
-/// (almost) optimal.
+/// over `[z; t; s]`, with the cap moved inwards by `δ/2`. A solved answer,
+/// after the round-off clip of the first stage, replaces `first` by the
+/// acceptance rule both solvers share ([`Solution::adopt_least_tension`]).
+/// Skipped unless the first stage is (almost) optimal.
 fn least_tension(
     problem: &ShapingProblem,
     program: &Program,
@@ -196,38 +188,17 @@ fn least_tension(
     if !opts.least_tension || !matches!(first.status, Status::Optimal | Status::AlmostOptimal) {
         return first;
     }
-    let cap = least_tension_cap(first.objective);
     let stage = Program {
-        cap: Some(cap - 0.5 * LEAST_TENSION_ABS),
+        cap: Some(least_tension_aim(least_tension_cap(first.objective))),
         ..program.clone()
     };
-    let accepted = stage.solve(opts).ok().and_then(|solver| {
-        let sol = &solver.solution;
-        if sol.status != SolverStatus::Solved {
-            return None;
+    if let Ok(solver) = stage.solve(opts)
+        && solver.solution.status == SolverStatus::Solved
+    {
+        let z = Vector4::from_column_slice(&solver.solution.x[..4]);
+        if z.iter().all(|x| x.is_finite()) {
+            first.adopt_least_tension(problem, clip(program.red, &(program.red.basis * z)));
         }
-        let z = Vector4::from_column_slice(&sol.x[..4]);
-        if !z.iter().all(|x| x.is_finite()) {
-            return None;
-        }
-        let v = clip(program.red, &(program.red.basis * z));
-        let violation = max_violation(problem, &v);
-        let (min_eigenvalue, shortfall) = stiffness_report(problem, &v);
-        let f = objective(problem, &v);
-        let ok = violation <= LEAST_TENSION_SLACK.max(first.max_violation)
-            && shortfall <= LEAST_TENSION_SLACK.max(first.stiffness_shortfall)
-            && f <= cap + 1e-9
-            && v.norm() < first.v.norm();
-        ok.then_some((v, f, violation, min_eigenvalue, shortfall))
-    });
-    if let Some((v, f, violation, min_eigenvalue, shortfall)) = accepted {
-        first.v = v;
-        first.k_e = v;
-        first.objective = f;
-        first.max_violation = violation;
-        first.min_eigenvalue = min_eigenvalue;
-        first.stiffness_shortfall = shortfall;
-        first.least_tension = true;
     }
     first.solve_seconds = start.elapsed().as_secs_f64();
     first
