@@ -2770,6 +2770,15 @@ components:
             type: number
             format: double
           description: Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
+        max_sensitivity:
+          oneOf:
+          - $ref: '#/components/schemas/SensitivityBound'
+            description: |-
+              Shaped method: a bound on the *certified* drift of the goal's rest
+              point per mm of attachment error (`sensitivity.certified_per_mm`, an
+              upper bound of `sensitivity.drift_per_mm`), kept by the optimiser as
+              second-order cones (docs/model.md §21). Omitted → no bound.
+          - type: 'null'
         method:
           $ref: '#/components/schemas/Method'
           description: '`shaped` (the paper''s proposed method) or `conventional` (PTP, Eq. 28).'
@@ -3223,6 +3232,24 @@ components:
         from the model's (docs/model.md §19): the linearisation of
         `W(θ; p) v = 0` at the goal, `δx = J K⁻¹ S(v) δp`.
       properties:
+        bound_per_mm:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            The bound the optimiser kept, `max_sensitivity` resolved to m per mm
+            (a relative bound times the conventional tension's
+            `certified_per_mm`); omitted without `max_sensitivity`.
+        certified_per_mm:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            The certified bound `‖J‖₂ ‖diag(g) v‖ / λ_min(K(v)) · 1e-3` ≥
+            `drift_per_mm` [m per mm] (`g_j = ‖∂w_j/∂p_j‖_F`), the quantity
+            `max_sensitivity` bounds; `null` with `drift_per_mm`.
         drift_per_mm:
           type:
           - number
@@ -3243,6 +3270,39 @@ components:
           description: |-
             Each muscle's share of the squared drift, m1..m6 (sums to 1);
             `null` with `drift_per_mm`.
+    SensitivityBound:
+      oneOf:
+      - type: object
+        description: |-
+          At most this certified drift [m of end point per mm of error in
+          every attachment coordinate].
+        required:
+        - absolute
+        properties:
+          absolute:
+            type: number
+            format: double
+            description: |-
+              At most this certified drift [m of end point per mm of error in
+              every attachment coordinate].
+        example: 0.05
+      - type: object
+        description: |-
+          At most this multiple of the certified drift of the conventional
+          tension `N(θd)·50·1` (Eq. 28) at the same goal; `1.2` lets the shaped
+          plan be 20 % less robust than PTP control at worst.
+        required:
+        - relative
+        properties:
+          relative:
+            type: number
+            format: double
+            description: |-
+              At most this multiple of the certified drift of the conventional
+              tension `N(θd)·50·1` (Eq. 28) at the same goal; `1.2` lets the shaped
+              plan be 20 % less robust than PTP control at worst.
+        example: 1.2
+      description: A bound on the certified rest-point drift of a shaped plan.
     ServerHeartbeat:
       type: object
       description: Server `heartbeat`.

@@ -7,9 +7,12 @@
 //! Timing lives here only: the test suite asserts results, never durations.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use musculoplan::equilibrium::{self, CertifiedDrift};
 use musculoplan::planner::{self, Model};
 use musculoplan::simulation::{self, SimOptions};
-use musculoplan_api::{GridSpec, Method, PlanRequest, Simulate, SimulateOptions, Solver};
+use musculoplan_api::{
+    GridSpec, Method, PlanRequest, SensitivityBound, Simulate, SimulateOptions, Solver,
+};
 use nalgebra::{Vector2, Vector6};
 use std::hint::black_box;
 
@@ -95,6 +98,35 @@ fn simulations(c: &mut Criterion) {
     });
 }
 
+/// What `sensitivity` adds to every plan: the linearised drift (§19) and
+/// the certified drift (§21) of the shaped Fig. 4 tension at its goal.
+fn sensitivities(c: &mut Criterion) {
+    let plan = planner::plan(&fig4()).expect("plan");
+    let model = Model::paper();
+    let tension = Vector6::from(plan.tension);
+    let goal = Vector2::from(plan.goal_joint);
+    c.bench_function("sensitivity/fig4/drift-and-certificate", |b| {
+        b.iter(|| {
+            let drift = equilibrium::sensitivity(
+                &model.arm,
+                &model.muscles,
+                black_box(&goal),
+                black_box(&tension),
+            );
+            let certified = CertifiedDrift::at(&model.arm, &model.muscles, black_box(&goal));
+            (drift, certified.per_mm(black_box(&tension)))
+        })
+    });
+    // The drift-bounded plan, against plan/shaped-socp/fig4/no-sim.
+    let bounded = PlanRequest {
+        max_sensitivity: Some(SensitivityBound::Relative(1.2)),
+        ..fig4()
+    };
+    c.bench_function("plan/shaped-socp-drift-bound/fig4/no-sim", |b| {
+        b.iter(|| planner::plan(black_box(&bounded)).expect("plan"))
+    });
+}
+
 fn grids(c: &mut Criterion) {
     // `POST /v1/potential`: the conventional plan plus a 200×200 grid.
     let conventional = PlanRequest {
@@ -161,6 +193,7 @@ criterion_group!(
     planner_benches,
     plans,
     simulations,
+    sensitivities,
     grids,
     batches,
     encoding

@@ -108,6 +108,27 @@ async fn invalid_requests_are_422_naming_the_field() {
             "out_of_range",
             "plant.links[0].mass",
         ),
+        // The drift bound: shaped only, one of two forms, a positive value.
+        (
+            with(json!({"max_sensitivity": {"relative": 1.2}})),
+            "invalid_request",
+            "max_sensitivity",
+        ),
+        (
+            with(json!({"method": "shaped", "max_sensitivity": {"relative": -1.0}})),
+            "out_of_range",
+            "max_sensitivity.relative",
+        ),
+        (
+            with(json!({"method": "shaped", "max_sensitivity": {"percent": 20}})),
+            "invalid_request",
+            "max_sensitivity",
+        ),
+        (
+            with(json!({"method": "shaped", "max_sensitivity": {"absolute": 1e-6}})),
+            "infeasible",
+            "max_sensitivity",
+        ),
     ];
     for (body, code, field) in cases {
         let r = post_raw(&server, "/v1/plan", &body.to_string()).await;

@@ -147,6 +147,7 @@ fn nulls(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
             if !(path.starts_with("potential.values")
                 || path == "metrics.settling_time"
                 || path == "sensitivity.drift_per_mm"
+                || path == "sensitivity.certified_per_mm"
                 || path == "sensitivity.muscles") =>
         {
             out.push(path.to_string())
@@ -209,6 +210,10 @@ fn arrival_times_below_one_millisecond_are_refused_and_the_minimum_plans_finitel
                     );
                     assert_eq!(
                         resp.sensitivity.muscles.is_none(),
+                        resp.sensitivity.drift_per_mm.is_none()
+                    );
+                    assert_eq!(
+                        resp.sensitivity.certified_per_mm.is_none(),
                         resp.sensitivity.drift_per_mm.is_none()
                     );
                 }

@@ -66,6 +66,12 @@ pub struct PlanRequest {
     #[serde(default = "default_min_stiffness")]
     #[schema(default = 0.5, minimum = 0.0, maximum = 1000.0, nullable)]
     pub min_stiffness: Option<f64>,
+    /// Shaped method: a bound on the *certified* drift of the goal's rest
+    /// point per mm of attachment error (`sensitivity.certified_per_mm`, an
+    /// upper bound of `sensitivity.drift_per_mm`), kept by the optimiser as
+    /// second-order cones (docs/model.md §21). Omitted → no bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_sensitivity: Option<SensitivityBound>,
     /// Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k_e: Option<[f64; 6]>,
@@ -129,6 +135,7 @@ impl PlanRequest {
             v_min: default_v_min(),
             solver: Solver::default(),
             min_stiffness: default_min_stiffness(),
+            max_sensitivity: None,
             k_e: None,
             simulate: None,
             potential: None,
@@ -145,6 +152,21 @@ pub enum Method {
     Shaped,
     /// Use `k_e` as given (PTP control, Eq. 28).
     Conventional,
+}
+
+/// A bound on the certified rest-point drift of a shaped plan.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum SensitivityBound {
+    /// At most this certified drift [m of end point per mm of error in
+    /// every attachment coordinate].
+    #[schema(example = 0.05)]
+    Absolute(f64),
+    /// At most this multiple of the certified drift of the conventional
+    /// tension `N(θd)·50·1` (Eq. 28) at the same goal; `1.2` lets the shaped
+    /// plan be 20 % less robust than PTP control at worst.
+    #[schema(example = 1.2)]
+    Relative(f64),
 }
 
 /// Optimiser for the shaped method.
@@ -467,6 +489,15 @@ pub struct Sensitivity {
     /// Each muscle's share of the squared drift, m1..m6 (sums to 1);
     /// `null` with `drift_per_mm`.
     pub muscles: Option<[f64; 6]>,
+    /// The certified bound `‖J‖₂ ‖diag(g) v‖ / λ_min(K(v)) · 1e-3` ≥
+    /// `drift_per_mm` [m per mm] (`g_j = ‖∂w_j/∂p_j‖_F`), the quantity
+    /// `max_sensitivity` bounds; `null` with `drift_per_mm`.
+    pub certified_per_mm: Option<f64>,
+    /// The bound the optimiser kept, `max_sensitivity` resolved to m per mm
+    /// (a relative bound times the conventional tension's
+    /// `certified_per_mm`); omitted without `max_sensitivity`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound_per_mm: Option<f64>,
 }
 
 /// The rest point of the planned tension on the plant.

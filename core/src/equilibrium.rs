@@ -10,6 +10,7 @@ use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
 
 use crate::arm::Arm;
 use crate::muscles::Arrangement;
+use crate::optimizer::{DriftBound, certified_ratio};
 
 /// Most Newton iterations of [`rest_point`].
 pub const MAX_ITERATIONS: usize = 100;
@@ -194,6 +195,56 @@ pub fn sensitivity(
         matrix,
         shares,
     })
+}
+
+/// The certified drift of the goal's rest point: an upper bound on
+/// [`Sensitivity::drift_per_mm`] that is convex in `v`, so the shaping
+/// optimiser can bound it (`crate::optimizer::DriftBound`; docs/model.md
+/// §21). From `‖J K⁻¹ S(v)‖_F ≤ ‖J‖₂ ‖K⁻¹‖₂ ‖S(v)‖_F`:
+/// `certified(v) = ‖J(θd)‖₂ · ‖diag(g) v‖ / λ_min(K(v)) · 1e-3` [m per mm],
+/// `g_j = ‖∂w_j/∂p_j(θd)‖_F`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CertifiedDrift {
+    /// `∇²q_j(θd)` [m/rad].
+    pub hessians: [Matrix2<f64>; 6],
+    /// `g_j = ‖∂w_j/∂p_j(θd)‖_F`.
+    pub gains: Vector6<f64>,
+    /// `‖J(θd)‖₂` [m/rad], the largest singular value of the Jacobian.
+    pub jacobian_norm: f64,
+}
+
+impl CertifiedDrift {
+    /// The certificate's data at the goal `theta_d`.
+    pub fn at(arm: &Arm, muscles: &Arrangement, theta_d: &Vector2<f64>) -> Self {
+        let gradients = muscles.moment_arm_gradients(arm, theta_d);
+        let j = arm.jacobian(theta_d);
+        let jtj = j.transpose() * j;
+        let largest = jtj.symmetric_eigenvalues().max();
+        CertifiedDrift {
+            hessians: muscles.length_hessians(arm, theta_d),
+            gains: Vector6::from_fn(|k, _| gradients[k].norm()),
+            jacobian_norm: largest.max(0.0).sqrt(),
+        }
+    }
+
+    /// `certified(v)` [m per mm]; `None` when `K(v)` is not positive
+    /// definite (no stable rest point, so nothing to bound).
+    pub fn per_mm(&self, v: &Vector6<f64>) -> Option<f64> {
+        let ratio = certified_ratio(&self.hessians, &self.gains, v);
+        ratio
+            .is_finite()
+            .then_some(self.jacobian_norm * ratio * 1e-3)
+    }
+
+    /// The optimiser's bound `certified(v) ≤ per_mm` [m per mm], i.e. a
+    /// certified ratio of at most `per_mm / (‖J‖₂ · 1e-3)` (its `K(v)` is
+    /// the problem's stiffness, built from the same [`CertifiedDrift::hessians`]).
+    pub fn bound(&self, per_mm: f64) -> DriftBound {
+        DriftBound {
+            gains: self.gains,
+            max_ratio: per_mm / (self.jacobian_norm * 1e-3),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -8,14 +8,14 @@
 use musculoplan_api::{
     ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, IntegratorKind, LinkSpec, Method,
     Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PlantEquilibrium,
-    PotentialGrid, Sensitivity, Simulate, SimulateOptions, SimulationReport, Solver,
-    StabilityReport,
+    PotentialGrid, Sensitivity, SensitivityBound, Simulate, SimulateOptions, SimulationReport,
+    Solver, StabilityReport,
 };
 use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
 
 use crate::arm::{Arm, ElbowBranch, Link, Pose};
-use crate::equilibrium;
+use crate::equilibrium::{self, CertifiedDrift};
 use crate::error::{Error, ErrorCode, Num};
 use crate::internal_force::{NullSpace, conventional_k_e};
 use crate::muscles::{Arrangement, Attachment, Body, Muscle};
@@ -35,6 +35,11 @@ pub const MAX_SAMPLES: u32 = 1000;
 pub const MIN_ARRIVAL_TIME: f64 = 1e-3;
 /// Longest arrival time `T` [s].
 pub const MAX_ARRIVAL_TIME: f64 = 60.0;
+/// Largest `max_sensitivity.absolute` [m per mm]: a metre of drift per mm
+/// of error bounds nothing, so a larger value is a unit mistake.
+pub const MAX_SENSITIVITY_ABSOLUTE: f64 = 1.0;
+/// Largest `max_sensitivity.relative` (times the conventional tension's).
+pub const MAX_SENSITIVITY_RELATIVE: f64 = 1000.0;
 /// Largest tension bound accepted [N]: far above any wire rig, it only
 /// catches unit mistakes and keeps the optimiser well scaled.
 pub const MAX_TENSION: f64 = 1e6;
@@ -335,6 +340,18 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
             ));
         }
     }
+    if let Some(bound) = &req.max_sensitivity {
+        check_sensitivity_bound(req.method, bound)?;
+        if !req.min_stiffness.is_some_and(|k| k > 0.0) {
+            return Err(Error::field(
+                ErrorCode::InvalidRequest,
+                "max_sensitivity",
+                "needs min_stiffness > 0: the certified drift ‖diag(g) v‖ / λ_min(K(v)) is \
+                 homogeneous in v, and without a stiffness floor the bound would admit \
+                 tensions too slack to hold the goal at all",
+            ));
+        }
+    }
     let model = Model::from_spec(req.arm.as_ref())?;
     let (arm, muscles) = (&model.arm, &model.muscles);
     let start = Vector2::from(req.start);
@@ -372,6 +389,66 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
         lower: Vector6::from(lower),
         upper: Vector6::from(upper),
     })
+}
+
+/// `max_sensitivity`: shaped method only (a conventional `k_e` is not
+/// optimised, so the bound would silently not apply), finite, positive and
+/// below its cap.
+fn check_sensitivity_bound(method: Method, bound: &SensitivityBound) -> Result<(), Error> {
+    if method != Method::Shaped {
+        return Err(Error::field(
+            ErrorCode::InvalidRequest,
+            "max_sensitivity",
+            "bounds the optimised tension of \"method\": \"shaped\"; the conventional \
+             method uses k_e as given (drop max_sensitivity, or ask for the shaped method)",
+        ));
+    }
+    let (field, value, cap, unit) = match *bound {
+        SensitivityBound::Absolute(x) => (
+            "max_sensitivity.absolute",
+            x,
+            MAX_SENSITIVITY_ABSOLUTE,
+            " m per mm",
+        ),
+        SensitivityBound::Relative(x) => (
+            "max_sensitivity.relative",
+            x,
+            MAX_SENSITIVITY_RELATIVE,
+            " (times the conventional tension's certified drift)",
+        ),
+    };
+    finite(field, &[value])?;
+    if !(value > 0.0 && value <= cap) {
+        return Err(out_of_range(
+            field,
+            format!("must be in (0, {cap}]{unit}, got {}", Num(value)),
+        ));
+    }
+    Ok(())
+}
+
+/// The bound of `max_sensitivity` in m per mm at this goal: the absolute
+/// value, or the relative factor times the certified drift of the
+/// conventional tension `N(θd)·50·1` (Eq. 28).
+fn sensitivity_bound(
+    bound: &SensitivityBound,
+    certified: &CertifiedDrift,
+    null_space: &NullSpace,
+) -> Result<f64, Error> {
+    match *bound {
+        SensitivityBound::Absolute(per_mm) => Ok(per_mm),
+        SensitivityBound::Relative(factor) => certified
+            .per_mm(&(null_space.projector * conventional_k_e()))
+            .map(|reference| factor * reference)
+            .ok_or_else(|| {
+                Error::field(
+                    ErrorCode::Infeasible,
+                    "max_sensitivity.relative",
+                    "the conventional tension N(θd)·50·1 leaves this goal unstable, so it \
+                     gives no reference drift; give max_sensitivity.absolute instead",
+                )
+            }),
+    }
 }
 
 /// The plant of a request and its start pose: the plant's inverse
@@ -496,6 +573,18 @@ fn six(v: &Vector6<f64>) -> [f64; 6] {
     std::array::from_fn(|j| v[j])
 }
 
+/// `req` for `method`, as a comparison of methods plans it: the fields only
+/// one method reads (`k_e` for conventional, `max_sensitivity` for shaped)
+/// kept for that method and dropped for the other, which would refuse them.
+pub fn for_method(req: &PlanRequest, method: Method) -> PlanRequest {
+    PlanRequest {
+        method,
+        k_e: req.k_e.filter(|_| method == Method::Conventional),
+        max_sensitivity: req.max_sensitivity.filter(|_| method == Method::Shaped),
+        ..req.clone()
+    }
+}
+
 /// Plans one request (docs/model.md §17).
 pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     let s = setup(req)?;
@@ -509,6 +598,12 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             Error::model("goal", &e)
                 .with_context("the desired path from start to goal leaves the workspace")
         })?;
+    let certified = CertifiedDrift::at(arm, muscles, &s.theta_d);
+    let bound_per_mm = req
+        .max_sensitivity
+        .as_ref()
+        .map(|b| sensitivity_bound(b, &certified, &s.null_space))
+        .transpose()?;
     let problem = ShapingProblem {
         w_samples: samples
             .iter()
@@ -528,6 +623,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             }),
             _ => None,
         },
+        drift: bound_per_mm.map(|per_mm| certified.bound(per_mm)),
     };
     let (v, optimizer) = match req.method {
         Method::Conventional => conventional(req, &problem)?,
@@ -554,6 +650,8 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     let sensitivity = Sensitivity {
         drift_per_mm: drift.as_ref().map(|d| d.drift_per_mm),
         muscles: drift.as_ref().map(|d| d.shares),
+        certified_per_mm: drift.as_ref().and_then(|_| certified.per_mm(&v)),
+        bound_per_mm,
     };
     // Where the command really settles on the plant; omitted when Newton
     // finds no rest point, or one where a wire has collapsed.
@@ -750,6 +848,11 @@ fn shaped(
             format!(
                 "{e}; raise v_max, or lower min_stiffness (null: no floor, the paper's problem)"
             ),
+        ),
+        OptimizerError::DriftInfeasible { .. } => Error::field(
+            ErrorCode::Infeasible,
+            "max_sensitivity",
+            format!("{e}; loosen max_sensitivity, or raise v_max"),
         ),
         OptimizerError::Infeasible { .. } => {
             let field = if problem.lower.max() > 0.0 {

@@ -246,11 +246,8 @@ impl Comparison {
         };
         let model = Model::from_spec(req.arm.as_ref())?;
         let run = |method: Method| {
-            planner::plan(&PlanRequest {
-                method,
-                ..base.clone()
-            })
-            .map_err(|e| e.with_context(&format!("{} method", method_name(method))))
+            planner::plan(&planner::for_method(&base, method))
+                .map_err(|e| e.with_context(&format!("{} method", method_name(method))))
         };
         let other = match req.method {
             Method::Shaped => Method::Conventional,

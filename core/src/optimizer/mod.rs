@@ -37,12 +37,16 @@
 
 use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector4, Vector6};
 
+mod drift;
+#[cfg(test)]
+mod drift_tests;
 mod ipm;
 #[cfg(test)]
 mod least_tension_tests;
 mod nelder_mead;
 mod socp;
 
+pub use drift::{DriftBound, certified_ratio, drift_report};
 pub use musculoplan_api::Backend;
 pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
 pub use socp::{IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp};
@@ -115,6 +119,10 @@ pub struct ShapingProblem {
     /// Optional stability requirement `λ_min(H(v)) ≥ k_min` at the goal.
     /// `None` is the paper's problem exactly.
     pub stiffness: Option<Stiffness>,
+    /// Optional bound on the certified drift of the goal's rest point per
+    /// attachment error ([`DriftBound`]; needs `stiffness` with a positive
+    /// floor). `None` is the paper's problem.
+    pub drift: Option<DriftBound>,
 }
 
 /// Minimum stiffness of the goal: `λ_min(Σ_j v_j ∇²q_j(θd)) ≥ min_eigenvalue`.
@@ -231,6 +239,11 @@ pub struct Solution {
     /// `max(0, k_min − λ_min(H(v)))` [N·m/rad]; 0 without a [`Stiffness`].
     /// Kept apart from `max_violation` because the units differ.
     pub stiffness_shortfall: f64,
+    /// The certified ratio `ρ(v)` [rad/m] at the answer when a
+    /// [`DriftBound`] was given ([`certified_ratio`]).
+    pub drift_ratio: Option<f64>,
+    /// `max(0, ρ(v) − c)` [rad/m]; 0 without a [`DriftBound`].
+    pub drift_excess: f64,
     /// SOCP: certified duality gap `f*₁ − LB` of the *first stage*, where
     /// `f*₁` is `first_stage_objective` and `LB` a lower bound on the optimum
     /// of Eq. (17) built from the solver's dual variables (N·m). The returned
@@ -252,8 +265,9 @@ pub struct Solution {
 
 impl Solution {
     /// Takes `v`, the least-tension stage's answer, in place of this
-    /// first-stage answer when it keeps the bounds and the stiffness floor
-    /// to [`LEAST_TENSION_SLACK`] (or no worse than the first stage), stays
+    /// first-stage answer when it keeps the bounds, the stiffness floor and
+    /// the drift bound to [`LEAST_TENSION_SLACK`] (the drift bound
+    /// relatively; or no worse than the first stage), stays
     /// within [`least_tension_cap`] of `first_stage_objective` (recomputed
     /// with [`objective`], 1e-9 N·m of round-off) and carries less tension.
     /// The status, certificate, backend and counts stay the first stage's.
@@ -261,9 +275,14 @@ impl Solution {
     fn adopt_least_tension(&mut self, problem: &ShapingProblem, v: Vector6<f64>) -> bool {
         let violation = max_violation(problem, &v);
         let (min_eigenvalue, shortfall) = stiffness_report(problem, &v);
+        let (drift_ratio, drift_excess) = drift_report(problem, &v);
+        let drift_slack = problem
+            .drift
+            .map_or(0.0, |d| LEAST_TENSION_SLACK * d.max_ratio);
         let f = objective(problem, &v);
         let taken = violation <= LEAST_TENSION_SLACK.max(self.max_violation)
             && shortfall <= LEAST_TENSION_SLACK.max(self.stiffness_shortfall)
+            && drift_excess <= drift_slack.max(self.drift_excess)
             && f <= least_tension_cap(self.first_stage_objective) + 1e-9
             && v.norm() < self.v.norm();
         if taken {
@@ -273,6 +292,8 @@ impl Solution {
             self.max_violation = violation;
             self.min_eigenvalue = min_eigenvalue;
             self.stiffness_shortfall = shortfall;
+            self.drift_ratio = drift_ratio;
+            self.drift_excess = drift_excess;
             self.least_tension = true;
         }
         taken
@@ -397,6 +418,42 @@ pub enum OptimizerError {
         /// Upper bounds [N].
         upper: [f64; 6],
     },
+    /// A [`DriftBound`] entry is out of range.
+    #[error("invalid {field} = {value}: {reason}")]
+    InvalidDriftBound {
+        /// Which entry.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why it is refused.
+        reason: &'static str,
+    },
+    /// The bounds (and the stiffness floor) are feasible, but no internal
+    /// force within them keeps the certified drift under the bound.
+    #[error(
+        "drift infeasible: no tension within the bounds (lower = {lower:?} N, \
+         upper = {upper:?} N) keeps the certified ratio ‖diag(g) v‖ / λ_min(K(v)) \
+         ≤ {max_ratio} rad/m"
+    )]
+    DriftInfeasible {
+        /// The bound `c` [rad/m].
+        max_ratio: f64,
+        /// Lower bounds [N].
+        lower: [f64; 6],
+        /// Upper bounds [N].
+        upper: [f64; 6],
+    },
+    /// Nelder–Mead's repaired iterate still exceeds the drift bound.
+    #[error(
+        "Nelder–Mead iterate still exceeds the drift bound by {excess:e} rad/m \
+         (> {tolerance:e} of the bound) after feasibility repair"
+    )]
+    DriftRepairFailed {
+        /// `ρ(v) − c` [rad/m].
+        excess: f64,
+        /// Accepted excess, relative to `c`.
+        tolerance: f64,
+    },
     /// Nelder–Mead's repaired iterate still falls short of the stiffness.
     #[error(
         "Nelder–Mead iterate is still {shortfall:e} N·m/rad short of the \
@@ -509,6 +566,7 @@ pub(crate) struct Reduced {
     /// Force scale (N) for relative tolerances: largest |bound|, at least 1.
     pub scale: f64,
     pub stiffness: Option<ReducedStiffness>,
+    pub drift: Option<drift::ReducedDrift>,
 }
 
 impl Reduced {
@@ -545,6 +603,15 @@ impl Reduced {
     pub fn stiffness_infeasible(&self, k_min: f64) -> OptimizerError {
         OptimizerError::StiffnessInfeasible {
             min_eigenvalue: k_min,
+            lower: self.lower.into(),
+            upper: self.upper.into(),
+        }
+    }
+
+    /// The error for "box (and stiffness) feasible, but the drift too large".
+    pub fn drift_infeasible(&self, max_ratio: f64) -> OptimizerError {
+        OptimizerError::DriftInfeasible {
+            max_ratio,
             lower: self.lower.into(),
             upper: self.upper.into(),
         }
@@ -612,6 +679,14 @@ pub(crate) fn reduce(problem: &ShapingProblem) -> Result<Reduced, OptimizerError
         .as_ref()
         .map(|st| reduce_stiffness(st, &basis))
         .transpose()?;
+    let drift = problem
+        .drift
+        .as_ref()
+        .map(|d| {
+            let floor = problem.stiffness.as_ref().zip(stiffness.as_ref());
+            drift::reduce_drift(d, floor, &basis, &problem.lower, &problem.upper)
+        })
+        .transpose()?;
     Ok(Reduced {
         a: problem.w_samples.iter().map(|w| w * basis).collect(),
         b: problem.tau_d.clone(),
@@ -620,6 +695,7 @@ pub(crate) fn reduce(problem: &ShapingProblem) -> Result<Reduced, OptimizerError
         upper: problem.upper,
         scale,
         stiffness,
+        drift,
     })
 }
 
@@ -774,6 +850,7 @@ pub(crate) mod testkit {
             lower,
             upper,
             stiffness: None,
+            drift: None,
         }
     }
 
@@ -931,6 +1008,7 @@ pub(crate) mod testkit {
                 hessians: muscles.length_hessians(&arm, &theta_d),
                 min_eigenvalue: k,
             }),
+            drift: None,
         }
     }
 

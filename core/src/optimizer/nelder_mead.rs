@@ -14,15 +14,17 @@
 //! [`Stiffness`](super::Stiffness)) enters as a thirteenth inequality
 //! `(k_min/s − λ_min(H(B u)))/h ≤ 0` (`h` = largest |entry| of the length
 //! Hessians, so it is as well scaled as the bound rows); `λ_min` is concave, so
-//! the inequality is convex like the other twelve.
+//! the inequality is convex like the other twelve. An optional drift bound
+//! (`super::drift`) is a fourteenth, `(‖diag(g) B u‖/c − λ_min(H(B u)))/h ≤ 0`,
+//! convex for the same reason.
 
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector, Vector4, Vector6};
 
 use super::{
-    Backend, OptimizerError, Reduced, ShapingProblem, Solution, Status, least_tension_aim,
-    least_tension_cap, max_violation, objective, reduce, stiffness_report,
+    Backend, OptimizerError, Reduced, ShapingProblem, Solution, Status, drift_report,
+    least_tension_aim, least_tension_cap, max_violation, objective, reduce, stiffness_report,
 };
 
 /// A Nelder–Mead result is accepted only if, after repair, no bound is
@@ -33,8 +35,19 @@ pub const REPAIR_TOLERANCE: f64 = 1e-6;
 /// the requested stiffness by no more than this (N·m/rad).
 pub const STIFFNESS_REPAIR_TOLERANCE: f64 = 1e-6;
 
-/// Number of inequalities: twelve bounds (Eq. 19) plus the stiffness row.
-const ROWS: usize = 13;
+/// A Nelder–Mead result is accepted only if, after repair, its certified
+/// drift ratio exceeds the bound by no more than this fraction of it.
+pub const DRIFT_REPAIR_TOLERANCE: f64 = 1e-6;
+
+/// Number of inequalities: twelve bounds (Eq. 19), the stiffness row and
+/// the drift row.
+const ROWS: usize = 14;
+
+/// Index of the stiffness row in [`constraints`].
+const STIFFNESS_ROW: usize = 12;
+
+/// Index of the drift row in [`constraints`].
+const DRIFT_ROW: usize = 13;
 
 /// Settings of [`solve_nelder_mead`]. The defaults keep a 20–50-sample solve at
 /// a few milliseconds in a release build (the evaluation cap bounds the worst
@@ -138,7 +151,9 @@ impl NelderMeadOptions {
 /// Eq. (19) generalised, scaled by `1/s`: rows `2j` are `(lower_j − v_j)/s`,
 /// rows `2j+1` are `(v_j − upper_j)/s`; row 12 is the stiffness shortfall
 /// `(k_min/s − λ_min(H(B u)))/h` (`λ_min` is homogeneous of degree one), or
-/// identically 0 without a stiffness requirement. Feasible iff all ≤ 0.
+/// identically 0 without a stiffness requirement; row 13 the drift excess
+/// `(‖diag(g) B u‖/c − λ_min(K(B u)))/h`, or 0 without a drift bound.
+/// Feasible iff all ≤ 0.
 fn constraints(red: &Reduced, u: &Vector4<f64>) -> [f64; ROWS] {
     let v = red.basis * u;
     let mut g = [0.0; ROWS];
@@ -147,7 +162,10 @@ fn constraints(red: &Reduced, u: &Vector4<f64>) -> [f64; ROWS] {
         g[2 * j + 1] = v[j] - red.upper[j] / red.scale;
     }
     if let Some(st) = &red.stiffness {
-        g[12] = (st.k_min / red.scale - st.lambda_min(u)) / st.scale;
+        g[STIFFNESS_ROW] = (st.k_min / red.scale - st.lambda_min(u)) / st.scale;
+    }
+    if let Some(d) = &red.drift {
+        g[DRIFT_ROW] = d.excess(u) / (d.max_ratio * d.stiffness.scale);
     }
     g
 }
@@ -292,7 +310,9 @@ fn nelder_mead(
 /// [`REPAIR_TOLERANCE`] after repair is [`OptimizerError::RepairFailed`], a
 /// stiffness shortfall above [`STIFFNESS_REPAIR_TOLERANCE`] is
 /// [`OptimizerError::StiffnessRepairFailed`] (NM has no infeasibility
-/// certificate, so an unreachable `k_min` also ends there). `iterations` counts outer
+/// certificate, so an unreachable `k_min` also ends there), a drift ratio
+/// above the bound by more than [`DRIFT_REPAIR_TOLERANCE`] of it is
+/// [`OptimizerError::DriftRepairFailed`]. `iterations` counts outer
 /// iterations, `evaluations` objective calls; `gap` is `None` (no certificate).
 pub fn solve_nelder_mead(
     problem: &ShapingProblem,
@@ -490,6 +510,15 @@ fn finish_stage(
             tolerance: STIFFNESS_REPAIR_TOLERANCE,
         });
     }
+    let (drift_ratio, drift_excess) = drift_report(problem, &v);
+    if let Some(d) = &problem.drift
+        && drift_excess > DRIFT_REPAIR_TOLERANCE * d.max_ratio
+    {
+        return Err(OptimizerError::DriftRepairFailed {
+            excess: drift_excess,
+            tolerance: DRIFT_REPAIR_TOLERANCE,
+        });
+    }
     let f = objective(problem, &v);
     Ok(Solution {
         v,
@@ -504,6 +533,8 @@ fn finish_stage(
         max_violation: violation,
         min_eigenvalue,
         stiffness_shortfall,
+        drift_ratio,
+        drift_excess,
         gap: None,
         repaired: z != z_raw,
         backend: Backend::NelderMead,
@@ -512,16 +543,19 @@ fn finish_stage(
 }
 
 /// Rounds of [`repair`]: the twelve linear rows need at most twelve (the
-/// active set only grows), the stiffness row a few Newton steps more.
+/// active set only grows), the stiffness and drift rows a few Newton steps
+/// more.
 const REPAIR_ROUNDS: usize = 40;
 
-/// Moves `z` into the box (and up to the stiffness) by minimum-norm
+/// Moves `z` into the box (and up to the stiffness, and under the drift
+/// bound) by minimum-norm
 /// corrections in z-space (so `v = B z` stays in `ker W(θd)`): every row found
 /// violated joins an active set, whose rows are then imposed as equalities at
 /// the bound moved inwards by a tiny margin, `Δz = C⁺ r`. The stiffness row is
 /// re-linearised every round (`λ_min` is concave, so its tangent overestimates
 /// the step's effect and the iteration approaches the target from below,
-/// Newton-fast; the inward margin lets it end strictly inside). Stops as soon
+/// Newton-fast; the inward margin lets it end strictly inside; the drift
+/// row, convex, likewise). Stops as soon
 /// as nothing is violated; an inconsistent set leaves the least-squares
 /// compromise and the caller checks what remains.
 fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
@@ -531,6 +565,9 @@ fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
     // Same relative margin for the stiffness [N·m/rad]: s·h is the natural
     // scale of λ_min(H(v)) over the box.
     let stiff_margin = red.stiffness.map_or(0.0, |st| 1e-10 * red.scale * st.scale);
+    let drift_margin = red
+        .drift
+        .map_or(0.0, |d| 1e-10 * red.scale * d.max_ratio * d.stiffness.scale);
     let mut active = [false; ROWS];
     for _ in 0..REPAIR_ROUNDS {
         let v = red.basis * z;
@@ -551,7 +588,13 @@ fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
         if let Some(st) = &red.stiffness
             && st.lambda_min(&z) < st.k_min
         {
-            active[12] = true;
+            active[STIFFNESS_ROW] = true;
+            violated = true;
+        }
+        if let Some(d) = &red.drift
+            && d.excess(&z) > 0.0
+        {
+            active[DRIFT_ROW] = true;
             violated = true;
         }
         if !violated {
@@ -561,9 +604,14 @@ fn repair(red: &Reduced, mut z: Vector4<f64>) -> Vector4<f64> {
         let mut c = DMatrix::zeros(rows.len(), 4);
         let mut r = DVector::zeros(rows.len());
         for (k, &l) in rows.iter().enumerate() {
-            if let (12, Some(st)) = (l, &red.stiffness) {
+            if let (STIFFNESS_ROW, Some(st)) = (l, &red.stiffness) {
                 c.set_row(k, &st.lambda_min_gradient(&z).transpose());
                 r[k] = st.k_min + stiff_margin - st.lambda_min(&z);
+                continue;
+            }
+            if let (DRIFT_ROW, Some(d)) = (l, &red.drift) {
+                c.set_row(k, &d.excess_gradient(&z).transpose());
+                r[k] = -drift_margin - d.excess(&z);
                 continue;
             }
             let j = l / 2;

@@ -13,18 +13,22 @@
 //! Clarabel's convention is `A x + s = b`, `s ∈ K`; for a sample the cone rows
 //! are `s = [t_i; b_i − A_i z]`. An optional stiffness requirement adds
 //! `s = [a + c − 2k_min; 2b; a − c] ∈ SOC(3)` with `H(Bz) = [[a, b], [b, c]]`
-//! (`λ_min(H) ≥ k_min` ⇔ `√((a − c)² + 4b²) ≤ a + c − 2k_min`).
+//! (`λ_min(H) ≥ k_min` ⇔ `√((a − c)² + 4b²) ≤ a + c − 2k_min`). An optional
+//! drift bound (`super::drift`) adds a variable `κ` after `t`, the cones
+//! `[a + c − 2κ; 2b; a − c] ∈ SOC(3)` and `[c κ; diag(g) B z] ∈ SOC(7)` and
+//! the row `κ ≥ k_min`; those programs go to Clarabel.
 
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{Matrix3x4, Vector2, Vector3, Vector4, Vector6};
+use nalgebra::{Matrix3x4, SMatrix, SVector, Vector2, Vector3, Vector4, Vector6};
 
+use super::drift::ReducedDrift;
 use super::ipm;
 use super::{
     Backend, CLIP_TOLERANCE, OptimizerError, Reduced, ReducedStiffness, ShapingProblem, Solution,
-    Status, least_tension_aim, least_tension_cap, max_violation, objective, reduce,
+    Status, drift_report, least_tension_aim, least_tension_cap, max_violation, objective, reduce,
     stiffness_report,
 };
 
@@ -156,7 +160,7 @@ pub fn solve_socp(
     let red = reduce(problem)?;
     red.check_constant_rows()?;
 
-    let program = Program::new(&red, red.stiffness.as_ref());
+    let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
     let first = match dense_ipm(problem, &program, opts, start) {
         Some(sol) => sol,
         None => clarabel(problem, &program, opts, start)?,
@@ -362,6 +366,7 @@ fn finish(
     let f = objective(problem, &v);
     let lb = program.dual_lower_bound(dual);
     let (min_eigenvalue, stiffness_shortfall) = stiffness_report(problem, &v);
+    let (drift_ratio, drift_excess) = drift_report(problem, &v);
     Solution {
         v,
         k_e: v,
@@ -375,6 +380,8 @@ fn finish(
         max_violation: max_violation(problem, &v),
         min_eigenvalue,
         stiffness_shortfall,
+        drift_ratio,
+        drift_excess,
         gap: lb.map(|lb| (f - lb).max(0.0)),
         repaired: v != raw_v,
         backend,
@@ -382,28 +389,66 @@ fn finish(
     }
 }
 
-/// Which constraint made the program infeasible: the box alone
-/// ([`OptimizerError::Infeasible`]) or only the box together with the
-/// stiffness cone ([`OptimizerError::StiffnessInfeasible`]), decided by
-/// re-solving without the stiffness cone. If that second solve fails
-/// numerically the box is reported, as before stiffness existed.
+/// Which constraint made the program infeasible, peeled off from the last
+/// added: the drift bound ([`OptimizerError::DriftInfeasible`]) when the box
+/// and the stiffness cone alone are feasible, else the stiffness cone
+/// ([`OptimizerError::StiffnessInfeasible`]) when the box alone is, else the
+/// box ([`OptimizerError::Infeasible`]); each decided by re-solving without
+/// the constraint. A re-solve that fails numerically counts as infeasible,
+/// so the box is the answer of last resort.
 fn infeasibility(red: &Reduced, opts: &SocpOptions) -> OptimizerError {
-    let Some(st) = &red.stiffness else {
-        return red.infeasible();
-    };
-    match Program::new(red, None).solve(opts) {
-        Ok(solver)
-            if matches!(
+    let feasible = |program: Program| {
+        program.solve(opts).is_ok_and(|solver| {
+            matches!(
                 solver.solution.status,
                 SolverStatus::Solved
                     | SolverStatus::AlmostSolved
                     | SolverStatus::MaxIterations
                     | SolverStatus::MaxTime
-            ) =>
-        {
-            red.stiffness_infeasible(st.k_min)
-        }
+            )
+        })
+    };
+    if let Some(d) = &red.drift
+        && feasible(Program::new(red, red.stiffness.as_ref(), None))
+    {
+        return red.drift_infeasible(d.max_ratio);
+    }
+    match &red.stiffness {
+        Some(st) if feasible(Program::new(red, None, None)) => red.stiffness_infeasible(st.k_min),
         _ => red.infeasible(),
+    }
+}
+
+/// The drift bound's two cones as rows of `G x + s = 0` (`x = [z; …; κ]`):
+/// `[a + c − 2κ; 2b; a − c] ∈ SOC(3)` (`K(Bz) ⪰ κ I`) with `z`-part
+/// `k_z` (the stiffness cone's rows at `k_min = 0`) and `κ` coefficient
+/// `+2` in its first row, and `[c κ; diag(g) B z] ∈ SOC(7)` with `z`-part
+/// `−diag(g) B` and `κ` coefficient `−c` in its first row; then the
+/// NonnegativeCone row `κ − k_min ≥ 0` (`κ` coefficient `−1`, `h = −k_min`),
+/// without which `z = 0, κ = 0` would meet both cones.
+#[derive(Clone, Copy)]
+pub(super) struct DriftCones {
+    k_z: Matrix3x4<f64>,
+    d_z: SMatrix<f64, 7, 4>,
+    ratio: f64,
+    kappa_min: f64,
+    kappa_max: f64,
+}
+
+/// Constraint rows of [`DriftCones`]: SOC(3), SOC(7) and one nonnegative row.
+const DRIFT_ROWS: usize = 11;
+
+impl DriftCones {
+    fn new(d: &ReducedDrift) -> Self {
+        let mut d_z = SMatrix::<f64, 7, 4>::zeros();
+        d_z.fixed_rows_mut::<6>(1).copy_from(&(-d.gains));
+        DriftCones {
+            k_z: stiffness_cone(&d.stiffness).0,
+            d_z,
+            ratio: d.max_ratio,
+            kappa_min: d.stiffness.k_min,
+            kappa_max: d.kappa_max,
+        }
     }
 }
 
@@ -422,11 +467,12 @@ fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
 ///
 /// Constraint rows (`G x + s = h`, `x = [z; t]`): equalities first
 /// (ZeroCone), then inequalities (NonnegativeCone), then one SOC(3)
-/// `s = [t_i; b_i − A_i z]` per sample, then the stiffness SOC(3) if any.
-/// Constant rows (B_j ≈ 0) were checked by the caller and are left out: they
-/// would be all-zero rows.
+/// `s = [t_i; b_i − A_i z]` per sample, then the stiffness SOC(3) if any,
+/// then the drift bound's SOC(3) and SOC(7) if any ([`DriftCones`], with
+/// `κ` appended to `x`). Constant rows (B_j ≈ 0) were checked by the caller
+/// and are left out: they would be all-zero rows.
 ///
-/// With `cap` (the least-tension stage) the variables are `x = [z; t; s]`,
+/// With `cap` (the least-tension stage) the variables are `x = [z; t; κ?; s]`,
 /// the objective is `s`, and two cones follow the rows above: one
 /// NonnegativeCone row `cap − Σ t_i ≥ 0` and `[s; z] ∈ SOC(5)`. Only
 /// Clarabel solves that program, and it has no dual bound.
@@ -434,13 +480,18 @@ fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
 pub(super) struct Program<'a> {
     pub(super) red: &'a Reduced,
     stiffness: Option<(Matrix3x4<f64>, Vector3<f64>)>,
+    drift: Option<DriftCones>,
     pub(super) bound_rows: Vec<BoundRow>,
     equalities: usize,
     cap: Option<f64>,
 }
 
 impl<'a> Program<'a> {
-    pub(super) fn new(red: &'a Reduced, stiffness: Option<&'a ReducedStiffness>) -> Self {
+    pub(super) fn new(
+        red: &'a Reduced,
+        stiffness: Option<&'a ReducedStiffness>,
+        drift: Option<&'a ReducedDrift>,
+    ) -> Self {
         let mut equalities = Vec::new();
         let mut inequalities = Vec::new();
         for j in 0..6 {
@@ -470,6 +521,7 @@ impl<'a> Program<'a> {
         Program {
             red,
             stiffness: stiffness.map(stiffness_cone),
+            drift: drift.map(DriftCones::new),
             bound_rows: equalities.into_iter().chain(inequalities).collect(),
             equalities: n_eq,
             cap: None,
@@ -481,7 +533,18 @@ impl<'a> Program<'a> {
         self.bound_rows.len()
             + 3 * self.red.a.len()
             + if self.stiffness.is_some() { 3 } else { 0 }
+            + if self.drift.is_some() { DRIFT_ROWS } else { 0 }
             + if self.cap.is_some() { 6 } else { 0 }
+    }
+
+    /// Column of `κ` (after `z` and `t`), with a drift bound.
+    fn kappa_column(&self) -> Option<usize> {
+        self.drift.map(|_| 4 + self.red.a.len())
+    }
+
+    /// Number of variables: `z`, `t`, then `κ` and `s` when present.
+    fn columns(&self) -> usize {
+        4 + self.red.a.len() + usize::from(self.drift.is_some()) + usize::from(self.cap.is_some())
     }
 
     /// `c_r` of a bound row: `c_rᵀ z ≤ rhs` (or `=`).
@@ -490,9 +553,10 @@ impl<'a> Program<'a> {
     }
 
     /// The program in the dense IPM's form, same row layout; `None` with
-    /// equality rows, which the dense method does not handle.
+    /// equality rows, the least-tension cap or a drift bound, which the
+    /// dense method does not handle.
     pub(super) fn cone_program(&self) -> Option<ipm::ConeProgram> {
-        if self.equalities > 0 || self.cap.is_some() {
+        if self.equalities > 0 || self.cap.is_some() || self.drift.is_some() {
             return None;
         }
         let red = self.red;
@@ -556,6 +620,20 @@ impl<'a> Program<'a> {
             }
             b.extend(e.iter());
         }
+        if let (Some(d), Some(kappa)) = (&self.drift, self.kappa_column()) {
+            let r0 = b.len();
+            for k in 0..3 {
+                t.push_z_row(r0 + k, &d.k_z.row(k).transpose());
+            }
+            t.push(r0, kappa, 2.0);
+            for k in 0..7 {
+                t.push_z_row(r0 + 3 + k, &d.d_z.row(k).transpose());
+            }
+            t.push(r0 + 3, kappa, -d.ratio);
+            t.push(r0 + 10, kappa, -1.0);
+            b.extend([0.0; 10]);
+            b.push(-d.kappa_min);
+        }
         if let Some(cap) = self.cap {
             // cap − Σ t_i ≥ 0, then s_cone = [s; z] ∈ SOC(5).
             let r0 = b.len();
@@ -563,7 +641,7 @@ impl<'a> Program<'a> {
                 t.push(r0, 4 + i, 1.0);
             }
             b.push(cap);
-            t.push(r0 + 1, 4 + n, -1.0);
+            t.push(r0 + 1, self.columns() - 1, -1.0);
             for k in 0..4 {
                 t.push(r0 + 2 + k, k, -1.0);
             }
@@ -574,15 +652,15 @@ impl<'a> Program<'a> {
 
     fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
         let n = self.red.a.len();
-        let nx = 4 + n + usize::from(self.cap.is_some());
+        let nx = self.columns();
         let (t, b) = self.clarabel_data();
         let a_mat = CscMatrix::new_from_triplets(b.len(), nx, t.rows, t.cols, t.vals);
         let p_mat = CscMatrix::<f64>::zeros((nx, nx));
         let mut q = vec![0.0; nx];
         if self.cap.is_some() {
-            q[4 + n] = 1.0;
+            q[nx - 1] = 1.0;
         } else {
-            q[4..].fill(1.0);
+            q[4..4 + n].fill(1.0);
         }
 
         let inequalities = self.bound_rows.len() - self.equalities;
@@ -596,6 +674,11 @@ impl<'a> Program<'a> {
         cones.extend(std::iter::repeat_n(SupportedConeT::SecondOrderConeT(3), n));
         if self.stiffness.is_some() {
             cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+        if self.drift.is_some() {
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+            cones.push(SupportedConeT::SecondOrderConeT(7));
+            cones.push(SupportedConeT::NonnegativeConeT(1));
         }
         if self.cap.is_some() {
             cones.push(SupportedConeT::NonnegativeConeT(1));
@@ -636,6 +719,9 @@ impl<'a> Program<'a> {
     /// zero to solver tolerance, so `zᵀ g` is bounded below over the box
     /// through `v = B z`: `zᵀ g = vᵀ (B g) ≥ Σ_j min(lower_j h_j, upper_j h_j)`,
     /// `h = B g` (valid because the stiff feasible set lies inside the box).
+    /// With a drift bound the cones also involve `κ`, whose coefficient
+    /// `g_κ` is bounded over `k_min ≤ κ ≤ κ_max` (every feasible `z` has a
+    /// feasible `κ` there) by `min(k_min g_κ, κ_max g_κ)`.
     /// Because this holds for whatever duals are plugged in (they are first
     /// made feasible: `μ` clamped at 0, `y_i` scaled into the unit ball, `σ`
     /// projected onto the cone), the bound is rigorous up to floating-point
@@ -663,17 +749,30 @@ impl<'a> Program<'a> {
             value += y.dot(b);
             g -= a.transpose() * y;
         }
+        let mut r0 = offset + 3 * red.a.len();
         if let Some((gs, e)) = &self.stiffness {
-            let r0 = offset + 3 * red.a.len();
-            let sigma = project_soc(&Vector3::new(dual[r0], dual[r0 + 1], dual[r0 + 2]));
+            let sigma = project_soc(&Vector3::from_column_slice(&dual[r0..r0 + 3]));
             g += gs.transpose() * sigma;
             value -= e.dot(&sigma);
+            r0 += 3;
+        }
+        let mut kappa_slack = 0.0;
+        if let Some(d) = &self.drift {
+            let sigma_k = project_soc(&Vector3::from_column_slice(&dual[r0..r0 + 3]));
+            let sigma_d = project_soc(&SVector::<f64, 7>::from_column_slice(
+                &dual[r0 + 3..r0 + 10],
+            ));
+            let mu = dual[r0 + 10].max(0.0);
+            g += d.k_z.transpose() * sigma_k + d.d_z.transpose() * sigma_d;
+            let g_kappa = 2.0 * sigma_k[0] - d.ratio * sigma_d[0] - mu;
+            value += mu * d.kappa_min;
+            kappa_slack = (d.kappa_min * g_kappa).min(d.kappa_max * g_kappa);
         }
         let h: Vector6<f64> = red.basis * g;
         let slack: f64 = (0..6)
             .map(|j| (red.lower[j] * h[j]).min(red.upper[j] * h[j]))
             .sum();
-        Some(value + slack)
+        Some(value + slack + kappa_slack)
     }
 }
 
@@ -701,18 +800,19 @@ impl Triplets {
     }
 }
 
-/// Euclidean projection onto `SOC(3) = {(t, u) : ‖u‖ ≤ t}`.
-fn project_soc(x: &Vector3<f64>) -> Vector3<f64> {
-    let (t, u) = (x[0], Vector2::new(x[1], x[2]));
-    let r = u.norm();
+/// Euclidean projection onto `SOC(D) = {(t, u) : ‖u‖ ≤ t}`.
+fn project_soc<const D: usize>(x: &SVector<f64, D>) -> SVector<f64, D> {
+    let t = x[0];
+    let r = x.rows(1, D - 1).norm();
     if r <= t {
         *x
     } else if r <= -t {
-        Vector3::zeros()
+        SVector::zeros()
     } else {
         let k = 0.5 * (t + r);
-        let u = u * (k / r);
-        Vector3::new(k, u[0], u[1])
+        let mut p = x * (k / r);
+        p[0] = k;
+        p
     }
 }
 

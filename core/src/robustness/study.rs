@@ -77,10 +77,8 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
         .iter()
         .map(|&m| {
             planner::plan(&PlanRequest {
-                method: m,
-                k_e: base.k_e.filter(|_| m == Method::Conventional),
                 simulate: Some(Simulate::Enabled(false)),
-                ..base.clone()
+                ..planner::for_method(&base, m)
             })
             .map(|r| (m, r))
         })
@@ -100,10 +98,8 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
                 .iter()
                 .map(|(m, plan)| {
                     let on_plant = PlanRequest {
-                        method: *m,
                         plant: Some(plant.clone()),
-                        k_e: base.k_e.filter(|_| *m == Method::Conventional),
-                        ..base.clone()
+                        ..planner::for_method(&base, *m)
                     };
                     planner::run_tension(&on_plant, &plan.tension)
                 })

@@ -22,7 +22,7 @@ use super::{Ipm, POLISH_MERIT, Settings, polish};
 fn both(p: &ShapingProblem) -> (Option<Solution>, Solution) {
     let opts = first_stage_socp();
     let red = reduce(p).unwrap();
-    let program = Program::new(&red, red.stiffness.as_ref());
+    let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
     let fast = dense_ipm(p, &program, &opts, Instant::now());
     let slow = clarabel(p, &program, &opts, Instant::now()).unwrap();
     (fast, slow)
@@ -145,7 +145,7 @@ fn cone_violation(x: &DVector<f64>, linear: usize) -> f64 {
 fn dense_ipm_satisfies_the_kkt_conditions() {
     for (k, p) in families().iter().enumerate() {
         let red = reduce(p).unwrap();
-        let program = Program::new(&red, red.stiffness.as_ref());
+        let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
         let cone = program.cone_program().unwrap();
         let mut solver = Ipm::new(&cone);
         let settings = Settings {
@@ -248,7 +248,7 @@ fn declined_cases_keep_clarabels_answer() {
     p.lower[2] = vf[2];
     p.upper[2] = vf[2];
     let red = reduce(&p).unwrap();
-    let program = Program::new(&red, red.stiffness.as_ref());
+    let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
     assert!(program.cone_program().is_none());
     assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
     let sol = solve_socp(&p, &opts).unwrap();
@@ -274,7 +274,7 @@ fn declined_cases_keep_clarabels_answer() {
     up[5] = 1.0;
     let p = realistic(&mut Rng::new(1), 5, lo, up);
     let red = reduce(&p).unwrap();
-    let program = Program::new(&red, None);
+    let program = Program::new(&red, None, None);
     assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
     assert!(matches!(
         solve_socp(&p, &opts).unwrap_err(),
@@ -290,7 +290,7 @@ fn declined_cases_keep_clarabels_answer() {
         min_eigenvalue: 2.0 * reach,
     });
     let red = reduce(&p).unwrap();
-    let program = Program::new(&red, red.stiffness.as_ref());
+    let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
     assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
     assert!(matches!(
         solve_socp(&p, &opts).unwrap_err(),
