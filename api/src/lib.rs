@@ -38,9 +38,28 @@ pub struct PlanRequest {
     pub start: [f64; 2],
     /// Desired end-point position `xf` [m].
     pub goal: [f64; 2],
-    /// `shaped` (the paper's proposed method) or `conventional` (PTP, Eq. 28).
+    /// `shaped` (the paper's proposed method), `conventional` (PTP, Eq. 28)
+    /// or `tracking` (a time-varying tension that follows the desired path,
+    /// then the constant `terminal` tension; docs/model.md §22).
     #[serde(default)]
     pub method: Method,
+    /// The desired path's time profile: the paper's `cubic` (Eq. 22) or the
+    /// minimum-jerk `quintic`; used for the samples, the computed torques
+    /// and `rms_path_error`, by every method.
+    #[serde(default)]
+    pub path: PathShape,
+    /// Tracking only: the spacing of the command instants [s], in
+    /// [0.001, 0.1] and at most `arrival_time / 2`; `T` is divided into
+    /// whole steps, the last ending exactly at `T`. Default 0.01.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.001, maximum = 0.1)]
+    pub command_dt: Option<f64>,
+    /// Tracking only: the constant tension held from `T` on (default
+    /// `"shaped"`, the shaped optimum of the same request; `"conventional"`,
+    /// `N(θd)·50·1`; or six numbers, a `k_e` whose `N(θd) k_e` must lie in
+    /// the bounds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminal: Option<Terminal>,
     /// Arrival time `T` of the desired cubic path, Eq. (22) [s].
     #[serde(default = "default_arrival_time")]
     #[schema(default = 0.5, minimum = 0.001, maximum = 60.0)]
@@ -129,6 +148,9 @@ impl PlanRequest {
             start,
             goal,
             method: Method::default(),
+            path: PathShape::default(),
+            command_dt: None,
+            terminal: None,
             arrival_time: default_arrival_time(),
             samples: default_samples(),
             v_max: default_v_max(),
@@ -151,6 +173,44 @@ pub enum Method {
     #[default]
     Shaped,
     /// Use `k_e` as given (PTP control, Eq. 28).
+    Conventional,
+    /// A tension that varies along the desired path (computed torque at
+    /// every command instant), then holds a constant internal force from
+    /// the arrival time on, so convergence still rests on the potential.
+    Tracking,
+}
+
+/// The time profile of the desired straight-line path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PathShape {
+    /// The paper's cubic, Eq. (22): zero end velocity.
+    #[default]
+    Cubic,
+    /// The minimum-jerk quintic: zero end velocity and acceleration.
+    Quintic,
+}
+
+/// The terminal tension of a tracking plan.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(
+    untagged,
+    expecting = "\"shaped\", \"conventional\", or an array of six numbers (a k_e)"
+)]
+pub enum Terminal {
+    /// The tension of another method for the same request.
+    Method(TerminalMethod),
+    /// `N(θd) k_e` of this arbitrary vector [N].
+    KE([f64; 6]),
+}
+
+/// Which method's constant tension a tracking plan ends on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TerminalMethod {
+    /// The shaped optimum (with the request's bounds and stiffness floor).
+    Shaped,
+    /// `N(θd)·50·1` (Eq. 28).
     Conventional,
 }
 
@@ -393,6 +453,10 @@ pub struct PlanResponse {
     /// Path metrics, with the simulation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub metrics: Option<Metrics>,
+    /// Tracking only: the time-varying command; `tension` is its terminal
+    /// tension.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<CommandReport>,
     /// Potential grid, if requested.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub potential: Option<PotentialGrid>,
@@ -542,6 +606,31 @@ pub struct Metrics {
     /// (`final_speed` ≤ 1 mm/s). All metrics are measured on a grid of at
     /// most 2 ms, whatever the output step `dt`.
     pub converged: bool,
+    /// Tracking only: the largest `‖W(θd(t_k)) α_k − τ_d(t_k)‖` over the
+    /// command instants [N m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_torque_residual: Option<f64>,
+    /// Tracking only: the fraction of instants with some tension at a bound
+    /// and a torque residual above 1e-6 N m (the bounds cannot give the
+    /// computed torque there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturated_fraction: Option<f64>,
+}
+
+/// A time-varying tension command: `tension[k]` at `t[k]`, linear in time
+/// between instants, then `terminal` from the last instant (`T`) on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CommandReport {
+    /// Command instants `t_k = k·command_dt`, the last exactly `T` [s].
+    pub t: Vec<f64>,
+    /// `α_k` at each instant, m1..m6 [N].
+    pub tension: Vec<[f64; 6]>,
+    /// How the command runs between instants: `linear`.
+    pub hold: String,
+    /// The constant tension from `T` on [N].
+    pub terminal: [f64; 6],
+    /// `‖W(θd(t_k)) α_k − τ_d(t_k)‖` at each instant [N m].
+    pub residual: Vec<f64>,
 }
 
 /// Task-space potential grid.

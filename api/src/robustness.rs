@@ -108,6 +108,9 @@ pub struct MethodStudies {
     /// The shaped method.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shaped: Option<MethodStudy>,
+    /// The tracking method (its command, ending on its terminal tension).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<MethodStudy>,
 }
 
 /// What one method's constant tension does over the random plants.
@@ -174,4 +177,7 @@ pub struct SampleRecord {
     /// The shaped method's metrics on it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shaped: Option<Metrics>,
+    /// The tracking method's metrics on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<Metrics>,
 }

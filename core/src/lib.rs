@@ -16,12 +16,15 @@
 //! - [`internal_force`]: the null-space projector and `v = N k_e`
 //!   (Eqs. 4–5, 10–12);
 //! - [`potential`]: the potential field `P(θ)` and its stability (Eq. 14);
-//! - [`trajectory`]: the cubic desired path and computed torques (Eqs. 22–26);
+//! - [`trajectory`]: the desired path (the paper's cubic, Eq. 22, or the
+//!   minimum-jerk quintic) and computed torques (Eqs. 22–26);
 //! - [`optimizer`]: the shaping problem (Eqs. 15–21) as a second-order cone
 //!   program (a dense interior point, with Clarabel as its fallback) or by
 //!   the paper's augmented-Lagrangian Nelder–Mead;
 //! - [`simulation`]: forward dynamics under the step tension input
-//!   (Eqs. 9–11), Dormand–Prince 5(4) or RK4;
+//!   (Eqs. 9–11) or a time-varying command, Dormand–Prince 5(4) or RK4;
+//! - [`tracking`]: a tension that follows the desired path instant by
+//!   instant, then holds a constant internal force;
 //! - [`path_metrics`]: settling time, bulge and tracking error of a path;
 //! - [`equilibrium`]: where a tension really settles on another arm (the
 //!   rig, the `plant`) and the drift of that rest point per attachment error.
@@ -51,4 +54,5 @@ pub mod potential;
 pub mod robustness;
 pub mod scenarios;
 pub mod simulation;
+pub mod tracking;
 pub mod trajectory;

@@ -101,7 +101,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
                         plant: Some(plant.clone()),
                         ..planner::for_method(&base, *m)
                     };
-                    planner::run_tension(&on_plant, &plan.tension)
+                    planner::run_plan(&on_plant, plan)
                 })
                 .collect()
         })
@@ -109,6 +109,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     let mut studies = MethodStudies {
         conventional: None,
         shaped: None,
+        tracking: None,
     };
     for (k, (method, plan)) in nominal.iter().enumerate() {
         let outcome = runs.iter().map(|r| &r[k]);
@@ -116,6 +117,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
         match method {
             Method::Conventional => studies.conventional = Some(study),
             Method::Shaped => studies.shaped = Some(study),
+            Method::Tracking => studies.tracking = Some(study),
         }
     }
     let records = spec.include_samples.then(|| {
@@ -133,6 +135,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
                     plant,
                     conventional: of(Method::Conventional),
                     shaped: of(Method::Shaped),
+                    tracking: of(Method::Tracking),
                 }
             })
             .collect()

@@ -23,18 +23,38 @@ pub fn dynamics<'a>(
     tension: Vector6<f64>,
 ) -> impl Fn(f64, &State) -> State + 'a {
     let damping = arm.damping();
-    move |_t, y| {
-        let theta = Vector2::new(y[0], y[1]);
-        let theta_dot = Vector2::new(y[2], y[3]);
-        // One set of sines and cosines for M, h and W (most of the cost).
-        let pose = Pose::new(&theta);
-        let m = arm.mass_matrix_at(&pose);
-        let rhs = muscles.torque_at(arm, &pose, &tension)
-            - arm.velocity_terms_at(&pose, &theta_dot)
-            - damping * theta_dot;
-        let acc = accelerations(&m, &rhs);
-        State::new(theta_dot[0], theta_dot[1], acc[0], acc[1])
-    }
+    move |_t, y| derivative(arm, muscles, &damping, &tension, y)
+}
+
+/// [`dynamics`] under a time-varying tension given in pieces,
+/// `tension(k, t)` on piece `k` (for `integrate_piecewise`).
+pub fn dynamics_piecewise<'a>(
+    arm: &'a Arm,
+    muscles: &'a Arrangement,
+    tension: impl Fn(usize, f64) -> Vector6<f64> + 'a,
+) -> impl Fn(usize, f64, &State) -> State + 'a {
+    let damping = arm.damping();
+    move |k, t, y| derivative(arm, muscles, &damping, &tension(k, t), y)
+}
+
+/// `[θ̇, M⁻¹(Wα − h − Dθ̇)]` at `y` under tension `α`.
+fn derivative(
+    arm: &Arm,
+    muscles: &Arrangement,
+    damping: &Matrix2<f64>,
+    tension: &Vector6<f64>,
+    y: &State,
+) -> State {
+    let theta = Vector2::new(y[0], y[1]);
+    let theta_dot = Vector2::new(y[2], y[3]);
+    // One set of sines and cosines for M, h and W (most of the cost).
+    let pose = Pose::new(&theta);
+    let m = arm.mass_matrix_at(&pose);
+    let rhs = muscles.torque_at(arm, &pose, tension)
+        - arm.velocity_terms_at(&pose, &theta_dot)
+        - damping * theta_dot;
+    let acc = accelerations(&m, &rhs);
+    State::new(theta_dot[0], theta_dot[1], acc[0], acc[1])
 }
 
 /// `θ̈ = M⁻¹ rhs` of Eq. (9) by Cramer's rule: exact for the symmetric 2×2

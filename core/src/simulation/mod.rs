@@ -17,14 +17,15 @@ use thiserror::Error;
 use crate::arm::Arm;
 use crate::muscles::Arrangement;
 use crate::potential::PotentialField;
+use crate::tracking::TensionCommand;
 
 mod dynamics;
 pub mod integrator;
 
-pub use dynamics::dynamics;
+pub use dynamics::{dynamics, dynamics_piecewise};
 pub use integrator::{
     DEFAULT_ATOL, DEFAULT_MAX_STEPS, DEFAULT_RTOL, IntegrationError, Integrator, MAX_DURATION,
-    MAX_SAMPLES, MIN_DT, MIN_RTOL, SimOptions, integrate, output_samples,
+    MAX_SAMPLES, MIN_DT, MIN_RTOL, SimOptions, integrate, integrate_piecewise, output_samples,
 };
 
 /// Arm state `[θ1, θ2, θ̇1, θ̇2]` (rad, rad/s).
@@ -84,6 +85,29 @@ pub fn simulate(
     }
     let y0 = State::new(theta0[0], theta0[1], 0.0, 0.0);
     Ok(integrate(dynamics(arm, muscles, *tension), y0, opts)?)
+}
+
+/// Simulates the arm from rest at `theta0` under a time-varying `command`
+/// (docs/model.md §22): linear between the command instants, then the
+/// terminal tension. Each segment between instants, and the terminal hold,
+/// is a piece of `integrate_piecewise`, so the integrator never steps
+/// across a kink of the input or across the step at `T`.
+pub fn simulate_command(
+    arm: &Arm,
+    muscles: &Arrangement,
+    command: &TensionCommand,
+    theta0: Vector2<f64>,
+    opts: &SimOptions,
+) -> Result<Trajectory, SimError> {
+    let values = command.tension.iter().chain(std::iter::once(&command.terminal));
+    for alpha in values {
+        if let Some((index, &value)) = alpha.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(SimError::Tension { index, value });
+        }
+    }
+    let y0 = State::new(theta0[0], theta0[1], 0.0, 0.0);
+    let f = dynamics_piecewise(arm, muscles, |k, t| command.on_piece(k, t));
+    Ok(integrate_piecewise(f, command.breaks(), y0, opts)?)
 }
 
 /// Mechanical energy at `state`: kinetic energy `½θ̇ᵀM(θ)θ̇` plus the

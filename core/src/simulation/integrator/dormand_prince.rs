@@ -127,8 +127,18 @@ fn initial_step<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, 
 /// Integrates over `grid` with the adaptive Dormand–Prince 5(4) pair (see
 /// [`Integrator::DormandPrince45`](super::Integrator::DormandPrince45));
 /// `rtol`, `atol` and `max_steps` are validated by the caller.
-pub(super) fn solve<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
+///
+/// Piece `k` of the right-hand side, `f(k, t, y)`, holds between
+/// `breaks[k − 1]` and `breaks[k]` (increasing, inside the horizon): steps
+/// end exactly on every break, and the first stage after one is evaluated
+/// afresh with the next piece, so no step straddles a kink or a jump of the
+/// input.
+pub(super) fn solve<
+    const N: usize,
+    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
+>(
     mut f: F,
+    breaks: &[f64],
     y0: SVector<f64, N>,
     grid: &Grid,
     rtol: f64,
@@ -139,11 +149,20 @@ pub(super) fn solve<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f
     let hmax = t_end;
     let mut out = Output::new(grid, y0);
     let mut evaluations = 1;
-    let mut k1 = f(0.0, &y0);
+    let mut piece = 0;
+    let mut k1 = f(piece, 0.0, &y0);
     if !is_finite(&k1) {
         return Err(IntegrationError::NonFinite { t: 0.0 });
     }
-    let mut h = initial_step(&mut f, &y0, &k1, rtol, atol, hmax, &mut evaluations);
+    let mut h = initial_step(
+        &mut |t, y| f(0, t, y),
+        &y0,
+        &k1,
+        rtol,
+        atol,
+        hmax,
+        &mut evaluations,
+    );
     let mut t = 0.0;
     let mut y = y0;
     let (mut steps, mut rejected, mut attempts) = (0usize, 0usize, 0usize);
@@ -167,15 +186,17 @@ pub(super) fn solve<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f
             });
         }
         attempts += 1;
-        // Stretch the step by up to 1% to reach the end rather than leave a
-        // sliver; the last step ends exactly at `t_end`.
-        let last = t + 1.01 * h >= t_end;
+        // Stretch the step by up to 1% to reach the end of the piece rather
+        // than leave a sliver; the last step ends exactly there.
+        let piece_end = breaks.get(piece).copied().unwrap_or(t_end);
+        let last = t + 1.01 * h >= piece_end;
         if last {
-            h = t_end - t;
+            h = piece_end - t;
         }
-        let t_new = if last { t_end } else { t + h };
+        let t_new = if last { piece_end } else { t + h };
 
-        let Some(stages) = dp_stages(&mut f, t, &y, &k1, h, &mut evaluations) else {
+        let mut f_piece = |s: f64, y: &SVector<f64, N>| f(piece, s, y);
+        let Some(stages) = dp_stages(&mut f_piece, t, &y, &k1, h, &mut evaluations) else {
             // A non-finite stage: the trial step left the region where `f` is
             // finite. Retry with the largest permitted decrease.
             non_finite_at = Some(t + h);
@@ -215,6 +236,15 @@ pub(super) fn solve<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f
             y = y_new;
             k1 = k7;
             h = h_new.min(hmax);
+            if last && t < t_end {
+                // A break: the next piece starts with its own slope.
+                piece += 1;
+                k1 = f(piece, t, &y);
+                evaluations += 1;
+                if !is_finite(&k1) {
+                    return Err(IntegrationError::NonFinite { t });
+                }
+            }
             last_rejected = false;
             non_finite_at = None;
         } else {

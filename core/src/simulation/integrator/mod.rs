@@ -110,6 +110,15 @@ pub struct Trajectory<const N: usize> {
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 #[non_exhaustive]
 pub enum IntegrationError {
+    /// The breaks of a piecewise right-hand side are not finite, negative,
+    /// or not strictly increasing.
+    #[error("break {index} at t = {value} s is not finite, negative, or not after the previous one")]
+    Breaks {
+        /// 0-based index of the offending break.
+        index: usize,
+        /// Its time \[s\].
+        value: f64,
+    },
     /// The horizon is not a finite value in `(0, max]`.
     #[error("duration {value} s is outside (0, {max}] s")]
     Duration {
@@ -211,11 +220,43 @@ pub enum IntegrationError {
 /// retries with smaller steps, since an over-long trial step can leave the
 /// region where `f` is defined).
 pub fn integrate<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
-    f: F,
+    mut f: F,
+    y0: SVector<f64, N>,
+    opts: &SimOptions,
+) -> Result<Trajectory<N>, IntegrationError> {
+    integrate_piecewise(|_, t, y| f(t, y), &[], y0, opts)
+}
+
+/// [`integrate`] for a right-hand side given in pieces: piece `k`,
+/// `f(k, t, y)`, holds from `breaks[k − 1]` (0 for the first) to
+/// `breaks[k]` (the horizon for the last). Every integrator step ends on
+/// each break and the next piece starts with a fresh slope, so an input
+/// with kinks or jumps at the breaks is integrated exactly as if the
+/// integrator were restarted there, never smoothed across. Breaks must be
+/// finite and strictly increasing; those at or after `opts.duration` are
+/// ignored (the run ends before them), as is a break at 0.
+pub fn integrate_piecewise<
+    const N: usize,
+    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
+>(
+    mut f: F,
+    breaks: &[f64],
     y0: SVector<f64, N>,
     opts: &SimOptions,
 ) -> Result<Trajectory<N>, IntegrationError> {
     let grid = Grid::new(opts.duration, opts.dt)?;
+    let mut previous = f64::NEG_INFINITY;
+    for (index, &value) in breaks.iter().enumerate() {
+        if !(value.is_finite() && value >= 0.0 && value > previous) {
+            return Err(IntegrationError::Breaks { index, value });
+        }
+        previous = value;
+    }
+    // A break at 0 starts the first piece with no length: skip its piece.
+    let skipped = usize::from(breaks.first() == Some(&0.0));
+    let inside = breaks[skipped..].partition_point(|&b| b < opts.duration);
+    let breaks = &breaks[skipped..skipped + inside];
+    let f = move |k: usize, t: f64, y: &SVector<f64, N>| f(k + skipped, t, y);
     if opts.max_steps < 1 {
         return Err(IntegrationError::MaxSteps {
             value: opts.max_steps,
@@ -237,7 +278,7 @@ pub fn integrate<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64,
             if !(atol.is_finite() && atol > 0.0) {
                 return Err(IntegrationError::AbsoluteTolerance { value: atol });
             }
-            dormand_prince::solve(f, y0, &grid, rtol, atol, opts.max_steps)
+            dormand_prince::solve(f, breaks, y0, &grid, rtol, atol, opts.max_steps)
         }
         Integrator::Rk4 { step } => {
             if !(step.is_finite() && step > 0.0 && step <= opts.duration) {
@@ -246,7 +287,7 @@ pub fn integrate<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64,
                     max: opts.duration,
                 });
             }
-            rk4::solve(f, y0, &grid, step, opts.max_steps)
+            rk4::solve(f, breaks, y0, &grid, step, opts.max_steps)
         }
     }
 }

@@ -10,71 +10,89 @@ use super::{Grid, IntegrationError, Output, Trajectory, is_finite, whole_interva
 /// not above `step` that lands on the end (see
 /// [`Integrator::Rk4`](super::Integrator::Rk4)); `step` is validated by the
 /// caller.
-pub(super) fn solve<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
+///
+/// Piece `k` of the right-hand side, `f(k, t, y)`, holds between
+/// `breaks[k − 1]` and `breaks[k]` (increasing, inside the horizon): each
+/// piece gets the largest uniform step not above `step` that lands on its
+/// end, and starts with its own slope.
+pub(super) fn solve<
+    const N: usize,
+    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
+>(
     mut f: F,
+    breaks: &[f64],
     y0: SVector<f64, N>,
     grid: &Grid,
     step: f64,
     max_steps: usize,
 ) -> Result<Trajectory<N>, IntegrationError> {
     let t_end = grid.duration;
-    // `step ≤ duration` (validated), so the count is at least 1 and at most
-    // duration / step; `None` only for absurdly small steps.
-    let n_steps = whole_intervals(t_end, step).unwrap_or(usize::MAX);
-    let h = t_end / n_steps as f64;
-    if n_steps > max_steps {
+    let ends: Vec<f64> = breaks.iter().copied().chain(std::iter::once(t_end)).collect();
+    // Every piece is at least one step; `None` only for absurdly small steps.
+    let counts: Vec<usize> = ends
+        .iter()
+        .scan(0.0, |start, &end| {
+            let n = whole_intervals(end - *start, step).unwrap_or(usize::MAX / 2);
+            *start = end;
+            Some(n)
+        })
+        .collect();
+    let total = counts.iter().fold(0usize, |a, &n| a.saturating_add(n));
+    if total > max_steps {
         return Err(IntegrationError::StepLimit {
             limit: max_steps,
-            t: max_steps as f64 * h,
+            t: max_steps as f64 * (t_end / total as f64),
         });
     }
     let mut out = Output::new(grid, y0);
-    let mut evaluations = 1;
+    let mut evaluations = 0;
     let mut y = y0;
-    let mut f0 = f(0.0, &y0);
-    if !is_finite(&f0) {
-        return Err(IntegrationError::NonFinite { t: 0.0 });
-    }
-    let mut eval = |s: f64, ys: &SVector<f64, N>, evaluations: &mut usize| {
+    let mut eval = |piece: usize, s: f64, ys: &SVector<f64, N>, evaluations: &mut usize| {
         *evaluations += 1;
-        let k = f(s, ys);
+        let k = f(piece, s, ys);
         if is_finite(&k) && is_finite(ys) {
             Ok(k)
         } else {
             Err(IntegrationError::NonFinite { t: s })
         }
     };
-    for i in 0..n_steps {
-        let t = i as f64 * h;
-        let t_new = if i + 1 == n_steps {
-            t_end
-        } else {
-            (i + 1) as f64 * h
-        };
-        let k1 = f0;
-        let k2 = eval(t + 0.5 * h, &(y + k1 * (0.5 * h)), &mut evaluations)?;
-        let k3 = eval(t + 0.5 * h, &(y + k2 * (0.5 * h)), &mut evaluations)?;
-        let k4 = eval(t + h, &(y + k3 * h), &mut evaluations)?;
-        let y_new = y + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-        // f at the new point: the Hermite end slope and the next step's k1.
-        let f_new = eval(t_new, &y_new, &mut evaluations)?;
-        if out.next_time().is_some_and(|ts| ts <= t_new) {
-            let (y_old, f_old) = (y, k1);
-            out.fill(t_new, &y_new, |s| {
-                // Cubic Hermite basis on [t, t_new] in σ = (s−t)/h.
-                let sg = (s - t) / h;
-                let sg1 = 1.0 - sg;
-                let h00 = (1.0 + 2.0 * sg) * sg1 * sg1;
-                let h10 = sg * sg1 * sg1;
-                let h01 = sg * sg * (3.0 - 2.0 * sg);
-                let h11 = -sg * sg * sg1;
-                y_old * h00 + f_old * (h10 * h) + y_new * h01 + f_new * (h11 * h)
-            });
+    let mut start = 0.0;
+    for (piece, (&end, &n_steps)) in ends.iter().zip(&counts).enumerate() {
+        let h = (end - start) / n_steps as f64;
+        let mut f0 = eval(piece, start, &y, &mut evaluations)?;
+        for i in 0..n_steps {
+            let t = start + i as f64 * h;
+            let t_new = if i + 1 == n_steps {
+                end
+            } else {
+                start + (i + 1) as f64 * h
+            };
+            let k1 = f0;
+            let k2 = eval(piece, t + 0.5 * h, &(y + k1 * (0.5 * h)), &mut evaluations)?;
+            let k3 = eval(piece, t + 0.5 * h, &(y + k2 * (0.5 * h)), &mut evaluations)?;
+            let k4 = eval(piece, t + h, &(y + k3 * h), &mut evaluations)?;
+            let y_new = y + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+            // f at the new point: the Hermite end slope and the next step's k1.
+            let f_new = eval(piece, t_new, &y_new, &mut evaluations)?;
+            if out.next_time().is_some_and(|ts| ts <= t_new) {
+                let (y_old, f_old) = (y, k1);
+                out.fill(t_new, &y_new, |s| {
+                    // Cubic Hermite basis on [t, t_new] in σ = (s−t)/h.
+                    let sg = (s - t) / h;
+                    let sg1 = 1.0 - sg;
+                    let h00 = (1.0 + 2.0 * sg) * sg1 * sg1;
+                    let h10 = sg * sg1 * sg1;
+                    let h01 = sg * sg * (3.0 - 2.0 * sg);
+                    let h11 = -sg * sg * sg1;
+                    y_old * h00 + f_old * (h10 * h) + y_new * h01 + f_new * (h11 * h)
+                });
+            }
+            y = y_new;
+            f0 = f_new;
         }
-        y = y_new;
-        f0 = f_new;
+        start = end;
     }
-    Ok(out.finish(n_steps, 0, evaluations))
+    Ok(out.finish(total, 0, evaluations))
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use musculoplan_api::{
     ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, IntegratorKind, LinkSpec, Method,
     Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PlantEquilibrium,
     PotentialGrid, Sensitivity, SensitivityBound, Simulate, SimulateOptions, SimulationReport,
-    Solver, StabilityReport,
+    Solver, StabilityReport, Terminal, TerminalMethod,
 };
 use nalgebra::{Vector2, Vector6};
 use rayon::prelude::*;
@@ -25,7 +25,10 @@ use crate::optimizer::{
 use crate::path_metrics::path_metrics;
 use crate::potential::{MAX_GRID_CELLS, PotentialField, linspace};
 use crate::simulation::{self, IntegrationError, Integrator, SimOptions};
-use crate::trajectory::CubicPath;
+use crate::tracking::TensionCommand;
+use crate::trajectory::DesiredPath;
+
+mod tracking;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
 pub const MAX_SAMPLES: u32 = 1000;
@@ -240,7 +243,7 @@ struct Setup {
     theta0: Vector2<f64>,
     theta_d: Vector2<f64>,
     null_space: NullSpace,
-    path: CubicPath,
+    path: DesiredPath,
     lower: Vector6<f64>,
     upper: Vector6<f64>,
 }
@@ -317,17 +320,19 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
     }
     if let Some(k) = &req.k_e {
         finite("k_e", k)?;
-        if req.method == Method::Shaped {
-            // Never ignore a field the user typed: the shaped method
-            // computes k_e, so a given one would silently not be used.
+        if req.method != Method::Conventional {
+            // Never ignore a field the user typed: the other methods
+            // compute k_e, so a given one would silently not be used.
             return Err(Error::field(
                 ErrorCode::InvalidRequest,
                 "k_e",
-                "is used only by \"method\": \"conventional\"; the shaped method computes k_e \
-                 itself (drop k_e, or ask for the conventional method)",
+                "is used only by \"method\": \"conventional\"; the shaped and tracking methods \
+                 compute k_e themselves (drop k_e, or ask for the conventional method; a \
+                 tracking plan takes its end tension as `terminal`)",
             ));
         }
     }
+    tracking::check_fields(req)?;
     if let Some(k) = req.min_stiffness {
         finite("min_stiffness", &[k])?;
         if !(0.0..=MAX_STIFFNESS).contains(&k) {
@@ -341,7 +346,7 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
         }
     }
     if let Some(bound) = &req.max_sensitivity {
-        check_sensitivity_bound(req.method, bound)?;
+        check_sensitivity_bound(optimised(req), bound)?;
         if !req.min_stiffness.is_some_and(|k| k > 0.0) {
             return Err(Error::field(
                 ErrorCode::InvalidRequest,
@@ -377,10 +382,11 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
         .transpose()?;
     Ok(Setup {
         plant,
-        path: CubicPath {
+        path: DesiredPath {
             start,
             goal,
             arrival_time: req.arrival_time,
+            shape: req.path,
         },
         model,
         theta0,
@@ -391,16 +397,27 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
     })
 }
 
-/// `max_sensitivity`: shaped method only (a conventional `k_e` is not
-/// optimised, so the bound would silently not apply), finite, positive and
-/// below its cap.
-fn check_sensitivity_bound(method: Method, bound: &SensitivityBound) -> Result<(), Error> {
-    if method != Method::Shaped {
+/// Whether the request's (terminal) tension is the shaped optimum: the
+/// shaped method, or tracking ending on it.
+fn optimised(req: &PlanRequest) -> bool {
+    match req.method {
+        Method::Shaped => true,
+        Method::Conventional => false,
+        Method::Tracking => tracking::terminal(req) == Terminal::Method(TerminalMethod::Shaped),
+    }
+}
+
+/// `max_sensitivity`: an optimised tension only (a conventional `k_e` is
+/// not optimised, so the bound would silently not apply), finite, positive
+/// and below its cap.
+fn check_sensitivity_bound(optimised: bool, bound: &SensitivityBound) -> Result<(), Error> {
+    if !optimised {
         return Err(Error::field(
             ErrorCode::InvalidRequest,
             "max_sensitivity",
-            "bounds the optimised tension of \"method\": \"shaped\"; the conventional \
-             method uses k_e as given (drop max_sensitivity, or ask for the shaped method)",
+            "bounds the optimised tension of \"method\": \"shaped\" (or of tracking ending \
+             on it); the conventional method uses k_e as given (drop max_sensitivity, or ask \
+             for the shaped method)",
         ));
     }
     let (field, value, cap, unit) = match *bound {
@@ -577,10 +594,13 @@ fn six(v: &Vector6<f64>) -> [f64; 6] {
 /// one method reads (`k_e` for conventional, `max_sensitivity` for shaped)
 /// kept for that method and dropped for the other, which would refuse them.
 pub fn for_method(req: &PlanRequest, method: Method) -> PlanRequest {
+    let tracking = method == Method::Tracking;
     PlanRequest {
         method,
         k_e: req.k_e.filter(|_| method == Method::Conventional),
-        max_sensitivity: req.max_sensitivity.filter(|_| method == Method::Shaped),
+        max_sensitivity: req.max_sensitivity.filter(|_| method != Method::Conventional),
+        command_dt: req.command_dt.filter(|_| tracking),
+        terminal: req.terminal.filter(|_| tracking),
         ..req.clone()
     }
 }
@@ -616,8 +636,8 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
         upper: s.upper,
         // The stiffness requirement applies to the optimised input only; a
         // given k_e is reported with its stability verdict as it is.
-        stiffness: match (req.method, req.min_stiffness) {
-            (Method::Shaped, Some(k_min)) => Some(Stiffness {
+        stiffness: match (optimised(req), req.min_stiffness) {
+            (true, Some(k_min)) => Some(Stiffness {
                 hessians: muscles.length_hessians(arm, &s.theta_d),
                 min_eigenvalue: k_min,
             }),
@@ -625,9 +645,13 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
         },
         drift: bound_per_mm.map(|per_mm| certified.bound(per_mm)),
     };
-    let (v, optimizer) = match req.method {
-        Method::Conventional => conventional(req, &problem)?,
-        Method::Shaped => shaped(req.solver, &problem).map_err(|e| {
+    let (v, optimizer) = match (req.method, tracking::terminal(req)) {
+        (Method::Conventional, _) => conventional(req.k_e, "k_e", &problem)?,
+        (Method::Tracking, Terminal::Method(TerminalMethod::Conventional)) => {
+            conventional(None, "terminal", &problem)?
+        }
+        (Method::Tracking, Terminal::KE(k_e)) => conventional(Some(k_e), "terminal", &problem)?,
+        _ => shaped(req.solver, &problem).map_err(|e| {
             let default_muscles = req.arm.as_ref().is_none_or(|a| a.muscles.is_none());
             if e.code == ErrorCode::Infeasible
                 && default_muscles
@@ -643,6 +667,14 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
                 e
             }
         })?,
+    };
+    // Tracking: the command that follows the path and ends on `v`.
+    let followed = (req.method == Method::Tracking)
+        .then(|| tracking::command(req, &s, &v))
+        .transpose()?;
+    let input = match &followed {
+        Some(plan) => Input::Command(&plan.command),
+        None => Input::Constant(&v),
     };
     let field = PotentialField::new(arm, muscles, &s.theta_d, v);
     let stability = field.stability(&s.theta_d);
@@ -674,7 +706,12 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     });
     let (simulation, metrics) = match sim {
         Some(opts) => {
-            let (report, metrics) = simulate(&s, &v, &opts)?;
+            let (report, mut metrics) = simulate(&s, input, &opts)?;
+            if let Some(plan) = &followed {
+                let (worst, saturated) = tracking::quality(plan);
+                metrics.max_torque_residual = Some(worst);
+                metrics.saturated_fraction = Some(saturated);
+            }
             (Some(report), Some(metrics))
         }
         None => (None, None),
@@ -692,7 +729,12 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             points: samples.iter().map(|x| pair(&x.x)).collect(),
             joint: samples.iter().map(|x| pair(&x.theta)).collect(),
             torques: samples.iter().map(|x| pair(&x.torque)).collect(),
-            achieved_torques: problem.w_samples.iter().map(|w| pair(&(w * v))).collect(),
+            achieved_torques: problem
+                .w_samples
+                .iter()
+                .zip(&samples)
+                .map(|(w, x)| pair(&(w * input.at(x.t))))
+                .collect(),
         },
         stability: StabilityReport {
             hessian: [
@@ -706,14 +748,32 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
         plant_equilibrium,
         simulation,
         metrics,
+        command: followed.as_ref().map(tracking::report),
         potential,
     })
+}
+
+/// What a plan feeds the arm: one constant tension, or a tracking command.
+#[derive(Clone, Copy)]
+enum Input<'a> {
+    Constant(&'a Vector6<f64>),
+    Command(&'a TensionCommand),
+}
+
+impl Input<'_> {
+    /// The tension at `t`.
+    fn at(&self, t: f64) -> Vector6<f64> {
+        match self {
+            Input::Constant(v) => **v,
+            Input::Command(c) => c.at(t),
+        }
+    }
 }
 
 /// Runs the forward simulation of a plan and measures its path.
 fn simulate(
     s: &Setup,
-    v: &Vector6<f64>,
+    input: Input<'_>,
     opts: &SimOptions,
 ) -> Result<(SimulationReport, Metrics), Error> {
     // The plant when there is one, else the model itself.
@@ -729,8 +789,11 @@ fn simulate(
         dt: opts.dt / m as f64,
         ..*opts
     };
-    let traj = simulation::simulate(arm, &model.muscles, v, theta0, &fine)
-        .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
+    let traj = match input {
+        Input::Constant(v) => simulation::simulate(arm, &model.muscles, v, theta0, &fine),
+        Input::Command(c) => simulation::simulate_command(arm, &model.muscles, c, theta0, &fine),
+    }
+    .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
     let mut x = Vec::with_capacity(traj.y.len());
     let mut peak_speed: f64 = 0.0;
     let mut final_speed = 0.0;
@@ -776,6 +839,8 @@ fn simulate(
             peak_speed,
             final_speed,
             converged: metrics.converged && final_speed <= REST_SPEED,
+            max_torque_residual: None,
+            saturated_fraction: None,
         },
     ))
 }
@@ -785,12 +850,14 @@ fn simulate(
 const BOUND_TOLERANCE: f64 = 1e-9;
 
 /// The conventional PTP method: `v = N(θd) k_e` with the given (or Eq. 28's)
-/// `k_e`, refused if the wires would have to push or exceed their limits.
+/// `k_e`, refused (naming `field`, where the `k_e` came from) if the wires
+/// would have to push or exceed their limits.
 fn conventional(
-    req: &PlanRequest,
+    k_e: Option<[f64; 6]>,
+    field: &str,
     problem: &ShapingProblem,
 ) -> Result<(Vector6<f64>, OptimizerReport), Error> {
-    let k_e = req.k_e.map(Vector6::from).unwrap_or_else(conventional_k_e);
+    let k_e = k_e.map(Vector6::from).unwrap_or_else(conventional_k_e);
     let v = problem.projector * k_e;
     let excess = |j: usize| (problem.lower[j] - v[j]).max(v[j] - problem.upper[j]);
     let worst = (0..6)
@@ -799,7 +866,7 @@ fn conventional(
     if let Some(j) = worst {
         return Err(Error::field(
             ErrorCode::Infeasible,
-            "k_e",
+            field,
             format!(
                 "gives tension m{} = {:.4} N outside [v_min, v_max] = [{}, {}] N",
                 j + 1,
@@ -900,21 +967,36 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
         .ok_or_else(|| Error::field(ErrorCode::OutOfRange, "potential", "no grid was computed"))
 }
 
-/// The metrics of running the constant tension `v` on the request's `plant`
-/// (or `arm`) exactly as [`plan`] simulates its own tension: the same
-/// validation, start pose and simulation, without planning. For studies
-/// that run one plan on many plants; with `v` = `plan(req).tension` the
-/// result equals `plan(req).metrics` bit for bit.
-pub fn run_tension(req: &PlanRequest, v: &[f64; 6]) -> Result<Metrics, Error> {
+/// The metrics of running a plan's input (its `command` when it has one,
+/// else its constant `tension`) on the request's `plant` (or `arm`)
+/// exactly as [`plan`] simulates it: the same validation, start pose and
+/// simulation, without planning. For studies that run one plan on many
+/// plants; with `planned = plan(req)` the result equals `planned.metrics`
+/// bit for bit.
+pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<Metrics, Error> {
     let s = setup(req)?;
     let opts = sim_options(req.simulate.as_ref())?.ok_or_else(|| {
         Error::field(
             ErrorCode::InvalidRequest,
             "simulate",
-            "running a tension needs a simulation",
+            "running a plan needs a simulation",
         )
     })?;
-    simulate(&s, &Vector6::from(*v), &opts).map(|(_, metrics)| metrics)
+    let tension = Vector6::from(planned.tension);
+    let command = planned.command.as_ref().map(|c| TensionCommand {
+        t: c.t.clone(),
+        tension: c.tension.iter().map(|a| Vector6::from(*a)).collect(),
+        terminal: Vector6::from(c.terminal),
+    });
+    let input = match &command {
+        Some(c) => Input::Command(c),
+        None => Input::Constant(&tension),
+    };
+    let (_, mut metrics) = simulate(&s, input, &opts)?;
+    // The command's own quality does not depend on the plant.
+    metrics.max_torque_residual = planned.metrics.as_ref().and_then(|m| m.max_torque_residual);
+    metrics.saturated_fraction = planned.metrics.as_ref().and_then(|m| m.saturated_fraction);
+    Ok(metrics)
 }
 
 /// Plans many requests in parallel (rayon), results in request order.
