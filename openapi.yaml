@@ -1132,6 +1132,11 @@ paths:
         of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
         request turns it off; the potential figure uses the request's grid
         (capped at 120 points per axis) or a default box around start and goal.
+        `robustness` runs the request's `robustness` study exactly as
+        `POST /v1/robustness` does (same validation, bounds and seeded plants,
+        taking every worker of the pool) and draws each plant's end point around
+        the goal with the linearised drift circle, and the distribution of the
+        final error with its p50 and p90.
       operationId: plot
       parameters:
       - name: kind
@@ -1146,9 +1151,10 @@ paths:
           - timeseries
           - tension
           - potential
+          - robustness
         example: path
       requestBody:
-        description: The same body as `POST /v1/plan`; its `method` is ignored (both are drawn).
+        description: The same body as `POST /v1/plan`; its `method` is ignored (both are drawn). Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.
         content:
           application/json:
             schema:
@@ -1191,7 +1197,7 @@ paths:
                 error:
                   code: not_found
                   field: kind
-                  message: unknown plot kind `fig7`; expected one of path, timeseries, tension, potential
+                  message: unknown plot kind `fig7`; expected one of path, timeseries, tension, potential, robustness
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -1945,6 +1951,31 @@ components:
       enum:
       - positive
       - negative
+    EndPoints:
+      type: object
+      description: |-
+        Each method's end point at the end of the simulation on one plant [m]
+        (the last sample of `simulation.x` of the replayed plan; its distance to
+        the goal is `final_error`). Where the rest point is, not only how far: a
+        drift that always points the same way is a bias to correct, a scatter
+        is not.
+      properties:
+        conventional:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: The conventional method's (absent if it failed or was not run).
+        shaped:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: The shaped method's.
     ErrorBody:
       type: object
       description: Error body of every failed request.
@@ -3152,7 +3183,9 @@ components:
           - 'null'
           items:
             $ref: '#/components/schemas/SampleRecord'
-          description: 'With `include_samples`: every plant and its metrics, in draw order.'
+          description: |-
+            With `include_samples`: every plant with its metrics and end points,
+            in draw order.
         samples:
           type: integer
           format: int32
@@ -3172,8 +3205,9 @@ components:
         include_samples:
           type: boolean
           description: |-
-            Also return every plant (in `arm` format) and its metrics, so any
-            sample can be replayed through `POST /v1/plan` with `plant`.
+            Also return every plant (in `arm` format) with each method's metrics
+            and end point, so any sample can be replayed through `POST /v1/plan`
+            with `plant`.
         methods:
           type: array
           items:
@@ -3208,6 +3242,9 @@ components:
           - $ref: '#/components/schemas/Metrics'
             description: The conventional method's metrics on it (`null` if it failed).
           - type: 'null'
+        end_points:
+          $ref: '#/components/schemas/EndPoints'
+          description: Where each method's end point was at the end of the simulation.
         plant:
           $ref: '#/components/schemas/ArmSpec'
           description: The plant, ready to send as a request's `plant`.

@@ -28,13 +28,14 @@
 //!
 //! In this crate:
 //! - [`http`]: axum routes for the v1 contract, one module per resource
-//!   (`plan`, `batch`, `potential`, `plot`, `scenarios`, `health`,
-//!   `metrics`, `bridge`, the page at `/`). CPU work runs on a bounded
-//!   blocking pool ([`http::pool`]: 503 + `Retry-After` when full, 504 past
-//!   the compute limit); every error, axum's own rejections included, is the
-//!   JSON error object, and [`http::error`] maps each [`error::ErrorCode`] to
-//!   its status in one exhaustive match;
-//! - [`plot`]: the paper's figures as SVG (plotters);
+//!   (`plan`, `batch`, `potential`, `robustness`, `plot`, `scenarios`,
+//!   `health`, `metrics`, `bridge`, the page at `/`). CPU work runs on a
+//!   bounded blocking pool ([`http::pool`]: 503 + `Retry-After` when full,
+//!   504 past the compute limit); every error, axum's own rejections
+//!   included, is the JSON error object, and [`http::error`] maps each
+//!   [`error::ErrorCode`] to its status in one exhaustive match;
+//! - [`plot`]: the paper's figures as SVG (plotters), and the robustness
+//!   study's (end points around the goal, distribution of the final error);
 //! - [`bridge`]: the motor bridge. Sans-IO cores (safety clamps and slew
 //!   limit, set-point profile, codecs, simulated rig, the client's session
 //!   core) are tested without sockets; the hub and SQLite journal are the

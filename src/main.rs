@@ -72,7 +72,8 @@ enum Command {
     },
     /// Plan one request with both methods (shaped and conventional) and
     /// print figure KIND (`path`, `timeseries`, `tension`, `potential`) as
-    /// SVG.
+    /// SVG; `robustness` runs the request's study (as `robustness` does)
+    /// and draws it.
     #[cfg(feature = "server")]
     Plot {
         /// Which figure.

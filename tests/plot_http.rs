@@ -8,6 +8,7 @@ mod support;
 use std::sync::mpsc;
 use std::time::Duration;
 
+use musculoplan::http::plot::OMITTED_METHOD;
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::scenarios;
 use reqwest::StatusCode;
@@ -29,12 +30,23 @@ fn quick_fig4() -> Value {
     req
 }
 
+/// [`quick_fig4`] as a study: 24 seeded plants with 0.5 mm attachment
+/// error (the sample records are not asked for: the figure needs no flag).
+fn quick_study() -> Value {
+    let mut req = quick_fig4();
+    req["robustness"] = json!({"samples": 24, "seed": 7, "perturbation": {"attachment": 0.0005}});
+    req
+}
+
 #[tokio::test]
 async fn every_kind_is_the_library_figure_as_image_svg_xml() {
     let server = Server::start(config(2, 8)).await;
-    let body = quick_fig4();
-    let req: musculoplan_api::PlanRequest = serde_json::from_value(body.clone()).unwrap();
     for kind in PlotKind::ALL {
+        let body = match kind {
+            PlotKind::Robustness => quick_study(),
+            _ => quick_fig4(),
+        };
+        let req: musculoplan_api::PlanRequest = serde_json::from_value(body.clone()).unwrap();
         let r = post(&server, &format!("/v1/plot/{kind}"), &body).await;
         assert_eq!(r.status(), StatusCode::OK, "{kind}");
         assert_eq!(r.headers()["content-type"], "image/svg+xml");
@@ -109,11 +121,177 @@ async fn bad_kinds_and_bad_requests_are_json_errors() {
     server.stop().await;
 }
 
+/// The `<text>` contents of an SVG document.
+fn texts(doc: &roxmltree::Document<'_>) -> Vec<String> {
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text().map(|t| t.trim().to_string()))
+        .collect()
+}
+
 #[tokio::test]
-async fn figures_run_on_the_bounded_pool() {
-    // One worker, no queue: while a job holds the worker, a figure is refused
-    // with 503 (not computed on the async runtime); once released it is drawn.
-    let server = Server::start(config(1, 0)).await;
+async fn the_robustness_figure_draws_every_plant_and_the_studys_percentiles() {
+    let server = Server::start(config(2, 8)).await;
+    let body = quick_study();
+    let r = post(&server, "/v1/plot/robustness", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert_eq!(r.headers()["content-type"], "image/svg+xml");
+    assert!(r.headers().get(OMITTED_METHOD).is_none());
+    let svg = r.text().await.unwrap();
+    let r = post(&server, "/v1/robustness", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let report: Value = r.json().await.unwrap();
+    assert!(
+        report.get("plants").is_none(),
+        "the caller did not ask for them"
+    );
+
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let class = |n: &roxmltree::Node<'_, '_>, c: &str| n.attribute("class") == Some(c);
+    let shown = texts(&doc);
+    assert!(
+        shown
+            .iter()
+            .any(|t| t.contains("24 random plants (seed 7): σ attachment 0.5 mm")),
+        "{shown:?}"
+    );
+    for method in ["shaped", "conventional"] {
+        let study = &report["methods"][method];
+        assert_eq!(study["failed"], json!([]), "{method}");
+        // One marker per plant.
+        let markers = doc
+            .descendants()
+            .filter(|n| class(n, "end-points") && n.attribute("data-method") == Some(method))
+            .flat_map(|g| g.children().filter(|n| class(n, "end-point")))
+            .count();
+        assert_eq!(markers, 24, "{method}");
+        // The p50 and p90 written on the figure are the report's.
+        let label = shown
+            .iter()
+            .find_map(|t| t.strip_prefix(&format!("{method}: p50 = ")))
+            .unwrap_or_else(|| panic!("no {method} p50 label in {shown:?}"));
+        let (p50, rest) = label.split_once(" mm · p90 = ").unwrap();
+        let p90 = rest.split(" mm").next().unwrap();
+        for (shown, key) in [(p50, "p50"), (p90, "p90")] {
+            let want = study["final_error"][key].as_f64().unwrap() * 1e3;
+            assert_eq!(shown, format!("{want:.3}"), "{method} {key}");
+        }
+        // The linearised circle: drift per mm × σ in mm.
+        let drift = study["drift_per_mm"].as_f64().unwrap() * 1e3;
+        let radius = format!("= {:.2} mm", drift * 0.5);
+        assert!(
+            shown
+                .iter()
+                .any(|t| t.starts_with(&format!("{method}: linearised")) && t.contains(&radius)),
+            "{method}: {radius}"
+        );
+    }
+    assert_eq!(
+        doc.descendants().filter(|n| class(n, "goal")).count(),
+        1,
+        "one goal marker"
+    );
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn a_bad_study_is_refused_naming_the_field_as_by_v1_robustness() {
+    let server = Server::start(config(2, 8)).await;
+    let with = |path: &[&str], value: Value| {
+        let mut body = quick_study();
+        let mut at = &mut body;
+        for key in &path[..path.len() - 1] {
+            at = &mut at[*key];
+        }
+        at[path[path.len() - 1]] = value;
+        body
+    };
+    let cases = [
+        (
+            with(&["robustness", "samples"], json!(0)),
+            "out_of_range",
+            "robustness.samples",
+        ),
+        (
+            with(&["robustness", "samples"], json!(5001)),
+            "out_of_range",
+            "robustness.samples",
+        ),
+        (
+            with(&["robustness", "perturbation", "attachment"], json!(-0.001)),
+            "out_of_range",
+            "robustness.perturbation.attachment",
+        ),
+        (
+            with(&["robustness", "perturbation", "mass"], json!("NaN")),
+            "invalid_request",
+            "robustness.perturbation.mass",
+        ),
+        (
+            with(&["robustness", "methods"], json!([])),
+            "invalid_request",
+            "robustness.methods",
+        ),
+        (
+            with(&["robustness", "seeds"], json!(1)),
+            "invalid_request",
+            "robustness.seeds",
+        ),
+        (
+            with(
+                &["plant"],
+                as_json(
+                    &musculoplan::planner::Model::from_spec(None)
+                        .unwrap()
+                        .to_spec(),
+                ),
+            ),
+            "invalid_request",
+            "plant",
+        ),
+        (
+            with(&["simulate"], json!(false)),
+            "invalid_request",
+            "simulate",
+        ),
+    ];
+    for (body, code, field) in cases {
+        let figure = post(&server, "/v1/plot/robustness", &body).await;
+        assert_eq!(figure.status(), StatusCode::UNPROCESSABLE_ENTITY, "{field}");
+        let figure: Value = figure.json().await.unwrap();
+        assert_eq!(
+            (
+                figure["error"]["code"].as_str(),
+                figure["error"]["field"].as_str()
+            ),
+            (Some(code), Some(field)),
+            "{figure}"
+        );
+        // The same error as the study's own route.
+        let study: Value = post(&server, "/v1/robustness", &body)
+            .await
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(figure, study);
+    }
+    // The other kinds refuse a study, as a plan does.
+    for kind in ["path", "timeseries", "tension", "potential"] {
+        let r = post(&server, &format!("/v1/plot/{kind}"), &quick_study()).await;
+        assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY, "{kind}");
+        let e: Value = r.json().await.unwrap();
+        assert_eq!(e["error"]["field"], "robustness", "{kind}");
+    }
+    server.stop().await;
+}
+
+/// Holds one worker of the server's pool until the sender is dropped.
+async fn occupy_one_worker(
+    server: &Server,
+) -> (
+    mpsc::Sender<()>,
+    tokio::task::JoinHandle<Result<(), musculoplan::http::PoolError>>,
+) {
     let (tx, rx) = mpsc::channel::<()>();
     let pool = server.state.pool().clone();
     let job = tokio::spawn(async move {
@@ -125,6 +303,32 @@ async fn figures_run_on_the_bounded_pool() {
     while server.state.pool().stats().busy != 1 {
         tokio::time::sleep(Duration::from_millis(2)).await;
     }
+    (tx, job)
+}
+
+#[tokio::test]
+async fn the_robustness_figure_takes_every_worker() {
+    // Two workers, no queue, one of them busy: a plan figure still fits,
+    // the study (which simulates its plants in parallel) is refused.
+    let server = Server::start(config(2, 0)).await;
+    let (tx, job) = occupy_one_worker(&server).await;
+    let r = post(&server, "/v1/plot/robustness", &quick_study()).await;
+    assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
+    let r = post(&server, "/v1/plot/tension", &quick_fig4()).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    drop(tx);
+    job.await.unwrap().unwrap();
+    let r = post(&server, "/v1/plot/robustness", &quick_study()).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn figures_run_on_the_bounded_pool() {
+    // One worker, no queue: while a job holds the worker, a figure is refused
+    // with 503 (not computed on the async runtime); once released it is drawn.
+    let server = Server::start(config(1, 0)).await;
+    let (tx, job) = occupy_one_worker(&server).await;
     let body = quick_fig4();
     let r = post(&server, "/v1/plot/tension", &body).await;
     assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);

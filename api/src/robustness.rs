@@ -25,8 +25,9 @@ pub struct RobustnessSpec {
     /// Methods to plan and run on every plant (default: both).
     #[serde(default = "default_methods")]
     pub methods: Vec<Method>,
-    /// Also return every plant (in `arm` format) and its metrics, so any
-    /// sample can be replayed through `POST /v1/plan` with `plant`.
+    /// Also return every plant (in `arm` format) with each method's metrics
+    /// and end point, so any sample can be replayed through `POST /v1/plan`
+    /// with `plant`.
     #[serde(default)]
     pub include_samples: bool,
 }
@@ -94,7 +95,8 @@ pub struct RobustnessReport {
     pub seed: u64,
     /// One study per method asked for.
     pub methods: MethodStudies,
-    /// With `include_samples`: every plant and its metrics, in draw order.
+    /// With `include_samples`: every plant with its metrics and end points,
+    /// in draw order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plants: Option<Vec<SampleRecord>>,
 }
@@ -174,4 +176,22 @@ pub struct SampleRecord {
     /// The shaped method's metrics on it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shaped: Option<Metrics>,
+    /// Where each method's end point was at the end of the simulation.
+    #[serde(default)]
+    pub end_points: EndPoints,
+}
+
+/// Each method's end point at the end of the simulation on one plant [m]
+/// (the last sample of `simulation.x` of the replayed plan; its distance to
+/// the goal is `final_error`). Where the rest point is, not only how far: a
+/// drift that always points the same way is a bias to correct, a scatter
+/// is not.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct EndPoints {
+    /// The conventional method's (absent if it failed or was not run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conventional: Option<[f64; 2]>,
+    /// The shaped method's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shaped: Option<[f64; 2]>,
 }

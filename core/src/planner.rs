@@ -797,12 +797,25 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
         .ok_or_else(|| Error::field(ErrorCode::OutOfRange, "potential", "no grid was computed"))
 }
 
-/// The metrics of running the constant tension `v` on the request's `plant`
-/// (or `arm`) exactly as [`plan`] simulates its own tension: the same
-/// validation, start pose and simulation, without planning. For studies
-/// that run one plan on many plants; with `v` = `plan(req).tension` the
-/// result equals `plan(req).metrics` bit for bit.
-pub fn run_tension(req: &PlanRequest, v: &[f64; 6]) -> Result<Metrics, Error> {
+/// One run of a constant tension on a plant ([`run_tension`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TensionRun {
+    /// The metrics, as [`plan`] reports them for that plant.
+    pub metrics: Metrics,
+    /// The end point at the end of the run [m], the last sample of the
+    /// simulation [`plan`] would report: where the arm came to rest (or
+    /// was when the horizon ended). `metrics.final_error` is its distance
+    /// to the goal; a study keeps this instead of the whole trace.
+    pub end_point: [f64; 2],
+}
+
+/// Runs the constant tension `v` on the request's `plant` (or `arm`)
+/// exactly as [`plan`] simulates its own tension: the same validation,
+/// start pose and simulation, without planning. For studies that run one
+/// plan on many plants; with `v` = `plan(req).tension` the metrics equal
+/// `plan(req).metrics` and the end point the last of
+/// `plan(req).simulation.x`, bit for bit.
+pub fn run_tension(req: &PlanRequest, v: &[f64; 6]) -> Result<TensionRun, Error> {
     let s = setup(req)?;
     let opts = sim_options(req.simulate.as_ref())?.ok_or_else(|| {
         Error::field(
@@ -811,7 +824,10 @@ pub fn run_tension(req: &PlanRequest, v: &[f64; 6]) -> Result<Metrics, Error> {
             "running a tension needs a simulation",
         )
     })?;
-    simulate(&s, &Vector6::from(*v), &opts).map(|(_, metrics)| metrics)
+    let (sim, metrics) = simulate(&s, &Vector6::from(*v), &opts)?;
+    // The output grid always ends with the sample at t = duration.
+    let end_point = sim.x[sim.x.len() - 1];
+    Ok(TensionRun { metrics, end_point })
 }
 
 /// Plans many requests in parallel (rayon), results in request order.

@@ -77,9 +77,13 @@ fn the_same_seed_gives_the_same_study_and_a_sample_replays_through_a_plan() {
     assert_ne!(a.plants, other.plants);
     // Replay sample 5 through an ordinary plan on its plant.
     let rec = &a.plants.as_ref().unwrap()[5];
-    for (method, recorded) in [
-        (Method::Conventional, &rec.conventional),
-        (Method::Shaped, &rec.shaped),
+    for (method, recorded, end_point) in [
+        (
+            Method::Conventional,
+            &rec.conventional,
+            rec.end_points.conventional,
+        ),
+        (Method::Shaped, &rec.shaped, rec.end_points.shaped),
     ] {
         let replay = planner::plan(&PlanRequest {
             robustness: None,
@@ -89,6 +93,8 @@ fn the_same_seed_gives_the_same_study_and_a_sample_replays_through_a_plan() {
         })
         .unwrap();
         assert_eq!(replay.metrics.as_ref(), recorded.as_ref(), "{method:?}");
+        let trace = &replay.simulation.as_ref().unwrap().x;
+        assert_eq!(end_point.as_ref(), trace.last(), "{method:?}");
     }
 }
 

@@ -294,7 +294,7 @@ impl IntoResponses for UnknownPlotKind {
             &[(
                 ErrorCode::NotFound,
                 Some("kind"),
-                "unknown plot kind `fig7`; expected one of path, timeseries, tension, potential",
+                "unknown plot kind `fig7`; expected one of path, timeseries, tension, potential, robustness",
             )],
         );
         r

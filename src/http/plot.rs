@@ -25,6 +25,11 @@ pub const OMITTED_METHOD: &str = "musculoplan-omitted-method";
 /// of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
 /// request turns it off; the potential figure uses the request's grid
 /// (capped at 120 points per axis) or a default box around start and goal.
+/// `robustness` runs the request's `robustness` study exactly as
+/// `POST /v1/robustness` does (same validation, bounds and seeded plants,
+/// taking every worker of the pool) and draws each plant's end point around
+/// the goal with the linearised drift circle, and the distribution of the
+/// final error with its p50 and p90.
 #[utoipa::path(
     post,
     path = "/v1/plot/{kind}",
@@ -32,7 +37,7 @@ pub const OMITTED_METHOD: &str = "musculoplan-omitted-method";
     params(("kind" = inline(PlotKind), Path, description = "Which figure", example = "path")),
     request_body(
         content = PlanRequest,
-        description = "The same body as `POST /v1/plan`; its `method` is ignored (both are drawn).",
+        description = "The same body as `POST /v1/plan`; its `method` is ignored (both are drawn). Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.",
         example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "arrival_time": 0.5, "samples": 4, "v_max": 500.0})
     ),
     responses(
@@ -49,9 +54,15 @@ pub async fn plot(
     let kind: PlotKind = kind
         .parse()
         .map_err(|e: plot::PlotError| Error::field(ErrorCode::NotFound, "kind", e.to_string()))?;
+    // A study simulates its plants in parallel: like `/v1/robustness`, it
+    // takes every worker, so a busy pool answers 503 rather than stalling.
+    let weight = match kind {
+        PlotKind::Robustness => usize::MAX,
+        _ => 1,
+    };
     let figure = state
         .pool()
-        .run(1, move || plot::render(kind, &request))
+        .run(weight, move || plot::render(kind, &request))
         .await?
         .map_err(|e| match e.code {
             // A drawing fault is ours: log it, do not send internals.

@@ -2,12 +2,14 @@
 //! arm and its six muscles (Figs. 4, 8), positions against time with the 5%
 //! band (Figs. 5, 9), the tension command against its bounds (Figs. 6, 10,
 //! Eq. 21) and the potential field of Eq. (14) with the paths over it
-//! (Figs. 7, 11).
+//! (Figs. 7, 11); and, beyond the paper, what each method's tension does on
+//! random plants (the robustness study of docs/model.md §20).
 //!
 //! Every figure compares the shaped method (the paper's proposal) with the
 //! conventional PTP baseline (Eq. 28) on the same request, as the paper's
-//! figures do. The renderers are pure functions from a [`Comparison`] to an
-//! SVG document; [`render`] runs the planner for both methods first.
+//! figures do. The renderers are pure functions from a [`Comparison`] (or,
+//! for the robustness figure, a study's report) to an SVG document;
+//! [`render`] runs the planner for both methods (or the study) first.
 //!
 //! The SVG is drawn by plotters' SVG backend: text is emitted as
 //! `<text font-family="sans-serif">` (no font files are needed on either
@@ -18,6 +20,7 @@
 mod contour;
 mod path;
 mod potential;
+mod robustness;
 mod simplify;
 mod tension;
 mod timeseries;
@@ -25,9 +28,11 @@ mod timeseries;
 use std::fmt;
 use std::str::FromStr;
 
+use musculoplan_api::robustness::RobustnessSpec;
 use musculoplan_api::{GridSpec, Method, PlanRequest, PlanResponse, Simulate};
 use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +41,7 @@ use crate::planner::{self, Model};
 
 pub use path::path;
 pub use potential::{BANDS, band_colour, potential};
+pub use robustness::robustness;
 pub use tension::tension;
 pub use timeseries::timeseries;
 
@@ -53,15 +59,20 @@ pub enum PlotKind {
     /// The potential `P` of Eq. (14) over the task space, paths overlaid
     /// (Figs. 7, 11).
     Potential,
+    /// The Monte Carlo study of `POST /v1/robustness`: every random plant's
+    /// end point around the goal with the linearised drift, and the
+    /// distribution of the final error.
+    Robustness,
 }
 
 impl PlotKind {
-    /// Every kind, in the paper's figure order.
-    pub const ALL: [PlotKind; 4] = [
+    /// Every kind, in the paper's figure order, then the study.
+    pub const ALL: [PlotKind; 5] = [
         PlotKind::Path,
         PlotKind::Timeseries,
         PlotKind::Tension,
         PlotKind::Potential,
+        PlotKind::Robustness,
     ];
 
     /// The kind's name on the wire and the command line.
@@ -71,6 +82,7 @@ impl PlotKind {
             PlotKind::Timeseries => "timeseries",
             PlotKind::Tension => "tension",
             PlotKind::Potential => "potential",
+            PlotKind::Robustness => "robustness",
         }
     }
 }
@@ -99,7 +111,9 @@ impl FromStr for PlotKind {
 #[non_exhaustive]
 pub enum PlotError {
     /// Not one of [`PlotKind::ALL`].
-    #[error("unknown plot kind `{name}`; expected one of path, timeseries, tension, potential")]
+    #[error(
+        "unknown plot kind `{name}`; expected one of path, timeseries, tension, potential, robustness"
+    )]
     UnknownKind {
         /// The name given.
         name: String,
@@ -126,6 +140,10 @@ pub enum PlotError {
         /// What is wrong with it.
         reason: String,
     },
+    /// The robustness figure draws every plant, and the study's report
+    /// holds no sample records.
+    #[error("the study has no sample records to draw (run it with `include_samples`)")]
+    MissingSamples,
     /// plotters refused to draw (a layout bug, never the data's fault).
     #[error("drawing failed: {message}")]
     Drawing {
@@ -152,6 +170,9 @@ impl PlotError {
             PlotError::UnknownKind { .. } => (ErrorCode::OutOfRange, Some("kind")),
             PlotError::MissingSimulation { .. } => (ErrorCode::OutOfRange, Some("simulate")),
             PlotError::MissingPotential { .. } => (ErrorCode::OutOfRange, Some("potential")),
+            PlotError::MissingSamples => {
+                (ErrorCode::OutOfRange, Some("robustness.include_samples"))
+            }
             PlotError::BadData { .. } => (ErrorCode::SimulationFailed, None),
             // A drawing failure is a defect of this build, not of the request.
             PlotError::Drawing { .. } => (ErrorCode::Internal, None),
@@ -226,7 +247,8 @@ impl Comparison {
     /// simulation for the paths and time series (even if the request turned
     /// it off), none for the tensions, and a potential grid (the request's,
     /// capped at [`MAX_PLOT_GRID`] points per axis, or [`default_grid`]) for
-    /// the potential.
+    /// the potential. The robustness figure draws a study, not a
+    /// comparison ([`render`]); for it this plans as for the paths.
     pub fn plan(kind: PlotKind, req: &PlanRequest) -> Result<Self, Error> {
         let mut base = req.clone();
         base.simulate = match (kind, req.simulate) {
@@ -350,9 +372,17 @@ pub struct Figure {
 
 /// Plans `req` with both methods and draws figure `kind`: both methods when
 /// both plan, the requested one alone (saying why on the figure) otherwise.
+/// The robustness figure runs the study `req.robustness` describes instead.
 pub fn render(kind: PlotKind, req: &PlanRequest) -> Result<Figure, Error> {
+    let draw: fn(&Comparison) -> Result<String, PlotError> = match kind {
+        PlotKind::Path => path,
+        PlotKind::Timeseries => timeseries,
+        PlotKind::Tension => tension,
+        PlotKind::Potential => potential,
+        PlotKind::Robustness => return render_study(req),
+    };
     let c = Comparison::plan(kind, req)?;
-    let svg = draw(kind, &c).map_err(PlotError::into_error)?;
+    let svg = draw(&c).map_err(PlotError::into_error)?;
     let omitted = c
         .omitted
         .as_ref()
@@ -360,14 +390,19 @@ pub fn render(kind: PlotKind, req: &PlanRequest) -> Result<Figure, Error> {
     Ok(Figure { svg, omitted })
 }
 
-/// Draws figure `kind` of an already planned comparison (SVG text).
-pub fn draw(kind: PlotKind, c: &Comparison) -> Result<String, PlotError> {
-    match kind {
-        PlotKind::Path => path(c),
-        PlotKind::Timeseries => timeseries(c),
-        PlotKind::Tension => tension(c),
-        PlotKind::Potential => potential(c),
-    }
+/// Runs the study of `req` (with the same validation and bounds as
+/// `POST /v1/robustness`) and draws it. The figure needs every plant's end
+/// point, so the study keeps its sample records whatever
+/// `include_samples` says. The study runs the methods it is asked for, so
+/// none is ever omitted.
+fn render_study(req: &PlanRequest) -> Result<Figure, Error> {
+    let mut req = req.clone();
+    req.robustness
+        .get_or_insert_with(RobustnessSpec::default)
+        .include_samples = true;
+    let report = crate::robustness::study(&req)?;
+    let svg = robustness(&req, &report).map_err(PlotError::into_error)?;
+    Ok(Figure { svg, omitted: None })
 }
 
 // ---------------------------------------------------------------------------
@@ -389,10 +424,41 @@ fn desc_style() -> TextStyle<'static> {
     (FONT, 17).into_font().into()
 }
 
+/// The title of one panel of a figure with several.
+fn subtitle_style() -> TextStyle<'static> {
+    (FONT, 18).into_font().into()
+}
+
 /// The figure's heading: `title`, and under it the request's parameters,
 /// so a saved figure says what it shows.
 fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>, PlotError> {
-    let r = &c.request;
+    let solver = c
+        .shaped
+        .as_ref()
+        .map_or("(not planned)", |s| s.optimizer.solver.as_str());
+    let notes: Vec<String> = c.omission().into_iter().collect();
+    titled(root, title, &request_line(&c.request, solver), &notes)
+}
+
+/// A title, a grey line under it, and red notes under that (what is
+/// missing from the figure, and why).
+fn titled<'a>(
+    root: &Area<'a>,
+    title: &str,
+    line: &str,
+    notes: &[String],
+) -> Result<Area<'a>, PlotError> {
+    let area = root.titled(title, title_style())?;
+    let mut area = area.titled(line, (FONT, 15).into_font().color(&BLACK.mix(0.7)))?;
+    for note in notes {
+        area = area.titled(note, (FONT, 15).into_font().color(&RED))?;
+    }
+    Ok(area)
+}
+
+/// The request's parameters in one line: start, goal, `T`, `n`, the
+/// tension bounds and the shaped method's solver.
+fn request_line(r: &PlanRequest, solver: &str) -> String {
     let bound = |b: &musculoplan_api::Bound| match b {
         musculoplan_api::Bound::Scalar(v) => format!("{v} N"),
         musculoplan_api::Bound::PerMuscle(v) => {
@@ -400,8 +466,8 @@ fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>,
             format!("({}) N for m1..m6", each.join(", "))
         }
     };
-    let line = format!(
-        "x0 = [{}, {}] m → xf = [{}, {}] m · T = {} s · n = {} · v_min = {} · v_max = {} · shaped solver: {}",
+    format!(
+        "x0 = [{}, {}] m → xf = [{}, {}] m · T = {} s · n = {} · v_min = {} · v_max = {} · shaped solver: {solver}",
         r.start[0],
         r.start[1],
         r.goal[0],
@@ -410,16 +476,7 @@ fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>,
         r.samples,
         bound(&r.v_min),
         bound(&r.v_max),
-        c.shaped
-            .as_ref()
-            .map_or("(not planned)", |s| s.optimizer.solver.as_str()),
-    );
-    let area = root.titled(title, title_style())?;
-    let area = area.titled(&line, (FONT, 15).into_font().color(&BLACK.mix(0.7)))?;
-    Ok(match c.omission() {
-        Some(why) => area.titled(&why, (FONT, 15).into_font().color(&RED))?,
-        None => area,
-    })
+    )
 }
 
 /// Draws a whole document of `size` pixels with `body` and returns it.
@@ -480,6 +537,24 @@ impl Frame {
             .y_label_area_size(self.y_labels);
         b
     }
+}
+
+/// A chart whose two axes are numbers, as every figure here draws them.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The axes of `chart` with their descriptions (units in brackets) and a
+/// faint grid at the labelled ticks only.
+fn draw_grid(chart: &mut Chart<'_, '_>, x_desc: &str, y_desc: &str) -> Result<(), PlotError> {
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(label_style())
+        .axis_desc_style(desc_style())
+        .bold_line_style(BLACK.mix(0.12))
+        .light_line_style(TRANSPARENT)
+        .draw()?;
+    Ok(())
 }
 
 /// The x and y spans of `seed` and `rest`.
@@ -634,12 +709,23 @@ enum Glyph {
     Dot((u8, u8, u8)),
     /// A ring (the goal marker).
     Ring((u8, u8, u8)),
+    /// A filled square.
+    Square((u8, u8, u8)),
+}
+
+/// Height of one entry of a [`draw_key`] legend [px].
+const KEY_ROW: u32 = 24;
+
+/// The height a [`draw_key`] legend of `rows` entries needs, with its
+/// border and a margin below [px].
+fn key_height(rows: usize) -> u32 {
+    KEY_ROW * rows as u32 + 28
 }
 
 /// A legend in its own area (outside the plot, where plotters' own legend
 /// would be clipped): one row per entry, from the top-left corner.
 fn draw_key(area: &Area<'_>, entries: &[(Glyph, String)]) -> Result<(), PlotError> {
-    const ROW: i32 = 24;
+    const ROW: i32 = KEY_ROW as i32;
     let (x0, y0) = (8, 8);
     let height = ROW * entries.len() as i32 + 12;
     let width = area.dim_in_pixel().0 as i32 - 2 * x0;
@@ -661,6 +747,10 @@ fn draw_key(area: &Area<'_>, entries: &[(Glyph, String)]) -> Result<(), PlotErro
             ))?,
             Glyph::Dot(c) => area.draw(&Circle::new((gx + 10, y), 5, rgb(c).filled()))?,
             Glyph::Ring(c) => area.draw(&Circle::new((gx + 10, y), 6, rgb(c).stroke_width(2)))?,
+            Glyph::Square(c) => area.draw(&Rectangle::new(
+                [(gx + 5, y - 5), (gx + 15, y + 5)],
+                rgb(c).filled(),
+            ))?,
         }
         area.draw(&Text::new(label.clone(), (gx + 30, y), text.clone()))?;
     }

@@ -6,8 +6,8 @@ use plotters::prelude::*;
 
 use super::simplify::simplify;
 use super::{
-    Comparison, Frame, Glyph, PlotError, bounds, check_finite, desc_style, document, draw_key,
-    equal_aspect, heading, label_style, mm, palette, rgb, simulation,
+    Comparison, Frame, Glyph, PlotError, bounds, check_finite, document, draw_grid, draw_key,
+    equal_aspect, heading, mm, palette, rgb, simulation,
 };
 use crate::planner::Model;
 
@@ -106,15 +106,7 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         let mut chart = frame
             .builder(&area)
             .build_cartesian_2d(x.range(), y.range())?;
-        chart
-            .configure_mesh()
-            .x_desc("x [m]")
-            .y_desc("y [m]")
-            .label_style(label_style())
-            .axis_desc_style(desc_style())
-            .bold_line_style(BLACK.mix(0.12))
-            .light_line_style(TRANSPARENT)
-            .draw()?;
+        draw_grid(&mut chart, "x [m]", "y [m]")?;
 
         // The arm under everything else: the start pose faint.
         for (k, arm) in arms.iter().enumerate() {

@@ -15,8 +15,9 @@ use plotters::prelude::*;
 use super::contour::{band, isolines};
 use super::simplify::simplify;
 use super::{
-    Area, Comparison, FONT, Frame, PlotError, Span, bounds, check_finite, desc_style, document,
-    draw_legend, equal_aspect, heading, label_style, palette, rgb, simulation, swatch,
+    Area, Comparison, Frame, PlotError, Span, bounds, check_finite, desc_style, document,
+    draw_legend, equal_aspect, heading, label_style, palette, rgb, simulation, subtitle_style,
+    swatch,
 };
 
 /// Figure size [px].
@@ -150,10 +151,6 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
         }
         Ok(())
     })
-}
-
-fn subtitle_style() -> TextStyle<'static> {
-    (FONT, 18).into_font().into()
 }
 
 fn draw_field(

@@ -6,8 +6,8 @@ use plotters::prelude::*;
 
 use super::simplify::simplify;
 use super::{
-    Comparison, Frame, PlotError, Span, bounds, desc_style, document, draw_legend, heading,
-    label_style, palette, rgb, simulation, swatch,
+    Comparison, Frame, PlotError, Span, bounds, document, draw_grid, draw_legend, heading, palette,
+    rgb, simulation, swatch,
 };
 use crate::trajectory::CubicPath;
 
@@ -77,15 +77,7 @@ pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
             let mut chart = frame
                 .builder(panel)
                 .build_cartesian_2d(t.range(), v.range())?;
-            chart
-                .configure_mesh()
-                .x_desc("t [s]")
-                .y_desc(format!("{name} [m]"))
-                .label_style(label_style())
-                .axis_desc_style(desc_style())
-                .bold_line_style(BLACK.mix(0.12))
-                .light_line_style(TRANSPARENT)
-                .draw()?;
+            draw_grid(&mut chart, "t [s]", &format!("{name} [m]"))?;
             let labelled = axis == 0;
 
             let band = chart.draw_series(std::iter::once(Rectangle::new(

@@ -3,15 +3,15 @@
 //! on each plant exactly as `POST /v1/plan` with that `plant` would.
 
 use musculoplan_api::robustness::{
-    FailedSample, MethodStudies, MethodStudy, Percentiles as WirePercentiles, RobustnessReport,
-    RobustnessSpec, SampleRecord,
+    EndPoints, FailedSample, MethodStudies, MethodStudy, Percentiles as WirePercentiles,
+    RobustnessReport, RobustnessSpec, SampleRecord,
 };
 use musculoplan_api::{Method, Metrics, PlanRequest, PlanResponse, Simulate, SimulateOptions};
 use rayon::prelude::*;
 
 use super::sampling::{Percentiles, Perturbation, Rng, perturbed};
 use crate::error::{Error, ErrorCode, Num};
-use crate::planner::{self, Model};
+use crate::planner::{self, Model, TensionRun};
 
 /// Most plants one study may draw.
 pub const MAX_STUDY_SAMPLES: u32 = 5_000;
@@ -93,7 +93,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     // The plan is computed on `arm`, so it is the same on every plant: each
     // plant only runs the nominal tension, through the very simulation
     // `POST /v1/plan` with that plant uses (a record replays exactly).
-    let runs: Vec<Vec<Result<Metrics, Error>>> = plants
+    let runs: Vec<Vec<Result<TensionRun, Error>>> = plants
         .par_iter()
         .map(|plant| {
             nominal
@@ -131,12 +131,17 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
                     methods
                         .iter()
                         .position(|&x| x == m)
-                        .and_then(|k| r[k].as_ref().ok().cloned())
+                        .and_then(|k| r[k].as_ref().ok())
                 };
+                let (conventional, shaped) = (of(Method::Conventional), of(Method::Shaped));
                 SampleRecord {
                     plant,
-                    conventional: of(Method::Conventional),
-                    shaped: of(Method::Shaped),
+                    conventional: conventional.map(|run| run.metrics.clone()),
+                    shaped: shaped.map(|run| run.metrics.clone()),
+                    end_points: EndPoints {
+                        conventional: conventional.map(|run| run.end_point),
+                        shaped: shaped.map(|run| run.end_point),
+                    },
                 }
             })
             .collect()
@@ -207,13 +212,13 @@ fn methods(spec: &RobustnessSpec) -> Result<Vec<Method>, Error> {
 
 fn summarise<'a>(
     plan: &PlanResponse,
-    outcomes: impl Iterator<Item = &'a Result<Metrics, Error>>,
+    outcomes: impl Iterator<Item = &'a Result<TensionRun, Error>>,
     attachment: f64,
 ) -> MethodStudy {
     let (mut ok, mut failed) = (Vec::new(), Vec::new());
     for (i, o) in outcomes.enumerate() {
         match o {
-            Ok(m) => ok.push(m),
+            Ok(run) => ok.push(&run.metrics),
             Err(e) => failed.push(FailedSample {
                 sample: i as u32,
                 code: e.code.as_str().to_owned(),
