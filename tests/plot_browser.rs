@@ -1,11 +1,13 @@
 //! The planner page in a real browser: headless Chromium (Debian's
-//! `chromium`) loads `/?scenario=fig4` from a server on a loopback port; the
-//! page plans both methods and draws the four figures; the test reads the
-//! DOM Chromium dumps and checks that the k_e and tensions shown are the
-//! API's numbers, that the page reported no error (it writes every failure
-//! into `#errors`) and logged nothing to the console, and, from Chromium's
-//! network log, that the page requested nothing outside the server. A
-//! screenshot lands in `target/planner.png`.
+//! `chromium`) loads `/?scenario=fig4&robustness` from a server on a
+//! loopback port; the page plans both methods, draws the four figures, then
+//! runs its robustness panel with the panel's defaults (σ = 0.25 mm, 200
+//! plants, seed 1); the test reads the DOM Chromium dumps and checks that
+//! the k_e, tensions and study numbers shown are the API's, that the study
+//! figure has a marker per plant, that the page reported no error (it writes
+//! every failure into `#errors`) and logged nothing to the console, and,
+//! from Chromium's network log, that the page requested nothing outside the
+//! server. A screenshot lands in `target/planner.png`.
 //!
 //! Runs when `/usr/bin/chromium` exists (`.ci/run` installs it); with
 //! `MUSCULOPLAN_REQUIRE_BROWSER=1` a missing browser is a failure instead.
@@ -110,7 +112,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         .arg(format!("--log-net-log={}", net_log.display()))
         .arg(format!("--screenshot={}", screenshot.display()))
         .arg("--dump-dom")
-        .arg(server.url("/?scenario=fig4"))
+        .arg(server.url("/?scenario=fig4&robustness"))
         .kill_on_drop(true)
         .output();
     // A guard against a hung browser, not a performance assertion.
@@ -127,7 +129,18 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         dom.contains(r#"<ul id="errors" aria-live="assertive"></ul>"#),
         "the page reported errors: {dom}"
     );
-    assert_eq!(data_state(&dom), "done", "{}", text_of(&dom, "status"));
+    assert_eq!(
+        data_state(&dom, "status"),
+        "done",
+        "{}",
+        text_of(&dom, "status")
+    );
+    assert_eq!(
+        data_state(&dom, "study-status"),
+        "done",
+        "{}",
+        text_of(&dom, "study-status")
+    );
     let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
     assert!(console.is_empty(), "console output: {console:#?}");
 
@@ -154,15 +167,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     for method in ["shaped", "conventional"] {
         let mut req = fig4.clone();
         req["method"] = json!(method);
-        let plan: Value = client()
-            .post(server.url("/v1/plan"))
-            .json(&req)
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let plan = post_json(&server, "/v1/plan", &req).await;
         for field in ["k_e", "tension"] {
             for j in 0..6 {
                 let id = format!("{method}-{field}-{j}");
@@ -186,6 +191,53 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         assert_eq!(drift, plan["sensitivity"]["drift_per_mm"].as_f64().unwrap());
     }
 
+    // The study panel: the figure has a marker per plant and method, and
+    // the table shows the API's numbers for the same study.
+    let mut study = fig4.clone();
+    study["robustness"] =
+        json!({"samples": 200, "seed": 1, "perturbation": {"attachment": 0.00025}});
+    let report = post_json(&server, "/v1/robustness", &study).await;
+    let figure = dom
+        .split("id=\"plot-robustness\"")
+        .nth(1)
+        .expect("the robustness figure's container");
+    let figure = &figure[..figure.find("</svg>").expect("the robustness figure")];
+    for method in ["shaped", "conventional"] {
+        let s = &report["methods"][method];
+        let group = figure
+            .split(&format!("data-method=\"{method}\""))
+            .nth(1)
+            .unwrap_or_else(|| panic!("no {method} end points in the figure"));
+        let group = &group[..group.find("</g>").unwrap()];
+        let failed = s["failed"].as_array().unwrap().len();
+        assert_eq!(
+            group.matches("class=\"end-point\"").count(),
+            200 - failed,
+            "{method} markers"
+        );
+        for (id, want) in [
+            ("p50", &s["final_error"]["p50"]),
+            ("p90", &s["final_error"]["p90"]),
+            ("drift", &s["drift_per_mm"]),
+            ("measured", &s["final_error_rms_per_mm"]),
+        ] {
+            let id = format!("study-{method}-{id}");
+            let shown: f64 = data_value(&dom, &id).parse().unwrap();
+            let want = want.as_f64().unwrap();
+            assert_eq!(shown, want, "{id}");
+            let digits = if id.ends_with("p50") || id.ends_with("p90") {
+                2
+            } else {
+                1
+            };
+            assert_eq!(
+                text_of(&dom, &id),
+                format!("{:.digits$}", want * 1e3),
+                "{id} text"
+            );
+        }
+    }
+
     // No request outside this server: everything the page (or its
     // navigation) asked for went to the server's origin. Requests Chromium
     // makes for itself carry no initiating origin and are not the page's.
@@ -195,7 +247,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         .iter()
         .filter(|(_, initiator, ty)| initiator == &origin || ty == "main frame")
         .collect();
-    assert!(page.len() >= 9, "page requests: {page:#?}");
+    assert!(page.len() >= 11, "page requests: {page:#?}");
     for (url, _, _) in &page {
         assert!(
             url.starts_with(&format!("{origin}/")),
@@ -217,6 +269,8 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         "/v1/plot/timeseries",
         "/v1/plot/tension",
         "/v1/plot/potential",
+        "/v1/robustness",
+        "/v1/plot/robustness",
     ] {
         assert!(
             page.iter().any(|(u, _, _)| *u == format!("{origin}{path}")),
@@ -230,8 +284,22 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     server.stop().await;
 }
 
-fn data_state(dom: &str) -> String {
-    let tag = dom.split("id=\"status\"").nth(1).unwrap();
+/// The JSON answer of `POST path` with `body`.
+async fn post_json(server: &Server, path: &str, body: &Value) -> Value {
+    client()
+        .post(server.url(path))
+        .json(body)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap()
+}
+
+/// The `data-state` of the status line with `id`.
+fn data_state(dom: &str, id: &str) -> String {
+    let tag = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
     let tag = &tag[..tag.find('>').unwrap()];
     tag.split("data-state=\"")
         .nth(1)

@@ -403,7 +403,13 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
         .text()
         .await
         .unwrap();
-    for call in ["\"/v1/scenarios\"", "\"/v1/plan\"", "\"/v1/plot/\""] {
+    for call in [
+        "\"/v1/scenarios\"",
+        "\"/v1/plan\"",
+        "\"/v1/plot/\"",
+        "\"/v1/robustness\"",
+        "\"/v1/plot/robustness\"",
+    ] {
         assert!(js.contains(call), "{call}");
     }
     server.stop().await;

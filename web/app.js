@@ -1,8 +1,9 @@
 // The single-page planner: builds a v1 plan request from the form, asks the
-// service for both methods' plans and the four figures, and shows them.
-// Same-origin requests only; no libraries. Any failure is written into
-// #errors (and #status turns to "error"), which is what the browser test
-// reads instead of the console.
+// service for both methods' plans and the four figures, and shows them; the
+// robustness panel runs a Monte Carlo study of the same request. Same-origin
+// requests only; no libraries. Any failure is written into #errors (and the
+// status line of what failed turns to "error"), which is what the browser
+// test reads instead of the console.
 "use strict";
 
 const KINDS = ["path", "timeseries", "tension", "potential"];
@@ -12,17 +13,17 @@ let last = null;
 
 const $ = (id) => document.getElementById(id);
 
-function setStatus(state, text) {
-  const s = $("status");
+function setStatus(state, text, id = "status") {
+  const s = $(id);
   s.dataset.state = state;
   s.textContent = text;
 }
 
-function showError(message) {
+function showError(message, id = "status") {
   const li = document.createElement("li");
   li.textContent = message;
   $("errors").appendChild(li);
-  setStatus("error", "Failed: see below.");
+  setStatus("error", id === "status" ? "Failed: see below." : "Failed: see the errors above.", id);
 }
 
 window.addEventListener("error", (ev) => showError("script error: " + ev.message));
@@ -112,6 +113,11 @@ function fixed(v, digits) {
   return v === null || v === undefined ? "—" : Number(v).toFixed(digits);
 }
 
+// A length in metres (or metres per mm) shown in millimetres.
+function milli(v, digits) {
+  return fixed(v === null || v === undefined ? v : v * 1e3, digits);
+}
+
 function showValues(plans) {
   const body = $("values").tBodies[0];
   body.replaceChildren();
@@ -190,6 +196,57 @@ async function run() {
   }
 }
 
+function showStudy(report) {
+  const body = $("study-values").tBodies[0];
+  body.replaceChildren();
+  for (const m of METHODS.filter((m) => report.methods[m])) {
+    const s = report.methods[m];
+    const p = s.final_error || {};
+    const id = (what) => "study-" + m + "-" + what;
+    const tr = document.createElement("tr");
+    tr.appendChild(cell("th", m));
+    tr.appendChild(cell("td", milli(p.p50, 2), id("p50"), p.p50));
+    tr.appendChild(cell("td", milli(p.p90, 2), id("p90"), p.p90));
+    tr.appendChild(cell("td", milli(s.drift_per_mm, 1), id("drift"), s.drift_per_mm));
+    tr.appendChild(cell("td", milli(s.final_error_rms_per_mm, 1), id("measured"), s.final_error_rms_per_mm));
+    tr.appendChild(cell("td", fixed(s.convergence_rate * 100, 0) + " %", id("converged"), s.convergence_rate));
+    tr.appendChild(cell("td", String(s.failed.length), id("failed"), s.failed.length));
+    body.appendChild(tr);
+  }
+  $("robustness").hidden = false;
+}
+
+// The robustness panel: the form's request with a study of seeded random
+// plants whose attachments err by σ. The numbers come from /v1/robustness,
+// the figure from /v1/plot/robustness: the same seed, the same plants.
+async function runStudy() {
+  $("errors").replaceChildren();
+  let body;
+  try {
+    body = Object.assign({}, readForm(), {
+      robustness: {
+        samples: Math.round(number("study-samples")),
+        seed: Math.round(number("study-seed")),
+        perturbation: { attachment: number("study-sigma") / 1000 },
+      },
+    });
+  } catch (e) {
+    showError(e.message, "study-status");
+    return;
+  }
+  const n = body.robustness.samples;
+  setStatus("running", "Simulating " + n + " plants per method…", "study-status");
+  try {
+    // One after the other: each study takes every worker of the server.
+    showStudy(await post("/v1/robustness", body, "application/json"));
+    setStatus("running", "Drawing…", "study-status");
+    $("plot-robustness").innerHTML = await post("/v1/plot/robustness", body, "image/svg+xml");
+    setStatus("done", "Done: " + n + " plants per method.", "study-status");
+  } catch (e) {
+    showError(e.message, "study-status");
+  }
+}
+
 function download() {
   if (!last) return;
   const blob = new Blob([JSON.stringify(last, null, 2)], { type: "application/json" });
@@ -208,6 +265,10 @@ async function init() {
     run();
   });
   $("download").addEventListener("click", download);
+  $("study").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    runStudy();
+  });
   $("scenario").addEventListener("change", () => {
     const req = scenarios[$("scenario").value];
     if (req) fillForm(req);
@@ -224,14 +285,17 @@ async function init() {
     o.textContent = name;
     $("scenario").appendChild(o);
   }
-  // ?scenario=fig4 selects a preset and runs it at once (links, tests).
-  const wanted = new URLSearchParams(location.search).get("scenario");
+  // ?scenario=fig4 selects a preset and runs it at once (links, tests);
+  // with &robustness the study runs after it.
+  const params = new URLSearchParams(location.search);
+  const wanted = params.get("scenario");
   const first = wanted && scenarios[wanted] ? wanted : "fig4";
   $("scenario").value = first in scenarios ? first : "";
   if (scenarios[first]) fillForm(scenarios[first]);
   if (wanted) {
     if (scenarios[wanted]) {
       await run();
+      if (params.has("robustness")) await runStudy();
     } else {
       showError("no scenario `" + wanted + "`");
     }
