@@ -1132,6 +1132,11 @@ paths:
         of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
         request turns it off; the potential figure uses the request's grid
         (capped at 120 points per axis) or a default box around start and goal.
+        `robustness` runs the request's `robustness` study exactly as
+        `POST /v1/robustness` does (same validation, bounds and seeded plants,
+        taking every worker of the pool) and draws each plant's end point around
+        the goal with the linearised drift circle, and the distribution of the
+        final error with its p50 and p90.
       operationId: plot
       parameters:
       - name: kind
@@ -1146,9 +1151,10 @@ paths:
           - timeseries
           - tension
           - potential
+          - robustness
         example: path
       requestBody:
-        description: The same body as `POST /v1/plan`; its `method` is ignored (both are drawn).
+        description: The same body as `POST /v1/plan`; its `method` is ignored (both are drawn). Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.
         content:
           application/json:
             schema:
@@ -1191,7 +1197,7 @@ paths:
                 error:
                   code: not_found
                   field: kind
-                  message: unknown plot kind `fig7`; expected one of path, timeseries, tension, potential
+                  message: unknown plot kind `fig7`; expected one of path, timeseries, tension, potential, robustness
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -1891,6 +1897,47 @@ components:
               - heartbeat
         description: Liveness and the rig's applied state.
       description: Messages from the controller PC.
+    CommandReport:
+      type: object
+      description: |-
+        A time-varying tension command: `tension[k]` at `t[k]`, linear in time
+        between instants, then `terminal` from the last instant (`T`) on.
+      required:
+      - t
+      - tension
+      - hold
+      - terminal
+      - residual
+      properties:
+        hold:
+          type: string
+          description: 'How the command runs between instants: `linear`.'
+        residual:
+          type: array
+          items:
+            type: number
+            format: double
+          description: '`‖W(θd(t_k)) α_k − τ_d(t_k)‖` at each instant [N m].'
+        t:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Command instants `t_k = k·command_dt`, the last exactly `T` [s].
+        tension:
+          type: array
+          items:
+            type: array
+            items:
+              type: number
+              format: double
+          description: '`α_k` at each instant, m1..m6 [N].'
+        terminal:
+          type: array
+          items:
+            type: number
+            format: double
+          description: The constant tension from `T` on [N].
     DesiredReport:
       type: object
       description: The desired path samples (Eq. 23) and torques (Eq. 26).
@@ -1945,6 +1992,39 @@ components:
       enum:
       - positive
       - negative
+    EndPoints:
+      type: object
+      description: |-
+        Each method's end point at the end of the simulation on one plant [m]
+        (the last sample of `simulation.x` of the replayed plan; its distance to
+        the goal is `final_error`). Where the rest point is, not only how far: a
+        drift that always points the same way is a bias to correct, a scatter
+        is not.
+      properties:
+        conventional:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: The conventional method's (absent if it failed or was not run).
+        shaped:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: The shaped method's.
+        tracking:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: The tracking method's.
     ErrorBody:
       type: object
       description: Error body of every failed request.
@@ -2455,6 +2535,7 @@ components:
       enum:
       - shaped
       - conventional
+      - tracking
     MethodStudies:
       type: object
       description: Per-method studies; a method not asked for is absent.
@@ -2468,6 +2549,11 @@ components:
           oneOf:
           - $ref: '#/components/schemas/MethodStudy'
             description: The shaped method.
+          - type: 'null'
+        tracking:
+          oneOf:
+          - $ref: '#/components/schemas/MethodStudy'
+            description: The tracking method (its command, ending on its terminal tension).
           - type: 'null'
     MethodStudy:
       type: object
@@ -2565,6 +2651,14 @@ components:
           type: number
           format: double
           description: Largest distance from the straight segment `x0 → xf` [m].
+        max_torque_residual:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            Tracking only: the largest `‖W(θd(t_k)) α_k − τ_d(t_k)‖` over the
+            command instants [N m].
         peak_speed:
           type: number
           format: double
@@ -2573,6 +2667,15 @@ components:
           type: number
           format: double
           description: RMS distance to the desired path [m].
+        saturated_fraction:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            Tracking only: the fraction of instants with some tension at a bound
+            and a torque residual above 1e-6 N m (the bounds cannot give the
+            computed torque there).
         settling_time:
           type:
           - number
@@ -2665,6 +2768,12 @@ components:
         status:
           type: string
           description: Solver status (`optimal`, ...; `given` for the conventional method).
+    PathShape:
+      type: string
+      description: The time profile of the desired straight-line path.
+      enum:
+      - cubic
+      - quintic
     Percentiles:
       type: object
       description: Nearest-rank percentiles of a metric over the plants.
@@ -2756,6 +2865,17 @@ components:
           default: 0.5
           maximum: 60
           minimum: 0.001
+        command_dt:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            Tracking only: the spacing of the command instants [s], in
+            [0.001, 0.1] and at most `arrival_time / 2`; `T` is divided into
+            whole steps, the last ending exactly at `T`. Default 0.01.
+          maximum: 0.1
+          minimum: 0.001
         goal:
           type: array
           items:
@@ -2781,7 +2901,10 @@ components:
           - type: 'null'
         method:
           $ref: '#/components/schemas/Method'
-          description: '`shaped` (the paper''s proposed method) or `conventional` (PTP, Eq. 28).'
+          description: |-
+            `shaped` (the paper's proposed method), `conventional` (PTP, Eq. 28)
+            or `tracking` (a time-varying tension that follows the desired path,
+            then the constant `terminal` tension; docs/model.md §22).
         min_stiffness:
           type:
           - number
@@ -2796,6 +2919,12 @@ components:
           default: 0.5
           maximum: 1000
           minimum: 0
+        path:
+          $ref: '#/components/schemas/PathShape'
+          description: |-
+            The desired path's time profile: the paper's `cubic` (Eq. 22) or the
+            minimum-jerk `quintic`; used for the samples, the computed torques
+            and `rms_path_error`, by every method.
         plant:
           oneOf:
           - $ref: '#/components/schemas/ArmSpec'
@@ -2841,6 +2970,15 @@ components:
             type: number
             format: double
           description: Initial end-point position `x0` [m].
+        terminal:
+          oneOf:
+          - $ref: '#/components/schemas/Terminal'
+            description: |-
+              Tracking only: the constant tension held from `T` on (default
+              `"shaped"`, the shaped optimum of the same request; `"conventional"`,
+              `N(θd)·50·1`; or six numbers, a `k_e` whose `N(θd) k_e` must lie in
+              the bounds).
+          - type: 'null'
         v_max:
           $ref: '#/components/schemas/Bound'
           description: 'Upper bound on each internal force, Eq. (20) [N]: one number or six.'
@@ -2875,6 +3013,13 @@ components:
       - stability
       - sensitivity
       properties:
+        command:
+          oneOf:
+          - $ref: '#/components/schemas/CommandReport'
+            description: |-
+              Tracking only: the time-varying command; `tension` is its terminal
+              tension.
+          - type: 'null'
         desired:
           $ref: '#/components/schemas/DesiredReport'
           description: The desired path samples and their torques.
@@ -3161,7 +3306,9 @@ components:
           - 'null'
           items:
             $ref: '#/components/schemas/SampleRecord'
-          description: 'With `include_samples`: every plant and its metrics, in draw order.'
+          description: |-
+            With `include_samples`: every plant with its metrics and end points,
+            in draw order.
         samples:
           type: integer
           format: int32
@@ -3181,8 +3328,9 @@ components:
         include_samples:
           type: boolean
           description: |-
-            Also return every plant (in `arm` format) and its metrics, so any
-            sample can be replayed through `POST /v1/plan` with `plant`.
+            Also return every plant (in `arm` format) with each method's metrics
+            and end point, so any sample can be replayed through `POST /v1/plan`
+            with `plant`.
         methods:
           type: array
           items:
@@ -3217,6 +3365,9 @@ components:
           - $ref: '#/components/schemas/Metrics'
             description: The conventional method's metrics on it (`null` if it failed).
           - type: 'null'
+        end_points:
+          $ref: '#/components/schemas/EndPoints'
+          description: Where each method's end point was at the end of the simulation.
         plant:
           $ref: '#/components/schemas/ArmSpec'
           description: The plant, ready to send as a request's `plant`.
@@ -3224,6 +3375,11 @@ components:
           oneOf:
           - $ref: '#/components/schemas/Metrics'
             description: The shaped method's metrics on it.
+          - type: 'null'
+        tracking:
+          oneOf:
+          - $ref: '#/components/schemas/Metrics'
+            description: The tracking method's metrics on it.
           - type: 'null'
     Sensitivity:
       type: object
@@ -3545,6 +3701,22 @@ components:
           type: number
           format: double
           description: Simulated time since the sink started [s].
+    Terminal:
+      oneOf:
+      - $ref: '#/components/schemas/TerminalMethod'
+        description: The tension of another method for the same request.
+      - type: array
+        items:
+          type: number
+          format: double
+        description: '`N(θd) k_e` of this arbitrary vector [N].'
+      description: The terminal tension of a tracking plan.
+    TerminalMethod:
+      type: string
+      description: Which method's constant tension a tracking plan ends on.
+      enum:
+      - shaped
+      - conventional
     TimingStats:
       type: object
       description: Send-side timing of an execution's frames, measured by the server.

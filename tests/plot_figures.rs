@@ -919,6 +919,7 @@ fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
     let mut none = c.clone();
     none.shaped = None;
     none.conventional = None;
+    none.tracking = None;
     assert!(matches!(
         plot::path(&none),
         Err(PlotError::BadData {

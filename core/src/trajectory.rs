@@ -114,9 +114,7 @@ impl DesiredPath {
     ) -> Result<Vec<Sample>, ModelError> {
         let big_t = self.arrival_time;
         (1..=n)
-            .map(|i| {
-                self.sample_at(arm, branch, i as f64 * big_t / n as f64)
-            })
+            .map(|i| self.sample_at(arm, branch, i as f64 * big_t / n as f64))
             .collect()
     }
 
@@ -239,9 +237,7 @@ mod tests {
             let fd_a = (p.eval(t + h).1 - p.eval(t - h).1) / (2.0 * h);
             assert!((fd_v - v).norm() < 1e-7 && (fd_a - a).norm() < 1e-6);
         }
-        let last = p
-            .samples(&Arm::paper(), ElbowBranch::Positive, 4)
-            .unwrap()[3];
+        let last = p.samples(&Arm::paper(), ElbowBranch::Positive, 4).unwrap()[3];
         assert!(last.theta_ddot.norm() < 1e-9 && last.theta_dot.norm() < 1e-12);
     }
 

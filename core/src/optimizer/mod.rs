@@ -977,7 +977,7 @@ pub(crate) mod testkit {
         use crate::arm::{Arm, ElbowBranch};
         use crate::internal_force::NullSpace;
         use crate::muscles::Arrangement;
-        use crate::trajectory::CubicPath;
+        use crate::trajectory::DesiredPath;
         use musculoplan_api::Bound;
         let arm = Arm::paper();
         let muscles = Arrangement::paper(arm.links[0].length);
@@ -985,11 +985,7 @@ pub(crate) mod testkit {
         let goal = Vector2::from(req.goal);
         let theta_d = arm.inverse(&goal, branch).unwrap();
         let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
-        let path = CubicPath {
-            start: Vector2::from(req.start),
-            goal,
-            arrival_time: req.arrival_time,
-        };
+        let path = DesiredPath::cubic(Vector2::from(req.start), goal, req.arrival_time);
         let samples = path.samples(&arm, branch, req.samples as usize).unwrap();
         let (Bound::Scalar(lo), Bound::Scalar(up)) = (&req.v_min, &req.v_max) else {
             panic!("presets use scalar bounds");

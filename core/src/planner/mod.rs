@@ -598,7 +598,9 @@ pub fn for_method(req: &PlanRequest, method: Method) -> PlanRequest {
     PlanRequest {
         method,
         k_e: req.k_e.filter(|_| method == Method::Conventional),
-        max_sensitivity: req.max_sensitivity.filter(|_| method != Method::Conventional),
+        max_sensitivity: req
+            .max_sensitivity
+            .filter(|_| method != Method::Conventional),
         command_dt: req.command_dt.filter(|_| tracking),
         terminal: req.terminal.filter(|_| tracking),
         ..req.clone()
@@ -967,13 +969,25 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
         .ok_or_else(|| Error::field(ErrorCode::OutOfRange, "potential", "no grid was computed"))
 }
 
-/// The metrics of running a plan's input (its `command` when it has one,
-/// else its constant `tension`) on the request's `plant` (or `arm`)
-/// exactly as [`plan`] simulates it: the same validation, start pose and
-/// simulation, without planning. For studies that run one plan on many
-/// plants; with `planned = plan(req)` the result equals `planned.metrics`
-/// bit for bit.
-pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<Metrics, Error> {
+/// One run of a plan's input on a plant ([`run_plan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanRun {
+    /// The metrics, as [`plan`] reports them for that plant.
+    pub metrics: Metrics,
+    /// The end point at the end of the run [m], the last sample of the
+    /// simulation [`plan`] would report: where the arm came to rest (or
+    /// was when the horizon ended). `metrics.final_error` is its distance
+    /// to the goal; a study keeps this instead of the whole trace.
+    pub end_point: [f64; 2],
+}
+
+/// Runs a plan's input (its `command` when it has one, else its constant
+/// `tension`) on the request's `plant` (or `arm`) exactly as [`plan`]
+/// simulates it: the same validation, start pose and simulation, without
+/// planning. For studies that run one plan on many plants; with
+/// `planned = plan(req)` the metrics equal `planned.metrics` and the end
+/// point the last of `planned.simulation.x`, bit for bit.
+pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<PlanRun, Error> {
     let s = setup(req)?;
     let opts = sim_options(req.simulate.as_ref())?.ok_or_else(|| {
         Error::field(
@@ -992,11 +1006,13 @@ pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<Metrics, Er
         Some(c) => Input::Command(c),
         None => Input::Constant(&tension),
     };
-    let (_, mut metrics) = simulate(&s, input, &opts)?;
+    let (sim, mut metrics) = simulate(&s, input, &opts)?;
     // The command's own quality does not depend on the plant.
     metrics.max_torque_residual = planned.metrics.as_ref().and_then(|m| m.max_torque_residual);
     metrics.saturated_fraction = planned.metrics.as_ref().and_then(|m| m.saturated_fraction);
-    Ok(metrics)
+    // The output grid always ends with the sample at t = duration.
+    let end_point = sim.x[sim.x.len() - 1];
+    Ok(PlanRun { metrics, end_point })
 }
 
 /// Plans many requests in parallel (rayon), results in request order.

@@ -99,7 +99,10 @@ pub fn simulate_command(
     theta0: Vector2<f64>,
     opts: &SimOptions,
 ) -> Result<Trajectory, SimError> {
-    let values = command.tension.iter().chain(std::iter::once(&command.terminal));
+    let values = command
+        .tension
+        .iter()
+        .chain(std::iter::once(&command.terminal));
     for alpha in values {
         if let Some((index, &value)) = alpha.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(SimError::Tension { index, value });
@@ -181,7 +184,7 @@ mod tests {
     use super::testkit::*;
     use super::*;
     use crate::path_metrics::path_metrics;
-    use crate::trajectory::CubicPath;
+    use crate::trajectory::DesiredPath;
 
     #[test]
     fn defaults_are_documented_values() {
@@ -295,11 +298,7 @@ mod tests {
         assert!((end_point(&s.arm, &tr.y[0]) - s.x0).norm() < 1e-12);
         assert_eq!((tr.y[0][2], tr.y[0][3]), (0.0, 0.0));
         let x: Vec<_> = tr.y.iter().map(|y| end_point(&s.arm, y)).collect();
-        let desired = CubicPath {
-            start: s.x0,
-            goal: s.xf,
-            arrival_time: 0.5,
-        };
+        let desired = DesiredPath::cubic(s.x0, s.xf, 0.5);
         let m = path_metrics(&tr.t, &x, s.x0, s.xf, |t| desired.position(t), 1e-3).unwrap();
         assert!(m.final_error < 1e-3, "final error {} m", m.final_error);
         assert!(m.converged);

@@ -72,9 +72,8 @@ impl InstantProblem {
     }
 
     fn stiff_enough(&self, alpha: &Vector6<f64>) -> bool {
-        self.min_stiffness.is_none_or(|k| {
-            min_eigenvalue_2x2(&stiffness_matrix(&self.hessians, alpha)) >= k
-        })
+        self.min_stiffness
+            .is_none_or(|k| min_eigenvalue_2x2(&stiffness_matrix(&self.hessians, alpha)) >= k)
     }
 
     /// The instant's tension.

@@ -133,10 +133,7 @@ fn initial_step<const N: usize, F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, 
 /// end exactly on every break, and the first stage after one is evaluated
 /// afresh with the next piece, so no step straddles a kink or a jump of the
 /// input.
-pub(super) fn solve<
-    const N: usize,
-    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
->(
+pub(super) fn solve<const N: usize, F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>>(
     mut f: F,
     breaks: &[f64],
     y0: SVector<f64, N>,

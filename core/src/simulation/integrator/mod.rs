@@ -112,7 +112,9 @@ pub struct Trajectory<const N: usize> {
 pub enum IntegrationError {
     /// The breaks of a piecewise right-hand side are not finite, negative,
     /// or not strictly increasing.
-    #[error("break {index} at t = {value} s is not finite, negative, or not after the previous one")]
+    #[error(
+        "break {index} at t = {value} s is not finite, negative, or not after the previous one"
+    )]
     Breaks {
         /// 0-based index of the offending break.
         index: usize,

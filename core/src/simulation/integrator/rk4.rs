@@ -15,10 +15,7 @@ use super::{Grid, IntegrationError, Output, Trajectory, is_finite, whole_interva
 /// `breaks[k − 1]` and `breaks[k]` (increasing, inside the horizon): each
 /// piece gets the largest uniform step not above `step` that lands on its
 /// end, and starts with its own slope.
-pub(super) fn solve<
-    const N: usize,
-    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
->(
+pub(super) fn solve<const N: usize, F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>>(
     mut f: F,
     breaks: &[f64],
     y0: SVector<f64, N>,
@@ -27,7 +24,11 @@ pub(super) fn solve<
     max_steps: usize,
 ) -> Result<Trajectory<N>, IntegrationError> {
     let t_end = grid.duration;
-    let ends: Vec<f64> = breaks.iter().copied().chain(std::iter::once(t_end)).collect();
+    let ends: Vec<f64> = breaks
+        .iter()
+        .copied()
+        .chain(std::iter::once(t_end))
+        .collect();
     // Every piece is at least one step; `None` only for absurdly small steps.
     let counts: Vec<usize> = ends
         .iter()
