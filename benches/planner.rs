@@ -10,6 +10,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use musculoplan::equilibrium::{self, CertifiedDrift};
 use musculoplan::planner::{self, Model};
 use musculoplan::simulation::{self, SimOptions};
+use musculoplan::tracking::TensionCommand;
 use musculoplan_api::{
     GridSpec, Method, PlanRequest, SensitivityBound, Simulate, SimulateOptions, Solver,
 };
@@ -127,6 +128,53 @@ fn sensitivities(c: &mut Criterion) {
     });
 }
 
+/// The tracking method at Table 3 C (T = 1.4 s): the command alone, at
+/// 10 ms (141 instants) and 1 ms (1,401 instants), and the simulation of
+/// the 10 ms command for 5 s.
+fn trackings(c: &mut Criterion) {
+    let base = PlanRequest {
+        method: Method::Tracking,
+        simulate: Some(Simulate::Enabled(false)),
+        ..musculoplan::scenarios::get("table3-c").expect("table3-c preset")
+    };
+    c.bench_function("plan/tracking/table3-c/10ms/no-sim", |b| {
+        b.iter(|| planner::plan(black_box(&base)).expect("plan"))
+    });
+    let fine = PlanRequest {
+        command_dt: Some(0.001),
+        ..base.clone()
+    };
+    c.bench_function("plan/tracking/table3-c/1ms/no-sim", |b| {
+        b.iter(|| planner::plan(black_box(&fine)).expect("plan"))
+    });
+    let plan = planner::plan(&base).expect("plan");
+    let wire = plan.command.expect("a tracking plan has a command");
+    let command = TensionCommand {
+        t: wire.t,
+        tension: wire.tension.iter().map(|a| Vector6::from(*a)).collect(),
+        terminal: Vector6::from(wire.terminal),
+    };
+    let model = Model::paper();
+    let theta0 = Vector2::from(plan.start_joint);
+    let opts = SimOptions {
+        duration: 5.0,
+        dt: 0.001,
+        ..SimOptions::default()
+    };
+    c.bench_function("simulate/tracking-command/table3-c/5s-1ms", |b| {
+        b.iter(|| {
+            simulation::simulate_command(
+                &model.arm,
+                &model.muscles,
+                black_box(&command),
+                black_box(theta0),
+                &opts,
+            )
+            .expect("simulate")
+        })
+    });
+}
+
 fn grids(c: &mut Criterion) {
     // `POST /v1/potential`: the conventional plan plus a 200×200 grid.
     let conventional = PlanRequest {
@@ -194,6 +242,7 @@ criterion_group!(
     plans,
     simulations,
     sensitivities,
+    trackings,
     grids,
     batches,
     encoding

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Prints the robustness table of docs/robustness.md: every paper scenario at
-several attachment errors and at an inertial error, both methods, the Monte
-Carlo final error beside the linearised prediction.
+several attachment errors and at an inertial error, every method
+(conventional, shaped, tracking), the Monte Carlo final error beside the
+linearised prediction.
 
     cargo build --release
     scripts/robustness_table.py target/release/musculoplan 500 > table.md
@@ -42,9 +43,10 @@ for name in names:
     for label, pert in perturbations:
         request = dict(preset)
         request["simulate"] = {"duration": 5.0, "dt": 0.01}
-        request["robustness"] = {"samples": samples, "seed": 1, "perturbation": pert}
+        request["robustness"] = {"samples": samples, "seed": 1, "perturbation": pert,
+                                 "methods": ["conventional", "shaped", "tracking"]}
         report = run(request)
-        for method in ["conventional", "shaped"]:
+        for method in ["conventional", "shaped", "tracking"]:
             s = report["methods"][method]
             fe = s["final_error"] or {}
             md = s["max_deviation"] or {}

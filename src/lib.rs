@@ -49,7 +49,7 @@
 
 pub use musculoplan_core::{
     arm, equilibrium, error, internal_force, muscles, optimizer, path_metrics, planner, potential,
-    robustness, scenarios, simulation, trajectory,
+    robustness, scenarios, simulation, tracking, trajectory,
 };
 
 pub mod bridge;

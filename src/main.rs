@@ -60,13 +60,14 @@ enum Command {
         /// Requests JSON file; standard input if omitted.
         file: Option<PathBuf>,
     },
-    /// Plan a paper scenario (`fig4`, `table3`, `table3-a`.., `all`) three
-    /// ways (conventional, shaped by SOCP, shaped by Nelder–Mead), simulate
-    /// each for 10 s, and print the comparison table.
+    /// Plan a paper scenario (`fig4`, `table3`, `table3-a`.., `all`) five
+    /// ways (conventional, shaped by SOCP, shaped by Nelder–Mead, tracking
+    /// along the cubic and the quintic), simulate each for 10 s, and print
+    /// the comparison table.
     Scenario {
         /// Which scenario(s).
         name: String,
-        /// Print JSON (the three responses per scenario) instead of Markdown.
+        /// Print JSON (the five responses per scenario) instead of Markdown.
         #[arg(long)]
         json: bool,
     },
@@ -278,6 +279,8 @@ fn main() -> ExitCode {
                             "conventional": one(&c.conventional),
                             "socp": one(&c.socp),
                             "nelder_mead": one(&c.nelder_mead),
+                            "tracking": one(&c.tracking),
+                            "tracking_quintic": one(&c.tracking_quintic),
                         })
                     })
                     .collect();

@@ -129,6 +129,33 @@ async fn invalid_requests_are_422_naming_the_field() {
             "infeasible",
             "max_sensitivity",
         ),
+        // Tracking: its own fields, refused by the other methods.
+        (
+            with(json!({"method": "tracking", "command_dt": 0})),
+            "out_of_range",
+            "command_dt",
+        ),
+        (
+            with(json!({"method": "tracking", "command_dt": 0.3})),
+            "out_of_range",
+            "command_dt",
+        ),
+        (
+            with(json!({"method": "tracking", "terminal": [-900, 0, 0, 0, 0, 0]})),
+            "infeasible",
+            "terminal",
+        ),
+        (
+            with(json!({"method": "tracking", "terminal": "fastest"})),
+            "invalid_request",
+            "terminal",
+        ),
+        (
+            with(json!({"command_dt": 0.01})),
+            "invalid_request",
+            "command_dt",
+        ),
+        (with(json!({"path": "spline"})), "invalid_request", "path"),
     ];
     for (body, code, field) in cases {
         let r = post_raw(&server, "/v1/plan", &body.to_string()).await;

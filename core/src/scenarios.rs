@@ -2,7 +2,7 @@
 //! requests: Fig. 4–7 and the eight directions of Table 3.
 
 use musculoplan_api::{
-    Bound, Method, PlanRequest, PlanResponse, Simulate, SimulateOptions, Solver,
+    Bound, Method, PathShape, PlanRequest, PlanResponse, Simulate, SimulateOptions, Solver,
 };
 
 use crate::error::{Error, ErrorCode};
@@ -62,8 +62,9 @@ mod tests {
     }
 }
 
-/// One preset planned three ways: conventional (Eq. 28), shaped by the SOCP
-/// and shaped by the paper's Nelder–Mead, each simulated.
+/// One preset planned five ways: conventional (Eq. 28), shaped by the SOCP
+/// and by the paper's Nelder–Mead, and tracked along the cubic and the
+/// quintic path (docs/model.md §22), each simulated.
 #[derive(Debug, Clone)]
 pub struct Comparison {
     /// Preset name.
@@ -76,6 +77,10 @@ pub struct Comparison {
     pub socp: Result<PlanResponse, Error>,
     /// Shaped, augmented-Lagrangian Nelder–Mead.
     pub nelder_mead: Result<PlanResponse, Error>,
+    /// Tracking along the paper's cubic, ending on the shaped tension.
+    pub tracking: Result<PlanResponse, Error>,
+    /// Tracking along the minimum-jerk quintic.
+    pub tracking_quintic: Result<PlanResponse, Error>,
 }
 
 /// Horizon used for the comparisons [s]: long enough for the conventional
@@ -114,6 +119,15 @@ pub fn compare(selection: &str) -> Option<Vec<Comparison>> {
         requests.push(base.clone());
         requests.push(PlanRequest {
             solver: Solver::NelderMead,
+            ..base.clone()
+        });
+        requests.push(PlanRequest {
+            method: Method::Tracking,
+            ..base.clone()
+        });
+        requests.push(PlanRequest {
+            method: Method::Tracking,
+            path: PathShape::Quintic,
             ..base
         });
     }
@@ -127,6 +141,8 @@ pub fn compare(selection: &str) -> Option<Vec<Comparison>> {
                 conventional: results.next().unwrap_or_else(missing),
                 socp: results.next().unwrap_or_else(missing),
                 nelder_mead: results.next().unwrap_or_else(missing),
+                tracking: results.next().unwrap_or_else(missing),
+                tracking_quintic: results.next().unwrap_or_else(missing),
             })
             .collect(),
     )
@@ -143,14 +159,16 @@ fn missing() -> Result<PlanResponse, Error> {
 /// The comparison as a Markdown table (docs/paper-scenarios.md).
 pub fn markdown(rows: &[Comparison]) -> String {
     let mut out = String::from(
-        "| scenario | goal [m] | T [s] | method | f(k_e) [N m] | tension m1..m6 [N] | iterations / evaluations | solve [ms] | 5% settling [s] | max deviation [mm] | final error [mm] |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| scenario | goal [m] | T [s] | method | f(k_e) [N m] | tension m1..m6 [N] | iterations / evaluations | solve [ms] | 5% settling [s] | max deviation [mm] | RMS path error [mm] | final error [mm] |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for c in rows {
         for (label, r) in [
             ("conventional", &c.conventional),
             ("shaped (socp)", &c.socp),
             ("shaped (nelder_mead)", &c.nelder_mead),
+            ("tracking (cubic)", &c.tracking),
+            ("tracking (quintic)", &c.tracking_quintic),
         ] {
             let head = format!(
                 "| {} | [{:.3}, {:.3}] | {} | {label} |",
@@ -162,7 +180,7 @@ pub fn markdown(rows: &[Comparison]) -> String {
                     let tension: Vec<String> =
                         p.tension.iter().map(|t| format!("{t:.1}")).collect();
                     out.push_str(&format!(
-                        "{head} {:.4} | {} | {} / {} | {:.2} | {} | {:.1} | {:.4} |\n",
+                        "{head} {:.4} | {} | {} / {} | {:.2} | {} | {:.1} | {:.3} | {:.4} |\n",
                         p.optimizer.objective,
                         tension.join(", "),
                         p.optimizer.iterations,
@@ -171,10 +189,11 @@ pub fn markdown(rows: &[Comparison]) -> String {
                         m.and_then(|m| m.settling_time)
                             .map_or("never".to_string(), |t| format!("{t:.3}")),
                         m.map_or(f64::NAN, |m| m.max_deviation * 1e3),
+                        m.map_or(f64::NAN, |m| m.rms_path_error * 1e3),
                         m.map_or(f64::NAN, |m| m.final_error * 1e3),
                     ));
                 }
-                Err(e) => out.push_str(&format!("{head} error: {e} | | | | | | |\n")),
+                Err(e) => out.push_str(&format!("{head} error: {e} | | | | | | | |\n")),
             }
         }
     }

@@ -191,3 +191,51 @@ fn bad_studies_are_refused_naming_the_field() {
     let e = planner::plan(&request(RobustnessSpec::default())).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("robustness"));
 }
+
+/// The tracking method in a study: its command (not its terminal tension
+/// alone) runs on every plant; at zero error every plant gives the nominal
+/// tracking simulation bit for bit, and a perturbed sample replays through
+/// a tracking plan on its plant.
+#[test]
+fn a_study_runs_the_tracking_command_on_every_plant() {
+    let spec = |attachment: f64| RobustnessSpec {
+        samples: 3,
+        seed: 7,
+        methods: vec![Method::Tracking, Method::Shaped],
+        perturbation: PerturbationSpec {
+            attachment,
+            ..PerturbationSpec::default()
+        },
+        include_samples: true,
+    };
+    let exact = request(spec(0.0));
+    let tracked = nominal(&exact, Method::Tracking);
+    let report = robustness::study(&exact).unwrap();
+    for rec in report.plants.as_ref().unwrap() {
+        assert_eq!(rec.tracking.as_ref(), Some(&tracked));
+        assert!(rec.conventional.is_none());
+    }
+    // The command follows the path: far below the shaped bulge.
+    let shaped = nominal(&exact, Method::Shaped);
+    assert!(tracked.max_deviation < 0.01 * shaped.max_deviation);
+
+    let perturbed = request(spec(0.0005));
+    let report = robustness::study(&perturbed).unwrap();
+    let rec = &report.plants.as_ref().unwrap()[1];
+    let replay = planner::plan(&PlanRequest {
+        robustness: None,
+        method: Method::Tracking,
+        plant: Some(rec.plant.clone()),
+        ..perturbed.clone()
+    })
+    .unwrap();
+    assert_eq!(replay.metrics.as_ref(), rec.tracking.as_ref());
+    // On a perturbed plant it settles where the terminal tension's rest
+    // point is, as the constant shaped tension does.
+    let shaped_end = rec.end_points.shaped.unwrap();
+    let tracking_end = rec.end_points.tracking.unwrap();
+    let gap = ((shaped_end[0] - tracking_end[0]).powi(2)
+        + (shaped_end[1] - tracking_end[1]).powi(2))
+    .sqrt();
+    assert!(gap < 1e-4, "tracking and shaped rest {gap} m apart");
+}

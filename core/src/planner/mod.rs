@@ -1007,9 +1007,12 @@ pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<PlanRun, Er
         None => Input::Constant(&tension),
     };
     let (sim, mut metrics) = simulate(&s, input, &opts)?;
-    // The command's own quality does not depend on the plant.
-    metrics.max_torque_residual = planned.metrics.as_ref().and_then(|m| m.max_torque_residual);
-    metrics.saturated_fraction = planned.metrics.as_ref().and_then(|m| m.saturated_fraction);
+    // The command's own quality (on the model) does not depend on the plant.
+    if let Some(c) = &planned.command {
+        let (worst, saturated) = tracking::wire_quality(c, &s);
+        metrics.max_torque_residual = Some(worst);
+        metrics.saturated_fraction = Some(saturated);
+    }
     // The output grid always ends with the sample at t = duration.
     let end_point = sim.x[sim.x.len() - 1];
     Ok(PlanRun { metrics, end_point })

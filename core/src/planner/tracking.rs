@@ -110,7 +110,23 @@ pub(super) fn report(plan: &TrackingPlan) -> CommandReport {
 
 /// `max_torque_residual` and `saturated_fraction` of a plan.
 pub(super) fn quality(plan: &TrackingPlan) -> (f64, f64) {
-    let worst = plan.residuals.iter().copied().fold(0.0, f64::max);
-    let saturated = plan.saturated.iter().filter(|&&s| s).count();
-    (worst, saturated as f64 / plan.saturated.len().max(1) as f64)
+    fraction(&plan.residuals, &plan.saturated)
+}
+
+/// [`quality`] of a command as it came over the wire, against the bounds
+/// of the request that runs it.
+pub(super) fn wire_quality(c: &CommandReport, s: &Setup) -> (f64, f64) {
+    let saturated: Vec<bool> = c
+        .tension
+        .iter()
+        .zip(&c.residual)
+        .map(|(a, &r)| tracking::is_saturated(&Vector6::from(*a), r, &s.lower, &s.upper))
+        .collect();
+    fraction(&c.residual, &saturated)
+}
+
+fn fraction(residuals: &[f64], saturated: &[bool]) -> (f64, f64) {
+    let worst = residuals.iter().copied().fold(0.0, f64::max);
+    let count = saturated.iter().filter(|&&s| s).count();
+    (worst, count as f64 / saturated.len().max(1) as f64)
 }

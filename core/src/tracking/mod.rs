@@ -109,6 +109,19 @@ pub fn instants(arrival_time: f64, command_dt: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Whether an instant is saturated: some tension within 1e-9 N of a bound
+/// and a residual above [`SATURATION_RESIDUAL`] (the bounds, not the
+/// solver, keep it from the computed torque).
+pub fn is_saturated(
+    tension: &Vector6<f64>,
+    residual: f64,
+    lower: &Vector6<f64>,
+    upper: &Vector6<f64>,
+) -> bool {
+    let at_bound = (0..6).any(|j| tension[j] - lower[j] <= 1e-9 || upper[j] - tension[j] <= 1e-9);
+    at_bound && residual > SATURATION_RESIDUAL
+}
+
 /// Plans the tracking command of `spec` on `arm` + `muscles`.
 pub fn plan(
     arm: &Arm,
@@ -136,10 +149,12 @@ pub fn plan(
         let answer = problem
             .solve()
             .map_err(|source| TrackingError::Instant { t: tk, source })?;
-        let at_bound = (0..6).any(|j| {
-            answer.tension[j] - spec.lower[j] <= 1e-9 || spec.upper[j] - answer.tension[j] <= 1e-9
-        });
-        saturated.push(at_bound && answer.residual > SATURATION_RESIDUAL);
+        saturated.push(is_saturated(
+            &answer.tension,
+            answer.residual,
+            &spec.lower,
+            &spec.upper,
+        ));
         residuals.push(answer.residual);
         tension.push(answer.tension);
     }
