@@ -71,7 +71,7 @@ fn every_validation_rule_names_its_field_and_exits_nonzero() {
         ),
         (
             with(json!({"goal": [-0.2, 0.2]})).replace("0.2]", "1e999]"),
-            "invalid_json",
+            "not_finite",
             Some("goal[1]"),
             "out of range",
         ),

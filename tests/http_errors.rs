@@ -166,14 +166,15 @@ async fn invalid_requests_are_422_naming_the_field() {
             assert_eq!(e, as_json(&planner::plan(&req).unwrap_err().to_body()));
         }
     }
-    // 1e999 is beyond f64: the decoder reports it (as the CLI does) at its path.
+    // 1e999 is beyond f64: refused as non-finite (as the CLI does) at its
+    // path, like any other number no f64 holds.
     let r = post_raw(
         &server,
         "/v1/plan",
         r#"{"start":[0.2,0.4],"goal":[1e999,0.2]}"#,
     )
     .await;
-    let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
+    let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "not_finite").await;
     assert_eq!(e["error"]["field"], "goal[0]");
 
     // /v1/potential without a grid: a missing field, like serde's own.

@@ -283,6 +283,12 @@ pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Er
                 message = format!("too many elements for this array ({message})");
                 ErrorCode::InvalidRequest
             }
+            // `1e999` is well-formed JSON whose value no f64 holds: the
+            // same refusal as any other non-finite number, at its field.
+            serde_json::error::Category::Syntax if message.starts_with("number out of range") => {
+                message = format!("must be a finite number ({message})");
+                ErrorCode::NotFinite
+            }
             _ => ErrorCode::InvalidJson,
         };
         // serde reports a missing field at its parent's path; name the
