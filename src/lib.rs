@@ -47,8 +47,8 @@
 #![warn(missing_docs)]
 
 pub use musculoplan_core::{
-    arm, error, internal_force, muscles, optimizer, path_metrics, planner, potential, robustness,
-    scenarios, simulation, trajectory,
+    arm, calibration, error, internal_force, muscles, optimizer, path_metrics, planner, potential,
+    robustness, scenarios, simulation, trajectory,
 };
 
 pub mod bridge;

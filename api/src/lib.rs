@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 pub mod bridge;
+pub mod calibration;
 pub mod robustness;
 
 /// A planning request: the arm, start and goal, and the paper's parameters.

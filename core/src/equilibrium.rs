@@ -9,6 +9,7 @@
 use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
 
 use crate::arm::Arm;
+pub use crate::muscles::ATTACHMENT_COORDINATES;
 use crate::muscles::Arrangement;
 
 /// Most Newton iterations of [`rest_point`].
@@ -30,10 +31,15 @@ pub fn stiffness(
         .fold(Matrix2::zeros(), |acc, (h, &vj)| acc + h * vj)
 }
 
+/// The smaller eigenvalue of a symmetric 2×2 matrix.
+pub fn least_eigenvalue(k: &Matrix2<f64>) -> f64 {
+    let e = k.symmetric_eigenvalues();
+    e[0].min(e[1])
+}
+
 /// Both eigenvalues of a symmetric 2×2 matrix positive.
 fn positive_definite(k: &Matrix2<f64>) -> bool {
-    let e = k.symmetric_eigenvalues();
-    e[0].min(e[1]) > 0.0
+    least_eigenvalue(k) > 0.0
 }
 
 /// A rest point `θ*` of a constant tension: `W(θ*) v = 0`.
@@ -142,9 +148,29 @@ pub fn rest_point(
     }
 }
 
-/// Number of attachment coordinates: four per muscle (origin x, y and
-/// insertion x, y in their body frames), m1..m6.
-pub const ATTACHMENT_COORDINATES: usize = 24;
+/// `A S(v)`: a 2 × 2 weight `A` times `S(v) = ∂(W(θ; p) v)/∂p =
+/// [v_1 ∂w_1/∂p_1 … v_6 ∂w_6/∂p_6]` (2 × 24), the change of the torque of
+/// Eq. (3) per attachment coordinate at pose `theta`
+/// ([`Arrangement::moment_arm_gradients`]; muscle j in columns `4j..4j+4`).
+/// With `A = J K⁻¹` it is the rest point's drift ([`sensitivity`]); with
+/// the whitening of the measurement noise, the Jacobian of a calibration
+/// residual (`calibration::residual`).
+pub fn weighted_torque_gradient(
+    arm: &Arm,
+    muscles: &Arrangement,
+    theta: &Vector2<f64>,
+    v: &Vector6<f64>,
+    a: &Matrix2<f64>,
+) -> SMatrix<f64, 2, ATTACHMENT_COORDINATES> {
+    let gradients = muscles.moment_arm_gradients(arm, theta);
+    let mut matrix = SMatrix::<f64, 2, ATTACHMENT_COORDINATES>::zeros();
+    for (j, g) in gradients.iter().enumerate() {
+        matrix
+            .fixed_view_mut::<2, 4>(0, 4 * j)
+            .copy_from(&(a * g * v[j]));
+    }
+    matrix
+}
 
 /// The linearised drift of the rest point per attachment error.
 #[derive(Debug, Clone, PartialEq)]
@@ -176,13 +202,7 @@ pub fn sensitivity(
         return None;
     }
     let jk = arm.jacobian(theta_d) * k.try_inverse()?;
-    let gradients = muscles.moment_arm_gradients(arm, theta_d);
-    let mut matrix = SMatrix::<f64, 2, ATTACHMENT_COORDINATES>::zeros();
-    for (j, g) in gradients.iter().enumerate() {
-        matrix
-            .fixed_view_mut::<2, 4>(0, 4 * j)
-            .copy_from(&(jk * g * v[j]));
-    }
+    let matrix = weighted_torque_gradient(arm, muscles, theta_d, v, &jk);
     let total = matrix.norm_squared();
     if !(total > 0.0 && total.is_finite()) {
         return None;

@@ -24,7 +24,9 @@
 //!   (Eqs. 9–11), Dormand–Prince 5(4) or RK4;
 //! - [`path_metrics`]: settling time, bulge and tracking error of a path;
 //! - [`equilibrium`]: where a tension really settles on another arm (the
-//!   rig, the `plant`) and the drift of that rest point per attachment error.
+//!   rig, the `plant`) and the drift of that rest point per attachment error;
+//! - [`calibration`]: the arrangement fitted to measured rest poses, and the
+//!   choice of tensions to measure them with.
 //!
 //! [`planner`] is the request → response pipeline (validation naming the
 //! request field, then the modules above); [`robustness`] runs a plan on
@@ -40,6 +42,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod calibration;
 pub mod equilibrium;
 pub mod error;
 pub mod internal_force;

@@ -8,7 +8,7 @@
 //! the two points together, so the joint torque is `τ = W α` with
 //! `W = −(∂q/∂θ)ᵀ` (Eqs. 2–3).
 
-use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector6};
 
 use crate::arm::{Arm, Pose};
 use crate::error::ModelError;
@@ -18,6 +18,24 @@ pub type Matrix2x6 = SMatrix<f64, 2, 6>;
 
 /// Shortest muscle we accept [m]: a zero-length wire has no pull direction.
 pub const MIN_LENGTH: f64 = 1e-4;
+
+/// Number of attachment coordinates: four per muscle (origin x, y and
+/// insertion x, y in their body frames), m1..m6.
+pub const ATTACHMENT_COORDINATES: usize = 24;
+
+/// The attachment coordinates of an arrangement, muscle j in entries
+/// `4j..4j+4`: origin x, origin y, insertion x, insertion y, each in its
+/// body's frame [m] (the order [`Arrangement::moment_arm_gradients`]
+/// differentiates in).
+pub type Coordinates = SVector<f64, ATTACHMENT_COORDINATES>;
+
+/// The name of attachment coordinate `i` of [`Coordinates`]:
+/// `m3.origin.x` for muscle m3's origin, first coordinate (`along`).
+pub fn coordinate_name(i: usize) -> String {
+    let end = if i % 4 < 2 { "origin" } else { "insertion" };
+    let axis = if i.is_multiple_of(2) { "x" } else { "y" };
+    format!("m{}.{end}.{axis}", i / 4 + 1)
+}
 
 /// Largest attachment coordinate we accept [m]; anything larger is a unit
 /// mistake (millimetres sent as metres), not a rig.
@@ -270,6 +288,26 @@ impl Arrangement {
                 m("m6", Base, [h, s], Link2, [-h, d]),
             ],
         }
+    }
+
+    /// The 24 attachment coordinates ([`Coordinates`]).
+    pub fn coordinates(&self) -> Coordinates {
+        Coordinates::from_fn(|i, _| {
+            let m = &self.muscles[i / 4];
+            let end = if i % 4 < 2 { &m.origin } else { &m.insertion };
+            end.at[i % 2]
+        })
+    }
+
+    /// This arrangement with its attachment points moved to `p`
+    /// ([`Coordinates`]); names and bodies are kept.
+    pub fn with_coordinates(&self, p: &Coordinates) -> Arrangement {
+        let mut out = self.clone();
+        for (j, m) in out.muscles.iter_mut().enumerate() {
+            m.origin.at = Vector2::new(p[4 * j], p[4 * j + 1]);
+            m.insertion.at = Vector2::new(p[4 * j + 2], p[4 * j + 3]);
+        }
+        out
     }
 
     /// Static checks: finite coordinates of a sane size, and each muscle
@@ -830,6 +868,23 @@ pub(crate) mod tests {
                 assert!(((i - o).norm() - q[j]).abs() < 1e-14);
             }
         }
+    }
+
+    #[test]
+    fn coordinates_round_trip_in_the_order_of_the_gradients() {
+        let arm = Arm::paper();
+        let mus = Arrangement::paper(arm.links[0].length);
+        let p = mus.coordinates();
+        assert_eq!(mus.with_coordinates(&p), mus);
+        // m3's insertion x is coordinate 4·2 + 2.
+        assert_eq!(p[10], mus.muscles[2].insertion.at[0]);
+        assert_eq!(coordinate_name(10), "m3.insertion.x");
+        assert_eq!(coordinate_name(1), "m1.origin.y");
+        let mut q = p;
+        q[23] += 1e-3;
+        let moved = mus.with_coordinates(&q);
+        assert_eq!(moved.muscles[5].insertion.at[1], p[23] + 1e-3);
+        assert_eq!(moved.coordinates(), q);
     }
 
     #[test]

@@ -6,8 +6,8 @@
 //! grid. It does no I/O, so the CLI and the HTTP layer share it unchanged.
 
 use musculoplan_api::{
-    ArmSpec, AttachmentSpec, DesiredReport, Elbow, GridSpec, IntegratorKind, LinkSpec, Method,
-    Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PlantEquilibrium,
+    ArmSpec, AttachmentSpec, Bound, DesiredReport, Elbow, GridSpec, IntegratorKind, LinkSpec,
+    Method, Metrics, MuscleSpec, OptimizerReport, PlanRequest, PlanResponse, PlantEquilibrium,
     PotentialGrid, Sensitivity, Simulate, SimulateOptions, SimulationReport, Solver,
     StabilityReport,
 };
@@ -210,7 +210,7 @@ pub fn defaults() -> ArmSpec {
     Model::paper().to_spec()
 }
 
-fn finite(field: &str, values: &[f64]) -> Result<(), Error> {
+pub(crate) fn finite(field: &str, values: &[f64]) -> Result<(), Error> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
@@ -222,8 +222,52 @@ fn finite(field: &str, values: &[f64]) -> Result<(), Error> {
     }
 }
 
-fn out_of_range(field: &str, message: String) -> Error {
+pub(crate) fn out_of_range(field: &str, message: String) -> Error {
     Error::field(ErrorCode::OutOfRange, field, message)
+}
+
+/// The per-muscle tension bounds `(v_min, v_max)` of a request (§11):
+/// finite, `0 < v_max ≤ MAX_TENSION`, `0 ≤ v_min ≤ v_max`; errors name
+/// `v_min` or `v_max`.
+pub(crate) fn tension_bounds(v_min: &Bound, v_max: &Bound) -> Result<([f64; 6], [f64; 6]), Error> {
+    let upper = v_max.per_muscle();
+    let lower = v_min.per_muscle();
+    finite("v_max", &upper)?;
+    finite("v_min", &lower)?;
+    for j in 0..6 {
+        if !(upper[j] > 0.0 && upper[j] <= MAX_TENSION) {
+            return Err(out_of_range(
+                "v_max",
+                format!(
+                    "m{} bound must be in (0, {MAX_TENSION}] N, got {}",
+                    j + 1,
+                    Num(upper[j])
+                ),
+            ));
+        }
+        if lower[j] < 0.0 {
+            return Err(out_of_range(
+                "v_min",
+                format!(
+                    "m{} bound must be ≥ 0 N (muscles only pull), got {}",
+                    j + 1,
+                    Num(lower[j])
+                ),
+            ));
+        }
+        if lower[j] > upper[j] {
+            return Err(out_of_range(
+                "v_min",
+                format!(
+                    "m{}: v_min = {} N exceeds v_max = {} N",
+                    j + 1,
+                    Num(lower[j]),
+                    Num(upper[j])
+                ),
+            ));
+        }
+    }
+    Ok((lower, upper))
 }
 
 /// A request after validation, with its model and the goal's null space.
@@ -273,43 +317,7 @@ fn setup(req: &PlanRequest) -> Result<Setup, Error> {
             format!("must be in 1..={MAX_SAMPLES}, got {}", req.samples),
         ));
     }
-    let upper = req.v_max.per_muscle();
-    let lower = req.v_min.per_muscle();
-    finite("v_max", &upper)?;
-    finite("v_min", &lower)?;
-    for j in 0..6 {
-        if !(upper[j] > 0.0 && upper[j] <= MAX_TENSION) {
-            return Err(out_of_range(
-                "v_max",
-                format!(
-                    "m{} bound must be in (0, {MAX_TENSION}] N, got {}",
-                    j + 1,
-                    Num(upper[j])
-                ),
-            ));
-        }
-        if lower[j] < 0.0 {
-            return Err(out_of_range(
-                "v_min",
-                format!(
-                    "m{} bound must be ≥ 0 N (muscles only pull), got {}",
-                    j + 1,
-                    Num(lower[j])
-                ),
-            ));
-        }
-        if lower[j] > upper[j] {
-            return Err(out_of_range(
-                "v_min",
-                format!(
-                    "m{}: v_min = {} N exceeds v_max = {} N",
-                    j + 1,
-                    Num(lower[j]),
-                    Num(upper[j])
-                ),
-            ));
-        }
-    }
+    let (lower, upper) = tension_bounds(&req.v_min, &req.v_max)?;
     if let Some(k) = &req.k_e {
         finite("k_e", k)?;
         if req.method == Method::Shaped {
@@ -402,18 +410,24 @@ fn plant_setup(
     Ok((plant, theta0))
 }
 
+/// A task-space interval `[min, max]` of finite bounds: `min < max`, at
+/// most 100 m long.
+pub(crate) fn span(field: &str, r: &[f64; 2]) -> Result<(), Error> {
+    if r[0] >= r[1] || (r[1] - r[0]) > 100.0 {
+        return Err(out_of_range(
+            field,
+            format!("must be [min, max] with min < max (span ≤ 100 m), got {r:?}"),
+        ));
+    }
+    Ok(())
+}
+
 /// Validates a potential grid spec.
 fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> {
     finite("potential.x", &spec.x)?;
     finite("potential.y", &spec.y)?;
-    for (name, r) in [("potential.x", spec.x), ("potential.y", spec.y)] {
-        if r[0] >= r[1] || (r[1] - r[0]) > 100.0 {
-            return Err(out_of_range(
-                name,
-                format!("must be [min, max] with min < max (span ≤ 100 m), got {r:?}"),
-            ));
-        }
-    }
+    span("potential.x", &spec.x)?;
+    span("potential.y", &spec.y)?;
     let [nx, ny] = spec.resolution;
     let cells = nx as u64 * ny as u64;
     if nx < 2 || ny < 2 || cells > MAX_GRID_CELLS as u64 {
