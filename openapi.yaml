@@ -466,6 +466,429 @@ paths:
                   message: 'the motor bridge is disabled: no bridge token is configured on the server'
       security:
       - bridge_token: []
+  /v1/calibrate:
+    post:
+      tags:
+      - calibration
+      summary: |-
+        Fit the 24 attachment coordinates of `arm` so that every measured pose
+        is a rest pose of its tension (the torque balance of Eq. 12, whitened by
+        the measurement noise, with the prior `N(arm, prior_sigma²)`); the links
+        stay as given. Poses that are no stable rest pose of the fitted model
+        are left out and listed in `rejected`. The answer's `arm` is ready to
+        send as a plan's `arm`.
+      operationId: calibrate
+      requestBody:
+        description: '10 to 1,000 rest poses, each a tension and the measured joints or end point, and the noise of each kind given. The example: the ten tensions `POST /v1/calibrate/experiment` chooses for `{"count": 10, "v_min": 10, "v_max": 300, "seed": 1}` at their rest poses on the default arm, rounded.'
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CalibrateRequest'
+            example:
+              measurements:
+              - joints:
+                - 1.3756
+                - 1.2389
+                tension:
+                - 139.6
+                - 215.0
+                - 107.6
+                - 199.9
+                - 67.7
+                - 42.0
+              - joints:
+                - 1.9982
+                - 1.6141
+                tension:
+                - 190.0
+                - 98.5
+                - 180.4
+                - 137.3
+                - 19.7
+                - 45.7
+              - joints:
+                - 1.6215
+                - 1.9825
+                tension:
+                - 48.6
+                - 177.3
+                - 107.6
+                - 268.3
+                - 76.0
+                - 18.1
+              - joints:
+                - 1.4336
+                - 1.5631
+                tension:
+                - 47.1
+                - 23.9
+                - 84.9
+                - 42.8
+                - 170.6
+                - 191.9
+              - joints:
+                - 0.8623
+                - 2.3496
+                tension:
+                - 16.5
+                - 48.1
+                - 152.8
+                - 177.1
+                - 16.9
+                - 12.2
+              - joints:
+                - 1.875
+                - 0.7073
+                tension:
+                - 266.9
+                - 11.7
+                - 143.7
+                - 296.3
+                - 128.8
+                - 219.3
+              - joints:
+                - 1.2181
+                - 2.566
+                tension:
+                - 14.8
+                - 243.5
+                - 286.6
+                - 231.7
+                - 111.6
+                - 21.8
+              - joints:
+                - 1.7554
+                - 0.9317
+                tension:
+                - 155.3
+                - 46.9
+                - 226.8
+                - 174.2
+                - 11.9
+                - 55.5
+              - joints:
+                - 1.8357
+                - 0.7154
+                tension:
+                - 117.2
+                - 107.7
+                - 107.4
+                - 136.3
+                - 26.1
+                - 24.5
+              - joints:
+                - 0.8033
+                - 1.1737
+                tension:
+                - 47.0
+                - 215.1
+                - 189.0
+                - 276.1
+                - 82.6
+                - 62.7
+              noise:
+                joints: 0.0017
+              prior_sigma: 0.002
+        required: true
+      responses:
+        '200':
+          description: The fitted arm, its posterior σ, observability and residuals
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrateResponse'
+        '400':
+          description: Malformed JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_json
+                  message: EOF while parsing an object at line 1 column 19
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
+        '413':
+          description: Body larger than the server's limit (`--body-limit`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: payload_too_large
+                  message: request body exceeds the limit of 1048576 bytes
+        '415':
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
+        '422':
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                infeasible:
+                  value:
+                    error:
+                      code: infeasible
+                      field: v_max
+                      message: no tension satisfies v_min ≤ v ≤ v_max
+                invalid_request:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: sample
+                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                not_finite:
+                  value:
+                    error:
+                      code: not_finite
+                      field: goal[0]
+                      message: number out of range at line 1 column 37
+                out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: arrival_time
+                      message: arrival_time must be in 0.001..=60 s
+                unreachable:
+                  value:
+                    error:
+                      code: unreachable
+                      field: goal
+                      message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+        '500':
+          description: Server fault (details are in the server log, never in the response)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: internal
+                  message: internal server error
+        '501':
+          description: A requested feature is not available in this build
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_implemented
+                  field: solver
+                  message: this solver is not available
+        '503':
+          description: 'Compute pool and queue full: retry after `Retry-After` seconds'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before retrying
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: overloaded
+                  message: all 2 workers are busy and the queue of 64 is full; retry later
+        '504':
+          description: The computation exceeded the server's limit (`--timeout-ms`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: timeout
+                  message: the computation did not finish within 30000 ms
+  /v1/calibrate/experiment:
+    post:
+      tags:
+      - calibration
+      summary: |-
+        Choose `count` tensions whose rest poses on `arm` (reachable in
+        `region`, stable, within the bounds) determine the arrangement best: a
+        greedy D-optimal choice among `candidates` seeded random ones (the same
+        seed gives the same design). Apply each, let the arm come to rest,
+        measure the pose and send the pairs to `POST /v1/calibrate`.
+      operationId: experiment
+      requestBody:
+        description: How many tensions, their bounds; optionally the region, seed, candidates and the noise the poses will be measured with.
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ExperimentRequest'
+            example:
+              count: 24
+              seed: 1
+              v_max: 300.0
+              v_min: 10.0
+        required: true
+      responses:
+        '200':
+          description: The tensions, most informative first, with their predicted rest poses
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ExperimentResponse'
+        '400':
+          description: Malformed JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_json
+                  message: EOF while parsing an object at line 1 column 19
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
+        '413':
+          description: Body larger than the server's limit (`--body-limit`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: payload_too_large
+                  message: request body exceeds the limit of 1048576 bytes
+        '415':
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
+        '422':
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                infeasible:
+                  value:
+                    error:
+                      code: infeasible
+                      field: v_max
+                      message: no tension satisfies v_min ≤ v ≤ v_max
+                invalid_request:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: sample
+                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                not_finite:
+                  value:
+                    error:
+                      code: not_finite
+                      field: goal[0]
+                      message: number out of range at line 1 column 37
+                out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: arrival_time
+                      message: arrival_time must be in 0.001..=60 s
+                unreachable:
+                  value:
+                    error:
+                      code: unreachable
+                      field: goal
+                      message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+        '500':
+          description: Server fault (details are in the server log, never in the response)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: internal
+                  message: internal server error
+        '501':
+          description: A requested feature is not available in this build
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_implemented
+                  field: solver
+                  message: this solver is not available
+        '503':
+          description: 'Compute pool and queue full: retry after `Retry-After` seconds'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before retrying
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: overloaded
+                  message: all 2 workers are busy and the queue of 64 is full; retry later
+        '504':
+          description: The computation exceeded the server's limit (`--timeout-ms`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: timeout
+                  message: the computation did not finish within 30000 ms
   /v1/defaults:
     get:
       tags:
@@ -1752,6 +2175,29 @@ components:
           maximum: 2
           minimum: 0
       additionalProperties: false
+    AttachmentStd:
+      type: object
+      description: Standard deviations of one muscle's attachment coordinates.
+      required:
+      - name
+      - origin
+      - insertion
+      properties:
+        insertion:
+          type: array
+          items:
+            type: number
+            format: double
+          description: σ of the insertion's `[along, perpendicular]` coordinates [m].
+        name:
+          type: string
+          description: The muscle's name in `arm.muscles`.
+        origin:
+          type: array
+          items:
+            type: number
+            format: double
+          description: σ of the origin's `[along, perpendicular]` coordinates [m].
     Backend:
       type: string
       description: |-
@@ -1821,6 +2267,98 @@ components:
           items:
             $ref: '#/components/schemas/RigStatus'
           description: Connected rigs.
+    CalibrateRequest:
+      type: object
+      description: |-
+        A calibration: measured rest poses of the rig under known constant
+        tensions, fitted for the 24 attachment coordinates of `arm.muscles`.
+      required:
+      - measurements
+      - noise
+      properties:
+        arm:
+          oneOf:
+          - $ref: '#/components/schemas/ArmSpec'
+            description: |-
+              The nominal arm (the model before calibration): links (held fixed),
+              muscles (the prior mean of the fit and where it starts) and elbow
+              branch (for converting measured points to joints); omitted → the
+              default arm.
+          - type: 'null'
+        fit:
+          $ref: '#/components/schemas/FitSpec'
+          description: What to fit.
+        measurements:
+          type: array
+          items:
+            $ref: '#/components/schemas/Measurement'
+          description: |-
+            The rest poses, 10 to 1,000: each a tension and the pose it came to
+            rest at, measured once.
+        noise:
+          $ref: '#/components/schemas/NoiseSpec'
+          description: |-
+            Standard deviation of the measurement noise, one value per kind of
+            pose the measurements give (and only for those).
+        prior_sigma:
+          type: number
+          format: double
+          description: |-
+            Standard deviation of the prior on every attachment coordinate
+            about its nominal value [m]: how well the rig was built to its model.
+          default: 0.002
+          maximum: 0.1
+          exclusiveMinimum: 0
+      additionalProperties: false
+    CalibrateResponse:
+      type: object
+      description: The fitted arrangement and how well the measurements determine it.
+      required:
+      - arm
+      - std
+      - observability
+      - residuals
+      - rejected
+      - iterations
+      - status
+      properties:
+        arm:
+          $ref: '#/components/schemas/ArmSpec'
+          description: |-
+            The fitted arm: the request's links and elbow with the fitted
+            muscles, ready to send as a plan's `arm`.
+        iterations:
+          type: integer
+          format: int32
+          description: Levenberg–Marquardt iterations, over every reweighting pass.
+          minimum: 0
+        observability:
+          $ref: '#/components/schemas/Observability'
+          description: What the measurements determine, apart from the prior.
+        rejected:
+          type: array
+          items:
+            $ref: '#/components/schemas/Rejected'
+          description: |-
+            Measurements left out of the fit because their pose is not a stable
+            rest pose of the fitted model, by index.
+        residuals:
+          type: array
+          items:
+            $ref: '#/components/schemas/Residual'
+          description: One per measurement, in request order (rejected ones included).
+        status:
+          $ref: '#/components/schemas/FitStatus'
+          description: |-
+            `converged`, or `max_iterations` when the fit or its reweighting did
+            not settle.
+        std:
+          type: array
+          items:
+            $ref: '#/components/schemas/AttachmentStd'
+          description: |-
+            Posterior standard deviation of each attachment coordinate [m], from
+            the Gauss–Newton information of the measurements and the prior.
     ClientHeartbeat:
       type: object
       description: Client `heartbeat`.
@@ -2257,6 +2795,121 @@ components:
           - $ref: '#/components/schemas/TimingStats'
             description: Send-side timing, once frames flowed.
           - type: 'null'
+    ExperimentRequest:
+      type: object
+      description: |-
+        An experiment design: which tensions to apply so that their rest poses
+        determine the arrangement best.
+      required:
+      - count
+      - v_min
+      - v_max
+      properties:
+        arm:
+          oneOf:
+          - $ref: '#/components/schemas/ArmSpec'
+            description: |-
+              The nominal arm the rest poses are predicted on; omitted → the
+              default arm.
+          - type: 'null'
+        candidates:
+          type: integer
+          format: int32
+          description: Random candidates to choose from, `count` to 20,000.
+          default: 2000
+          maximum: 20000
+          minimum: 0
+        count:
+          type: integer
+          format: int32
+          description: Tensions to choose, 10 to 200.
+          maximum: 200
+          minimum: 10
+        min_stiffness:
+          type: number
+          format: double
+          description: |-
+            Least stiffness of every rest pose, `λ_min(K)` [N m/rad], so that it
+            stays a stable rest pose on a rig that differs from the model.
+          default: 0.5
+          maximum: 1000
+          minimum: 0
+        noise:
+          oneOf:
+          - $ref: '#/components/schemas/NoiseSpec'
+            description: |-
+              The noise the poses will be measured with: exactly one of `joints`
+              and `point`; omitted → `{"joints": 0.0017453292519943296}` (0.1°).
+          - type: 'null'
+        prior_sigma:
+          type: number
+          format: double
+          description: σ of the prior on every attachment coordinate [m].
+          default: 0.002
+          maximum: 0.1
+          exclusiveMinimum: 0
+        region:
+          oneOf:
+          - $ref: '#/components/schemas/RegionSpec'
+            description: |-
+              Task-space box the rest poses must lie in; omitted → the paper's
+              workspace, x in [−0.35, 0.2], y in [0.15, 0.45].
+          - type: 'null'
+        seed:
+          type: integer
+          format: int64
+          description: Seed of the candidate generator (SplitMix64, docs/model.md §20).
+          minimum: 0
+        v_max:
+          $ref: '#/components/schemas/Bound'
+          description: 'Upper bound on every tension [N]: one number or six.'
+        v_min:
+          $ref: '#/components/schemas/Bound'
+          description: 'Lower bound on every tension [N]: one number or six.'
+      additionalProperties: false
+      example:
+        count: 24
+        seed: 1
+        v_max: 300.0
+        v_min: 10.0
+    ExperimentResponse:
+      type: object
+      description: The chosen tensions, most informative first.
+      required:
+      - tensions
+      - rest_poses
+      - predicted_std
+      - candidates
+      properties:
+        candidates:
+          type: integer
+          format: int32
+          description: |-
+            Valid candidates (reachable, stable, within the bounds) the tensions
+            were chosen from.
+          minimum: 0
+        predicted_std:
+          type: array
+          items:
+            $ref: '#/components/schemas/AttachmentStd'
+          description: |-
+            Posterior σ of each attachment coordinate a fit of these rest poses
+            would have [m], at the request's noise and prior.
+        rest_poses:
+          type: array
+          items:
+            $ref: '#/components/schemas/RestPose'
+          description: Where each comes to rest on the nominal arm.
+        tensions:
+          type: array
+          items:
+            type: array
+            items:
+              type: number
+              format: double
+          description: |-
+            The tensions to apply, m1..m6 [N], in the order chosen (each adds the
+            most information to those before it).
     FailedSample:
       type: object
       description: A plant the study could not simulate.
@@ -2276,6 +2929,27 @@ components:
           format: int32
           description: Index of the plant in draw order (0-based).
           minimum: 0
+    FitSpec:
+      type: object
+      description: Which parameters to fit.
+      properties:
+        attachments:
+          type: boolean
+          description: The 24 attachment coordinates (must be `true`).
+          default: true
+        links:
+          type: boolean
+          description: |-
+            The link lengths: not supported (they are held at `arm.links`;
+            `true` is refused).
+          default: false
+      additionalProperties: false
+    FitStatus:
+      type: string
+      description: How a fit ended.
+      enum:
+      - converged
+      - max_iterations
     Frame:
       type: object
       description: One tension set-point streamed by the server.
@@ -2449,6 +3123,39 @@ components:
       - streaming
       - watchdog
       - estop
+    Measurement:
+      type: object
+      description: |-
+        One rest pose: the constant tension applied and the pose measured at
+        rest, as joint angles or as the end point (exactly one of the two).
+      required:
+      - tension
+      properties:
+        joints:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: Measured joint angles `[θ1, θ2]` [rad].
+        point:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: |-
+            Measured end point `[x, y]` [m], converted to joints by the inverse
+            kinematics of `arm` on its elbow branch.
+        tension:
+          type: array
+          items:
+            type: number
+            format: double
+          description: The tension applied, m1..m6 [N], each in [0, 1e6].
+      additionalProperties: false
     Method:
       type: string
       description: Planning method.
@@ -2597,6 +3304,52 @@ components:
           $ref: '#/components/schemas/AttachmentSpec'
           description: Proximal attachment.
       additionalProperties: false
+    NoiseSpec:
+      type: object
+      description: |-
+        Measurement noise: independent Gaussian errors of each measured joint
+        angle or end-point coordinate.
+      properties:
+        joints:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: σ of each measured joint angle [rad], in (0, 0.1].
+          maximum: 0.1
+          exclusiveMinimum: 0
+        point:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: σ of each measured end-point coordinate [m], in (0, 0.05].
+          maximum: 0.05
+          exclusiveMinimum: 0
+      additionalProperties: false
+    Observability:
+      type: object
+      description: Observability of the attachment coordinates by the measurements alone.
+      required:
+      - singular_values
+      - unobserved
+      properties:
+        singular_values:
+          type: array
+          items:
+            type: number
+            format: double
+          description: |-
+            Singular values of the noise-whitened Jacobian of the measurements
+            without the prior, descending (24; dimensionless per metre, [1/m]).
+        unobserved:
+          type: array
+          items:
+            type: string
+          description: |-
+            Coordinates the measurements leave effectively undetermined
+            (posterior σ > 0.9 × `prior_sigma`), named `m3.origin.x` (muscle
+            m1..m6 in `arm.muscles` order, `x` = along, `y` = perpendicular).
     OptimizerReport:
       type: object
       description: What the optimiser did.
@@ -3027,6 +3780,92 @@ components:
         status:
           type: string
           description: '`ready`, `saturated` (pool and queue full) or `draining` (shutting down).'
+    RegionSpec:
+      type: object
+      description: A task-space box.
+      required:
+      - x
+      - y
+      properties:
+        x:
+          type: array
+          items:
+            type: number
+            format: double
+          description: '`[x_min, x_max]` [m].'
+        y:
+          type: array
+          items:
+            type: number
+            format: double
+          description: '`[y_min, y_max]` [m].'
+      additionalProperties: false
+    Rejected:
+      type: object
+      description: A measurement the fit left out.
+      required:
+      - index
+      - reason
+      properties:
+        index:
+          type: integer
+          format: int32
+          description: Index in `measurements` (0-based).
+          minimum: 0
+        reason:
+          type: string
+          description: Why its pose is not a stable rest pose of the fitted model.
+    Residual:
+      type: object
+      description: How one measurement fits the fitted model.
+      required:
+      - torque
+      properties:
+        joints:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: |-
+            Predicted rest pose on the fitted model minus the measured one
+            [rad]; `null` when the fitted model has no stable rest point there.
+        point:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: The same as end points [m].
+        torque:
+          type: array
+          items:
+            type: number
+            format: double
+          description: |-
+            `W(θ_m) v_m` on the fitted model at the measured pose [N m]: zero for
+            a perfect fit (Eq. 12).
+    RestPose:
+      type: object
+      description: A rest pose.
+      required:
+      - joints
+      - point
+      properties:
+        joints:
+          type: array
+          items:
+            type: number
+            format: double
+          description: '`[θ1, θ2]` [rad].'
+        point:
+          type: array
+          items:
+            type: number
+            format: double
+          description: End point `[x, y]` [m].
     RigLimits:
       type: object
       description: A rig's tension limits, declared by its controller PC.
@@ -3569,6 +4408,8 @@ components:
 tags:
 - name: planning
   description: Plans, batches and potential grids (CPU work, bounded pool)
+- name: calibration
+  description: The muscle arrangement fitted to measured rest poses, and the tensions to measure them with
 - name: presets
   description: The default arm and the paper's scenarios
 - name: operations

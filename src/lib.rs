@@ -20,7 +20,8 @@
 //!   the paper's Nelder–Mead), [`simulation`] (Eqs. 9–11 on generic
 //!   Dormand–Prince / RK4 integrators), [`path_metrics`]; then [`planner`]
 //!   (request → response, validation naming the field), [`robustness`]
-//!   (the Monte Carlo study over random plants), [`scenarios`] (the
+//!   (the Monte Carlo study over random plants), [`calibration`] (the
+//!   arrangement fitted to measured rest poses), [`scenarios`] (the
 //!   paper's presets) and [`error`] (model errors with structured fields, and
 //!   the one client-facing error with its wire code). They are re-exported
 //!   here under the same names;
@@ -28,8 +29,8 @@
 //!
 //! In this crate:
 //! - [`http`]: axum routes for the v1 contract, one module per resource
-//!   (`plan`, `batch`, `potential`, `plot`, `scenarios`, `health`,
-//!   `metrics`, `bridge`, the page at `/`). CPU work runs on a bounded
+//!   (`plan`, `batch`, `potential`, `robustness`, `calibrate`, `plot`,
+//!   `scenarios`, `health`, `metrics`, `bridge`, the page at `/`). CPU work runs on a bounded
 //!   blocking pool ([`http::pool`]: 503 + `Retry-After` when full, 504 past
 //!   the compute limit); every error, axum's own rejections included, is the
 //!   JSON error object, and [`http::error`] maps each [`error::ErrorCode`] to
@@ -47,8 +48,8 @@
 #![warn(missing_docs)]
 
 pub use musculoplan_core::{
-    arm, calibration, error, internal_force, muscles, optimizer, path_metrics, planner, potential,
-    robustness, scenarios, simulation, trajectory,
+    arm, calibration, equilibrium, error, internal_force, muscles, optimizer, path_metrics,
+    planner, potential, robustness, scenarios, simulation, trajectory,
 };
 
 pub mod bridge;

@@ -18,7 +18,7 @@ use musculoplan::bridge::client::{self, BridgeArgs, Config};
 use musculoplan::error::{Error, ErrorCode, decode_json, decode_object};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
-use musculoplan::{planner, scenarios};
+use musculoplan::{calibration, planner, scenarios};
 use musculoplan_api::PlanRequest;
 use tokio_util::sync::CancellationToken;
 
@@ -49,6 +49,19 @@ enum Command {
     /// `robustness` object (a file, or standard input): the same JSON as
     /// `POST /v1/robustness`.
     Robustness {
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Fit the muscle arrangement to measured rest poses (a file, or
+    /// standard input): the same JSON as `POST /v1/calibrate`.
+    Calibrate {
+        /// Request JSON file; standard input if omitted.
+        file: Option<PathBuf>,
+    },
+    /// Choose the tensions whose rest poses determine the arrangement best
+    /// (a file, or standard input): the same JSON as
+    /// `POST /v1/calibrate/experiment`.
+    CalibrateExperiment {
         /// Request JSON file; standard input if omitted.
         file: Option<PathBuf>,
     },
@@ -133,8 +146,9 @@ fn server_only(what: &str) -> ExitCode {
     eprintln!(
         "musculoplan: {what} needs the `server` feature, which this build (the \
          controller-PC bridge build, --no-default-features) leaves out; it has \
-         `bridge`, `plan`, `defaults`, `scenarios`, `scenario` and `batch`. Build \
-         with default features for the server."
+         `bridge`, `plan`, `robustness`, `calibrate`, `calibrate-experiment`, \
+         `defaults`, `scenarios`, `scenario` and `batch`. Build with default \
+         features for the server."
     );
     ExitCode::from(2)
 }
@@ -193,6 +207,25 @@ fn fail(err: &Error) -> ExitCode {
     ExitCode::from(2)
 }
 
+/// Reads the request object in `file` (or standard input), answers it with
+/// `respond` and prints the response, as the HTTP route would.
+fn answer<Req, Resp>(
+    file: Option<&PathBuf>,
+    respond: impl FnOnce(&Req) -> Result<Resp, Error>,
+) -> ExitCode
+where
+    Req: serde::de::DeserializeOwned,
+    Resp: serde::Serialize,
+{
+    match read_input(file).and_then(|bytes| decode_object::<Req>(&bytes)) {
+        Ok(request) => match respond(&request) {
+            Ok(response) => print_json(&response),
+            Err(e) => fail(&e),
+        },
+        Err(e) => fail(&e),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let Some(command) = cli.command else {
@@ -202,27 +235,11 @@ fn main() -> ExitCode {
         return server_only("serving HTTP (the command without a subcommand)");
     };
     match command {
-        Command::Plan { file } => {
-            let bytes = match read_input(file.as_ref()) {
-                Ok(b) => b,
-                Err(e) => return fail(&e),
-            };
-            match decode_object::<PlanRequest>(&bytes).and_then(|r| planner::plan(&r)) {
-                Ok(resp) => print_json(&resp),
-                Err(e) => fail(&e),
-            }
-        }
-        Command::Robustness { file } => {
-            let bytes = match read_input(file.as_ref()) {
-                Ok(b) => b,
-                Err(e) => return fail(&e),
-            };
-            match decode_object::<PlanRequest>(&bytes)
-                .and_then(|r| musculoplan::robustness::study(&r))
-            {
-                Ok(report) => print_json(&report),
-                Err(e) => fail(&e),
-            }
+        Command::Plan { file } => answer(file.as_ref(), planner::plan),
+        Command::Robustness { file } => answer(file.as_ref(), musculoplan::robustness::study),
+        Command::Calibrate { file } => answer(file.as_ref(), calibration::calibrate),
+        Command::CalibrateExperiment { file } => {
+            answer(file.as_ref(), calibration::design_experiment)
         }
         #[cfg(feature = "server")]
         Command::Plot { kind, file } => {

@@ -1,31 +1,10 @@
 //! The `musculoplan` command end to end: the real binary, real JSON.
 
-use std::io::Write;
-use std::process::{Command, Stdio};
+#[path = "support/cli.rs"]
+mod cli;
 
+use cli::run;
 use serde_json::{Value, json};
-
-/// Runs `musculoplan ARGS` with `stdin`, returning (exit code, stdout JSON).
-fn run(args: &[&str], stdin: &str) -> (i32, Value) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_musculoplan"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn musculoplan");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    let text = String::from_utf8(out.stdout).unwrap();
-    let value =
-        serde_json::from_str(&text).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {text}"));
-    (out.status.code().unwrap_or(-1), value)
-}
 
 fn base() -> Value {
     json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional", "simulate": false})

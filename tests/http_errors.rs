@@ -1,11 +1,14 @@
 //! Every error status the service can answer, provoked over real HTTP; each
 //! body must be the error object of docs/model.md §17 (never plain text).
 
+#[path = "support/post.rs"]
+mod post;
 mod support;
 
 use musculoplan::http::Config;
 use musculoplan::planner;
 use musculoplan_api::PlanRequest;
+use post::post_json;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -23,16 +26,6 @@ async fn error_of(r: reqwest::Response, status: StatusCode, code: &str) -> Value
     body
 }
 
-async fn post_raw(server: &Server, path: &str, body: &str) -> reqwest::Response {
-    client()
-        .post(server.url(path))
-        .header("content-type", "application/json")
-        .body(body.to_owned())
-        .send()
-        .await
-        .unwrap()
-}
-
 #[tokio::test]
 async fn malformed_json_is_400() {
     let server = Server::start(config(1, 4)).await;
@@ -42,7 +35,7 @@ async fn malformed_json_is_400() {
         r#"{"start": [0.2, 0.4], "goal": [-0.2, 0.2]} extra"#,
         "",
     ] {
-        let r = post_raw(&server, "/v1/plan", body).await;
+        let r = post_json(&server, "/v1/plan", body).await;
         let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
         // The same bytes give the same error as the CLI's decoder.
         let want = musculoplan::error::decode_json::<PlanRequest>(body.as_bytes()).unwrap_err();
@@ -110,7 +103,7 @@ async fn invalid_requests_are_422_naming_the_field() {
         ),
     ];
     for (body, code, field) in cases {
-        let r = post_raw(&server, "/v1/plan", &body.to_string()).await;
+        let r = post_json(&server, "/v1/plan", &body.to_string()).await;
         let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, code).await;
         assert_eq!(e["error"]["field"], field, "{body} → {e}");
         // Planner errors are exactly the library's.
@@ -119,7 +112,7 @@ async fn invalid_requests_are_422_naming_the_field() {
         }
     }
     // 1e999 is beyond f64: the decoder reports it (as the CLI does) at its path.
-    let r = post_raw(
+    let r = post_json(
         &server,
         "/v1/plan",
         r#"{"start":[0.2,0.4],"goal":[1e999,0.2]}"#,
@@ -129,7 +122,7 @@ async fn invalid_requests_are_422_naming_the_field() {
     assert_eq!(e["error"]["field"], "goal[0]");
 
     // /v1/potential without a grid: a missing field, like serde's own.
-    let r = post_raw(&server, "/v1/potential", &base.to_string()).await;
+    let r = post_json(&server, "/v1/potential", &base.to_string()).await;
     let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "invalid_request").await;
     assert_eq!(e["error"]["field"], "potential");
     assert!(
@@ -150,13 +143,13 @@ async fn batch_length_is_bounded() {
     let one = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "simulate": false});
     for n in [0, musculoplan::http::batch::MAX_BATCH + 1] {
         let body = json!({ "requests": vec![one.clone(); n] });
-        let r = post_raw(&server, "/v1/batch", &body.to_string()).await;
+        let r = post_json(&server, "/v1/batch", &body.to_string()).await;
         let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "out_of_range").await;
         assert_eq!(e["error"]["field"], "requests", "{n}");
     }
     // A malformed item names its index.
     let body = json!({"requests": [one, {"start": [0.2, 0.4], "goal": [0, 0.3], "bogus": 1}]});
-    let r = post_raw(&server, "/v1/batch", &body.to_string()).await;
+    let r = post_json(&server, "/v1/batch", &body.to_string()).await;
     let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "invalid_request").await;
     assert_eq!(e["error"]["field"], "requests[1].bogus");
     server.stop().await;
@@ -210,7 +203,7 @@ async fn bodies_over_the_limit_are_413() {
         r#"{{"start": [0.2, 0.4], "goal": [-0.2, 0.2]{}}}"#,
         " ".repeat(limit)
     );
-    let r = post_raw(&server, "/v1/plan", &body).await;
+    let r = post_json(&server, "/v1/plan", &body).await;
     let e = error_of(r, StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large").await;
     assert!(
         e["error"]["message"].as_str().unwrap().contains("2048"),

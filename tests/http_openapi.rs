@@ -28,6 +28,8 @@ fn every_route_is_documented_with_its_errors() {
         ("post", "/v1/plot/{kind}"),
         ("get", "/v1/defaults"),
         ("post", "/v1/robustness"),
+        ("post", "/v1/calibrate"),
+        ("post", "/v1/calibrate/experiment"),
         ("get", "/v1/scenarios"),
         ("get", "/v1/scenarios/{name}"),
         ("get", "/healthz"),

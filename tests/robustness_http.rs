@@ -2,12 +2,12 @@
 //! answer, the same for the same seed; a study takes the whole pool.
 
 // Only part of the shared server helpers is used here.
+#[path = "support/cli.rs"]
+mod cli;
 #[allow(dead_code)]
 mod support;
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
+use cli::run;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, client, config};
@@ -41,22 +41,7 @@ async fn http_cli_and_library_agree_for_the_same_seed() {
     assert!(shaped["final_error"]["p50"].as_f64().unwrap() > 0.0);
 
     // The CLI prints the same JSON.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_musculoplan"))
-        .arg("robustness")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(body().to_string().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
-    let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(cli, a);
+    assert_eq!(run(&["robustness"], &body().to_string()), (0, a));
 
     // A bad study is a 422 naming the field; a plan refuses a study.
     let mut bad = body();

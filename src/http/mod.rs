@@ -1,7 +1,8 @@
 //! The HTTP service: the v1 wire contract (docs/model.md §17) over axum.
 //!
 //! One module per resource ([`plan`], [`batch`], [`potential`],
-//! [`scenarios`], [`health`], [`metrics`], the motor [`bridge`]), plus the plumbing every route
+//! [`robustness`], [`calibrate`], [`scenarios`], [`health`], [`metrics`],
+//! the motor [`bridge`]), plus the plumbing every route
 //! shares:
 //! - [`error`]: the one place that maps an [`ErrorCode`](crate::error::ErrorCode)
 //!   to an HTTP status, and the catch-all that turns any non-JSON error
@@ -16,6 +17,7 @@
 
 pub mod batch;
 pub mod bridge;
+pub mod calibrate;
 pub mod error;
 pub mod health;
 pub mod json;

@@ -31,6 +31,7 @@ feedforward (Matsutani, Tahara, Kino). Units are SI (m, rad, s, N, N m). Every e
     ),
     tags(
         (name = "planning", description = "Plans, batches and potential grids (CPU work, bounded pool)"),
+        (name = "calibration", description = "The muscle arrangement fitted to measured rest poses, and the tensions to measure them with"),
         (name = "presets", description = "The default arm and the paper's scenarios"),
         (name = "operations", description = "Health, readiness, metrics, this document"),
         (name = "bridge", description = "Motor bridge: a controller PC's WebSocket per rig, executions \
@@ -67,6 +68,8 @@ pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(super::plan::plan))
         .routes(routes!(super::robustness::robustness))
+        .routes(routes!(super::calibrate::calibrate))
+        .routes(routes!(super::calibrate::experiment))
         .routes(routes!(super::batch::batch))
         .routes(routes!(super::potential::potential))
         .routes(routes!(super::plot::plot))
