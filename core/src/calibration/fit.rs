@@ -340,6 +340,14 @@ fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
             let mut rhs = DVector::zeros(2 * n);
             rhs.rows_mut(0, n).copy_from(&c);
             let delta = least_squares(damped, rhs);
+            if !delta.iter().all(|x| x.is_finite()) {
+                // Only an overflowing damping gets here: give up the pass.
+                return Outcome {
+                    p,
+                    iterations: iteration,
+                    converged: false,
+                };
+            }
             if delta.amax() <= tolerance {
                 // μ has grown until the step vanished and no step reduces
                 // the cost: p is stationary to round-off.
