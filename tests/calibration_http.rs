@@ -169,15 +169,15 @@ async fn bad_inputs_are_refused_naming_the_field() {
             "measurements[1].tension",
         ),
         (
-            // JSON has no NaN: a number beyond f64 is refused by the decoder
+            // JSON has no NaN: a number beyond f64 is refused as non-finite
             // at its path.
             patched(&|b| b["measurements"][0]["tension"][5] = json!(12345.678)).replacen(
                 "12345.678",
                 "1e999",
                 1,
             ),
-            StatusCode::BAD_REQUEST,
-            "invalid_json",
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "not_finite",
             "measurements[0].tension[5]",
         ),
         (
