@@ -64,8 +64,7 @@ pub struct TrackingPlan {
     pub command: TensionCommand,
     /// `‖W(θd(t_k)) α_k − τ_d(t_k)‖` per instant [N m].
     pub residuals: Vec<f64>,
-    /// Per instant: some tension at a bound (to 1e-9 N) with a residual
-    /// above [`SATURATION_RESIDUAL`].
+    /// Per instant: [`is_saturated`].
     pub saturated: Vec<bool>,
 }
 
@@ -109,8 +108,12 @@ pub fn instants(arrival_time: f64, command_dt: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Whether an instant is saturated: some tension within 1e-9 N of a bound
-/// and a residual above [`SATURATION_RESIDUAL`] (the bounds, not the
+/// Distance to a bound [N] within which a tension counts as at the bound:
+/// the cone solver's answers stop about 1e-8 N inside the box.
+pub const AT_BOUND: f64 = 1e-6;
+
+/// Whether an instant is saturated: some tension within [`AT_BOUND`] of a
+/// bound and a residual above [`SATURATION_RESIDUAL`] (the bounds, not the
 /// solver, keep it from the computed torque).
 pub fn is_saturated(
     tension: &Vector6<f64>,
@@ -118,7 +121,8 @@ pub fn is_saturated(
     lower: &Vector6<f64>,
     upper: &Vector6<f64>,
 ) -> bool {
-    let at_bound = (0..6).any(|j| tension[j] - lower[j] <= 1e-9 || upper[j] - tension[j] <= 1e-9);
+    let at_bound =
+        (0..6).any(|j| tension[j] - lower[j] <= AT_BOUND || upper[j] - tension[j] <= AT_BOUND);
     at_bound && residual > SATURATION_RESIDUAL
 }
 
