@@ -1124,14 +1124,19 @@ paths:
       tags:
       - planning
       summary: |-
-        Draw a figure: the request is planned with both methods (shaped and
-        conventional, `k_e` as given or `50·1`) and drawn as `path` (end-point
-        paths with the arm and its muscles, Figs. 4/8), `timeseries` (x and y
-        against time with the 5% band, Figs. 5/9), `tension` (the six tensions
-        against `v_min`/`v_max`, Figs. 6/10) or `potential` (the potential field
-        of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
-        request turns it off; the potential figure uses the request's grid
-        (capped at 120 points per axis) or a default box around start and goal.
+        Draw a figure: the request is planned with every method (shaped,
+        conventional with `k_e` as given or `50·1`, and tracking) and drawn as
+        `path` (end-point paths with the arm and its muscles, Figs. 4/8),
+        `timeseries` (x and y against time with the 5% band, Figs. 5/9),
+        `tension` (the constant tensions against `v_min`/`v_max`, Figs. 6/10,
+        and the tracking command `α(t)` per muscle with its terminal hold) or
+        `potential` (the potential field of Eq. 14 with the paths, Figs. 7/11).
+        The request's `method` must plan (or the answer is its error); another
+        method that cannot is left out, the figure says why, and the
+        `musculoplan-omitted-method` header names it with its error code. The
+        simulation is run even if the request turns it off; the potential figure
+        uses the request's grid (capped at 120 points per axis) or a default box
+        around start and goal.
         `robustness` runs the request's `robustness` study exactly as
         `POST /v1/robustness` does (same validation, bounds and seeded plants,
         taking every worker of the pool) and draws each plant's end point around
@@ -1154,7 +1159,7 @@ paths:
           - robustness
         example: path
       requestBody:
-        description: The same body as `POST /v1/plan`; its `method` is ignored (both are drawn). Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.
+        description: The same body as `POST /v1/plan`; its `method` must plan, and every other method that plans is drawn beside it. Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.
         content:
           application/json:
             schema:

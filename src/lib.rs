@@ -18,7 +18,9 @@
 //!   [`potential`] (Eq. 14), [`trajectory`] (Eqs. 22–26), [`optimizer`]
 //!   (Eqs. 15–21: a dense interior point with Clarabel as its fallback, and
 //!   the paper's Nelder–Mead), [`simulation`] (Eqs. 9–11 on generic
-//!   Dormand–Prince / RK4 integrators), [`path_metrics`]; then [`planner`]
+//!   Dormand–Prince / RK4 integrators), [`path_metrics`], [`tracking`] (a
+//!   tension command that varies along the desired path, docs/model.md
+//!   §22); then [`planner`]
 //!   (request → response, validation naming the field), [`robustness`]
 //!   (the Monte Carlo study over random plants), [`scenarios`] (the
 //!   paper's presets) and [`error`] (model errors with structured fields, and
@@ -49,7 +51,7 @@
 
 pub use musculoplan_core::{
     arm, equilibrium, error, internal_force, muscles, optimizer, path_metrics, planner, potential,
-    robustness, scenarios, simulation, trajectory,
+    robustness, scenarios, simulation, tracking, trajectory,
 };
 
 pub mod bridge;

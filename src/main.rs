@@ -70,7 +70,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Plan one request with both methods (shaped and conventional) and
+    /// Plan one request with every method (shaped, conventional, tracking) and
     /// print figure KIND (`path`, `timeseries`, `tension`, `potential`) as
     /// SVG; `robustness` runs the request's study (as `robustness` does)
     /// and draws it.

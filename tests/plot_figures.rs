@@ -10,7 +10,7 @@ use std::process::{Command, Stdio};
 use musculoplan::plot::palette::{self, hex};
 use musculoplan::plot::{self, Comparison, PlotError, PlotKind};
 use musculoplan::scenarios;
-use musculoplan_api::{Bound, GridSpec, PlanRequest};
+use musculoplan_api::{Bound, GridSpec, PathShape, PlanRequest};
 use nalgebra::Vector2;
 
 // ---------------------------------------------------------------------------
@@ -349,7 +349,7 @@ fn trace(
 // ---------------------------------------------------------------------------
 
 #[test]
-fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
+fn path_figure_draws_every_methods_path_the_desired_path_and_the_arm_at_true_scale() {
     let c = fig4(PlotKind::Path);
     let text = plot::path(&c).unwrap();
     assert!(text.len() < 60_000, "{} bytes", text.len());
@@ -357,11 +357,15 @@ fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
     check_common(&svg, &["x [m]", "y [m]"]);
     assert!(svg.has_text("End-point paths"));
 
+    assert!(svg.has_text("End-point paths: shaped, conventional, tracking"));
+
     // Series: one polyline per method and for the desired path; the arm's
     // links (one polyline per pose) and 6 muscles per pose.
     assert_eq!(svg.lines(palette::SHAPED).len(), 1);
     assert_eq!(svg.lines(palette::CONVENTIONAL).len(), 1);
+    assert_eq!(svg.lines(palette::TRACKING).len(), 1);
     assert_eq!(svg.lines(palette::DESIRED).len(), 1);
+    assert!(svg.has_text("desired path (cubic, Eq. 22), n = 4 samples"));
     assert_eq!(svg.lines(palette::LINK).len(), 2);
     assert_eq!(svg.lines(palette::MUSCLE).len(), 12);
 
@@ -386,6 +390,7 @@ fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
             palette::CONVENTIONAL,
             "conventional",
         ),
+        (c.tracking.as_ref().unwrap(), palette::TRACKING, "tracking"),
     ] {
         assert_traces(
             &chart,
@@ -464,6 +469,71 @@ fn path_figure_draws_both_paths_the_desired_path_and_the_arm_at_true_scale() {
     }
 }
 
+/// The two panels of a time-series figure, `x` then `y`: each one's chart
+/// (fitted to its own tick labels) and the pixel rows above which and
+/// below which its polylines lie.
+fn timeseries_panels(svg: &Svg) -> [(Chart, f64, f64); 2] {
+    let rows = svg.x_tick_rows();
+    assert_eq!(rows.len(), 2);
+    let cols = svg.y_tick_columns();
+    assert_eq!(cols.len(), 1, "both panels' y labels share one column");
+    [0, 1].map(|axis| {
+        let row_y = rows[axis][0].0;
+        let above = if axis == 0 { 0.0 } else { rows[0][0].0 };
+        let ticks: Vec<_> = cols[0]
+            .iter()
+            .copied()
+            .filter(|t| t.1 > above && t.1 < row_y)
+            .collect();
+        let chart = Chart {
+            x: Axis::fit(&rows[axis]),
+            y: Axis::fit(&ticks),
+        };
+        (chart, above, row_y)
+    })
+}
+
+/// A rest-to-rest time profile: the fraction of the way at `s = t/T`, and
+/// its derivative in `s`.
+type Profile = fn(f64) -> (f64, f64);
+
+/// The paper's cubic, Eq. (22).
+const CUBIC: Profile = |s| (3.0 * s * s - 2.0 * s.powi(3), 6.0 * s * (1.0 - s));
+
+/// The minimum-jerk quintic.
+const QUINTIC: Profile = |s| {
+    (
+        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5),
+        30.0 * s * s * (1.0 - s).powi(2),
+    )
+};
+
+/// Every vertex of `line` lies on `from + (to − from)·profile(t/T)`, held at
+/// `to` after `T`.
+fn assert_profile(
+    chart: &Chart,
+    line: &Polyline,
+    (from, to): (f64, f64),
+    arrival: f64,
+    profile: Profile,
+) {
+    for &p in &line.points {
+        let (t, _) = chart.data(p);
+        let s = (t / arrival).clamp(0.0, 1.0);
+        let (fraction, rate) = profile(s);
+        let expect = from + (to - from) * fraction;
+        // Compare in pixels: the vertex, and the curve at the vertex's
+        // own (rounded) time, within rounding of both coordinates.
+        let slope = (to - from) * rate / arrival;
+        let tol = TOL_PX + (slope * chart.y.slope / chart.x.slope).abs();
+        assert!(
+            (chart.y.px(expect) - p.1).abs() <= tol,
+            "t = {t}: {p:?} = {:?} vs {expect} (tol {tol} px, {chart:?})",
+            chart.data(p)
+        );
+    }
+}
+
 #[test]
 fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
     let c = fig4(PlotKind::Timeseries);
@@ -471,13 +541,14 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
     assert!(text.len() < 60_000, "{} bytes", text.len());
     let svg = Svg::parse(&text);
     check_common(&svg, &["t [s]", "x [m]", "y [m]"]);
-    for colour in [palette::SHAPED, palette::CONVENTIONAL, palette::DESIRED] {
+    for colour in [
+        palette::SHAPED,
+        palette::CONVENTIONAL,
+        palette::TRACKING,
+        palette::DESIRED,
+    ] {
         assert_eq!(svg.lines(colour).len(), 2, "one per panel");
     }
-    let rows = svg.x_tick_rows();
-    assert_eq!(rows.len(), 2);
-    let cols = svg.y_tick_columns();
-    assert_eq!(cols.len(), 1, "both panels' y labels share one column");
     let (x0, xf) = (Vector2::new(0.2, 0.4), Vector2::new(-0.2, 0.2));
     let half_band = 0.05 * (xf - x0).norm();
     let t_end = c
@@ -491,23 +562,13 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
         .last()
         .copied()
         .unwrap();
-    for axis in 0..2 {
-        let row_y = rows[axis][0].0;
-        let above = if axis == 0 { 0.0 } else { rows[0][0].0 };
-        let ticks: Vec<_> = cols[0]
-            .iter()
-            .copied()
-            .filter(|t| t.1 > above && t.1 < row_y)
-            .collect();
-        let chart = Chart {
-            x: Axis::fit(&rows[axis]),
-            y: Axis::fit(&ticks),
-        };
+    for (axis, (chart, above, row_y)) in timeseries_panels(&svg).into_iter().enumerate() {
         // Polylines of this panel lie between its top and its axis row.
         let in_panel = |l: &&Polyline| l.points.iter().all(|p| p.1 > above && p.1 < row_y);
         for (r, colour) in [
             (c.shaped.as_ref().unwrap(), palette::SHAPED),
             (c.conventional.as_ref().unwrap(), palette::CONVENTIONAL),
+            (c.tracking.as_ref().unwrap(), palette::TRACKING),
         ] {
             let lines: Vec<_> = svg.lines(colour).into_iter().filter(in_panel).collect();
             assert_eq!(lines.len(), 1);
@@ -520,20 +581,7 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
             .filter(in_panel)
             .collect();
         assert_eq!(desired.len(), 1);
-        for &p in &desired[0].points {
-            let (t, _) = chart.data(p);
-            let s = (t / 0.5).clamp(0.0, 1.0);
-            let expect = x0[axis] + (xf[axis] - x0[axis]) * (3.0 * s * s - 2.0 * s.powi(3));
-            // Compare in pixels: the vertex, and the curve at the vertex's
-            // own (rounded) time, within rounding of both coordinates.
-            let slope = (xf[axis] - x0[axis]) * 6.0 * s * (1.0 - s) / 0.5;
-            let tol = TOL_PX + (slope * chart.y.slope / chart.x.slope).abs();
-            assert!(
-                (chart.y.px(expect) - p.1).abs() <= tol,
-                "t = {t}: {p:?} = {:?} vs {expect} (tol {tol} px, {chart:?})",
-                chart.data(p)
-            );
-        }
+        assert_profile(&chart, desired[0], (x0[axis], xf[axis]), 0.5, CUBIC);
         let last = desired[0].points.last().unwrap();
         assert!(dist(*last, chart.px((t_end, xf[axis]))) <= TOL_PX);
         // The 5% band: xf ± 5% |xf − x0| over the whole horizon.
@@ -561,6 +609,136 @@ fn timeseries_figure_has_x_and_y_panels_with_the_band_and_the_cubic() {
         .settling_time
         .unwrap();
     assert!(svg.has_text(&format!("shaped, settles (5%) at {ts:.2} s")));
+    assert!(svg.has_text("desired x_d(t) (cubic, Eq. 22), T = 0.5 s"));
+    // Three legend entries, one per method, each in its colour.
+    for (name, colour) in [
+        ("shaped", palette::SHAPED),
+        ("conventional", palette::CONVENTIONAL),
+        ("tracking", palette::TRACKING),
+    ] {
+        assert!(
+            svg.texts
+                .iter()
+                .any(|t| t.content.starts_with(&format!("{name}, "))),
+            "{name} legend entry"
+        );
+        assert!(
+            svg.rects.iter().any(|(_, f)| *f == hex(colour)),
+            "{name} swatch"
+        );
+    }
+}
+
+#[test]
+fn figures_draw_the_desired_path_of_the_requested_shape() {
+    let mut req = scenarios::get("fig4").unwrap();
+    req.path = PathShape::Quintic;
+    req.simulate = Some(musculoplan_api::Simulate::Options(
+        musculoplan_api::SimulateOptions {
+            duration: 2.0,
+            dt: 0.002,
+            ..Default::default()
+        },
+    ));
+    let c = Comparison::plan(PlotKind::Timeseries, &req).unwrap();
+    let svg = Svg::parse(&plot::timeseries(&c).unwrap());
+    assert!(svg.has_text("desired x_d(t) (quintic, minimum jerk), T = 0.5 s"));
+    for (axis, (chart, above, row_y)) in timeseries_panels(&svg).into_iter().enumerate() {
+        let desired: Vec<_> = svg
+            .lines(palette::DESIRED)
+            .into_iter()
+            .filter(|l| l.points.iter().all(|p| p.1 > above && p.1 < row_y))
+            .collect();
+        assert_eq!(desired.len(), 1);
+        let (from, to) = (req.start[axis], req.goal[axis]);
+        assert_profile(&chart, desired[0], (from, to), 0.5, QUINTIC);
+    }
+
+    // The path figure's samples are the quintic's, x_i = x_d(iT/n).
+    let svg = Svg::parse(&plot::path(&c).unwrap());
+    assert!(svg.has_text("desired path (quintic, minimum jerk), n = 4 samples"));
+    let chart = Chart {
+        x: Axis::fit(&svg.x_tick_rows()[0]),
+        y: Axis::fit(&svg.y_tick_columns()[0]),
+    };
+    let line = &svg.lines(palette::DESIRED)[0].points;
+    assert_eq!(line.len(), 5);
+    for (i, p) in line.iter().enumerate() {
+        let (q, _) = QUINTIC(i as f64 / 4.0);
+        let at = |k: usize| req.start[k] + (req.goal[k] - req.start[k]) * q;
+        assert!(dist(*p, chart.px((at(0), at(1)))) <= TOL_PX, "sample {i}");
+    }
+}
+
+#[test]
+fn a_figure_whose_tracking_comparison_fails_draws_the_others_and_says_why() {
+    // Shaped and conventional plan at T = 15 ms; the tracking comparison
+    // cannot, its default 10 ms command step needing T ≥ 20 ms.
+    let mut req = scenarios::get("fig4").unwrap();
+    req.arrival_time = 0.015;
+    req.simulate = Some(musculoplan_api::Simulate::Options(
+        musculoplan_api::SimulateOptions {
+            duration: 2.0,
+            dt: 0.002,
+            ..Default::default()
+        },
+    ));
+    let note =
+        "tracking method not shown: the default command_dt = 0.01 s needs arrival_time ≥ 0.02 s";
+    for kind in [
+        PlotKind::Path,
+        PlotKind::Timeseries,
+        PlotKind::Tension,
+        PlotKind::Potential,
+    ] {
+        let figure = plot::render(kind, &req).unwrap();
+        assert_eq!(
+            figure.omitted.as_deref(),
+            Some("tracking: out_of_range"),
+            "{kind}"
+        );
+        let svg = Svg::parse(&figure.svg);
+        assert!(
+            svg.has_text(note),
+            "{kind}: the note, with its method named once"
+        );
+        assert!(svg.lines(palette::TRACKING).is_empty(), "{kind}");
+        for m in palette::MUSCLES {
+            assert!(svg.lines(m).is_empty(), "{kind}: no command panel");
+        }
+        let shaped_lines = svg.lines(palette::SHAPED).len();
+        let conventional_lines = svg.lines(palette::CONVENTIONAL).len();
+        match kind {
+            PlotKind::Tension => {
+                assert_eq!(svg.width, 900.0);
+                assert!(svg.has_text("Tension command v = N(θd) k_e per muscle"));
+                assert_eq!(svg.lines(palette::LIMIT).len(), 1, "the bars panel alone");
+            }
+            PlotKind::Potential => {
+                assert_eq!(svg.y_tick_columns().len(), 4, "two panels");
+                assert_eq!((shaped_lines, conventional_lines), (1, 1));
+            }
+            PlotKind::Timeseries => assert_eq!((shaped_lines, conventional_lines), (2, 2)),
+            _ => assert_eq!((shaped_lines, conventional_lines), (1, 1)),
+        }
+    }
+    // Asked for, the same failure is the request's error.
+    req.method = musculoplan_api::Method::Tracking;
+    let e = plot::render(PlotKind::Path, &req).unwrap_err();
+    assert_eq!(
+        (e.code.as_str(), e.field.as_deref()),
+        ("out_of_range", Some("arrival_time"))
+    );
+    assert!(e.message.starts_with("tracking method: "), "{}", e.message);
+}
+
+/// The y pixel of the first text that starts with `prefix`.
+fn text_y(svg: &Svg, prefix: &str) -> f64 {
+    svg.texts
+        .iter()
+        .find(|t| t.content.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no text starting {prefix:?}"))
+        .y
 }
 
 #[test]
@@ -574,12 +752,17 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
         "the tension figure needs no simulation"
     );
     let text = plot::tension(&c).unwrap();
-    assert!(text.len() < 30_000, "{} bytes", text.len());
+    assert!(text.len() < 40_000, "{} bytes", text.len());
     let svg = Svg::parse(&text);
-    check_common(&svg, &["tension v [N]", "muscle"]);
+    check_common(&svg, &["tension v [N]", "muscle", "tension α [N]", "t [s]"]);
+    // Panel (a), the bars, above panel (b), the tracking command.
+    let split = text_y(&svg, "(b) tracking");
+    assert!(text_y(&svg, "(a) constant tension") < split);
+    let above = |l: &&Polyline| l.points.iter().all(|p| p.1 < split);
     let cols = svg.y_tick_columns();
-    assert_eq!(cols.len(), 1);
-    let y = Axis::fit(&cols[0]);
+    assert_eq!(cols.len(), 1, "both panels' y labels share one column");
+    let ticks: Vec<_> = cols[0].iter().copied().filter(|t| t.1 < split).collect();
+    let y = Axis::fit(&ticks);
     // x tick labels are the muscle names, in order, left to right.
     let mut names: Vec<_> = svg
         .texts
@@ -620,6 +803,9 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
         }
         centres.push(bars.iter().map(|b| b.x + 0.5 * b.w).collect::<Vec<_>>());
     }
+    // The tracking method's constant tension is its terminal one, drawn
+    // in its own panel: no bars of its colour.
+    assert!(!svg.rects.iter().any(|(_, f)| *f == hex(palette::TRACKING)));
     // Shaped left of conventional within each muscle's slot, slots in order.
     for j in 0..6 {
         assert!(centres[0][j] < centres[1][j]);
@@ -633,7 +819,11 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
         .map(|j| 0.5 * (centres[0][j] + centres[1][j]))
         .collect();
     let pitch = (slot[5] - slot[0]) / 5.0;
-    let upper_lines = svg.lines(palette::LIMIT);
+    let upper_lines: Vec<_> = svg
+        .lines(palette::LIMIT)
+        .into_iter()
+        .filter(above)
+        .collect();
     assert_eq!(upper_lines.len(), 1);
     let vmax = upper_lines[0];
     assert_eq!(vmax.points.len(), 12);
@@ -644,7 +834,11 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
         assert!((a.0 - (slot[j] - 0.5 * pitch)).abs() <= TOL_PX);
         assert!((b.0 - (slot[j] + 0.5 * pitch)).abs() <= TOL_PX);
     }
-    let lower_lines = svg.lines(palette::LIMIT_LOW);
+    let lower_lines: Vec<_> = svg
+        .lines(palette::LIMIT_LOW)
+        .into_iter()
+        .filter(above)
+        .collect();
     assert_eq!(lower_lines.len(), 1);
     assert!(
         lower_lines[0]
@@ -654,6 +848,186 @@ fn tension_figure_bars_match_the_tensions_and_bounds() {
         "v_min line at 5 N"
     );
     assert!(svg.has_text("v_max = per muscle") && svg.has_text("v_min = 5 N"));
+
+    // Panel (b) draws each distinct bound once, across the whole time
+    // axis, labelled with its muscles when the bounds differ.
+    let below = |l: &&Polyline| l.points.iter().all(|p| p.1 > split);
+    let ticks: Vec<_> = cols[0].iter().copied().filter(|t| t.1 > split).collect();
+    let yb = Axis::fit(&ticks);
+    let mut levels: Vec<f64> = svg
+        .lines(palette::LIMIT)
+        .into_iter()
+        .filter(below)
+        .map(|l| {
+            assert_eq!(l.points.len(), 2);
+            assert_eq!(l.points[0].1, l.points[1].1, "horizontal");
+            yb.value(l.points[0].1)
+        })
+        .collect();
+    levels.sort_by(f64::total_cmp);
+    assert_eq!(levels.len(), 4);
+    for (got, want) in levels.iter().zip([400.0, 450.0, 480.0, 500.0]) {
+        assert!(
+            (yb.px(*got) - yb.px(want)).abs() <= TOL_PX,
+            "{got} vs {want}"
+        );
+    }
+    for tag in ["m1, m3, m5", "m2", "m4", "m6"] {
+        assert!(svg.texts.iter().any(|t| t.content == tag), "tag {tag}");
+    }
+    let low: Vec<_> = svg
+        .lines(palette::LIMIT_LOW)
+        .into_iter()
+        .filter(below)
+        .collect();
+    assert_eq!(low.len(), 1, "one v_min level");
+    assert!((low[0].points[0].1 - yb.px(5.0)).abs() <= TOL_PX);
+}
+
+#[test]
+fn tension_figure_draws_the_tracking_command_per_muscle_with_its_terminal_hold() {
+    // Table 3 B (T = 0.08 s) asks for more torque than the bounds allow:
+    // the command runs along v_max and v_min for several muscles.
+    let req = scenarios::get("table3-b").unwrap();
+    let c = Comparison::plan(PlotKind::Tension, &req).unwrap();
+    let tracking = c.tracking.as_ref().expect("tracking plans");
+    let cmd = tracking.command.as_ref().unwrap();
+    let n = cmd.t.len();
+    assert_eq!(n, 9, "0, 0.01, …, 0.08 s");
+    let svg = Svg::parse(&plot::tension(&c).unwrap());
+    check_common(&svg, &["tension α [N]", "t [s]"]);
+    let split = text_y(&svg, "(b) tracking α_j(t): 9 instants, Δ = 0.01 s");
+
+    let rows = svg.x_tick_rows();
+    assert_eq!(rows.len(), 1, "numbers under panel (b) only");
+    let cols = svg.y_tick_columns();
+    let ticks: Vec<_> = cols[0].iter().copied().filter(|t| t.1 > split).collect();
+    let chart = Chart {
+        x: Axis::fit(&rows[0]),
+        y: Axis::fit(&ticks),
+    };
+    let t_end = 0.08 * (1.0 + plot::HOLD_FRACTION);
+
+    // One line per muscle, in its own colour: a vertex per instant at the
+    // command's value, then the step at T to the terminal tension (the
+    // shaped one: the request names no other) and its hold.
+    let shaped = c.shaped.as_ref().unwrap();
+    assert_eq!(cmd.terminal, shaped.tension);
+    for (j, colour) in palette::MUSCLES.iter().enumerate() {
+        let lines = svg.lines(*colour);
+        assert_eq!(lines.len(), 1, "m{}", j + 1);
+        let line = &lines[0].points;
+        assert_eq!(
+            line.len(),
+            n + 2,
+            "m{}: one vertex per instant and two for the hold",
+            j + 1
+        );
+        for (k, (&t, a)) in cmd.t.iter().zip(&cmd.tension).enumerate() {
+            let want = chart.px((t, a[j]));
+            assert!(
+                dist(line[k], want) <= TOL_PX,
+                "m{} at t = {t}: {:?} drawn, {want:?} expected",
+                j + 1,
+                line[k]
+            );
+        }
+        assert!(dist(line[n], chart.px((0.08, cmd.terminal[j]))) <= TOL_PX);
+        assert!(dist(line[n + 1], chart.px((t_end, cmd.terminal[j]))) <= TOL_PX);
+    }
+    // The bounds, across the whole axis; muscles at a bound lie on them.
+    let limit = |colour| {
+        let lines: Vec<_> = svg
+            .lines(colour)
+            .into_iter()
+            .filter(|l| l.points.iter().all(|p| p.1 > split))
+            .collect();
+        assert_eq!(lines.len(), 1);
+        assert!((lines[0].points[0].0 - chart.x.px(0.0)).abs() <= TOL_PX);
+        assert!((lines[0].points[1].0 - chart.x.px(t_end)).abs() <= TOL_PX);
+        lines[0].points[0].1
+    };
+    let (top, bottom) = (limit(palette::LIMIT), limit(palette::LIMIT_LOW));
+    assert!((top - chart.y.px(500.0)).abs() <= TOL_PX);
+    assert!((bottom - chart.y.px(0.0)).abs() <= TOL_PX);
+    let at_bound = cmd
+        .tension
+        .iter()
+        .flatten()
+        .filter(|&&a| a >= 500.0 - 1e-9 || a <= 1e-9)
+        .count();
+    assert!(
+        at_bound > 6,
+        "{at_bound} (muscle, instant) pairs at a bound"
+    );
+    // The hold is shaded from T on.
+    let hold: Vec<_> = svg
+        .rects
+        .iter()
+        .filter(|(_, f)| *f == hex(palette::HOLD))
+        .map(|(r, _)| *r)
+        .filter(|r| r.y > split)
+        .collect();
+    assert_eq!(hold.len(), 2, "the shading and its key swatch");
+    let shade = hold.iter().max_by(|a, b| a.h.total_cmp(&b.h)).unwrap();
+    assert!((shade.x - chart.x.px(0.08)).abs() <= TOL_PX);
+    assert!((shade.x + shade.w - chart.x.px(t_end)).abs() <= TOL_PX);
+
+    // The residual, as the command reports it, and how many instants the
+    // bounds keep from the computed torque.
+    let worst = cmd.residual.iter().copied().fold(0.0, f64::max);
+    let unmet = cmd.residual.iter().filter(|&&r| r > 1e-6).count();
+    assert!(unmet > 0 && worst > 1.0, "{unmet} unmet, worst {worst} N m");
+    assert!(svg.has_text(&format!(
+        "max torque residual {worst:.3} N m · the computed torque is not met at {unmet} of {n} instants"
+    )));
+    for j in 1..=6 {
+        assert!(svg.has_text(&format!("α of m{j}")));
+    }
+    assert!(svg.has_text("t ≥ T: the shaped tension"));
+}
+
+#[test]
+fn a_long_tracking_command_is_simplified_and_still_passes_every_instant() {
+    // 2 s at 1 ms: more instants than the plot has pixels across.
+    let mut req = scenarios::get("fig4").unwrap();
+    req.method = musculoplan_api::Method::Tracking;
+    req.arrival_time = 2.0;
+    req.command_dt = Some(0.001);
+    let c = Comparison::plan(PlotKind::Tension, &req).unwrap();
+    let cmd = c.tracking.as_ref().unwrap().command.as_ref().unwrap();
+    assert_eq!(cmd.t.len(), 2001);
+    let text = plot::tension(&c).unwrap();
+    assert!(text.len() < 60_000, "{} bytes", text.len());
+    let svg = Svg::parse(&text);
+    let split = text_y(&svg, "(b) tracking α_j(t): 2001 instants, Δ = 0.001 s");
+    let cols = svg.y_tick_columns();
+    let ticks: Vec<_> = cols[0].iter().copied().filter(|t| t.1 > split).collect();
+    let chart = Chart {
+        x: Axis::fit(&svg.x_tick_rows()[0]),
+        y: Axis::fit(&ticks),
+    };
+    for (j, colour) in palette::MUSCLES.iter().enumerate() {
+        let line = svg.lines(*colour)[0];
+        assert!(line.points.len() < 500, "m{}: {}", j + 1, line.points.len());
+        let (body, hold) = line.points.split_at(line.points.len() - 2);
+        let instants: Vec<(f64, f64)> = cmd
+            .t
+            .iter()
+            .zip(&cmd.tension)
+            .map(|(&t, a)| (t, a[j]))
+            .collect();
+        assert_traces(
+            &chart,
+            &Polyline {
+                stroke: line.stroke.clone(),
+                points: body.to_vec(),
+            },
+            &instants,
+            "command",
+        );
+        assert!(dist(hold[0], chart.px((2.0, cmd.terminal[j]))) <= TOL_PX);
+    }
 }
 
 /// Bilinear interpolation of the grid at `(x, y)`, and the spread of the
@@ -686,13 +1060,22 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
     check_common(&svg, &["x [m]", "y [m]", "P [J]"]);
     assert_eq!(svg.lines(palette::SHAPED).len(), 1);
     assert_eq!(svg.lines(palette::CONVENTIONAL).len(), 1);
-    assert_eq!(svg.lines(palette::DESIRED).len(), 2);
+    assert_eq!(svg.lines(palette::TRACKING).len(), 1);
+    assert_eq!(svg.lines(palette::DESIRED).len(), 3);
+    for title in [
+        "(a) shaped: optimised k_e (Eq. 17)",
+        "(b) conventional: k_e = 50·1 (Eq. 28)",
+        "(c) tracking: α(t) along the path, then the shaped tension",
+    ] {
+        assert!(svg.has_text(title), "{title}");
+    }
 
     let rows = svg.x_tick_rows();
-    assert_eq!(rows.len(), 1, "one row of x labels across both panels");
+    assert_eq!(rows.len(), 1, "one row of x labels across the panels");
     let cols = svg.y_tick_columns();
-    assert_eq!(cols.len(), 4, "field and colour bar, twice");
-    let half = svg.width / 2.0;
+    assert_eq!(cols.len(), 6, "field and colour bar, per method");
+    // One panel per method, side by side.
+    let panel = svg.width / 3.0;
     let band_fills: Vec<String> = (0..plot::BANDS)
         .map(|k| hex(plot::band_colour(k)))
         .collect();
@@ -700,12 +1083,13 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
     for (k, (r, colour)) in [
         (c.shaped.as_ref().unwrap(), palette::SHAPED),
         (c.conventional.as_ref().unwrap(), palette::CONVENTIONAL),
+        (c.tracking.as_ref().unwrap(), palette::TRACKING),
     ]
     .into_iter()
     .enumerate()
     {
         let g = r.potential.as_ref().unwrap();
-        let (lo_px, hi_px) = (half * k as f64, half * (k + 1) as f64);
+        let (lo_px, hi_px) = (panel * k as f64, panel * (k + 1) as f64);
         let xs: Vec<_> = rows[0]
             .iter()
             .copied()
@@ -915,6 +1299,23 @@ fn missing_or_broken_data_is_a_typed_error_not_a_panic() {
         })
     ));
 
+    // So is a tracking command that cannot be drawn.
+    let mut t = fig4(PlotKind::Tension);
+    let cmd = t.tracking.as_mut().unwrap().command.as_mut().unwrap();
+    cmd.tension[3][2] = f64::NAN;
+    assert!(matches!(
+        plot::tension(&t),
+        Err(PlotError::BadData {
+            method: "tracking",
+            what: "command",
+            ..
+        })
+    ));
+    let cmd = t.tracking.as_mut().unwrap().command.as_mut().unwrap();
+    cmd.tension[3][2] = 1.0;
+    cmd.residual.pop();
+    assert!(plot::tension(&t).is_err(), "a residual per instant");
+
     // A comparison without any planned method is an error, never a panic.
     let mut none = c.clone();
     none.shaped = None;
@@ -965,8 +1366,10 @@ fn cli_plot_prints_svg_and_fails_like_plan() {
     let (code, out) = run(&["plot", "tension"], &req);
     assert_eq!(code, Some(0));
     let svg = Svg::parse(&out);
-    assert_eq!(svg.lines(palette::LIMIT).len(), 1);
-    assert_eq!(svg.lines(palette::LIMIT_LOW).len(), 1);
+    // Each bound once in the bars panel and once in the tracking panel.
+    assert_eq!(svg.lines(palette::LIMIT).len(), 2);
+    assert_eq!(svg.lines(palette::LIMIT_LOW).len(), 2);
+    assert_eq!(svg.lines(palette::MUSCLES[0]).len(), 1);
     assert!(svg.has_text("Tension command"));
     let (code, out) = run(
         &["plot", "path"],

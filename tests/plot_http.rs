@@ -50,6 +50,10 @@ async fn every_kind_is_the_library_figure_as_image_svg_xml() {
         let r = post(&server, &format!("/v1/plot/{kind}"), &body).await;
         assert_eq!(r.status(), StatusCode::OK, "{kind}");
         assert_eq!(r.headers()["content-type"], "image/svg+xml");
+        assert!(
+            r.headers().get(OMITTED_METHOD).is_none(),
+            "{kind}: every method plans for Fig. 4"
+        );
         let svg = r.text().await.unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap();
         assert_eq!(doc.root_element().tag_name().name(), "svg");
@@ -118,6 +122,61 @@ async fn bad_kinds_and_bad_requests_are_json_errors() {
         .await
         .unwrap();
     assert_eq!(r.status(), StatusCode::METHOD_NOT_ALLOWED);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn the_omitted_method_header_names_every_method_left_out() {
+    let server = Server::start(config(2, 8)).await;
+    let quick = json!({"duration": 2.0, "dt": 0.002});
+    // The shaped comparison cannot hold the negative elbow branch stiff
+    // with the default arrangement, and tracking ends on the shaped
+    // tension: two methods left out, both named, both explained.
+    let two = json!({"start": [0.2, 0.4], "goal": [0.0, 0.3], "method": "conventional",
+                     "arm": {"elbow": "negative"}, "simulate": quick});
+    // Only tracking: its default 10 ms command step needs T ≥ 20 ms.
+    let mut one = quick_fig4();
+    one["arrival_time"] = json!(0.015);
+    for (body, header, shown) in [
+        (
+            &two,
+            "shaped: infeasible, tracking: infeasible",
+            &["conventional"][..],
+        ),
+        (
+            &one,
+            "tracking: out_of_range",
+            &["shaped", "conventional"][..],
+        ),
+    ] {
+        for kind in ["path", "timeseries", "tension", "potential"] {
+            let r = post(&server, &format!("/v1/plot/{kind}"), body).await;
+            assert_eq!(r.status(), StatusCode::OK, "{kind}");
+            assert_eq!(r.headers()[OMITTED_METHOD], header, "{kind}");
+            let svg = r.text().await.unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            let shown_text = texts(&doc);
+            for omitted in header.split(", ") {
+                let (method, _) = omitted.split_once(": ").unwrap();
+                let note = format!("{method} method not shown: ");
+                assert!(
+                    shown_text.iter().any(|t| t.starts_with(&note)),
+                    "{kind}: {note} in {shown_text:?}"
+                );
+            }
+            // The methods that planned are drawn.
+            if kind == "path" {
+                for method in shown {
+                    assert!(
+                        shown_text
+                            .iter()
+                            .any(|t| t.starts_with(&format!("{method}: max deviation"))),
+                        "{kind}: {method}"
+                    );
+                }
+            }
+        }
+    }
     server.stop().await;
 }
 

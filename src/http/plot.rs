@@ -13,18 +13,24 @@ use super::openapi::{JsonBodyErrors, UnknownPlotKind};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
 
-/// Response header naming the method missing from a figure, and why
-/// (`conventional: infeasible`), when the method not asked for failed.
+/// Response header naming the methods missing from a figure, and why
+/// (`conventional: infeasible`, or two comma-separated), when a method not
+/// asked for failed.
 pub const OMITTED_METHOD: &str = "musculoplan-omitted-method";
 
-/// Draw a figure: the request is planned with both methods (shaped and
-/// conventional, `k_e` as given or `50·1`) and drawn as `path` (end-point
-/// paths with the arm and its muscles, Figs. 4/8), `timeseries` (x and y
-/// against time with the 5% band, Figs. 5/9), `tension` (the six tensions
-/// against `v_min`/`v_max`, Figs. 6/10) or `potential` (the potential field
-/// of Eq. 14 with the paths, Figs. 7/11). The simulation is run even if the
-/// request turns it off; the potential figure uses the request's grid
-/// (capped at 120 points per axis) or a default box around start and goal.
+/// Draw a figure: the request is planned with every method (shaped,
+/// conventional with `k_e` as given or `50·1`, and tracking) and drawn as
+/// `path` (end-point paths with the arm and its muscles, Figs. 4/8),
+/// `timeseries` (x and y against time with the 5% band, Figs. 5/9),
+/// `tension` (the constant tensions against `v_min`/`v_max`, Figs. 6/10,
+/// and the tracking command `α(t)` per muscle with its terminal hold) or
+/// `potential` (the potential field of Eq. 14 with the paths, Figs. 7/11).
+/// The request's `method` must plan (or the answer is its error); another
+/// method that cannot is left out, the figure says why, and the
+/// `musculoplan-omitted-method` header names it with its error code. The
+/// simulation is run even if the request turns it off; the potential figure
+/// uses the request's grid (capped at 120 points per axis) or a default box
+/// around start and goal.
 /// `robustness` runs the request's `robustness` study exactly as
 /// `POST /v1/robustness` does (same validation, bounds and seeded plants,
 /// taking every worker of the pool) and draws each plant's end point around
@@ -37,7 +43,7 @@ pub const OMITTED_METHOD: &str = "musculoplan-omitted-method";
     params(("kind" = inline(PlotKind), Path, description = "Which figure", example = "path")),
     request_body(
         content = PlanRequest,
-        description = "The same body as `POST /v1/plan`; its `method` is ignored (both are drawn). Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.",
+        description = "The same body as `POST /v1/plan`; its `method` must plan, and every other method that plans is drawn beside it. Kind `robustness` takes the body of `POST /v1/robustness` (its `robustness` object, all fields defaulted, and no `plant`); the other kinds refuse a `robustness` object, as a plan does.",
         example = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "arrival_time": 0.5, "samples": 4, "v_max": 500.0})
     ),
     responses(

@@ -7,9 +7,12 @@
 //!
 //! Every figure compares the shaped method (the paper's proposal) with the
 //! conventional PTP baseline (Eq. 28) on the same request, as the paper's
-//! figures do. The renderers are pure functions from a [`Comparison`] (or,
-//! for the robustness figure, a study's report) to an SVG document;
-//! [`render`] runs the planner for both methods (or the study) first.
+//! figures do, and with the tracking method (a tension that varies along
+//! the desired path, docs/model.md §22), whose command the tension figure
+//! draws against time. The renderers are pure functions from a
+//! [`Comparison`] (or, for the robustness figure, a study's report) to an
+//! SVG document; [`render`] runs the planner for every method (or the
+//! study) first.
 //!
 //! The SVG is drawn by plotters' SVG backend: text is emitted as
 //! `<text font-family="sans-serif">` (no font files are needed on either
@@ -29,7 +32,9 @@ use std::fmt;
 use std::str::FromStr;
 
 use musculoplan_api::robustness::RobustnessSpec;
-use musculoplan_api::{GridSpec, Method, PlanRequest, PlanResponse, Simulate};
+use musculoplan_api::{
+    GridSpec, Method, PathShape, PlanRequest, PlanResponse, Simulate, Terminal, TerminalMethod,
+};
 use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -42,7 +47,7 @@ use crate::planner::{self, Model};
 pub use path::path;
 pub use potential::{BANDS, band_colour, potential};
 pub use robustness::robustness;
-pub use tension::tension;
+pub use tension::{HOLD_FRACTION, tension};
 pub use timeseries::timeseries;
 
 /// The figures the service draws.
@@ -54,7 +59,9 @@ pub enum PlotKind {
     Path,
     /// `x(t)` and `y(t)` with the desired path and the 5% band (Figs. 5, 9).
     Timeseries,
-    /// The six tensions of both methods against `v_min`/`v_max` (Figs. 6, 10).
+    /// The six constant tensions of the shaped and conventional methods
+    /// against `v_min`/`v_max` (Figs. 6, 10), and the tracking method's
+    /// command `α(t)` per muscle.
     Tension,
     /// The potential `P` of Eq. (14) over the task space, paths overlaid
     /// (Figs. 7, 11).
@@ -208,6 +215,19 @@ pub mod palette {
     pub const LIMIT_LOW: (u8, u8, u8) = (0xB0, 0x9A, 0xCC);
     /// Contour lines of the potential.
     pub const CONTOUR: (u8, u8, u8) = (0x20, 0x20, 0x20);
+    /// The tracking command's terminal hold (`t ≥ T`), shaded.
+    pub const HOLD: (u8, u8, u8) = (0xEC, 0xEC, 0xEC);
+    /// The six muscles m1..m6 in the tracking command's panel: the
+    /// Okabe–Ito colours (told apart by most colour-blind readers), none of
+    /// them a method's or a limit's.
+    pub const MUSCLES: [(u8, u8, u8); 6] = [
+        (0xE6, 0x9F, 0x00),
+        (0x56, 0xB4, 0xE9),
+        (0x00, 0x9E, 0x73),
+        (0x00, 0x72, 0xB2),
+        (0xD5, 0x5E, 0x00),
+        (0xCC, 0x79, 0xA7),
+    ];
 
     /// `#RRGGBB`, as plotters writes colours into the SVG.
     pub fn hex(c: (u8, u8, u8)) -> String {
@@ -250,7 +270,7 @@ pub const MAX_PLOT_GRID: u32 = 120;
 const DEFAULT_GRID_POINTS: u32 = 80;
 
 impl Comparison {
-    /// Plans `req` with both methods, with what figure `kind` needs: a
+    /// Plans `req` with every method, with what figure `kind` needs: a
     /// simulation for the paths and time series (even if the request turned
     /// it off), none for the tensions, and a potential grid (the request's,
     /// capped at [`MAX_PLOT_GRID`] points per axis, or [`default_grid`]) for
@@ -274,13 +294,13 @@ impl Comparison {
             _ => None,
         };
         let model = Model::from_spec(req.arm.as_ref())?;
-        let run = |method: Method| {
-            planner::plan(&planner::for_method(&base, method))
-                .map_err(|e| e.with_context(&format!("{} method", method_name(method))))
-        };
+        let run = |method: Method| planner::plan(&planner::for_method(&base, method));
         // The requested method must plan; the others are only comparisons,
-        // so their failures are shown on the figure instead of failing it.
-        let asked = run(req.method)?;
+        // so their failures are shown on the figure instead of failing it
+        // (each under its method's name, so the context is only the asked
+        // method's).
+        let asked = run(req.method)
+            .map_err(|e| e.with_context(&format!("{} method", method_name(req.method))))?;
         let mut planned = [None, None, None];
         let mut omitted = Vec::new();
         for (slot, method) in planned.iter_mut().zip(METHODS) {
@@ -334,14 +354,12 @@ impl Comparison {
             })
     }
 
-    /// One line on why methods are missing from the figure, if any are.
-    pub fn omission(&self) -> Option<String> {
-        let lines: Vec<String> = self
-            .omitted
+    /// Why methods are missing from the figure: one note per method.
+    pub fn omissions(&self) -> Vec<String> {
+        self.omitted
             .iter()
             .map(|(m, e)| format!("{} method not shown: {}", method_name(*m), e.message))
-            .collect();
-        (!lines.is_empty()).then(|| lines.join("; "))
+            .collect()
     }
 }
 
@@ -350,6 +368,34 @@ fn method_name(m: Method) -> &'static str {
         Method::Shaped => "shaped",
         Method::Conventional => "conventional",
         Method::Tracking => "tracking",
+    }
+}
+
+/// What `m` feeds the arm, in a few words (legends and panel titles).
+fn input_label(m: Method, req: &PlanRequest) -> String {
+    match m {
+        Method::Shaped => "optimised k_e (Eq. 17)".to_string(),
+        Method::Conventional if req.k_e.is_some() => "given k_e (Eq. 28)".to_string(),
+        Method::Conventional => "k_e = 50·1 (Eq. 28)".to_string(),
+        Method::Tracking => format!("α(t) along the path, then {}", terminal_label(req)),
+    }
+}
+
+/// The constant tension a tracking plan holds from `T` on (`shaped` when
+/// the request names none, as the planner defaults).
+fn terminal_label(req: &PlanRequest) -> &'static str {
+    match req.terminal {
+        None | Some(Terminal::Method(TerminalMethod::Shaped)) => "the shaped tension",
+        Some(Terminal::Method(TerminalMethod::Conventional)) => "the conventional tension",
+        Some(Terminal::KE(_)) => "N(θd)·terminal",
+    }
+}
+
+/// The desired path's time profile, as legends name it.
+fn shape_label(shape: PathShape) -> &'static str {
+    match shape {
+        PathShape::Cubic => "cubic, Eq. 22",
+        PathShape::Quintic => "quintic, minimum jerk",
     }
 }
 
@@ -460,12 +506,22 @@ fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>,
         .shaped
         .as_ref()
         .map_or("(not planned)", |s| s.optimizer.solver.as_str());
-    let notes: Vec<String> = c.omission().into_iter().collect();
-    titled(root, title, &request_line(&c.request, solver), &notes)
+    titled(
+        root,
+        title,
+        &request_line(&c.request, solver),
+        &c.omissions(),
+    )
 }
 
+/// A generous advance of one 15 px sans-serif character [px], so that a
+/// note wrapped to the figure's width fits in any common sans-serif font.
+const NOTE_CHAR_PX: u32 = 8;
+
 /// A title, a grey line under it, and red notes under that (what is
-/// missing from the figure, and why).
+/// missing from the figure, and why), each wrapped to the figure's width:
+/// SVG text does not wrap, and a planner's reason can run to a few hundred
+/// characters.
 fn titled<'a>(
     root: &Area<'a>,
     title: &str,
@@ -474,10 +530,33 @@ fn titled<'a>(
 ) -> Result<Area<'a>, PlotError> {
     let area = root.titled(title, title_style())?;
     let mut area = area.titled(line, (FONT, 15).into_font().color(&BLACK.mix(0.7)))?;
+    let width = (root.dim_in_pixel().0 / NOTE_CHAR_PX).max(20) as usize;
     for note in notes {
-        area = area.titled(note, (FONT, 15).into_font().color(&RED))?;
+        for part in wrap(note, width) {
+            area = area.titled(&part, (FONT, 15).into_font().color(&RED))?;
+        }
     }
     Ok(area)
+}
+
+/// `text` broken at spaces into lines of at most `width` characters (a
+/// longer word keeps a line of its own).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
 }
 
 /// The request's parameters in one line: start, goal, `T`, `n`, the
@@ -784,4 +863,24 @@ fn draw_key(area: &Area<'_>, entries: &[(Glyph, String)]) -> Result<(), PlotErro
 /// Formats a length in millimetres for legends.
 fn mm(metres: f64) -> String {
     format!("{:.0} mm", metres * 1e3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap;
+
+    #[test]
+    fn notes_wrap_at_spaces_and_keep_long_words_whole() {
+        assert_eq!(
+            wrap("tracking method not shown: the default step", 18),
+            ["tracking method", "not shown: the", "default step"]
+        );
+        assert_eq!(
+            wrap("a arrival_time_is_long b", 5),
+            ["a", "arrival_time_is_long", "b"]
+        );
+        assert_eq!(wrap("  ", 10), Vec::<String>::new());
+        // Counted in characters, not bytes.
+        assert_eq!(wrap("θ2 > 0 ok", 6), ["θ2 > 0", "ok"]);
+    }
 }

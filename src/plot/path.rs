@@ -7,7 +7,7 @@ use plotters::prelude::*;
 use super::simplify::simplify;
 use super::{
     Comparison, Frame, Glyph, PlotError, bounds, check_finite, document, draw_grid, draw_key,
-    equal_aspect, heading, mm, palette, rgb, simulation,
+    equal_aspect, heading, mm, palette, rgb, shape_label, simulation,
 };
 use crate::planner::Model;
 
@@ -54,14 +54,15 @@ impl ArmPicture {
 }
 
 /// The desired path as drawn: `x0`, then the samples `x_1..x_n` of Eq. (23)
-/// (the last is `xf`); the cubic of Eq. (22) runs along this straight segment.
+/// (the last is `xf`); the desired path (of either shape) runs along this
+/// straight segment.
 fn desired_points(start: [f64; 2], r: &PlanResponse) -> Vec<(f64, f64)> {
     std::iter::once((start[0], start[1]))
         .chain(r.desired.points.iter().map(|p| (p[0], p[1])))
         .collect()
 }
 
-/// Desired vs simulated end-point paths of both methods, start and goal
+/// Desired vs simulated end-point paths of every method, start and goal
 /// marked, and the arm with its six muscles at the start pose (faint) and
 /// the goal pose; equal scales on x and y.
 pub fn path(c: &Comparison) -> Result<String, PlotError> {
@@ -72,6 +73,8 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         let pts: Vec<(f64, f64)> = sim.x.iter().map(|p| (p[0], p[1])).collect();
         traces.push((name, r, colour, pts));
     }
+    let names: Vec<&str> = traces.iter().map(|t| t.0).collect();
+    let names = names.join(", ");
     let asked = c.requested()?;
     check_finite("requested", "desired.points", &asked.desired.points)?;
     let desired = desired_points(start, asked);
@@ -94,7 +97,7 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
     document(SIZE, |root| {
         let area = heading(
             root,
-            "End-point paths: shaped vs conventional (cf. Figs. 4, 8)",
+            &format!("End-point paths: {names} (cf. Figs. 4, 8)"),
             c,
         )?;
         let w = area.dim_in_pixel().0;
@@ -154,7 +157,8 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         key.push((
             Glyph::Bar(palette::DESIRED),
             format!(
-                "desired path, n = {} samples (Eqs. 22–23)",
+                "desired path ({}), n = {} samples (Eq. 23)",
+                shape_label(c.request.path),
                 asked.desired.points.len()
             ),
         ));

@@ -16,12 +16,13 @@ use super::contour::{band, isolines};
 use super::simplify::simplify;
 use super::{
     Area, Comparison, Frame, PlotError, Span, bounds, check_finite, desc_style, document,
-    draw_legend, equal_aspect, heading, label_style, palette, rgb, simulation, subtitle_style,
-    swatch,
+    draw_legend, equal_aspect, heading, input_label, label_style, palette, rgb, simulation,
+    subtitle_style, swatch,
 };
 
-/// Figure size [px].
-const SIZE: (u32, u32) = (1400, 660);
+/// Size of one method's panel, field and colour bar [px]; the figure is
+/// one panel wide per planned method.
+const PANEL: (u32, u32) = (700, 660);
 
 /// Width of each panel's colour bar, with its labels [px].
 const BAR_WIDTH: u32 = 115;
@@ -116,9 +117,10 @@ fn checked_grid<'r>(
     Ok((g, range))
 }
 
-/// The potential field of each method (shaped left, conventional right)
-/// with its contour lines, colour bar, the desired path and the method's
-/// simulated path.
+/// The potential field of each method (shaped, conventional, tracking
+/// from left to right; the field of a tracking plan is that of its
+/// terminal tension) with its contour lines, colour bar, the desired path
+/// and the method's simulated path.
 pub fn potential(c: &Comparison) -> Result<String, PlotError> {
     let mut panels = Vec::new();
     for (name, r, colour) in c.methods() {
@@ -135,17 +137,17 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
             levels: levels(range.lo, range.hi),
         });
     }
-    document(SIZE, |root| {
+    let width = PANEL.0 * (panels.len().max(1) as u32);
+    document((width, PANEL.1), |root| {
         let area = heading(
             root,
             "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14; cf. Figs. 7, 11) · each panel has its own colour scale",
             c,
         )?;
-        let halves = area.split_evenly((1, 2));
-        for (k, (panel, half)) in panels.iter().zip(halves.iter()).enumerate() {
-            let w = half.dim_in_pixel().0;
-            let (main, bar) = half.split_horizontally(w.saturating_sub(BAR_WIDTH));
-            let letter = ['a', 'b'][k];
+        let columns = area.split_evenly((1, panels.len().max(1)));
+        for ((panel, column), letter) in panels.iter().zip(columns.iter()).zip('a'..) {
+            let w = column.dim_in_pixel().0;
+            let (main, bar) = column.split_horizontally(w.saturating_sub(BAR_WIDTH));
             draw_field(c, panel, letter, &main)?;
             draw_colour_bar(panel, &bar)?;
         }
@@ -161,12 +163,14 @@ fn draw_field(
 ) -> Result<(), PlotError> {
     let (start, goal) = (c.request.start, c.request.goal);
     let g = p.grid;
-    let how = if p.name == "shaped" {
-        "optimised k_e"
-    } else {
-        "k_e = 50·1 (Eq. 28)"
-    };
-    let area = area.titled(&format!("({letter}) {}: {how}", p.name), subtitle_style())?;
+    let area = area.titled(
+        &format!(
+            "({letter}) {}: {}",
+            p.name,
+            input_label(p.response.method, &c.request)
+        ),
+        subtitle_style(),
+    )?;
     let desired: Vec<(f64, f64)> = std::iter::once((start[0], start[1]))
         .chain(p.response.desired.points.iter().map(|q| (q[0], q[1])))
         .collect();

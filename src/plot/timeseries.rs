@@ -1,4 +1,4 @@
-//! Figure `timeseries`: `x(t)` and `y(t)` of both methods with the desired
+//! Figure `timeseries`: `x(t)` and `y(t)` of every method with the desired
 //! path and the 5% settling band (paper Figs. 5, 9).
 
 use nalgebra::Vector2;
@@ -7,7 +7,7 @@ use plotters::prelude::*;
 use super::simplify::simplify;
 use super::{
     Comparison, Frame, PlotError, Span, bounds, document, draw_grid, draw_legend, heading, palette,
-    rgb, simulation, swatch,
+    rgb, shape_label, simulation, swatch,
 };
 use crate::trajectory::DesiredPath;
 
@@ -23,8 +23,9 @@ const DESIRED_POINTS: usize = 200;
 /// The settling band of docs/model.md §15: `|x − xf| ≤ 5% of |xf − x0|`.
 const SETTLING_FRACTION: f64 = 0.05;
 
-/// `x(t)` (top) and `y(t)` (bottom) of both simulations, the desired cubic
-/// `x_d(t)` of Eq. (22) (held at the goal after `T`), and the band
+/// `x(t)` (top) and `y(t)` (bottom) of every simulation, the desired path
+/// `x_d(t)` of the request's shape (the cubic of Eq. 22 or the minimum-jerk
+/// quintic, held at the goal after `T`), and the band
 /// `xf ± 5% |xf − x0|` in each coordinate — the projection of the settling
 /// disc that the response's `settling_time` uses.
 pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
@@ -38,19 +39,19 @@ pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
         .iter()
         .filter_map(|t| t.3.t.last().copied())
         .fold(c.request.arrival_time, f64::max);
-    let cubic = DesiredPath {
+    let desired_path = DesiredPath {
         start: Vector2::from(start),
         goal: Vector2::from(goal),
         arrival_time: c.request.arrival_time,
         shape: c.request.path,
     };
-    let t_cubic = c.request.arrival_time.min(t_end);
+    let t_desired = c.request.arrival_time.min(t_end);
     let desired: Vec<(f64, Vector2<f64>)> = (0..=DESIRED_POINTS)
-        .map(|i| t_cubic * i as f64 / DESIRED_POINTS as f64)
-        .chain((t_end > t_cubic).then_some(t_end))
-        .map(|t| (t, cubic.position(t)))
+        .map(|i| t_desired * i as f64 / DESIRED_POINTS as f64)
+        .chain((t_end > t_desired).then_some(t_end))
+        .map(|t| (t, desired_path.position(t)))
         .collect();
-    let half_band = SETTLING_FRACTION * (cubic.goal - cubic.start).norm();
+    let half_band = SETTLING_FRACTION * (desired_path.goal - desired_path.start).norm();
 
     document(SIZE, |root| {
         let area = heading(root, "End-point position vs time (cf. Figs. 5, 9)", c)?;
@@ -101,7 +102,8 @@ pub fn timeseries(c: &Comparison) -> Result<String, PlotError> {
             ))?;
             if labelled {
                 d.label(format!(
-                    "desired x_d(t), T = {} s (Eq. 22)",
+                    "desired x_d(t) ({}), T = {} s",
+                    shape_label(c.request.path),
                     c.request.arrival_time
                 ))
                 .legend(swatch(palette::DESIRED));
