@@ -642,7 +642,7 @@ fn figures_draw_the_desired_path_of_the_requested_shape() {
     ));
     let c = Comparison::plan(PlotKind::Timeseries, &req).unwrap();
     let svg = Svg::parse(&plot::timeseries(&c).unwrap());
-    assert!(svg.has_text("desired x_d(t) (quintic, minimum jerk), T = 0.5 s"));
+    assert!(svg.has_text("desired x_d(t) (quintic, min. jerk), T = 0.5 s"));
     for (axis, (chart, above, row_y)) in timeseries_panels(&svg).into_iter().enumerate() {
         let desired: Vec<_> = svg
             .lines(palette::DESIRED)
@@ -656,7 +656,7 @@ fn figures_draw_the_desired_path_of_the_requested_shape() {
 
     // The path figure's samples are the quintic's, x_i = x_d(iT/n).
     let svg = Svg::parse(&plot::path(&c).unwrap());
-    assert!(svg.has_text("desired path (quintic, minimum jerk), n = 4 samples"));
+    assert!(svg.has_text("desired path (quintic, min. jerk), n = 4 samples"));
     let chart = Chart {
         x: Axis::fit(&svg.x_tick_rows()[0]),
         y: Axis::fit(&svg.y_tick_columns()[0]),

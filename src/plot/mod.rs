@@ -395,7 +395,7 @@ fn terminal_label(req: &PlanRequest) -> &'static str {
 fn shape_label(shape: PathShape) -> &'static str {
     match shape {
         PathShape::Cubic => "cubic, Eq. 22",
-        PathShape::Quintic => "quintic, minimum jerk",
+        PathShape::Quintic => "quintic, min. jerk",
     }
 }
 
@@ -516,7 +516,7 @@ fn heading<'a>(root: &Area<'a>, title: &str, c: &Comparison) -> Result<Area<'a>,
 
 /// A generous advance of one 15 px sans-serif character [px], so that a
 /// note wrapped to the figure's width fits in any common sans-serif font.
-const NOTE_CHAR_PX: u32 = 8;
+const NOTE_CHAR_PX: u32 = 7;
 
 /// A title, a grey line under it, and red notes under that (what is
 /// missing from the figure, and why), each wrapped to the figure's width:

@@ -15,7 +15,7 @@ use crate::planner::Model;
 const SIZE: (u32, u32) = (1160, 800);
 
 /// Room for the legend right of the plot [px].
-const LEGEND_WIDTH: u32 = 320;
+const LEGEND_WIDTH: u32 = 360;
 
 /// Simplification tolerance of the simulated traces [px].
 const TOLERANCE_PX: f64 = 0.3;
@@ -157,7 +157,7 @@ pub fn path(c: &Comparison) -> Result<String, PlotError> {
         key.push((
             Glyph::Bar(palette::DESIRED),
             format!(
-                "desired path ({}), n = {} samples (Eq. 23)",
+                "desired path ({}), n = {} samples",
                 shape_label(c.request.path),
                 asked.desired.points.len()
             ),
