@@ -1,10 +1,13 @@
 //! The planner page in a real browser: headless Chromium (Debian's
-//! `chromium`) loads `/?scenario=fig4&robustness` from a server on a
-//! loopback port; the page plans both methods, draws the four figures, then
-//! runs its robustness panel with the panel's defaults (σ = 0.25 mm, 200
-//! plants, seed 1); the test reads the DOM Chromium dumps and checks that
-//! the k_e, tensions and study numbers shown are the API's, that the study
-//! figure has a marker per plant, that the page reported no error (it writes
+//! `chromium`) loads `/?scenario=fig4&method=tracking&command_dt=0.02&robustness`
+//! from a server on a loopback port; the page plans the three methods
+//! (tracking asked for, with a 20 ms command step), draws the four figures,
+//! then runs its robustness panel with the panel's defaults (σ = 0.25 mm,
+//! 200 plants, seed 1); the test reads the DOM Chromium dumps and checks
+//! that the k_e, tensions, tracking metrics and study numbers shown are the
+//! API's, that the figures draw every method (the tension figure the
+//! tracking command), that the study figure has a marker per plant, that
+//! the page reported no error (it writes
 //! every failure into `#errors`) and logged nothing to the console, and,
 //! from Chromium's network log, that the page requested nothing outside the
 //! server. A screenshot lands in `target/planner.png`.
@@ -24,6 +27,13 @@ use support::{Server, client, config};
 
 const CHROMIUM: &str = "/usr/bin/chromium";
 
+/// The page as the test loads it: Fig. 4 asking for the tracking method
+/// with a 20 ms command step, then the study.
+const PAGE: &str = "/?scenario=fig4&method=tracking&command_dt=0.02&robustness";
+
+/// The tracking command step the page is given [s].
+const COMMAND_DT: f64 = 0.02;
+
 /// The `data-value` of the element with `id` in the dumped DOM.
 fn data_value(dom: &str, id: &str) -> String {
     let tag = dom
@@ -36,6 +46,13 @@ fn data_value(dom: &str, id: &str) -> String {
         .and_then(|v| v.split('"').next())
         .unwrap_or_else(|| panic!("#{id} has no data-value"))
         .to_string()
+}
+
+/// Whether the element with `id` has a data-value (cells without a number
+/// have none).
+fn has_data_value(dom: &str, id: &str) -> bool {
+    let tag = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
+    tag[..tag.find('>').unwrap()].contains("data-value=")
 }
 
 /// The text of the element with `id` (up to its first child tag).
@@ -112,7 +129,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         .arg(format!("--log-net-log={}", net_log.display()))
         .arg(format!("--screenshot={}", screenshot.display()))
         .arg("--dump-dom")
-        .arg(server.url("/?scenario=fig4&robustness"))
+        .arg(server.url(PAGE))
         .kill_on_drop(true)
         .output();
     // A guard against a hung browser, not a performance assertion.
@@ -155,7 +172,38 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         );
     }
 
-    // The numbers shown are the API's, for both methods.
+    assert_eq!(
+        text_of(&dom, "status"),
+        "Done: all three methods planned, four figures drawn."
+    );
+    // The command step is shown with the tracking method.
+    let fields = dom.split("id=\"tracking-fields\"").nth(1).unwrap();
+    assert!(
+        !fields[..fields.find('>').unwrap()].contains("hidden"),
+        "the command step field is shown for tracking"
+    );
+
+    // The figures draw every method; the tension figure, the tracking
+    // command at its 26 instants (0.5 s in steps of 20 ms).
+    let figure = |kind: &str| {
+        let at = dom.find(&format!("id=\"plot-{kind}\"")).unwrap();
+        let svg = &dom[at..];
+        &svg[..svg.find("</svg>").unwrap()]
+    };
+    for method in ["shaped", "conventional", "tracking"] {
+        assert!(
+            figure("path").contains(&format!("{method}: max deviation")),
+            "path: {method}"
+        );
+        assert!(
+            figure("timeseries").contains(&format!("{method}, settles")),
+            "timeseries: {method}"
+        );
+    }
+    assert!(figure("tension").contains("(b) tracking α_j(t): 26 instants, Δ = 0.02 s"));
+    assert!(figure("potential").contains("(c) tracking: "));
+
+    // The numbers shown are the API's, for every method.
     let fig4 = client()
         .get(server.url("/v1/scenarios/fig4"))
         .send()
@@ -164,9 +212,12 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         .json::<Value>()
         .await
         .unwrap();
-    for method in ["shaped", "conventional"] {
+    for method in ["shaped", "conventional", "tracking"] {
         let mut req = fig4.clone();
         req["method"] = json!(method);
+        if method == "tracking" {
+            req["command_dt"] = json!(COMMAND_DT);
+        }
         let plan = post_json(&server, "/v1/plan", &req).await;
         for field in ["k_e", "tension"] {
             for j in 0..6 {
@@ -189,6 +240,34 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
             .parse()
             .unwrap();
         assert_eq!(drift, plan["sensitivity"]["drift_per_mm"].as_f64().unwrap());
+        // The tracking metrics, and the command's peak per muscle; the
+        // constant tensions have neither.
+        let residual = format!("{method}-max-torque-residual");
+        let saturated = format!("{method}-saturated-fraction");
+        if method != "tracking" {
+            for id in [&residual, &saturated] {
+                assert!(!has_data_value(&dom, id), "{id}");
+                assert_eq!(text_of(&dom, id), "—", "{id}");
+            }
+            continue;
+        }
+        let metrics = &plan["metrics"];
+        let api = metrics["max_torque_residual"].as_f64().unwrap();
+        assert_eq!(data_value(&dom, &residual).parse::<f64>().unwrap(), api);
+        assert_eq!(text_of(&dom, &residual), format!("{api:.3}"));
+        let api = metrics["saturated_fraction"].as_f64().unwrap();
+        assert_eq!(data_value(&dom, &saturated).parse::<f64>().unwrap(), api);
+        assert_eq!(text_of(&dom, &saturated), format!("{:.1}", api * 100.0));
+        let command = plan["command"]["tension"].as_array().unwrap();
+        assert_eq!(command.len(), 26);
+        for j in 0..6 {
+            let peak = command
+                .iter()
+                .map(|a| a[j].as_f64().unwrap())
+                .fold(f64::NEG_INFINITY, f64::max);
+            let id = format!("tracking-peak-{j}");
+            assert_eq!(data_value(&dom, &id).parse::<f64>().unwrap(), peak, "{id}");
+        }
     }
 
     // The study panel: the figure has a marker per plant and method, and

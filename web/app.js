@@ -1,5 +1,5 @@
 // The single-page planner: builds a v1 plan request from the form, asks the
-// service for both methods' plans and the four figures, and shows them; the
+// service for every method's plan and the four figures, and shows them; the
 // robustness panel runs a Monte Carlo study of the same request. Same-origin
 // requests only; no libraries. Any failure is written into #errors (and the
 // status line of what failed turns to "error"), which is what the browser
@@ -7,7 +7,9 @@
 "use strict";
 
 const KINDS = ["path", "timeseries", "tension", "potential"];
-const METHODS = ["shaped", "conventional"];
+const METHODS = ["shaped", "conventional", "tracking"];
+// Fields read by one method only: the API refuses them with the others.
+const OWN_FIELDS = { k_e: "conventional", command_dt: "tracking", terminal: "tracking" };
 let scenarios = {};
 let last = null;
 
@@ -80,6 +82,26 @@ function fillForm(req) {
   $("min-stiffness").value = k === null ? "" : k;
   $("method").value = req.method ?? "shaped";
   $("solver").value = req.solver ?? "socp";
+  $("path").value = req.path ?? "cubic";
+  $("command-dt").value = req.command_dt ?? "";
+  showMethodFields();
+}
+
+// The command step is the tracking method's alone; hidden, it is also
+// disabled, so that a value left in it cannot block the form's validation.
+function showMethodFields() {
+  const other = $("method").value !== "tracking";
+  $("tracking-fields").hidden = other;
+  $("command-dt").disabled = other;
+}
+
+// `req` asked of method `m`, without the fields only another method reads.
+function forMethod(req, m) {
+  const body = Object.assign({}, req, { method: m });
+  for (const [field, owner] of Object.entries(OWN_FIELDS)) {
+    if (owner !== m) delete body[field];
+  }
+  return body;
 }
 
 // The request: the chosen scenario's (keeping any fields the form does not
@@ -96,9 +118,12 @@ function readForm() {
     // Empty: no stiffness floor, the paper's problem exactly.
     min_stiffness: $("min-stiffness").value === "" ? null : number("min-stiffness"),
     method: $("method").value,
+    path: $("path").value,
     solver: $("solver").value,
   });
-  return req;
+  // Empty: the default step.
+  if ($("command-dt").value !== "") req.command_dt = number("command-dt");
+  return forMethod(req, req.method);
 }
 
 function cell(tag, text, id, value) {
@@ -113,21 +138,38 @@ function fixed(v, digits) {
   return v === null || v === undefined ? "—" : Number(v).toFixed(digits);
 }
 
+// `v` times `factor`, or "—" when there is none.
+function scaled(v, factor, digits) {
+  return fixed(v === null || v === undefined ? v : v * factor, digits);
+}
+
 // A length in metres (or metres per mm) shown in millimetres.
 function milli(v, digits) {
-  return fixed(v === null || v === undefined ? v : v * 1e3, digits);
+  return scaled(v, 1e3, digits);
+}
+
+// Each muscle's largest tension over a tracking command's instants.
+function peaks(command) {
+  return [0, 1, 2, 3, 4, 5].map((j) => Math.max(...command.tension.map((a) => a[j])));
+}
+
+function valueRow(label, values, idPrefix) {
+  const tr = document.createElement("tr");
+  tr.appendChild(cell("th", label));
+  values.forEach((v, j) => tr.appendChild(cell("td", fixed(v, 2), idPrefix + "-" + j, v)));
+  return tr;
 }
 
 function showValues(plans) {
   const body = $("values").tBodies[0];
   body.replaceChildren();
   for (const m of METHODS.filter((m) => plans[m])) {
-    for (const [field, label] of [["k_e", "k_e"], ["tension", "v [N]"]]) {
-      const tr = document.createElement("tr");
-      tr.appendChild(cell("th", m + " " + label));
-      plans[m][field].forEach((v, j) => tr.appendChild(cell("td", fixed(v, 2), m + "-" + field + "-" + j, v)));
-      body.appendChild(tr);
-    }
+    const p = plans[m];
+    // A tracking plan's k_e and v are those of its terminal tension.
+    const name = p.command ? m + " terminal" : m;
+    body.appendChild(valueRow(name + " k_e", p.k_e, m + "-k_e"));
+    body.appendChild(valueRow(name + " v [N]", p.tension, m + "-tension"));
+    if (p.command) body.appendChild(valueRow(m + " α(t) peak [N]", peaks(p.command), m + "-peak"));
   }
   const mbody = $("metrics").tBodies[0];
   mbody.replaceChildren();
@@ -136,13 +178,16 @@ function showValues(plans) {
     const k = p.metrics || {};
     const tr = document.createElement("tr");
     tr.appendChild(cell("th", m));
-    tr.appendChild(cell("td", fixed(k.max_deviation * 1e3, 1), m + "-max-deviation", k.max_deviation));
+    tr.appendChild(cell("td", milli(k.max_deviation, 1), m + "-max-deviation", k.max_deviation));
     tr.appendChild(cell("td", fixed(k.settling_time, 2), m + "-settling-time", k.settling_time));
-    tr.appendChild(cell("td", fixed(k.final_error * 1e3, 2), m + "-final-error", k.final_error));
+    tr.appendChild(cell("td", milli(k.final_error, 2), m + "-final-error", k.final_error));
     tr.appendChild(cell("td", fixed(p.optimizer.objective, 3), m + "-objective", p.optimizer.objective));
     tr.appendChild(cell("td", p.stability.stable ? "yes" : "no", m + "-stable", p.stability.stable));
     const drift = p.sensitivity ? p.sensitivity.drift_per_mm : null;
-    tr.appendChild(cell("td", fixed(drift === null ? null : drift * 1e3, 1), m + "-drift", drift));
+    tr.appendChild(cell("td", milli(drift, 1), m + "-drift", drift));
+    // Tracking only; "—" for the constant tensions.
+    tr.appendChild(cell("td", fixed(k.max_torque_residual, 3), m + "-max-torque-residual", k.max_torque_residual));
+    tr.appendChild(cell("td", scaled(k.saturated_fraction, 100, 1), m + "-saturated-fraction", k.saturated_fraction));
     mbody.appendChild(tr);
   }
   $("results").hidden = false;
@@ -160,15 +205,11 @@ async function run() {
   }
   setStatus("running", "Planning…");
   try {
-    // The requested method must plan; the other is a comparison, shown
-    // when it plans and explained when it does not (as the figures do).
+    // The requested method must plan; the others are comparisons, shown
+    // when they plan and explained when they do not (as the figures do).
     const plans = {};
-    const outcomes = await Promise.allSettled(METHODS.map((m) => {
-      // k_e belongs to the conventional method only.
-      const body = Object.assign({}, req, { method: m });
-      if (m !== "conventional") delete body.k_e;
-      return post("/v1/plan", body, "application/json");
-    }));
+    const outcomes = await Promise.allSettled(METHODS.map((m) =>
+      post("/v1/plan", forMethod(req, m), "application/json")));
     outcomes.forEach((o, i) => {
       const m = METHODS[i];
       if (o.status === "fulfilled") {
@@ -180,17 +221,17 @@ async function run() {
       }
     });
     showValues(plans);
-    last = { request: req, shaped: plans.shaped, conventional: plans.conventional };
+    last = Object.assign({ request: req }, plans);
     $("download").disabled = false;
     setStatus("running", "Drawing…");
     await Promise.all(KINDS.map(async (kind) => {
       const svg = await post("/v1/plot/" + kind, req, "image/svg+xml");
       $("plot-" + kind).innerHTML = svg;
     }));
-    const planned = METHODS.filter((m) => plans[m]).length;
-    setStatus("done", planned === 2
-      ? "Done: both methods planned, four figures drawn."
-      : "Done: " + req.method + " planned, four figures drawn (the other method could not be planned: see above).");
+    const planned = METHODS.filter((m) => plans[m]);
+    setStatus("done", planned.length === METHODS.length
+      ? "Done: all three methods planned, four figures drawn."
+      : "Done: " + planned.join(", ") + " planned, four figures drawn (the others could not be planned: see above).");
   } catch (e) {
     showError(e.message);
   }
@@ -265,6 +306,7 @@ async function init() {
     run();
   });
   $("download").addEventListener("click", download);
+  $("method").addEventListener("change", showMethodFields);
   $("study").addEventListener("submit", (ev) => {
     ev.preventDefault();
     runStudy();
@@ -286,12 +328,17 @@ async function init() {
     $("scenario").appendChild(o);
   }
   // ?scenario=fig4 selects a preset and runs it at once (links, tests);
-  // with &robustness the study runs after it.
+  // &method=, &path= and &command_dt= set those fields over the preset's,
+  // and with &robustness the study runs after it.
   const params = new URLSearchParams(location.search);
   const wanted = params.get("scenario");
   const first = wanted && scenarios[wanted] ? wanted : "fig4";
   $("scenario").value = first in scenarios ? first : "";
   if (scenarios[first]) fillForm(scenarios[first]);
+  for (const [param, id] of [["method", "method"], ["path", "path"], ["command_dt", "command-dt"]]) {
+    if (params.has(param)) $(id).value = params.get(param);
+  }
+  showMethodFields();
   if (wanted) {
     if (scenarios[wanted]) {
       await run();
