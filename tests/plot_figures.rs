@@ -985,6 +985,20 @@ fn tension_figure_draws_the_tracking_command_per_muscle_with_its_terminal_hold()
         assert!(svg.has_text(&format!("α of m{j}")));
     }
     assert!(svg.has_text("t ≥ T: the shaped tension"));
+
+    // With the tracking method alone, the figure is its command only.
+    let alone = Comparison {
+        shaped: None,
+        conventional: None,
+        ..c.clone()
+    };
+    let svg = Svg::parse(&plot::tension(&alone).unwrap());
+    assert!(svg.has_text("Tension command α(t) per muscle of the tracking method"));
+    assert!(svg.has_text("tracking α_j(t): 9 instants") && !svg.has_text("(b) "));
+    assert!(!svg.has_text("tension v [N]"), "no bars panel");
+    for colour in palette::MUSCLES {
+        assert_eq!(svg.lines(colour)[0].points.len(), n + 2);
+    }
 }
 
 #[test]

@@ -128,21 +128,21 @@ pub enum PlotError {
     /// The figure needs the simulated motion, and the response has none.
     #[error("the {method} response has no simulation (the request must not set `simulate: false`)")]
     MissingSimulation {
-        /// `shaped` or `conventional`.
+        /// `shaped`, `conventional` or `tracking`.
         method: &'static str,
     },
     /// The potential figure needs a grid, and the response has none.
     #[error("the {method} response has no potential grid")]
     MissingPotential {
-        /// `shaped` or `conventional`.
+        /// `shaped`, `conventional` or `tracking`.
         method: &'static str,
     },
     /// A series holds a non-finite number or is empty or ragged.
     #[error("the {method} response's {what} cannot be drawn: {reason}")]
     BadData {
-        /// `shaped` or `conventional`.
+        /// `shaped`, `conventional` or `tracking`.
         method: &'static str,
-        /// Which series (`simulation.x`, `potential.values`, ...).
+        /// Which series (`simulation.x`, `potential.values`, `command`, ...).
         what: &'static str,
         /// What is wrong with it.
         reason: String,
@@ -242,7 +242,8 @@ fn rgb(c: (u8, u8, u8)) -> RGBColor {
 /// Every method planned on one request: what every figure compares.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Comparison {
-    /// The request; its `method` must plan, the other is drawn when it can.
+    /// The request; its `method` must plan, the others are drawn when they
+    /// can.
     pub request: PlanRequest,
     /// The arm and muscles it describes (for drawing the arm).
     pub model: Model,
@@ -342,8 +343,8 @@ impl Comparison {
     }
 
     /// The response of the method the request asked for ([`Comparison::plan`]
-    /// always holds it), or else the other one; an error for a comparison
-    /// built by hand with neither.
+    /// always holds it), or else the first other one planned; an error for
+    /// a comparison built by hand with none.
     fn requested(&self) -> Result<&PlanResponse, PlotError> {
         self.response(self.request.method)
             .or_else(|| METHODS.iter().find_map(|&m| self.response(m)))
