@@ -18,7 +18,8 @@
 //!   [`potential`] (Eq. 14), [`trajectory`] (Eqs. 22–26), [`optimizer`]
 //!   (Eqs. 15–21: a dense interior point with Clarabel as its fallback, and
 //!   the paper's Nelder–Mead), [`simulation`] (Eqs. 9–11 on generic
-//!   Dormand–Prince / RK4 integrators), [`path_metrics`]; then [`planner`]
+//!   Dormand–Prince / RK4 integrators), [`path_metrics`], [`tracking`]
+//!   (the time-varying tension of the tracking method); then [`planner`]
 //!   (request → response, validation naming the field), [`robustness`]
 //!   (the Monte Carlo study over random plants), [`scenarios`] (the
 //!   paper's presets) and [`error`] (model errors with structured fields, and
@@ -37,8 +38,8 @@
 //! - [`plot`]: the paper's figures as SVG (plotters), and the robustness
 //!   study's (end points around the goal, distribution of the final error);
 //! - [`bridge`]: the motor bridge. Sans-IO cores (safety clamps and slew
-//!   limit, set-point profile, codecs, simulated rig, the client's session
-//!   core) are tested without sockets; the hub and SQLite journal are the
+//!   limit, set-point profile, the checks of a tracking command, codecs,
+//!   simulated rig, the client's session core) are tested without sockets; the hub and SQLite journal are the
 //!   server side, the client and sinks the controller PC's.
 //!
 //! [`http`], [`plot`] and the bridge's server side need the `server` feature
@@ -49,7 +50,7 @@
 
 pub use musculoplan_core::{
     arm, equilibrium, error, internal_force, muscles, optimizer, path_metrics, planner, potential,
-    robustness, scenarios, simulation, trajectory,
+    robustness, scenarios, simulation, tracking, trajectory,
 };
 
 pub mod bridge;

@@ -2,10 +2,13 @@
 //! and a controller PC, the execution API, and the frames a rig receives.
 //!
 //! # Roles
-//! The **service** turns a constant tension command (a plan's `tension`,
-//! Eqs. 10–11) into a stream of set-points: a smooth ramp from the rig's
-//! current set-point to the target, a hold, and a release back to the rig's
-//! safe set-point. The **controller PC** (`musculoplan bridge`) holds one
+//! The **service** turns a plan's tension command — a constant tension (a
+//! plan's `tension`, Eqs. 10–11) or a tracking plan's time-varying
+//! `command` — into a stream of set-points: a smooth ramp from the rig's
+//! current set-point to the command's first value, the command (a hold of
+//! the constant, or the tracking command resampled at the stream's rate,
+//! then its terminal tension held), and a release back to the rig's safe
+//! set-point. The **controller PC** (`musculoplan bridge`) holds one
 //! WebSocket per rig (`GET /v1/bridge?rig=ID`, `Authorization: Bearer
 //! TOKEN`), re-checks every set-point against the rig's limits and forwards
 //! it to a **sink** (UDP, serial, stdout or a simulated rig).
@@ -90,9 +93,12 @@ pub const SINK_FRAME_LEN: usize = 60;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
-    /// Smooth blend from the rig's set-point to the target tension.
+    /// Smooth blend from the rig's set-point to the target tension (a
+    /// command's first value).
     Ramp,
-    /// The target tension, held constant (the paper's step input, Eq. 10).
+    /// The plan's command: the target tension held constant (the paper's
+    /// step input, Eq. 10), or a tracking command followed, then its
+    /// terminal tension held.
     Hold,
     /// Smooth blend from the current set-point back to the safe set-point.
     Release,
@@ -314,12 +320,18 @@ pub struct EstopNotice {
 
 /// `POST /v1/executions`: run a tension command on a rig.
 ///
-/// Give exactly one of `tension` (e.g. a plan response's `tension`) or
-/// `plan` (a plan request, planned first). The set-points ramp from the
-/// rig's current set-point to the target over `ramp` seconds (lengthened if
-/// needed so that no muscle changes faster than the slew limit), hold it for
-/// `hold` seconds, and release back to the rig's safe set-point over
-/// `release` seconds.
+/// Give exactly one of `tension` (e.g. a plan response's `tension`), `plan`
+/// (a plan request, planned first) or `command` (a tracking plan
+/// response's `command`). The set-points ramp from the rig's current
+/// set-point to the target (a command's first value) over `ramp` seconds
+/// (lengthened if needed so that no muscle changes faster than the slew
+/// limit). A constant target is then held for `hold` seconds; a command
+/// (given, or planned by a `"method": "tracking"` plan) is streamed
+/// resampled at `rate_hz`, then its `terminal` is held for `hold` seconds.
+/// The set-points finally release back to the rig's safe set-point over
+/// `release` seconds. A command the rig cannot follow as given (a value
+/// outside its limits, a change faster than its slew limit) is refused,
+/// never clamped or smoothed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"rig": "lab-arm-1", "tension": [0.0, 41.2, 73.5, 0.0, 12.9, 0.0], "ramp": 1.0, "hold": 8.0, "rate_hz": 500}))]
@@ -329,14 +341,20 @@ pub struct ExecutionRequest {
     /// Target tension m1..m6 [N]; must lie within the limits.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tension: Option<[f64; 6]>,
-    /// A plan request whose `tension` is the target.
+    /// A plan request whose `tension` is the target, or, for `"method":
+    /// "tracking"`, whose `command` is streamed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan: Option<PlanRequest>,
+    /// A time-varying command to stream (a tracking plan response's
+    /// `command`, as it is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<ExecutionCommand>,
     /// Shortest ramp duration [s].
     #[serde(default = "default_ramp")]
     #[schema(default = 1.0, minimum = 0.0, maximum = 60.0)]
     pub ramp: f64,
-    /// Hold duration [s].
+    /// How long the target, or a command's `terminal` after the command,
+    /// is held [s].
     #[serde(default = "default_hold")]
     #[schema(default = 5.0, minimum = 0.0, maximum = 3600.0)]
     pub hold: f64,
@@ -359,6 +377,40 @@ pub struct ExecutionRequest {
     pub slew: Option<f64>,
 }
 
+/// A tension command that varies in time, as a tracking plan response's
+/// `command` carries it: `tension[k]` at `t[k]`, linear in time between
+/// instants, then `terminal` from the last instant `T` on (a step at `T`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"t": [0.0, 0.5, 1.0], "tension": [[0.0, 10.0, 40.0, 0.0, 20.0, 30.0], [0.0, 30.0, 60.0, 0.0, 25.0, 35.0], [0.0, 20.0, 50.0, 0.0, 30.0, 40.0]], "hold": "linear", "terminal": [0.0, 20.0, 50.0, 0.0, 30.0, 40.0]}))]
+pub struct ExecutionCommand {
+    /// Command instants [s]: `t[0] = 0`, strictly increasing; the last is
+    /// the command's duration `T`, at most 60 s.
+    pub t: Vec<f64>,
+    /// The tension at each instant, m1..m6 [N]: one per instant, within the
+    /// rig's limits.
+    pub tension: Vec<[f64; 6]>,
+    /// How the command runs between instants: `linear`.
+    #[serde(default)]
+    pub hold: Interpolation,
+    /// The tension held from `T` on [N], within the rig's limits.
+    pub terminal: [f64; 6],
+    /// The planner's torque residual at each instant [N m], as a plan
+    /// response reports it: optional, one per instant; journalled with the
+    /// request, not streamed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual: Option<Vec<f64>>,
+}
+
+/// How a command runs between its instants.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    /// Linear in time, as the planner's simulation integrates it.
+    #[default]
+    Linear,
+}
+
 fn default_ramp() -> f64 {
     1.0
 }
@@ -376,6 +428,7 @@ impl ExecutionRequest {
             rig: rig.into(),
             tension: Some(tension),
             plan: None,
+            command: None,
             ramp: default_ramp(),
             hold: default_hold(),
             release: None,
@@ -487,7 +540,7 @@ pub struct ExecutionStatus {
     /// Phase of the last frame.
     #[serde(default)]
     pub phase: Option<Phase>,
-    /// Target tension [N].
+    /// Target tension [N]: the constant one, or a command's `terminal`.
     pub target: [f64; 6],
     /// Set-point the ramp started from [N].
     #[serde(default)]
@@ -501,7 +554,11 @@ pub struct ExecutionStatus {
     pub rate_hz: f64,
     /// Effective ramp duration [s] (≥ the requested one).
     pub ramp: f64,
-    /// Hold duration [s].
+    /// A command's effective duration [s], streamed after the ramp (its
+    /// `T`, shortened by a stop); absent for a constant target.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command_duration: Option<f64>,
+    /// Hold duration [s] (after the command, if any).
     pub hold: f64,
     /// Effective release duration [s].
     pub release: f64,
@@ -699,6 +756,41 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("unknown field `rate`"), "{e}");
+    }
+
+    #[test]
+    fn a_plan_responses_command_is_an_execution_command_as_it_is() {
+        let report = crate::CommandReport {
+            t: vec![0.0, 0.01, 0.02],
+            tension: vec![[1.0; 6], [2.0; 6], [3.0; 6]],
+            hold: "linear".into(),
+            terminal: [2.5; 6],
+            residual: vec![0.0, 1e-12, 0.0],
+        };
+        let body = serde_json::json!({"rig": "a", "command": report});
+        let r: ExecutionRequest = serde_json::from_value(body).unwrap();
+        let c = r.command.unwrap();
+        assert_eq!((c.t, c.tension), (report.t, report.tension));
+        assert_eq!(
+            (c.hold, c.terminal),
+            (Interpolation::Linear, report.terminal)
+        );
+        assert_eq!(c.residual, Some(report.residual));
+        // `hold` defaults to linear, and nothing else is accepted.
+        let c: ExecutionCommand = serde_json::from_str(
+            r#"{"t":[0,1],"tension":[[0,0,0,0,0,0],[1,1,1,1,1,1]],"terminal":[1,1,1,1,1,1]}"#,
+        )
+        .unwrap();
+        assert_eq!((c.hold, c.residual), (Interpolation::Linear, None));
+        for bad in [
+            r#"{"t":[0,1],"tension":[],"terminal":[1,1,1,1,1,1],"hold":"cubic"}"#,
+            r#"{"t":[0,1],"tension":[],"terminal":[1,1,1,1,1,1],"dt":0.01}"#,
+        ] {
+            assert!(
+                serde_json::from_str::<ExecutionCommand>(bad).is_err(),
+                "{bad}"
+            );
+        }
     }
 
     #[test]

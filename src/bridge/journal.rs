@@ -461,6 +461,7 @@ mod tests {
             },
             rate_hz: 500.0,
             ramp: 1.0,
+            command_duration: None,
             hold: 2.0,
             release: 1.0,
             timing: None,

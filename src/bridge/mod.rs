@@ -1,5 +1,6 @@
-//! The motor bridge: streaming a plan's constant tension command
-//! (Eqs. 10–11) to a physical rig, safely.
+//! The motor bridge: streaming a plan's tension command — the constant
+//! tension of Eqs. (10)–(11), or a tracking plan's time-varying command —
+//! to a physical rig, safely.
 //!
 //! Wire types and layouts live in `musculoplan_api::bridge`; `docs/bridge.md`
 //! describes the protocol and how to run a controller PC.
@@ -7,7 +8,10 @@
 //! Pure logic, no I/O:
 //! - [`safety`]: validated rig limits and the slew limiter, applied on both
 //!   ends of the link;
-//! - [`profile`]: the set-point generator (smooth ramp, hold, release);
+//! - [`profile`]: the set-point generator (smooth ramp, hold or a tracking
+//!   command, release);
+//! - [`command`]: the checks a tracking command passes before it is
+//!   streamed (shape, values, the slew of its resampled frames);
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
 //! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
@@ -22,6 +26,7 @@
 
 pub mod client;
 pub mod codec;
+pub mod command;
 #[cfg(feature = "server")]
 pub mod hub;
 #[cfg(feature = "server")]

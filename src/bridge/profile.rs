@@ -11,13 +11,25 @@
 //! way. Every output then passes a [`SlewLimiter`] (clamp + slew limit) as
 //! a second, independent guard.
 //!
+//! A tracking command ([`Target::Command`]) takes the hold's place: the
+//! ramp blends to the command's first value and ends on a tick `k₀`; tick
+//! `k` then carries `command.at((k − k₀) / rate_hz)` (the planner's own
+//! interpolation, sampled on whole ticks so that the frames hit the
+//! instants and the step at `T` exactly), the command's terminal tension is
+//! held for `hold` seconds after `T`, and the release starts from it. The
+//! command must pass [`command::check`](super::command::check) first: its
+//! own changes are the plan, so one the slew limit would cut is refused,
+//! never smoothed.
+//!
 //! Frames are indexed by tick `k` at `t = k / rate_hz`. A sender that falls
 //! behind may skip ticks (pass a larger `k`): the next frame carries the
 //! set-point of its own time, still limited.
 
 use musculoplan_api::bridge::{MAX_RATE_HZ, Phase};
 
+use super::command::{self, CommandError};
 use super::safety::{LimitError, Limits, SlewLimiter};
+use crate::tracking::TensionCommand;
 
 /// Peak slope of the smoothstep, `max s'(u) = s'(½) = 15/8`.
 pub const PEAK_SLOPE: f64 = 15.0 / 8.0;
@@ -27,9 +39,10 @@ pub const MAX_BLEND: f64 = 60.0;
 pub const MAX_HOLD: f64 = 3600.0;
 /// Longest execution, after lengthening the blends \[s\].
 pub const MAX_DURATION: f64 = 4.0 * 3600.0;
-/// Relative margin on the slew-limited blend duration, so that rounding
-/// never makes the second guard bite on a well-formed profile.
-const SLEW_MARGIN: f64 = 1.0 + 1e-6;
+/// Relative margin on the slew-limited blend duration (and on the slew a
+/// tracking command may use), so that rounding never makes the second
+/// guard bite on a well-formed profile.
+pub(super) const SLEW_MARGIN: f64 = 1.0 + 1e-6;
 
 /// A profile that cannot be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -56,6 +69,9 @@ pub enum ProfileError {
     /// A set-point violates the limits.
     #[error(transparent)]
     Limit(#[from] LimitError),
+    /// A tracking command cannot be streamed as it is.
+    #[error(transparent)]
+    Command(#[from] CommandError),
 }
 
 /// The quintic smoothstep `s(u) = u³(10 − 15u + 6u²)`, clamped to `[0, 1]`.
@@ -64,13 +80,53 @@ pub fn smoothstep(u: f64) -> f64 {
     u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
 }
 
+/// What an execution streams between its ramp and its release.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// A constant tension, held \[N\].
+    Constant([f64; 6]),
+    /// A tracking command, followed from its first value, then its
+    /// terminal tension held.
+    Command(TensionCommand),
+}
+
+impl Target {
+    /// Where the ramp ends \[N\].
+    pub fn first(&self) -> [f64; 6] {
+        match self {
+            Target::Constant(x) => *x,
+            Target::Command(c) => c.at(0.0).into(),
+        }
+    }
+
+    /// What is held last and released from \[N\].
+    pub fn last(&self) -> [f64; 6] {
+        match self {
+            Target::Constant(x) => *x,
+            Target::Command(c) => c.terminal.into(),
+        }
+    }
+}
+
+impl From<[f64; 6]> for Target {
+    fn from(x: [f64; 6]) -> Self {
+        Target::Constant(x)
+    }
+}
+
+impl From<TensionCommand> for Target {
+    fn from(c: TensionCommand) -> Self {
+        Target::Command(c)
+    }
+}
+
 /// What an execution asks for.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ProfileSpec {
     /// The rig's current set-point, where the ramp starts \[N\].
     pub start: [f64; 6],
-    /// Target tension, held \[N\].
-    pub target: [f64; 6],
+    /// What follows the ramp.
+    pub target: Target,
     /// Shortest ramp \[s\].
     pub ramp: f64,
     /// Hold \[s\].
@@ -81,28 +137,53 @@ pub struct ProfileSpec {
     pub rate_hz: f64,
 }
 
+/// How a segment's set-point moves.
+#[derive(Debug, Clone, PartialEq)]
+enum Shape {
+    /// The smoothstep from `from` to `to` over the segment.
+    Blend { from: [f64; 6], to: [f64; 6] },
+    /// `command.at((k − k0) / rate_hz)` at tick `k`.
+    Command { command: TensionCommand, k0: u64 },
+}
+
 /// One piece of the profile on `[t0, t1)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Segment {
     phase: Phase,
     t0: f64,
     t1: f64,
-    from: [f64; 6],
-    to: [f64; 6],
+    shape: Shape,
 }
 
 impl Segment {
-    fn value(&self, t: f64) -> [f64; 6] {
-        let s = if self.t1 > self.t0 {
-            smoothstep((t - self.t0) / (self.t1 - self.t0))
-        } else {
-            1.0
-        };
-        // Clamped between the end points: rounding in `s` must not overshoot.
-        std::array::from_fn(|j| {
-            let (a, b) = (self.from[j], self.to[j]);
-            (a + (b - a) * s).clamp(a.min(b), a.max(b))
-        })
+    fn blend(phase: Phase, t0: f64, t1: f64, from: [f64; 6], to: [f64; 6]) -> Segment {
+        Segment {
+            phase,
+            t0,
+            t1,
+            shape: Shape::Blend { from, to },
+        }
+    }
+
+    /// The set-point of tick `k` at time `t`.
+    fn value(&self, k: u64, t: f64, rate_hz: f64) -> [f64; 6] {
+        match &self.shape {
+            Shape::Blend { from, to } => {
+                let s = if self.t1 > self.t0 {
+                    smoothstep((t - self.t0) / (self.t1 - self.t0))
+                } else {
+                    1.0
+                };
+                // Clamped between the end points: rounding in `s` must not overshoot.
+                std::array::from_fn(|j| {
+                    let (a, b) = (from[j], to[j]);
+                    (a + (b - a) * s).clamp(a.min(b), a.max(b))
+                })
+            }
+            Shape::Command { command, k0 } => {
+                command.at(k.saturating_sub(*k0) as f64 / rate_hz).into()
+            }
+        }
     }
 }
 
@@ -129,6 +210,7 @@ pub struct Profile {
     segments: Vec<Segment>,
     end: f64,
     ramp: f64,
+    command: Option<f64>,
     hold: f64,
     release: f64,
     last: Option<(u64, f64, Phase)>,
@@ -151,9 +233,11 @@ fn duration(what: &'static str, value: f64, max: f64) -> Result<f64, ProfileErro
 }
 
 impl Profile {
-    /// Plans ramp, hold and release within `limits`. The target and start
-    /// must lie within the limits (a target outside is refused, not
-    /// clamped: clamping would move the equilibrium the plan computed).
+    /// Plans ramp, hold (or command, then hold) and release within
+    /// `limits`. The target and start must lie within the limits (a target
+    /// outside is refused, not clamped: clamping would move the equilibrium
+    /// the plan computed); a command must pass
+    /// [`command::check`](super::command::check).
     pub fn new(limits: Limits, spec: &ProfileSpec) -> Result<Profile, ProfileError> {
         if !spec.rate_hz.is_finite() {
             return Err(ProfileError::NotFinite { what: "rate_hz" });
@@ -169,14 +253,31 @@ impl Profile {
         let ramp = duration("ramp", spec.ramp, MAX_BLEND)?;
         let hold = duration("hold", spec.hold, MAX_HOLD)?;
         let release = duration("release", spec.release, MAX_BLEND)?;
-        limits.check("target", &spec.target)?;
+        match &spec.target {
+            Target::Constant(x) => limits.check("target", x)?,
+            Target::Command(c) => command::check(c, &limits, spec.rate_hz)?,
+        }
         limits.check("setpoint", &spec.start)?;
         let safe = *limits.safe();
-        let ramp =
-            ramp.max(limits.min_duration(&spec.start, &spec.target, PEAK_SLOPE) * SLEW_MARGIN);
-        let release =
-            release.max(limits.min_duration(&spec.target, &safe, PEAK_SLOPE) * SLEW_MARGIN);
-        let end = ramp + hold + release;
+        let (first, last) = (spec.target.first(), spec.target.last());
+        let mut ramp = ramp.max(limits.min_duration(&spec.start, &first, PEAK_SLOPE) * SLEW_MARGIN);
+        let release = release.max(limits.min_duration(&last, &safe, PEAK_SLOPE) * SLEW_MARGIN);
+        // A command starts on a tick, so that its frames sample it at whole
+        // ticks of its own time (the instants and `T` land on frames exactly).
+        let (command, middle_shape) = match &spec.target {
+            Target::Constant(x) => (None, Shape::Blend { from: *x, to: *x }),
+            Target::Command(c) => {
+                let k0 = (ramp * spec.rate_hz).ceil() as u64;
+                ramp = k0 as f64 / spec.rate_hz;
+                let shape = Shape::Command {
+                    command: c.clone(),
+                    k0,
+                };
+                (Some(c.arrival()), shape)
+            }
+        };
+        let middle = command.unwrap_or(0.0) + hold;
+        let end = ramp + middle + release;
         if end > MAX_DURATION {
             return Err(ProfileError::OutOfRange {
                 what: "duration",
@@ -186,27 +287,14 @@ impl Profile {
             });
         }
         let segments = vec![
-            Segment {
-                phase: Phase::Ramp,
-                t0: 0.0,
-                t1: ramp,
-                from: spec.start,
-                to: spec.target,
-            },
+            Segment::blend(Phase::Ramp, 0.0, ramp, spec.start, first),
             Segment {
                 phase: Phase::Hold,
                 t0: ramp,
-                t1: ramp + hold,
-                from: spec.target,
-                to: spec.target,
+                t1: ramp + middle,
+                shape: middle_shape,
             },
-            Segment {
-                phase: Phase::Release,
-                t0: ramp + hold,
-                t1: end,
-                from: spec.target,
-                to: safe,
-            },
+            Segment::blend(Phase::Release, ramp + middle, end, last, safe),
         ];
         Ok(Profile {
             limiter: SlewLimiter::new(limits, &spec.start),
@@ -214,6 +302,7 @@ impl Profile {
             segments,
             end,
             ramp,
+            command,
             hold,
             release,
             last: None,
@@ -226,7 +315,13 @@ impl Profile {
         self.ramp
     }
 
-    /// Hold duration \[s\] (shortened by a stop).
+    /// A command's duration \[s\] (its `T`, shortened by a stop); `None`
+    /// for a constant target.
+    pub fn command_duration(&self) -> Option<f64> {
+        self.command
+    }
+
+    /// Hold duration \[s\], after the command if any (shortened by a stop).
     pub fn hold(&self) -> f64 {
         self.hold
     }
@@ -293,7 +388,7 @@ impl Profile {
         let t = self.time(k);
         let dt = self.last.map_or(0.0, |(_, last_t, _)| t - last_t);
         let (phase, desired) = match self.segments.iter().find(|s| t < s.t1) {
-            Some(seg) => (seg.phase, seg.value(t)),
+            Some(seg) => (seg.phase, seg.value(k, t, self.rate_hz)),
             None => (Phase::Release, *self.limiter.limits().safe()),
         };
         let out = self.limiter.step(&desired, dt);
@@ -313,7 +408,7 @@ impl Profile {
         })
     }
 
-    /// Cuts the ramp or hold short: from the last frame's time, release
+    /// Cuts the ramp, command or hold short: from the last frame's time, release
     /// smoothly from the current set-point to the safe one over at least
     /// `min_release` seconds (lengthened for the slew limit). A profile
     /// already releasing (or finished) is left alone. Returns whether the
@@ -332,16 +427,12 @@ impl Profile {
         let safe = *self.limiter.limits().safe();
         let release = min_release
             .max(self.limiter.limits().min_duration(&from, &safe, PEAK_SLOPE) * SLEW_MARGIN);
-        self.hold = (t_s - self.ramp).clamp(0.0, self.hold);
+        let commanded = self.command.unwrap_or(0.0);
+        self.command = self.command.map(|c| (t_s - self.ramp).clamp(0.0, c));
+        self.hold = (t_s - self.ramp - commanded).clamp(0.0, self.hold);
         self.release = release;
         self.end = t_s + release;
-        self.segments = vec![Segment {
-            phase: Phase::Release,
-            t0: t_s,
-            t1: self.end,
-            from,
-            to: safe,
-        }];
+        self.segments = vec![Segment::blend(Phase::Release, t_s, self.end, from, safe)];
         true
     }
 }
@@ -366,7 +457,7 @@ mod tests {
     fn spec(target: [f64; 6]) -> ProfileSpec {
         ProfileSpec {
             start: [0.0; 6],
-            target,
+            target: Target::Constant(target),
             ramp: 1.0,
             hold: 2.0,
             release: 0.5,
@@ -497,7 +588,7 @@ mod tests {
         ] {
             let s = ProfileSpec {
                 start: [0.0; 6],
-                target: [1.0; 6],
+                target: Target::Constant([1.0; 6]),
                 ramp,
                 hold,
                 release,
@@ -639,6 +730,140 @@ mod tests {
         assert_eq!(p.next(2).unwrap().k, 6);
     }
 
+    /// 40 → 100 N on m2 over 0.3 s (200 N/s), m5 from 20 N down to 5 N,
+    /// the rest at 0, ending at T = 0.3 s on its terminal tension.
+    fn tracking_command() -> TensionCommand {
+        use nalgebra::Vector6;
+        TensionCommand {
+            t: vec![0.0, 0.1, 0.2, 0.3],
+            tension: vec![
+                Vector6::new(0.0, 40.0, 0.0, 0.0, 20.0, 0.0),
+                Vector6::new(0.0, 60.0, 0.0, 0.0, 15.0, 0.0),
+                Vector6::new(0.0, 80.0, 0.0, 0.0, 10.0, 0.0),
+                Vector6::new(0.0, 100.0, 0.0, 0.0, 5.0, 0.0),
+            ],
+            terminal: Vector6::new(0.0, 100.0, 0.0, 0.0, 5.0, 0.0),
+        }
+    }
+
+    fn tracking_spec(command: TensionCommand) -> ProfileSpec {
+        ProfileSpec {
+            target: Target::Command(command),
+            ..spec(TARGET)
+        }
+    }
+
+    #[test]
+    fn a_command_is_streamed_resampled_after_the_ramp_then_its_terminal_held() {
+        let c = tracking_command();
+        let mut p = Profile::new(limits(1000.0), &tracking_spec(c.clone())).unwrap();
+        // The 1 s ramp suffices (15/8 · 40 N ≪ 1000 N/s) and is whole ticks.
+        assert_eq!(
+            (p.ramp(), p.command_duration(), p.hold()),
+            (1.0, Some(0.3), 2.0)
+        );
+        let frames = run(&mut p);
+        assert_eq!(frames.len() as u64, p.frame_count());
+        let k0 = 200;
+        assert!(frames[..k0].iter().all(|f| f.phase == Phase::Ramp));
+        // Frame k0 + n is command.at(n / rate), bit for bit, through the
+        // command and the hold of its terminal tension.
+        let held: Vec<_> = frames.iter().filter(|f| f.phase == Phase::Hold).collect();
+        assert_eq!(held[0].k, k0 as u64);
+        assert!(held.windows(2).all(|w| w[1].k == w[0].k + 1) && held.len() >= 460);
+        for f in &held {
+            let n = f.k - k0 as u64;
+            let want: [f64; 6] = c.at(n as f64 / 200.0).into();
+            assert_eq!(f.tension, want, "tick {}", f.k);
+        }
+        assert_eq!(held[0].tension, [0.0, 40.0, 0.0, 0.0, 20.0, 0.0]);
+        assert_eq!(held[60].tension, [0.0, 100.0, 0.0, 0.0, 5.0, 0.0]);
+        // Continuous into the command, never limited, released to safe.
+        assert!(frames.iter().all(|f| !f.limited));
+        for w in frames.windows(2) {
+            for j in 0..6 {
+                assert!((w[1].tension[j] - w[0].tension[j]).abs() <= 1000.0 / 200.0);
+            }
+        }
+        let last = frames.last().unwrap();
+        assert_eq!((last.phase, last.tension), (Phase::Safe, [0.0; 6]));
+        assert!((p.duration() - (1.0 + 0.3 + 2.0 + p.release())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_command_starts_on_a_tick_and_ramps_from_the_rigs_setpoint() {
+        // A slew-lengthened ramp of 15/8 · 40 / 250 = 0.3 s, rounded up to
+        // a whole tick at 200 Hz.
+        let mut s = tracking_spec(tracking_command());
+        s.ramp = 0.0;
+        s.start = [0.0, 0.0, 0.0, 0.0, 20.0, 0.0];
+        let mut p = Profile::new(limits(250.0), &s).unwrap();
+        let need = 15.0 / 8.0 * 40.0 / 250.0 * SLEW_MARGIN;
+        assert!(
+            p.ramp() >= need && p.ramp() < need + 1.0 / 200.0,
+            "{}",
+            p.ramp()
+        );
+        assert_eq!(p.ramp() * 200.0, (p.ramp() * 200.0).round());
+        let frames = run(&mut p);
+        assert_eq!(frames[0].tension, s.start);
+        let first = frames.iter().find(|f| f.phase == Phase::Hold).unwrap();
+        assert_eq!(first.t, p.ramp());
+        assert_eq!(first.tension, [0.0, 40.0, 0.0, 0.0, 20.0, 0.0]);
+        assert!(frames.iter().all(|f| !f.limited));
+    }
+
+    #[test]
+    fn a_command_the_limits_cannot_follow_is_refused_not_smoothed() {
+        // 200 N/s on m2 under a 150 N/s limit.
+        let e = Profile::new(limits(150.0), &tracking_spec(tracking_command())).unwrap_err();
+        assert!(
+            matches!(&e, ProfileError::Command(CommandError::Slew { field, muscle: 1, .. }) if field == "command.tension[1]"),
+            "{e:?}"
+        );
+        let mut c = tracking_command();
+        c.terminal[0] = 600.0;
+        assert!(matches!(
+            Profile::new(limits(1000.0), &tracking_spec(c)),
+            Err(ProfileError::Command(CommandError::Limit { .. }))
+        ));
+        // The rate is checked before the command is resampled at it.
+        let mut s = tracking_spec(tracking_command());
+        s.rate_hz = 0.0;
+        assert!(matches!(
+            Profile::new(limits(1000.0), &s),
+            Err(ProfileError::OutOfRange {
+                what: "rate_hz",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn stop_during_a_command_releases_from_where_it_is() {
+        let mut p = Profile::new(limits(1000.0), &tracking_spec(tracking_command())).unwrap();
+        // 1 s of ramp, then 0.15 s into the command.
+        let frames: Vec<_> = (0..=230).map(|k| p.next(k).unwrap()).collect();
+        let at = frames.last().unwrap().tension;
+        assert_eq!(at[1], 70.0);
+        assert!(p.stop(0.2));
+        assert!((p.command_duration().unwrap() - 0.15).abs() < 1e-12);
+        assert_eq!(p.hold(), 0.0);
+        let mut k = 231;
+        let mut tail = Vec::new();
+        while let Some(sp) = p.next(k) {
+            tail.push(sp);
+            k += 1;
+        }
+        assert!(
+            tail[..tail.len() - 1]
+                .iter()
+                .all(|f| f.phase == Phase::Release)
+        );
+        assert!(tail.iter().all(|f| !f.limited && f.tension[1] <= at[1]));
+        assert_eq!(tail.last().unwrap().tension, [0.0; 6]);
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig {
             // A fixed seed: every run draws the same cases, so a failure
@@ -661,7 +886,7 @@ mod tests {
             stop_at in proptest::option::of(0usize..3000),
         ) {
             let l = limits(slew);
-            let s = ProfileSpec { start, target, ramp, hold, release: ramp, rate_hz: rate };
+            let s = ProfileSpec { start, target: Target::Constant(target), ramp, hold, release: ramp, rate_hz: rate };
             let mut p = Profile::new(l, &s).unwrap();
             let mut k = 0;
             let mut prev: Option<Setpoint> = None;

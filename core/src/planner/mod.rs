@@ -997,11 +997,10 @@ pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<PlanRun, Er
         )
     })?;
     let tension = Vector6::from(planned.tension);
-    let command = planned.command.as_ref().map(|c| TensionCommand {
-        t: c.t.clone(),
-        tension: c.tension.iter().map(|a| Vector6::from(*a)).collect(),
-        terminal: Vector6::from(c.terminal),
-    });
+    let command = planned
+        .command
+        .as_ref()
+        .map(|c| TensionCommand::from_arrays(&c.t, &c.tension, &c.terminal));
     let input = match &command {
         Some(c) => Input::Command(c),
         None => Input::Constant(&tension),

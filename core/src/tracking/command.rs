@@ -18,6 +18,16 @@ pub struct TensionCommand {
 }
 
 impl TensionCommand {
+    /// The command of its wire arrays (a plan response's `command`), as
+    /// they are: no check of lengths or values.
+    pub fn from_arrays(t: &[f64], tension: &[[f64; 6]], terminal: &[f64; 6]) -> TensionCommand {
+        TensionCommand {
+            t: t.to_vec(),
+            tension: tension.iter().map(|a| Vector6::from(*a)).collect(),
+            terminal: Vector6::from(*terminal),
+        }
+    }
+
     /// The arrival time `T`, the last instant.
     pub fn arrival(&self) -> f64 {
         self.t.last().copied().unwrap_or(0.0)

@@ -7,6 +7,7 @@
 //! so the bridge has no table of statuses of its own.
 
 use super::config::MIN_TOKEN_LEN;
+use crate::bridge::command::CommandError;
 use crate::bridge::journal::JournalError;
 use crate::error::{Error, ErrorCode};
 
@@ -68,9 +69,27 @@ pub enum HubError {
         /// What is wrong.
         message: String,
     },
+    /// A tracking command the rig cannot follow as it is (given as
+    /// `command`, or planned from `plan`).
+    #[error("{}{source}", if *planned { "the planned " } else { "" })]
+    Command {
+        /// What is wrong, and where in the command.
+        source: CommandError,
+        /// Whether the command came from the request's `plan`.
+        planned: bool,
+    },
     /// The journal failed.
     #[error(transparent)]
     Journal(#[from] JournalError),
+}
+
+impl From<CommandError> for HubError {
+    fn from(source: CommandError) -> Self {
+        HubError::Command {
+            source,
+            planned: false,
+        }
+    }
 }
 
 impl HubError {
@@ -86,6 +105,7 @@ impl HubError {
             HubError::Estopped => ErrorCode::EstopLatched,
             HubError::NotFound { .. } => ErrorCode::NotFound,
             HubError::Invalid { .. } => ErrorCode::OutOfRange,
+            HubError::Command { source, .. } => source.code(),
             HubError::Journal(_) => ErrorCode::Internal,
         }
     }
@@ -94,6 +114,10 @@ impl HubError {
     pub fn field(&self) -> Option<&str> {
         match self {
             HubError::Invalid { field, .. } => Some(field),
+            // A planned command's fields are the plan response's, not the
+            // request's: the request's culprit is its `plan`.
+            HubError::Command { planned: true, .. } => Some("plan"),
+            HubError::Command { source, .. } => Some(source.field()),
             HubError::RigConnected { .. }
             | HubError::RigNotConnected { .. }
             | HubError::RigBusy { .. }

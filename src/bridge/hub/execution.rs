@@ -1,6 +1,6 @@
-//! Executions: a tension command run on one rig. [`Hub::start`] validates
-//! the request against the rig's limits and hands the session a
-//! [`Profile`]; the live record ([`ExecShared`]) is shared with the session
+//! Executions: a tension command (a constant target or a tracking
+//! command) run on one rig. [`Hub::start`] validates the request against
+//! the rig's limits and hands the session a [`Profile`]; the live record ([`ExecShared`]) is shared with the session
 //! that streams it and overlaid on the journal for reads; stopping asks the
 //! session for a smooth release.
 
@@ -13,7 +13,7 @@ use super::error::HubError;
 use super::registry::Hub;
 use super::session::Command;
 use super::{lock, unix_now};
-use crate::bridge::profile::{Profile, ProfileError, ProfileSpec};
+use crate::bridge::profile::{Profile, ProfileError, ProfileSpec, Target};
 use crate::bridge::safety::LimitError;
 
 /// Live record of one execution, shared by the hub and the session.
@@ -34,14 +34,16 @@ impl ExecShared {
 }
 
 impl Hub {
-    /// Starts an execution of `target` on the rig of `req`. `request` is
-    /// the request body as the client sent it (for the journal).
+    /// Starts an execution of `target` (the request's tension, its plan's
+    /// tension or command, or its command) on the rig of `req`. `request`
+    /// is the request body as the client sent it (for the journal).
     pub async fn start(
         &self,
         req: &ExecutionRequest,
-        target: [f64; 6],
+        target: impl Into<Target>,
         request: String,
     ) -> Result<ExecutionStatus, HubError> {
+        let target = target.into();
         if self.estopped() {
             return Err(HubError::Estopped);
         }
@@ -89,13 +91,16 @@ impl Hub {
                 release: req.release.unwrap_or(req.ramp),
                 rate_hz: req.rate_hz,
             };
-            let profile = Profile::new(limits, &spec).map_err(|e| {
-                let field = match &e {
-                    ProfileError::NotFinite { what } | ProfileError::OutOfRange { what, .. } => {
-                        (*what).to_string()
-                    }
-                    ProfileError::Limit(l) => match l {
-                        LimitError::OutOfRange { what: "target", .. } => {
+            let profile = Profile::new(limits, &spec).map_err(|e| match e {
+                ProfileError::Command(source) => HubError::Command {
+                    source,
+                    planned: req.plan.is_some(),
+                },
+                e => {
+                    let field = match &e {
+                        ProfileError::NotFinite { what }
+                        | ProfileError::OutOfRange { what, .. } => (*what).to_string(),
+                        ProfileError::Limit(LimitError::OutOfRange { what: "target", .. }) => {
                             if req.plan.is_some() {
                                 "plan".into()
                             } else {
@@ -103,9 +108,9 @@ impl Hub {
                             }
                         }
                         _ => "rig".into(),
-                    },
-                };
-                HubError::invalid(field, e)
+                    };
+                    HubError::invalid(field, e)
+                }
             })?;
             i.busy = true;
             let status = ExecutionStatus {
@@ -120,12 +125,13 @@ impl Hub {
                 first_seq: None,
                 last_seq: None,
                 phase: None,
-                target,
+                target: spec.target.last(),
                 start_setpoint: Some(spec.start),
                 last_setpoint: None,
                 limits: *limits.raw(),
                 rate_hz: req.rate_hz,
                 ramp: profile.ramp(),
+                command_duration: profile.command_duration(),
                 hold: profile.hold(),
                 release: profile.release(),
                 timing: None,
@@ -232,7 +238,7 @@ impl Hub {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::testing::{connected, hub, request};
+    use crate::bridge::hub::testing::{command, connected, hub, request};
     use crate::http::error::status_of;
 
     #[tokio::test]
@@ -294,5 +300,89 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    #[tokio::test]
+    async fn tracking_commands_the_rig_cannot_follow_are_refused_naming_the_field() {
+        let h = hub().await;
+        let (_core, _rx) = connected(&h, "r").await;
+        let refusal = |e: HubError| {
+            (
+                status_of(e.code()).as_u16(),
+                e.code().as_str(),
+                e.field().map(str::to_string),
+                e.to_string(),
+            )
+        };
+        let mut nan = command();
+        nan.tension[1][2] = f64::NAN;
+        let (status, code, field, _) =
+            refusal(h.start(&request("r"), nan, "{}".into()).await.unwrap_err());
+        assert_eq!(
+            (status, code, field.as_deref()),
+            (422, "not_finite", Some("command.tension[1][2]"))
+        );
+        let mut high = command();
+        high.tension[1][2] = 200.5; // the rig's v_max is 200 N
+        let (status, code, field, message) =
+            refusal(h.start(&request("r"), high, "{}".into()).await.unwrap_err());
+        assert_eq!(
+            (status, code, field.as_deref()),
+            (422, "out_of_range", Some("command.tension[1]"))
+        );
+        assert!(
+            message.contains("m3") && message.contains("200.5"),
+            "{message}"
+        );
+        let mut backwards = command();
+        backwards.t[2] = backwards.t[1];
+        let (status, code, field, _) = refusal(
+            h.start(&request("r"), backwards, "{}".into())
+                .await
+                .unwrap_err(),
+        );
+        assert_eq!(
+            (status, code, field.as_deref()),
+            (422, "invalid_request", Some("command.t[2]"))
+        );
+        // A 20 N step at T within one 10 ms frame: 2000 N/s, above the 90 %
+        // of the rig's 2000 N/s the server streams at.
+        let mut step = command();
+        step.terminal[5] += 20.0;
+        let (status, code, field, message) = refusal(
+            h.start(&request("r"), step.clone(), "{}".into())
+                .await
+                .unwrap_err(),
+        );
+        assert_eq!(
+            (status, code, field.as_deref()),
+            (422, "out_of_range", Some("command.terminal"))
+        );
+        assert!(
+            message.contains("m6")
+                && message.contains("2000.0 N/s")
+                && message.contains("1800.0 N/s"),
+            "{message}"
+        );
+        // Planned from the request's `plan`: the request's culprit is `plan`.
+        let planned = ExecutionRequest {
+            plan: Some(musculoplan_api::PlanRequest::new([0.2, 0.4], [-0.2, 0.2])),
+            tension: None,
+            ..request("r")
+        };
+        let (status, _, field, message) =
+            refusal(h.start(&planned, step, "{}".into()).await.unwrap_err());
+        assert_eq!((status, field.as_deref()), (422, Some("plan")));
+        assert!(
+            message.starts_with("the planned command.terminal: m6"),
+            "{message}"
+        );
+        // Nothing was reserved by the refusals; the command as it is starts.
+        let st = h
+            .start(&request("r"), command(), "{}".into())
+            .await
+            .unwrap();
+        assert_eq!(st.target, <[f64; 6]>::from(command().terminal));
+        assert_eq!(st.command_duration, Some(0.2));
     }
 }

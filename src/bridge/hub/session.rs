@@ -131,6 +131,7 @@ impl SessionCore {
             s.state = state;
             s.reason = reason.clone();
             s.ended = Some(unix_now());
+            s.command_duration = run.profile.command_duration();
             s.hold = run.profile.hold();
             s.release = run.profile.release();
             s.timing = run.sends.summary(run.skipped);
@@ -407,8 +408,8 @@ impl Drop for SessionCore {
 mod tests {
     use super::*;
     use crate::bridge::hub::SLEW_HEADROOM;
-    use crate::bridge::hub::testing::{connected, hello, hub, request, stream};
-    use crate::bridge::profile::ProfileSpec;
+    use crate::bridge::hub::testing::{command, connected, hello, hub, request, stream};
+    use crate::bridge::profile::{ProfileSpec, Target};
     use crate::bridge::safety::Limits;
     use musculoplan_api::bridge::Phase;
 
@@ -438,7 +439,7 @@ mod tests {
                 limits,
                 &ProfileSpec {
                     start: [0.0; 6],
-                    target,
+                    target: Target::Constant(target),
                     ramp: 0.2,
                     hold: 0.3,
                     release: 0.1,
@@ -477,6 +478,42 @@ mod tests {
         // The rig is free again, back at its safe set-point.
         let st2 = h.start(&request("r"), target, "{}".into()).await.unwrap();
         assert_eq!(st2.start_setpoint, Some([0.0; 6]));
+    }
+
+    #[tokio::test]
+    async fn a_tracking_command_streams_resampled_and_is_journalled() {
+        let h = hub().await;
+        let (mut core, mut rx) = connected(&h, "r").await;
+        let c = command();
+        let st = h
+            .start(&request("r"), c.clone(), "{}".into())
+            .await
+            .unwrap();
+        let t0 = Instant::now();
+        core.on_command(rx.try_recv().unwrap(), t0);
+        let (frames, end) = stream(&mut core, t0, 0);
+        assert_eq!(end.unwrap().state, ExecutionState::Completed);
+        // After the ramp (whole ticks at 100 Hz), frame k is the command at
+        // (k − k0) / 100 Hz: the instants, the values between them, then the
+        // terminal tension for the hold.
+        let rate = 100.0;
+        let k0 = (st.ramp * rate).round() as u64;
+        assert_eq!(k0 as f64 / rate, st.ramp);
+        let held: Vec<_> = frames.iter().filter(|f| f.phase == Phase::Hold).collect();
+        assert_eq!(((held[0].t * rate).round() as u64), k0);
+        for f in &held {
+            let k = (f.t * rate).round() as u64;
+            let want: [f64; 6] = c.at((k - k0) as f64 / rate).into();
+            assert_eq!(f.tension, want, "t = {}", f.t);
+        }
+        // 0.2 s of command and 0.3 s of hold, then the release.
+        assert!(held.len() >= 50, "{}", held.len());
+        assert_eq!(held[10].tension, <[f64; 6]>::from(c.tension[1]));
+        assert_eq!(frames.last().unwrap().phase, Phase::Safe);
+        h.journal().flush().await.unwrap();
+        assert_eq!(h.journal().frames_of(st.id).await.unwrap(), frames);
+        let s = h.get(st.id).await.unwrap();
+        assert_eq!((s.command_duration, s.hold), (Some(0.2), 0.3));
     }
 
     #[tokio::test]

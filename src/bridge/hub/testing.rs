@@ -5,10 +5,12 @@
 use musculoplan_api::bridge::{
     ExecutionNotice, ExecutionRequest, Frame, Hello, PROTOCOL_VERSION, RigLimits, ServerMessage,
 };
+use nalgebra::Vector6;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use super::{Command, Hub, HubConfig, SessionCore};
+use crate::tracking::TensionCommand;
 
 pub(super) const TOKEN: &str = "0123456789abcdef-test";
 
@@ -44,6 +46,21 @@ pub(super) fn request(rig: &str) -> ExecutionRequest {
         release: Some(0.1),
         rate_hz: 100.0,
         ..ExecutionRequest::with_tension(rig, [10.0, 150.0, 0.0, 5.0, 60.0, 200.0])
+    }
+}
+
+/// A tracking command within [`hello`]'s limits at [`request`]'s rate:
+/// instants 0.1 s apart, m3 rising at 1000 N/s then 300 N/s, m6 at
+/// 300 N/s, the terminal tension the last instant's.
+pub(super) fn command() -> TensionCommand {
+    TensionCommand {
+        t: vec![0.0, 0.1, 0.2],
+        tension: vec![
+            Vector6::new(0.0, 5.0, 20.0, 0.0, 10.0, 30.0),
+            Vector6::new(0.0, 5.0, 120.0, 0.0, 10.0, 60.0),
+            Vector6::new(0.0, 5.0, 150.0, 0.0, 10.0, 90.0),
+        ],
+        terminal: Vector6::new(0.0, 5.0, 150.0, 0.0, 10.0, 90.0),
     }
 }
 

@@ -14,6 +14,7 @@ use utoipa::{IntoResponses, ToSchema};
 
 use super::executions::limit_error;
 use super::socket::{missing_upgrade, rig_error};
+use crate::bridge::command::CommandError;
 use crate::bridge::hub::{HubError, MAX_RIGS};
 use crate::error::{Error, ErrorCode};
 use crate::http::error::status_of;
@@ -61,8 +62,14 @@ fn document(responses: &mut Responses, description: &str, errors: &[Error]) {
             detail["field"] = serde_json::json!(f);
         }
         let value = serde_json::json!({ "error": detail });
+        // Examples are keyed by name: a second example of one code is told
+        // apart by its field, as in the other routes' documents.
+        let name = match &error.field {
+            Some(f) if content.examples.contains_key(code) => format!("{code}_{f}"),
+            _ => code.to_string(),
+        };
         content.examples.insert(
-            code.to_string(),
+            name,
             ExampleBuilder::new().value(Some(value)).build().into(),
         );
         if content.examples.len() == 1
@@ -215,6 +222,28 @@ impl IntoResponses for ExecutionErrors {
                 }
                 .to_string(),
             }],
+        );
+        document_hub(
+            &mut r,
+            "A tracking command the rig cannot follow as it is (malformed, a value outside its limits, or faster than its slew limit between frames): refused, never smoothed",
+            vec![
+                CommandError::Slew {
+                    field: "command.terminal".into(),
+                    muscle: 1,
+                    need: 51285.1,
+                    limit: 1800.0,
+                    from: 0.5,
+                    to: 0.502,
+                    rate_hz: 500.0,
+                }
+                .into(),
+                CommandError::Shape {
+                    field: "command.t[3]".into(),
+                    reason: "0.02 s does not come after t[2] = 0.02 s: instants must increase"
+                        .into(),
+                }
+                .into(),
+            ],
         );
         r
     }

@@ -1,5 +1,5 @@
-//! The execution routes: `POST /v1/executions` (plan or take a tension and
-//! stream it to a rig), `GET /v1/executions` (the journal, newest first),
+//! The execution routes: `POST /v1/executions` (plan, or take a tension or
+//! a tracking command, and stream it to a rig), `GET /v1/executions` (the journal, newest first),
 //! `GET /v1/executions/{id}`, `GET /v1/executions/{id}/frames` and
 //! `POST /v1/executions/{id}/stop`.
 
@@ -12,11 +12,14 @@ use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, 
 use super::auth::BearerAuth;
 use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
 use super::query::{BridgeParams, BridgeQuery};
+use crate::bridge::command;
 use crate::bridge::hub::HubError;
+use crate::bridge::profile::Target;
 use crate::error::{Error, ErrorCode};
 use crate::http::AppState;
 use crate::http::error::ApiError;
 use crate::http::json::ApiJson;
+use crate::tracking::TensionCommand;
 
 /// Default and largest page of `GET /v1/executions`.
 pub const LIST_DEFAULT: usize = 100;
@@ -49,10 +52,14 @@ pub(super) fn limit_error() -> Error {
 }
 
 /// Run a tension command on a rig: ramp from the rig's current set-point,
-/// hold, release to its safe set-point, streamed at `rate_hz`.
+/// hold (or follow a tracking command, then hold its terminal tension),
+/// release to its safe set-point, streamed at `rate_hz`.
 ///
-/// Give `tension` (a plan response's) or `plan` (a plan request, planned
-/// first). A target outside the rig's limits is refused (422), not clamped.
+/// Give `tension` (a plan response's), `plan` (a plan request, planned
+/// first; a tracking plan's `command` is streamed) or `command` (a tracking
+/// plan response's). A target or command outside the rig's limits, or a
+/// command faster than its slew limit, is refused (422), never clamped or
+/// smoothed.
 #[utoipa::path(
     post,
     path = "/v1/executions",
@@ -69,9 +76,9 @@ pub async fn create_execution(
     BearerAuth(hub): BearerAuth,
     ApiJson(req): ApiJson<ExecutionRequest>,
 ) -> Result<Response, ApiError> {
-    let target = match (&req.tension, &req.plan) {
-        (Some(t), None) => *t,
-        (None, Some(plan)) => {
+    let target: Target = match (&req.tension, &req.plan, &req.command) {
+        (Some(t), None, None) => Target::Constant(*t),
+        (None, Some(plan), None) => {
             let plan = plan.clone();
             let resp = state
                 .pool()
@@ -84,13 +91,17 @@ pub async fn create_execution(
                     });
                     e
                 })?;
-            resp.tension
+            match resp.command {
+                Some(c) => TensionCommand::from_arrays(&c.t, &c.tension, &c.terminal).into(),
+                None => Target::Constant(resp.tension),
+            }
         }
+        (None, None, Some(command)) => command::from_wire(command).map_err(HubError::from)?.into(),
         _ => {
             return Err(ApiError(Error::field(
                 ErrorCode::InvalidRequest,
                 "tension",
-                "give exactly one of `tension` and `plan`",
+                "give exactly one of `tension`, `plan` and `command`",
             )));
         }
     };
