@@ -377,6 +377,52 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
     assert_eq!(summary["watchdog_trips"], 1);
 }
 
+/// Starts `execution` on rig `es` behind a UDP probe, pulls the e-stop
+/// once a frame the rig received satisfies `streaming`, and checks that the
+/// sink got the safe set-point at once (no ramp down before it, at most
+/// frames already in flight, all of the hold), nothing after, and that the
+/// execution ended aborted by the e-stop. Returns the frames from the
+/// e-stop's pull to the safe one, the safe one last.
+async fn estop_mid_stream(
+    api: &bridge_common::Api,
+    bridge: &mut Bridge,
+    probe: &UdpProbe,
+    execution: serde_json::Value,
+    streaming: impl Fn(&SinkFrame) -> bool,
+) -> Vec<SinkFrame> {
+    let (code, st) = api.post("/v1/executions", Some(execution)).await;
+    assert_eq!(code, 201, "{st}");
+    let id = st["id"].as_u64().unwrap();
+    probe.until(SECS, streaming).await;
+    let (code, resp) = api.post("/v1/bridge/estop", None).await;
+    assert_eq!(code, 200, "{resp}");
+    assert_eq!(resp["rigs"], json!(["es"]));
+    assert_eq!(resp["aborted"], json!([id]));
+    let tail: Vec<SinkFrame> = probe
+        .until(SECS, |f| f.phase == Phase::Safe)
+        .await
+        .into_iter()
+        .map(|(_, f)| f)
+        .collect();
+    let safe = tail.last().unwrap();
+    assert_eq!((safe.source, safe.tension), (FrameSource::Estop, [0.0; 6]));
+    assert!(
+        tail[..tail.len() - 1]
+            .iter()
+            .all(|f| f.phase == Phase::Hold && f.source == FrameSource::Server),
+        "{tail:?}"
+    );
+    assert!(
+        probe.recv(Duration::from_millis(300)).await.is_none(),
+        "nothing after the e-stop"
+    );
+    bridge.event("estop", SECS).await;
+    let s = api.wait_terminal(id, SECS).await;
+    assert_eq!(s["state"], "aborted");
+    assert!(s["reason"].as_str().unwrap().starts_with("e-stop"), "{s}");
+    tail
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_estop_reaches_the_sink_at_once_and_latches() {
     let _serial = bridge_common::serial().await;
@@ -387,32 +433,15 @@ async fn the_estop_reaches_the_sink_at_once_and_latches() {
     // machine's stalls from tripping it during the rest of the test.
     let mut bridge = Bridge::spawn(&server.ws(), "es", &probe.url(), &["--watchdog-ms", "1000"]);
     bridge.event("connected", SECS).await;
-    let (_, st) = api
-        .post("/v1/executions", Some(long_hold("es", 120.0)))
-        .await;
-    let id = st["id"].as_u64().unwrap();
-    probe.until(SECS, |f| f.phase == Phase::Hold).await;
-    let (code, resp) = api.post("/v1/bridge/estop", None).await;
-    assert_eq!(code, 200, "{resp}");
-    assert_eq!(resp["rigs"], json!(["es"]));
-    assert_eq!(resp["aborted"], json!([id]));
-    let tail = probe.until(SECS, |f| f.phase == Phase::Safe).await;
-    let (_, safe) = tail.last().unwrap();
-    assert_eq!((safe.source, safe.tension), (FrameSource::Estop, [0.0; 6]));
-    // At once: no ramp down before it (at most frames already in flight, at the hold).
+    let tail = estop_mid_stream(&api, &mut bridge, &probe, long_hold("es", 120.0), |f| {
+        f.phase == Phase::Hold
+    })
+    .await;
     assert!(
         tail[..tail.len() - 1]
             .iter()
-            .all(|(_, f)| f.phase == Phase::Hold && f.tension == [120.0; 6])
+            .all(|f| f.tension == [120.0; 6])
     );
-    assert!(
-        probe.recv(Duration::from_millis(300)).await.is_none(),
-        "nothing after the e-stop"
-    );
-    bridge.event("estop", SECS).await;
-    let s = api.wait_terminal(id, SECS).await;
-    assert_eq!(s["state"], "aborted");
-    assert!(s["reason"].as_str().unwrap().starts_with("e-stop"), "{s}");
     // Latched until reset.
     let (code, body) = api
         .post("/v1/executions", Some(long_hold("es", 10.0)))
@@ -437,6 +466,217 @@ async fn the_estop_reaches_the_sink_at_once_and_latches() {
         after.iter().any(|(_, f)| f.tension == [5.0; 6]),
         "the bridge unlatched for the new execution"
     );
+    bridge.terminate().await;
+    server.stop().await;
+}
+
+/// A slow tracking command: every muscle from 10 N up to 110 N over 20 s
+/// (5 N/s), linear between instants 1 s apart, then held at 110 N.
+fn slow_command() -> serde_json::Value {
+    let t: Vec<f64> = (0..=20).map(f64::from).collect();
+    let tension: Vec<[f64; 6]> = t.iter().map(|&t| [10.0 + 5.0 * t; 6]).collect();
+    json!({"t": t, "tension": tension, "hold": "linear", "terminal": vec![110.0; 6]})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_estop_during_a_tracking_command_reaches_the_safe_setpoint_at_once() {
+    let _serial = bridge_common::serial().await;
+    let server = Server::start(Some(TOKEN)).await;
+    let api = server.api();
+    let probe = UdpProbe::bind().await;
+    let mut bridge = Bridge::spawn(&server.ws(), "es", &probe.url(), &["--watchdog-ms", "1000"]);
+    bridge.event("connected", SECS).await;
+    let execution = json!({"rig": "es", "command": slow_command(), "ramp": 0.1, "hold": 5.0, "release": 0.2, "rate_hz": 200});
+    // Into the command: past its first value, well before its end.
+    let tail = estop_mid_stream(&api, &mut bridge, &probe, execution, |f| {
+        f.phase == Phase::Hold && f.tension[0] > 10.5
+    })
+    .await;
+    // The frames before the safe one were on the command, mid-way.
+    assert!(
+        tail[..tail.len() - 1]
+            .iter()
+            .all(|f| f.tension.iter().all(|&x| (10.0..110.0).contains(&x))),
+        "{tail:?}"
+    );
+    let (code, body) = api
+        .post(
+            "/v1/executions",
+            Some(json!({"rig": "es", "command": slow_command()})),
+        )
+        .await;
+    assert_eq!(
+        (code, body["error"]["code"].as_str()),
+        (409, Some("estop_latched"))
+    );
+    let summary = bridge.terminate().await;
+    assert_eq!(summary["setpoint"], json!(vec![0.0; 6]));
+    server.stop().await;
+}
+
+/// Fig. 4 planned with the tracking method (`simulate` off).
+fn fig4_tracking(path: &str, arrival_time: f64) -> serde_json::Value {
+    json!({
+        "start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "tracking",
+        "path": path, "arrival_time": arrival_time, "simulate": false,
+    })
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn tracking_commands_the_rig_cannot_follow_are_refused_and_never_reach_a_sink() {
+    let _serial = bridge_common::serial().await;
+    let server = Server::start(Some(TOKEN)).await;
+    let api = server.api();
+    let probe = UdpProbe::bind().await;
+    // The defaults: 0..500 N, 2 000 N/s, streamed at 90 % of it.
+    let mut bridge = Bridge::spawn(&server.ws(), "trk", &probe.url(), &[]);
+    bridge.event("connected", SECS).await;
+    probe.recv(SECS).await.unwrap(); // startup
+    let refused = |body: serde_json::Value| {
+        let api = &api;
+        async move {
+            let (code, body) = api.post("/v1/executions", Some(body)).await;
+            let e = &body["error"];
+            (
+                code,
+                e["code"].as_str().unwrap_or_default().to_string(),
+                e["field"].as_str().unwrap_or_default().to_string(),
+                e["message"].as_str().unwrap_or_default().to_string(),
+            )
+        }
+    };
+    // Planned commands too fast for the slew limit: Fig. 4's cubic path
+    // over 0.5 s steps by 103 N at T (within one frame); the quintic over
+    // 0.5 s needs 1 830 N/s between instants. Refused, not smoothed.
+    for (path, culprit) in [
+        ("cubic", "command.terminal"),
+        ("quintic", "command.tension["),
+    ] {
+        let (code, error, field, message) = refused(json!({
+            "rig": "trk", "plan": fig4_tracking(path, 0.5), "rate_hz": 500,
+        }))
+        .await;
+        assert_eq!(
+            (code, error.as_str(), field.as_str()),
+            (422, "out_of_range", "plan"),
+            "{message}"
+        );
+        assert!(
+            message.starts_with(&format!("the planned {culprit}"))
+                && message.contains("above the execution's slew limit of 1800.0 N/s"),
+            "{message}"
+        );
+    }
+    // A command given as it is: each refusal names its field.
+    let with = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut c = slow_command();
+        edit(&mut c);
+        json!({"rig": "trk", "command": c})
+    };
+    let cases = [
+        // m4 up by 390 N within 0.1 s: 3 900 N/s.
+        (
+            with(&|c| {
+                c["t"][1] = json!(0.1);
+                c["tension"][1] = json!([10.0, 10.0, 10.0, 400.0, 10.0, 10.0]);
+            }),
+            "out_of_range",
+            "command.tension[1]",
+        ),
+        (
+            with(&|c| c["tension"][3] = json!([10.0, 10.0, 10.0, 10.0, 500.5, 10.0])),
+            "out_of_range",
+            "command.tension[3]",
+        ),
+        (
+            with(&|c| c["terminal"] = json!([110.0, 110.0, 110.0, 110.0, 110.0, 600.0])),
+            "out_of_range",
+            "command.terminal",
+        ),
+        // A 20 N step at T, within one 2 ms frame.
+        (
+            with(&|c| c["terminal"] = json!([110.0, 110.0, 110.0, 110.0, 110.0, 130.0])),
+            "out_of_range",
+            "command.terminal",
+        ),
+        (
+            with(&|c| c["t"][5] = json!(4.0)),
+            "invalid_request",
+            "command.t[5]",
+        ),
+        (
+            with(&|c| c["t"][0] = json!(0.5)),
+            "invalid_request",
+            "command.t[0]",
+        ),
+        (
+            with(&|c| c["t"] = json!([0.0, 1.0])),
+            "invalid_request",
+            "command.tension",
+        ),
+        (
+            with(&|c| c["residual"] = json!([0.0, 0.0])),
+            "invalid_request",
+            "command.residual",
+        ),
+        (
+            with(&|c| c["t"][20] = json!(61.0)),
+            "out_of_range",
+            "command.t[20]",
+        ),
+    ];
+    for (body, code_word, want) in cases {
+        let (code, error, field, message) = refused(body).await;
+        assert_eq!(
+            (code, error.as_str(), field.as_str()),
+            (422, code_word, want),
+            "{message}"
+        );
+    }
+    // Malformed JSON shapes are the body's errors, as for every request.
+    for body in [
+        with(&|c| c["hold"] = json!("cubic")),
+        with(&|c| c["dt"] = json!(0.01)),
+    ] {
+        let (code, error, field, message) = refused(body).await;
+        assert_eq!(
+            (code, error.as_str()),
+            (422, "invalid_request"),
+            "{message}"
+        );
+        assert!(field.starts_with("command"), "{field}: {message}");
+    }
+    // Exactly one of tension, plan and command.
+    let mut both = with(&|_| ());
+    both["tension"] = json!(vec![1.0; 6]);
+    let (code, error, _, message) = refused(both).await;
+    assert_eq!(
+        (code, error.as_str()),
+        (422, "invalid_request"),
+        "{message}"
+    );
+    assert!(
+        probe.recv(Duration::from_millis(300)).await.is_none(),
+        "nothing reached the sink"
+    );
+    // The rig was never reserved by the refusals: the command as it is runs.
+    let (code, st) = api
+        .post(
+            "/v1/executions",
+            Some(json!({"rig": "trk", "command": slow_command(), "ramp": 0.1})),
+        )
+        .await;
+    assert_eq!(code, 201, "{st}");
+    assert_eq!(
+        (st["command_duration"].as_f64(), st["target"].clone()),
+        (Some(20.0), json!(vec![110.0; 6]))
+    );
+    let (code, _) = api
+        .post(&format!("/v1/executions/{}/stop", st["id"]), None)
+        .await;
+    assert_eq!(code, 202);
+    let s = api.wait_terminal(st["id"].as_u64().unwrap(), SECS).await;
+    assert_eq!(s["state"], "stopped", "{s}");
     bridge.terminate().await;
     server.stop().await;
 }
