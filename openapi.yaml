@@ -546,10 +546,14 @@ paths:
       - bridge
       summary: |-
         Run a tension command on a rig: ramp from the rig's current set-point,
-        hold, release to its safe set-point, streamed at `rate_hz`.
+        hold (or follow a tracking command, then hold its terminal tension),
+        release to its safe set-point, streamed at `rate_hz`.
       description: |-
-        Give `tension` (a plan response's) or `plan` (a plan request, planned
-        first). A target outside the rig's limits is refused (422), not clamped.
+        Give `tension` (a plan response's), `plan` (a plan request, planned
+        first; a tracking plan's `command` is streamed) or `command` (a tracking
+        plan response's). A target or command outside the rig's limits, or a
+        command faster than its slew limit, is refused (422), never clamped or
+        smoothed.
       operationId: create_execution
       requestBody:
         content:
@@ -647,7 +651,7 @@ paths:
                       field: Content-Encoding
                       message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
         '422':
-          description: 'Well-formed but invalid or infeasible: `field` names the culprit; Target outside the rig''s limits (refused, never clamped), or an invalid rate or duration'
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit; Target outside the rig''s limits (refused, never clamped), or an invalid rate or duration; A tracking command the rig cannot follow as it is (malformed, a value outside its limits, or faster than its slew limit between frames): refused, never smoothed'
           content:
             application/json:
               schema:
@@ -665,6 +669,12 @@ paths:
                       code: invalid_request
                       field: sample
                       message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                invalid_request_command.t[3]:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: command.t[3]
+                      message: 'command.t[3]: 0.02 s does not come after t[2] = 0.02 s: instants must increase'
                 not_finite:
                   value:
                     error:
@@ -672,6 +682,18 @@ paths:
                       field: goal[0]
                       message: number out of range at line 1 column 37
                 out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: arrival_time
+                      message: arrival_time must be in 0.001..=60 s
+                out_of_range_command.terminal:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: command.terminal
+                      message: 'command.terminal: m2 would change at 51285.1 N/s between the command''s frames at t = 0.5 s and 0.502 s (500 Hz), above the execution''s slew limit of 1800.0 N/s; refused rather than smoothed'
+                out_of_range_tension:
                   value:
                     error:
                       code: out_of_range
@@ -2091,6 +2113,88 @@ components:
           items:
             type: string
           description: Rigs told to go to their safe set-point.
+    ExecutionCommand:
+      type: object
+      description: |-
+        A tension command that varies in time, as a tracking plan response's
+        `command` carries it: `tension[k]` at `t[k]`, linear in time between
+        instants, then `terminal` from the last instant `T` on (a step at `T`).
+      required:
+      - t
+      - tension
+      - terminal
+      properties:
+        hold:
+          $ref: '#/components/schemas/Interpolation'
+          description: 'How the command runs between instants: `linear`.'
+        residual:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: |-
+            The planner's torque residual at each instant [N m], as a plan
+            response reports it: optional, one per instant; journalled with the
+            request, not streamed.
+        t:
+          type: array
+          items:
+            type: number
+            format: double
+          description: |-
+            Command instants [s]: `t[0] = 0`, strictly increasing; the last is
+            the command's duration `T`, at most 60 s.
+        tension:
+          type: array
+          items:
+            type: array
+            items:
+              type: number
+              format: double
+          description: |-
+            The tension at each instant, m1..m6 [N]: one per instant, within the
+            rig's limits.
+        terminal:
+          type: array
+          items:
+            type: number
+            format: double
+          description: The tension held from `T` on [N], within the rig's limits.
+      additionalProperties: false
+      example:
+        hold: linear
+        t:
+        - 0.0
+        - 0.5
+        - 1.0
+        tension:
+        - - 0.0
+          - 10.0
+          - 40.0
+          - 0.0
+          - 20.0
+          - 30.0
+        - - 0.0
+          - 30.0
+          - 60.0
+          - 0.0
+          - 25.0
+          - 35.0
+        - - 0.0
+          - 20.0
+          - 50.0
+          - 0.0
+          - 30.0
+          - 40.0
+        terminal:
+        - 0.0
+        - 20.0
+        - 50.0
+        - 0.0
+        - 30.0
+        - 40.0
     ExecutionList:
       type: object
       description: '`GET /v1/executions`.'
@@ -2127,26 +2231,43 @@ components:
       description: |-
         `POST /v1/executions`: run a tension command on a rig.
 
-        Give exactly one of `tension` (e.g. a plan response's `tension`) or
-        `plan` (a plan request, planned first). The set-points ramp from the
-        rig's current set-point to the target over `ramp` seconds (lengthened if
-        needed so that no muscle changes faster than the slew limit), hold it for
-        `hold` seconds, and release back to the rig's safe set-point over
-        `release` seconds.
+        Give exactly one of `tension` (e.g. a plan response's `tension`), `plan`
+        (a plan request, planned first) or `command` (a tracking plan
+        response's `command`). The set-points ramp from the rig's current
+        set-point to the target (a command's first value) over `ramp` seconds
+        (lengthened if needed so that no muscle changes faster than the slew
+        limit). A constant target is then held for `hold` seconds; a command
+        (given, or planned by a `"method": "tracking"` plan) is streamed
+        resampled at `rate_hz`, then its `terminal` is held for `hold` seconds.
+        The set-points finally release back to the rig's safe set-point over
+        `release` seconds. A command the rig cannot follow as given (a value
+        outside its limits, a change faster than its slew limit) is refused,
+        never clamped or smoothed.
       required:
       - rig
       properties:
+        command:
+          oneOf:
+          - $ref: '#/components/schemas/ExecutionCommand'
+            description: |-
+              A time-varying command to stream (a tracking plan response's
+              `command`, as it is).
+          - type: 'null'
         hold:
           type: number
           format: double
-          description: Hold duration [s].
+          description: |-
+            How long the target, or a command's `terminal` after the command,
+            is held [s].
           default: 5.0
           maximum: 3600
           minimum: 0
         plan:
           oneOf:
           - $ref: '#/components/schemas/PlanRequest'
-            description: A plan request whose `tension` is the target.
+            description: |-
+              A plan request whose `tension` is the target, or, for `"method":
+              "tracking"`, whose `command` is streamed.
           - type: 'null'
         ramp:
           type: number
@@ -2235,6 +2356,14 @@ components:
       - hold
       - release
       properties:
+        command_duration:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            A command's effective duration [s], streamed after the ramp (its
+            `T`, shortened by a stop); absent for a constant target.
         created:
           type: number
           format: double
@@ -2260,7 +2389,7 @@ components:
         hold:
           type: number
           format: double
-          description: Hold duration [s].
+          description: Hold duration [s] (after the command, if any).
         id:
           type: integer
           format: int64
@@ -2331,7 +2460,7 @@ components:
           items:
             type: number
             format: double
-          description: Target tension [N].
+          description: 'Target tension [N]: the constant one, or a command''s `terminal`.'
         timing:
           oneOf:
           - $ref: '#/components/schemas/TimingStats'
@@ -2490,6 +2619,11 @@ components:
       enum:
       - dp45
       - rk4
+    Interpolation:
+      type: string
+      description: How a command runs between its instants.
+      enum:
+      - linear
     LinkSpec:
       type: object
       description: One link (Table 1).

@@ -345,68 +345,71 @@ mod tests {
     #[test]
     fn malformed_or_out_of_range_commands_are_refused_naming_the_field() {
         let l = limits(1000.0);
-        let cases: Vec<(Box<dyn Fn(&mut TensionCommand)>, &str, ErrorCode)> = vec![
+        let edited = |edit: &dyn Fn(&mut TensionCommand)| {
+            let mut c = command();
+            edit(&mut c);
+            c
+        };
+        let cases = [
             (
-                Box::new(|c| c.t.truncate(1)),
+                edited(&|c| c.t.truncate(1)),
                 "command.t",
                 ErrorCode::InvalidRequest,
             ),
             (
-                Box::new(|c| {
+                edited(&|c| {
                     c.tension.pop();
                 }),
                 "command.tension",
                 ErrorCode::InvalidRequest,
             ),
             (
-                Box::new(|c| c.t[0] = 0.01),
+                edited(&|c| c.t[0] = 0.01),
                 "command.t[0]",
                 ErrorCode::InvalidRequest,
             ),
             (
-                Box::new(|c| c.t[2] = 0.1),
+                edited(&|c| c.t[2] = 0.1),
                 "command.t[2]",
                 ErrorCode::InvalidRequest,
             ),
             (
-                Box::new(|c| c.t[1] = f64::NAN),
+                edited(&|c| c.t[1] = f64::NAN),
                 "command.t[1]",
                 ErrorCode::NotFinite,
             ),
             (
-                Box::new(|c| c.t[2] = 61.0),
+                edited(&|c| c.t[2] = 61.0),
                 "command.t[2]",
                 ErrorCode::OutOfRange,
             ),
             (
-                Box::new(|c| c.tension[1][3] = f64::INFINITY),
+                edited(&|c| c.tension[1][3] = f64::INFINITY),
                 "command.tension[1][3]",
                 ErrorCode::NotFinite,
             ),
             (
-                Box::new(|c| c.tension[1][3] = 200.5),
+                edited(&|c| c.tension[1][3] = 200.5),
                 "command.tension[1]",
                 ErrorCode::OutOfRange,
             ),
             (
-                Box::new(|c| c.tension[0][0] = -0.5),
+                edited(&|c| c.tension[0][0] = -0.5),
                 "command.tension[0]",
                 ErrorCode::OutOfRange,
             ),
             (
-                Box::new(|c| c.terminal[5] = f64::NAN),
+                edited(&|c| c.terminal[5] = f64::NAN),
                 "command.terminal[5]",
                 ErrorCode::NotFinite,
             ),
             (
-                Box::new(|c| c.terminal[5] = 250.0),
+                edited(&|c| c.terminal[5] = 250.0),
                 "command.terminal",
                 ErrorCode::OutOfRange,
             ),
         ];
-        for (edit, want, code) in cases {
-            let mut c = command();
-            edit(&mut c);
+        for (c, want, code) in cases {
             assert_eq!(
                 field(check(&c, &l, 500.0)),
                 (want.to_string(), code),
