@@ -377,6 +377,41 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
     assert_eq!(summary["watchdog_trips"], 1);
 }
 
+/// A real server and a connected `musculoplan bridge` whose sink is a UDP
+/// probe, held for one test at a time.
+struct UdpRig {
+    server: Server,
+    api: bridge_common::Api,
+    probe: UdpProbe,
+    bridge: Bridge,
+    _serial: tokio::sync::MutexGuard<'static, ()>,
+}
+
+impl UdpRig {
+    /// Rig `rig`, the bridge started with `extra` flags.
+    async fn start(rig: &str, extra: &[&str]) -> UdpRig {
+        let serial = bridge_common::serial().await;
+        let server = Server::start(Some(TOKEN)).await;
+        let probe = UdpProbe::bind().await;
+        let mut bridge = Bridge::spawn(&server.ws(), rig, &probe.url(), extra);
+        bridge.event("connected", SECS).await;
+        UdpRig {
+            api: server.api(),
+            server,
+            probe,
+            bridge,
+            _serial: serial,
+        }
+    }
+
+    /// Stops the bridge (its summary returned), then the server.
+    async fn stop(self) -> serde_json::Value {
+        let summary = self.bridge.terminate().await;
+        self.server.stop().await;
+        summary
+    }
+}
+
 /// Starts `execution` on rig `es` behind a UDP probe, pulls the e-stop
 /// once a frame the rig received satisfies `streaming`, and checks that the
 /// sink got the safe set-point at once (no ramp down before it, at most
@@ -384,12 +419,11 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
 /// execution ended aborted by the e-stop. Returns the frames from the
 /// e-stop's pull to the safe one, the safe one last.
 async fn estop_mid_stream(
-    api: &bridge_common::Api,
-    bridge: &mut Bridge,
-    probe: &UdpProbe,
+    rig: &mut UdpRig,
     execution: serde_json::Value,
     streaming: impl Fn(&SinkFrame) -> bool,
 ) -> Vec<SinkFrame> {
+    let (api, probe) = (&rig.api, &rig.probe);
     let (code, st) = api.post("/v1/executions", Some(execution)).await;
     assert_eq!(code, 201, "{st}");
     let id = st["id"].as_u64().unwrap();
@@ -416,8 +450,8 @@ async fn estop_mid_stream(
         probe.recv(Duration::from_millis(300)).await.is_none(),
         "nothing after the e-stop"
     );
-    bridge.event("estop", SECS).await;
-    let s = api.wait_terminal(id, SECS).await;
+    rig.bridge.event("estop", SECS).await;
+    let s = rig.api.wait_terminal(id, SECS).await;
     assert_eq!(s["state"], "aborted");
     assert!(s["reason"].as_str().unwrap().starts_with("e-stop"), "{s}");
     tail
@@ -425,18 +459,11 @@ async fn estop_mid_stream(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_estop_reaches_the_sink_at_once_and_latches() {
-    let _serial = bridge_common::serial().await;
-    let server = Server::start(Some(TOKEN)).await;
-    let api = server.api();
-    let probe = UdpProbe::bind().await;
     // The e-stop is not the watchdog: a generous watchdog keeps a loaded CI
     // machine's stalls from tripping it during the rest of the test.
-    let mut bridge = Bridge::spawn(&server.ws(), "es", &probe.url(), &["--watchdog-ms", "1000"]);
-    bridge.event("connected", SECS).await;
-    let tail = estop_mid_stream(&api, &mut bridge, &probe, long_hold("es", 120.0), |f| {
-        f.phase == Phase::Hold
-    })
-    .await;
+    let mut rig = UdpRig::start("es", &["--watchdog-ms", "1000"]).await;
+    let tail = estop_mid_stream(&mut rig, long_hold("es", 120.0), |f| f.phase == Phase::Hold).await;
+    let (api, probe) = (&rig.api, &rig.probe);
     assert!(
         tail[..tail.len() - 1]
             .iter()
@@ -466,8 +493,7 @@ async fn the_estop_reaches_the_sink_at_once_and_latches() {
         after.iter().any(|(_, f)| f.tension == [5.0; 6]),
         "the bridge unlatched for the new execution"
     );
-    bridge.terminate().await;
-    server.stop().await;
+    rig.stop().await;
 }
 
 /// A slow tracking command: every muscle from 10 N up to 110 N over 20 s
@@ -480,15 +506,10 @@ fn slow_command() -> serde_json::Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_estop_during_a_tracking_command_reaches_the_safe_setpoint_at_once() {
-    let _serial = bridge_common::serial().await;
-    let server = Server::start(Some(TOKEN)).await;
-    let api = server.api();
-    let probe = UdpProbe::bind().await;
-    let mut bridge = Bridge::spawn(&server.ws(), "es", &probe.url(), &["--watchdog-ms", "1000"]);
-    bridge.event("connected", SECS).await;
+    let mut rig = UdpRig::start("es", &["--watchdog-ms", "1000"]).await;
     let execution = json!({"rig": "es", "command": slow_command(), "ramp": 0.1, "hold": 5.0, "release": 0.2, "rate_hz": 200});
     // Into the command: past its first value, well before its end.
-    let tail = estop_mid_stream(&api, &mut bridge, &probe, execution, |f| {
+    let tail = estop_mid_stream(&mut rig, execution, |f| {
         f.phase == Phase::Hold && f.tension[0] > 10.5
     })
     .await;
@@ -499,7 +520,8 @@ async fn the_estop_during_a_tracking_command_reaches_the_safe_setpoint_at_once()
             .all(|f| f.tension.iter().all(|&x| (10.0..110.0).contains(&x))),
         "{tail:?}"
     );
-    let (code, body) = api
+    let (code, body) = rig
+        .api
         .post(
             "/v1/executions",
             Some(json!({"rig": "es", "command": slow_command()})),
@@ -509,9 +531,8 @@ async fn the_estop_during_a_tracking_command_reaches_the_safe_setpoint_at_once()
         (code, body["error"]["code"].as_str()),
         (409, Some("estop_latched"))
     );
-    let summary = bridge.terminate().await;
+    let summary = rig.stop().await;
     assert_eq!(summary["setpoint"], json!(vec![0.0; 6]));
-    server.stop().await;
 }
 
 /// Fig. 4 planned with the tracking method (`simulate` off).
@@ -524,26 +545,19 @@ fn fig4_tracking(path: &str, arrival_time: f64) -> serde_json::Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn tracking_commands_the_rig_cannot_follow_are_refused_and_never_reach_a_sink() {
-    let _serial = bridge_common::serial().await;
-    let server = Server::start(Some(TOKEN)).await;
-    let api = server.api();
-    let probe = UdpProbe::bind().await;
     // The defaults: 0..500 N, 2 000 N/s, streamed at 90 % of it.
-    let mut bridge = Bridge::spawn(&server.ws(), "trk", &probe.url(), &[]);
-    bridge.event("connected", SECS).await;
+    let rig = UdpRig::start("trk", &[]).await;
+    let (api, probe) = (&rig.api, &rig.probe);
     probe.recv(SECS).await.unwrap(); // startup
-    let refused = |body: serde_json::Value| {
-        let api = &api;
-        async move {
-            let (code, body) = api.post("/v1/executions", Some(body)).await;
-            let e = &body["error"];
-            (
-                code,
-                e["code"].as_str().unwrap_or_default().to_string(),
-                e["field"].as_str().unwrap_or_default().to_string(),
-                e["message"].as_str().unwrap_or_default().to_string(),
-            )
-        }
+    let refused = |body: serde_json::Value| async move {
+        let (code, body) = api.post("/v1/executions", Some(body)).await;
+        let e = &body["error"];
+        (
+            code,
+            e["code"].as_str().unwrap_or_default().to_string(),
+            e["field"].as_str().unwrap_or_default().to_string(),
+            e["message"].as_str().unwrap_or_default().to_string(),
+        )
     };
     // Planned commands too fast for the slew limit: Fig. 4's cubic path
     // over 0.5 s steps by 103 N at T (within one frame); the quintic over
@@ -677,8 +691,7 @@ async fn tracking_commands_the_rig_cannot_follow_are_refused_and_never_reach_a_s
     assert_eq!(code, 202);
     let s = api.wait_terminal(st["id"].as_u64().unwrap(), SECS).await;
     assert_eq!(s["state"], "stopped", "{s}");
-    bridge.terminate().await;
-    server.stop().await;
+    rig.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
