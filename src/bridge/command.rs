@@ -210,19 +210,31 @@ pub fn check(c: &TensionCommand, limits: &Limits, rate_hz: f64) -> Result<(), Co
     slew(c, limits.slew(), rate_hz)
 }
 
+/// The last frame `n` of a command resampled at `rate_hz` whose time
+/// `n / rate_hz` is at or before its end `arrival`: the next frame is the
+/// first of the terminal tension.
+pub(super) fn last_frame(arrival: f64, rate_hz: f64) -> u64 {
+    let mut n = (arrival * rate_hz).floor().max(0.0) as u64;
+    while n > 0 && n as f64 / rate_hz > arrival {
+        n -= 1;
+    }
+    while (n + 1) as f64 / rate_hz <= arrival {
+        n += 1;
+    }
+    n
+}
+
 /// The slew of the resampled command: what the profile's limiter would
 /// have to cut, with the profile's own margin so that it never does.
 fn slew(c: &TensionCommand, limit: f64, rate_hz: f64) -> Result<(), CommandError> {
-    let end = c.arrival();
+    let last = last_frame(c.arrival(), rate_hz);
     let max_step = limit / rate_hz / SLEW_MARGIN;
     let mut before = c.at(0.0);
-    let mut frame = 0u64;
-    loop {
-        frame += 1;
+    for frame in 1..=last + 1 {
         let (from, to) = ((frame - 1) as f64 / rate_hz, frame as f64 / rate_hz);
         let now = c.at(to);
         if let Some(muscle) = (0..6).find(|&j| (now[j] - before[j]).abs() > max_step) {
-            let field = if to > end {
+            let field = if frame > last {
                 "command.terminal".to_string()
             } else {
                 format!("command.tension[{}]", c.t.partition_point(|&t| t < to))
@@ -237,11 +249,9 @@ fn slew(c: &TensionCommand, limit: f64, rate_hz: f64) -> Result<(), CommandError
                 rate_hz,
             });
         }
-        if to > end {
-            return Ok(());
-        }
         before = now;
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -284,6 +294,22 @@ mod tests {
         assert_eq!(check(&command(), &limits(100.5), 500.0), Ok(()));
         // 100 N/s is the command's own rate whatever the frame rate.
         assert_eq!(check(&command(), &limits(100.5), 40.0), Ok(()));
+    }
+
+    #[test]
+    fn the_last_frame_is_the_last_at_or_before_t() {
+        for (arrival, rate, last) in [
+            (0.2, 500.0, 100),
+            (0.2005, 500.0, 100),
+            (0.3, 200.0, 60),
+            (0.7, 1000.0, 700),
+            (1.0, 3.0, 3),
+            (0.01, 40.0, 0),
+        ] {
+            let n = last_frame(arrival, rate);
+            assert_eq!(n, last, "T = {arrival} s at {rate} Hz");
+            assert!(n as f64 / rate <= arrival && (n + 1) as f64 / rate > arrival);
+        }
     }
 
     #[test]

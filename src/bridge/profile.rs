@@ -142,8 +142,13 @@ pub struct ProfileSpec {
 enum Shape {
     /// The smoothstep from `from` to `to` over the segment.
     Blend { from: [f64; 6], to: [f64; 6] },
-    /// `command.at((k − k0) / rate_hz)` at tick `k`.
-    Command { command: TensionCommand, k0: u64 },
+    /// `command.at((k − k0) / rate_hz)` at tick `k`; `last` is the last
+    /// tick at or before `T`.
+    Command {
+        command: TensionCommand,
+        k0: u64,
+        last: u64,
+    },
 }
 
 /// One piece of the profile on `[t0, t1)`.
@@ -165,6 +170,14 @@ impl Segment {
         }
     }
 
+    /// Whether tick `k` at time `t` falls in the segment. A command's own
+    /// ticks up to `T` do whatever the hold after it lasts: with no hold,
+    /// `t0 + T` may round below the time of the tick at `T`, which must
+    /// still carry the last instant's value.
+    fn contains(&self, k: u64, t: f64) -> bool {
+        t < self.t1 || matches!(self.shape, Shape::Command { last, .. } if k <= last)
+    }
+
     /// The set-point of tick `k` at time `t`.
     fn value(&self, k: u64, t: f64, rate_hz: f64) -> [f64; 6] {
         match &self.shape {
@@ -180,7 +193,7 @@ impl Segment {
                     (a + (b - a) * s).clamp(a.min(b), a.max(b))
                 })
             }
-            Shape::Command { command, k0 } => {
+            Shape::Command { command, k0, .. } => {
                 command.at(k.saturating_sub(*k0) as f64 / rate_hz).into()
             }
         }
@@ -272,6 +285,7 @@ impl Profile {
                 let shape = Shape::Command {
                     command: c.clone(),
                     k0,
+                    last: k0 + command::last_frame(c.arrival(), spec.rate_hz),
                 };
                 (Some(c.arrival()), shape)
             }
@@ -387,7 +401,7 @@ impl Profile {
         };
         let t = self.time(k);
         let dt = self.last.map_or(0.0, |(_, last_t, _)| t - last_t);
-        let (phase, desired) = match self.segments.iter().find(|s| t < s.t1) {
+        let (phase, desired) = match self.segments.iter().find(|s| s.contains(k, t)) {
             Some(seg) => (seg.phase, seg.value(k, t, self.rate_hz)),
             None => (Phase::Release, *self.limiter.limits().safe()),
         };
@@ -788,6 +802,25 @@ mod tests {
         let last = frames.last().unwrap();
         assert_eq!((last.phase, last.tension), (Phase::Safe, [0.0; 6]));
         assert!((p.duration() - (1.0 + 0.3 + 2.0 + p.release())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn without_a_hold_the_tick_at_t_still_carries_the_last_instant() {
+        // 1 s + 0.3 s rounds to the time of tick 260 itself, where the
+        // release would start; the tick at T is the command's, the step to
+        // the terminal tension comes on the next one.
+        let mut c = tracking_command();
+        c.terminal[1] = 101.0;
+        let mut s = tracking_spec(c);
+        s.hold = 0.0;
+        let mut p = Profile::new(limits(1000.0), &s).unwrap();
+        let frames = run(&mut p);
+        let at_t = &frames[260];
+        assert_eq!((at_t.phase, at_t.tension[1]), (Phase::Hold, 100.0));
+        let after = &frames[261];
+        assert_eq!(after.phase, Phase::Release);
+        assert!((after.tension[1] - 101.0).abs() < 1e-3, "{after:?}");
+        assert!(frames.iter().all(|f| !f.limited));
     }
 
     #[test]

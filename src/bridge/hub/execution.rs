@@ -1,8 +1,9 @@
 //! Executions: a tension command (a constant target or a tracking
 //! command) run on one rig. [`Hub::start`] validates the request against
-//! the rig's limits and hands the session a [`Profile`]; the live record ([`ExecShared`]) is shared with the session
-//! that streams it and overlaid on the journal for reads; stopping asks the
-//! session for a smooth release.
+//! the rig's limits and hands the session a [`Profile`]; the live record
+//! ([`ExecShared`]) is shared with the session that streams it and
+//! overlaid on the journal for reads; stopping asks the session for a
+//! smooth release.
 
 use std::sync::{Arc, Mutex};
 
