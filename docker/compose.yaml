@@ -1,5 +1,7 @@
 # docker compose -f docker/compose.yaml up --build
-# (Not exercised by CI: no Docker engine runs there.)
+# (CI has no Docker engine: scripts/container_smoke.sh builds and runs the
+# image with buildah and podman, passing the hardening below as podman
+# flags; this file itself is not read there.)
 services:
   musculoplan:
     build:

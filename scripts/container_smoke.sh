@@ -2,7 +2,7 @@
 # Builds the container image of docker/Dockerfile around the locally built
 # binary and checks it the way `docker run` / `docker stop` would use it:
 #
-#   scripts/container_smoke.sh
+#   scripts/container_smoke.sh [--install-only]
 #
 # No Docker engine and no image registry are reachable here, so:
 #   * the image is the Dockerfile's `prebuilt` target (the same runtime
@@ -27,11 +27,19 @@
 # and the container exit 0 within the stop timeout.
 #
 # Binary: BIN=... or $CARGO_TARGET_DIR/release/musculoplan (built if
-# missing). Installs buildah, podman and runc with apt-get if missing.
+# missing). Installs buildah, podman and runc with apt-get if missing;
+# --install-only stops there (CI installs them while the tests run).
 # Everything it creates (storage, containers, images) lives in one
 # temporary directory, removed on exit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+install_only=0
+case ${1:-} in
+  --install-only) install_only=1 ;;
+  "") ;;
+  *) echo "usage: $0 [--install-only]" >&2; exit 2 ;;
+esac
 
 STOP_TIMEOUT=${STOP_TIMEOUT:-30}
 started_at=$SECONDS
@@ -51,6 +59,7 @@ if (( ${#missing[@]} )); then
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
     "${missing[@]}" netavark aardvark-dns iptables uidmap golang-github-containers-common >/dev/null
 fi
+(( install_only )) && exit 0
 
 bin=${BIN:-${CARGO_TARGET_DIR:-target}/release/musculoplan}
 if [[ ! -x $bin ]]; then
