@@ -23,8 +23,9 @@
 # Checks: /healthz, /readyz, a Fig. 4 plan through the published port, the
 # process's uid inside the container (the Dockerfile's USER), the image's
 # HEALTHCHECK command run inside the container, JSON logs, and SIGTERM
-# draining: `podman stop` during an in-flight plan lets the plan answer 200
-# and the container exit 0 within the stop timeout.
+# draining: `podman stop` during an in-flight request (a robustness study)
+# lets it answer 200 and the container exit 0 within the stop timeout, the
+# server's log showing the shutdown begin before the request finished.
 #
 # Binary: BIN=... or $CARGO_TARGET_DIR/release/musculoplan (built if
 # missing). Installs buildah, podman and runc with apt-get if missing;
@@ -106,6 +107,10 @@ cleanup() {
 }
 trap cleanup EXIT
 mkdir -p "$work/podman-tmp"
+# netavark, not CNI: Debian's podman ships a CNI config whose plugins are
+# only recommended, and buildah warns about every missing one otherwise.
+printf '[network]\nnetwork_backend = "netavark"\n' > "$work/containers.conf"
+export CONTAINERS_CONF=$work/containers.conf
 
 # ------------------------------------------------------------ base image
 step "base image: $bin's library closure + distroless's user layout"
@@ -218,11 +223,14 @@ pm logs "$ctr" 2> "$work/log.err" > "$work/log.out"
 cat "$work/log.err" >> "$work/log.out"
 jq -e -s 'length > 0' "$work/log.out" >/dev/null || fail "log lines are not JSON: $(head -3 "$work/log.out")"
 
-step "SIGTERM draining: podman stop -t $STOP_TIMEOUT during a plan"
-# A plan that computes for a while (a 5 s simulation at 0.1 ms output steps).
-slow='{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":{"duration":5.0,"dt":0.0001}}'
+step "SIGTERM draining: podman stop -t $STOP_TIMEOUT during a robustness study"
+# A request that computes for seconds, not milliseconds (100 plants, each a
+# 60 s simulation: about 2 s in a release build, more in a debug one), so
+# that the signal surely lands while it runs; the log below proves it did.
+slow='{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":{"duration":60.0,"dt":0.01},
+       "robustness":{"samples":100,"seed":1}}'
 curl -s -o "$work/slow.json" -w '%{http_code}' --max-time 120 \
-  -H 'content-type: application/json' -d "$slow" "$mp/v1/plan" > "$work/slow.code" &
+  -H 'content-type: application/json' -d "$slow" "$mp/v1/robustness" > "$work/slow.code" &
 curl_pids+=($!)
 busy=0
 for _ in $(seq 1 200); do
@@ -230,19 +238,30 @@ for _ in $(seq 1 200); do
   (( busy > 0 )) && break
   sleep 0.05
 done
-(( busy > 0 )) || fail "the slow plan never showed up as busy in /readyz"
-t0=$SECONDS
+(( busy > 0 )) || fail "the study never showed up as busy in /readyz"
+t0=$(date +%s%N)
 pm stop -t "$STOP_TIMEOUT" "$ctr" >/dev/null
-stop_s=$((SECONDS - t0))
+stop_ms=$((($(date +%s%N) - t0) / 1000000))
 wait "${curl_pids[0]}" || true
 curl_pids=()
 code=$(cat "$work/slow.code")
-[[ $code == 200 ]] || fail "the in-flight plan got '$code' across the stop: $(head -c 300 "$work/slow.json" 2>/dev/null)"
-jq -e '.metrics.final_error | isnormal' "$work/slow.json" >/dev/null || fail "in-flight plan body"
+[[ $code == 200 ]] || fail "the in-flight study got '$code' across the stop: $(head -c 300 "$work/slow.json" 2>/dev/null)"
+jq -e '.methods.shaped.final_error.p50 | isnormal' "$work/slow.json" >/dev/null \
+  || fail "in-flight study body: $(head -c 300 "$work/slow.json")"
 exit_code=$(pm inspect -f '{{.State.ExitCode}}' "$ctr")
 [[ $exit_code == 0 ]] || fail "container exit code $exit_code after SIGTERM"
-(( stop_s < STOP_TIMEOUT )) || fail "stop took ${stop_s}s, the timeout was ${STOP_TIMEOUT}s"
-pm logs "$ctr" 2>&1 | grep -q 'shutting down' || fail "no shutdown line in the log"
-echo "  in-flight plan answered 200; exit 0 after ${stop_s}s"
+(( stop_ms < STOP_TIMEOUT * 1000 )) || fail "stop took ${stop_ms} ms, the timeout was ${STOP_TIMEOUT} s"
+# The order in the server's own log: the shutdown began before the study
+# finished (RFC 3339 UTC timestamps of one format compare as strings).
+pm logs "$ctr" > "$work/log.out" 2>&1
+order=$(jq -r -s '
+  (map(select(.fields.message // "" | startswith("shutting down"))) | first | .timestamp) as $down
+  | (map(select(.fields.message == "finished processing request"
+                and .span.uri == "/v1/robustness")) | first | .timestamp) as $done
+  | if $down == null or $done == null then "missing: shutdown \($down), study \($done)"
+    elif $down < $done then "ok" else "the study finished at \($done), before the shutdown at \($down)" end
+' "$work/log.out")
+[[ $order == ok ]] || fail "draining not shown by the log: $order"
+echo "  shutdown began while the study ran; it answered 200; exit 0 ${stop_ms} ms after the signal"
 
 step "container smoke test passed"
