@@ -58,6 +58,7 @@ def main(args) -> None:
         )
         if not (finite(row["p50"]) and finite(row["p90"])):
             raise ApiError(f"{method}: no finite final-error percentiles (no plant was simulated)")
+    print("(drift_per_mm and MC rms/mm: mm of rest-point drift per mm of attachment error)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"samples": report["samples"], "seed": report["seed"], "methods": summary}, f, indent=2)
