@@ -106,6 +106,9 @@ cleanup() {
   exit "$rc"
 }
 trap cleanup EXIT
+# A signal ends the script through exit, so that cleanup runs.
+trap 'exit 130' INT
+trap 'exit 143' TERM
 mkdir -p "$work/podman-tmp"
 # netavark, not CNI: Debian's podman ships a CNI config whose plugins are
 # only recommended, and buildah warns about every missing one otherwise.

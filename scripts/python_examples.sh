@@ -43,6 +43,9 @@ cleanup() {
   exit "$rc"
 }
 trap cleanup EXIT
+# A signal ends the script through exit, so that cleanup runs.
+trap 'exit 130' INT
+trap 'exit 143' TERM
 out=${OUT_DIR:-$work/out}
 mkdir -p "$out"
 
