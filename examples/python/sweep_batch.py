@@ -46,11 +46,11 @@ def main(args) -> None:
         for goal in grid(preset["goal"], args.span, args.n)
         for method in methods
     ]
-    requests = [dict(for_method(preset, method), goal=list(goal)) for goal, method in jobs]
+    plan_requests = [dict(for_method(preset, method), goal=list(goal)) for goal, method in jobs]
 
     results = []
-    for i in range(0, len(requests), MAX_BATCH):
-        chunk = requests[i : i + MAX_BATCH]
+    for i in range(0, len(plan_requests), MAX_BATCH):
+        chunk = plan_requests[i : i + MAX_BATCH]
         answer = client.post("/v1/batch", {"requests": chunk})
         if len(answer.get("results", [])) != len(chunk):
             raise ApiError(f"batch of {len(chunk)} came back with {len(answer.get('results', []))} results")
