@@ -98,13 +98,12 @@ pub struct ServeArgs {
     /// endpoints answer 503 (disabled, never open).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
     pub bridge_token: Option<crate::bridge::token::Token>,
-    /// Execution journal (SQLite) of the motor bridge.
-    #[arg(
-        long,
-        env = "MUSCULOPLAN_JOURNAL",
-        default_value = "musculoplan-journal.sqlite3"
-    )]
-    pub journal: std::path::PathBuf,
+    /// Execution journal (SQLite) of the motor bridge; default
+    /// `$XDG_STATE_HOME/musculoplan/journal.sqlite3` (else
+    /// `~/.local/state/musculoplan/journal.sqlite3`), never the working
+    /// directory, so a server run from a checkout leaves nothing in it.
+    #[arg(long, env = "MUSCULOPLAN_JOURNAL")]
+    pub journal: Option<std::path::PathBuf>,
     /// Highest tension the bridge ever streams, whatever a rig declares [N].
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_TENSION", default_value_t = 1000.0)]
     pub bridge_max_tension: f64,
@@ -114,20 +113,52 @@ pub struct ServeArgs {
 }
 
 impl ServeArgs {
-    /// The bridge's configuration, if a token is set.
-    pub fn bridge_config(&self) -> Option<crate::bridge::hub::HubConfig> {
-        let token = self
-            .bridge_token
-            .clone()
-            .filter(|t| !t.expose().is_empty())?;
+    /// The journal file: `--journal`, else the user's state directory
+    /// (`$XDG_STATE_HOME`, else `$HOME/.local/state`) under `musculoplan/`.
+    /// `None` when neither variable is set and no path was given.
+    pub fn journal_path(&self) -> Option<std::path::PathBuf> {
+        if let Some(p) = &self.journal {
+            return Some(p.clone());
+        }
+        let state = std::env::var_os("XDG_STATE_HOME")
+            .filter(|v| !v.is_empty())
+            .map(std::path::PathBuf::from)
+            .or_else(|| {
+                std::env::var_os("HOME")
+                    .filter(|v| !v.is_empty())
+                    .map(|h| std::path::PathBuf::from(h).join(".local/state"))
+            })?;
+        Some(state.join("musculoplan").join("journal.sqlite3"))
+    }
+
+    /// The bridge's configuration, if a token is set; an error when the
+    /// journal has no place to go.
+    pub fn bridge_config(&self) -> std::io::Result<Option<crate::bridge::hub::HubConfig>> {
+        let Some(token) = self.bridge_token.clone().filter(|t| !t.expose().is_empty()) else {
+            return Ok(None);
+        };
+        let journal = self.journal_path().ok_or_else(|| {
+            std::io::Error::other(
+                "motor bridge: no journal path (set --journal / MUSCULOPLAN_JOURNAL, or \
+                 XDG_STATE_HOME or HOME for the default)",
+            )
+        })?;
+        if let Some(dir) = journal.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                std::io::Error::other(format!(
+                    "motor bridge: journal directory {}: {e}",
+                    dir.display()
+                ))
+            })?;
+        }
         let mut config = crate::bridge::hub::HubConfig {
             token: Some(token),
-            journal: crate::bridge::journal::JournalPath::File(self.journal.clone()),
+            journal: crate::bridge::journal::JournalPath::File(journal),
             ..Default::default()
         };
         config.caps.v_max = [self.bridge_max_tension; 6];
         config.caps.slew = self.bridge_max_slew;
-        Some(config)
+        Ok(Some(config))
     }
 }
 
@@ -364,9 +395,12 @@ pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
         body_limit = config.body_limit,
         "musculoplan listening (docs at /docs)"
     );
-    let bridge = match args.bridge_config() {
+    let bridge = match args.bridge_config()? {
         Some(bridge) => {
-            let journal = args.journal.display().to_string();
+            let journal = match &bridge.journal {
+                crate::bridge::journal::JournalPath::File(p) => p.display().to_string(),
+                crate::bridge::journal::JournalPath::Memory => "memory".to_string(),
+            };
             let hub = crate::bridge::hub::Hub::new(bridge)
                 .await
                 .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
@@ -530,13 +564,36 @@ mod tests {
         assert!(Cli::try_parse_from(["x", "--timeout-ms", "0"]).is_err());
         // The bridge token reaches the hub, but never a `{:?}` of the flags.
         let secret = "a-token-of-at-least-16-bytes";
-        let cli = Cli::try_parse_from(["x", "--bridge-token", secret]).unwrap();
+        let dir = std::env::temp_dir().join(format!("musculoplan-flags-{}", std::process::id()));
+        let journal = dir.join("state").join("j.sqlite3");
+        let cli = Cli::try_parse_from([
+            "x",
+            "--bridge-token",
+            secret,
+            "--journal",
+            journal.to_str().unwrap(),
+        ])
+        .unwrap();
         let hub = cli
             .serve
             .bridge_config()
+            .unwrap()
             .expect("a token enables the bridge");
         assert_eq!(hub.token.as_ref().map(|t| t.expose()), Some(secret));
+        // The journal's directory is made, so the hub can open the file.
+        assert!(journal.parent().unwrap().is_dir());
         let shown = format!("{:?} {hub:?}", cli.serve);
         assert!(!shown.contains(secret), "{shown}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        // Without --journal the default is the user's state directory,
+        // never the working directory.
+        let cli = Cli::try_parse_from(["x"]).unwrap();
+        if let Some(default) = cli.serve.journal_path() {
+            assert!(
+                default.ends_with("musculoplan/journal.sqlite3"),
+                "{default:?}"
+            );
+            assert!(default.is_absolute(), "{default:?}");
+        }
     }
 }
