@@ -27,13 +27,16 @@ use tokio::time::Instant;
 
 use super::codec::{self, CodecError};
 use super::rig::{RigError, SimRig};
-use crate::arm::{Arm, ElbowBranch};
-use crate::muscles::Arrangement;
+use crate::planner::Model;
+use crate::robustness::sampling::Rng;
 
 /// Default serial baud rate.
 pub const DEFAULT_BAUD: u32 = 115_200;
 /// Default start of the simulated rig: Fig. 4's `x0` \[m\].
 pub const DEFAULT_SIM_START: [f64; 2] = [0.2, 0.4];
+/// Largest `pose_noise` of the simulated rig \[rad\]: the calibration's
+/// linearised weighting holds up to 0.1 rad (docs/calibration.md §10).
+pub const MAX_POSE_NOISE: f64 = 0.1;
 /// How often the runner lets a sink catch up while no frame arrives.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(5);
 /// Set-points the runner queues before it drops the oldest (32 ms at 1 kHz).
@@ -93,16 +96,83 @@ pub enum Format {
     Json,
 }
 
+/// The simulated rig of a `sim` sink.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimSpec {
+    /// Initial end-point \[m\]; the rig starts there at rest.
+    pub start: [f64; 2],
+    /// The rig's true arm: the paper's, or an `ArmSpec` JSON file (the
+    /// schema of a request's `arm`) standing for a rig that differs from the
+    /// server's nominal model.
+    pub model: Model,
+    /// σ of the Gaussian error added to each reported joint angle \[rad\]
+    /// (the end point is reported where the noisy angles put it); 0: exact.
+    pub pose_noise: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+impl Default for SimSpec {
+    fn default() -> SimSpec {
+        SimSpec {
+            start: DEFAULT_SIM_START,
+            model: Model::paper(),
+            pose_noise: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+impl SimSpec {
+    /// Parses the `sim` sink's query parameters (taken by `take`); each
+    /// error names its parameter.
+    fn parse(mut take: impl FnMut(&str) -> Option<String>) -> Result<SimSpec, String> {
+        let mut spec = SimSpec::default();
+        if let Some(s) = take("start") {
+            let v: Vec<f64> = s
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| "start must be X,Y in metres".to_string())?;
+            spec.start = match v[..] {
+                [x, y] if x.is_finite() && y.is_finite() => [x, y],
+                _ => return Err("start must be X,Y in metres".into()),
+            };
+        }
+        if let Some(path) = take("arm") {
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("arm: cannot read {path:?}: {e}"))?;
+            let arm: musculoplan_api::ArmSpec = serde_json::from_str(&text)
+                .map_err(|e| format!("arm: {path:?} is not an arm (ArmSpec JSON): {e}"))?;
+            spec.model = Model::from_spec(Some(&arm)).map_err(|e| format!("arm: {path:?}: {e}"))?;
+        }
+        if let Some(s) = take("pose_noise") {
+            spec.pose_noise = s
+                .parse::<f64>()
+                .ok()
+                .filter(|sigma| (0.0..=MAX_POSE_NOISE).contains(sigma))
+                .ok_or_else(|| {
+                    format!(
+                        "pose_noise must be a joint-angle σ in 0..={MAX_POSE_NOISE} rad, not {s:?}"
+                    )
+                })?;
+        }
+        if let Some(s) = take("seed") {
+            spec.seed = s
+                .parse()
+                .map_err(|_| format!("seed must be an unsigned 64-bit integer, not {s:?}"))?;
+        }
+        Ok(spec)
+    }
+}
+
 /// A parsed `--sink` argument.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SinkSpec {
     /// `stdout`: NDJSON, one frame per line.
     Stdout,
-    /// `sim[?start=X,Y]`: a simulated rig starting at rest at `start`.
-    Sim {
-        /// Initial end-point \[m\].
-        start: [f64; 2],
-    },
+    /// `sim[?start=X,Y][&arm=FILE][&pose_noise=σ][&seed=N]`.
+    Sim(Box<SimSpec>),
     /// `udp://HOST:PORT[?format=json]`.
     Udp {
         /// `HOST:PORT`.
@@ -151,21 +221,9 @@ impl std::str::FromStr for SinkSpec {
         let parsed = if head == "stdout" {
             SinkSpec::Stdout
         } else if head == "sim" {
-            let start = match take("start") {
-                None => DEFAULT_SIM_START,
-                Some(s) => {
-                    let v: Vec<f64> = s
-                        .split(',')
-                        .map(|x| x.trim().parse::<f64>())
-                        .collect::<Result<_, _>>()
-                        .map_err(|_| err("start must be X,Y in metres"))?;
-                    match v[..] {
-                        [x, y] if x.is_finite() && y.is_finite() => [x, y],
-                        _ => return Err(err("start must be X,Y in metres")),
-                    }
-                }
-            };
-            SinkSpec::Sim { start }
+            SinkSpec::Sim(Box::new(
+                SimSpec::parse(|k| take(k).map(str::to_string)).map_err(|r| err(&r))?,
+            ))
         } else if let Some(addr) = head.strip_prefix("udp://") {
             if addr.is_empty() || !addr.contains(':') {
                 return Err(err("udp sink needs HOST:PORT"));
@@ -210,7 +268,7 @@ impl SinkSpec {
             SinkSpec::Stdout => Box::new(StdoutSink {
                 out: tokio::io::stdout(),
             }),
-            SinkSpec::Sim { start } => Box::new(SimSink::new(Vector2::from(*start))?),
+            SinkSpec::Sim(spec) => Box::new(SimSink::new(spec)?),
             SinkSpec::Udp { addr, format } => Box::new(UdpSink::connect(addr, *format).await?),
             SinkSpec::Serial { path, baud, format } => {
                 Box::new(SerialSink::open(path, *baud, *format)?)
@@ -384,24 +442,63 @@ impl Sink for SerialSink {
 }
 
 /// A simulated rig integrating the arm's dynamics in real time under the
-/// received tensions (zero-order hold between frames).
+/// received tensions (zero-order hold between frames), reporting its pose
+/// as a sensor would: with the spec's seeded noise, drawn afresh each time
+/// the state advances.
 pub struct SimSink {
     rig: SimRig,
     tension: Vector6<f64>,
     last: Instant,
+    model: Model,
+    pose_noise: f64,
+    rng: Rng,
+    reading: Telemetry,
 }
 
 impl SimSink {
-    /// The paper's arm (Table 1) with the default arrangement, at rest with
-    /// its end-point at `start`, under zero tension.
-    pub fn new(start: Vector2<f64>) -> Result<SimSink, SinkError> {
-        let arm = Arm::paper();
-        let muscles = Arrangement::paper(arm.links[0].length);
-        Ok(SimSink {
-            rig: SimRig::at_rest(arm, muscles, &start, ElbowBranch::Positive)?,
+    /// The spec's arm at rest with its end-point at `start`, under zero
+    /// tension.
+    pub fn new(spec: &SimSpec) -> Result<SimSink, SinkError> {
+        let model = spec.model.clone();
+        let rig = SimRig::at_rest(
+            model.arm,
+            model.muscles.clone(),
+            &Vector2::from(spec.start),
+            model.branch,
+        )?;
+        let mut sink = SimSink {
+            rig,
             tension: Vector6::zeros(),
             last: Instant::now(),
-        })
+            model,
+            pose_noise: spec.pose_noise,
+            rng: Rng::new(spec.seed),
+            reading: Telemetry {
+                t: 0.0,
+                joint: [0.0; 2],
+                joint_velocity: [0.0; 2],
+                end_point: [0.0; 2],
+            },
+        };
+        sink.read();
+        Ok(sink)
+    }
+
+    /// Takes a new reading of the rig's state.
+    fn read(&mut self) {
+        let (th, w) = (*self.rig.theta(), *self.rig.theta_dot());
+        let measured = if self.pose_noise > 0.0 {
+            th + Vector2::new(self.rng.gaussian(), self.rng.gaussian()) * self.pose_noise
+        } else {
+            th
+        };
+        let x = self.model.arm.forward(&measured);
+        self.reading = Telemetry {
+            t: self.rig.time(),
+            joint: [measured[0], measured[1]],
+            joint_velocity: [w[0], w[1]],
+            end_point: [x[0], x[1]],
+        };
     }
 
     /// Integrates up to now with the tension held.
@@ -416,10 +513,11 @@ impl SimSink {
             left -= step;
         }
         self.last = now;
+        self.read();
         Ok(())
     }
 
-    /// The simulated rig.
+    /// The simulated rig (its true state, without the reading's noise).
     pub fn rig(&self) -> &SimRig {
         &self.rig
     }
@@ -443,13 +541,7 @@ impl Sink for SimSink {
     }
 
     fn telemetry(&self) -> Option<Telemetry> {
-        let (th, w, x) = (self.rig.theta(), self.rig.theta_dot(), self.rig.end_point());
-        Some(Telemetry {
-            t: self.rig.time(),
-            joint: [th[0], th[1]],
-            joint_velocity: [w[0], w[1]],
-            end_point: [x[0], x[1]],
-        })
+        Some(self.reading)
     }
 
     fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
@@ -759,15 +851,15 @@ mod tests {
     fn sink_specs_parse() {
         let p = |s: &str| s.parse::<SinkSpec>();
         assert_eq!(p("stdout").unwrap(), SinkSpec::Stdout);
+        assert_eq!(p("sim").unwrap(), SinkSpec::Sim(Box::default()));
         assert_eq!(
-            p("sim").unwrap(),
-            SinkSpec::Sim {
-                start: DEFAULT_SIM_START
-            }
-        );
-        assert_eq!(
-            p("sim?start=-0.2,0.3").unwrap(),
-            SinkSpec::Sim { start: [-0.2, 0.3] }
+            p("sim?start=-0.2,0.3&pose_noise=0.0017&seed=9").unwrap(),
+            SinkSpec::Sim(Box::new(SimSpec {
+                start: [-0.2, 0.3],
+                pose_noise: 0.0017,
+                seed: 9,
+                ..SimSpec::default()
+            }))
         );
         assert_eq!(
             p("udp://127.0.0.1:9000?format=json").unwrap(),
@@ -790,11 +882,111 @@ mod tests {
             "serial:///dev/tty?baud=0",
             "sim?start=1",
             "sim?start=nan,0",
+            "sim?pose_noise=-0.001",
+            "sim?pose_noise=0.2",
+            "sim?pose_noise=nan",
+            "sim?seed=-1",
+            "sim?arm=/nonexistent/arm.json",
             "stdout?colour=red",
             "can://can0",
             "udp://h:1?format=xml",
         ] {
             assert!(p(bad).is_err(), "{bad} accepted");
         }
+        for (bad, parameter) in [
+            ("sim?pose_noise=0.5", "pose_noise"),
+            ("sim?seed=x", "seed"),
+            ("sim?arm=/nonexistent/arm.json", "arm"),
+        ] {
+            let e = p(bad).unwrap_err().to_string();
+            assert!(e.contains(parameter), "{bad}: {e}");
+        }
+    }
+
+    fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
+        let path = std::env::temp_dir().join(format!("musculoplan-{}-{name}", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    #[test]
+    fn the_sim_rig_takes_its_own_arm() {
+        let mut model = Model::paper();
+        model.muscles.muscles[2].insertion.at[0] += 0.003;
+        let path = temp_file(
+            "arm.json",
+            &serde_json::to_string(&model.to_spec()).unwrap(),
+        );
+        let spec: SinkSpec = format!("sim?arm={}", path.display()).parse().unwrap();
+        assert_eq!(
+            spec,
+            SinkSpec::Sim(Box::new(SimSpec {
+                model,
+                ..SimSpec::default()
+            }))
+        );
+        // A file that is not an arm, and an arm the model refuses, name `arm`.
+        for (name, text) in [
+            ("bad.json", "{\"links\": 3}"),
+            (
+                "neg.json",
+                &serde_json::to_string(&{
+                    let mut m = Model::paper();
+                    m.arm.links[0].mass = -1.0;
+                    m.to_spec()
+                })
+                .unwrap(),
+            ),
+        ] {
+            let path = temp_file(name, text);
+            let e = format!("sim?arm={}", path.display())
+                .parse::<SinkSpec>()
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("arm:"), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_sim_rig_reports_its_pose_with_seeded_noise() {
+        let exact = SimSink::new(&SimSpec::default()).unwrap();
+        let noisy = |seed| {
+            SimSink::new(&SimSpec {
+                pose_noise: 0.0017,
+                seed,
+                ..SimSpec::default()
+            })
+            .unwrap()
+        };
+        let truth = exact.telemetry().unwrap();
+        assert_eq!(
+            truth.joint,
+            [exact.rig().theta()[0], exact.rig().theta()[1]]
+        );
+        let (a, b, c) = (noisy(3), noisy(3), noisy(4));
+        let (ta, tb, tc) = (
+            a.telemetry().unwrap(),
+            b.telemetry().unwrap(),
+            c.telemetry().unwrap(),
+        );
+        assert_eq!(ta, tb, "the same seed reads the same");
+        assert_ne!(ta.joint, tc.joint);
+        let model = Model::paper();
+        let mut errors = Vec::new();
+        let mut sink = noisy(5);
+        for _ in 0..2000 {
+            sink.read();
+            let r = sink.telemetry().unwrap();
+            let x = model.arm.forward(&Vector2::from(r.joint));
+            assert!(
+                (x - Vector2::from(r.end_point)).norm() < 1e-15,
+                "the point follows the joints"
+            );
+            errors.extend((0..2).map(|j| r.joint[j] - truth.joint[j]));
+        }
+        // The true state is untouched, and the errors have the declared σ.
+        assert_eq!(sink.rig().theta(), exact.rig().theta());
+        let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+        assert!((rms / 0.0017 - 1.0).abs() < 0.05, "rms {rms}");
     }
 }

@@ -24,7 +24,7 @@ pub struct BridgeArgs {
     #[arg(long)]
     pub rig: String,
     /// Sink: `udp://HOST:PORT[?format=json]`, `serial:///dev/…[?baud=N][&format=json]`,
-    /// `stdout` or `sim[?start=X,Y]`.
+    /// `stdout` or `sim[?start=X,Y][&arm=FILE][&pose_noise=RAD][&seed=N]`.
     #[arg(long)]
     pub sink: String,
     /// Bearer token (prefer the environment variable: command lines are
