@@ -163,13 +163,9 @@ mod tests {
         DesiredPath::cubic(Vector2::new(0.2, 0.4), Vector2::new(-0.2, 0.2), 0.5)
     }
 
-    #[test]
-    fn cubic_is_rest_to_rest_and_its_derivatives_match_differences() {
-        let p = fig4();
-        let (x0, v0, _) = p.eval(1e-12);
-        assert!((x0 - p.start).norm() < 1e-12 && v0.norm() < 1e-9);
-        let (xt, vt, _) = p.eval(0.5 - 1e-12);
-        assert!((xt - p.goal).norm() < 1e-12 && vt.norm() < 1e-9);
+    /// Velocity and acceleration of `p` against central differences of
+    /// its position and velocity, inside `(0, T)` of the Fig. 4 timing.
+    fn assert_derivatives_match_differences(p: &DesiredPath) {
         let h = 1e-6;
         for k in 1..10 {
             let t = 0.05 * k as f64;
@@ -178,6 +174,16 @@ mod tests {
             let fd_a = (p.eval(t + h).1 - p.eval(t - h).1) / (2.0 * h);
             assert!((fd_v - v).norm() < 1e-7 && (fd_a - a).norm() < 1e-6);
         }
+    }
+
+    #[test]
+    fn cubic_is_rest_to_rest_and_its_derivatives_match_differences() {
+        let p = fig4();
+        let (x0, v0, _) = p.eval(1e-12);
+        assert!((x0 - p.start).norm() < 1e-12 && v0.norm() < 1e-9);
+        let (xt, vt, _) = p.eval(0.5 - 1e-12);
+        assert!((xt - p.goal).norm() < 1e-12 && vt.norm() < 1e-9);
+        assert_derivatives_match_differences(&p);
         // Moves along the straight segment only.
         let (mid, _, _) = p.eval(0.25);
         assert!((mid - (p.start + p.goal) / 2.0).norm() < 1e-15);
@@ -229,14 +235,7 @@ mod tests {
         assert!((mid - (p.start + p.goal) / 2.0).norm() < 1e-15);
         assert!((v.norm() - 1.875 * (p.goal - p.start).norm() / 0.5).abs() < 1e-12);
         assert!(a.norm() < 1e-12);
-        let h = 1e-6;
-        for k in 1..10 {
-            let t = 0.05 * k as f64;
-            let (_, v, a) = p.eval(t);
-            let fd_v = (p.eval(t + h).0 - p.eval(t - h).0) / (2.0 * h);
-            let fd_a = (p.eval(t + h).1 - p.eval(t - h).1) / (2.0 * h);
-            assert!((fd_v - v).norm() < 1e-7 && (fd_a - a).norm() < 1e-6);
-        }
+        assert_derivatives_match_differences(&p);
         let last = p.samples(&Arm::paper(), ElbowBranch::Positive, 4).unwrap()[3];
         assert!(last.theta_ddot.norm() < 1e-9 && last.theta_dot.norm() < 1e-12);
     }
