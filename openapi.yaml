@@ -889,6 +889,406 @@ paths:
                 error:
                   code: timeout
                   message: the computation did not finish within 30000 ms
+  /v1/calibrations:
+    get:
+      tags:
+      - bridge
+      summary: |-
+        Calibration runs, newest first, from the journal (`?rig=ID`,
+        `?limit=N` ≤ 1000).
+      operationId: list_calibrations
+      parameters:
+      - name: rig
+        in: query
+        description: Only this rig
+        required: false
+        schema:
+          type: string
+      - name: limit
+        in: query
+        description: At most this many (default 100, max 1000)
+        required: false
+        schema:
+          type: integer
+          minimum: 0
+      responses:
+        '200':
+          description: Calibration runs
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrationList'
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '422':
+          description: Invalid query
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: out_of_range
+                  field: limit
+                  message: limit must be 1..1000
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+    post:
+      tags:
+      - bridge
+      summary: |-
+        Run a calibration on a rig: for each tension (given, or designed from
+        `experiment` on the request's `arm`), ramp to it, hold it until the
+        rig's reported joint speed stays below `rest_speed` (or `settle`
+        elapses), average `samples_per_pose` readings of its pose, release it;
+        then fit the poses at rest as `POST /v1/calibrate` does. Every pose is
+        an execution (journalled, limits and e-stop as ever); the rig takes no
+        other execution until the run ends. Poll `GET /v1/calibrations/{id}`
+        for its progress and, once `completed`, the fitted `arm`.
+      operationId: create_calibration
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CalibrationRunRequest'
+        required: true
+      responses:
+        '201':
+          description: Accepted; the first pose starts at once
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrationRunStatus'
+        '400':
+          description: Malformed JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: invalid_json
+                  message: EOF while parsing an object at line 1 column 19
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '408':
+          description: The body did not arrive in time (a client that stalls half-way)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: request_timeout
+                  message: the request was not completed in time
+        '409':
+          description: Rig not connected, busy or calibrating, or e-stop latched
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                estop_latched:
+                  value:
+                    error:
+                      code: estop_latched
+                      message: 'the e-stop is latched: reset it (POST /v1/bridge/estop/reset) before starting executions'
+                rig_busy:
+                  value:
+                    error:
+                      code: rig_busy
+                      field: rig
+                      message: 'rig "lab-arm-1" is running calibration 3: stop it first (POST /v1/calibrations/3/stop)'
+                rig_not_connected:
+                  value:
+                    error:
+                      code: rig_not_connected
+                      field: rig
+                      message: rig "lab-arm-1" is not connected
+        '413':
+          description: Body larger than the server's limit (`--body-limit`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: payload_too_large
+                  message: request body exceeds the limit of 1048576 bytes
+        '415':
+          description: Missing or non-JSON Content-Type, or a Content-Encoding other than gzip
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                unsupported_media_type:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      message: 'expected a body with Content-Type: application/json'
+                unsupported_media_type_Content-Encoding:
+                  value:
+                    error:
+                      code: unsupported_media_type
+                      field: Content-Encoding
+                      message: Content-Encoding "br" is not supported; send the body uncompressed or as gzip
+        '422':
+          description: 'Well-formed but invalid or infeasible: `field` names the culprit; A tension outside the rig''s limits (refused, never clamped)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                infeasible:
+                  value:
+                    error:
+                      code: infeasible
+                      field: v_max
+                      message: no tension satisfies v_min ≤ v ≤ v_max
+                invalid_request:
+                  value:
+                    error:
+                      code: invalid_request
+                      field: sample
+                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                not_finite:
+                  value:
+                    error:
+                      code: not_finite
+                      field: goal[0]
+                      message: number out of range at line 1 column 37
+                out_of_range:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: arrival_time
+                      message: arrival_time must be in 0.001..=60 s
+                out_of_range_tensions[4]:
+                  value:
+                    error:
+                      code: out_of_range
+                      field: tensions[4]
+                      message: 'tensions[4]: tension 5 of 24: tension of muscle m3 is 604.3 N, outside 0..500 N'
+                unreachable:
+                  value:
+                    error:
+                      code: unreachable
+                      field: goal
+                      message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+        '500':
+          description: Server fault (details are in the server log, never in the response)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: internal
+                  message: internal server error
+        '501':
+          description: A requested feature is not available in this build
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_implemented
+                  field: solver
+                  message: this solver is not available
+        '503':
+          description: 'Compute pool and queue full: retry after `Retry-After` seconds; Bridge disabled: no token configured on the server'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+              description: Seconds to wait before retrying
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              examples:
+                bridge_disabled:
+                  value:
+                    error:
+                      code: bridge_disabled
+                      message: 'the motor bridge is disabled: no bridge token is configured on the server'
+                overloaded:
+                  value:
+                    error:
+                      code: overloaded
+                      message: all 2 workers are busy and the queue of 64 is full; retry later
+        '504':
+          description: The computation exceeded the server's limit (`--timeout-ms`)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: timeout
+                  message: the computation did not finish within 30000 ms
+      security:
+      - bridge_token: []
+  /v1/calibrations/{id}:
+    get:
+      tags:
+      - bridge
+      summary: |-
+        One calibration run: its state, the poses measured so far and, once
+        completed, the fit.
+      operationId: get_calibration
+      parameters:
+      - name: id
+        in: path
+        description: Calibration id
+        required: true
+        schema:
+          type: integer
+          format: int64
+          minimum: 0
+      responses:
+        '200':
+          description: The calibration run
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrationRunStatus'
+        '400':
+          description: The calibration id is not an integer in 0..2⁶⁴
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bad_request
+                  message: the request line or a path parameter is malformed
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '404':
+          description: No such calibration run
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_found
+                  message: no calibration 42
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
+  /v1/calibrations/{id}/stop:
+    post:
+      tags:
+      - bridge
+      summary: |-
+        Stop a calibration run: the current pose is released smoothly and the
+        run ends `stopped`, without a fit (its poses stay in its status).
+      operationId: stop_calibration
+      parameters:
+      - name: id
+        in: path
+        description: Calibration id
+        required: true
+        schema:
+          type: integer
+          format: int64
+          minimum: 0
+      responses:
+        '202':
+          description: Stop requested (or already ended)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrationRunStatus'
+        '400':
+          description: The calibration id is not an integer in 0..2⁶⁴
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bad_request
+                  message: the request line or a path parameter is malformed
+        '401':
+          description: Missing or wrong bearer token
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: unauthorized
+                  message: invalid bridge token
+        '404':
+          description: No such calibration run
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: not_found
+                  message: no calibration 42
+        '503':
+          description: 'Bridge disabled: no token configured on the server'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: bridge_disabled
+                  message: 'the motor bridge is disabled: no bridge token is configured on the server'
+      security:
+      - bridge_token: []
   /v1/defaults:
     get:
       tags:
@@ -2392,6 +2792,211 @@ components:
           description: |-
             Posterior standard deviation of each attachment coordinate [m], from
             the Gauss–Newton information of the measurements and the prior.
+    CalibrationList:
+      type: object
+      description: '`GET /v1/calibrations`.'
+      required:
+      - calibrations
+      properties:
+        calibrations:
+          type: array
+          items:
+            $ref: '#/components/schemas/CalibrationRunStatus'
+          description: Newest first.
+    CalibrationRunRequest:
+      type: object
+      description: |-
+        A calibration to run on a rig: the tensions to apply (given, or
+        designed on the server from `experiment`), how to decide the rig is at
+        rest, and the fit's prior and noise.
+      required:
+      - rig
+      properties:
+        arm:
+          oneOf:
+          - $ref: '#/components/schemas/ArmSpec'
+            description: |-
+              The nominal arm: the prior of the fit, and the arm `experiment`
+              designs on when it has no `arm` of its own; omitted → the default arm.
+          - type: 'null'
+        experiment:
+          oneOf:
+          - $ref: '#/components/schemas/ExperimentRequest'
+            description: |-
+              Design the tensions on the server (as `POST /v1/calibrate/experiment`
+              would); exactly one of `experiment` and `tensions`.
+          - type: 'null'
+        fit:
+          $ref: '#/components/schemas/FitSpec'
+          description: What to fit.
+        noise:
+          $ref: '#/components/schemas/NoiseSpec'
+          description: |-
+            Noise of one reading of the rig's pose: exactly one of `joints`
+            [rad] (the fit uses the reported joints) and `point` [m] (the
+            reported end point); the fit divides it by √`samples_per_pose`.
+        prior_sigma:
+          type: number
+          format: double
+          description: σ of the prior on every attachment coordinate [m].
+          default: 0.002
+          maximum: 0.1
+          exclusiveMinimum: 0
+        ramp:
+          type: number
+          format: double
+          description: Ramp to each tension [s].
+          default: 0.3
+          maximum: 60
+          minimum: 0
+        rate_hz:
+          type: number
+          format: double
+          description: Set-point rate of each pose's execution [Hz].
+          default: 100.0
+          maximum: 1000
+          minimum: 1
+        release:
+          type: number
+          format: double
+          description: |-
+            Release after each pose [s]: the release scales the tension
+            towards the safe set-point.
+          default: 0.3
+          maximum: 60
+          minimum: 0
+        rest_speed:
+          type: number
+          format: double
+          description: |-
+            Joint speed below which the rig counts as at rest [rad/s]; three
+            readings in a row below it start the sampling.
+          default: 0.005
+          maximum: 1
+          exclusiveMinimum: 0
+        rig:
+          type: string
+          description: Rig id (its controller PC must be connected and report its pose).
+        samples_per_pose:
+          type: integer
+          format: int32
+          description: |-
+            Distinct readings of the rig's pose averaged per rest pose, once it
+            is at rest.
+          default: 5
+          maximum: 100
+          minimum: 1
+        settle:
+          type: number
+          format: double
+          description: |-
+            Longest hold of one tension before its pose is taken anyway [s]; a
+            pose taken before the rig came to rest is reported and left out of
+            the fit.
+          default: 10.0
+          maximum: 120
+          exclusiveMinimum: 0
+        tensions:
+          type:
+          - array
+          - 'null'
+          items:
+            type: array
+            items:
+              type: number
+              format: double
+          description: |-
+            The tensions to apply, in order, m1..m6 [N], 10 to 200 of them,
+            each within the rig's limits.
+      additionalProperties: false
+      example:
+        experiment:
+          count: 24
+          seed: 1
+          v_max: 300
+          v_min: 10
+        noise:
+          joints: 0.0017
+        rig: rig-1
+        samples_per_pose: 5
+        settle: 10
+    CalibrationRunStatus:
+      type: object
+      description: |-
+        A calibration run: its progress, the poses measured so far, and the
+        fit once completed.
+      required:
+      - id
+      - rig
+      - state
+      - created
+      - tensions
+      - poses
+      properties:
+        created:
+          type: number
+          format: double
+          description: Created [s since the Unix epoch].
+        ended:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Ended [s since the Unix epoch].
+        execution:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: The execution holding the current pose.
+          minimum: 0
+        id:
+          type: integer
+          format: int64
+          description: Calibration id.
+          minimum: 0
+        poses:
+          type: array
+          items:
+            $ref: '#/components/schemas/MeasuredPose'
+          description: The poses measured so far, in the order of `tensions`.
+        reason:
+          type:
+          - string
+          - 'null'
+          description: Why it ended, when it did not complete.
+        result:
+          oneOf:
+          - $ref: '#/components/schemas/CalibrateResponse'
+            description: |-
+              The fit of the poses at rest (`POST /v1/calibrate`'s answer), once
+              completed.
+          - type: 'null'
+        rig:
+          type: string
+          description: Rig id.
+        state:
+          $ref: '#/components/schemas/CalibrationState'
+          description: Where it is.
+        tensions:
+          type: array
+          items:
+            type: array
+            items:
+              type: number
+              format: double
+          description: The tensions to apply, in order.
+    CalibrationState:
+      type: string
+      description: Where a calibration run is.
+      enum:
+      - pending
+      - measuring
+      - fitting
+      - completed
+      - stopped
+      - aborted
+      - failed
     ClientHeartbeat:
       type: object
       description: Client `heartbeat`.
@@ -3342,6 +3947,55 @@ components:
       - streaming
       - watchdog
       - estop
+    MeasuredPose:
+      type: object
+      description: One pose as the rig reported it under one tension.
+      required:
+      - tension
+      - execution
+      - joints
+      - point
+      - samples
+      - at_rest
+      - settle_time
+      properties:
+        at_rest:
+          type: boolean
+          description: |-
+            Whether the rig was at rest; a pose taken when `settle` ran out is
+            not, and is left out of the fit.
+        execution:
+          type: integer
+          format: int64
+          description: The execution that held it (its frames are in the journal).
+          minimum: 0
+        joints:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Mean of the readings' joint angles [rad].
+        point:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Mean of the readings' end points [m].
+        samples:
+          type: integer
+          format: int32
+          description: Readings averaged.
+          minimum: 0
+        settle_time:
+          type: number
+          format: double
+          description: Time from reaching the tension to the first averaged reading [s].
+        tension:
+          type: array
+          items:
+            type: number
+            format: double
+          description: The tension applied [N].
     Measurement:
       type: object
       description: |-

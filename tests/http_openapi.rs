@@ -45,6 +45,10 @@ fn every_route_is_documented_with_its_errors() {
         ("get", "/v1/executions/{id}"),
         ("get", "/v1/executions/{id}/frames"),
         ("post", "/v1/executions/{id}/stop"),
+        ("post", "/v1/calibrations"),
+        ("get", "/v1/calibrations"),
+        ("get", "/v1/calibrations/{id}"),
+        ("post", "/v1/calibrations/{id}/stop"),
     ];
     let mut documented: Vec<(String, String)> = paths
         .iter()

@@ -11,6 +11,7 @@ use utoipa::ToSchema;
 
 pub mod bridge;
 pub mod calibration;
+pub mod calibration_run;
 pub mod robustness;
 
 /// A planning request: the arm, start and goal, and the paper's parameters.

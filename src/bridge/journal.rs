@@ -10,20 +10,25 @@
 //!   batches; `data` is `count` records of 65 bytes, little-endian:
 //!   `u64 seq, f64 t, u8 phase (0 ramp, 1 hold, 2 release, 3 safe),
 //!   6 × f64 tension \[N\]` — the exact values sent, not the sink's `f32`;
-//! - `events(execution, time, kind, detail)`: stops, e-stops, aborts.
+//! - `events(execution, time, kind, detail)`: stops, e-stops, aborts, and
+//!   which calibration pose an execution held;
+//! - `calibrations(id, rig, created, request, state, status)`: calibration
+//!   runs, `request` the `POST /v1/calibrations` body and `status` the
+//!   latest [`CalibrationRunStatus`] (poses and fit included) as JSON.
 //!
 //! SQLite calls block, so they never run on the async runtime: creation and
 //! reads run on `spawn_blocking`; updates, frame batches and events go
 //! through a queue to one writer task (which also uses `spawn_blocking`),
 //! keeping them in order without making a streaming session wait for the
 //! disk. The database runs in WAL mode with `synchronous = FULL`.
-//! Executions a crashed server left `pending`/`running` are marked
+//! Executions and calibrations a crashed server left unfinished are marked
 //! `aborted` ("server restarted") when the journal is opened.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use musculoplan_api::bridge::{ExecutionState, ExecutionStatus, Frame, Phase};
+use musculoplan_api::calibration_run::{CalibrationRunStatus, CalibrationState};
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::{mpsc, oneshot};
 
@@ -75,6 +80,7 @@ enum Op {
         kind: &'static str,
         detail: String,
     },
+    Calibration(Box<CalibrationRunStatus>),
     Flush(oneshot::Sender<()>),
 }
 
@@ -112,6 +118,15 @@ CREATE TABLE IF NOT EXISTS events (
     kind TEXT NOT NULL,
     detail TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS calibrations (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    rig TEXT NOT NULL,
+    created REAL NOT NULL,
+    request TEXT NOT NULL,
+    state TEXT NOT NULL,
+    status TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS calibrations_rig ON calibrations(rig, id);
 PRAGMA user_version = 1;
 ";
 
@@ -211,6 +226,13 @@ fn write(conn: &mut Connection, ops: Vec<Op>) -> Result<Vec<oneshot::Sender<()>>
                     params![i64_of(id), time, kind, detail],
                 )?;
             }
+            Op::Calibration(s) => {
+                let json = to_json(s.id, &*s)?;
+                tx.execute(
+                    "UPDATE calibrations SET state = ?1, status = ?2 WHERE id = ?3",
+                    params![s.state.as_str(), json, i64_of(s.id)],
+                )?;
+            }
             Op::Flush(done) => flushed.push(done),
         }
     }
@@ -236,11 +258,22 @@ async fn writer(conn: Arc<Mutex<Connection>>, mut rx: mpsc::UnboundedReceiver<Op
     }
 }
 
-fn status_of(id: u64, json: &str) -> Result<ExecutionStatus, JournalError> {
+fn to_json<T: serde::Serialize>(id: u64, value: &T) -> Result<String, JournalError> {
+    serde_json::to_string(value).map_err(|e| JournalError::Corrupt {
+        id,
+        reason: e.to_string(),
+    })
+}
+
+fn from_json<T: serde::de::DeserializeOwned>(id: u64, json: &str) -> Result<T, JournalError> {
     serde_json::from_str(json).map_err(|e| JournalError::Corrupt {
         id,
         reason: e.to_string(),
     })
+}
+
+fn status_of(id: u64, json: &str) -> Result<ExecutionStatus, JournalError> {
+    from_json(id, json)
 }
 
 impl Journal {
@@ -278,6 +311,22 @@ impl Journal {
                 conn.execute(
                     "UPDATE executions SET state = 'aborted', reason = ?1, status = ?2 WHERE id = ?3",
                     params![s.reason, json, id],
+                )?;
+            }
+            let mut stmt = conn.prepare(
+                "SELECT id, status FROM calibrations WHERE state IN ('pending', 'measuring', 'fitting')",
+            )?;
+            let stale: Vec<(i64, String)> = stmt
+                .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
+                .collect::<Result<_, _>>()?;
+            drop(stmt);
+            for (id, json) in stale {
+                let mut s: CalibrationRunStatus = from_json(id as u64, &json)?;
+                s.state = CalibrationState::Aborted;
+                s.reason = Some("server restarted during the calibration".into());
+                conn.execute(
+                    "UPDATE calibrations SET state = 'aborted', status = ?1 WHERE id = ?2",
+                    params![to_json(s.id, &s)?, id],
                 )?;
             }
             Ok(conn)
@@ -415,6 +464,72 @@ impl Journal {
         Ok(out)
     }
 
+    /// Records a new calibration run and returns its id. `status.id` is
+    /// ignored.
+    pub async fn create_calibration(
+        &self,
+        request: String,
+        status: &CalibrationRunStatus,
+    ) -> Result<u64, JournalError> {
+        let mut status = status.clone();
+        blocking(&self.conn, move |c| {
+            let tx = c.transaction()?;
+            tx.execute(
+                "INSERT INTO calibrations (rig, created, request, state, status) VALUES (?1, ?2, ?3, ?4, '{}')",
+                params![status.rig, status.created, request, status.state.as_str()],
+            )?;
+            status.id = tx.last_insert_rowid() as u64;
+            tx.execute(
+                "UPDATE calibrations SET status = ?1 WHERE id = ?2",
+                params![to_json(status.id, &status)?, i64_of(status.id)],
+            )?;
+            tx.commit()?;
+            Ok(status.id)
+        })
+        .await
+    }
+
+    /// Queues the latest status of a calibration run.
+    pub fn update_calibration(&self, status: &CalibrationRunStatus) {
+        self.queue(Op::Calibration(Box::new(status.clone())));
+    }
+
+    /// One calibration run's last journalled status.
+    pub async fn calibration(&self, id: u64) -> Result<Option<CalibrationRunStatus>, JournalError> {
+        let json: Option<String> = blocking(&self.conn, move |c| {
+            Ok(c.query_row(
+                "SELECT status FROM calibrations WHERE id = ?1",
+                params![i64_of(id)],
+                |r| r.get(0),
+            )
+            .optional()?)
+        })
+        .await?;
+        json.map(|j| from_json(id, &j)).transpose()
+    }
+
+    /// Calibration runs, newest first, optionally of one rig, at most
+    /// `limit`.
+    pub async fn calibrations(
+        &self,
+        rig: Option<String>,
+        limit: usize,
+    ) -> Result<Vec<CalibrationRunStatus>, JournalError> {
+        let rows: Vec<(i64, String)> = blocking(&self.conn, move |c| {
+            let mut stmt = c.prepare(
+                "SELECT id, status FROM calibrations WHERE (?1 IS NULL OR rig = ?1) ORDER BY id DESC LIMIT ?2",
+            )?;
+            let rows = stmt
+                .query_map(params![rig, limit as i64], |r| Ok((r.get(0)?, r.get(1)?)))?
+                .collect::<Result<_, _>>()?;
+            Ok(rows)
+        })
+        .await?;
+        rows.iter()
+            .map(|(id, json)| from_json(*id as u64, json))
+            .collect()
+    }
+
     /// Events of an execution: `(time, kind, detail)`.
     pub async fn events_of(&self, id: u64) -> Result<Vec<(f64, String, String)>, JournalError> {
         blocking(&self.conn, move |c| {
@@ -539,6 +654,68 @@ mod tests {
         let s = j.get(1).await.unwrap().unwrap();
         assert_eq!(s.state, ExecutionState::Aborted);
         assert!(s.reason.unwrap().contains("restarted"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[tokio::test]
+    async fn calibration_runs_round_trip_and_unfinished_ones_are_aborted_on_reopening() {
+        let dir =
+            std::env::temp_dir().join(format!("musculoplan-cal-journal-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("j.sqlite3");
+        let _ = std::fs::remove_file(&path);
+        let run = CalibrationRunStatus {
+            id: 0,
+            rig: "rig".into(),
+            state: CalibrationState::Pending,
+            reason: None,
+            created: 1.0e9,
+            ended: None,
+            tensions: vec![[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; 10],
+            execution: None,
+            poses: Vec::new(),
+            result: None,
+        };
+        {
+            let j = Journal::open(JournalPath::File(path.clone()))
+                .await
+                .unwrap();
+            let done = j.create_calibration("{}".into(), &run).await.unwrap();
+            let live = j.create_calibration("{}".into(), &run).await.unwrap();
+            assert_eq!((done, live), (1, 2));
+            let mut s = j.calibration(done).await.unwrap().unwrap();
+            assert_eq!(s.id, done);
+            s.state = CalibrationState::Completed;
+            s.ended = Some(2.0e9);
+            j.update_calibration(&s);
+            let mut m = j.calibration(live).await.unwrap().unwrap();
+            m.state = CalibrationState::Measuring;
+            j.update_calibration(&m);
+            j.flush().await.unwrap();
+            assert_eq!(j.calibration(done).await.unwrap().unwrap(), s);
+            let listed = j.calibrations(Some("rig".into()), 10).await.unwrap();
+            assert_eq!(
+                listed.iter().map(|c| c.id).collect::<Vec<_>>(),
+                [live, done]
+            );
+            assert!(
+                j.calibrations(Some("other".into()), 10)
+                    .await
+                    .unwrap()
+                    .is_empty()
+            );
+            assert_eq!(j.calibration(99).await.unwrap(), None);
+        }
+        let j = Journal::open(JournalPath::File(path.clone()))
+            .await
+            .unwrap();
+        assert_eq!(
+            j.calibration(1).await.unwrap().unwrap().state,
+            CalibrationState::Completed
+        );
+        let m = j.calibration(2).await.unwrap().unwrap();
+        assert_eq!(m.state, CalibrationState::Aborted);
+        assert!(m.reason.unwrap().contains("restarted"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -14,6 +14,8 @@
 //!   streamed (shape, values, the slew of its resampled frames);
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
 //! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
+//! - [`rest`]: when a rig has come to rest under a constant tension, and
+//!   its averaged pose (a calibration run's measurement);
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
 //! - [`token`]: the bearer token, which `Debug` never prints.
 //!
@@ -32,6 +34,8 @@ pub mod hub;
 #[cfg(feature = "server")]
 pub mod journal;
 pub mod profile;
+#[cfg(feature = "server")]
+pub mod rest;
 pub mod rig;
 pub mod safety;
 pub mod sink;

@@ -20,7 +20,8 @@
 //!   over seeded candidates);
 //! - [`calibrate`] and [`design_experiment`]: the wire requests of
 //!   `POST /v1/calibrate` and `POST /v1/calibrate/experiment`, validated
-//!   naming the field.
+//!   naming the field; [`check_run`], the same checks for a run on a rig
+//!   before it measures anything.
 //!
 //! The numerics need nothing but a model and a list of (tension, measured
 //! pose) pairs ([`fit::fit`]), wherever the poses come from.
@@ -32,7 +33,7 @@ mod request;
 pub mod residual;
 pub mod symmetry;
 
-pub use request::{calibrate, design_experiment};
+pub use request::{calibrate, check_run, design_experiment};
 
 use crate::error::ModelError;
 use fit::Unusable;

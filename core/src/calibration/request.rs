@@ -3,9 +3,10 @@
 
 use musculoplan_api::calibration::{
     AttachmentStd, CalibrateRequest, CalibrateResponse, ExperimentRequest, ExperimentResponse,
-    FitStatus, Measurement as WireMeasurement, NoiseSpec, Observability, Rejected, Residual,
-    RestPose,
+    FitSpec, FitStatus, Measurement as WireMeasurement, NoiseSpec, Observability, Rejected,
+    Residual, RestPose,
 };
+use musculoplan_api::calibration_run::CalibrationRunRequest;
 use nalgebra::{Vector2, Vector6};
 
 use super::experiment::{self, DesignOptions, Region};
@@ -153,10 +154,8 @@ fn pair(v: &Vector2<f64>) -> [f64; 2] {
     [v[0], v[1]]
 }
 
-/// `POST /v1/calibrate`: fits the attachment coordinates of `arm` to the
-/// measured rest poses (docs/calibration.md). Errors name the field.
-pub fn calibrate(req: &CalibrateRequest) -> Result<CalibrateResponse, Error> {
-    if req.fit.links {
+fn fit_spec(fit: &FitSpec) -> Result<(), Error> {
+    if fit.links {
         return Err(Error::field(
             ErrorCode::InvalidRequest,
             "fit.links",
@@ -164,13 +163,102 @@ pub fn calibrate(req: &CalibrateRequest) -> Result<CalibrateResponse, Error> {
              measure them directly and send them there",
         ));
     }
-    if !req.fit.attachments {
+    if !fit.attachments {
         return Err(Error::field(
             ErrorCode::InvalidRequest,
             "fit.attachments",
             "must be true: the attachment coordinates are the only parameters a fit can adjust",
         ));
     }
+    Ok(())
+}
+
+/// Most distinct readings averaged per pose of a calibration run.
+pub const MAX_SAMPLES_PER_POSE: u32 = 100;
+/// Longest settle time of a calibration run's pose [s].
+pub const MAX_SETTLE: f64 = 120.0;
+
+/// `POST /v1/calibrations`: what a calibration run through the bridge
+/// fixes before it measures anything — its tensions (when given), its rest
+/// criterion and pacing, the fit's arm, prior and settings, and the noise
+/// of one reading (exactly one kind) — checked at once, so that a bad
+/// request is refused before the rig moves, not after its last pose. The
+/// rig's own limits are the bridge's to check.
+pub fn check_run(req: &CalibrationRunRequest) -> Result<(), Error> {
+    match (&req.experiment, &req.tensions) {
+        (Some(_), None) => {}
+        (None, Some(tensions)) => {
+            let n = tensions.len();
+            if !(MIN_MEASUREMENTS..=MAX_COUNT).contains(&n) {
+                return Err(out_of_range(
+                    "tensions",
+                    format!(
+                        "needs {MIN_MEASUREMENTS} to {MAX_COUNT} tensions (a fit needs at least \
+                         {MIN_MEASUREMENTS} rest poses), got {n}"
+                    ),
+                ));
+            }
+            for (k, t) in tensions.iter().enumerate() {
+                let field = format!("tensions[{k}]");
+                finite(&field, t)?;
+                if let Some(j) = (0..6).find(|&j| !(0.0..=MAX_TENSION).contains(&t[j])) {
+                    return Err(out_of_range(
+                        &field,
+                        format!(
+                            "m{} tension must be in [0, {MAX_TENSION}] N, got {}",
+                            j + 1,
+                            Num(t[j])
+                        ),
+                    ));
+                }
+            }
+        }
+        _ => {
+            return Err(Error::field(
+                ErrorCode::InvalidRequest,
+                "tensions",
+                "give exactly one of `experiment` (designed on the server) and `tensions`",
+            ));
+        }
+    }
+    sigma("settle", req.settle, MAX_SETTLE, "s")?;
+    if !(1..=MAX_SAMPLES_PER_POSE).contains(&req.samples_per_pose) {
+        return Err(out_of_range(
+            "samples_per_pose",
+            format!(
+                "must be in 1..={MAX_SAMPLES_PER_POSE}, got {}",
+                req.samples_per_pose
+            ),
+        ));
+    }
+    sigma("rest_speed", req.rest_speed, 1.0, "rad/s")?;
+    for (field, value) in [("ramp", req.ramp), ("release", req.release)] {
+        finite(field, &[value])?;
+        if !(0.0..=60.0).contains(&value) {
+            return Err(out_of_range(
+                field,
+                format!("must be in [0, 60] s, got {}", Num(value)),
+            ));
+        }
+    }
+    finite("rate_hz", &[req.rate_hz])?;
+    if !(1.0..=1000.0).contains(&req.rate_hz) {
+        return Err(out_of_range(
+            "rate_hz",
+            format!("must be in [1, 1000] Hz, got {}", Num(req.rate_hz)),
+        ));
+    }
+    fit_spec(&req.fit)?;
+    sigma("prior_sigma", req.prior_sigma, MAX_PRIOR_SIGMA, "m")?;
+    Model::from_spec(req.arm.as_ref())?;
+    design_noise(Some(&req.noise))?;
+    Ok(())
+}
+
+/// `POST /v1/calibrate`: fits the attachment coordinates of `arm` to the
+/// measured rest poses (docs/calibration.md). Errors name the field.
+pub fn calibrate(req: &CalibrateRequest) -> Result<CalibrateResponse, Error> {
+    fit_spec(&req.fit)?;
     let prior_sigma = sigma("prior_sigma", req.prior_sigma, MAX_PRIOR_SIGMA, "m")?;
     let model = Model::from_spec(req.arm.as_ref())?;
     let n = req.measurements.len();

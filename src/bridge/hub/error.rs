@@ -50,6 +50,16 @@ pub enum HubError {
         /// The running execution.
         execution: Option<u64>,
     },
+    /// The rig is held by a calibration run, between or during its poses.
+    #[error(
+        "rig {rig:?} is running calibration {calibration}: stop it first (POST /v1/calibrations/{calibration}/stop)"
+    )]
+    RigCalibrating {
+        /// Rig id.
+        rig: String,
+        /// The calibration run.
+        calibration: u64,
+    },
     /// The e-stop is latched.
     #[error(
         "the e-stop is latched: reset it (POST /v1/bridge/estop/reset) before starting executions"
@@ -58,6 +68,12 @@ pub enum HubError {
     /// No such execution.
     #[error("no execution {id}")]
     NotFound {
+        /// The id asked for.
+        id: u64,
+    },
+    /// No such calibration run.
+    #[error("no calibration {id}")]
+    NoCalibration {
         /// The id asked for.
         id: u64,
     },
@@ -101,9 +117,9 @@ impl HubError {
             HubError::Unauthorized { .. } => ErrorCode::Unauthorized,
             HubError::RigConnected { .. } => ErrorCode::RigConnected,
             HubError::RigNotConnected { .. } => ErrorCode::RigNotConnected,
-            HubError::RigBusy { .. } => ErrorCode::RigBusy,
+            HubError::RigBusy { .. } | HubError::RigCalibrating { .. } => ErrorCode::RigBusy,
             HubError::Estopped => ErrorCode::EstopLatched,
-            HubError::NotFound { .. } => ErrorCode::NotFound,
+            HubError::NotFound { .. } | HubError::NoCalibration { .. } => ErrorCode::NotFound,
             HubError::Invalid { .. } => ErrorCode::OutOfRange,
             HubError::Command { source, .. } => source.code(),
             HubError::Journal(_) => ErrorCode::Internal,
@@ -121,6 +137,7 @@ impl HubError {
             HubError::RigConnected { .. }
             | HubError::RigNotConnected { .. }
             | HubError::RigBusy { .. }
+            | HubError::RigCalibrating { .. }
             | HubError::TooManyRigs { .. } => Some("rig"),
             _ => None,
         }

@@ -34,6 +34,22 @@ impl ExecShared {
     }
 }
 
+/// Refuses a rate too slow to feed the rig's watchdog
+/// [`FRAMES_PER_WATCHDOG`] frames per timeout.
+pub(super) fn check_rate(rate_hz: f64, watchdog_ms: u64) -> Result<(), HubError> {
+    let min_rate = (FRAMES_PER_WATCHDOG * 1000.0 / watchdog_ms as f64).max(1.0);
+    if rate_hz.is_nan() || rate_hz < min_rate {
+        return Err(HubError::invalid(
+            "rate_hz",
+            format!(
+                "{rate_hz} Hz is below {min_rate:.1} Hz: the rig's {watchdog_ms} ms watchdog needs a frame at least every {:.1} ms",
+                watchdog_ms as f64 / FRAMES_PER_WATCHDOG
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl Hub {
     /// Starts an execution of `target` (the request's tension, its plan's
     /// tension or command, or its command) on the rig of `req`. `request`
@@ -44,7 +60,18 @@ impl Hub {
         target: impl Into<Target>,
         request: String,
     ) -> Result<ExecutionStatus, HubError> {
-        let target = target.into();
+        self.start_for(req, target.into(), request, None).await
+    }
+
+    /// [`Hub::start`] on behalf of `calibration` (one of its poses), which
+    /// holds the rig against every other execution until it ends.
+    pub(super) async fn start_for(
+        &self,
+        req: &ExecutionRequest,
+        target: Target,
+        request: String,
+        calibration: Option<u64>,
+    ) -> Result<ExecutionStatus, HubError> {
         if self.estopped() {
             return Err(HubError::Estopped);
         }
@@ -63,6 +90,12 @@ impl Hub {
                     execution: i.execution,
                 });
             }
+            if let Some(held) = i.calibration.filter(|&c| Some(c) != calibration) {
+                return Err(HubError::RigCalibrating {
+                    rig: req.rig.clone(),
+                    calibration: held,
+                });
+            }
             let headroom = i.limits.slew() * SLEW_HEADROOM;
             let limits = i
                 .limits
@@ -72,18 +105,7 @@ impl Hub {
                     Some(req.slew.map_or(headroom, |s| s.min(headroom))),
                 )
                 .map_err(|e| HubError::invalid("v_min/v_max/slew", e))?;
-            let min_rate = (FRAMES_PER_WATCHDOG * 1000.0 / i.watchdog_ms as f64).max(1.0);
-            if req.rate_hz.is_nan() || req.rate_hz < min_rate {
-                return Err(HubError::invalid(
-                    "rate_hz",
-                    format!(
-                        "{} Hz is below {min_rate:.1} Hz: the rig's {} ms watchdog needs a frame at least every {:.1} ms",
-                        req.rate_hz,
-                        i.watchdog_ms,
-                        i.watchdog_ms as f64 / FRAMES_PER_WATCHDOG
-                    ),
-                ));
-            }
+            check_rate(req.rate_hz, i.watchdog_ms)?;
             let spec = ProfileSpec {
                 start: i.setpoint,
                 target,
@@ -114,6 +136,9 @@ impl Hub {
                 }
             })?;
             i.busy = true;
+            if calibration.is_some() {
+                i.calibration = calibration;
+            }
             let status = ExecutionStatus {
                 id: 0,
                 rig: req.rig.clone(),

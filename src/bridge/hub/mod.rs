@@ -23,9 +23,12 @@
 //! - `registry`: the [`Hub`] itself — authorisation, the rig slots and
 //!   their [`Reservation`]s, the e-stop latch, status, shutdown;
 //! - `execution`: starting, listing and stopping executions;
+//! - `calibration`: calibration runs, a sequence of executions whose rest
+//!   poses are measured and fitted;
 //! - `session`: one rig's [`SessionCore`], the streaming logic of a
 //!   connection.
 
+mod calibration;
 mod config;
 mod error;
 mod execution;
@@ -37,6 +40,7 @@ mod testing;
 use std::sync::Mutex;
 use std::time::{SystemTime, UNIX_EPOCH};
 
+pub use calibration::Fitter;
 pub use config::{
     FRAMES_PER_WATCHDOG, HubConfig, KEEP_FINISHED, MAX_RIGS, MIN_TOKEN_LEN, SLEW_HEADROOM,
 };

@@ -17,6 +17,7 @@ use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
+use super::calibration::CalibrationShared;
 use super::config::{HubConfig, MIN_TOKEN_LEN};
 use super::error::{HubError, HubStartError};
 use super::execution::ExecShared;
@@ -38,6 +39,8 @@ pub(super) struct RigInfo {
     pub(super) telemetry: Option<Telemetry>,
     pub(super) busy: bool,
     pub(super) execution: Option<u64>,
+    /// The calibration run holding the rig (its own executions only).
+    pub(super) calibration: Option<u64>,
 }
 
 #[derive(Debug)]
@@ -55,6 +58,7 @@ pub(super) struct Inner {
     pub(super) token: Option<Vec<u8>>,
     pub(super) rigs: Mutex<HashMap<String, Slot>>,
     pub(super) executions: Mutex<HashMap<u64, Arc<ExecShared>>>,
+    pub(super) calibrations: Mutex<HashMap<u64, Arc<CalibrationShared>>>,
     pub(super) estop: AtomicBool,
     pub(super) sessions: AtomicU64,
     pub(super) journal: Journal,
@@ -105,6 +109,7 @@ impl Hub {
                 config,
                 rigs: Mutex::new(HashMap::new()),
                 executions: Mutex::new(HashMap::new()),
+                calibrations: Mutex::new(HashMap::new()),
                 estop: AtomicBool::new(false),
                 sessions: AtomicU64::new(0),
                 journal,
@@ -337,6 +342,7 @@ impl Reservation {
             telemetry: None,
             busy: false,
             execution: None,
+            calibration: None,
         }));
         let (tx, rx) = mpsc::unbounded_channel();
         lock(&self.hub.inner.rigs).insert(

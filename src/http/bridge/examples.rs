@@ -248,3 +248,71 @@ impl IntoResponses for ExecutionErrors {
         r
     }
 }
+
+/// Errors of routes naming one calibration run.
+pub struct CalibrationLookupErrors;
+
+impl IntoResponses for CalibrationLookupErrors {
+    fn responses() -> Responses {
+        let mut r = AuthErrors::responses();
+        document(
+            &mut r,
+            "The calibration id is not an integer in 0..2⁶⁴",
+            &[Error {
+                code: ErrorCode::BadRequest,
+                field: None,
+                message: "the request line or a path parameter is malformed".into(),
+            }],
+        );
+        document_hub(
+            &mut r,
+            "No such calibration run",
+            vec![HubError::NoCalibration { id: 42 }],
+        );
+        r
+    }
+}
+
+/// Errors of `POST /v1/calibrations`: the JSON body's and the design's
+/// (an `experiment` is designed first, on the worker pool), and the
+/// bridge's.
+pub struct CalibrationErrors;
+
+impl IntoResponses for CalibrationErrors {
+    fn responses() -> Responses {
+        let mut r = crate::http::openapi::JsonBodyErrors::responses();
+        auth_errors(&mut r);
+        document_hub(
+            &mut r,
+            "Rig not connected, busy or calibrating, or e-stop latched",
+            vec![
+                HubError::RigNotConnected {
+                    rig: "lab-arm-1".into(),
+                },
+                HubError::RigCalibrating {
+                    rig: "lab-arm-1".into(),
+                    calibration: 3,
+                },
+                HubError::Estopped,
+            ],
+        );
+        document_hub(
+            &mut r,
+            "A tension outside the rig's limits (refused, never clamped)",
+            vec![HubError::Invalid {
+                field: "tensions[4]".into(),
+                message: format!(
+                    "tension 5 of 24: {}",
+                    crate::bridge::safety::LimitError::OutOfRange {
+                        what: "tension",
+                        muscle: 2,
+                        value: 604.3,
+                        v_min: 0.0,
+                        v_max: 500.0,
+                    }
+                ),
+            }],
+        );
+        r
+    }
+}

@@ -26,13 +26,13 @@ pub const LIST_DEFAULT: usize = 100;
 /// Largest page of `GET /v1/executions`.
 pub const LIST_MAX: usize = 1000;
 
-/// The query of `GET /v1/executions`.
+/// The query of `GET /v1/executions` (and `GET /v1/calibrations`).
 #[derive(Debug, serde::Deserialize)]
 pub struct ListQuery {
     /// Only this rig.
-    rig: Option<String>,
+    pub(super) rig: Option<String>,
     /// At most this many, 1..=[`LIST_MAX`].
-    limit: Option<usize>,
+    pub(super) limit: Option<usize>,
 }
 
 impl BridgeParams for ListQuery {

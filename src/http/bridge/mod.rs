@@ -7,7 +7,10 @@
 //!   `POST /v1/bridge/estop/reset` ([`control`]);
 //! - `POST /v1/executions`, `GET /v1/executions`, `GET /v1/executions/{id}`,
 //!   `GET /v1/executions/{id}/frames`, `POST /v1/executions/{id}/stop`
-//!   ([`executions`]).
+//!   ([`executions`]);
+//! - `POST /v1/calibrations`, `GET /v1/calibrations`,
+//!   `GET /v1/calibrations/{id}`, `POST /v1/calibrations/{id}/stop`
+//!   ([`calibrations`]).
 //!
 //! Every route takes the [`BearerAuth`] extractor ([`auth`]), reads its
 //! query through [`BridgeQuery`] ([`query`]), and answers errors as
@@ -17,6 +20,7 @@
 //! documents those errors in the OpenAPI document.
 
 pub mod auth;
+pub mod calibrations;
 pub mod control;
 pub mod examples;
 pub mod executions;
@@ -29,7 +33,10 @@ use utoipa_axum::routes;
 use super::AppState;
 pub use auth::BearerAuth;
 pub use control::{bridge_status, estop, estop_reset};
-pub use examples::{AuthErrors, ExecutionErrors, ListErrors, LookupErrors, SocketErrors};
+pub use examples::{
+    AuthErrors, CalibrationErrors, CalibrationLookupErrors, ExecutionErrors, ListErrors,
+    LookupErrors, SocketErrors,
+};
 pub use executions::{
     LIST_DEFAULT, LIST_MAX, create_execution, execution_frames, get_execution, list_executions,
     stop_execution,
@@ -61,4 +68,10 @@ pub fn routes() -> OpenApiRouter<AppState> {
         .routes(routes!(executions::get_execution))
         .routes(routes!(executions::execution_frames))
         .routes(routes!(executions::stop_execution))
+        .routes(routes!(
+            calibrations::create_calibration,
+            calibrations::list_calibrations
+        ))
+        .routes(routes!(calibrations::get_calibration))
+        .routes(routes!(calibrations::stop_calibration))
 }
