@@ -47,16 +47,23 @@ fn true_arm_seeded(name: &str, seed: u64) -> (Model, std::path::PathBuf) {
 /// A bridge on rig `sim-1` whose simulated rig is the arm in `file`, with
 /// 0.1° of seeded pose noise, connected to `server`.
 async fn sim_bridge(server: &Server, file: &std::path::Path) -> Bridge {
-    sim_bridge_on(server, "sim-1", file, 3).await
+    sim_bridge_on(server, "sim-1", file, 3, "1000").await
 }
 
-/// [`sim_bridge`] on rig `rig`, its pose noise drawn from `seed`.
-async fn sim_bridge_on(server: &Server, rig: &str, file: &std::path::Path, seed: u64) -> Bridge {
+/// [`sim_bridge`] on rig `rig`, its pose noise drawn from `seed`, its
+/// watchdog `watchdog_ms`.
+async fn sim_bridge_on(
+    server: &Server,
+    rig: &str,
+    file: &std::path::Path,
+    seed: u64,
+    watchdog_ms: &str,
+) -> Bridge {
     let sink = format!(
         "sim?start=0.2,0.4&arm={}&pose_noise={POSE_NOISE}&seed={seed}",
         file.display()
     );
-    let mut bridge = Bridge::spawn(&server.ws(), rig, &sink, &["--watchdog-ms", "1000"]);
+    let mut bridge = Bridge::spawn(&server.ws(), rig, &sink, &["--watchdog-ms", watchdog_ms]);
     bridge.event("connected", Duration::from_secs(10)).await;
     server.api().wait_rig(rig, Duration::from_secs(5)).await;
     bridge
@@ -291,11 +298,13 @@ async fn rest_on_rig(api: &bridge_common::Api, rig: &str, tension: [f64; 6]) -> 
 /// shaped) on the fitted and on the nominal arm and run on the rig. Returns
 /// the final errors [m] in the order (fitted conventional, fitted shaped,
 /// nominal conventional, nominal shaped) per goal.
-async fn table_row(server: &Server, seed: u64) -> (Vec<[f64; 4]>, f64) {
+async fn table_row(server: &Server, seed: u64) -> (Vec<[f64; 4]>, f64, usize) {
     let rig = format!("sim-{seed}");
     let (_, file) = true_arm_seeded(&format!("table-{seed}"), seed);
     let api = server.api();
-    let bridge = sim_bridge_on(server, &rig, &file, seed + 100).await;
+    // Five rigs stream at once: a 3 s watchdog rides out the stalls of a
+    // loaded 2-core machine (the watchdog itself is tested elsewhere).
+    let bridge = sim_bridge_on(server, &rig, &file, seed + 100, "3000").await;
     let started = std::time::Instant::now();
     let (code, created) = api
         .post(
@@ -316,6 +325,12 @@ async fn table_row(server: &Server, seed: u64) -> (Vec<[f64; 4]>, f64) {
     .await;
     assert_eq!(run["state"], "completed", "{run}");
     let minutes = started.elapsed().as_secs_f64() / 60.0;
+    let at_rest = run["poses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["at_rest"] == true)
+        .count();
     let fitted: ArmSpec = serde_json::from_value(run["result"]["arm"].clone()).unwrap();
     let mut rows = Vec::new();
     for (_, preset) in musculoplan::scenarios::all() {
@@ -343,7 +358,7 @@ async fn table_row(server: &Server, seed: u64) -> (Vec<[f64; 4]>, f64) {
     }
     bridge.terminate().await;
     std::fs::remove_file(&file).unwrap();
-    (rows, minutes)
+    (rows, minutes, at_rest)
 }
 
 fn median(mut x: Vec<f64>) -> f64 {
@@ -365,15 +380,23 @@ fn median(mut x: Vec<f64>) -> f64 {
 #[ignore = "a 10-minute study whose table is in docs/calibration.md"]
 async fn calibration_table_through_the_bridge() {
     let _serial = bridge_common::serial().await;
-    let server = Server::start(Some(TOKEN)).await;
+    let server = Server::start_with(
+        "127.0.0.1:0".parse().unwrap(),
+        musculoplan::bridge::hub::HubConfig {
+            token: Some(TOKEN.into()),
+            timeout: Duration::from_secs(5),
+            ..Default::default()
+        },
+    )
+    .await;
     let rows = futures_util::future::join_all((1..=5).map(|seed| table_row(&server, seed))).await;
     server.stop().await;
     println!(
-        "| true arm (seed) | fitted conventional: median / max [mm] | fitted shaped | nominal conventional | nominal shaped | run [min] |"
+        "| true arm (seed) | poses at rest | fitted conventional: median / max [mm] | fitted shaped | nominal conventional | nominal shaped | run [min] |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     let mut all_fitted = Vec::new();
-    for (seed, (row, minutes)) in (1..).zip(&rows) {
+    for (seed, (row, minutes, at_rest)) in (1..).zip(&rows) {
         let col = |k: usize| row.iter().map(|r| r[k] * 1e3).collect::<Vec<_>>();
         let cell = |k: usize| {
             let c = col(k);
@@ -384,7 +407,7 @@ async fn calibration_table_through_the_bridge() {
             )
         };
         println!(
-            "| {seed} | {} | {} | {} | {} | {minutes:.1} |",
+            "| {seed} | {at_rest} / 24 | {} | {} | {} | {} | {minutes:.1} |",
             cell(0),
             cell(1),
             cell(2),

@@ -336,6 +336,13 @@ impl Hub {
         let tensions = run.shared.status().tensions;
         let n = tensions.len();
         for (k, tension) in tensions.into_iter().enumerate() {
+            // A stop asked for between poses starts no further pose.
+            if run.shared.stop.is_cancelled() {
+                return Err(End {
+                    state: CalibrationState::Stopped,
+                    reason: format!("stopped on request before pose {} of {n}", k + 1),
+                });
+            }
             let pose = self.measure_pose(run, k, n, tension).await?;
             run.set(|s| {
                 s.execution = None;
