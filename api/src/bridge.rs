@@ -76,6 +76,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::tagged::tagged_schema;
 use crate::{Bound, PlanRequest};
 
 /// Protocol version of the WebSocket messages in this module.
@@ -177,7 +178,7 @@ pub struct RigLimits {
 }
 
 /// Messages from the controller PC.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ClientMessage {
     /// First message of a session.
@@ -258,7 +259,7 @@ pub struct Telemetry {
 }
 
 /// Messages from the server.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ServerMessage {
     /// Answer to a valid hello.
@@ -272,6 +273,31 @@ pub enum ServerMessage {
     /// Emergency stop: go to the safe set-point now, without a ramp.
     Estop(EstopNotice),
 }
+
+// A `oneOf` with a discriminator in the OpenAPI document (see `tagged`):
+// the tags are serde's `snake_case` of the variant names.
+tagged_schema!(
+    ClientMessage,
+    "type",
+    "Messages from the controller PC.",
+    [
+        ("hello", Hello, "First message of a session."),
+        ("heartbeat", ClientHeartbeat, "Liveness and the rig's applied state."),
+    ]
+);
+
+tagged_schema!(
+    ServerMessage,
+    "type",
+    "Messages from the server.",
+    [
+        ("welcome", Welcome, "Answer to a valid hello."),
+        ("frame", Frame, "A set-point."),
+        ("heartbeat", ServerHeartbeat, "Liveness."),
+        ("execution", ExecutionNotice, "An execution started or ended on this rig."),
+        ("estop", EstopNotice, "Emergency stop: go to the safe set-point now, without a ramp."),
+    ]
+);
 
 /// `welcome`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -705,6 +731,7 @@ pub struct SinkFrame {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     #[test]
     fn frames_are_tagged_json_with_the_issue_fields() {
@@ -791,6 +818,123 @@ mod tests {
                 "{bad}"
             );
         }
+    }
+
+    #[test]
+    fn tagged_unions_map_every_serde_tag_to_its_component() {
+        use utoipa::openapi::schema::Schema;
+        use utoipa::openapi::RefOr;
+        use utoipa::{PartialSchema, ToSchema};
+
+        let hello = Hello {
+            protocol: PROTOCOL_VERSION,
+            limits: RigLimits {
+                v_min: [0.0; 6],
+                v_max: [10.0; 6],
+                slew: 100.0,
+                safe: [0.0; 6],
+            },
+            setpoint: [0.0; 6],
+            watchdog_ms: 100,
+            sink: "sim".into(),
+            agent: String::new(),
+        };
+        let heartbeat = ClientHeartbeat {
+            last_seq: None,
+            setpoint: [0.0; 6],
+            state: LinkState::Idle,
+            applied: 0,
+            dropped: 0,
+            sink_errors: 0,
+            telemetry: None,
+        };
+        let frame = Frame {
+            seq: 1,
+            t: 0.0,
+            tension: [0.0; 6],
+            phase: Phase::Ramp,
+        };
+        let welcome = Welcome {
+            protocol: PROTOCOL_VERSION,
+            rig: "a".into(),
+            session: 1,
+            heartbeat_ms: 100,
+            timeout_ms: 1000,
+            limits: hello.limits,
+        };
+        let client = [
+            (ClientMessage::Hello(hello.clone()), "Hello"),
+            (ClientMessage::Heartbeat(heartbeat), "ClientHeartbeat"),
+        ]
+        .map(|(m, payload)| (serde_json::to_value(m).unwrap(), payload));
+        let server = [
+            (ServerMessage::Welcome(welcome), "Welcome"),
+            (ServerMessage::Frame(frame), "Frame"),
+            (
+                ServerMessage::Heartbeat(ServerHeartbeat {
+                    time: 0.0,
+                    last_seq: 0,
+                }),
+                "ServerHeartbeat",
+            ),
+            (
+                ServerMessage::Execution(ExecutionNotice {
+                    id: 1,
+                    state: ExecutionState::Running,
+                    reason: None,
+                }),
+                "ExecutionNotice",
+            ),
+            (
+                ServerMessage::Estop(EstopNotice { reason: "x".into() }),
+                "EstopNotice",
+            ),
+        ]
+        .map(|(m, payload)| (serde_json::to_value(m).unwrap(), payload));
+
+        fn check(
+            union: &str,
+            schema: RefOr<Schema>,
+            components: Vec<(String, RefOr<Schema>)>,
+            messages: &[(serde_json::Value, &str)],
+        ) {
+            let RefOr::T(Schema::OneOf(one_of)) = schema else {
+                panic!("{union} is not a oneOf");
+            };
+            let d = one_of.discriminator.expect("a discriminator");
+            assert_eq!(d.property_name, "type");
+            assert_eq!(d.mapping.len(), messages.len(), "{union}");
+            assert_eq!(one_of.items.len(), messages.len(), "{union}");
+            for (message, payload) in messages {
+                let tag = message["type"].as_str().unwrap();
+                let target = &d.mapping[tag];
+                let name = target.strip_prefix("#/components/schemas/").unwrap();
+                // The component of the tag exists, and is the payload with the tag.
+                let component = components
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .unwrap_or_else(|| panic!("{union}: no component {name}"));
+                let value = serde_json::to_value(&component.1).unwrap();
+                let all_of = value["allOf"].as_array().unwrap();
+                assert_eq!(
+                    all_of[0]["$ref"],
+                    format!("#/components/schemas/{payload}"),
+                    "{name}"
+                );
+                assert_eq!(all_of[1]["properties"]["type"]["enum"], json!([tag]));
+                assert_eq!(all_of[1]["required"], json!(["type"]));
+                // The payload is registered too.
+                assert!(components.iter().any(|(n, _)| n == payload), "{payload}");
+                let refs = serde_json::to_value(&one_of.items).unwrap();
+                assert!(refs.as_array().unwrap().contains(&json!({"$ref": target})));
+            }
+        }
+        let mut components = Vec::new();
+        <ClientMessage as ToSchema>::schemas(&mut components);
+        check("ClientMessage", ClientMessage::schema(), components, &client);
+        let mut components = Vec::new();
+        <ServerMessage as ToSchema>::schemas(&mut components);
+        check("ServerMessage", ServerMessage::schema(), components, &server);
     }
 
     #[test]

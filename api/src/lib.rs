@@ -5,13 +5,45 @@
 //! fixed: extend, never rename. Requests reject unknown fields so that a typo
 //! never silently falls back to a default. Units are SI: metres, radians,
 //! seconds, newtons, newton-metres.
+//!
+//! # Client
+//! With the `client` feature, [`client::Client`] calls every route of the
+//! service with these types (async, reqwest without a TLS backend), and
+//! answers a refusal as [`client::ClientError::Api`] carrying the status and
+//! the server's [`ErrorBody`]:
+//!
+//! ```toml
+//! musculoplan-api = { version = "0.1", features = ["client"] }
+//! ```
+#![cfg_attr(
+    feature = "client",
+    doc = r#"
+```no_run
+use musculoplan_api::client::{Client, ClientError};
+use musculoplan_api::PlanRequest;
+
+async fn plan() -> Result<(), ClientError> {
+    let client = Client::builder("http://127.0.0.1:8080")
+        .timeout(std::time::Duration::from_secs(60))
+        .build()?;
+    let plan = client.plan(&PlanRequest::new([0.2, 0.4], [-0.2, 0.2])).await?;
+    println!("k_e = {:?}", plan.k_e);
+    Ok(())
+}
+```
+"#
+)]
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+pub mod batch;
 pub mod bridge;
 pub mod calibration;
+#[cfg(feature = "client")]
+pub mod client;
 pub mod robustness;
+mod tagged;
 
 /// A planning request: the arm, start and goal, and the paper's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]

@@ -1,15 +1,13 @@
-//! `POST /v1/batch`: several plans in one request, answered in order.
-//!
-//! The wire types live here, beside the only route that speaks them.
+//! `POST /v1/batch`: several plans in one request, answered in order (the
+//! wire types are `musculoplan_api::batch`'s).
 
 use axum::body::{Body, Bytes};
 use axum::extract::State;
 use axum::http::{HeaderValue, header};
 use axum::response::Response;
-use musculoplan_api::{ErrorBody, PlanRequest, PlanResponse};
+pub use musculoplan_api::batch::{BatchRequest, BatchResponse, BatchResult};
+use musculoplan_api::{PlanRequest, PlanResponse};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
 
 use super::AppState;
 use super::error::ApiError;
@@ -20,39 +18,11 @@ use crate::error::{Error, ErrorCode};
 /// Most plan requests one batch may hold.
 pub const MAX_BATCH: usize = 64;
 
-/// A list of plan requests.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct BatchRequest {
-    /// 1 to 64 plan requests, each exactly what `POST /v1/plan` accepts.
-    #[schema(min_items = 1, max_items = 64)]
-    pub requests: Vec<PlanRequest>,
-}
-
-/// One answer per request, in request order.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct BatchResponse {
-    /// `results[i]` answers `requests[i]`: the body `POST /v1/plan` would
-    /// return for it, a plan or an error object.
-    pub results: Vec<BatchResult>,
-}
-
-/// The outcome of one request of a batch.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(untagged)]
-pub enum BatchResult {
-    /// The plan.
-    Plan(Box<PlanResponse>),
-    /// Why this request failed (the others are unaffected).
-    Error(ErrorBody),
-}
-
-impl From<Result<PlanResponse, Error>> for BatchResult {
-    fn from(r: Result<PlanResponse, Error>) -> Self {
-        match r {
-            Ok(plan) => BatchResult::Plan(Box::new(plan)),
-            Err(e) => BatchResult::Error(e.to_body()),
-        }
+/// The outcome of one plan of a batch, as its slot of the response.
+fn result_of(r: Result<PlanResponse, Error>) -> BatchResult {
+    match r {
+        Ok(plan) => BatchResult::Plan(Box::new(plan)),
+        Err(e) => BatchResult::Error(e.to_body()),
     }
 }
 
@@ -68,7 +38,7 @@ impl From<Result<PlanResponse, Error>> for BatchResult {
 pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<Vec<u8>>, serde_json::Error> {
     requests
         .par_iter()
-        .map(|r| serde_json::to_vec(&BatchResult::from(crate::planner::plan(r))))
+        .map(|r| serde_json::to_vec(&result_of(crate::planner::plan(r))))
         .collect()
 }
 
@@ -168,7 +138,7 @@ mod tests {
     fn the_chunks_are_the_bytes_of_the_whole_response() {
         let results: Vec<BatchResult> = requests()
             .iter()
-            .map(|r| BatchResult::from(crate::planner::plan(r)))
+            .map(|r| result_of(crate::planner::plan(r)))
             .collect();
         let parts: Vec<Vec<u8>> = results
             .iter()
