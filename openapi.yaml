@@ -2437,31 +2437,38 @@ components:
           - type: 'null'
     ClientMessage:
       oneOf:
-      - allOf:
-        - $ref: '#/components/schemas/Hello'
-          description: First message of a session.
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - hello
-        description: First message of a session.
-      - allOf:
-        - $ref: '#/components/schemas/ClientHeartbeat'
-          description: Liveness and the rig's applied state.
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - heartbeat
-        description: Liveness and the rig's applied state.
+      - $ref: '#/components/schemas/ClientMessageHello'
+      - $ref: '#/components/schemas/ClientMessageHeartbeat'
       description: Messages from the controller PC.
+      discriminator:
+        propertyName: type
+        mapping:
+          heartbeat: '#/components/schemas/ClientMessageHeartbeat'
+          hello: '#/components/schemas/ClientMessageHello'
+    ClientMessageHeartbeat:
+      allOf:
+      - $ref: '#/components/schemas/ClientHeartbeat'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - heartbeat
+      description: Liveness and the rig's applied state.
+    ClientMessageHello:
+      allOf:
+      - $ref: '#/components/schemas/Hello'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - hello
+      description: First message of a session.
     CommandReport:
       type: object
       description: |-
@@ -4455,67 +4462,80 @@ components:
           description: Seconds since the session started.
     ServerMessage:
       oneOf:
-      - allOf:
-        - $ref: '#/components/schemas/Welcome'
-          description: Answer to a valid hello.
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - welcome
-        description: Answer to a valid hello.
-      - allOf:
-        - $ref: '#/components/schemas/Frame'
-          description: A set-point.
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - frame
-        description: A set-point.
-      - allOf:
-        - $ref: '#/components/schemas/ServerHeartbeat'
-          description: Liveness.
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - heartbeat
-        description: Liveness.
-      - allOf:
-        - $ref: '#/components/schemas/ExecutionNotice'
-          description: An execution started or ended on this rig.
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - execution
-        description: An execution started or ended on this rig.
-      - allOf:
-        - $ref: '#/components/schemas/EstopNotice'
-          description: 'Emergency stop: go to the safe set-point now, without a ramp.'
-        - type: object
-          required:
-          - type
-          properties:
-            type:
-              type: string
-              enum:
-              - estop
-        description: 'Emergency stop: go to the safe set-point now, without a ramp.'
+      - $ref: '#/components/schemas/ServerMessageWelcome'
+      - $ref: '#/components/schemas/ServerMessageFrame'
+      - $ref: '#/components/schemas/ServerMessageHeartbeat'
+      - $ref: '#/components/schemas/ServerMessageExecution'
+      - $ref: '#/components/schemas/ServerMessageEstop'
       description: Messages from the server.
+      discriminator:
+        propertyName: type
+        mapping:
+          estop: '#/components/schemas/ServerMessageEstop'
+          execution: '#/components/schemas/ServerMessageExecution'
+          frame: '#/components/schemas/ServerMessageFrame'
+          heartbeat: '#/components/schemas/ServerMessageHeartbeat'
+          welcome: '#/components/schemas/ServerMessageWelcome'
+    ServerMessageEstop:
+      allOf:
+      - $ref: '#/components/schemas/EstopNotice'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - estop
+      description: 'Emergency stop: go to the safe set-point now, without a ramp.'
+    ServerMessageExecution:
+      allOf:
+      - $ref: '#/components/schemas/ExecutionNotice'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - execution
+      description: An execution started or ended on this rig.
+    ServerMessageFrame:
+      allOf:
+      - $ref: '#/components/schemas/Frame'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - frame
+      description: A set-point.
+    ServerMessageHeartbeat:
+      allOf:
+      - $ref: '#/components/schemas/ServerHeartbeat'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - heartbeat
+      description: Liveness.
+    ServerMessageWelcome:
+      allOf:
+      - $ref: '#/components/schemas/Welcome'
+      - type: object
+        required:
+        - type
+        properties:
+          type:
+            type: string
+            enum:
+            - welcome
+      description: Answer to a valid hello.
     Simulate:
       oneOf:
       - type: boolean

@@ -23,73 +23,16 @@ case ${1:-} in
   "") ;;
   *) echo "usage: $0 [--venv-only]" >&2; exit 2 ;;
 esac
-if (( venv_only )) && [[ -z ${VENV:-} ]]; then
-  echo "--venv-only needs VENV=DIR (a temporary venv would be removed at once)" >&2; exit 2
-fi
-
-started_at=$SECONDS
-step() { printf '== [%3ds] %s\n' $((SECONDS - started_at)) "$*"; }
-fail() { echo "FAIL: $*" >&2; exit 1; }
-
-work=$(mktemp -d)
-server_pid=
-cleanup() {
-  local rc=$?
-  if [[ -n $server_pid ]] && kill -0 "$server_pid" 2>/dev/null; then kill "$server_pid"; fi
-  if (( rc != 0 )) && [[ -f $work/server.log ]]; then
-    echo "--- server log (last 20 lines)" >&2; tail -20 "$work/server.log" >&2
-  fi
-  rm -rf "$work"
-  exit "$rc"
-}
-trap cleanup EXIT
-# A signal ends the script through exit, so that cleanup runs.
-trap 'exit 130' INT
-trap 'exit 143' TERM
+source scripts/lib/python_server.sh
 out=${OUT_DIR:-$work/out}
 mkdir -p "$out"
 
-# ------------------------------------------------------------------ venv
-venv=${VENV:-$work/venv}
-stamp=$venv/.requirements.sha256
-want=$(sha256sum examples/python/requirements.txt | cut -d' ' -f1)
-if [[ ! -x $venv/bin/python || $(cat "$stamp" 2>/dev/null) != "$want" ]]; then
-  step "venv $venv: pip install -r examples/python/requirements.txt"
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
-  echo "$want" > "$stamp"
-fi
+prepare_venv examples/python/requirements.txt
 py=$venv/bin/python
 (( venv_only )) && exit 0
 
-target=${CARGO_TARGET_DIR:-target}
-bin=${BIN:-}
-if [[ -z $bin ]]; then
-  for b in "$target/release/musculoplan" "$target/debug/musculoplan"; do
-    [[ -x $b ]] && { bin=$b; break; }
-  done
-fi
-if [[ -z $bin ]]; then
-  cargo build --release --locked --bin musculoplan
-  bin=$target/release/musculoplan
-fi
-[[ -x $bin ]] || fail "no binary at $bin"
-
-
-# ---------------------------------------------------------------- server
-step "server: $bin"
-MUSCULOPLAN_LISTEN=127.0.0.1:0 RUST_LOG=info "$bin" > "$work/server.log" 2>&1 &
-server_pid=$!
-addr=
-for _ in $(seq 1 300); do
-  addr=$(grep -o 'addr=127\.0\.0\.1:[0-9]*' "$work/server.log" | head -1 | cut -d= -f2 || true)
-  [[ -n $addr ]] && break
-  kill -0 "$server_pid" 2>/dev/null || fail "server exited"
-  sleep 0.1
-done
-[[ -n $addr ]] || fail "server did not report its address"
+start_server
 export MUSCULOPLAN_URL="http://$addr"
-echo "  at $MUSCULOPLAN_URL"
 
 # -------------------------------------------------------------- examples
 step "plan_fig4.py"
@@ -151,9 +94,5 @@ if ! grep -q 'HTTP 422' "$work/refused.err" || ! grep -q '"error":{"code"' "$wor
 fi
 sed 's/^/  /' "$work/refused.err"
 
-# ------------------------------------------------------------------ stop
-kill -TERM "$server_pid"
-wait "$server_pid" && code=0 || code=$?
-server_pid=
-(( code == 0 )) || fail "server exited with $code after SIGTERM"
+stop_server
 step "python examples passed"

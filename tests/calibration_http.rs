@@ -1,5 +1,5 @@
-//! `POST /v1/calibrate/experiment` and `POST /v1/calibrate` give the
-//! library's answer, so do `musculoplan calibrate-experiment` and
+//! `POST /v1/calibrate/experiment` and `POST /v1/calibrate` (through the
+//! typed client) give the library's answer, so do `musculoplan calibrate-experiment` and
 //! `musculoplan calibrate`; the fitted arm is ready to plan with; every bad
 //! input is a 4xx naming its field.
 
@@ -12,10 +12,12 @@ mod post;
 mod support;
 
 use cli::run;
+use musculoplan_api::calibration::{CalibrateRequest, ExperimentRequest, FitStatus};
+use musculoplan_api::{PlanRequest, Simulate};
 use post::post_json;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use support::{Server, as_json, client, config};
+use support::{Server, as_json, config};
 
 fn experiment() -> Value {
     json!({"count": 12, "v_min": 10.0, "v_max": 300.0, "seed": 3, "candidates": 400})
@@ -42,86 +44,64 @@ fn calibration(design: &Value) -> Value {
     json!({"measurements": measurements, "noise": {"joints": 1e-3, "point": 3e-4}})
 }
 
-async fn ok(server: &Server, path: &str, body: &Value) -> Value {
-    let r = post_json(server, path, &body.to_string()).await;
-    assert_eq!(r.status(), StatusCode::OK, "{path}");
-    r.json().await.unwrap()
+fn experiment_request() -> ExperimentRequest {
+    serde_json::from_value(experiment()).unwrap()
 }
 
 #[tokio::test]
 async fn http_cli_and_library_agree_and_the_fitted_arm_plans() {
     let server = Server::start(config(2, 8)).await;
-    let design = ok(&server, "/v1/calibrate/experiment", &experiment()).await;
-    assert_eq!(design["tensions"].as_array().unwrap().len(), 12);
-    assert_eq!(design["predicted_std"].as_array().unwrap().len(), 6);
-    let request: musculoplan_api::calibration::ExperimentRequest =
-        serde_json::from_value(experiment()).unwrap();
+    let api = server.api();
+    let request = experiment_request();
+    let design = api.calibrate_experiment(&request).await.unwrap();
+    assert_eq!(design.tensions.len(), 12);
+    assert_eq!(design.predicted_std.len(), 6);
     let library = musculoplan::calibration::design_experiment(&request).unwrap();
-    assert_eq!(design, as_json(&library));
+    assert_eq!(as_json(&design), as_json(&library));
     assert_eq!(
         run(&["calibrate-experiment"], &experiment().to_string()),
-        (0, design.clone())
+        (0, as_json(&design))
     );
 
-    let body = calibration(&design);
-    let fit = ok(&server, "/v1/calibrate", &body).await;
-    let request: musculoplan_api::calibration::CalibrateRequest =
-        serde_json::from_value(body.clone()).unwrap();
+    let body = calibration(&as_json(&design));
+    let request: CalibrateRequest = serde_json::from_value(body.clone()).unwrap();
+    let fit = api.calibrate(&request).await.unwrap();
     assert_eq!(
-        fit,
+        as_json(&fit),
         as_json(&musculoplan::calibration::calibrate(&request).unwrap())
     );
-    assert_eq!(run(&["calibrate"], &body.to_string()), (0, fit.clone()));
-    assert_eq!(fit["status"], "converged");
-    assert_eq!(fit["rejected"], json!([]));
-    assert_eq!(fit["residuals"].as_array().unwrap().len(), 12);
-    assert_eq!(
-        fit["observability"]["singular_values"]
-            .as_array()
-            .unwrap()
-            .len(),
-        24
-    );
+    assert_eq!(run(&["calibrate"], &body.to_string()), (0, as_json(&fit)));
+    assert_eq!(fit.status, FitStatus::Converged);
+    assert!(fit.rejected.is_empty(), "{:?}", fit.rejected);
+    assert_eq!(fit.residuals.len(), 12);
+    assert_eq!(fit.observability.singular_values.len(), 24);
     // Exact rest poses of the default arm: the fit is the default arm.
-    let defaults = ok_get(&server, "/v1/defaults").await;
-    for (got, want) in fit["arm"]["muscles"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(defaults["muscles"].as_array().unwrap())
-    {
-        for end in ["origin", "insertion"] {
+    let defaults = api.defaults().await.unwrap();
+    let fitted = fit.arm.muscles.as_ref().unwrap();
+    for (got, want) in fitted.iter().zip(defaults.muscles.as_ref().unwrap()) {
+        for (end, g, w) in [
+            ("origin", got.origin.at, want.origin.at),
+            ("insertion", got.insertion.at, want.insertion.at),
+        ] {
             for c in 0..2 {
-                let (g, w) = (
-                    got[end]["at"][c].as_f64().unwrap(),
-                    want[end]["at"][c].as_f64().unwrap(),
-                );
-                assert!((g - w).abs() < 1e-9, "{end}: {g} vs {w}");
+                assert!((g[c] - w[c]).abs() < 1e-9, "{end}: {} vs {}", g[c], w[c]);
             }
         }
     }
     // The fitted arm is a plan's `arm` as it stands.
-    let plan = ok(
-        &server,
-        "/v1/plan",
-        &json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "arm": fit["arm"], "simulate": false}),
-    )
-    .await;
-    assert_eq!(plan["stability"]["stable"], true);
+    let mut plan = PlanRequest::new([0.2, 0.4], [-0.2, 0.2]);
+    plan.arm = Some(fit.arm);
+    plan.simulate = Some(Simulate::Enabled(false));
+    assert!(api.plan(&plan).await.unwrap().stability.stable);
     server.stop().await;
-}
-
-async fn ok_get(server: &Server, path: &str) -> Value {
-    let r = client().get(server.url(path)).send().await.unwrap();
-    assert_eq!(r.status(), StatusCode::OK);
-    r.json().await.unwrap()
 }
 
 #[tokio::test]
 async fn bad_inputs_are_refused_naming_the_field() {
     let server = Server::start(config(1, 4)).await;
-    let design = ok(&server, "/v1/calibrate/experiment", &experiment()).await;
-    let good = calibration(&design);
+    let api = server.api();
+    let design = api.calibrate_experiment(&experiment_request()).await;
+    let good = calibration(&as_json(&design.unwrap()));
     let patched = |f: &dyn Fn(&mut Value)| {
         let mut b = good.clone();
         f(&mut b);
@@ -130,14 +110,12 @@ async fn bad_inputs_are_refused_naming_the_field() {
     let unstable = {
         // The paper's shaped tension at Table 3's E with no stiffness floor:
         // its goal is a saddle of the potential, no stable rest pose.
-        let plan = ok(
-            &server,
-            "/v1/plan",
-            &json!({"start": [-0.2, 0.3], "goal": [-0.306, 0.194], "arrival_time": 1.4,
-                    "min_stiffness": null, "simulate": false}),
-        )
-        .await;
-        json!({"tension": plan["tension"], "joints": plan["goal_joint"]})
+        let mut request = PlanRequest::new([-0.2, 0.3], [-0.306, 0.194]);
+        request.arrival_time = 1.4;
+        request.min_stiffness = None;
+        request.simulate = Some(Simulate::Enabled(false));
+        let plan = api.plan(&request).await.unwrap();
+        json!({"tension": plan.tension, "joints": plan.goal_joint})
     };
     let calibrate_cases: Vec<(String, StatusCode, &str, &str)> = vec![
         (

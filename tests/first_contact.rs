@@ -1,6 +1,7 @@
 //! What a new user hits first, over real HTTP: figures that draw the
-//! method that planned, fields that are never silently ignored, shapes and
-//! encodings refused (or decoded) with a message that says what to do.
+//! method that planned, fields that are never silently ignored (through the
+//! typed client), shapes and encodings refused (or decoded) with a message
+//! that says what to do (raw bodies and headers).
 
 // Only part of the shared server helpers is used here.
 #[allow(dead_code)]
@@ -8,6 +9,7 @@ mod support;
 
 use std::io::Write;
 
+use musculoplan_api::PlanRequest;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, client, config};
@@ -46,58 +48,57 @@ fn gzip(bytes: &[u8]) -> Vec<u8> {
     enc.finish().unwrap()
 }
 
+/// A request as the typed client sends it.
+fn typed(body: Value) -> PlanRequest {
+    serde_json::from_value(body).unwrap()
+}
+
 #[tokio::test]
 async fn a_figure_draws_the_method_that_planned_and_says_why_the_other_is_missing() {
     let server = Server::start(config(2, 8)).await;
+    let api = server.api();
     // Shaped (the default) plans; conventional needs m3 = 62.45 N > 60 N.
-    let body = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "v_max": 60});
-    let r = post(&server, "/v1/plot/path", body.to_string().as_bytes(), &[]).await;
-    assert_eq!(r.status(), StatusCode::OK);
+    let body = typed(json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "v_max": 60}));
+    let figure = api.plot("path", &body).await.unwrap();
     assert_eq!(
-        r.headers()["musculoplan-omitted-method"],
-        "conventional: infeasible"
+        figure.omitted_method.as_deref(),
+        Some("conventional: infeasible")
     );
-    let svg = r.text().await.unwrap();
+    let svg = String::from_utf8(figure.bytes).unwrap();
     assert!(svg.contains("conventional method not shown"), "{svg:.300}");
     assert!(svg.contains("62.45"), "the figure gives the reason");
     // The plan itself is fine.
-    let r = post(&server, "/v1/plan", body.to_string().as_bytes(), &[]).await;
-    assert_eq!(r.status(), StatusCode::OK);
+    api.plan(&body).await.unwrap();
 
     // The reverse: a conventional request whose shaped comparison fails
     // (the default arrangement cannot hold the negative elbow branch stiff).
-    let body = json!({"start": [0.2, 0.4], "goal": [0.0, 0.3], "method": "conventional",
-                      "arm": {"elbow": "negative"}});
-    let plan = post(&server, "/v1/plan", body.to_string().as_bytes(), &[]).await;
-    assert_eq!(plan.status(), StatusCode::OK);
+    let body = typed(json!({"start": [0.2, 0.4], "goal": [0.0, 0.3], "method": "conventional",
+                            "arm": {"elbow": "negative"}}));
+    api.plan(&body).await.unwrap();
     for kind in ["path", "timeseries", "tension", "potential"] {
-        let r = post(
-            &server,
-            &format!("/v1/plot/{kind}"),
-            body.to_string().as_bytes(),
-            &[],
-        )
-        .await;
-        assert_eq!(r.status(), StatusCode::OK, "{kind}");
-        let omitted = r.headers()["musculoplan-omitted-method"]
-            .to_str()
-            .unwrap()
-            .to_owned();
+        let figure = api.plot(kind, &body).await.unwrap();
+        let omitted = figure.omitted_method.unwrap_or_default();
         assert!(omitted.starts_with("shaped: "), "{kind}: {omitted}");
         assert!(
-            r.text().await.unwrap().contains("shaped method not shown"),
+            String::from_utf8(figure.bytes)
+                .unwrap()
+                .contains("shaped method not shown"),
             "{kind}"
         );
     }
 
     // The requested method failing is still the 422.
-    let body =
-        json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional", "v_max": 60});
-    let (status, code, field, _) =
-        refusal(post(&server, "/v1/plot/path", body.to_string().as_bytes(), &[]).await).await;
+    let body = typed(
+        json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional", "v_max": 60}),
+    );
+    let e = api.plot("path", &body).await.unwrap_err();
     assert_eq!(
-        (status, code.as_str(), field.as_deref()),
-        (StatusCode::UNPROCESSABLE_ENTITY, "infeasible", Some("k_e"))
+        (e.status(), e.code(), e.field()),
+        (
+            Some(StatusCode::UNPROCESSABLE_ENTITY),
+            Some("infeasible"),
+            Some("k_e")
+        )
     );
     server.stop().await;
 }
@@ -105,14 +106,11 @@ async fn a_figure_draws_the_method_that_planned_and_says_why_the_other_is_missin
 #[tokio::test]
 async fn a_k_e_sent_with_the_shaped_method_is_refused_not_ignored() {
     let server = Server::start(config(1, 4)).await;
-    let body = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "k_e": [1, 2, 3, 4, 5, 6]});
-    let (status, code, field, message) =
-        refusal(post(&server, "/v1/plan", body.to_string().as_bytes(), &[]).await).await;
-    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
-    assert_eq!(
-        (code.as_str(), field.as_deref()),
-        ("invalid_request", Some("k_e"))
-    );
+    let body = typed(json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "k_e": [1, 2, 3, 4, 5, 6]}));
+    let e = server.api().plan(&body).await.unwrap_err();
+    assert_eq!(e.status(), Some(StatusCode::UNPROCESSABLE_ENTITY));
+    assert_eq!((e.code(), e.field()), (Some("invalid_request"), Some("k_e")));
+    let message = &e.detail().unwrap().message;
     assert!(message.contains("conventional"), "{message}");
     server.stop().await;
 }

@@ -1,5 +1,6 @@
-//! Every endpoint's happy path over real HTTP, checked against the
-//! library's own results for the same input.
+//! Every endpoint's happy path over real HTTP, through the typed client,
+//! checked against the library's own results for the same input; the
+//! headers (content type, request ids, CORS, gzip) over raw HTTP.
 
 #[path = "support/compare.rs"]
 mod compare;
@@ -7,6 +8,7 @@ mod support;
 
 use compare::{assert_same, without_timing};
 use musculoplan::{planner, scenarios};
+use musculoplan_api::batch::{BatchRequest, BatchResult};
 use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions, Solver};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -24,18 +26,6 @@ fn request(goal: [f64; 2], method: Method) -> PlanRequest {
     r
 }
 
-async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = client()
-        .post(server.url(path))
-        .json(body)
-        .send()
-        .await
-        .unwrap();
-    let status = r.status();
-    assert_eq!(r.headers()["content-type"], "application/json", "{path}");
-    (status, r.json().await.unwrap())
-}
-
 async fn get(server: &Server, path: &str) -> (StatusCode, Value) {
     let r = client().get(server.url(path)).send().await.unwrap();
     (r.status(), r.json().await.unwrap())
@@ -44,6 +34,7 @@ async fn get(server: &Server, path: &str) -> (StatusCode, Value) {
 #[tokio::test]
 async fn plan_equals_the_library_for_every_method_and_solver() {
     let server = Server::start(config(2, 8)).await;
+    let api = server.api();
     for (method, solver) in [
         (Method::Conventional, Solver::Socp),
         (Method::Shaped, Solver::Socp),
@@ -51,23 +42,18 @@ async fn plan_equals_the_library_for_every_method_and_solver() {
     ] {
         let mut req = request([-0.2, 0.2], method);
         req.solver = solver;
-        let (status, body) = post(&server, "/v1/plan", &as_json(&req)).await;
-        assert_eq!(status, StatusCode::OK, "{body}");
+        let got = api.plan(&req).await.unwrap();
         let want = planner::plan(&req).unwrap();
         assert_same(
-            &without_timing(body.clone()),
+            &without_timing(as_json(&got)),
             &without_timing(as_json(&want)),
             &format!("{method:?}/{solver:?} plan"),
         );
         // The wire shape of docs/model.md §17, not merely equal to something.
-        assert_eq!(body["method"], as_json(&method));
-        assert_eq!(body["tension"].as_array().unwrap().len(), 6);
-        assert_eq!(
-            body["desired"]["t"].as_array().unwrap().len(),
-            req.samples as usize
-        );
-        assert!(body["simulation"]["t"].as_array().unwrap().len() > 10);
-        assert!(body["metrics"]["final_error"].is_f64());
+        assert_eq!(got.method, method);
+        assert_eq!(got.desired.t.len(), req.samples as usize);
+        assert!(got.simulation.as_ref().unwrap().t.len() > 10);
+        assert!(got.metrics.as_ref().unwrap().final_error.is_finite());
     }
     server.stop().await;
 }
@@ -75,26 +61,25 @@ async fn plan_equals_the_library_for_every_method_and_solver() {
 #[tokio::test]
 async fn every_scenario_plans_over_http_as_in_the_library() {
     let server = Server::start(config(2, 16)).await;
-    let (status, list) = get(&server, "/v1/scenarios").await;
-    assert_eq!(status, StatusCode::OK);
-    let want: serde_json::Map<String, Value> = scenarios::all()
-        .into_iter()
-        .map(|(n, r)| (n, as_json(&r)))
-        .collect();
-    assert_same(&list, &Value::Object(want.clone()), "scenario list");
+    let api = server.api();
+    let list = api.scenarios().await.unwrap();
+    let want: std::collections::BTreeMap<String, PlanRequest> =
+        scenarios::all().into_iter().collect();
+    assert_same(&as_json(&list), &as_json(&want), "scenario list");
     assert_eq!(want.len(), 9, "fig4 and table3-a..h");
     for (name, req) in &want {
-        let (status, one) = get(&server, &format!("/v1/scenarios/{name}")).await;
-        assert_eq!(status, StatusCode::OK);
-        assert_same(&one, req, name);
+        let one = api.scenario(name).await.unwrap();
+        assert_same(&as_json(&one), &as_json(req), name);
         // Ready to POST: the preset plans, conventionally here to keep it short.
-        let mut req: PlanRequest = serde_json::from_value(one).unwrap();
+        let mut req = one;
         req.method = Method::Conventional;
         req.simulate = Some(Simulate::Enabled(false));
-        let (status, plan) = post(&server, "/v1/plan", &as_json(&req)).await;
-        assert_eq!(status, StatusCode::OK, "{name}: {plan}");
+        let plan = api
+            .plan(&req)
+            .await
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_same(
-            &without_timing(plan),
+            &without_timing(as_json(&plan)),
             &without_timing(as_json(&planner::plan(&req).unwrap())),
             name,
         );
@@ -105,29 +90,33 @@ async fn every_scenario_plans_over_http_as_in_the_library() {
 #[tokio::test]
 async fn batch_answers_in_order_with_per_request_errors() {
     let server = Server::start(config(2, 8)).await;
-    let reqs = vec![
+    let requests = vec![
         request([-0.2, 0.2], Method::Conventional),
         request([0.9, 0.0], Method::Conventional), // unreachable
         request([-0.1, 0.3], Method::Shaped),
         request([0.0, 0.35], Method::Conventional),
     ];
-    let (status, body) = post(&server, "/v1/batch", &json!({ "requests": as_json(&reqs) })).await;
-    assert_eq!(status, StatusCode::OK, "{body}");
-    let results = body["results"].as_array().unwrap();
-    assert_eq!(results.len(), reqs.len());
-    for (i, (got, req)) in results.iter().zip(&reqs).enumerate() {
+    let batch = BatchRequest {
+        requests: requests.clone(),
+    };
+    let results = server.api().batch(&batch).await.unwrap().results;
+    assert_eq!(results.len(), requests.len());
+    for (i, (got, req)) in results.iter().zip(&requests).enumerate() {
         let want = match planner::plan(req) {
             Ok(plan) => without_timing(as_json(&plan)),
             Err(e) => as_json(&e.to_body()),
         };
         assert_same(
-            &without_timing(got.clone()),
+            &without_timing(as_json(got)),
             &want,
             &format!("results[{i}]"),
         );
     }
-    assert_eq!(results[1]["error"]["code"], "unreachable");
-    assert_eq!(results[1]["error"]["field"], "goal");
+    let BatchResult::Error(e) = &results[1] else {
+        panic!("results[1] planned: {:?}", results[1]);
+    };
+    assert_eq!(e.error.code, "unreachable");
+    assert_eq!(e.error.field.as_deref(), Some("goal"));
     server.stop().await;
 }
 
@@ -136,37 +125,40 @@ async fn potential_grid_equals_the_library() {
     let server = Server::start(config(1, 4)).await;
     let body = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional",
                       "potential": {"x": [-0.6, 0.6], "y": [-0.1, 0.6], "resolution": [25, 15]}});
-    let (status, grid) = post(&server, "/v1/potential", &body).await;
-    assert_eq!(status, StatusCode::OK, "{grid}");
     let req: PlanRequest = serde_json::from_value(body).unwrap();
-    assert_same(&grid, &as_json(&planner::potential(&req).unwrap()), "grid");
-    let rows = grid["values"].as_array().unwrap();
-    assert_eq!((rows.len(), rows[0].as_array().unwrap().len()), (15, 25));
-    // x = ±0.6 is outside the 0.549 m reach: those cells are null.
-    assert!(rows.iter().all(|r| r[0].is_null() && r[24].is_null()));
-    assert!(
-        rows.iter()
-            .flat_map(|r| r.as_array().unwrap())
-            .any(Value::is_f64)
+    let grid = server.api().potential(&req).await.unwrap();
+    assert_same(
+        &as_json(&grid),
+        &as_json(&planner::potential(&req).unwrap()),
+        "grid",
     );
+    let rows = &grid.values;
+    assert_eq!((rows.len(), rows[0].len()), (15, 25));
+    // x = ±0.6 is outside the 0.549 m reach: those cells are null.
+    assert!(rows.iter().all(|r| r[0].is_none() && r[24].is_none()));
+    assert!(rows.iter().flatten().any(Option::is_some));
     server.stop().await;
 }
 
 #[tokio::test]
 async fn defaults_health_readiness() {
     let server = Server::start(config(3, 5)).await;
-    let (status, defaults) = get(&server, "/v1/defaults").await;
-    assert_eq!(status, StatusCode::OK);
-    assert_same(&defaults, &as_json(&planner::defaults()), "defaults");
+    let api = server.api();
+    let defaults = api.defaults().await.unwrap();
+    assert_same(
+        &as_json(&defaults),
+        &as_json(&planner::defaults()),
+        "defaults",
+    );
     // As a request carries it: plans exactly like the implicit default arm.
     let mut explicit = request([-0.2, 0.2], Method::Conventional);
-    explicit.arm = Some(serde_json::from_value(defaults).unwrap());
+    explicit.arm = Some(defaults);
     let implicit = request([-0.2, 0.2], Method::Conventional);
-    let (_, a) = post(&server, "/v1/plan", &as_json(&explicit)).await;
-    let (_, b) = post(&server, "/v1/plan", &as_json(&implicit)).await;
+    let a = api.plan(&explicit).await.unwrap();
+    let b = api.plan(&implicit).await.unwrap();
     assert_same(
-        &without_timing(a),
-        &without_timing(b),
+        &without_timing(as_json(&a)),
+        &without_timing(as_json(&b)),
         "explicit default arm",
     );
 
@@ -191,11 +183,12 @@ async fn defaults_health_readiness() {
 #[tokio::test]
 async fn metrics_count_requests_per_route() {
     let server = Server::start(config(1, 4)).await;
-    let req = as_json(&request([-0.2, 0.2], Method::Conventional));
+    let api = server.api();
+    let req = request([-0.2, 0.2], Method::Conventional);
     for _ in 0..3 {
-        post(&server, "/v1/plan", &req).await;
+        api.plan(&req).await.unwrap();
     }
-    get(&server, "/v1/scenarios/fig4").await;
+    api.scenario("fig4").await.unwrap();
     let r = client().get(server.url("/metrics")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK);
     assert!(
@@ -300,8 +293,26 @@ async fn request_ids_cors_and_gzip() {
         "{methods}"
     );
 
-    // gzip when asked for (large bodies such as simulations shrink a lot).
+    // Every JSON route says so (the typed client does not look).
     let req = as_json(&request([-0.2, 0.2], Method::Conventional));
+    let mut with_grid = req.clone();
+    with_grid["potential"] = json!({"x": [-0.3, 0.3], "y": [0.1, 0.5], "resolution": [3, 3]});
+    for (path, body) in [
+        ("/v1/plan", req.clone()),
+        ("/v1/batch", json!({"requests": [req.clone()]})),
+        ("/v1/potential", with_grid),
+    ] {
+        let r = client()
+            .post(server.url(path))
+            .json(&body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), StatusCode::OK, "{path}");
+        assert_eq!(r.headers()["content-type"], "application/json", "{path}");
+    }
+
+    // gzip when asked for (large bodies such as simulations shrink a lot).
     let r = client()
         .post(server.url("/v1/plan"))
         .header("accept-encoding", "gzip")

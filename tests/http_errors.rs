@@ -1,5 +1,7 @@
 //! Every error status the service can answer, provoked over real HTTP; each
 //! body must be the error object of docs/model.md §17 (never plain text).
+//! Raw HTTP throughout (malformed bodies, headers, statuses), and the typed
+//! client where a well-formed request is refused.
 
 #[path = "support/post.rs"]
 mod post;
@@ -8,6 +10,7 @@ mod support;
 use musculoplan::http::Config;
 use musculoplan::planner;
 use musculoplan_api::PlanRequest;
+use musculoplan_api::client::ClientError;
 use post::post_json;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -154,9 +157,22 @@ async fn invalid_requests_are_422_naming_the_field() {
         let r = post_json(&server, "/v1/plan", &body.to_string()).await;
         let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, code).await;
         assert_eq!(e["error"]["field"], field, "{body} → {e}");
-        // Planner errors are exactly the library's.
+        // Planner errors are exactly the library's, and the typed client
+        // hands them over as they came.
         if let Ok(req) = serde_json::from_value::<PlanRequest>(body.clone()) {
-            assert_eq!(e, as_json(&planner::plan(&req).unwrap_err().to_body()));
+            let want = planner::plan(&req).unwrap_err().to_body();
+            assert_eq!(e, as_json(&want));
+            match server.api().plan(&req).await {
+                Err(ClientError::Api {
+                    status,
+                    body,
+                    retry_after,
+                }) => {
+                    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+                    assert_eq!((body, retry_after), (want, None));
+                }
+                other => panic!("{field}: {other:?}"),
+            }
         }
     }
     // 1e999 is beyond f64: refused as non-finite (as the CLI does) at its
@@ -306,6 +322,12 @@ async fn unknown_paths_and_methods_are_json_404_405() {
         e["error"]["message"].as_str().unwrap().contains("table3-a"),
         "lists the known names"
     );
+
+    // The typed client's error is the same object.
+    let e = server.api().scenario("fig5").await.unwrap_err();
+    assert_eq!(e.status(), Some(StatusCode::NOT_FOUND));
+    assert_eq!((e.code(), e.field()), (Some("not_found"), Some("name")));
+    assert!(e.to_string().contains("table3-a"), "{e}");
 
     let r = client().get(server.url("/v1/plan")).send().await.unwrap();
     assert_eq!(r.headers()["allow"], "POST");

@@ -102,6 +102,70 @@ fn every_route_is_documented_with_its_errors() {
 }
 
 #[test]
+fn tagged_unions_are_one_of_references_with_a_discriminator() {
+    let doc: Value = serde_json::to_value(openapi::openapi()).unwrap();
+    let schemas = doc["components"]["schemas"].as_object().unwrap();
+    // No inline `allOf` alternative anywhere (utoipa's form of a tagged
+    // enum, which generators cannot dispatch on).
+    fn one_of_items<'a>(v: &'a Value, out: &mut Vec<&'a Value>) {
+        match v {
+            Value::Object(map) => {
+                if let Some(Value::Array(items)) = map.get("oneOf") {
+                    out.extend(items);
+                }
+                map.values().for_each(|v| one_of_items(v, out));
+            }
+            Value::Array(items) => items.iter().for_each(|v| one_of_items(v, out)),
+            _ => {}
+        }
+    }
+    let mut items = Vec::new();
+    one_of_items(&doc, &mut items);
+    for item in items {
+        assert!(item.get("allOf").is_none(), "an inline allOf in a oneOf: {item}");
+    }
+    for (union, tags) in [
+        ("ClientMessage", &["hello", "heartbeat"][..]),
+        (
+            "ServerMessage",
+            &["welcome", "frame", "heartbeat", "execution", "estop"][..],
+        ),
+    ] {
+        let schema = &schemas[union];
+        let d = &schema["discriminator"];
+        assert_eq!(d["propertyName"], "type", "{union}");
+        let mapping = d["mapping"].as_object().unwrap();
+        let mut keys: Vec<&str> = mapping.keys().map(String::as_str).collect();
+        let mut want = tags.to_vec();
+        keys.sort();
+        want.sort();
+        assert_eq!(keys, want, "{union}");
+        let refs: Vec<&Value> = schema["oneOf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| &i["$ref"])
+            .collect();
+        for (tag, target) in mapping {
+            assert!(refs.contains(&target), "{union}: {target} not in oneOf");
+            let name = target
+                .as_str()
+                .unwrap()
+                .strip_prefix("#/components/schemas/")
+                .unwrap();
+            // The alternative holds the tag, required, with its one value.
+            let tag_object = &schemas[name]["allOf"][1];
+            assert_eq!(tag_object["required"], serde_json::json!(["type"]), "{name}");
+            assert_eq!(
+                tag_object["properties"]["type"]["enum"],
+                serde_json::json!([tag]),
+                "{name}"
+            );
+        }
+    }
+}
+
+#[test]
 fn error_examples_use_the_wire_codes() {
     // Each documented error example's code maps back to the documented status.
     let doc: Value = serde_json::to_value(openapi::openapi()).unwrap();

@@ -1,16 +1,18 @@
 //! `POST /v1/plot/{kind}` and the planner page at `/` over real HTTP: the
 //! figures are exactly the library's, errors are the JSON error object,
 //! the work runs on the bounded pool, and the page and its assets reference
-//! nothing outside the server.
+//! nothing outside the server. Figures come through the typed client;
+//! malformed bodies and the page's headers over raw HTTP.
 
 mod support;
 
 use std::sync::mpsc;
 use std::time::Duration;
 
-use musculoplan::http::plot::OMITTED_METHOD;
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::scenarios;
+use musculoplan_api::PlanRequest;
+use musculoplan_api::client::ClientError;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -22,6 +24,11 @@ async fn post(server: &Server, path: &str, body: &Value) -> reqwest::Response {
         .send()
         .await
         .unwrap()
+}
+
+/// A request as the typed client sends it.
+fn typed(body: Value) -> PlanRequest {
+    serde_json::from_value(body).unwrap()
 }
 
 fn quick_fig4() -> Value {
@@ -41,20 +48,20 @@ fn quick_study() -> Value {
 #[tokio::test]
 async fn every_kind_is_the_library_figure_as_image_svg_xml() {
     let server = Server::start(config(2, 8)).await;
+    let api = server.api();
     for kind in PlotKind::ALL {
         let body = match kind {
             PlotKind::Robustness => quick_study(),
             _ => quick_fig4(),
         };
-        let req: musculoplan_api::PlanRequest = serde_json::from_value(body.clone()).unwrap();
-        let r = post(&server, &format!("/v1/plot/{kind}"), &body).await;
-        assert_eq!(r.status(), StatusCode::OK, "{kind}");
-        assert_eq!(r.headers()["content-type"], "image/svg+xml");
-        assert!(
-            r.headers().get(OMITTED_METHOD).is_none(),
+        let req = typed(body);
+        let figure = api.plot(&kind.to_string(), &req).await.unwrap();
+        assert_eq!(figure.content_type, "image/svg+xml");
+        assert_eq!(
+            figure.omitted_method, None,
             "{kind}: every method plans for Fig. 4"
         );
-        let svg = r.text().await.unwrap();
+        let svg = String::from_utf8(figure.bytes).unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap();
         assert_eq!(doc.root_element().tag_name().name(), "svg");
         // The same renderer on the same request: byte for byte.
@@ -75,30 +82,18 @@ async fn every_kind_is_the_library_figure_as_image_svg_xml() {
 #[tokio::test]
 async fn bad_kinds_and_bad_requests_are_json_errors() {
     let server = Server::start(config(1, 4)).await;
-    let r = post(&server, "/v1/plot/fig7", &quick_fig4()).await;
-    assert_eq!(r.status(), StatusCode::NOT_FOUND);
-    let e: Value = r.json().await.unwrap();
-    assert_eq!(e["error"]["code"], "not_found");
-    assert_eq!(e["error"]["field"], "kind");
-    assert!(
-        e["error"]["message"]
-            .as_str()
-            .unwrap()
-            .contains("timeseries")
-    );
+    let api = server.api();
+    let e = api.plot("fig7", &typed(quick_fig4())).await.unwrap_err();
+    assert_eq!(e.status(), Some(StatusCode::NOT_FOUND));
+    assert_eq!((e.code(), e.field()), (Some("not_found"), Some("kind")));
+    assert!(e.detail().unwrap().message.contains("timeseries"), "{e}");
 
-    let r = post(
-        &server,
-        "/v1/plot/path",
-        &json!({"start": [0.2, 0.4], "goal": [0.9, 0.2]}),
-    )
-    .await;
-    assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
-    let e: Value = r.json().await.unwrap();
-    assert_eq!(
-        (e["error"]["code"].as_str(), e["error"]["field"].as_str()),
-        (Some("unreachable"), Some("goal"))
-    );
+    let unreachable = PlanRequest::new([0.2, 0.4], [0.9, 0.2]);
+    let e = api.plot("path", &unreachable).await.unwrap_err();
+    assert_eq!(e.status(), Some(StatusCode::UNPROCESSABLE_ENTITY));
+    assert_eq!((e.code(), e.field()), (Some("unreachable"), Some("goal")));
+
+    // What the typed client cannot send: an unknown field, no content type.
 
     let r = post(
         &server,
@@ -149,11 +144,11 @@ async fn the_omitted_method_header_names_every_method_left_out() {
             &["shaped", "conventional"][..],
         ),
     ] {
+        let body = typed(body.clone());
         for kind in ["path", "timeseries", "tension", "potential"] {
-            let r = post(&server, &format!("/v1/plot/{kind}"), body).await;
-            assert_eq!(r.status(), StatusCode::OK, "{kind}");
-            assert_eq!(r.headers()[OMITTED_METHOD], header, "{kind}");
-            let svg = r.text().await.unwrap();
+            let figure = server.api().plot(kind, &body).await.unwrap();
+            assert_eq!(figure.omitted_method.as_deref(), Some(header), "{kind}");
+            let svg = String::from_utf8(figure.bytes).unwrap();
             let doc = roxmltree::Document::parse(&svg).unwrap();
             let shown_text = texts(&doc);
             for omitted in header.split(", ") {
@@ -191,19 +186,15 @@ fn texts(doc: &roxmltree::Document<'_>) -> Vec<String> {
 #[tokio::test]
 async fn the_robustness_figure_draws_every_plant_and_the_studys_percentiles() {
     let server = Server::start(config(2, 8)).await;
-    let body = quick_study();
-    let r = post(&server, "/v1/plot/robustness", &body).await;
-    assert_eq!(r.status(), StatusCode::OK);
-    assert_eq!(r.headers()["content-type"], "image/svg+xml");
-    assert!(r.headers().get(OMITTED_METHOD).is_none());
-    let svg = r.text().await.unwrap();
-    let r = post(&server, "/v1/robustness", &body).await;
-    assert_eq!(r.status(), StatusCode::OK);
-    let report: Value = r.json().await.unwrap();
-    assert!(
-        report.get("plants").is_none(),
-        "the caller did not ask for them"
-    );
+    let api = server.api();
+    let body = typed(quick_study());
+    let figure = api.plot("robustness", &body).await.unwrap();
+    assert_eq!(figure.content_type, "image/svg+xml");
+    assert_eq!(figure.omitted_method, None);
+    let svg = String::from_utf8(figure.bytes).unwrap();
+    let report = api.robustness(&body).await.unwrap();
+    assert!(report.plants.is_none(), "the caller did not ask for them");
+    let report = as_json(&report);
 
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let class = |n: &roxmltree::Node<'_, '_>, c: &str| n.attribute("class") == Some(c);
@@ -370,15 +361,15 @@ async fn the_robustness_figure_takes_every_worker() {
     // Two workers, no queue, one of them busy: a plan figure still fits,
     // the study (which simulates its plants in parallel) is refused.
     let server = Server::start(config(2, 0)).await;
+    let api = server.api();
+    let (study, fig4) = (typed(quick_study()), typed(quick_fig4()));
     let (tx, job) = occupy_one_worker(&server).await;
-    let r = post(&server, "/v1/plot/robustness", &quick_study()).await;
-    assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
-    let r = post(&server, "/v1/plot/tension", &quick_fig4()).await;
-    assert_eq!(r.status(), StatusCode::OK);
+    let e = api.plot("robustness", &study).await.unwrap_err();
+    assert_eq!(e.status(), Some(StatusCode::SERVICE_UNAVAILABLE));
+    api.plot("tension", &fig4).await.unwrap();
     drop(tx);
     job.await.unwrap().unwrap();
-    let r = post(&server, "/v1/plot/robustness", &quick_study()).await;
-    assert_eq!(r.status(), StatusCode::OK);
+    api.plot("robustness", &study).await.unwrap();
     server.stop().await;
 }
 
@@ -387,19 +378,24 @@ async fn figures_run_on_the_bounded_pool() {
     // One worker, no queue: while a job holds the worker, a figure is refused
     // with 503 (not computed on the async runtime); once released it is drawn.
     let server = Server::start(config(1, 0)).await;
+    let api = server.api();
     let (tx, job) = occupy_one_worker(&server).await;
-    let body = quick_fig4();
-    let r = post(&server, "/v1/plot/tension", &body).await;
-    assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
-    assert_eq!(r.headers()["retry-after"], "1");
-    assert_eq!(
-        r.json::<Value>().await.unwrap()["error"]["code"],
-        "overloaded"
-    );
+    let body = typed(quick_fig4());
+    match api.plot("tension", &body).await {
+        Err(ClientError::Api {
+            status,
+            body,
+            retry_after,
+        }) => {
+            assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+            assert_eq!(retry_after, Some(Duration::from_secs(1)));
+            assert_eq!(body.error.code, "overloaded");
+        }
+        other => panic!("{other:?}"),
+    }
     drop(tx);
     job.await.unwrap().unwrap();
-    let r = post(&server, "/v1/plot/tension", &body).await;
-    assert_eq!(r.status(), StatusCode::OK);
+    api.plot("tension", &body).await.unwrap();
     server.stop().await;
 }
 

@@ -45,6 +45,11 @@ pub mod client;
 pub mod robustness;
 mod tagged;
 
+/// Response header of `POST /v1/plot/{kind}` naming the methods missing
+/// from a figure, and why (`conventional: infeasible`, or two
+/// comma-separated), when a method not asked for failed.
+pub const OMITTED_METHOD_HEADER: &str = "musculoplan-omitted-method";
+
 /// A planning request: the arm, start and goal, and the paper's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]

@@ -13,10 +13,8 @@ use super::openapi::{JsonBodyErrors, UnknownPlotKind};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
 
-/// Response header naming the methods missing from a figure, and why
-/// (`conventional: infeasible`, or two comma-separated), when a method not
-/// asked for failed.
-pub const OMITTED_METHOD: &str = "musculoplan-omitted-method";
+/// Response header naming the methods missing from a figure, and why.
+pub const OMITTED_METHOD: &str = musculoplan_api::OMITTED_METHOD_HEADER;
 
 /// Draw a figure: the request is planned with every method (shaped,
 /// conventional with `k_e` as given or `50·1`, and tracking) and drawn as

@@ -1,8 +1,11 @@
 //! Shared by the `http_*` integration tests: a real server on an ephemeral
-//! loopback port (comparison helpers: `compare.rs`).
+//! loopback port, called through the typed client where a test only sends
+//! and parses, or raw reqwest where it checks headers or malformed bodies
+//! (comparison helpers: `compare.rs`).
 
 use std::time::Duration;
 
+use musculoplan::bridge::hub::Hub;
 use musculoplan::http::{AppState, Config};
 use serde_json::Value;
 use tokio::sync::oneshot;
@@ -21,9 +24,14 @@ pub struct Server {
 impl Server {
     /// Start `musculoplan::http::run` with `config` on 127.0.0.1:0.
     pub async fn start(config: Config) -> Server {
+        Server::start_with_bridge(config, None).await
+    }
+
+    /// [`Server::start`] with a motor bridge (`None`: disabled).
+    pub async fn start_with_bridge(config: Config, bridge: Option<Hub>) -> Server {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let base = format!("http://{}", listener.local_addr().unwrap());
-        let state = AppState::new(config);
+        let state = AppState::with_bridge(config, bridge);
         let (shutdown, rx) = oneshot::channel::<()>();
         let task = tokio::spawn(musculoplan::http::run(listener, state.clone(), async {
             let _ = rx.await;
@@ -39,6 +47,15 @@ impl Server {
     /// Absolute URL of `path`.
     pub fn url(&self, path: &str) -> String {
         format!("{}{path}", self.base)
+    }
+
+    /// The typed client of this server (no proxy, the tests' timeout).
+    #[allow(dead_code)] // not every test file calls the typed client
+    pub fn api(&self) -> musculoplan_api::client::Client {
+        musculoplan_api::client::Client::builder(&self.base)
+            .http_client(client())
+            .build()
+            .unwrap()
     }
 
     /// Trigger graceful shutdown and wait until the server has stopped.

@@ -6,10 +6,7 @@ use reqwest::header::CONTENT_TYPE;
 use super::{Auth, Client, ClientError};
 use crate::batch::{BatchRequest, BatchResponse};
 use crate::robustness::RobustnessReport;
-use crate::{PlanRequest, PlanResponse, PotentialGrid};
-
-/// Response header of a figure naming the methods left out of it, and why.
-const OMITTED_METHOD: &str = "musculoplan-omitted-method";
+use crate::{OMITTED_METHOD_HEADER, PlanRequest, PlanResponse, PotentialGrid};
 
 /// A figure of `POST /v1/plot/{kind}`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -71,7 +68,7 @@ impl Client {
                 .map(str::to_owned)
         };
         let content_type = header(CONTENT_TYPE.as_str()).unwrap_or_default();
-        let omitted_method = header(OMITTED_METHOD);
+        let omitted_method = header(OMITTED_METHOD_HEADER);
         let bytes = response.bytes().await.map_err(ClientError::Transport)?;
         Ok(Figure {
             content_type,
