@@ -97,7 +97,13 @@ async fn executions_run_stop_and_are_refused_through_the_typed_client() {
     let api = with_token(&server, Some(TOKEN));
     let status = api.bridge_status().await.unwrap();
     assert!(!status.estop && status.rigs.is_empty(), "{status:?}");
-    assert!(api.executions(None, None).await.unwrap().executions.is_empty());
+    assert!(
+        api.executions(None, None)
+            .await
+            .unwrap()
+            .executions
+            .is_empty()
+    );
     assert_eq!(
         refusal(api.execution(999).await),
         (StatusCode::NOT_FOUND, "not_found".into())

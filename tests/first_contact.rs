@@ -72,8 +72,10 @@ async fn a_figure_draws_the_method_that_planned_and_says_why_the_other_is_missin
 
     // The reverse: a conventional request whose shaped comparison fails
     // (the default arrangement cannot hold the negative elbow branch stiff).
-    let body = typed(json!({"start": [0.2, 0.4], "goal": [0.0, 0.3], "method": "conventional",
-                            "arm": {"elbow": "negative"}}));
+    let body = typed(
+        json!({"start": [0.2, 0.4], "goal": [0.0, 0.3], "method": "conventional",
+                            "arm": {"elbow": "negative"}}),
+    );
     api.plan(&body).await.unwrap();
     for kind in ["path", "timeseries", "tension", "potential"] {
         let figure = api.plot(kind, &body).await.unwrap();
@@ -109,7 +111,10 @@ async fn a_k_e_sent_with_the_shaped_method_is_refused_not_ignored() {
     let body = typed(json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "k_e": [1, 2, 3, 4, 5, 6]}));
     let e = server.api().plan(&body).await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::UNPROCESSABLE_ENTITY));
-    assert_eq!((e.code(), e.field()), (Some("invalid_request"), Some("k_e")));
+    assert_eq!(
+        (e.code(), e.field()),
+        (Some("invalid_request"), Some("k_e"))
+    );
     let message = &e.detail().unwrap().message;
     assert!(message.contains("conventional"), "{message}");
     server.stop().await;

@@ -122,7 +122,10 @@ fn tagged_unions_are_one_of_references_with_a_discriminator() {
     let mut items = Vec::new();
     one_of_items(&doc, &mut items);
     for item in items {
-        assert!(item.get("allOf").is_none(), "an inline allOf in a oneOf: {item}");
+        assert!(
+            item.get("allOf").is_none(),
+            "an inline allOf in a oneOf: {item}"
+        );
     }
     for (union, tags) in [
         ("ClientMessage", &["hello", "heartbeat"][..]),
@@ -155,7 +158,11 @@ fn tagged_unions_are_one_of_references_with_a_discriminator() {
                 .unwrap();
             // The alternative holds the tag, required, with its one value.
             let tag_object = &schemas[name]["allOf"][1];
-            assert_eq!(tag_object["required"], serde_json::json!(["type"]), "{name}");
+            assert_eq!(
+                tag_object["required"],
+                serde_json::json!(["type"]),
+                "{name}"
+            );
             assert_eq!(
                 tag_object["properties"]["type"]["enum"],
                 serde_json::json!([tag]),

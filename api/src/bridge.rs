@@ -282,7 +282,11 @@ tagged_schema!(
     "Messages from the controller PC.",
     [
         ("hello", Hello, "First message of a session."),
-        ("heartbeat", ClientHeartbeat, "Liveness and the rig's applied state."),
+        (
+            "heartbeat",
+            ClientHeartbeat,
+            "Liveness and the rig's applied state."
+        ),
     ]
 );
 
@@ -294,8 +298,16 @@ tagged_schema!(
         ("welcome", Welcome, "Answer to a valid hello."),
         ("frame", Frame, "A set-point."),
         ("heartbeat", ServerHeartbeat, "Liveness."),
-        ("execution", ExecutionNotice, "An execution started or ended on this rig."),
-        ("estop", EstopNotice, "Emergency stop: go to the safe set-point now, without a ramp."),
+        (
+            "execution",
+            ExecutionNotice,
+            "An execution started or ended on this rig."
+        ),
+        (
+            "estop",
+            EstopNotice,
+            "Emergency stop: go to the safe set-point now, without a ramp."
+        ),
     ]
 );
 
@@ -822,8 +834,8 @@ mod tests {
 
     #[test]
     fn tagged_unions_map_every_serde_tag_to_its_component() {
-        use utoipa::openapi::schema::Schema;
         use utoipa::openapi::RefOr;
+        use utoipa::openapi::schema::Schema;
         use utoipa::{PartialSchema, ToSchema};
 
         let hello = Hello {
@@ -931,10 +943,20 @@ mod tests {
         }
         let mut components = Vec::new();
         <ClientMessage as ToSchema>::schemas(&mut components);
-        check("ClientMessage", ClientMessage::schema(), components, &client);
+        check(
+            "ClientMessage",
+            ClientMessage::schema(),
+            components,
+            &client,
+        );
         let mut components = Vec::new();
         <ServerMessage as ToSchema>::schemas(&mut components);
-        check("ServerMessage", ServerMessage::schema(), components, &server);
+        check(
+            "ServerMessage",
+            ServerMessage::schema(),
+            components,
+            &server,
+        );
     }
 
     #[test]

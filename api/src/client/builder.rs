@@ -58,7 +58,10 @@ impl ClientBuilder {
         };
         let mut base = Url::parse(&self.base_url).map_err(|e| invalid(e.to_string()))?;
         if !matches!(base.scheme(), "http" | "https") {
-            return Err(invalid(format!("scheme `{}` is not http or https", base.scheme())));
+            return Err(invalid(format!(
+                "scheme `{}` is not http or https",
+                base.scheme()
+            )));
         }
         if base.query().is_some() || base.fragment().is_some() {
             return Err(invalid("a base URL has no query or fragment".into()));

@@ -107,7 +107,11 @@ impl Client {
 
     /// `GET` the route, decoding its JSON answer.
     async fn get<T: DeserializeOwned>(&self, url: Url, auth: Auth) -> Result<T, ClientError> {
-        decode(self.send(self.request(reqwest::Method::GET, url, auth)).await?).await
+        decode(
+            self.send(self.request(reqwest::Method::GET, url, auth))
+                .await?,
+        )
+        .await
     }
 
     /// `POST` `body` as JSON (or nothing), decoding the JSON answer.
@@ -172,7 +176,10 @@ mod tests {
     #[test]
     fn routes_are_segments_below_the_base_path() {
         let c = Client::new("http://127.0.0.1:8080").unwrap();
-        assert_eq!(c.url(&["v1", "plan"]).as_str(), "http://127.0.0.1:8080/v1/plan");
+        assert_eq!(
+            c.url(&["v1", "plan"]).as_str(),
+            "http://127.0.0.1:8080/v1/plan"
+        );
         let c = Client::new("http://lab.example/musculoplan/").unwrap();
         assert_eq!(
             c.url(&["v1", "scenarios", "table3-a"]).as_str(),
@@ -187,7 +194,13 @@ mod tests {
 
     #[test]
     fn a_base_url_must_be_absolute_http() {
-        for bad in ["127.0.0.1:8080", "ftp://host/", "mailto:a@b", "http://h/?q=1", ""] {
+        for bad in [
+            "127.0.0.1:8080",
+            "ftp://host/",
+            "mailto:a@b",
+            "http://h/?q=1",
+            "",
+        ] {
             let e = Client::new(bad).unwrap_err();
             assert!(
                 matches!(e, ClientError::InvalidBaseUrl { ref url, .. } if url == bad),

@@ -45,10 +45,7 @@ impl Client {
 
     /// `POST /v1/robustness`: a Monte Carlo study of the plan on the
     /// request's `robustness` plants.
-    pub async fn robustness(
-        &self,
-        request: &PlanRequest,
-    ) -> Result<RobustnessReport, ClientError> {
+    pub async fn robustness(&self, request: &PlanRequest) -> Result<RobustnessReport, ClientError> {
         self.post(self.url(&["v1", "robustness"]), Auth::None, Some(request))
             .await
     }
