@@ -7,9 +7,9 @@
 //! seconds, newtons, newton-metres.
 //!
 //! # Client
-//! With the `client` feature, [`client::Client`] calls every route of the
+//! With the `client` feature, `client::Client` calls every route of the
 //! service with these types (async, reqwest without a TLS backend), and
-//! answers a refusal as [`client::ClientError::Api`] carrying the status and
+//! answers a refusal as `client::ClientError::Api` carrying the status and
 //! the server's [`ErrorBody`]:
 //!
 //! ```toml

@@ -2,10 +2,11 @@
 //!
 //! One method per route, taking and returning this crate's wire types;
 //! every failure is a [`ClientError`]. The methods are grouped by resource,
-//! one file each, as the server's routes are: [`planning`](Client::plan)
-//! (plan, batch, potential, plot, robustness), presets (defaults,
-//! scenarios), calibration (calibrate, experiment), the bridge (status,
-//! e-stop) and executions.
+//! one file with its own `impl Client` block each, as the server's routes
+//! are: planning (plan, batch, potential, plot, robustness), presets
+//! (defaults, scenarios), calibration (calibrate, experiment), and the
+//! bridge (status, e-stop, executions). A route of the bridge passes
+//! `Auth::Bearer`, so the token goes with it and nowhere else.
 //!
 //! The client is built on reqwest without a TLS backend (a loopback or lab
 //! network server speaks plain HTTP); see [`ClientBuilder::http_client`]
