@@ -19,13 +19,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-venv_only=0
-case ${1:-} in
-  --venv-only) venv_only=1 ;;
-  "") ;;
-  *) echo "usage: $0 [--venv-only]" >&2; exit 2 ;;
-esac
-source scripts/lib/python_server.sh
+source scripts/lib/python_server.sh "$@"
 prepare_venv scripts/generated_client/requirements.txt
 (( venv_only )) && exit 0
 

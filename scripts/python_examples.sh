@@ -17,13 +17,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-venv_only=0
-case ${1:-} in
-  --venv-only) venv_only=1 ;;
-  "") ;;
-  *) echo "usage: $0 [--venv-only]" >&2; exit 2 ;;
-esac
-source scripts/lib/python_server.sh
+source scripts/lib/python_server.sh "$@"
 out=${OUT_DIR:-$work/out}
 mkdir -p "$out"
 

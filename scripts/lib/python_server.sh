@@ -1,7 +1,8 @@
 # Shared by the scripts that drive a freshly started server from Python
 # (python_examples.sh, generated_client.sh). Source it from the repository
-# root after setting `venv_only` (1: --venv-only was given). It defines:
+# root with the script's arguments: `[--venv-only]`. It defines:
 #
+#   venv_only                1 with --venv-only (only prepare the venv)
 #   step MSG / fail MSG      progress line with the elapsed time / abort
 #   work                     a temporary directory, removed on exit
 #   prepare_venv REQS        $VENV (default: temporary) with REQS installed,
@@ -14,6 +15,12 @@
 # On exit the server is stopped and, after a failure, the end of its log
 # shown.
 
+venv_only=0
+case ${1:-} in
+  --venv-only) venv_only=1 ;;
+  "") ;;
+  *) echo "usage: $0 [--venv-only]" >&2; exit 2 ;;
+esac
 if (( venv_only )) && [[ -z ${VENV:-} ]]; then
   echo "--venv-only needs VENV=DIR (a temporary venv would be removed at once)" >&2; exit 2
 fi
