@@ -42,7 +42,9 @@
 //! - [`bridge`]: the motor bridge. Sans-IO cores (safety clamps and slew
 //!   limit, set-point profile, the checks of a tracking command, codecs,
 //!   simulated rig, the client's session core) are tested without sockets; the hub and SQLite journal are the
-//!   server side, the client and sinks the controller PC's.
+//!   server side, the client and sinks the controller PC's;
+//! - [`tls`]: the rustls configurations of the `wss://` client and the
+//!   server's `--tls-cert/--tls-key`.
 //!
 //! [`http`], [`plot`] and the bridge's server side need the `server` feature
 //! (default). Without it (`cargo build --no-default-features`) the crate is
@@ -60,3 +62,4 @@ pub mod bridge;
 pub mod http;
 #[cfg(feature = "server")]
 pub mod plot;
+pub mod tls;

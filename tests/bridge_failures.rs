@@ -7,37 +7,15 @@ mod bridge_common;
 
 use std::time::Duration;
 
-use bridge_common::{Bridge, FakeServer, Server, TOKEN, UdpProbe};
+use bridge_common::{Bridge, FakeServer, Server, TOKEN, UdpProbe, handshake};
 use musculoplan::bridge::hub::HubConfig;
 use musculoplan::bridge::journal::JournalPath;
 use musculoplan_api::bridge::{
     ExecutionNotice, ExecutionState, FrameSource, Phase, ServerMessage, SinkFrame,
 };
 use serde_json::json;
-use tokio_tungstenite::tungstenite::{self, client::IntoClientRequest};
 
 const SECS: Duration = Duration::from_secs(10);
-
-/// A WebSocket handshake with an optional Authorization header: the HTTP
-/// status and JSON body of a refusal, or 101.
-async fn handshake(url: &str, auth: Option<&str>) -> (u16, serde_json::Value) {
-    let mut req = url.into_client_request().unwrap();
-    if let Some(a) = auth {
-        req.headers_mut()
-            .insert("authorization", a.parse().unwrap());
-    }
-    match tokio_tungstenite::connect_async(req).await {
-        Ok((_ws, resp)) => (resp.status().as_u16(), serde_json::Value::Null),
-        Err(tungstenite::Error::Http(resp)) => {
-            let body = resp.body().clone().unwrap_or_default();
-            (
-                resp.status().as_u16(),
-                serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null),
-            )
-        }
-        Err(e) => panic!("handshake failed: {e}"),
-    }
-}
 
 fn long_hold(rig: &str, tension: f64) -> serde_json::Value {
     json!({"rig": rig, "tension": vec![tension; 6], "ramp": 0.2, "hold": 60.0, "release": 0.2, "rate_hz": 200})

@@ -1,4 +1,4 @@
-//! The deployed shape: `musculoplan serve --bridge-token …` and
+//! The deployed shape: `MUSCULOPLAN_BRIDGE_TOKEN=… musculoplan serve` and
 //! `musculoplan bridge …` as two processes; the journal is a file that
 //! survives the server; SIGTERM on the server closes the bridge session
 //! cleanly and the rig is left at its safe set-point.
@@ -24,16 +24,11 @@ fn free_port() -> u16 {
 
 fn serve(port: u16, token: &str, journal: &std::path::Path) -> tokio::process::Child {
     tokio::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
-        .args([
-            "serve",
-            "--listen",
-            &format!("127.0.0.1:{port}"),
-            "--bridge-token",
-            token,
-        ])
+        .args(["serve", "--listen", &format!("127.0.0.1:{port}")])
         .arg("--journal")
         .arg(journal)
-        .env_remove("MUSCULOPLAN_BRIDGE_TOKEN")
+        .env("MUSCULOPLAN_BRIDGE_TOKEN", token)
+        .env_remove("MUSCULOPLAN_BRIDGE_CREDENTIALS")
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

@@ -162,6 +162,8 @@ fn status_for(code: &str) -> u16 {
         Internal,
         BridgeDisabled,
         Unauthorized,
+        Forbidden,
+        TooManySessions,
         TooManyRigs,
         RigConnected,
         RigNotConnected,

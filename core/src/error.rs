@@ -137,6 +137,10 @@ pub enum ErrorCode {
     BridgeDisabled,
     /// The bearer token of the motor bridge is missing or wrong.
     Unauthorized,
+    /// The bridge credential is valid but its role does not allow this.
+    Forbidden,
+    /// The bridge credential already holds its most rig sessions.
+    TooManySessions,
     /// Every rig slot of the motor bridge is taken.
     TooManyRigs,
     /// The rig already has a controller connected (one per rig).
@@ -179,6 +183,8 @@ impl ErrorCode {
             ErrorCode::Internal => "internal",
             ErrorCode::BridgeDisabled => "bridge_disabled",
             ErrorCode::Unauthorized => "unauthorized",
+            ErrorCode::Forbidden => "forbidden",
+            ErrorCode::TooManySessions => "too_many_sessions",
             ErrorCode::TooManyRigs => "too_many_rigs",
             ErrorCode::RigConnected => "rig_connected",
             ErrorCode::RigNotConnected => "rig_not_connected",

@@ -2,15 +2,22 @@
 //! every frame sent, appended to an embedded SQLite database, so that a lab
 //! can reconstruct what the motors were told.
 //!
-//! Schema (version 1):
+//! Schema (version 2):
 //! - `executions(id, rig, created, request, state, reason, started, ended,
-//!   frames_sent, status)`: `request` is the `POST /v1/executions` body as
-//!   JSON, `status` the latest [`ExecutionStatus`] as JSON;
+//!   frames_sent, status, credential)`: `request` is the `POST /v1/executions` body as
+//!   JSON, `status` the latest [`ExecutionStatus`] as JSON, `credential`
+//!   the id of the operator credential that started it;
 //! - `frames(execution, first_seq, count, data)`: the frames sent, in
 //!   batches; `data` is `count` records of 65 bytes, little-endian:
 //!   `u64 seq, f64 t, u8 phase (0 ramp, 1 hold, 2 release, 3 safe),
 //!   6 × f64 tension \[N\]` — the exact values sent, not the sink's `f32`;
-//! - `events(execution, time, kind, detail)`: stops, e-stops, aborts.
+//! - `events(execution, time, kind, detail, credential)`: stops, e-stops,
+//!   aborts; `credential` is who caused it (the operator who stopped, the
+//!   credential that pressed the e-stop, the rig session's credential for
+//!   what its side caused), `NULL` for the server's own (shutdown).
+//!
+//! A version-1 database gains the `credential` columns when opened; its
+//! earlier rows keep `NULL` there (recorded before credentials existed).
 //!
 //! SQLite calls block, so they never run on the async runtime: creation and
 //! reads run on `spawn_blocking`; updates, frame batches and events go
@@ -74,9 +81,13 @@ enum Op {
         time: f64,
         kind: &'static str,
         detail: String,
+        credential: Option<String>,
     },
     Flush(oneshot::Sender<()>),
 }
+
+/// A journalled event: `(time, kind, detail, credential)`.
+pub type Event = (f64, String, String, Option<String>);
 
 /// Handle to the journal (cheap to clone).
 #[derive(Clone)]
@@ -96,7 +107,8 @@ CREATE TABLE IF NOT EXISTS executions (
     started REAL,
     ended REAL,
     frames_sent INTEGER NOT NULL DEFAULT 0,
-    status TEXT NOT NULL
+    status TEXT NOT NULL,
+    credential TEXT
 );
 CREATE INDEX IF NOT EXISTS executions_rig ON executions(rig, id);
 CREATE TABLE IF NOT EXISTS frames (
@@ -110,10 +122,26 @@ CREATE TABLE IF NOT EXISTS events (
     execution INTEGER NOT NULL REFERENCES executions(id),
     time REAL NOT NULL,
     kind TEXT NOT NULL,
-    detail TEXT NOT NULL
+    detail TEXT NOT NULL,
+    credential TEXT
 );
-PRAGMA user_version = 1;
 ";
+
+/// Brings a version-1 database (no `credential` columns) to version 2.
+fn migrate(conn: &Connection) -> Result<(), JournalError> {
+    for table in ["executions", "events"] {
+        let has: bool = conn.query_row(
+            &format!("SELECT count(*) FROM pragma_table_info('{table}') WHERE name = 'credential'"),
+            [],
+            |r| r.get::<_, i64>(0).map(|n| n > 0),
+        )?;
+        if !has {
+            conn.execute_batch(&format!("ALTER TABLE {table} ADD COLUMN credential TEXT"))?;
+        }
+    }
+    conn.pragma_update(None, "user_version", 2)?;
+    Ok(())
+}
 
 fn lock(conn: &Mutex<Connection>) -> std::sync::MutexGuard<'_, Connection> {
     // A panic while holding the lock leaves a usable connection (SQLite
@@ -205,10 +233,11 @@ fn write(conn: &mut Connection, ops: Vec<Op>) -> Result<Vec<oneshot::Sender<()>>
                 time,
                 kind,
                 detail,
+                credential,
             } => {
                 tx.execute(
-                    "INSERT INTO events (execution, time, kind, detail) VALUES (?1, ?2, ?3, ?4)",
-                    params![i64_of(id), time, kind, detail],
+                    "INSERT INTO events (execution, time, kind, detail, credential) VALUES (?1, ?2, ?3, ?4, ?5)",
+                    params![i64_of(id), time, kind, detail, credential],
                 )?;
             }
             Op::Flush(done) => flushed.push(done),
@@ -259,6 +288,7 @@ impl Journal {
             }
             conn.pragma_update(None, "synchronous", "FULL")?;
             conn.execute_batch(SCHEMA)?;
+            migrate(&conn)?;
             // Recover from a crash: nothing streams any more.
             let mut stmt = conn.prepare(
                 "SELECT id, status FROM executions WHERE state IN ('pending', 'running')",
@@ -290,18 +320,21 @@ impl Journal {
         Ok(Journal { conn, queue })
     }
 
-    /// Records a new execution and returns its id. `status.id` is ignored.
+    /// Records a new execution started by the credential `credential` and
+    /// returns its id. `status.id` is ignored.
     pub async fn create(
         &self,
         request: String,
         status: &ExecutionStatus,
+        credential: &str,
     ) -> Result<u64, JournalError> {
         let mut status = status.clone();
+        let credential = credential.to_string();
         blocking(&self.conn, move |c| {
             let tx = c.transaction()?;
             tx.execute(
-                "INSERT INTO executions (rig, created, request, state, status) VALUES (?1, ?2, ?3, ?4, '{}')",
-                params![status.rig, status.created, request, status.state.as_str()],
+                "INSERT INTO executions (rig, created, request, state, status, credential) VALUES (?1, ?2, ?3, ?4, '{}', ?5)",
+                params![status.rig, status.created, request, status.state.as_str(), credential],
             )?;
             let id = tx.last_insert_rowid() as u64;
             status.id = id;
@@ -342,14 +375,37 @@ impl Journal {
         }
     }
 
-    /// Queues an event.
-    pub fn event(&self, id: u64, time: f64, kind: &'static str, detail: String) {
+    /// Queues an event caused by `credential` (`None`: the server's own).
+    pub fn event(
+        &self,
+        id: u64,
+        time: f64,
+        kind: &'static str,
+        detail: String,
+        credential: Option<&str>,
+    ) {
         self.queue(Op::Event {
             id,
             time,
             kind,
             detail,
+            credential: credential.map(str::to_string),
         });
+    }
+
+    /// The credential id that started an execution (`None` for an unknown
+    /// id or a row recorded before credentials).
+    pub async fn credential_of(&self, id: u64) -> Result<Option<String>, JournalError> {
+        blocking(&self.conn, move |c| {
+            Ok(c.query_row(
+                "SELECT credential FROM executions WHERE id = ?1",
+                params![i64_of(id)],
+                |r| r.get(0),
+            )
+            .optional()?
+            .flatten())
+        })
+        .await
     }
 
     /// Waits until everything queued so far is committed.
@@ -415,15 +471,15 @@ impl Journal {
         Ok(out)
     }
 
-    /// Events of an execution: `(time, kind, detail)`.
-    pub async fn events_of(&self, id: u64) -> Result<Vec<(f64, String, String)>, JournalError> {
+    /// Events of an execution: `(time, kind, detail, credential)`.
+    pub async fn events_of(&self, id: u64) -> Result<Vec<Event>, JournalError> {
         blocking(&self.conn, move |c| {
             let mut stmt = c.prepare(
-                "SELECT time, kind, detail FROM events WHERE execution = ?1 ORDER BY rowid",
+                "SELECT time, kind, detail, credential FROM events WHERE execution = ?1 ORDER BY rowid",
             )?;
             let rows = stmt
                 .query_map(params![i64_of(id)], |r| {
-                    Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?))
                 })?
                 .collect::<Result<_, _>>()?;
             Ok(rows)
@@ -481,10 +537,13 @@ mod tests {
     async fn executions_frames_and_events_round_trip() {
         let j = Journal::open(JournalPath::Memory).await.unwrap();
         let a = j
-            .create("{\"rig\":\"a\"}".into(), &status("a"))
+            .create("{\"rig\":\"a\"}".into(), &status("a"), "alice")
             .await
             .unwrap();
-        let b = j.create("{}".into(), &status("b")).await.unwrap();
+        let b = j.create("{}".into(), &status("b"), "bob").await.unwrap();
+        assert_eq!(j.credential_of(a).await.unwrap().as_deref(), Some("alice"));
+        assert_eq!(j.credential_of(b).await.unwrap().as_deref(), Some("bob"));
+        assert_eq!(j.credential_of(99).await.unwrap(), None);
         assert_eq!((a, b), (1, 2));
         let mut s = j.get(a).await.unwrap().unwrap();
         assert_eq!((s.id, s.state), (a, ExecutionState::Pending));
@@ -500,7 +559,8 @@ mod tests {
             encode_frame(&mut data, &frame(seq));
         }
         j.frames(a, 301, 300, data);
-        j.event(a, 2.0e9, "stop", "requested".into());
+        j.event(a, 2.0e9, "stop", "requested".into(), Some("alice"));
+        j.event(a, 2.1e9, "abort", "server shutting down".into(), None);
         j.update(&s);
         j.flush().await.unwrap();
         assert_eq!(j.get(a).await.unwrap().unwrap(), s);
@@ -509,7 +569,20 @@ mod tests {
         assert!(frames.iter().zip(1..).all(|(f, seq)| *f == frame(seq)));
         assert_eq!(
             j.events_of(a).await.unwrap(),
-            vec![(2.0e9, "stop".to_string(), "requested".to_string())]
+            vec![
+                (
+                    2.0e9,
+                    "stop".to_string(),
+                    "requested".to_string(),
+                    Some("alice".to_string())
+                ),
+                (
+                    2.1e9,
+                    "abort".to_string(),
+                    "server shutting down".to_string(),
+                    None
+                )
+            ]
         );
         let all = j.list(None, 10).await.unwrap();
         assert_eq!(all.iter().map(|s| s.id).collect::<Vec<_>>(), [b, a]);
@@ -527,7 +600,7 @@ mod tests {
             let j = Journal::open(JournalPath::File(path.clone()))
                 .await
                 .unwrap();
-            let id = j.create("{}".into(), &status("rig")).await.unwrap();
+            let id = j.create("{}".into(), &status("rig"), "op").await.unwrap();
             let mut s = j.get(id).await.unwrap().unwrap();
             s.state = ExecutionState::Running;
             j.update(&s);
@@ -539,6 +612,71 @@ mod tests {
         let s = j.get(1).await.unwrap().unwrap();
         assert_eq!(s.state, ExecutionState::Aborted);
         assert!(s.reason.unwrap().contains("restarted"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[tokio::test]
+    async fn a_version_1_journal_gains_the_credential_columns() {
+        let dir =
+            std::env::temp_dir().join(format!("musculoplan-journal-v1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("j.sqlite3");
+        let _ = std::fs::remove_file(&path);
+        {
+            let old = Connection::open(&path).unwrap();
+            let v1 = SCHEMA.replace(",\n    credential TEXT\n", "\n").replace(
+                "CREATE INDEX IF NOT EXISTS executions_rig ON executions(rig, id);",
+                "",
+            );
+            assert!(!v1.contains("credential"), "{v1}");
+            old.execute_batch(&v1).unwrap();
+            old.pragma_update(None, "user_version", 1).unwrap();
+            let json = serde_json::to_string(&ExecutionStatus {
+                id: 1,
+                state: ExecutionState::Completed,
+                ..status("old")
+            })
+            .unwrap();
+            old.execute(
+                "INSERT INTO executions (rig, created, request, state, status) VALUES ('old', 1.0, '{}', 'completed', ?1)",
+                params![json],
+            )
+            .unwrap();
+            old.execute(
+                "INSERT INTO events (execution, time, kind, detail) VALUES (1, 2.0, 'stop', 'x')",
+                [],
+            )
+            .unwrap();
+        }
+        let j = Journal::open(JournalPath::File(path.clone()))
+            .await
+            .unwrap();
+        // The old rows are kept, with no credential; new rows carry theirs.
+        assert_eq!(j.get(1).await.unwrap().unwrap().rig, "old");
+        assert_eq!(j.credential_of(1).await.unwrap(), None);
+        assert_eq!(j.events_of(1).await.unwrap()[0].3, None);
+        let id = j
+            .create("{}".into(), &status("new"), "alice")
+            .await
+            .unwrap();
+        j.event(id, 3.0, "stop", "y".into(), Some("alice"));
+        j.flush().await.unwrap();
+        assert_eq!(j.credential_of(id).await.unwrap().as_deref(), Some("alice"));
+        assert_eq!(
+            j.events_of(id).await.unwrap()[0].3.as_deref(),
+            Some("alice")
+        );
+        let version: i64 = lock(&j.conn)
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(version, 2);
+        drop(j);
+        // Opening again is a no-op.
+        let j = Journal::open(JournalPath::File(path.clone()))
+            .await
+            .unwrap();
+        assert_eq!(j.credential_of(id).await.unwrap().as_deref(), Some("alice"));
+        drop(j);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

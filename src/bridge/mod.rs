@@ -15,7 +15,9 @@
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
 //! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
-//! - [`token`]: the bearer token, which `Debug` never prints.
+//! - [`token`]: the bearer token, which `Debug` never prints;
+//! - [`credentials`]: who may do what (operator and rig credentials, the
+//!   shared token), looked up from a token's hash (server side).
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
@@ -27,6 +29,8 @@
 pub mod client;
 pub mod codec;
 pub mod command;
+#[cfg(feature = "server")]
+pub mod credentials;
 #[cfg(feature = "server")]
 pub mod hub;
 #[cfg(feature = "server")]

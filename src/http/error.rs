@@ -50,6 +50,9 @@ pub fn status_of(code: ErrorCode) -> StatusCode {
         // busy) or the e-stop latch is a conflict the client can resolve.
         ErrorCode::BridgeDisabled | ErrorCode::TooManyRigs => StatusCode::SERVICE_UNAVAILABLE,
         ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
+        ErrorCode::Forbidden => StatusCode::FORBIDDEN,
+        // The client's own bound, not the server's state.
+        ErrorCode::TooManySessions => StatusCode::TOO_MANY_REQUESTS,
         ErrorCode::RigConnected
         | ErrorCode::RigNotConnected
         | ErrorCode::RigBusy
@@ -249,6 +252,8 @@ mod tests {
             MethodNotAllowed,
             RequestTimeout,
             Unauthorized,
+            Forbidden,
+            TooManySessions,
             RigConnected,
             RigNotConnected,
             RigBusy,

@@ -29,6 +29,7 @@ pub mod pool;
 pub mod potential;
 pub mod robustness;
 pub mod scenarios;
+pub mod tls;
 pub mod ui;
 
 use std::future::Future;
@@ -94,10 +95,28 @@ pub struct ServeArgs {
     /// Log format (the filter is `RUST_LOG`, default `info`).
     #[arg(long, env = "MUSCULOPLAN_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
-    /// Bearer token of the motor bridge (≥ 16 bytes); unset → the bridge
-    /// endpoints answer 503 (disabled, never open).
-    #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
+    /// The motor bridge's shared bearer token, one credential with every
+    /// role: read from `MUSCULOPLAN_BRIDGE_TOKEN` only (≥ 16 bytes), never
+    /// a flag, so that it does not show in `ps`.
+    #[arg(skip = shared_token_from_env())]
     pub bridge_token: Option<crate::bridge::token::Token>,
+    /// Operator and rig credentials of the motor bridge (TOML, token hashes
+    /// only; docs/bridge.md); re-read on SIGHUP. With neither this nor
+    /// MUSCULOPLAN_BRIDGE_TOKEN the bridge endpoints answer 503 (disabled,
+    /// never open).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_CREDENTIALS")]
+    pub credentials: Option<std::path::PathBuf>,
+    /// Most rig sessions one bridge credential may hold at once.
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_SESSIONS_PER_CREDENTIAL",
+          default_value_t = NonZeroUsize::new(crate::bridge::hub::MAX_SESSIONS_PER_CREDENTIAL)
+              .unwrap_or(NonZeroUsize::MIN))]
+    pub bridge_sessions_per_credential: NonZeroUsize,
+    /// TLS certificate chain (PEM, leaf first): serve HTTPS and `wss://`.
+    #[arg(long, env = "MUSCULOPLAN_TLS_CERT", requires = "tls_key")]
+    pub tls_cert: Option<std::path::PathBuf>,
+    /// TLS private key (PEM) of `--tls-cert`.
+    #[arg(long, env = "MUSCULOPLAN_TLS_KEY", requires = "tls_cert")]
+    pub tls_key: Option<std::path::PathBuf>,
     /// Execution journal (SQLite) of the motor bridge; default
     /// `$XDG_STATE_HOME/musculoplan/journal.sqlite3` (else
     /// `~/.local/state/musculoplan/journal.sqlite3`), never the working
@@ -110,6 +129,14 @@ pub struct ServeArgs {
     /// Fastest slew the bridge ever streams, whatever a rig declares [N/s].
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_SLEW", default_value_t = 5000.0)]
     pub bridge_max_slew: f64,
+}
+
+/// `MUSCULOPLAN_BRIDGE_TOKEN`, if set and not empty.
+fn shared_token_from_env() -> Option<crate::bridge::token::Token> {
+    std::env::var("MUSCULOPLAN_BRIDGE_TOKEN")
+        .ok()
+        .filter(|t| !t.is_empty())
+        .map(Into::into)
 }
 
 impl ServeArgs {
@@ -131,12 +158,21 @@ impl ServeArgs {
         Some(state.join("musculoplan").join("journal.sqlite3"))
     }
 
-    /// The bridge's configuration, if a token is set; an error when the
-    /// journal has no place to go.
+    /// The bridge's configuration, if a token or a credentials file is
+    /// set (the file is read here); an error when the file is unusable or
+    /// the journal has no place to go.
     pub fn bridge_config(&self) -> std::io::Result<Option<crate::bridge::hub::HubConfig>> {
-        let Some(token) = self.bridge_token.clone().filter(|t| !t.expose().is_empty()) else {
-            return Ok(None);
+        let token = self.bridge_token.clone().filter(|t| !t.expose().is_empty());
+        let credentials = match &self.credentials {
+            Some(path) => Some(
+                bridge::reload::read(path)
+                    .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?,
+            ),
+            None => None,
         };
+        if token.is_none() && credentials.is_none() {
+            return Ok(None);
+        }
         let journal = self.journal_path().ok_or_else(|| {
             std::io::Error::other(
                 "motor bridge: no journal path (set --journal / MUSCULOPLAN_JOURNAL, or \
@@ -152,7 +188,9 @@ impl ServeArgs {
             })?;
         }
         let mut config = crate::bridge::hub::HubConfig {
-            token: Some(token),
+            token,
+            credentials,
+            max_sessions_per_credential: self.bridge_sessions_per_credential.get(),
             journal: crate::bridge::journal::JournalPath::File(journal),
             ..Default::default()
         };
@@ -355,9 +393,6 @@ pub async fn run(
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    let upkeep = tokio::spawn(metrics::upkeep());
-    let router = app(state.clone());
-    let drain = state.clone();
     // Small responses and the bridge's set-point frames must not wait for
     // Nagle's algorithm (with delayed ACKs, tens of ms per frame).
     let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
@@ -365,6 +400,31 @@ pub async fn run(
             tracing::debug!("TCP_NODELAY: {e}");
         }
     });
+    serve_on(listener, state, shutdown).await
+}
+
+/// [`run`] over TLS with `config`: HTTPS, and `wss://` for the bridge.
+pub async fn run_tls(
+    listener: TcpListener,
+    config: Arc<rustls::ServerConfig>,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    serve_on(tls::TlsListener::new(listener, config)?, state, shutdown).await
+}
+
+async fn serve_on<L>(
+    listener: L,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()>
+where
+    L: axum::serve::Listener,
+    L::Addr: std::fmt::Debug,
+{
+    let upkeep = tokio::spawn(metrics::upkeep());
+    let router = app(state.clone());
+    let drain = state.clone();
     let result = axum::serve(listener, router)
         .with_graceful_shutdown(async move {
             shutdown.await;
@@ -386,38 +446,67 @@ pub async fn run(
 pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
     init_tracing(args.log_format);
     let config = Config::from(&args);
+    let tls = match (&args.tls_cert, &args.tls_key) {
+        (Some(cert), Some(key)) => Some(
+            crate::tls::server_config(cert, key)
+                .map_err(|e| std::io::Error::other(format!("TLS: {e}")))?,
+        ),
+        _ => None,
+    };
     let listener = TcpListener::bind(args.listen).await?;
     tracing::info!(
         addr = %listener.local_addr()?,
+        tls = tls.is_some(),
         workers = config.workers,
         queue = config.queue,
         timeout_ms = config.compute_timeout.as_millis() as u64,
         body_limit = config.body_limit,
         "musculoplan listening (docs at /docs)"
     );
+    if tls.is_none() && !args.listen.ip().is_loopback() {
+        tracing::warn!(
+            addr = %args.listen,
+            "serving plain HTTP on a non-loopback address: bearer tokens and set-points \
+             cross the network in clear (give --tls-cert and --tls-key)"
+        );
+    }
     let bridge = match args.bridge_config()? {
         Some(bridge) => {
             let journal = match &bridge.journal {
                 crate::bridge::journal::JournalPath::File(p) => p.display().to_string(),
                 crate::bridge::journal::JournalPath::Memory => "memory".to_string(),
             };
+            let shared = bridge.token.is_some();
             let hub = crate::bridge::hub::Hub::new(bridge)
                 .await
                 .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
+            if shared {
+                tracing::warn!(
+                    credential = crate::bridge::credentials::SHARED_ID,
+                    "MUSCULOPLAN_BRIDGE_TOKEN is one credential with every role: whoever holds \
+                     it may open any rig's session and start executions; give rigs and operators \
+                     their own tokens in a --credentials file"
+                );
+            }
+            if let Some(path) = &args.credentials {
+                self::bridge::reload::on_sighup(hub.clone(), path.clone())?;
+                tracing::info!(path = %path.display(), "bridge credentials loaded (SIGHUP reloads them)");
+            }
             tracing::info!(%journal, "motor bridge enabled at /v1/bridge");
             Some(hub)
         }
         None => {
-            tracing::info!("motor bridge disabled (no MUSCULOPLAN_BRIDGE_TOKEN)");
+            tracing::info!(
+                "motor bridge disabled (no --credentials file and no MUSCULOPLAN_BRIDGE_TOKEN)"
+            );
             None
         }
     };
-    run(
-        listener,
-        AppState::with_bridge(config, bridge),
-        shutdown_signal(),
-    )
-    .await
+    let state = AppState::with_bridge(config, bridge);
+    match tls {
+        Some(tls) => run_tls(listener, tls, state, shutdown_signal()).await,
+        None => run(listener, state, shutdown_signal()).await,
+    }
 }
 
 fn init_tracing(format: LogFormat) {
@@ -566,14 +655,10 @@ mod tests {
         let secret = "a-token-of-at-least-16-bytes";
         let dir = std::env::temp_dir().join(format!("musculoplan-flags-{}", std::process::id()));
         let journal = dir.join("state").join("j.sqlite3");
-        let cli = Cli::try_parse_from([
-            "x",
-            "--bridge-token",
-            secret,
-            "--journal",
-            journal.to_str().unwrap(),
-        ])
-        .unwrap();
+        let mut cli = Cli::try_parse_from(["x", "--journal", journal.to_str().unwrap()]).unwrap();
+        // No flag takes a token: it would show in `ps`.
+        assert!(Cli::try_parse_from(["x", "--bridge-token", secret]).is_err());
+        cli.serve.bridge_token = Some(secret.into());
         let hub = cli
             .serve
             .bridge_config()

@@ -36,8 +36,9 @@ feedforward (Matsutani, Tahara, Kino). Units are SI (m, rad, s, N, N m). Every e
         (name = "operations", description = "Health, readiness, metrics, this document"),
         (name = "bridge", description = "Motor bridge: a controller PC's WebSocket per rig, executions \
 streaming a plan's tension as set-point frames `{\"seq\", \"t\", \"tension\": [6], \"phase\": \"ramp\"|\"hold\"|\"release\"|\"safe\"}`, \
-e-stop, and the execution journal. Every bridge route needs `Authorization: Bearer TOKEN`; without a configured \
-token they answer 503 `bridge_disabled`."),
+e-stop, and the execution journal. Every bridge route needs `Authorization: Bearer TOKEN` of a credential \
+of its role (a rig's own credential for its socket, an operator's for the rest; any for the e-stop; 403 `forbidden` \
+otherwise); without a configured credential they answer 503 `bridge_disabled`."),
     ),
     components(schemas(ErrorBody)),
     modifiers(&BridgeSecurity)
@@ -56,7 +57,9 @@ impl utoipa::Modify for BridgeSecurity {
             SecurityScheme::Http(
                 HttpBuilder::new()
                     .scheme(HttpAuthScheme::Bearer)
-                    .description(Some("MUSCULOPLAN_BRIDGE_TOKEN of the server"))
+                    .description(Some(
+                        "A token of the server's credentials file (an operator's or a rig's), or its MUSCULOPLAN_BRIDGE_TOKEN",
+                    ))
                     .build(),
             ),
         );

@@ -1,6 +1,7 @@
-//! Shared harness of the bridge tests: an in-process server on loopback,
-//! the `musculoplan bridge` binary as a child process, and a tiny HTTP
-//! client.
+//! Shared harness of the bridge tests: an in-process server on loopback
+//! (plain or TLS), the `musculoplan serve` and `musculoplan bridge`
+//! binaries as child processes, a tiny HTTP client, a WebSocket handshake
+//! probe, and credentials files.
 
 #![allow(dead_code)] // each test file uses part of the harness
 
@@ -47,7 +48,16 @@ impl Server {
     }
 
     pub async fn start_with(addr: SocketAddr, config: HubConfig) -> Server {
-        // The whole service (middleware included), as `musculoplan serve` runs it.
+        Server::start_tls(addr, config, None).await
+    }
+
+    /// The whole service (middleware included), as `musculoplan serve`
+    /// runs it: over TLS with `tls`, else plain.
+    pub async fn start_tls(
+        addr: SocketAddr,
+        config: HubConfig,
+        tls: Option<Arc<rustls::ServerConfig>>,
+    ) -> Server {
         let hub = Hub::new(config).await.unwrap();
         let listener = tokio::net::TcpListener::bind(addr).await.unwrap();
         let addr = listener.local_addr().unwrap();
@@ -57,10 +67,13 @@ impl Server {
             Some(hub.clone()),
         );
         let task = tokio::spawn(async move {
-            musculoplan::http::run(listener, state, async move {
+            let shutdown = async move {
                 let _ = rx.await;
-            })
-            .await
+            };
+            match tls {
+                Some(tls) => musculoplan::http::run_tls(listener, tls, state, shutdown).await,
+                None => musculoplan::http::run(listener, state, shutdown).await,
+            }
             .unwrap();
         });
         Server {
@@ -228,11 +241,28 @@ impl Bridge {
         extra: &[&str],
         token: &str,
     ) -> Bridge {
+        Bridge::spawn_with_env(
+            server,
+            rig,
+            sink,
+            extra,
+            &[("MUSCULOPLAN_BRIDGE_TOKEN", token)],
+        )
+    }
+
+    /// The bridge with the environment `env` (its token included).
+    pub fn spawn_with_env(
+        server: &str,
+        rig: &str,
+        sink: &str,
+        extra: &[&str],
+        env: &[(&str, &str)],
+    ) -> Bridge {
         let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
             .args(["bridge", "--server", server, "--rig", rig, "--sink", sink])
             .args(["--backoff-min-ms", "50", "--backoff-max-ms", "400"])
             .args(extra)
-            .env("MUSCULOPLAN_BRIDGE_TOKEN", token)
+            .envs(env.iter().copied())
             .env("RUST_LOG", "warn")
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -300,6 +330,145 @@ impl Bridge {
         let status = self.child.wait().await.unwrap();
         assert!(status.success(), "bridge exit {status:?}");
         summary
+    }
+}
+
+/// A WebSocket handshake with an optional Authorization header: the HTTP
+/// status and JSON body of a refusal, or 101.
+pub async fn handshake(url: &str, auth: Option<&str>) -> (u16, Value) {
+    use tokio_tungstenite::tungstenite::{self, client::IntoClientRequest};
+    let mut req = url.into_client_request().unwrap();
+    if let Some(a) = auth {
+        req.headers_mut()
+            .insert("authorization", a.parse().unwrap());
+    }
+    match tokio_tungstenite::connect_async(req).await {
+        Ok((_ws, resp)) => (resp.status().as_u16(), Value::Null),
+        Err(tungstenite::Error::Http(resp)) => {
+            let body = resp.body().clone().unwrap_or_default();
+            (
+                resp.status().as_u16(),
+                serde_json::from_slice(&body).unwrap_or(Value::Null),
+            )
+        }
+        Err(e) => panic!("handshake failed: {e}"),
+    }
+}
+
+/// The hex SHA-256 of a token, as a credentials file holds it.
+pub fn sha256_hex(token: &str) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(token.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// A credentials file's text: `(kind, id, token)` with kind `operator` or `rig`.
+pub fn credentials_file(entries: &[(&str, &str, &str)]) -> String {
+    entries
+        .iter()
+        .map(|(kind, id, token)| {
+            format!(
+                "[[{kind}]]\nid = \"{id}\"\ntoken_sha256 = \"{}\"\n\n",
+                sha256_hex(token)
+            )
+        })
+        .collect()
+}
+
+/// A fresh directory for one test's files.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("musculoplan-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `musculoplan serve` as a child process; its standard error lines are
+/// collected.
+pub struct ServeProcess {
+    pub child: tokio::process::Child,
+    pub log: Arc<Mutex<Vec<String>>>,
+}
+
+impl ServeProcess {
+    /// `musculoplan serve ARGS` with the environment `env` (nothing else
+    /// of the bridge's is inherited).
+    pub fn spawn(args: &[&str], env: &[(&str, &str)], rust_log: &str) -> ServeProcess {
+        let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
+            .arg("serve")
+            .args(args)
+            .env_remove("MUSCULOPLAN_BRIDGE_TOKEN")
+            .env_remove("MUSCULOPLAN_BRIDGE_CREDENTIALS")
+            .envs(env.iter().copied())
+            .env("RUST_LOG", rust_log)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .kill_on_drop(true)
+            .spawn()
+            .expect("spawn musculoplan serve");
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let stderr = child.stderr.take().unwrap();
+        let l = log.clone();
+        tokio::spawn(async move {
+            let mut lines = BufReader::new(stderr).lines();
+            while let Ok(Some(line)) = lines.next_line().await {
+                l.lock().unwrap().push(line);
+            }
+        });
+        ServeProcess { child, log }
+    }
+
+    pub fn log(&self) -> String {
+        self.log.lock().unwrap().join("\n")
+    }
+
+    /// Waits until `n` log lines contain `needle`; returns the last such line.
+    pub async fn wait_line(&self, needle: &str, n: usize, within: Duration) -> String {
+        let deadline = tokio::time::Instant::now() + within;
+        loop {
+            let found: Vec<String> = self
+                .log
+                .lock()
+                .unwrap()
+                .iter()
+                .filter(|l| l.contains(needle))
+                .cloned()
+                .collect();
+            if found.len() >= n {
+                return found.last().cloned().unwrap_or_default();
+            }
+            assert!(
+                tokio::time::Instant::now() < deadline,
+                "no {needle:?} in the server's log:\n{}",
+                self.log()
+            );
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    /// The `addr` the server logged it listens on.
+    pub async fn addr(&self, within: Duration) -> SocketAddr {
+        let line = self.wait_line("musculoplan listening", 1, within).await;
+        let at = line.find("addr=").expect("addr field") + 5;
+        line[at..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    }
+
+    /// Sends a signal (`HUP`, `TERM`) to the server.
+    pub fn signal(&self, name: &str) {
+        let pid = self.child.id().expect("running").to_string();
+        let ok = std::process::Command::new("kill")
+            .args([&format!("-{name}"), &pid])
+            .status()
+            .unwrap();
+        assert!(ok.success());
     }
 }
 

@@ -1,7 +1,9 @@
 //! `musculoplan bridge`'s command line ([`BridgeArgs`]) and its validation
-//! into the [`Config`] the loop runs with: rig id, server URL, token, the
-//! rig's limits, watchdog, sink and backoff.
+//! into the [`Config`] the loop runs with: rig id, server URL (and its TLS
+//! trust), token, the rig's limits, watchdog, sink and backoff.
 
+use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
@@ -16,10 +18,15 @@ pub const MAX_RIG_ID: usize = 64;
 /// Command-line arguments of `musculoplan bridge`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BridgeArgs {
-    /// Server base URL, e.g. `ws://10.0.0.2:8080` (`/v1/bridge` is appended
-    /// when the URL has no path).
+    /// Server base URL, e.g. `wss://lab-server:8443` or `ws://10.0.0.2:8080`
+    /// (`/v1/bridge` is appended when the URL has no path).
     #[arg(long)]
     pub server: String,
+    /// CA certificate(s) (PEM) to trust for a `wss://` server instead of
+    /// the system's roots (e.g. a lab's own CA, or a self-signed server
+    /// certificate).
+    #[arg(long)]
+    pub ca: Option<PathBuf>,
     /// Rig id (`A–Z a–z 0–9 . _ -`, at most 64).
     #[arg(long)]
     pub rig: String,
@@ -27,10 +34,10 @@ pub struct BridgeArgs {
     /// `stdout` or `sim[?start=X,Y][&arm=FILE][&pose_noise=RAD][&seed=N]`.
     #[arg(long)]
     pub sink: String,
-    /// Bearer token (prefer the environment variable: command lines are
-    /// visible to other users).
-    #[arg(long, env = "MUSCULOPLAN_BRIDGE_TOKEN", hide_env_values = true)]
-    pub token: Token,
+    /// The rig's bearer token: read from `MUSCULOPLAN_BRIDGE_TOKEN` only,
+    /// never a flag, so that it does not show in `ps`.
+    #[arg(skip = std::env::var("MUSCULOPLAN_BRIDGE_TOKEN").ok().map(Token::from))]
+    pub token: Option<Token>,
     /// Watchdog in ms: no frame for this long → the sink gets the safe set-point.
     #[arg(long, default_value_t = 50)]
     pub watchdog_ms: u64,
@@ -73,6 +80,11 @@ pub struct BridgeArgs {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ClientError {
+    /// No token in the environment.
+    #[error(
+        "set MUSCULOPLAN_BRIDGE_TOKEN to the rig's bearer token (never a flag: command lines show in `ps`)"
+    )]
+    Token,
     /// An argument is invalid.
     #[error("--{arg}: {reason}")]
     Arg {
@@ -114,6 +126,8 @@ fn six(arg: &'static str, v: &[f64]) -> Result<[f64; 6], ClientError> {
 pub struct Config {
     /// WebSocket URL including `?rig=`.
     pub url: String,
+    /// The TLS configuration of a `wss://` URL.
+    pub tls: Option<Arc<rustls::ClientConfig>>,
     /// Bearer token.
     pub token: Token,
     /// Rig id.
@@ -137,20 +151,33 @@ impl Config {
                 reason: format!("{:?} is not 1–64 of A–Z a–z 0–9 . _ -", args.rig),
             });
         }
-        if args.token.expose().trim().is_empty() {
-            return Err(ClientError::Arg {
-                arg: "token",
-                reason: "empty".into(),
-            });
-        }
+        let token = match &args.token {
+            Some(t) if !t.expose().trim().is_empty() => t.clone(),
+            _ => return Err(ClientError::Token),
+        };
         let base = args.server.trim_end_matches('/');
-        let Some(rest) = base.strip_prefix("ws://") else {
-            return Err(ClientError::Arg {
-                arg: "server",
-                reason: format!(
-                    "{base:?} must start with ws:// (TLS is not built in: tunnel or proxy it)"
-                ),
-            });
+        let (rest, secure) = match (base.strip_prefix("wss://"), base.strip_prefix("ws://")) {
+            (Some(rest), _) => (rest, true),
+            (None, Some(rest)) => (rest, false),
+            (None, None) => {
+                return Err(ClientError::Arg {
+                    arg: "server",
+                    reason: format!("{base:?} must start with wss:// or ws://"),
+                });
+            }
+        };
+        let tls = match (secure, &args.ca) {
+            (true, ca) => Some(
+                crate::tls::client_config(ca.as_deref())
+                    .map_err(|reason| ClientError::Arg { arg: "ca", reason })?,
+            ),
+            (false, Some(_)) => {
+                return Err(ClientError::Arg {
+                    arg: "ca",
+                    reason: "a CA is for a wss:// server".into(),
+                });
+            }
+            (false, None) => None,
         };
         if rest.is_empty() || rest.contains('?') {
             return Err(ClientError::Arg {
@@ -183,7 +210,8 @@ impl Config {
         })?;
         Ok(Config {
             url,
-            token: args.token.clone(),
+            tls,
+            token,
             rig: args.rig.clone(),
             limits,
             watchdog: Duration::from_millis(args.watchdog_ms),
@@ -203,9 +231,10 @@ mod tests {
     fn args() -> BridgeArgs {
         BridgeArgs {
             server: "ws://127.0.0.1:8080".into(),
+            ca: None,
             rig: "lab-1".into(),
             sink: "stdout".into(),
-            token: "x".repeat(20).into(),
+            token: Some("x".repeat(20).into()),
             watchdog_ms: 50,
             safe_tension: vec![0.0],
             v_min: vec![0.0],
@@ -226,12 +255,23 @@ mod tests {
             Config::from_args(&a).unwrap().url,
             "ws://h:1/custom?rig=lab-1"
         );
+        assert!(c.tls.is_none());
+        // wss:// with a CA that is not a certificate is refused at start.
+        a.server = "wss://h:1".into();
+        a.ca = Some(PathBuf::from("Cargo.toml"));
+        let e = Config::from_args(&a).unwrap_err().to_string();
+        assert!(
+            e.starts_with("--ca: ") && e.contains("no PEM certificate"),
+            "{e}"
+        );
         for tweak in [
             (|a: &mut BridgeArgs| a.rig = "lab 1".into()) as fn(&mut BridgeArgs),
             |a| a.rig = String::new(),
             |a| a.server = "http://h:1".into(),
-            |a| a.server = "wss://h:1".into(),
-            |a| a.token = " ".into(),
+            |a| a.server = "https://h:1".into(),
+            |a| a.token = Some(" ".into()),
+            |a| a.token = None,
+            |a| a.ca = Some("ca.pem".into()),
             |a| a.v_max = vec![1.0, 2.0],
             |a| a.safe_tension = vec![600.0],
             |a| a.v_min = vec![-1.0],

@@ -1,8 +1,9 @@
-//! The controller-PC side: `musculoplan bridge --server ws://HOST:PORT
-//! --rig ID --sink SINK`.
+//! The controller-PC side: `musculoplan bridge --server wss://HOST:PORT
+//! --rig ID --sink SINK` (`ws://` without TLS; `--ca FILE` to trust a CA
+//! other than the system's roots).
 //!
 //! It connects to `GET /v1/bridge?rig=ID` with `Authorization: Bearer
-//! TOKEN`, says `hello` with the rig's limits, and forwards every valid
+//! TOKEN` (the rig's token, from `MUSCULOPLAN_BRIDGE_TOKEN`), says `hello` with the rig's limits, and forwards every valid
 //! frame to the sink. It trusts nothing it receives:
 //! - frames must arrive with increasing `seq` (duplicates and out-of-order
 //!   frames are dropped) and be finite;

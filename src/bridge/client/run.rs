@@ -163,8 +163,14 @@ async fn connect(config: &Config) -> Result<Ws, String> {
         .parse()
         .map_err(|_| "the token is not a valid header value".to_string())?;
     req.headers_mut().insert("authorization", value);
+    let tls = config
+        .tls
+        .clone()
+        .map_or(tokio_tungstenite::Connector::Plain, |c| {
+            tokio_tungstenite::Connector::Rustls(c)
+        });
     // TCP_NODELAY: heartbeats must not wait for Nagle's algorithm.
-    match tokio_tungstenite::connect_async_with_config(req, None, true).await {
+    match tokio_tungstenite::connect_async_tls_with_config(req, None, true, Some(tls)).await {
         Ok((ws, _)) => Ok(ws),
         Err(tungstenite::Error::Http(resp)) => {
             let body = resp

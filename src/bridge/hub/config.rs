@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
 
+use crate::bridge::credentials::CredentialSet;
 use crate::bridge::journal::JournalPath;
 use crate::bridge::token::Token;
 
@@ -21,11 +22,22 @@ pub const KEEP_FINISHED: usize = 256;
 /// Default of [`HubConfig::max_rigs`]: a lab's rigs, with room to spare.
 pub const MAX_RIGS: usize = 32;
 
+/// Default of [`HubConfig::max_sessions_per_credential`]: a rig credential
+/// needs one session; the shared token needs one per rig of a small lab.
+pub const MAX_SESSIONS_PER_CREDENTIAL: usize = 8;
+
 /// Bridge configuration.
 #[derive(Debug, Clone)]
 pub struct HubConfig {
-    /// Bearer token; `None` disables the bridge.
+    /// The shared bearer token: one credential with every role
+    /// ([`SHARED_ID`](crate::bridge::credentials::SHARED_ID)).
     pub token: Option<Token>,
+    /// Operator and rig credentials (a credentials file). With neither
+    /// this nor `token` the bridge is disabled.
+    pub credentials: Option<CredentialSet>,
+    /// Most rig sessions (connected or saying hello) one credential holds
+    /// at once.
+    pub max_sessions_per_credential: usize,
     /// Server-side caps intersected with every rig's declared limits (their
     /// `safe` is not used: a rig's safe set-point is its own).
     pub caps: RigLimits,
@@ -47,6 +59,8 @@ impl Default for HubConfig {
     fn default() -> Self {
         HubConfig {
             token: None,
+            credentials: None,
+            max_sessions_per_credential: MAX_SESSIONS_PER_CREDENTIAL,
             caps: RigLimits {
                 v_min: [0.0; 6],
                 v_max: [1000.0; 6],

@@ -8,6 +8,7 @@
 
 use super::config::MIN_TOKEN_LEN;
 use crate::bridge::command::CommandError;
+use crate::bridge::credentials::{CredentialsError, Denied};
 use crate::bridge::journal::JournalError;
 use crate::error::{Error, ErrorCode};
 
@@ -23,6 +24,17 @@ pub enum HubError {
     Unauthorized {
         /// What was wrong.
         reason: &'static str,
+    },
+    /// A valid credential asked for what its role does not allow.
+    #[error(transparent)]
+    Forbidden(#[from] Denied),
+    /// The credential already holds its most sessions.
+    #[error("credential {id:?} already holds {max} rig sessions, its limit")]
+    TooManySessions {
+        /// The credential.
+        id: String,
+        /// [`HubConfig::max_sessions_per_credential`](super::HubConfig::max_sessions_per_credential).
+        max: usize,
     },
     /// The rig already has a session.
     #[error("rig {rig:?} is already connected (one controller per rig)")]
@@ -99,6 +111,8 @@ impl HubError {
             HubError::Disabled => ErrorCode::BridgeDisabled,
             HubError::TooManyRigs { .. } => ErrorCode::TooManyRigs,
             HubError::Unauthorized { .. } => ErrorCode::Unauthorized,
+            HubError::Forbidden(_) => ErrorCode::Forbidden,
+            HubError::TooManySessions { .. } => ErrorCode::TooManySessions,
             HubError::RigConnected { .. } => ErrorCode::RigConnected,
             HubError::RigNotConnected { .. } => ErrorCode::RigNotConnected,
             HubError::RigBusy { .. } => ErrorCode::RigBusy,
@@ -122,6 +136,7 @@ impl HubError {
             | HubError::RigNotConnected { .. }
             | HubError::RigBusy { .. }
             | HubError::TooManyRigs { .. } => Some("rig"),
+            HubError::Forbidden(Denied::OtherRig { .. } | Denied::NotRig { .. }) => Some("rig"),
             _ => None,
         }
     }
@@ -154,6 +169,9 @@ pub enum HubStartError {
     /// The token is too short.
     #[error("the bridge token must have at least {MIN_TOKEN_LEN} bytes")]
     WeakToken,
+    /// The credentials cannot be used.
+    #[error(transparent)]
+    Credentials(#[from] CredentialsError),
     /// The caps are invalid.
     #[error("bridge caps: {0}")]
     Caps(#[from] crate::bridge::safety::LimitError),

@@ -14,6 +14,7 @@ use super::error::HubError;
 use super::registry::Hub;
 use super::session::Command;
 use super::{lock, unix_now};
+use crate::bridge::credentials::Credential;
 use crate::bridge::profile::{Profile, ProfileError, ProfileSpec, Target};
 use crate::bridge::safety::LimitError;
 
@@ -36,14 +37,17 @@ impl ExecShared {
 
 impl Hub {
     /// Starts an execution of `target` (the request's tension, its plan's
-    /// tension or command, or its command) on the rig of `req`. `request`
-    /// is the request body as the client sent it (for the journal).
+    /// tension or command, or its command) on the rig of `req`, for the
+    /// operator credential `by`. `request` is the request body as the
+    /// client sent it (for the journal, with `by`'s id).
     pub async fn start(
         &self,
         req: &ExecutionRequest,
         target: impl Into<Target>,
         request: String,
+        by: &Credential,
     ) -> Result<ExecutionStatus, HubError> {
+        by.require_operator()?;
         let target = target.into();
         if self.estopped() {
             return Err(HubError::Estopped);
@@ -140,7 +144,7 @@ impl Hub {
             (profile, status)
         };
         let unbusy = || lock(&info).busy = false;
-        let id = match self.inner.journal.create(request, &status).await {
+        let id = match self.inner.journal.create(request, &status, by.id()).await {
             Ok(id) => id,
             Err(e) => {
                 unbusy();
@@ -219,8 +223,10 @@ impl Hub {
         Ok(rows)
     }
 
-    /// Asks the session to release the execution smoothly.
-    pub async fn stop(&self, id: u64) -> Result<ExecutionStatus, HubError> {
+    /// Asks the session to release the execution smoothly, for the
+    /// operator credential `by`.
+    pub async fn stop(&self, id: u64, by: &Credential) -> Result<ExecutionStatus, HubError> {
+        by.require_operator()?;
         let Some(exec) = self.live(id) else {
             // Finished long ago (or never existed).
             return self.get(id).await;
@@ -230,7 +236,10 @@ impl Hub {
             return Ok(status);
         }
         if let Some((_, commands)) = self.rig(&status.rig) {
-            let _ = commands.send(Command::Stop(id));
+            let _ = commands.send(Command::Stop {
+                id,
+                by: by.shared_id(),
+            });
         }
         Ok(exec.status())
     }
@@ -239,21 +248,22 @@ impl Hub {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::testing::{command, connected, hub, request};
+    use crate::bridge::hub::testing::{by, command, connected, hub, request};
     use crate::http::error::status_of;
 
     #[tokio::test]
     async fn invalid_executions_are_refused_with_the_field() {
         let h = hub().await;
         assert!(matches!(
-            h.start(&request("ghost"), [0.0; 6], "{}".into()).await,
+            h.start(&request("ghost"), [0.0; 6], "{}".into(), &by(&h))
+                .await,
             Err(HubError::RigNotConnected { .. })
         ));
         let (_core, _rx) = connected(&h, "r").await;
         let mut too_big = [10.0; 6];
         too_big[3] = 200.5;
         let e = h
-            .start(&request("r"), too_big, "{}".into())
+            .start(&request("r"), too_big, "{}".into(), &by(&h))
             .await
             .unwrap_err();
         assert_eq!(
@@ -262,18 +272,21 @@ mod tests {
         );
         assert!(e.to_string().contains("m4"), "{e}");
         let e = h
-            .start(&request("r"), [f64::NAN; 6], "{}".into())
+            .start(&request("r"), [f64::NAN; 6], "{}".into(), &by(&h))
             .await
             .unwrap_err();
         assert_eq!(e.field(), Some("tension"));
         let mut slow = request("r");
         slow.rate_hz = 30.0; // < 2 frames per 50 ms watchdog
-        let e = h.start(&slow, [1.0; 6], "{}".into()).await.unwrap_err();
+        let e = h
+            .start(&slow, [1.0; 6], "{}".into(), &by(&h))
+            .await
+            .unwrap_err();
         assert_eq!(e.field(), Some("rate_hz"));
         let mut fast = request("r");
         fast.rate_hz = 1001.0;
         assert_eq!(
-            h.start(&fast, [1.0; 6], "{}".into())
+            h.start(&fast, [1.0; 6], "{}".into(), &by(&h))
                 .await
                 .unwrap_err()
                 .field(),
@@ -282,16 +295,20 @@ mod tests {
         let mut narrow = request("r");
         narrow.v_max = Some(musculoplan_api::Bound::Scalar(100.0));
         assert_eq!(
-            h.start(&narrow, [150.0; 6], "{}".into())
+            h.start(&narrow, [150.0; 6], "{}".into(), &by(&h))
                 .await
                 .unwrap_err()
                 .field(),
             Some("tension")
         );
         // Nothing was reserved by the refusals.
-        assert!(h.start(&request("r"), [1.0; 6], "{}".into()).await.is_ok());
+        assert!(
+            h.start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
+                .await
+                .is_ok()
+        );
         let e = h
-            .start(&request("r"), [1.0; 6], "{}".into())
+            .start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap_err();
         assert!(matches!(
@@ -317,16 +334,22 @@ mod tests {
         };
         let mut nan = command();
         nan.tension[1][2] = f64::NAN;
-        let (status, code, field, _) =
-            refusal(h.start(&request("r"), nan, "{}".into()).await.unwrap_err());
+        let (status, code, field, _) = refusal(
+            h.start(&request("r"), nan, "{}".into(), &by(&h))
+                .await
+                .unwrap_err(),
+        );
         assert_eq!(
             (status, code, field.as_deref()),
             (422, "not_finite", Some("command.tension[1][2]"))
         );
         let mut high = command();
         high.tension[1][2] = 200.5; // the rig's v_max is 200 N
-        let (status, code, field, message) =
-            refusal(h.start(&request("r"), high, "{}".into()).await.unwrap_err());
+        let (status, code, field, message) = refusal(
+            h.start(&request("r"), high, "{}".into(), &by(&h))
+                .await
+                .unwrap_err(),
+        );
         assert_eq!(
             (status, code, field.as_deref()),
             (422, "out_of_range", Some("command.tension[1]"))
@@ -338,7 +361,7 @@ mod tests {
         let mut backwards = command();
         backwards.t[2] = backwards.t[1];
         let (status, code, field, _) = refusal(
-            h.start(&request("r"), backwards, "{}".into())
+            h.start(&request("r"), backwards, "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -351,7 +374,7 @@ mod tests {
         let mut step = command();
         step.terminal[5] += 20.0;
         let (status, code, field, message) = refusal(
-            h.start(&request("r"), step.clone(), "{}".into())
+            h.start(&request("r"), step.clone(), "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -371,8 +394,11 @@ mod tests {
             tension: None,
             ..request("r")
         };
-        let (status, _, field, message) =
-            refusal(h.start(&planned, step, "{}".into()).await.unwrap_err());
+        let (status, _, field, message) = refusal(
+            h.start(&planned, step, "{}".into(), &by(&h))
+                .await
+                .unwrap_err(),
+        );
         assert_eq!((status, field.as_deref()), (422, Some("plan")));
         assert!(
             message.starts_with("the planned command.terminal: m6"),
@@ -380,7 +406,7 @@ mod tests {
         );
         // Nothing was reserved by the refusals; the command as it is starts.
         let st = h
-            .start(&request("r"), command(), "{}".into())
+            .start(&request("r"), command(), "{}".into(), &by(&h))
             .await
             .unwrap();
         assert_eq!(st.target, <[f64; 6]>::from(command().terminal));

@@ -4,8 +4,12 @@
 //! ticks and commands, and sends what it returns.
 //!
 //! Safety rules enforced here:
-//! - without a configured token the bridge is disabled (every call fails
-//!   with [`HubError::Disabled`]); the token is compared in constant time;
+//! - without a configured credential the bridge is disabled (every call
+//!   fails with [`HubError::Disabled`]); a token is looked up by its hash in
+//!   constant time, and its role checked
+//!   ([`credentials`](crate::bridge::credentials)): only a rig's own
+//!   credential opens its session, only an operator's starts or stops
+//!   executions; sessions per credential are bounded;
 //! - one session per rig; one execution per rig at a time;
 //! - a target outside the rig's limits is refused, never clamped (clamping
 //!   would move the equilibrium the plan computed), and every set-point
@@ -38,7 +42,8 @@ use std::sync::Mutex;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 pub use config::{
-    FRAMES_PER_WATCHDOG, HubConfig, KEEP_FINISHED, MAX_RIGS, MIN_TOKEN_LEN, SLEW_HEADROOM,
+    FRAMES_PER_WATCHDOG, HubConfig, KEEP_FINISHED, MAX_RIGS, MAX_SESSIONS_PER_CREDENTIAL,
+    MIN_TOKEN_LEN, SLEW_HEADROOM,
 };
 pub use error::{HubError, HubStartError};
 pub use execution::ExecShared;

@@ -1,18 +1,18 @@
 //! The [`Hub`]: the bridge's shared state, and the rig registry at its
-//! core — authorisation, one slot per rig (reserved while a controller
-//! says hello, then connected), the e-stop latch that reaches every
-//! connected rig, the status snapshot, and shutdown.
+//! core — authentication (the credentials in force, replaced on reload),
+//! one slot per rig (reserved while a controller says hello, then
+//! connected) held by the credential that opened it, the e-stop latch that
+//! reaches every connected rig, the status snapshot, and shutdown.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, RwLock};
 use std::time::Duration;
 
 use musculoplan_api::bridge::{
     BridgeStatus, EstopResponse, Hello, LinkState, PROTOCOL_VERSION, RigLimits, RigStatus,
     Telemetry, Welcome,
 };
-use subtle::ConstantTimeEq;
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
@@ -23,6 +23,7 @@ use super::execution::ExecShared;
 use super::session::{Command, SessionCore};
 use super::{lock, unix_now};
 use crate::bridge::client::valid_rig_id;
+use crate::bridge::credentials::{Credential, CredentialSet, CredentialsError};
 use crate::bridge::journal::Journal;
 use crate::bridge::safety::Limits;
 
@@ -42,17 +43,28 @@ pub(super) struct RigInfo {
 
 #[derive(Debug)]
 pub(super) enum Slot {
-    Reserved,
+    Reserved {
+        by: Arc<str>,
+    },
     Connected {
         info: Arc<Mutex<RigInfo>>,
         commands: mpsc::UnboundedSender<Command>,
+        by: Arc<str>,
     },
+}
+
+impl Slot {
+    fn holder(&self) -> &str {
+        match self {
+            Slot::Reserved { by } | Slot::Connected { by, .. } => by,
+        }
+    }
 }
 
 pub(super) struct Inner {
     pub(super) config: HubConfig,
     pub(super) caps: Limits,
-    pub(super) token: Option<Vec<u8>>,
+    pub(super) credentials: RwLock<Arc<CredentialSet>>,
     pub(super) rigs: Mutex<HashMap<String, Slot>>,
     pub(super) executions: Mutex<HashMap<u64, Arc<ExecShared>>>,
     pub(super) estop: AtomicBool,
@@ -86,6 +98,8 @@ impl Hub {
         {
             return Err(HubStartError::WeakToken);
         }
+        let credentials =
+            Self::with_shared(&config, config.credentials.clone().unwrap_or_default())?;
         if config.timeout < config.heartbeat * 2 || config.heartbeat.is_zero() {
             return Err(HubStartError::Timing);
         }
@@ -97,10 +111,7 @@ impl Hub {
         let journal = Journal::open(config.journal.clone()).await?;
         Ok(Hub {
             inner: Arc::new(Inner {
-                token: config
-                    .token
-                    .as_ref()
-                    .map(|t| t.expose().as_bytes().to_vec()),
+                credentials: RwLock::new(Arc::new(credentials)),
                 caps,
                 config,
                 rigs: Mutex::new(HashMap::new()),
@@ -114,9 +125,46 @@ impl Hub {
         })
     }
 
-    /// Whether a token is configured.
+    /// Whether any credential is configured.
     pub fn enabled(&self) -> bool {
-        self.inner.token.is_some()
+        !self.credentials().is_empty()
+    }
+
+    fn credentials(&self) -> Arc<CredentialSet> {
+        self.inner
+            .credentials
+            .read()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
+    }
+
+    /// `set` with the configured shared token added.
+    fn with_shared(
+        config: &HubConfig,
+        mut set: CredentialSet,
+    ) -> Result<CredentialSet, CredentialsError> {
+        if let Some(token) = &config.token {
+            set.add_shared(token.expose().as_bytes())?;
+        }
+        Ok(set)
+    }
+
+    /// Replaces the credentials file's entries (the shared token, if
+    /// configured, stays). Requests already authorised keep their
+    /// credential; sessions keep running until they end. Returns the
+    /// numbers of operator and rig credentials now in force.
+    pub fn reload_credentials(
+        &self,
+        file: CredentialSet,
+    ) -> Result<(usize, usize), CredentialsError> {
+        let set = Self::with_shared(&self.inner.config, file)?;
+        let counts = set.counts();
+        *self
+            .inner
+            .credentials
+            .write()
+            .unwrap_or_else(|p| p.into_inner()) = Arc::new(set);
+        Ok(counts)
     }
 
     /// The configuration.
@@ -140,12 +188,13 @@ impl Hub {
         self.inner.cancel.cancelled()
     }
 
-    /// Checks an `Authorization` header value (`Bearer TOKEN`) in constant
-    /// time (in the token's content; lengths may differ in time).
-    pub fn authorize(&self, header: Option<&[u8]>) -> Result<(), HubError> {
-        let Some(token) = &self.inner.token else {
+    /// The credential of an `Authorization` header value (`Bearer TOKEN`),
+    /// looked up by the token's hash in constant time.
+    pub fn authorize(&self, header: Option<&[u8]>) -> Result<Credential, HubError> {
+        let credentials = self.credentials();
+        if credentials.is_empty() {
             return Err(HubError::Disabled);
-        };
+        }
         let Some(value) = header else {
             return Err(HubError::Unauthorized {
                 reason: "missing Authorization: Bearer token",
@@ -157,12 +206,11 @@ impl Hub {
             .ok_or(HubError::Unauthorized {
                 reason: "the Authorization header must be `Bearer TOKEN`",
             })?;
-        if bool::from(given.ct_eq(token)) {
-            Ok(())
-        } else {
-            Err(HubError::Unauthorized {
+        match credentials.lookup(given) {
+            Some(c) if !given.is_empty() => Ok(c.clone()),
+            _ => Err(HubError::Unauthorized {
                 reason: "invalid bridge token",
-            })
+            }),
         }
     }
 
@@ -171,27 +219,39 @@ impl Hub {
         self.inner.estop.load(Ordering::SeqCst)
     }
 
-    /// Reserves the rig's slot for a connecting controller.
-    pub fn reserve(&self, rig: &str) -> Result<Reservation, HubError> {
+    /// Reserves the rig's slot for a controller connecting with `by`: only
+    /// the rig's own credential (or the shared token) may, and it must hold
+    /// fewer than its most sessions.
+    pub fn reserve(&self, rig: &str, by: &Credential) -> Result<Reservation, HubError> {
         if !valid_rig_id(rig) {
             return Err(HubError::invalid(
                 "rig",
                 format!("{rig:?} is not 1–64 of A–Z a–z 0–9 . _ -"),
             ));
         }
+        // Before anything about the rig's state is told.
+        by.require_rig(rig)?;
         let mut rigs = lock(&self.inner.rigs);
         if rigs.contains_key(rig) {
             return Err(HubError::RigConnected { rig: rig.into() });
+        }
+        let max = self.inner.config.max_sessions_per_credential;
+        if rigs.values().filter(|s| s.holder() == by.id()).count() >= max {
+            return Err(HubError::TooManySessions {
+                id: by.id().to_string(),
+                max,
+            });
         }
         if rigs.len() >= self.inner.config.max_rigs {
             return Err(HubError::TooManyRigs {
                 max: self.inner.config.max_rigs,
             });
         }
-        rigs.insert(rig.to_string(), Slot::Reserved);
+        rigs.insert(rig.to_string(), Slot::Reserved { by: by.shared_id() });
         Ok(Reservation {
             hub: self.clone(),
             rig: rig.to_string(),
+            by: by.shared_id(),
             active: false,
         })
     }
@@ -201,29 +261,33 @@ impl Hub {
         rig: &str,
     ) -> Option<(Arc<Mutex<RigInfo>>, mpsc::UnboundedSender<Command>)> {
         match lock(&self.inner.rigs).get(rig) {
-            Some(Slot::Connected { info, commands }) => Some((info.clone(), commands.clone())),
+            Some(Slot::Connected { info, commands, .. }) => Some((info.clone(), commands.clone())),
             _ => None,
         }
     }
 
-    /// E-stop: latch, and tell every rig to drop to safe at once.
-    pub fn estop(&self, reason: &str) -> EstopResponse {
+    /// E-stop pressed by `by`: latch, and tell every rig to drop to safe at once.
+    pub fn estop(&self, reason: &str, by: &Credential) -> EstopResponse {
         self.inner.estop.store(true, Ordering::SeqCst);
         let mut rigs = Vec::new();
         let mut aborted = Vec::new();
         for (rig, slot) in lock(&self.inner.rigs).iter() {
-            if let Slot::Connected { info, commands } = slot {
+            if let Slot::Connected { info, commands, .. } = slot {
                 if let Some(id) = lock(info).execution {
                     aborted.push(id);
                 }
-                if commands.send(Command::Estop(reason.to_string())).is_ok() {
+                let estop = Command::Estop {
+                    reason: reason.to_string(),
+                    by: by.shared_id(),
+                };
+                if commands.send(estop).is_ok() {
                     rigs.push(rig.clone());
                 }
             }
         }
         rigs.sort();
         aborted.sort_unstable();
-        tracing::warn!(?rigs, ?aborted, "E-STOP: {reason}");
+        tracing::warn!(?rigs, ?aborted, credential = by.id(), "E-STOP: {reason}");
         EstopResponse {
             estop: true,
             rigs,
@@ -231,10 +295,10 @@ impl Hub {
         }
     }
 
-    /// Releases the e-stop latch.
-    pub fn reset_estop(&self) {
+    /// Releases the e-stop latch (`by` is logged).
+    pub fn reset_estop(&self, by: &Credential) {
         self.inner.estop.store(false, Ordering::SeqCst);
-        tracing::warn!("e-stop reset");
+        tracing::warn!(credential = by.id(), "e-stop reset");
     }
 
     /// Rigs and the latch.
@@ -256,7 +320,7 @@ impl Hub {
                         telemetry: i.telemetry,
                     })
                 }
-                Slot::Reserved => None,
+                Slot::Reserved { .. } => None,
             })
             .collect();
         rigs.sort_by(|a, b| a.rig.cmp(&b.rig));
@@ -288,6 +352,7 @@ impl Hub {
 pub struct Reservation {
     hub: Hub,
     rig: String,
+    by: Arc<str>,
     active: bool,
 }
 
@@ -344,6 +409,7 @@ impl Reservation {
             Slot::Connected {
                 info: info.clone(),
                 commands: tx,
+                by: self.by.clone(),
             },
         );
         self.active = true;
@@ -361,6 +427,7 @@ impl Reservation {
             std::mem::take(&mut self.rig),
             session,
             info,
+            self.by.clone(),
         );
         Ok((core, rx, welcome))
     }
@@ -370,7 +437,7 @@ impl Drop for Reservation {
     fn drop(&mut self) {
         if !self.active {
             let mut rigs = lock(&self.hub.inner.rigs);
-            if matches!(rigs.get(&self.rig), Some(Slot::Reserved)) {
+            if matches!(rigs.get(&self.rig), Some(Slot::Reserved { .. })) {
                 rigs.remove(&self.rig);
             }
         }
@@ -380,7 +447,7 @@ impl Drop for Reservation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::testing::{TOKEN, connected, hello, hub, request};
+    use crate::bridge::hub::testing::{TOKEN, by, connected, hello, hub, request};
     use crate::http::error::status_of;
     use musculoplan_api::bridge::{ExecutionState, ServerMessage};
     use tokio::time::Instant;
@@ -395,9 +462,9 @@ mod tests {
         .await
         .unwrap();
         let (mut first, _rx) = connected(&h, "rig-a").await;
-        let pending = h.reserve("rig-b").unwrap();
+        let pending = h.reserve("rig-b", &by(&h)).unwrap();
         // Connected or still connecting, both slots are taken.
-        let Err(err) = h.reserve("rig-c") else {
+        let Err(err) = h.reserve("rig-c", &by(&h)) else {
             panic!("a third rig must be refused")
         };
         assert!(matches!(err, HubError::TooManyRigs { max: 2 }), "{err:?}");
@@ -413,12 +480,12 @@ mod tests {
         drop(pending);
         let (_second, _rx2) = connected(&h, "rig-c").await;
         assert!(matches!(
-            h.reserve("rig-d"),
+            h.reserve("rig-d", &by(&h)),
             Err(HubError::TooManyRigs { .. })
         ));
         // ... and so does a session that ends.
         first.on_disconnect("test");
-        assert!(h.reserve("rig-d").is_ok());
+        assert!(h.reserve("rig-d", &by(&h)).is_ok());
     }
 
     #[tokio::test]
@@ -461,21 +528,97 @@ mod tests {
     }
 
     #[tokio::test]
+    async fn rig_sessions_need_the_rigs_own_credential_and_are_bounded_per_credential() {
+        use crate::bridge::credentials::CredentialSet;
+        let hash = |t: &str| {
+            use sha2::Digest;
+            sha2::Sha256::digest(t.as_bytes())
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect::<String>()
+        };
+        let file = format!(
+            "[[operator]]\nid = \"op\"\ntoken_sha256 = \"{}\"\n[[rig]]\nid = \"arm\"\ntoken_sha256 = \"{}\"\n",
+            hash("operator-token-0123"),
+            hash("arm-token-0123456789")
+        );
+        let h = Hub::new(HubConfig {
+            token: Some(TOKEN.into()),
+            credentials: Some(CredentialSet::parse(&file).unwrap()),
+            max_sessions_per_credential: 2,
+            ..HubConfig::default()
+        })
+        .await
+        .unwrap();
+        let who = |t: &str| h.authorize(Some(format!("Bearer {t}").as_bytes())).unwrap();
+        let (op, arm, shared) = (
+            who("operator-token-0123"),
+            who("arm-token-0123456789"),
+            by(&h),
+        );
+        assert_eq!(
+            (op.id(), arm.id(), shared.id()),
+            ("op", "arm", "shared-token")
+        );
+        // Refused before the rig's state is looked at, with the field.
+        for (cred, rig) in [(&op, "arm"), (&arm, "other")] {
+            let e = h.reserve(rig, cred).unwrap_err();
+            assert_eq!(
+                (status_of(e.code()).as_u16(), e.code().as_str(), e.field()),
+                (403, "forbidden", Some("rig"))
+            );
+        }
+        let own = h.reserve("arm", &arm).unwrap();
+        assert!(matches!(
+            h.reserve("arm", &arm),
+            Err(HubError::RigConnected { .. })
+        ));
+        // The shared token opens any rig, up to its bound (reservations count).
+        let a = h.reserve("a", &shared).unwrap();
+        let _b = h.reserve("b", &shared).unwrap();
+        let e = h.reserve("c", &shared).unwrap_err();
+        assert_eq!(
+            (status_of(e.code()).as_u16(), e.to_string()),
+            (
+                429,
+                "credential \"shared-token\" already holds 2 rig sessions, its limit".into()
+            )
+        );
+        drop(a);
+        assert!(h.reserve("c", &shared).is_ok());
+        drop(own);
+        // A reload replaces the file's credentials; the shared token stays.
+        assert_eq!(
+            h.reload_credentials(CredentialSet::default()).unwrap(),
+            (0, 0)
+        );
+        assert!(h.authorize(Some(b"Bearer arm-token-0123456789")).is_err());
+        assert!(
+            h.authorize(Some(format!("Bearer {TOKEN}").as_bytes()))
+                .is_ok()
+        );
+        assert!(matches!(
+            h.authorize(Some(b"Bearer ")),
+            Err(HubError::Unauthorized { .. })
+        ));
+    }
+
+    #[tokio::test]
     async fn one_session_per_rig_and_bad_hellos_free_the_slot() {
         let h = hub().await;
-        let r = h.reserve("rig-1").unwrap();
+        let r = h.reserve("rig-1", &by(&h)).unwrap();
         assert!(matches!(
-            h.reserve("rig-1"),
+            h.reserve("rig-1", &by(&h)),
             Err(HubError::RigConnected { .. })
         ));
         drop(r);
         let mut bad = hello();
         bad.protocol = 99;
-        assert!(h.reserve("rig-1").unwrap().activate(&bad).is_err());
+        assert!(h.reserve("rig-1", &by(&h)).unwrap().activate(&bad).is_err());
         let mut bad = hello();
         bad.setpoint[0] = 300.0;
         assert!(
-            h.reserve("rig-1")
+            h.reserve("rig-1", &by(&h))
                 .unwrap()
                 .activate(&bad)
                 .unwrap_err()
@@ -483,17 +626,17 @@ mod tests {
         );
         let mut bad = hello();
         bad.limits.v_min[1] = 300.0;
-        assert!(h.reserve("rig-1").unwrap().activate(&bad).is_err());
+        assert!(h.reserve("rig-1", &by(&h)).unwrap().activate(&bad).is_err());
         let (mut core, _rx) = connected(&h, "rig-1").await;
         assert!(matches!(
-            h.reserve("rig-1"),
+            h.reserve("rig-1", &by(&h)),
             Err(HubError::RigConnected { .. })
         ));
         assert_eq!(h.status().rigs.len(), 1);
         core.on_disconnect("test");
-        assert!(h.reserve("rig-1").is_ok());
+        assert!(h.reserve("rig-1", &by(&h)).is_ok());
         assert!(matches!(
-            h.reserve("bad id!"),
+            h.reserve("bad id!", &by(&h)),
             Err(HubError::Invalid { .. })
         ));
     }
@@ -504,13 +647,13 @@ mod tests {
         let (mut a, mut rx_a) = connected(&h, "a").await;
         let (mut b, mut rx_b) = connected(&h, "b").await;
         let st = h
-            .start(&request("a"), [50.0; 6], "{}".into())
+            .start(&request("a"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
         let t0 = Instant::now();
         a.on_command(rx_a.try_recv().unwrap(), t0);
         a.on_tick(t0, t0);
-        let resp = h.estop("operator");
+        let resp = h.estop("operator", &by(&h));
         assert_eq!(
             (resp.rigs.clone(), resp.aborted.clone()),
             (vec!["a".to_string(), "b".to_string()], vec![st.id])
@@ -524,10 +667,14 @@ mod tests {
         assert_eq!(rb.messages.len(), 1, "idle rig gets the e-stop only");
         assert_eq!(h.get(st.id).await.unwrap().state, ExecutionState::Aborted);
         assert!(matches!(
-            h.start(&request("a"), [1.0; 6], "{}".into()).await,
+            h.start(&request("a"), [1.0; 6], "{}".into(), &by(&h)).await,
             Err(HubError::Estopped)
         ));
-        h.reset_estop();
-        assert!(h.start(&request("a"), [1.0; 6], "{}".into()).await.is_ok());
+        h.reset_estop(&by(&h));
+        assert!(
+            h.start(&request("a"), [1.0; 6], "{}".into(), &by(&h))
+                .await
+                .is_ok()
+        );
     }
 }

@@ -25,10 +25,20 @@ use crate::bridge::timing::IntervalStats;
 pub enum Command {
     /// Start streaming an execution.
     Start(Box<Profile>, Arc<ExecShared>),
-    /// Release an execution smoothly.
-    Stop(u64),
-    /// Drop to safe at once.
-    Estop(String),
+    /// Release an execution smoothly (asked by the credential `by`).
+    Stop {
+        /// The execution.
+        id: u64,
+        /// Who asked.
+        by: Arc<str>,
+    },
+    /// Drop to safe at once (pressed by the credential `by`).
+    Estop {
+        /// Why.
+        reason: String,
+        /// Who pressed it.
+        by: Arc<str>,
+    },
 }
 
 #[derive(Debug)]
@@ -72,6 +82,9 @@ pub struct SessionCore {
     rig: String,
     session: u64,
     info: Arc<Mutex<RigInfo>>,
+    /// The credential that opened the session: the journal's author of
+    /// what the rig's side causes (a watchdog trip, silence, a disconnect).
+    by: Arc<str>,
     seq: u64,
     current: Option<Running>,
     started: Instant,
@@ -81,12 +94,19 @@ pub struct SessionCore {
 
 impl SessionCore {
     /// The session of a rig whose hello was just accepted.
-    pub(super) fn new(hub: Hub, rig: String, session: u64, info: Arc<Mutex<RigInfo>>) -> Self {
+    pub(super) fn new(
+        hub: Hub,
+        rig: String,
+        session: u64,
+        info: Arc<Mutex<RigInfo>>,
+        by: Arc<str>,
+    ) -> Self {
         SessionCore {
             hub,
             rig,
             session,
             info,
+            by,
             seq: 0,
             current: None,
             started: Instant::now(),
@@ -116,7 +136,14 @@ impl SessionCore {
         ServerMessage::Execution(ExecutionNotice { id, state, reason })
     }
 
-    fn finish(&mut self, state: ExecutionState, reason: Option<String>) -> Option<ServerMessage> {
+    /// Ends the running execution; an abort is journalled as an event
+    /// caused by the credential `by` (`None`: by the server itself).
+    fn finish(
+        &mut self,
+        state: ExecutionState,
+        reason: Option<String>,
+        by: Option<&str>,
+    ) -> Option<ServerMessage> {
         let mut run = self.current.take()?;
         let journal = self.hub.journal();
         if run.batch_count > 0 {
@@ -143,6 +170,7 @@ impl SessionCore {
                 unix_now(),
                 "abort",
                 reason.clone().unwrap_or_default(),
+                by,
             );
         }
         journal.update(&status);
@@ -202,7 +230,7 @@ impl SessionCore {
                 let _ = now;
                 Replies::one(Self::notice(id, ExecutionState::Running, None))
             }
-            Command::Stop(id) => {
+            Command::Stop { id, by } => {
                 if let Some(run) = self.current.as_mut().filter(|r| r.id == id) {
                     let release = run.profile.release();
                     run.stopping = true;
@@ -212,18 +240,21 @@ impl SessionCore {
                             unix_now(),
                             "stop",
                             format!("release over {:.3} s", run.profile.release()),
+                            Some(&by),
                         );
                     }
                 }
                 Replies::default()
             }
-            Command::Estop(reason) => {
+            Command::Estop { reason, by } => {
                 let mut r = Replies::one(ServerMessage::Estop(EstopNotice {
                     reason: reason.clone(),
                 }));
-                if let Some(n) =
-                    self.finish(ExecutionState::Aborted, Some(format!("e-stop: {reason}")))
-                {
+                if let Some(n) = self.finish(
+                    ExecutionState::Aborted,
+                    Some(format!("e-stop: {reason}")),
+                    Some(&by),
+                ) {
                     r.messages.push(n);
                 }
                 let mut i = lock(&self.info);
@@ -301,7 +332,7 @@ impl SessionCore {
                 ExecutionState::Completed
             };
             let reason = run.stopping.then(|| "stopped on request".to_string());
-            if let Some(n) = self.finish(state, reason) {
+            if let Some(n) = self.finish(state, reason, None) {
                 r.messages.push(n);
             }
         }
@@ -331,7 +362,8 @@ impl SessionCore {
                 if tripped {
                     let why = format!("the client reported {:?}", hb.state).to_lowercase();
                     let mut r = Replies::default();
-                    if let Some(n) = self.finish(ExecutionState::Aborted, Some(why)) {
+                    let by = self.by.clone();
+                    if let Some(n) = self.finish(ExecutionState::Aborted, Some(why), Some(&by)) {
                         r.messages.push(n);
                     }
                     return r;
@@ -358,7 +390,8 @@ impl SessionCore {
         if now.saturating_duration_since(self.last_heard) > timeout {
             let reason = format!("client silent for more than {} ms", timeout.as_millis());
             let mut r = Replies::default();
-            if let Some(n) = self.finish(ExecutionState::Aborted, Some(reason.clone())) {
+            let by = self.by.clone();
+            if let Some(n) = self.finish(ExecutionState::Aborted, Some(reason.clone()), Some(&by)) {
                 r.messages.push(n);
             }
             r.close = Some(reason);
@@ -373,7 +406,11 @@ impl SessionCore {
     /// Server shutdown: abort and close.
     pub fn on_shutdown(&mut self) -> Replies {
         let mut r = Replies::default();
-        if let Some(n) = self.finish(ExecutionState::Aborted, Some("server shutting down".into())) {
+        if let Some(n) = self.finish(
+            ExecutionState::Aborted,
+            Some("server shutting down".into()),
+            None,
+        ) {
             r.messages.push(n);
         }
         r.close = Some("server shutting down".into());
@@ -383,9 +420,11 @@ impl SessionCore {
     /// The connection is gone (or is being closed): abort the execution and
     /// free the rig's slot. Idempotent.
     pub fn on_disconnect(&mut self, reason: &str) {
+        let by = self.by.clone();
         self.finish(
             ExecutionState::Aborted,
             Some(format!("client disconnected: {reason}")),
+            Some(&by),
         );
         if !self.closed {
             self.closed = true;
@@ -408,7 +447,7 @@ impl Drop for SessionCore {
 mod tests {
     use super::*;
     use crate::bridge::hub::SLEW_HEADROOM;
-    use crate::bridge::hub::testing::{command, connected, hello, hub, request, stream};
+    use crate::bridge::hub::testing::{by, command, connected, hello, hub, request, stream};
     use crate::bridge::profile::{ProfileSpec, Target};
     use crate::bridge::safety::Limits;
     use musculoplan_api::bridge::Phase;
@@ -419,7 +458,7 @@ mod tests {
         let (mut core, mut rx) = connected(&h, "r").await;
         let target = [10.0, 150.0, 0.0, 5.0, 60.0, 200.0];
         let st = h
-            .start(&request("r"), target, "{\"x\":1}".into())
+            .start(&request("r"), target, "{\"x\":1}".into(), &by(&h))
             .await
             .unwrap();
         assert_eq!(st.state, ExecutionState::Pending);
@@ -476,7 +515,10 @@ mod tests {
         assert_eq!(h.journal().get(st.id).await.unwrap().unwrap(), s);
         assert_eq!(h.list(Some("r".into()), 10).await.unwrap()[0].id, st.id);
         // The rig is free again, back at its safe set-point.
-        let st2 = h.start(&request("r"), target, "{}".into()).await.unwrap();
+        let st2 = h
+            .start(&request("r"), target, "{}".into(), &by(&h))
+            .await
+            .unwrap();
         assert_eq!(st2.start_setpoint, Some([0.0; 6]));
     }
 
@@ -486,7 +528,7 @@ mod tests {
         let (mut core, mut rx) = connected(&h, "r").await;
         let c = command();
         let st = h
-            .start(&request("r"), c.clone(), "{}".into())
+            .start(&request("r"), c.clone(), "{}".into(), &by(&h))
             .await
             .unwrap();
         let t0 = Instant::now();
@@ -522,14 +564,17 @@ mod tests {
         let (mut core, mut rx) = connected(&h, "r").await;
         let mut req = request("r");
         req.hold = 10.0;
-        let st = h.start(&req, [100.0; 6], "{}".into()).await.unwrap();
+        let st = h
+            .start(&req, [100.0; 6], "{}".into(), &by(&h))
+            .await
+            .unwrap();
         let t0 = Instant::now();
         core.on_command(rx.try_recv().unwrap(), t0);
         let period = core.tick_period().unwrap();
         for n in 0..50 {
             core.on_tick(t0 + period * n, t0 + period * n);
         }
-        h.stop(st.id).await.unwrap();
+        h.stop(st.id, &by(&h)).await.unwrap();
         assert!(
             core.on_command(rx.try_recv().unwrap(), t0)
                 .messages
@@ -559,7 +604,7 @@ mod tests {
         // Silence.
         let (mut core, mut rx) = connected(&h, "r").await;
         let st = h
-            .start(&request("r"), [50.0; 6], "{}".into())
+            .start(&request("r"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
         let t0 = Instant::now();
@@ -581,7 +626,7 @@ mod tests {
         assert!(s.reason.unwrap().contains("silent"));
         // Disconnection.
         let st = h
-            .start(&request("r"), [50.0; 6], "{}".into())
+            .start(&request("r"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
         core.on_command(rx.try_recv().unwrap(), t0);
@@ -594,7 +639,7 @@ mod tests {
         // A client that tripped its watchdog during this execution.
         let (mut core, mut rx) = connected(&h, "r").await;
         let st = h
-            .start(&request("r"), [50.0; 6], "{}".into())
+            .start(&request("r"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
         core.on_command(rx.try_recv().unwrap(), t0);

@@ -10,6 +10,7 @@ use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use super::{Command, Hub, HubConfig, SessionCore};
+use crate::bridge::credentials::Credential;
 use crate::tracking::TensionCommand;
 
 pub(super) const TOKEN: &str = "0123456789abcdef-test";
@@ -21,6 +22,12 @@ pub(super) async fn hub() -> Hub {
     })
     .await
     .unwrap()
+}
+
+/// The credential of [`TOKEN`] on `h` (the shared token: every role).
+pub(super) fn by(h: &Hub) -> Credential {
+    h.authorize(Some(format!("Bearer {TOKEN}").as_bytes()))
+        .unwrap()
 }
 
 pub(super) fn hello() -> Hello {
@@ -68,7 +75,7 @@ pub(super) async fn connected(
     h: &Hub,
     rig: &str,
 ) -> (SessionCore, mpsc::UnboundedReceiver<Command>) {
-    let (core, rx, welcome) = h.reserve(rig).unwrap().activate(&hello()).unwrap();
+    let (core, rx, welcome) = h.reserve(rig, &by(h)).unwrap().activate(&hello()).unwrap();
     assert_eq!(welcome.rig, rig);
     assert_eq!(welcome.limits.v_max, [200.0; 6]);
     (core, rx)

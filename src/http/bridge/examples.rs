@@ -15,7 +15,8 @@ use utoipa::{IntoResponses, ToSchema};
 use super::executions::limit_error;
 use super::socket::{missing_upgrade, rig_error};
 use crate::bridge::command::CommandError;
-use crate::bridge::hub::{HubError, MAX_RIGS};
+use crate::bridge::credentials::Denied;
+use crate::bridge::hub::{HubError, MAX_RIGS, MAX_SESSIONS_PER_CREDENTIAL};
 use crate::error::{Error, ErrorCode};
 use crate::http::error::status_of;
 
@@ -105,7 +106,21 @@ fn auth_errors(r: &mut Responses) {
     );
 }
 
-/// Errors of every authenticated bridge route.
+fn operator_errors(r: &mut Responses) {
+    auth_errors(r);
+    document_hub(
+        r,
+        "A rig credential: this route needs an operator credential",
+        vec![
+            Denied::NotOperator {
+                id: "lab-arm-1".into(),
+            }
+            .into(),
+        ],
+    );
+}
+
+/// Errors of the routes any valid credential may call (the e-stop).
 pub struct AuthErrors;
 
 impl IntoResponses for AuthErrors {
@@ -116,12 +131,23 @@ impl IntoResponses for AuthErrors {
     }
 }
 
+/// Errors of the routes that need an operator credential.
+pub struct OperatorErrors;
+
+impl IntoResponses for OperatorErrors {
+    fn responses() -> Responses {
+        let mut r = BTreeMap::new();
+        operator_errors(&mut r);
+        r
+    }
+}
+
 /// Errors of `GET /v1/executions`.
 pub struct ListErrors;
 
 impl IntoResponses for ListErrors {
     fn responses() -> Responses {
-        let mut r = AuthErrors::responses();
+        let mut r = OperatorErrors::responses();
         document(&mut r, "Invalid query", &[limit_error()]);
         r
     }
@@ -147,6 +173,26 @@ impl IntoResponses for SocketErrors {
         );
         document_hub(
             &mut r,
+            "Not this rig's credential (another rig's, or an operator's)",
+            vec![
+                Denied::OtherRig {
+                    id: "lab-arm-2".into(),
+                    own: "lab-arm-2".into(),
+                    rig: "lab-arm-1".into(),
+                }
+                .into(),
+            ],
+        );
+        document_hub(
+            &mut r,
+            "The credential already holds its most rig sessions",
+            vec![HubError::TooManySessions {
+                id: "shared-token".into(),
+                max: MAX_SESSIONS_PER_CREDENTIAL,
+            }],
+        );
+        document_hub(
+            &mut r,
             "The rig already has a controller connected",
             vec![HubError::RigConnected {
                 rig: "lab-arm-1".into(),
@@ -166,7 +212,7 @@ pub struct LookupErrors;
 
 impl IntoResponses for LookupErrors {
     fn responses() -> Responses {
-        let mut r = AuthErrors::responses();
+        let mut r = OperatorErrors::responses();
         // axum's `Path<u64>` rejection (a JSON body via `json_errors`).
         document(
             &mut r,
@@ -193,7 +239,7 @@ pub struct ExecutionErrors;
 impl IntoResponses for ExecutionErrors {
     fn responses() -> Responses {
         let mut r = crate::http::openapi::JsonBodyErrors::responses();
-        auth_errors(&mut r);
+        operator_errors(&mut r);
         document_hub(
             &mut r,
             "Rig not connected, busy, or e-stop latched",

@@ -9,7 +9,7 @@ use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, Frame};
 
-use super::auth::BearerAuth;
+use super::auth::Operator;
 use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
 use super::query::{BridgeParams, BridgeQuery};
 use crate::bridge::command;
@@ -73,7 +73,7 @@ pub(super) fn limit_error() -> Error {
 )]
 pub async fn create_execution(
     State(state): State<AppState>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, credential }: Operator,
     ApiJson(req): ApiJson<ExecutionRequest>,
 ) -> Result<Response, ApiError> {
     let target: Target = match (&req.tension, &req.plan, &req.command) {
@@ -107,7 +107,7 @@ pub async fn create_execution(
     };
     // The journal keeps the request as accepted, defaults filled in.
     let raw = serde_json::to_string(&req).unwrap_or_default();
-    let status = hub.start(&req, target, raw).await?;
+    let status = hub.start(&req, target, raw, &credential).await?;
     let location = format!("/v1/executions/{}", status.id);
     Ok((
         StatusCode::CREATED,
@@ -133,7 +133,7 @@ pub async fn create_execution(
     security(("bridge_token" = []))
 )]
 pub async fn list_executions(
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, .. }: Operator,
     BridgeQuery(query): BridgeQuery<ListQuery>,
 ) -> Result<Json<ExecutionList>, ApiError> {
     let limit = match query.limit {
@@ -162,7 +162,7 @@ pub async fn get_execution(
     // The id is parsed before the token is checked: a malformed request
     // line is 400 whoever sends it.
     Path(id): Path<u64>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, .. }: Operator,
 ) -> Result<Json<ExecutionStatus>, ApiError> {
     Ok(Json(hub.get(id).await?))
 }
@@ -182,7 +182,7 @@ pub async fn get_execution(
 )]
 pub async fn execution_frames(
     Path(id): Path<u64>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, .. }: Operator,
 ) -> Result<Json<Vec<Frame>>, ApiError> {
     hub.get(id).await?;
     hub.journal().flush().await.map_err(HubError::from)?;
@@ -206,7 +206,7 @@ pub async fn execution_frames(
 )]
 pub async fn stop_execution(
     Path(id): Path<u64>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, credential }: Operator,
 ) -> Result<(StatusCode, Json<ExecutionStatus>), ApiError> {
-    Ok((StatusCode::ACCEPTED, Json(hub.stop(id).await?)))
+    Ok((StatusCode::ACCEPTED, Json(hub.stop(id, &credential).await?)))
 }

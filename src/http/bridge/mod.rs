@@ -1,6 +1,7 @@
 //! HTTP and WebSocket endpoints of the motor bridge (all authenticated with
-//! `Authorization: Bearer TOKEN`; without a configured token every one of
-//! them answers 503 `bridge_disabled`):
+//! `Authorization: Bearer TOKEN`, a credential of the role the route needs;
+//! without a configured credential every one of them answers 503
+//! `bridge_disabled`):
 //!
 //! - `GET /v1/bridge?rig=ID` — the controller PC's WebSocket ([`socket`]);
 //! - `GET /v1/bridge/status`, `POST /v1/bridge/estop`,
@@ -9,7 +10,8 @@
 //!   `GET /v1/executions/{id}/frames`, `POST /v1/executions/{id}/stop`
 //!   ([`executions`]).
 //!
-//! Every route takes the [`BearerAuth`] extractor ([`auth`]), reads its
+//! Every route takes the [`Operator`] or [`Authenticated`] extractor
+//! ([`auth`]: the credential and its role), reads its
 //! query through [`BridgeQuery`] ([`query`]), and answers errors as
 //! [`ApiError`](crate::http::error::ApiError): the hub's refusals carry an
 //! [`ErrorCode`](crate::error::ErrorCode) that `crate::http::error::status_of`
@@ -21,15 +23,18 @@ pub mod control;
 pub mod examples;
 pub mod executions;
 pub mod query;
+pub mod reload;
 pub mod socket;
 
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-pub use auth::BearerAuth;
+pub use auth::{Authenticated, Operator};
 pub use control::{bridge_status, estop, estop_reset};
-pub use examples::{AuthErrors, ExecutionErrors, ListErrors, LookupErrors, SocketErrors};
+pub use examples::{
+    AuthErrors, ExecutionErrors, ListErrors, LookupErrors, OperatorErrors, SocketErrors,
+};
 pub use executions::{
     LIST_DEFAULT, LIST_MAX, create_execution, execution_frames, get_execution, list_executions,
     stop_execution,

@@ -1,5 +1,5 @@
 //! The controller PC's WebSocket, `GET /v1/bridge?rig=ID`: the upgrade
-//! (authenticated, one per rig) and the server's session loop that owns the
+//! (the rig's own credential, one session per rig) and the server's session loop that owns the
 //! connection.
 //!
 //! The loop feeds a [`SessionCore`] with client messages, execution ticks
@@ -24,7 +24,7 @@ use musculoplan_api::bridge::{ClientMessage, ServerMessage};
 use tokio::sync::mpsc;
 use tokio::time::{Instant, MissedTickBehavior};
 
-use super::auth::BearerAuth;
+use super::auth::Authenticated;
 use super::examples::SocketErrors;
 use super::query::{BridgeParams, BridgeQuery};
 use crate::bridge::hub::{Hub, HubError, Replies, Reservation, SessionCore};
@@ -60,7 +60,8 @@ pub(super) fn missing_upgrade(detail: impl std::fmt::Display) -> Error {
 
 /// The controller PC's WebSocket (one per rig).
 ///
-/// Upgrade with `Authorization: Bearer TOKEN`. Protocol (JSON text messages
+/// Upgrade with `Authorization: Bearer TOKEN`, the rig's own credential
+/// (an operator's, or another rig's, is 403). Protocol (JSON text messages
 /// tagged by `type`, `musculoplan_api::bridge`): the client sends `hello`
 /// (protocol 1, its limits `{v_min[6], v_max[6], slew, safe[6]}`, current
 /// set-point, watchdog), the server answers `welcome` (session, heartbeat
@@ -83,7 +84,7 @@ pub(super) fn missing_upgrade(detail: impl std::fmt::Display) -> Error {
     security(("bridge_token" = []))
 )]
 pub async fn bridge_socket(
-    BearerAuth(hub): BearerAuth,
+    Authenticated { hub, credential }: Authenticated,
     BridgeQuery(query): BridgeQuery<SocketQuery>,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
@@ -91,7 +92,7 @@ pub async fn bridge_socket(
         .rig
         .ok_or_else(|| rig_error("query parameter ?rig=ID is required"))?;
     let ws = ws.map_err(missing_upgrade)?;
-    let reservation = hub.reserve(&rig).map_err(|e| match e {
+    let reservation = hub.reserve(&rig, &credential).map_err(|e| match e {
         // A rig id the hub cannot take is a malformed request line.
         HubError::Invalid { message, .. } => ApiError(rig_error(message)),
         other => other.into(),
