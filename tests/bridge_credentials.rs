@@ -17,6 +17,9 @@ use musculoplan::bridge::hub::HubConfig;
 use serde_json::{Value, json};
 
 const SECS: Duration = Duration::from_secs(15);
+/// Shared CI cores stall processes for tens of ms: a watchdog that does
+/// not trip on them, so that each execution ends the way the test ends it.
+const SLOW_WATCHDOG: &[&str] = &["--watchdog-ms", "1000"];
 const OPERATOR: &str = "operator-token-0123456789";
 const ARM_A: &str = "arm-a-token-0123456789";
 const ARM_B: &str = "arm-b-token-0123456789";
@@ -80,7 +83,7 @@ async fn each_credential_is_held_to_its_role_and_journalled() {
     assert_eq!(code, 401);
 
     // The rig's own token opens its session.
-    let mut bridge = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", &[], ARM_A);
+    let mut bridge = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", SLOW_WATCHDOG, ARM_A);
     bridge.event("connected", SECS).await;
 
     // A rig token starting, listing, reading or stopping executions, or
@@ -165,7 +168,7 @@ async fn a_rig_id_cannot_be_taken_over_while_its_controller_is_away() {
     let server = lab_server().await;
     let operator = server.api().with_token(Some(OPERATOR));
     let socket = format!("{}/v1/bridge?rig=arm-a", server.ws());
-    let mut bridge = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", &[], ARM_A);
+    let mut bridge = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", SLOW_WATCHDOG, ARM_A);
     bridge.event("connected", SECS).await;
     let session = operator.wait_rig("arm-a", SECS).await["session"].clone();
     // Connected: another rig's or the operator's token is refused (403,
@@ -190,7 +193,7 @@ async fn a_rig_id_cannot_be_taken_over_while_its_controller_is_away() {
         assert_eq!(status["rigs"], json!([]), "the slot stays free");
     }
     // Its own controller takes its id back.
-    let mut back = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", &[], ARM_A);
+    let mut back = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", SLOW_WATCHDOG, ARM_A);
     back.event("connected", SECS).await;
     let again = operator.wait_rig("arm-a", SECS).await["session"].clone();
     assert_ne!(again, session);

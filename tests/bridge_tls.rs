@@ -10,7 +10,9 @@ use std::net::SocketAddr;
 use std::path::Path;
 use std::time::Duration;
 
-use bridge_common::{Bridge, Server, UdpProbe, credentials_file, scratch};
+use bridge_common::{
+    Bridge, ServeProcess, Server, UdpProbe, credentials_file, scratch, self_signed,
+};
 use musculoplan::bridge::credentials::CredentialSet;
 use musculoplan::bridge::hub::HubConfig;
 use musculoplan_api::bridge::{FrameSource, Phase};
@@ -20,19 +22,6 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 const SECS: Duration = Duration::from_secs(15);
 const OPERATOR: &str = "tls-operator-0123456789";
 const RIG: &str = "tls-rig-token-0123456789";
-
-/// A self-signed certificate named `name` for `localhost` and 127.0.0.1:
-/// (cert, key) PEM.
-fn self_signed(name: &str) -> (String, String) {
-    let mut params =
-        rcgen::CertificateParams::new(vec!["localhost".into(), "127.0.0.1".into()]).unwrap();
-    params
-        .distinguished_name
-        .push(rcgen::DnType::CommonName, name);
-    let key = rcgen::KeyPair::generate().unwrap();
-    let cert = params.self_signed(&key).unwrap();
-    (cert.pem(), key.serialize_pem())
-}
 
 /// One HTTPS request trusting `ca` alone: status and JSON body.
 async fn https(
@@ -126,7 +115,9 @@ async fn a_wss_bridge_trusting_the_ca_streams_and_one_that_does_not_is_refused()
 
     // With it: connected, an execution streamed over wss:// end to end,
     // started and followed over HTTPS.
-    let mut bridge = Bridge::spawn_with_token(&wss, "tls-arm", &probe.url(), &["--ca", ca], RIG);
+    // A long watchdog: shared CI cores stall processes for tens of ms.
+    let extra = ["--ca", ca, "--watchdog-ms", "1000"];
+    let mut bridge = Bridge::spawn_with_token(&wss, "tls-arm", &probe.url(), &extra, RIG);
     bridge.event("connected", SECS).await;
     let tension = [40.0, 0.0, 25.0, 0.0, 10.0, 5.0];
     let (code, st) = https(
@@ -177,5 +168,48 @@ async fn a_wss_bridge_trusting_the_ca_streams_and_one_that_does_not_is_refused()
     );
     bridge.terminate().await;
     server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn plain_http_on_a_non_loopback_address_warns_and_tls_does_not() {
+    let _serial = bridge_common::serial().await;
+    let dir = scratch("tls-warn");
+    let (cert, key) = self_signed("musculoplan test server");
+    let (cert_pem, key_pem) = (dir.join("cert.pem"), dir.join("key.pem"));
+    std::fs::write(&cert_pem, cert).unwrap();
+    std::fs::write(&key_pem, key).unwrap();
+    const WARNING: &str = "serving plain HTTP on a non-loopback address";
+    let tls = [
+        "--tls-cert",
+        cert_pem.to_str().unwrap(),
+        "--tls-key",
+        key_pem.to_str().unwrap(),
+    ];
+    for (listen, tls, warns) in [
+        ("0.0.0.0:0", &[][..], true),
+        ("0.0.0.0:0", &tls[..], false),
+        ("127.0.0.1:0", &[][..], false),
+    ] {
+        let mut args = vec!["--listen", listen];
+        args.extend_from_slice(tls);
+        let server = ServeProcess::spawn(&args, &[], "info");
+        // Logged after the warning would be.
+        server.wait_line("motor bridge disabled", 1, SECS).await;
+        let log = server.log();
+        assert_eq!(log.contains(WARNING), warns, "{listen} {tls:?}:\n{log}");
+        if warns {
+            assert!(log.contains("WARN"), "{log}");
+        }
+        assert!(log.contains(&format!("tls={}", !tls.is_empty())), "{log}");
+    }
+    // Half a TLS configuration is a usage error.
+    let half = ServeProcess::spawn(&["--tls-cert", cert_pem.to_str().unwrap()], &[], "info");
+    let mut child = half.child;
+    let exit = tokio::time::timeout(SECS, child.wait())
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(exit.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -10,12 +10,14 @@ use std::time::Duration;
 use bridge_common::{Server, TOKEN};
 use tokio::io::{AsyncBufReadExt, BufReader};
 
-/// The bridge's standard error from its start to its `connected` event.
-async fn bridge_log(server: &Server, rig: &str, rust_log: &str) -> String {
+/// The bridge's standard error from its start to its `connected` event
+/// (`extra`: more flags).
+async fn bridge_log(url: &str, rig: &str, rust_log: &str, token: &str, extra: &[&str]) -> String {
     let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
-        .args(["bridge", "--server", &server.ws(), "--rig", rig])
+        .args(["bridge", "--server", url, "--rig", rig])
         .args(["--sink", "sim"])
-        .env("MUSCULOPLAN_BRIDGE_TOKEN", TOKEN)
+        .args(extra)
+        .env("MUSCULOPLAN_BRIDGE_TOKEN", token)
         .env("RUST_LOG", rust_log)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -50,20 +52,51 @@ async fn bridge_log(server: &Server, rig: &str, rust_log: &str) -> String {
 async fn the_bridge_never_logs_its_token_even_at_trace_level() {
     let _serial = bridge_common::serial().await;
     let server = Server::start(Some(TOKEN)).await;
-    let everything = bridge_log(&server, "trace-all", "trace").await;
+    let everything = bridge_log(&server.ws(), "trace-all", "trace", TOKEN, &[]).await;
     // Not vacuous: trace logging was on, tungstenite's included.
     assert!(everything.contains("TRACE"), "{everything}");
     assert!(everything.contains("tungstenite"), "{everything}");
     assert!(!everything.contains(TOKEN), "the token is in the log");
     // Asking for exactly the module that logs the request does not help.
     let targeted = bridge_log(
-        &server,
+        &server.ws(),
         "trace-one",
         "warn,tungstenite::handshake::client=trace",
+        TOKEN,
+        &[],
     )
     .await;
     assert!(!targeted.contains(TOKEN), "the token is in the log");
     server.stop().await;
+
+    // A rig's own credential over wss:// (TLS handshake, then the upgrade).
+    const RIG: &str = "trace-rig-token-0123456789";
+    let dir = bridge_common::scratch("trace-tls");
+    let (cert, key) = bridge_common::self_signed("musculoplan test server");
+    let (cert_pem, key_pem) = (dir.join("cert.pem"), dir.join("key.pem"));
+    std::fs::write(&cert_pem, cert).unwrap();
+    std::fs::write(&key_pem, key).unwrap();
+    let tls = Server::start_tls(
+        "127.0.0.1:0".parse().unwrap(),
+        musculoplan::bridge::hub::HubConfig {
+            credentials: Some(
+                musculoplan::bridge::credentials::CredentialSet::parse(
+                    &bridge_common::credentials_file(&[("rig", "trace-tls", RIG)]),
+                )
+                .unwrap(),
+            ),
+            ..Default::default()
+        },
+        Some(musculoplan::tls::server_config(&cert_pem, &key_pem).unwrap()),
+    )
+    .await;
+    let url = format!("wss://localhost:{}", tls.addr.port());
+    let ca = ["--ca", cert_pem.to_str().unwrap()];
+    let secure = bridge_log(&url, "trace-tls", "trace", RIG, &ca).await;
+    assert!(secure.contains("TRACE"), "{secure}");
+    assert!(!secure.contains(RIG), "the rig's token is in the log");
+    tls.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Found by schemathesis (stateful phase): an execution id beyond `u64`

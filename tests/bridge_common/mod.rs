@@ -377,6 +377,19 @@ pub fn credentials_file(entries: &[(&str, &str, &str)]) -> String {
         .collect()
 }
 
+/// A self-signed certificate named `name` for `localhost` and 127.0.0.1:
+/// (cert, key) PEM.
+pub fn self_signed(name: &str) -> (String, String) {
+    let mut params =
+        rcgen::CertificateParams::new(vec!["localhost".into(), "127.0.0.1".into()]).unwrap();
+    params
+        .distinguished_name
+        .push(rcgen::DnType::CommonName, name);
+    let key = rcgen::KeyPair::generate().unwrap();
+    let cert = params.self_signed(&key).unwrap();
+    (cert.pem(), key.serialize_pem())
+}
+
 /// A fresh directory for one test's files.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("musculoplan-{name}-{}", std::process::id()));
