@@ -274,7 +274,8 @@ paths:
       - bridge
       summary: The controller PC's WebSocket (one per rig).
       description: |-
-        Upgrade with `Authorization: Bearer TOKEN`. Protocol (JSON text messages
+        Upgrade with `Authorization: Bearer TOKEN`, the rig's own credential
+        (an operator's, or another rig's, is 403). Protocol (JSON text messages
         tagged by `type`, `musculoplan_api::bridge`): the client sends `hello`
         (protocol 1, its limits `{v_min[6], v_max[6], slew, safe[6]}`, current
         set-point, watchdog), the server answers `welcome` (session, heartbeat
@@ -317,6 +318,17 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: Not this rig's credential (another rig's, or an operator's)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  field: rig
+                  message: credential "lab-arm-2" may open rig "lab-arm-2" only, not "lab-arm-1"
         '409':
           description: The rig already has a controller connected
           content:
@@ -338,6 +350,16 @@ paths:
                 error:
                   code: upgrade_required
                   message: 'not a WebSocket upgrade: Connection header did not include ''upgrade'''
+        '429':
+          description: The credential already holds its most rig sessions
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: too_many_sessions
+                  message: credential "shared-token" already holds 8 rig sessions, its limit
         '503':
           description: 'Bridge disabled: no token configured on the server; Every rig slot of the server is taken'
           content:
@@ -365,7 +387,8 @@ paths:
       summary: |-
         Emergency stop: every connected rig drops to its safe set-point at once
         (no ramp), every running execution is aborted, and the latch refuses new
-        executions until `POST /v1/bridge/estop/reset`.
+        executions until `POST /v1/bridge/estop/reset`. Any valid credential
+        may press it, a rig's included.
       operationId: estop
       responses:
         '200':
@@ -400,7 +423,9 @@ paths:
     post:
       tags:
       - bridge
-      summary: Releases the e-stop latch (rigs stay at their safe set-points).
+      summary: |-
+        Releases the e-stop latch (rigs stay at their safe set-points;
+        operator credential).
       operationId: estop_reset
       responses:
         '200':
@@ -419,6 +444,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '503':
           description: 'Bridge disabled: no token configured on the server'
           content:
@@ -435,7 +470,9 @@ paths:
     get:
       tags:
       - bridge
-      summary: Connected rigs (limits, set-point, link state, telemetry) and the e-stop latch.
+      summary: |-
+        Connected rigs (limits, set-point, link state, telemetry) and the
+        e-stop latch (operator credential).
       operationId: bridge_status
       responses:
         '200':
@@ -454,6 +491,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '503':
           description: 'Bridge disabled: no token configured on the server'
           content:
@@ -941,6 +988,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '422':
           description: Invalid query
           content:
@@ -1011,6 +1068,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -1225,6 +1292,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '404':
           description: No such execution
           content:
@@ -1293,6 +1370,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '404':
           description: No such execution
           content:
@@ -1359,6 +1446,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '404':
           description: No such execution
           content:
@@ -4775,7 +4872,7 @@ components:
     bridge_token:
       type: http
       scheme: bearer
-      description: MUSCULOPLAN_BRIDGE_TOKEN of the server
+      description: A token of the server's credentials file (an operator's or a rig's), or its MUSCULOPLAN_BRIDGE_TOKEN
 tags:
 - name: planning
   description: Plans, batches and potential grids (CPU work, bounded pool)
@@ -4786,4 +4883,4 @@ tags:
 - name: operations
   description: Health, readiness, metrics, this document
 - name: bridge
-  description: 'Motor bridge: a controller PC''s WebSocket per rig, executions streaming a plan''s tension as set-point frames `{"seq", "t", "tension": [6], "phase": "ramp"|"hold"|"release"|"safe"}`, e-stop, and the execution journal. Every bridge route needs `Authorization: Bearer TOKEN`; without a configured token they answer 503 `bridge_disabled`.'
+  description: 'Motor bridge: a controller PC''s WebSocket per rig, executions streaming a plan''s tension as set-point frames `{"seq", "t", "tension": [6], "phase": "ramp"|"hold"|"release"|"safe"}`, e-stop, and the execution journal. Every bridge route needs `Authorization: Bearer TOKEN` of a credential of its role (a rig''s own credential for its socket, an operator''s for the rest; any for the e-stop; 403 `forbidden` otherwise); without a configured credential they answer 503 `bridge_disabled`.'
