@@ -52,6 +52,14 @@ fn long_hold(rig: &str) -> Value {
     json!({"rig": rig, "tension": vec![20.0; 6], "ramp": 0.1, "hold": 60.0, "release": 0.1, "rate_hz": 100})
 }
 
+/// Starts a long hold on `rig` as `operator`; its id once it streams.
+async fn start_streaming(operator: &Api, rig: &str) -> u64 {
+    let (code, st) = operator.post("/v1/executions", Some(long_hold(rig))).await;
+    assert_eq!(code, 201, "{st}");
+    operator.wait_rig_state(rig, "streaming", SECS).await;
+    st["id"].as_u64().unwrap()
+}
+
 fn assert_forbidden(code: u16, body: &Value, message: &str) {
     assert_eq!(code, 403, "{body}");
     assert_eq!(body["error"]["code"], "forbidden", "{body}");
@@ -98,12 +106,7 @@ async fn each_credential_is_held_to_its_role_and_journalled() {
     assert_forbidden(code, &body, "needs an operator credential");
 
     // The operator starts one and stops it.
-    let (code, first) = operator
-        .post("/v1/executions", Some(long_hold("arm-a")))
-        .await;
-    assert_eq!(code, 201, "{first}");
-    let first = first["id"].as_u64().unwrap();
-    operator.wait_rig_state("arm-a", "streaming", SECS).await;
+    let first = start_streaming(&operator, "arm-a").await;
     let (code, _) = operator
         .post(&format!("/v1/executions/{first}/stop"), None)
         .await;
@@ -114,12 +117,7 @@ async fn each_credential_is_held_to_its_role_and_journalled() {
     );
 
     // A second one, ended by the rig's own e-stop (any valid credential).
-    let (code, second) = operator
-        .post("/v1/executions", Some(long_hold("arm-a")))
-        .await;
-    assert_eq!(code, 201, "{second}");
-    let second = second["id"].as_u64().unwrap();
-    operator.wait_rig_state("arm-a", "streaming", SECS).await;
+    let second = start_streaming(&operator, "arm-a").await;
     let (code, estop) = rig_a.post("/v1/bridge/estop", None).await;
     assert_eq!(
         (code, &estop["aborted"]),

@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use bridge_common::{
     Bridge, ServeProcess, Server, UdpProbe, credentials_file, scratch, self_signed,
+    write_self_signed,
 };
 use musculoplan::bridge::credentials::CredentialSet;
 use musculoplan::bridge::hub::HubConfig;
@@ -56,10 +57,7 @@ async fn https(
 async fn a_wss_bridge_trusting_the_ca_streams_and_one_that_does_not_is_refused() {
     let _serial = bridge_common::serial().await;
     let dir = scratch("tls");
-    let (cert, key) = self_signed("musculoplan test server");
-    let (cert_pem, key_pem) = (dir.join("cert.pem"), dir.join("key.pem"));
-    std::fs::write(&cert_pem, cert).unwrap();
-    std::fs::write(&key_pem, key).unwrap();
+    let (cert_pem, key_pem) = write_self_signed(&dir);
     let other = dir.join("other-ca.pem");
     std::fs::write(&other, self_signed("some other CA").0).unwrap();
 
@@ -175,10 +173,7 @@ async fn a_wss_bridge_trusting_the_ca_streams_and_one_that_does_not_is_refused()
 async fn plain_http_on_a_non_loopback_address_warns_and_tls_does_not() {
     let _serial = bridge_common::serial().await;
     let dir = scratch("tls-warn");
-    let (cert, key) = self_signed("musculoplan test server");
-    let (cert_pem, key_pem) = (dir.join("cert.pem"), dir.join("key.pem"));
-    std::fs::write(&cert_pem, cert).unwrap();
-    std::fs::write(&key_pem, key).unwrap();
+    let (cert_pem, key_pem) = write_self_signed(&dir);
     const WARNING: &str = "serving plain HTTP on a non-loopback address";
     let tls = [
         "--tls-cert",

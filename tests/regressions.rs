@@ -72,10 +72,7 @@ async fn the_bridge_never_logs_its_token_even_at_trace_level() {
     // A rig's own credential over wss:// (TLS handshake, then the upgrade).
     const RIG: &str = "trace-rig-token-0123456789";
     let dir = bridge_common::scratch("trace-tls");
-    let (cert, key) = bridge_common::self_signed("musculoplan test server");
-    let (cert_pem, key_pem) = (dir.join("cert.pem"), dir.join("key.pem"));
-    std::fs::write(&cert_pem, cert).unwrap();
-    std::fs::write(&key_pem, key).unwrap();
+    let (cert_pem, key_pem) = bridge_common::write_self_signed(&dir);
     let tls = Server::start_tls(
         "127.0.0.1:0".parse().unwrap(),
         musculoplan::bridge::hub::HubConfig {

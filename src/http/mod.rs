@@ -13,7 +13,8 @@
 //!   async runtime; a full queue answers 503 with `Retry-After`, a slow
 //!   computation 504;
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
-//!   `openapi.yaml`) and the embedded Swagger UI at `/docs`.
+//!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
+//! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
 
 pub mod batch;
 pub mod bridge;

@@ -390,6 +390,15 @@ pub fn self_signed(name: &str) -> (String, String) {
     (cert.pem(), key.serialize_pem())
 }
 
+/// [`self_signed`] written to `dir` as `cert.pem` and `key.pem`: their paths.
+pub fn write_self_signed(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (cert, key) = self_signed("musculoplan test server");
+    let (cert_pem, key_pem) = (dir.join("cert.pem"), dir.join("key.pem"));
+    std::fs::write(&cert_pem, cert).unwrap();
+    std::fs::write(&key_pem, key).unwrap();
+    (cert_pem, key_pem)
+}
+
 /// A fresh directory for one test's files.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("musculoplan-{name}-{}", std::process::id()));
