@@ -10,6 +10,7 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Api, Bridge, Server, TOKEN};
+use musculoplan::bridge::credentials::SHARED_ID;
 use musculoplan_api::calibration_run::CalibrationState;
 use serde_json::{Value, json};
 
@@ -225,8 +226,11 @@ async fn a_run_holds_the_rig_and_a_stop_releases_it() {
     server.hub.journal().flush().await.unwrap();
     let events = server.hub.journal().events_of(last).await.unwrap();
     assert!(
-        events.iter().any(|(_, kind, detail)| kind == "calibration"
-            && detail.starts_with(&format!("calibration {id} pose "))),
+        events
+            .iter()
+            .any(|(_, kind, detail, who)| kind == "calibration"
+                && detail.starts_with(&format!("calibration {id} pose "))
+                && who.as_deref() == Some(SHARED_ID)),
         "{events:?}"
     );
     // The rig is free again.

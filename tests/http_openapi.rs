@@ -237,6 +237,8 @@ fn status_for(code: &str) -> u16 {
         Internal,
         BridgeDisabled,
         Unauthorized,
+        Forbidden,
+        TooManySessions,
         TooManyRigs,
         RigConnected,
         RigNotConnected,

@@ -17,7 +17,9 @@
 //! - [`rest`]: when a rig has come to rest under a constant tension, and
 //!   its averaged pose (a calibration run's measurement);
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
-//! - [`token`]: the bearer token, which `Debug` never prints.
+//! - [`token`]: the bearer token, which `Debug` never prints;
+//! - [`credentials`]: who may do what (operator and rig credentials, the
+//!   shared token), looked up from a token's hash (server side).
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
@@ -29,6 +31,8 @@
 pub mod client;
 pub mod codec;
 pub mod command;
+#[cfg(feature = "server")]
+pub mod credentials;
 #[cfg(feature = "server")]
 pub mod hub;
 #[cfg(feature = "server")]

@@ -29,6 +29,7 @@ use super::error::HubError;
 use super::execution::check_rate;
 use super::registry::Hub;
 use super::{lock, unix_now};
+use crate::bridge::credentials::Credential;
 use crate::bridge::journal::Journal;
 use crate::bridge::profile::Target;
 use crate::bridge::rest::{Pose, RestDetector, RestSettings, Step};
@@ -70,6 +71,8 @@ impl CalibrationShared {
 /// What a run needs besides its status: the request's settings.
 struct Run {
     shared: Arc<CalibrationShared>,
+    /// The operator who started the run: its poses' executions are theirs.
+    by: Credential,
     journal: Journal,
     id: u64,
     rig: String,
@@ -110,9 +113,10 @@ impl End {
 impl Hub {
     /// Starts a calibration run of `tensions` (the request's, or those the
     /// caller designed from its `experiment`) on the request's rig, and
-    /// returns its first status. `field` names where the tensions came
-    /// from, for refusals (`tensions` or `experiment`); `request` is the
-    /// body as accepted (for the journal). Everything that can be refused
+    /// returns its first status, for the operator credential `by`. `field`
+    /// names where the tensions came from, for refusals (`tensions` or
+    /// `experiment`); `request` is the body as accepted (for the journal,
+    /// with `by`'s id). Everything that can be refused
     /// is refused before anything is journalled or the rig moves.
     pub async fn start_calibration(
         &self,
@@ -120,8 +124,10 @@ impl Hub {
         tensions: Vec<[f64; 6]>,
         field: &str,
         request: String,
+        by: &Credential,
         fitter: Fitter,
     ) -> Result<CalibrationRunStatus, HubError> {
+        by.require_operator()?;
         if self.estopped() {
             return Err(HubError::Estopped);
         }
@@ -179,7 +185,7 @@ impl Hub {
         let id = match self
             .inner
             .journal
-            .create_calibration(request, &status)
+            .create_calibration(request, &status, by.id())
             .await
         {
             Ok(id) => id,
@@ -202,6 +208,7 @@ impl Hub {
         self.remember_calibration(id, shared.clone());
         let run = Run {
             shared,
+            by: by.clone(),
             journal: self.journal().clone(),
             id,
             rig: req.rig.clone(),
@@ -275,9 +282,14 @@ impl Hub {
         Ok(rows)
     }
 
-    /// Asks a run to stop: its current pose is released smoothly and it
-    /// ends `stopped`, without a fit.
-    pub async fn stop_calibration(&self, id: u64) -> Result<CalibrationRunStatus, HubError> {
+    /// Asks a run to stop, for the operator credential `by`: its current
+    /// pose is released smoothly and it ends `stopped`, without a fit.
+    pub async fn stop_calibration(
+        &self,
+        id: u64,
+        by: &Credential,
+    ) -> Result<CalibrationRunStatus, HubError> {
+        by.require_operator()?;
         let Some(c) = self.live_calibration(id) else {
             return self.calibration(id).await;
         };
@@ -369,7 +381,7 @@ impl Hub {
         };
         let raw = serde_json::to_string(&req).unwrap_or_default();
         let exec = self
-            .start_for(&req, Target::Constant(tension), raw, Some(run.id))
+            .start_for(&req, Target::Constant(tension), raw, &run.by, Some(run.id))
             .await
             .map_err(|e| End::aborted(format!("pose {} of {n}: {e}", k + 1)))?;
         self.journal().event(
@@ -377,6 +389,7 @@ impl Hub {
             unix_now(),
             "calibration",
             format!("calibration {} pose {} of {n}", run.id, k + 1),
+            Some(run.by.id()),
         );
         run.set(|s| s.execution = Some(exec.id));
         let mut detector = RestDetector::new(run.settings);
@@ -384,7 +397,7 @@ impl Hub {
         let pose = loop {
             tokio::select! {
                 () = run.shared.stop.cancelled() => {
-                    self.release_pose(exec.id).await?;
+                    self.release_pose(exec.id, &run.by).await?;
                     return Err(End {
                         state: CalibrationState::Stopped,
                         reason: format!("stopped on request at pose {} of {n}", k + 1),
@@ -412,7 +425,7 @@ impl Hub {
                 Step::Wait => {}
                 Step::Done(pose) => break pose,
                 Step::NoReadings => {
-                    self.release_pose(exec.id).await?;
+                    self.release_pose(exec.id, &run.by).await?;
                     return Err(End::aborted(format!(
                         "pose {} of {n}: the rig reported no pose within settle = {} s \
                          (a rig must send telemetry to be calibrated)",
@@ -422,14 +435,14 @@ impl Hub {
                 }
             }
         };
-        self.release_pose(exec.id).await?;
+        self.release_pose(exec.id, &run.by).await?;
         Ok(measured(tension, exec.id, pose))
     }
 
     /// Stops a pose's execution and waits until its release has ended.
-    async fn release_pose(&self, id: u64) -> Result<(), End> {
+    async fn release_pose(&self, id: u64, by: &Credential) -> Result<(), End> {
         let s = self
-            .stop(id)
+            .stop(id, by)
             .await
             .map_err(|e| End::aborted(e.to_string()))?;
         let deadline =

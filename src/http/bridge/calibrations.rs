@@ -14,7 +14,7 @@ use musculoplan_api::calibration_run::{
     CalibrationList, CalibrationRunRequest, CalibrationRunStatus,
 };
 
-use super::auth::BearerAuth;
+use super::auth::Operator;
 use super::examples::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
 use super::executions::{LIST_DEFAULT, LIST_MAX, ListQuery, limit_error};
 use super::query::BridgeQuery;
@@ -46,7 +46,7 @@ use crate::http::pool::{Pool, PoolError};
 )]
 pub async fn create_calibration(
     State(state): State<AppState>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, credential }: Operator,
     ApiJson(req): ApiJson<CalibrationRunRequest>,
 ) -> Result<Response, ApiError> {
     crate::calibration::check_run(&req)?;
@@ -77,7 +77,7 @@ pub async fn create_calibration(
     let fitter: Fitter = Box::new(move |fit| Box::pin(fit_on(pool, fit)));
     let raw = serde_json::to_string(&req).unwrap_or_default();
     let status = hub
-        .start_calibration(&req, tensions, field, raw, fitter)
+        .start_calibration(&req, tensions, field, raw, &credential, fitter)
         .await?;
     let location = format!("/v1/calibrations/{}", status.id);
     Ok((
@@ -128,7 +128,7 @@ async fn fit_on(pool: Pool, fit: CalibrateRequest) -> Result<CalibrateResponse, 
     security(("bridge_token" = []))
 )]
 pub async fn list_calibrations(
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, .. }: Operator,
     BridgeQuery(query): BridgeQuery<ListQuery>,
 ) -> Result<Json<CalibrationList>, ApiError> {
     let limit = match query.limit {
@@ -156,7 +156,7 @@ pub async fn list_calibrations(
 )]
 pub async fn get_calibration(
     Path(id): Path<u64>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, .. }: Operator,
 ) -> Result<Json<CalibrationRunStatus>, ApiError> {
     Ok(Json(hub.calibration(id).await?))
 }
@@ -176,7 +176,10 @@ pub async fn get_calibration(
 )]
 pub async fn stop_calibration(
     Path(id): Path<u64>,
-    BearerAuth(hub): BearerAuth,
+    Operator { hub, credential }: Operator,
 ) -> Result<(StatusCode, Json<CalibrationRunStatus>), ApiError> {
-    Ok((StatusCode::ACCEPTED, Json(hub.stop_calibration(id).await?)))
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(hub.stop_calibration(id, &credential).await?),
+    ))
 }
