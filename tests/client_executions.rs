@@ -131,6 +131,9 @@ async fn executions_run_stop_and_are_refused_through_the_typed_client() {
     let ws = server.base.replacen("http://", "ws://", 1);
     let mut bridge = tokio::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
         .args(["bridge", "--server", &ws, "--rig", RIG, "--sink", "stdout"])
+        // The default 50 ms watchdog fires when shared CI cores stall the
+        // server for longer; a stall is not what this test is about.
+        .args(["--watchdog-ms", "1000"])
         .env("MUSCULOPLAN_BRIDGE_TOKEN", TOKEN)
         .env("RUST_LOG", "warn")
         .stdin(Stdio::null())
