@@ -12,20 +12,65 @@
 //! from Chromium's network log, that the page requested nothing outside the
 //! server. A screenshot lands in `target/planner.png`.
 //!
-//! Runs when `/usr/bin/chromium` exists (`.ci/run` installs it); with
-//! `MUSCULOPLAN_REQUIRE_BROWSER=1` a missing browser is a failure instead.
+//! The arm editor is driven through WebDriver (`chromedriver`, Debian's
+//! `chromium-driver`), as a user types: one attachment point edited in the
+//! table, then a plan, a robustness study and a calibration, each checked
+//! for the arm the page sent and for the API's numbers with that arm; the
+//! figure's point moved by the edit; an invalid value shown with the
+//! server's field and message; the URL, a downloaded file and a loaded one
+//! reproducing the arm.
+//!
+//! Runs when `/usr/bin/chromium` (and, for the editor, `chromedriver`)
+//! exists (`.ci/run` installs both); with `MUSCULOPLAN_REQUIRE_BROWSER=1` a
+//! missing one is a failure instead.
 
 // Only part of the shared server helpers is used here.
 #[allow(dead_code)]
 mod support;
+#[path = "support/webdriver.rs"]
+mod webdriver;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde_json::{Value, json};
 use support::{Server, client, config};
+use webdriver::{Browser, CHROMEDRIVER};
 
 const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// Headless Chromium, with nothing of its own on the network.
+const FLAGS: [&str; 14] = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--disable-features=AutofillServerCommunication,Translate,OptimizationHints,MediaRouter",
+    "--no-first-run",
+    "--no-default-browser-check",
+    "--enable-logging=stderr",
+    "--v=0",
+    "--window-size=1280,900",
+];
+
+/// Whether the browser tests can run: `tools` exist, or the test is
+/// skipped, unless `MUSCULOPLAN_REQUIRE_BROWSER` makes that a failure.
+fn browser_installed(tools: &[&str]) -> bool {
+    let missing: Vec<_> = tools.iter().filter(|t| !Path::new(t).exists()).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("MUSCULOPLAN_REQUIRE_BROWSER").is_none(),
+        "MUSCULOPLAN_REQUIRE_BROWSER is set but {missing:?} is missing (apt-get install -y chromium chromium-driver)"
+    );
+    eprintln!("skipped: {missing:?} not installed");
+    false
+}
 
 /// The page as the test loads it: Fig. 4 asking for the tracking method
 /// with a 20 ms command step, then the study.
@@ -89,12 +134,7 @@ fn target_dir() -> PathBuf {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
-    if !Path::new(CHROMIUM).exists() {
-        assert!(
-            std::env::var_os("MUSCULOPLAN_REQUIRE_BROWSER").is_none(),
-            "MUSCULOPLAN_REQUIRE_BROWSER is set but {CHROMIUM} is missing (apt-get install -y chromium)"
-        );
-        eprintln!("skipped: {CHROMIUM} is not installed");
+    if !browser_installed(&[CHROMIUM]) {
         return;
     }
     let server = Server::start(config(2, 16)).await;
@@ -106,25 +146,10 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     let _ = std::fs::remove_file(&screenshot);
 
     let child = tokio::process::Command::new(CHROMIUM)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--disable-default-apps",
-            "--disable-extensions",
-            "--disable-features=AutofillServerCommunication,Translate,OptimizationHints,MediaRouter",
-            "--no-first-run",
-            "--no-default-browser-check",
-            "--enable-logging=stderr",
-            "--v=0",
-            // Virtual time stands still while requests are in flight, so the
-            // dump waits for every plan and figure, however slow the machine.
-            "--virtual-time-budget=120000",
-            "--window-size=1280,900",
-        ])
+        .args(FLAGS)
+        // Virtual time stands still while requests are in flight, so the
+        // dump waits for every plan and figure, however slow the machine.
+        .arg("--virtual-time-budget=120000")
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("--log-net-log={}", net_log.display()))
         .arg(format!("--screenshot={}", screenshot.display()))
@@ -341,7 +366,9 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     }
     for path in [
         "/app.js",
+        "/arm.js",
         "/app.css",
+        "/v1/defaults",
         "/v1/scenarios",
         "/v1/plan",
         "/v1/plot/path",
@@ -387,4 +414,340 @@ fn data_state(dom: &str, id: &str) -> String {
         .next()
         .unwrap()
         .to_string()
+}
+
+/// Records every request the page sends from now on (`window.sent`: URL
+/// and parsed body) by wrapping `fetch`, which is all the page sends with
+/// (once per page load; a second call empties the record).
+const RECORD: &str = "if (!window.sent) { const original = window.fetch; \
+    window.fetch = (url, init) => { window.sent.push({url: String(url), \
+    body: init && init.body ? JSON.parse(init.body) : null}); return original(url, init); }; } \
+    window.sent = [];";
+
+/// The JSON view's arm.
+const JSON_VIEW: &str = "return JSON.parse(document.getElementById('arm-json').value);";
+
+/// The JSON view's arm, numbers as `f64`.
+async fn json_view(browser: &Browser) -> Value {
+    floats(&browser.eval(JSON_VIEW, json!([])).await)
+}
+
+/// `v` with every number an `f64`: JavaScript writes `500.0` as `500`,
+/// which serde_json reads as an integer and compares unequal.
+fn floats(v: &Value) -> Value {
+    match v {
+        Value::Number(n) => json!(n.as_f64().unwrap()),
+        Value::Array(a) => Value::Array(a.iter().map(floats).collect()),
+        Value::Object(o) => Value::Object(o.iter().map(|(k, v)| (k.clone(), floats(v))).collect()),
+        other => other.clone(),
+    }
+}
+
+/// A script body that holds once status line `id` is in `state`.
+fn state_is(id: &str, state: &str) -> String {
+    format!("return document.getElementById('{id}').dataset.state === '{state}';")
+}
+
+/// A script body that holds once status line `id` has left `running`.
+fn finished(id: &str) -> String {
+    format!("return ['done', 'error'].includes(document.getElementById('{id}').dataset.state);")
+}
+
+/// The drawn `(cx, cy)` of the circle with `id` [SVG units: mm, y down].
+async fn drawn(browser: &Browser, id: &str) -> (f64, f64) {
+    let v = browser
+        .eval(
+            "const c = document.getElementById(arguments[0]); \
+             return c && [Number(c.getAttribute('cx')), Number(c.getAttribute('cy'))];",
+            json!([id]),
+        )
+        .await;
+    let xy = v.as_array().unwrap_or_else(|| panic!("no #{id} drawn"));
+    (xy[0].as_f64().unwrap(), xy[1].as_f64().unwrap())
+}
+
+/// The requests the page sent to `path` since [`RECORD`], their bodies.
+async fn sent(browser: &Browser, origin: &str, path: &str) -> Vec<Value> {
+    let all = browser.eval("return window.sent;", json!([])).await;
+    all.as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["url"] == format!("{origin}{path}") || r["url"] == path)
+        .map(|r| r["body"].clone())
+        .collect()
+}
+
+/// A page element's text.
+async fn text(browser: &Browser, id: &str) -> String {
+    let v = browser
+        .eval(
+            "return document.getElementById(arguments[0]).textContent;",
+            json!([id]),
+        )
+        .await;
+    v.as_str().unwrap().to_string()
+}
+
+/// The `data-value` of the element with `id`, as a number.
+async fn shown(browser: &Browser, id: &str) -> f64 {
+    let v = browser
+        .eval(
+            "return Number(document.getElementById(arguments[0]).dataset.value);",
+            json!([id]),
+        )
+        .await;
+    v.as_f64()
+        .unwrap_or_else(|| panic!("#{id} shows no number"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
+    if !browser_installed(&[CHROMIUM, CHROMEDRIVER]) {
+        return;
+    }
+    let server = Server::start(config(2, 16)).await;
+    let origin = server.base.clone();
+    let files = std::env::temp_dir().join(format!("musculoplan-arm-editor-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&files);
+    std::fs::create_dir_all(&files).unwrap();
+    let browser = Browser::start(&FLAGS, &files).await;
+    let valid = state_is("arm-status", "valid");
+
+    // The page starts on the default arm, both views showing it.
+    browser.open(&server.url("/")).await;
+    browser.wait_for(&valid).await;
+    let defaults = client()
+        .get(server.url("/v1/defaults"))
+        .send()
+        .await
+        .unwrap()
+        .json::<Value>()
+        .await
+        .unwrap();
+    assert_eq!(json_view(&browser).await, floats(&defaults));
+    let origin_before = drawn(&browser, "arm-goal-m1-origin").await;
+    let start_before = drawn(&browser, "arm-start-m1-origin").await;
+    let insertion_before = drawn(&browser, "arm-goal-m1-insertion").await;
+    // m1's origin is on the base: drawn at (1000 x, −1000 y).
+    assert_eq!(origin_before, (-120.0, 20.0));
+
+    // Type m1's origin 20 mm further along: the JSON view follows, and the
+    // point (on the base, in both poses) moves 20 units in x, nothing else.
+    browser.eval(RECORD, json!([])).await;
+    browser.type_into("arm-muscles-0-origin-at-0", "-0.1").await;
+    let mut arm = defaults.clone();
+    arm["muscles"][0]["origin"]["at"][0] = json!(-0.1);
+    assert_eq!(json_view(&browser).await, floats(&arm));
+    assert_eq!(
+        drawn(&browser, "arm-goal-m1-origin").await,
+        (origin_before.0 + 20.0, origin_before.1)
+    );
+    assert_eq!(
+        drawn(&browser, "arm-start-m1-origin").await,
+        (start_before.0 + 20.0, start_before.1)
+    );
+    assert_eq!(
+        drawn(&browser, "arm-goal-m1-insertion").await,
+        insertion_before
+    );
+    let line = browser
+        .eval(
+            "return Number(document.getElementById('arm-goal-m1').getAttribute('x1'));",
+            json!([]),
+        )
+        .await;
+    assert_eq!(line.as_f64().unwrap(), origin_before.0 + 20.0);
+    browser.wait_for(&valid).await;
+
+    // Plan: every plan and figure the page asked for carries the edited
+    // arm, and the numbers shown are the API's for Fig. 4 with it (and not
+    // those of the default arm).
+    browser.click("run").await;
+    browser.wait_for(&finished("status")).await;
+    assert_eq!(
+        text(&browser, "status").await,
+        "Done: all three methods planned, four figures drawn."
+    );
+    let plans: Vec<Value> = sent(&browser, &origin, "/v1/plan")
+        .await
+        .iter()
+        .map(floats)
+        .collect();
+    // The checks while typing, then the three methods.
+    assert!(plans.len() >= 4, "{plans:#?}");
+    for body in plans
+        .iter()
+        .chain(&sent(&browser, &origin, "/v1/plot/path").await)
+    {
+        assert_eq!(floats(&body["arm"]), floats(&arm), "{body}");
+    }
+    let fig4 = client()
+        .get(server.url("/v1/scenarios/fig4"))
+        .send()
+        .await
+        .unwrap()
+        .json::<Value>()
+        .await
+        .unwrap();
+    let default_plan = post_json(&server, "/v1/plan", &fig4).await;
+    let mut fig4 = fig4;
+    fig4["arm"] = arm.clone();
+    for method in ["shaped", "conventional", "tracking"] {
+        let mut req = fig4.clone();
+        req["method"] = json!(method);
+        assert!(plans.contains(&floats(&req)), "the page's {method} request");
+        let plan = post_json(&server, "/v1/plan", &req).await;
+        for field in ["k_e", "tension"] {
+            for j in 0..6 {
+                let id = format!("{method}-{field}-{j}");
+                assert_eq!(
+                    shown(&browser, &id).await,
+                    plan[field][j].as_f64().unwrap(),
+                    "{id}"
+                );
+            }
+        }
+    }
+    assert_ne!(
+        shown(&browser, "shaped-tension-0").await,
+        default_plan["tension"][0].as_f64().unwrap(),
+        "the edit changes the plan"
+    );
+
+    // A robustness study of 20 plants: sent with the arm, the API's numbers.
+    browser.type_into("study-samples", "20").await;
+    browser.click("study-run").await;
+    browser.wait_for(&finished("study-status")).await;
+    let studies = sent(&browser, &origin, "/v1/robustness").await;
+    assert_eq!(studies.len(), 1);
+    let mut study = fig4.clone();
+    study["robustness"] =
+        json!({"samples": 20, "seed": 1, "perturbation": {"attachment": 0.00025}});
+    assert_eq!(floats(&studies[0]), floats(&study));
+    let report = post_json(&server, "/v1/robustness", &study).await;
+    assert_eq!(
+        shown(&browser, "study-shaped-p50").await,
+        report["methods"]["shaped"]["final_error"]["p50"]
+            .as_f64()
+            .unwrap()
+    );
+
+    // The URL carries the arm compactly; a fresh load of it restores the
+    // edit in both views and in the figure.
+    let url = browser.url().await;
+    assert!(url.contains("arm="), "{url}");
+    assert!(url.len() < 400, "{url}");
+    browser.open(&url).await;
+    browser.wait_for(&valid).await;
+    assert_eq!(json_view(&browser).await, floats(&arm));
+    let typed = browser
+        .eval(
+            "return document.getElementById('arm-muscles-0-origin-at-0').value;",
+            json!([]),
+        )
+        .await;
+    assert_eq!(typed, "-0.1");
+    assert_eq!(
+        drawn(&browser, "arm-goal-m1-origin").await,
+        (origin_before.0 + 20.0, origin_before.1)
+    );
+
+    // Downloaded, the file is the arm.
+    browser.click("arm-download").await;
+    let saved = files.join("musculoplan-arm.json");
+    browser
+        .wait_for("return document.readyState === 'complete';")
+        .await;
+    let mut tries = 0;
+    while !saved.exists() {
+        tries += 1;
+        assert!(tries < 3000, "no download in {}", files.display());
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let file: Value = serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
+    assert_eq!(floats(&file), floats(&arm));
+
+    // An invalid value: the server's field and message beside the row.
+    browser.eval(RECORD, json!([])).await;
+    browser.type_into("arm-links-0-mass", "-1").await;
+    browser.wait_for(&state_is("arm-status", "invalid")).await;
+    let check = sent(&browser, &origin, "/v1/plan").await.pop().unwrap();
+    assert_eq!(check["arm"]["links"][0]["mass"], json!(-1));
+    let refused = client()
+        .post(server.url("/v1/plan"))
+        .json(&check)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(refused.status(), 422);
+    let error = refused.json::<Value>().await.unwrap()["error"].clone();
+    assert_eq!(error["field"], "arm.links[0].mass");
+    assert_eq!(
+        text(&browser, "arm-error-links-0").await,
+        format!("arm.links[0].mass: {}", error["message"].as_str().unwrap())
+    );
+    let invalid = browser
+        .eval(
+            "return document.getElementById('arm-links-0-mass').getAttribute('aria-invalid');",
+            json!([]),
+        )
+        .await;
+    assert_eq!(invalid, "true");
+
+    // Reset: the defaults again, and no arm in the URL.
+    browser.click("arm-reset").await;
+    browser.wait_for(&valid).await;
+    assert_eq!(json_view(&browser).await, floats(&defaults));
+    assert_eq!(text(&browser, "arm-error-links-0").await, "");
+    assert!(!browser.url().await.contains("arm="));
+
+    // Loading the downloaded file brings the edit back.
+    browser.choose_file("arm-file", &saved).await;
+    browser.wait_for(&valid).await;
+    assert_eq!(json_view(&browser).await, floats(&arm));
+
+    // A calibration starts from the edited arm: measured rest poses (those
+    // the edited arm itself predicts for a designed experiment) fitted with
+    // it as the prior, the fit the API's; its fitted arm then replaces the
+    // edited one.
+    let design = post_json(
+        &server,
+        "/v1/calibrate/experiment",
+        &json!({"arm": arm, "count": 12, "v_min": 10, "v_max": 300, "seed": 1}),
+    )
+    .await;
+    let measurements: Vec<Value> = design["tensions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(design["rest_poses"].as_array().unwrap())
+        .map(|(t, pose)| json!({"tension": t, "joints": pose["joints"]}))
+        .collect();
+    let measured =
+        json!({"measurements": measurements, "noise": {"joints": 0.0017453292519943296}});
+    let measured_file = files.join("measured.json");
+    std::fs::write(&measured_file, measured.to_string()).unwrap();
+    browser.eval(RECORD, json!([])).await;
+    browser
+        .choose_file("calibration-file", &measured_file)
+        .await;
+    browser.click("calibration-run").await;
+    browser.wait_for(&finished("calibration-status")).await;
+    let status = text(&browser, "calibration-status").await;
+    assert!(status.starts_with("Fitted (converged, "), "{status}");
+    let fits = sent(&browser, &origin, "/v1/calibrate").await;
+    let mut calibration = measured.clone();
+    calibration["arm"] = arm.clone();
+    assert_eq!(fits.len(), 1);
+    assert_eq!(floats(&fits[0]), floats(&calibration));
+    let fit = post_json(&server, "/v1/calibrate", &calibration).await;
+    browser.click("calibration-use").await;
+    browser.wait_for(&valid).await;
+    assert_eq!(json_view(&browser).await, floats(&fit["arm"]));
+
+    let errors = text(&browser, "errors").await;
+    assert_eq!(errors, "", "the page reported errors");
+    browser.stop().await;
+    let _ = std::fs::remove_dir_all(&files);
+    server.stop().await;
 }

@@ -424,7 +424,9 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
     assert!(csp.contains("connect-src 'self'") && csp.contains("script-src 'self'"));
     let html = r.text().await.unwrap();
     let refs = references(&html);
-    assert!(refs.contains(&"/app.js".to_string()) && refs.contains(&"/app.css".to_string()));
+    for asset in ["/app.js", "/arm.js", "/app.css"] {
+        assert!(refs.contains(&asset.to_string()), "{asset}");
+    }
     for u in &refs {
         // Same-origin paths or inline data, never another host.
         assert!(
@@ -434,6 +436,7 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
     }
     for (path, ty) in [
         ("/app.js", "text/javascript; charset=utf-8"),
+        ("/arm.js", "text/javascript; charset=utf-8"),
         ("/app.css", "text/css; charset=utf-8"),
     ] {
         let r = client().get(server.url(path)).send().await.unwrap();
@@ -464,6 +467,8 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
         "\"/v1/plot/\"",
         "\"/v1/robustness\"",
         "\"/v1/plot/robustness\"",
+        "\"/v1/defaults\"",
+        "\"/v1/calibrate\"",
     ] {
         assert!(js.contains(call), "{call}");
     }

@@ -1,6 +1,8 @@
-// The single-page planner: builds a v1 plan request from the form, asks the
-// service for every method's plan and the four figures, and shows them; the
-// robustness panel runs a Monte Carlo study of the same request. Same-origin
+// The single-page planner: builds a v1 plan request from the form and the
+// arm editor (arm.js), asks the service for every method's plan and the four
+// figures, and shows them; the robustness panel runs a Monte Carlo study of
+// the same request, the calibration panel fits the edited arm to measured
+// rest poses. Same-origin
 // requests only; no libraries. Any failure is written into #errors (and the
 // status line of what failed turns to "error"), which is what the browser
 // test reads instead of the console.
@@ -12,6 +14,7 @@ const METHODS = ["shaped", "conventional", "tracking"];
 const OWN_FIELDS = { k_e: "conventional", command_dt: "tracking", terminal: "tracking" };
 let scenarios = {};
 let last = null;
+let fitted = null;
 
 const $ = (id) => document.getElementById(id);
 
@@ -67,6 +70,13 @@ function number(id) {
   return v;
 }
 
+// The form's start or goal point, or null while either coordinate is not a
+// number.
+function point(which) {
+  const p = [$(which + "-x").valueAsNumber, $(which + "-y").valueAsNumber];
+  return p.every(Number.isFinite) ? p : null;
+}
+
 function fillForm(req) {
   $("start-x").value = req.start[0];
   $("start-y").value = req.start[1];
@@ -105,10 +115,11 @@ function forMethod(req, m) {
 }
 
 // The request: the chosen scenario's (keeping any fields the form does not
-// show, such as a custom arm) with the form's values over it.
-function readForm() {
+// show) with the form's values and the edited `arm` over it.
+function readForm(arm = Arm.get()) {
   const base = scenarios[$("scenario").value] || {};
   const req = Object.assign({}, base, {
+    arm: arm,
     start: [number("start-x"), number("start-y")],
     goal: [number("goal-x"), number("goal-y")],
     arrival_time: number("arrival-time"),
@@ -288,6 +299,33 @@ async function runStudy() {
   }
 }
 
+// The calibration panel: the file's measurements fitted with the edited
+// arm as the prior; the fitted arm can then replace it in the editor.
+async function runCalibration() {
+  $("errors").replaceChildren();
+  $("calibration-use").disabled = true;
+  let body;
+  try {
+    const file = $("calibration-file").files[0];
+    const measured = JSON.parse(await file.text());
+    body = Object.assign({}, measured, { arm: Arm.get() });
+  } catch (e) {
+    showError("calibration: " + e.message, "calibration-status");
+    return;
+  }
+  setStatus("running", "Fitting " + (body.measurements || []).length + " rest poses…", "calibration-status");
+  try {
+    fitted = await post("/v1/calibrate", body, "application/json");
+    const sigma = Math.max(...fitted.std.flatMap((s) => [...s.origin, ...s.insertion]));
+    $("calibration-use").disabled = false;
+    setStatus("done", "Fitted (" + fitted.status.replace("_", " ") + ", " + fitted.iterations + " iterations, "
+      + fitted.rejected.length + " of " + fitted.residuals.length + " poses left out); largest posterior σ "
+      + milli(sigma, 2) + " mm.", "calibration-status");
+  } catch (e) {
+    showError(e.message, "calibration-status");
+  }
+}
+
 function download() {
   if (!last) return;
   const blob = new Blob([JSON.stringify(last, null, 2)], { type: "application/json" });
@@ -311,12 +349,23 @@ async function init() {
     ev.preventDefault();
     runStudy();
   });
+  $("calibration").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    runCalibration();
+  });
+  $("calibration-use").addEventListener("click", () => Arm.set(fitted.arm));
   $("scenario").addEventListener("change", () => {
     const req = scenarios[$("scenario").value];
     if (req) fillForm(req);
+    if (req && req.arm) Arm.set(req.arm);
+    else Arm.refresh();
   });
+  // The form moves the poses the arm is drawn at, and changes the request
+  // its check plans.
+  $("request").addEventListener("input", () => Arm.refresh());
+  let defaults;
   try {
-    scenarios = await getJson("/v1/scenarios");
+    [scenarios, defaults] = await Promise.all([getJson("/v1/scenarios"), getJson("/v1/defaults")]);
   } catch (e) {
     showError(e.message);
     return;
@@ -329,7 +378,8 @@ async function init() {
   }
   // ?scenario=fig4 selects a preset and runs it at once (links, tests);
   // &method=, &path= and &command_dt= set those fields over the preset's,
-  // and with &robustness the study runs after it.
+  // &arm= is the editor's arm (arm.js), and with &robustness the study runs
+  // after it.
   const params = new URLSearchParams(location.search);
   const wanted = params.get("scenario");
   const first = wanted && scenarios[wanted] ? wanted : "fig4";
@@ -339,6 +389,16 @@ async function init() {
     if (params.has(param)) $(id).value = params.get(param);
   }
   showMethodFields();
+  try {
+    Arm.init(defaults, {
+      // The cheapest plan of the form's request: the conventional tension,
+      // not simulated. The server checks the arm as for any plan.
+      request: (arm) => Object.assign(forMethod(readForm(arm), "conventional"), { simulate: false }),
+      poses: () => ({ start: point("start"), goal: point("goal") }),
+    });
+  } catch (e) {
+    showError(e.message);
+  }
   if (wanted) {
     if (scenarios[wanted]) {
       await run();
