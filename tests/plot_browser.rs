@@ -706,6 +706,24 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     browser.wait_for(&valid).await;
     assert_eq!(json_view(&browser).await, floats(&arm));
 
+    // Typed into the JSON view, an arm reaches the table (and the URL).
+    browser.click("arm-json-summary").await;
+    let mut typed = arm.clone();
+    typed["links"][1]["viscosity"] = json!(1.5);
+    browser.type_into("arm-json", &typed.to_string()).await;
+    browser.wait_for(&valid).await;
+    let viscosity = browser
+        .eval(
+            "return document.getElementById('arm-links-1-viscosity').value;",
+            json!([]),
+        )
+        .await;
+    assert_eq!(viscosity, "1.5");
+    assert!(browser.url().await.contains("_1.5_"));
+    browser.choose_file("arm-file", &saved).await;
+    browser.wait_for(&valid).await;
+    assert_eq!(json_view(&browser).await, floats(&arm));
+
     // A calibration starts from the edited arm: measured rest poses (those
     // the edited arm itself predicts for a designed experiment) fitted with
     // it as the prior, the fit the API's; its fitted arm then replaces the

@@ -15,7 +15,10 @@ const Arm = (() => {
   const BODIES = ["base", "link 1", "link 2"];
   const $ = (id) => document.getElementById(id);
   const copy = (v) => (v === undefined ? v : JSON.parse(JSON.stringify(v)));
-  const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+  // Equal as JSON values, whatever the order of their keys.
+  const sorted = (_, v) => (v && typeof v === "object" && !Array.isArray(v)
+    ? Object.fromEntries(Object.keys(v).sort().map((k) => [k, v[k]])) : v);
+  const same = (a, b) => JSON.stringify(a, sorted) === JSON.stringify(b, sorted);
 
   let defaults = null;
   let state = null;
@@ -173,15 +176,11 @@ const Arm = (() => {
     fig.replaceChildren();
     const l1 = num(at(state, ["links", 0, "length"]) ?? defaults.links[0].length);
     const l2 = num(at(state, ["links", 1, "length"]) ?? defaults.links[1].length);
-    const reach = l1 + l2;
-    if (!(l1 > 0 && l2 > 0)) {
-      fig.setAttribute("data-drawn", "false");
-      return;
-    }
-    const half = 1000 * Math.ceil((reach + 0.06) * 20) / 20;
-    fig.setAttribute("viewBox", [-half, -half, 2 * half, half + 120].join(" "));
-    fig.setAttribute("data-drawn", "true");
+    if (!(l1 > 0 && l2 > 0)) return;
     svg("rect", { class: "arm-base", x: -150, y: 0, width: 300, height: 8 }, fig);
+    // Everything drawn, for the view box: the base, then every joint and
+    // attachment point.
+    const drawn = [[-0.15, 0], [0.15, -0.008]];
     const negative = at(state, ["elbow"]) === "negative";
     const poses = hooks.poses();
     for (const pose of ["start", "goal"]) {
@@ -190,6 +189,7 @@ const Arm = (() => {
       const g = svg("g", { class: "arm-pose", "data-pose": pose }, fig);
       const elbow = [l1 * Math.cos(t[0]), l1 * Math.sin(t[0])];
       const hand = place(2, [l2, 0], t, l1);
+      drawn.push(elbow, hand);
       svg("polyline", { class: "arm-link", points: [[0, 0], elbow, hand].map((p) => mm(p[0]) + "," + mm(-p[1])).join(" ") }, g);
       defaults.muscles.forEach((m, j) => {
         const ends = ENDS.map((end) => {
@@ -198,6 +198,7 @@ const Arm = (() => {
           return place(body, p, t, l1);
         });
         if (!ends.flat().every(Number.isFinite)) return;
+        drawn.push(...ends);
         const name = at(state, ["muscles", j, "name"]) ?? m.name;
         const line = svg("line", { class: "arm-muscle", id: "arm-" + pose + "-m" + (j + 1),
           x1: mm(ends[0][0]), y1: mm(-ends[0][1]), x2: mm(ends[1][0]), y2: mm(-ends[1][1]) }, g);
@@ -209,6 +210,11 @@ const Arm = (() => {
         });
       });
     }
+    // 20 mm around it all, on a 50 mm grid so that small edits keep the
+    // scale.
+    const edge = (i, f, pad) => Math[f === "min" ? "floor" : "ceil"](20 * (Math[f](...drawn.map((p) => p[i])) + pad)) * 50;
+    const [x0, x1, y0, y1] = [edge(0, "min", -0.02), edge(0, "max", 0.02), edge(1, "min", -0.02), edge(1, "max", 0.02)];
+    fig.setAttribute("viewBox", [x0, -y1, x1 - x0, y1 - y0].join(" "));
   }
 
   // Messages of the parser (local) and of the server, each in the error
