@@ -40,7 +40,7 @@ use webdriver::{Browser, CHROMEDRIVER};
 const CHROMIUM: &str = "/usr/bin/chromium";
 
 /// Headless Chromium, with nothing of its own on the network.
-const FLAGS: [&str; 14] = [
+const FLAGS: [&str; 13] = [
     "--headless",
     "--no-sandbox",
     "--disable-gpu",
@@ -54,7 +54,6 @@ const FLAGS: [&str; 14] = [
     "--no-default-browser-check",
     "--enable-logging=stderr",
     "--v=0",
-    "--window-size=1280,900",
 ];
 
 /// Whether the browser tests can run: `tools` exist, or the test is
@@ -150,6 +149,9 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         // Virtual time stands still while requests are in flight, so the
         // dump waits for every plan and figure, however slow the machine.
         .arg("--virtual-time-budget=120000")
+        // Tall enough for the screenshot to show the results under the
+        // arm editor.
+        .arg("--window-size=1280,1600")
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("--log-net-log={}", net_log.display()))
         .arg(format!("--screenshot={}", screenshot.display()))
@@ -510,7 +512,9 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     let files = std::env::temp_dir().join(format!("musculoplan-arm-editor-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&files);
     std::fs::create_dir_all(&files).unwrap();
-    let browser = Browser::start(&FLAGS, &files).await;
+    let mut flags = FLAGS.to_vec();
+    flags.push("--window-size=1280,900");
+    let browser = Browser::start(&flags, &files).await;
     let valid = state_is("arm-status", "valid");
 
     // The page starts on the default arm, both views showing it.

@@ -73,22 +73,19 @@ const Arm = (() => {
     return c;
   }
 
-  // The row's error cell: where the server's (or the parser's) message for
-  // any field under `path` is shown.
-  function errorCell(path) {
+  // Appends `tr` and, under it, its error line: where the server's (or the
+  // parser's) message about any field under `path` is shown, and what
+  // describes the row's inputs.
+  function row(body, tr, path) {
     const c = cell("td");
     c.className = "arm-error";
     c.id = "arm-error-" + path.join("-");
-    c.dataset.path = path.join(".");
-    return c;
-  }
-
-  // Ends `tr` with the error cell of `path`, which describes its inputs.
-  function row(body, tr, path) {
-    const c = errorCell(path);
+    c.colSpan = tr.children.length;
     for (const el of tr.querySelectorAll("input")) el.setAttribute("aria-describedby", c.id);
-    tr.appendChild(c);
-    body.appendChild(tr);
+    const line = document.createElement("tr");
+    line.className = "arm-error-row";
+    line.appendChild(c);
+    body.append(tr, line);
   }
 
   function buildTables() {
@@ -125,7 +122,7 @@ const Arm = (() => {
       const v = at(state, pathOf(el));
       el.value = v === undefined ? "" : typeof v === "object" ? JSON.stringify(v) : String(v);
       el.placeholder = String(at(defaults, pathOf(el)));
-      broken.delete(el.id);
+      broken.delete(el.dataset.path);
     }
     defaults.muscles.forEach((m, j) => {
       for (const end of ENDS) {
@@ -138,7 +135,7 @@ const Arm = (() => {
 
   function showJson() {
     $("arm-json").value = JSON.stringify(state, null, 2);
-    broken.delete("arm-json");
+    broken.delete("json");
   }
 
   // The world point of `at` on `body` at joint angles `t`, and the joints.
@@ -217,28 +214,33 @@ const Arm = (() => {
     fig.setAttribute("viewBox", [x0, -y1, x1 - x0, y1 - y0].join(" "));
   }
 
-  // Messages of the parser (local) and of the server, each in the error
-  // cell of the row its field belongs to, else under the tables.
+  // Where a message about `path` (`links.0.mass`, `muscles.2`, `elbow`;
+  // `json` for the JSON view) goes: the field it names, if one shows it,
+  // and the error line of that field's row, else the one under the tables.
+  function spot(path) {
+    if (path === "json") return [$("arm-json"), $("arm-json-error")];
+    const field = document.querySelector('#arm-editor [data-path="' + path + '"]');
+    const line = $("arm-error-" + path.split(".").slice(0, 2).join("-"));
+    return [field, line || $("arm-message")];
+  }
+
+  // The parser's messages, and the server's error object if any.
   function showErrors(server) {
     for (const c of document.querySelectorAll("#arm-editor .arm-error")) c.textContent = "";
     for (const el of document.querySelectorAll("#arm-editor [aria-invalid]")) el.removeAttribute("aria-invalid");
-    $("arm-message").textContent = "";
-    const messages = [...broken.entries()].map(([id, text]) => [$(id), text]);
+    const messages = [...broken.entries()];
     if (server) {
-      // `arm.muscles[2].origin.at[0]` → the element of `muscles.2.origin.at.0`.
+      // `arm.muscles[2].origin.at[0]` is about `muscles.2.origin.at.0`.
       const path = server.field && server.field.startsWith("arm.")
-        ? server.field.slice(4).replace(/\[(\d+)\]/g, ".$1") : null;
-      const el = path && (document.querySelector('#arm-editor [data-path="' + path + '"]')
-        || document.querySelector('#arm-editor .arm-error[data-path="' + path.split(".").slice(0, 2).join(".") + '"]'));
-      messages.push([el, (server.field ? server.field + ": " : "") + server.message]);
+        ? server.field.slice(4).replace(/\[(\d+)\]/g, ".$1") : "";
+      messages.push([path, (server.field ? server.field + ": " : "") + server.message]);
     }
-    for (const [el, text] of messages) {
-      if (el && el.matches("input, select, textarea")) el.setAttribute("aria-invalid", "true");
-      const row = el && el.closest("tr");
-      const target = row ? row.querySelector(".arm-error") : el && el.id === "arm-json" ? $("arm-json-error") : $("arm-message");
+    for (const [path, text] of messages) {
+      const [field, target] = spot(path);
+      if (field) field.setAttribute("aria-invalid", "true");
       target.textContent = (target.textContent ? target.textContent + " " : "") + text;
     }
-    $("arm-json-error").hidden = !broken.has("arm-json");
+    $("arm-json-error").hidden = !broken.has("json");
   }
 
   function setStatus(state, text) {
@@ -275,10 +277,10 @@ const Arm = (() => {
         const answer = await res.json();
         if (id !== checks) return;
         if (res.ok) {
-          setStatus("valid", "The server plans the request above with this arm.");
+          setStatus("valid", "The server plans the request with this arm.");
         } else {
           showErrors(answer.error);
-          setStatus("invalid", "The server refuses this arm for the request above: see the marked field.");
+          setStatus("invalid", "The server refuses this arm for the request: see the marked field.");
         }
       } catch (e) {
         if (id === checks) setStatus("error", "Could not check: " + e.message);
@@ -347,11 +349,11 @@ const Arm = (() => {
     const text = el.value.trim();
     const v = text === "" ? NaN : Number(text);
     if (!Number.isFinite(v)) {
-      broken.set(el.id, el.getAttribute("aria-label") + " must be a number");
+      broken.set(el.dataset.path, el.getAttribute("aria-label") + " must be a number");
       check();
       return;
     }
-    broken.delete(el.id);
+    broken.delete(el.dataset.path);
     put(pathOf(el), v);
     changed(el);
   }
@@ -359,9 +361,9 @@ const Arm = (() => {
   function typedJson() {
     try {
       state = JSON.parse($("arm-json").value);
-      broken.delete("arm-json");
+      broken.delete("json");
     } catch (e) {
-      broken.set("arm-json", "JSON: " + e.message);
+      broken.set("json", "JSON: " + e.message);
       check();
       return;
     }
@@ -376,7 +378,7 @@ const Arm = (() => {
       const carried = v && typeof v === "object" && !("links" in v || "muscles" in v || "elbow" in v) && v.arm;
       set(carried || v);
     } catch (e) {
-      broken.set("arm-json", file.name + ": " + e.message);
+      broken.set("json", file.name + ": " + e.message);
       check();
     }
   }
