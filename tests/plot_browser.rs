@@ -369,6 +369,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     for path in [
         "/app.js",
         "/arm.js",
+        "/dom.js",
         "/app.css",
         "/v1/defaults",
         "/v1/scenarios",

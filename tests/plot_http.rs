@@ -424,7 +424,7 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
     assert!(csp.contains("connect-src 'self'") && csp.contains("script-src 'self'"));
     let html = r.text().await.unwrap();
     let refs = references(&html);
-    for asset in ["/app.js", "/arm.js", "/app.css"] {
+    for asset in ["/app.js", "/arm.js", "/dom.js", "/app.css"] {
         assert!(refs.contains(&asset.to_string()), "{asset}");
     }
     for u in &refs {
@@ -437,6 +437,7 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
     for (path, ty) in [
         ("/app.js", "text/javascript; charset=utf-8"),
         ("/arm.js", "text/javascript; charset=utf-8"),
+        ("/dom.js", "text/javascript; charset=utf-8"),
         ("/app.css", "text/css; charset=utf-8"),
     ] {
         let r = client().get(server.url(path)).send().await.unwrap();

@@ -16,14 +16,6 @@ let scenarios = {};
 let last = null;
 let fitted = null;
 
-const $ = (id) => document.getElementById(id);
-
-function setStatus(state, text, id = "status") {
-  const s = $(id);
-  s.dataset.state = state;
-  s.textContent = text;
-}
-
 function showError(message, id = "status") {
   const li = document.createElement("li");
   li.textContent = message;
@@ -327,15 +319,7 @@ async function runCalibration() {
 }
 
 function download() {
-  if (!last) return;
-  const blob = new Blob([JSON.stringify(last, null, 2)], { type: "application/json" });
-  const a = document.createElement("a");
-  a.href = URL.createObjectURL(blob);
-  a.download = "musculoplan-plan.json";
-  document.body.appendChild(a);
-  a.click();
-  a.remove();
-  URL.revokeObjectURL(a.href);
+  if (last) saveJson(last, "musculoplan-plan.json");
 }
 
 async function init() {

@@ -13,7 +13,6 @@ const Arm = (() => {
   const ENDS = ["origin", "insertion"];
   const AXES = ["along", "perpendicular"];
   const BODIES = ["base", "link 1", "link 2"];
-  const $ = (id) => document.getElementById(id);
   const copy = (v) => (v === undefined ? v : JSON.parse(JSON.stringify(v)));
   // Equal as JSON values, whatever the order of their keys.
   const sorted = (_, v) => (v && typeof v === "object" && !Array.isArray(v)
@@ -32,7 +31,7 @@ const Arm = (() => {
   let timer = null;
 
   // `v[path[0]][path[1]]...`, or undefined where the path leaves the JSON.
-  function at(v, path) {
+  function valueAt(v, path) {
     for (const k of path) {
       if (v === null || typeof v !== "object") return undefined;
       v = v[k];
@@ -49,10 +48,9 @@ const Arm = (() => {
   // one cell of it makes it explicit.
   function put(path, value) {
     if (state === null || typeof state !== "object" || Array.isArray(state)) state = {};
-    if (at(state, path.slice(0, -1)) === null || typeof at(state, path.slice(0, -1)) !== "object") {
-      state[path[0]] = copy(defaults[path[0]]);
-    }
-    at(state, path.slice(0, -1))[path[path.length - 1]] = value;
+    const parent = () => valueAt(state, path.slice(0, -1));
+    if (parent() === null || typeof parent() !== "object") state[path[0]] = copy(defaults[path[0]]);
+    parent()[path[path.length - 1]] = value;
   }
 
   function input(path, label) {
@@ -119,14 +117,14 @@ const Arm = (() => {
   function showTable(source) {
     for (const el of document.querySelectorAll("#arm-editor input[data-path]")) {
       if (el === source) continue;
-      const v = at(state, pathOf(el));
+      const v = valueAt(state, pathOf(el));
       el.value = v === undefined ? "" : typeof v === "object" ? JSON.stringify(v) : String(v);
-      el.placeholder = String(at(defaults, pathOf(el)));
+      el.placeholder = String(valueAt(defaults, pathOf(el)));
       broken.delete(el.dataset.path);
     }
     defaults.muscles.forEach((m, j) => {
       for (const end of ENDS) {
-        const body = at(state, ["muscles", j, end, "body"]) ?? m[end].body;
+        const body = valueAt(state, ["muscles", j, end, "body"]) ?? m[end].body;
         $("arm-body-" + j + "-" + end).textContent = BODIES[body] ?? String(body);
       }
     });
@@ -138,7 +136,8 @@ const Arm = (() => {
     broken.delete("json");
   }
 
-  // The world point of `at` on `body` at joint angles `t`, and the joints.
+  // The world point of `p`, given in the frame of `body`, at joint angles
+  // `t` (the planner's `Arrangement::endpoints`).
   function place(body, p, t, l1) {
     const rot = (phi) => [p[0] * Math.cos(phi) - p[1] * Math.sin(phi), p[0] * Math.sin(phi) + p[1] * Math.cos(phi)];
     if (body === 0) return p;
@@ -171,14 +170,14 @@ const Arm = (() => {
   function draw() {
     const fig = $("arm-figure");
     fig.replaceChildren();
-    const l1 = num(at(state, ["links", 0, "length"]) ?? defaults.links[0].length);
-    const l2 = num(at(state, ["links", 1, "length"]) ?? defaults.links[1].length);
+    const l1 = num(valueAt(state, ["links", 0, "length"]) ?? defaults.links[0].length);
+    const l2 = num(valueAt(state, ["links", 1, "length"]) ?? defaults.links[1].length);
     if (!(l1 > 0 && l2 > 0)) return;
     svg("rect", { class: "arm-base", x: -150, y: 0, width: 300, height: 8 }, fig);
     // Everything drawn, for the view box: the base, then every joint and
     // attachment point.
     const drawn = [[-0.15, 0], [0.15, -0.008]];
-    const negative = at(state, ["elbow"]) === "negative";
+    const negative = valueAt(state, ["elbow"]) === "negative";
     const poses = hooks.poses();
     for (const pose of ["start", "goal"]) {
       if (!poses[pose]) continue;
@@ -190,13 +189,14 @@ const Arm = (() => {
       svg("polyline", { class: "arm-link", points: [[0, 0], elbow, hand].map((p) => mm(p[0]) + "," + mm(-p[1])).join(" ") }, g);
       defaults.muscles.forEach((m, j) => {
         const ends = ENDS.map((end) => {
-          const body = at(state, ["muscles", j, end, "body"]) ?? m[end].body;
-          const p = (at(state, ["muscles", j, end, "at"]) ?? m[end].at).map(num);
-          return place(body, p, t, l1);
+          const body = valueAt(state, ["muscles", j, end, "body"]) ?? m[end].body;
+          const given = valueAt(state, ["muscles", j, end, "at"]) ?? m[end].at;
+          const p = [0, 1].map((k) => num(valueAt(given, [k])));
+          return [0, 1, 2].includes(body) ? place(body, p, t, l1) : [NaN, NaN];
         });
         if (!ends.flat().every(Number.isFinite)) return;
         drawn.push(...ends);
-        const name = at(state, ["muscles", j, "name"]) ?? m.name;
+        const name = valueAt(state, ["muscles", j, "name"]) ?? m.name;
         const line = svg("line", { class: "arm-muscle", id: "arm-" + pose + "-m" + (j + 1),
           x1: mm(ends[0][0]), y1: mm(-ends[0][1]), x2: mm(ends[1][0]), y2: mm(-ends[1][1]) }, g);
         svg("title", {}, line).textContent = name;
@@ -243,12 +243,6 @@ const Arm = (() => {
     $("arm-json-error").hidden = !broken.has("json");
   }
 
-  function setStatus(state, text) {
-    const s = $("arm-status");
-    s.dataset.state = state;
-    s.textContent = text;
-  }
-
   // Asks the server about the state: at most one check per pause in the
   // typing, and only the newest answer counts.
   function check() {
@@ -256,16 +250,16 @@ const Arm = (() => {
     const id = ++checks;
     showErrors(null);
     if (broken.size) {
-      setStatus("invalid", "Not a number (or not JSON): fix the marked field.");
+      setStatus("invalid", "Not a number (or not JSON): fix the marked field.", "arm-status");
       return;
     }
-    setStatus("checking", "Checking with the server…");
+    setStatus("checking", "Checking with the server…", "arm-status");
     timer = setTimeout(async () => {
       let body;
       try {
         body = hooks.request(copy(state));
       } catch (e) {
-        if (id === checks) setStatus("idle", "Not checked: " + e.message);
+        if (id === checks) setStatus("idle", "Not checked: " + e.message, "arm-status");
         return;
       }
       try {
@@ -277,13 +271,16 @@ const Arm = (() => {
         const answer = await res.json();
         if (id !== checks) return;
         if (res.ok) {
-          setStatus("valid", "The server plans the request with this arm.");
+          setStatus("valid", "The server plans the request with this arm.", "arm-status");
+        } else if (res.status >= 500) {
+          // Overloaded or too slow: no verdict on the arm.
+          setStatus("error", "Could not check: " + res.status + " " + answer.error.message, "arm-status");
         } else {
           showErrors(answer.error);
-          setStatus("invalid", "The server refuses this arm for the request: see the marked field.");
+          setStatus("invalid", "The server refuses this arm for the request: see the marked field.", "arm-status");
         }
       } catch (e) {
-        if (id === checks) setStatus("error", "Could not check: " + e.message);
+        if (id === checks) setStatus("error", "Could not check: " + e.message, "arm-status");
       }
     }, 250);
   }
@@ -298,9 +295,10 @@ const Arm = (() => {
   }
 
   function numbers(arm) {
-    const links = (arm.links || []).flatMap((l) => LINK_KEYS.map(([k]) => l && l[k]));
-    const ats = (arm.muscles || []).flatMap((m) => ENDS.flatMap((end) => (m && m[end] && m[end].at) || []));
-    return [...links, ...ats, arm.elbow === "negative" ? "n" : "p"];
+    const list = (v) => (Array.isArray(v) ? v : []);
+    const links = list(valueAt(arm, ["links"])).flatMap((l) => LINK_KEYS.map(([k]) => valueAt(l, [k])));
+    const ats = list(valueAt(arm, ["muscles"])).flatMap((m) => ENDS.flatMap((end) => list(valueAt(m, [end, "at"]))));
+    return [...links, ...ats, valueAt(arm, ["elbow"]) === "negative" ? "n" : "p"];
   }
 
   function decodeNumbers(tokens) {
@@ -383,17 +381,6 @@ const Arm = (() => {
     }
   }
 
-  function download() {
-    const blob = new Blob([JSON.stringify(state, null, 2) + "\n"], { type: "application/json" });
-    const a = document.createElement("a");
-    a.href = URL.createObjectURL(blob);
-    a.download = "musculoplan-arm.json";
-    document.body.appendChild(a);
-    a.click();
-    a.remove();
-    URL.revokeObjectURL(a.href);
-  }
-
   function set(arm) {
     state = copy(arm);
     broken.clear();
@@ -410,7 +397,7 @@ const Arm = (() => {
       changed($("arm-elbow"));
     });
     $("arm-reset").addEventListener("click", () => set(defaults));
-    $("arm-download").addEventListener("click", download);
+    $("arm-download").addEventListener("click", () => saveJson(state, "musculoplan-arm.json"));
     $("arm-file").addEventListener("change", () => {
       const file = $("arm-file").files[0];
       if (file) loaded(file);

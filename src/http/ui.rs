@@ -10,6 +10,7 @@ use axum::routing::get;
 const INDEX: &str = include_str!("../../web/index.html");
 const SCRIPT: &str = include_str!("../../web/app.js");
 const ARM_SCRIPT: &str = include_str!("../../web/arm.js");
+const DOM_SCRIPT: &str = include_str!("../../web/dom.js");
 const STYLE: &str = include_str!("../../web/app.css");
 
 /// Everything from this origin only; inline SVG figures need no more
@@ -18,12 +19,14 @@ pub const CONTENT_SECURITY_POLICY: &str = "default-src 'self'; img-src 'self' da
      style-src 'self'; script-src 'self'; connect-src 'self'; base-uri 'none'; \
      form-action 'self'; frame-ancestors 'none'";
 
-/// `GET /`, `GET /app.js`, `GET /arm.js` (the arm editor), `GET /app.css`.
+/// `GET /`, its scripts (`/app.js`; `/arm.js`, the arm editor; `/dom.js`,
+/// what both share) and `GET /app.css`.
 pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
     Router::new()
         .route("/", get(index))
         .route("/app.js", get(|| script(SCRIPT)))
         .route("/arm.js", get(|| script(ARM_SCRIPT)))
+        .route("/dom.js", get(|| script(DOM_SCRIPT)))
         .route("/app.css", get(style))
 }
 
