@@ -231,14 +231,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     assert!(figure("potential").contains("(c) tracking: "));
 
     // The numbers shown are the API's, for every method.
-    let fig4 = client()
-        .get(server.url("/v1/scenarios/fig4"))
-        .send()
-        .await
-        .unwrap()
-        .json::<Value>()
-        .await
-        .unwrap();
+    let fig4 = get_json(&server, "/v1/scenarios/fig4").await;
     for method in ["shaped", "conventional", "tracking"] {
         let mut req = fig4.clone();
         req["method"] = json!(method);
@@ -393,17 +386,18 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     server.stop().await;
 }
 
+/// The JSON answer of `GET path`.
+async fn get_json(server: &Server, path: &str) -> Value {
+    answer(client().get(server.url(path))).await
+}
+
 /// The JSON answer of `POST path` with `body`.
 async fn post_json(server: &Server, path: &str, body: &Value) -> Value {
-    client()
-        .post(server.url(path))
-        .json(body)
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap()
+    answer(client().post(server.url(path)).json(body)).await
+}
+
+async fn answer(request: reqwest::RequestBuilder) -> Value {
+    request.send().await.unwrap().json().await.unwrap()
 }
 
 /// The `data-state` of the status line with `id`.
@@ -456,15 +450,16 @@ fn finished(id: &str) -> String {
     format!("return ['done', 'error'].includes(document.getElementById('{id}').dataset.state);")
 }
 
+/// `expr` of the page element `e` with `id` (`e.value`, `e.textContent`).
+async fn read(browser: &Browser, id: &str, expr: &str) -> Value {
+    let script = format!("const e = document.getElementById(arguments[0]); return {expr};");
+    browser.eval(&script, json!([id])).await
+}
+
 /// The drawn `(cx, cy)` of the circle with `id` [SVG units: mm, y down].
 async fn drawn(browser: &Browser, id: &str) -> (f64, f64) {
-    let v = browser
-        .eval(
-            "const c = document.getElementById(arguments[0]); \
-             return c && [Number(c.getAttribute('cx')), Number(c.getAttribute('cy'))];",
-            json!([id]),
-        )
-        .await;
+    let xy = "e && [Number(e.getAttribute('cx')), Number(e.getAttribute('cy'))]";
+    let v = read(browser, id, xy).await;
     let xy = v.as_array().unwrap_or_else(|| panic!("no #{id} drawn"));
     (xy[0].as_f64().unwrap(), xy[1].as_f64().unwrap())
 }
@@ -482,23 +477,13 @@ async fn sent(browser: &Browser, origin: &str, path: &str) -> Vec<Value> {
 
 /// A page element's text.
 async fn text(browser: &Browser, id: &str) -> String {
-    let v = browser
-        .eval(
-            "return document.getElementById(arguments[0]).textContent;",
-            json!([id]),
-        )
-        .await;
+    let v = read(browser, id, "e.textContent").await;
     v.as_str().unwrap().to_string()
 }
 
 /// The `data-value` of the element with `id`, as a number.
 async fn shown(browser: &Browser, id: &str) -> f64 {
-    let v = browser
-        .eval(
-            "return Number(document.getElementById(arguments[0]).dataset.value);",
-            json!([id]),
-        )
-        .await;
+    let v = read(browser, id, "Number(e.dataset.value)").await;
     v.as_f64()
         .unwrap_or_else(|| panic!("#{id} shows no number"))
 }
@@ -521,14 +506,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     // The page starts on the default arm, both views showing it.
     browser.open(&server.url("/")).await;
     browser.wait_for(&valid).await;
-    let defaults = client()
-        .get(server.url("/v1/defaults"))
-        .send()
-        .await
-        .unwrap()
-        .json::<Value>()
-        .await
-        .unwrap();
+    let defaults = get_json(&server, "/v1/defaults").await;
     assert_eq!(json_view(&browser).await, floats(&defaults));
     let origin_before = drawn(&browser, "arm-goal-m1-origin").await;
     let start_before = drawn(&browser, "arm-start-m1-origin").await;
@@ -555,12 +533,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
         drawn(&browser, "arm-goal-m1-insertion").await,
         insertion_before
     );
-    let line = browser
-        .eval(
-            "return Number(document.getElementById('arm-goal-m1').getAttribute('x1'));",
-            json!([]),
-        )
-        .await;
+    let line = read(&browser, "arm-goal-m1", "Number(e.getAttribute('x1'))").await;
     assert_eq!(line.as_f64().unwrap(), origin_before.0 + 20.0);
     browser.wait_for(&valid).await;
 
@@ -586,14 +559,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     {
         assert_eq!(floats(&body["arm"]), floats(&arm), "{body}");
     }
-    let fig4 = client()
-        .get(server.url("/v1/scenarios/fig4"))
-        .send()
-        .await
-        .unwrap()
-        .json::<Value>()
-        .await
-        .unwrap();
+    let fig4 = get_json(&server, "/v1/scenarios/fig4").await;
     let default_plan = post_json(&server, "/v1/plan", &fig4).await;
     let mut fig4 = fig4;
     fig4["arm"] = arm.clone();
@@ -645,12 +611,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     browser.open(&url).await;
     browser.wait_for(&valid).await;
     assert_eq!(json_view(&browser).await, floats(&arm));
-    let typed = browser
-        .eval(
-            "return document.getElementById('arm-muscles-0-origin-at-0').value;",
-            json!([]),
-        )
-        .await;
+    let typed = read(&browser, "arm-muscles-0-origin-at-0", "e.value").await;
     assert_eq!(typed, "-0.1");
     assert_eq!(
         drawn(&browser, "arm-goal-m1-origin").await,
@@ -691,12 +652,12 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
         text(&browser, "arm-error-links-0").await,
         format!("arm.links[0].mass: {}", error["message"].as_str().unwrap())
     );
-    let invalid = browser
-        .eval(
-            "return document.getElementById('arm-links-0-mass').getAttribute('aria-invalid');",
-            json!([]),
-        )
-        .await;
+    let invalid = read(
+        &browser,
+        "arm-links-0-mass",
+        "e.getAttribute('aria-invalid')",
+    )
+    .await;
     assert_eq!(invalid, "true");
 
     // Reset: the defaults again, and no arm in the URL.
@@ -717,12 +678,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     typed["links"][1]["viscosity"] = json!(1.5);
     browser.type_into("arm-json", &typed.to_string()).await;
     browser.wait_for(&valid).await;
-    let viscosity = browser
-        .eval(
-            "return document.getElementById('arm-links-1-viscosity').value;",
-            json!([]),
-        )
-        .await;
+    let viscosity = read(&browser, "arm-links-1-viscosity", "e.value").await;
     assert_eq!(viscosity, "1.5");
     assert!(browser.url().await.contains("_1.5_"));
     browser.choose_file("arm-file", &saved).await;

@@ -129,42 +129,31 @@ impl Browser {
             .to_string()
     }
 
+    /// `POST /element/{el}/{action}` with `body`: an action on an element.
+    async fn act(&self, el: &str, action: &str, body: Value) {
+        let path = format!("/element/{el}/{action}");
+        self.call(reqwest::Method::POST, &path, body).await;
+    }
+
     /// Replaces the text of the input with `id` by typing `text` into it,
     /// key by key, as a user does.
     pub async fn type_into(&self, id: &str, text: &str) {
         let el = self.element(id).await;
-        self.call(
-            reqwest::Method::POST,
-            &format!("/element/{el}/clear"),
-            json!({}),
-        )
-        .await;
-        self.send_keys(&el, text).await;
-    }
-
-    async fn send_keys(&self, el: &str, text: &str) {
-        self.call(
-            reqwest::Method::POST,
-            &format!("/element/{el}/value"),
-            json!({ "text": text }),
-        )
-        .await;
+        self.act(&el, "clear", json!({})).await;
+        self.act(&el, "value", json!({ "text": text })).await;
     }
 
     /// Chooses `file` in the file input with `id`.
     pub async fn choose_file(&self, id: &str, file: &Path) {
         let el = self.element(id).await;
-        self.send_keys(&el, &file.display().to_string()).await;
+        let path = file.display().to_string();
+        self.act(&el, "value", json!({ "text": path })).await;
     }
 
+    /// Clicks the element with `id`.
     pub async fn click(&self, id: &str) {
         let el = self.element(id).await;
-        self.call(
-            reqwest::Method::POST,
-            &format!("/element/{el}/click"),
-            json!({}),
-        )
-        .await;
+        self.act(&el, "click", json!({})).await;
     }
 
     /// Waits until `condition` (a script body returning a boolean) holds
