@@ -438,6 +438,7 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
     }
     for (path, ty) in [
         ("/app.js", "text/javascript; charset=utf-8"),
+        ("/calibration.js", "text/javascript; charset=utf-8"),
         ("/app.css", "text/css; charset=utf-8"),
     ] {
         let r = client().get(server.url(path)).send().await.unwrap();

@@ -9,6 +9,7 @@ use axum::routing::get;
 
 const INDEX: &str = include_str!("../../web/index.html");
 const SCRIPT: &str = include_str!("../../web/app.js");
+const CALIBRATION_SCRIPT: &str = include_str!("../../web/calibration.js");
 const STYLE: &str = include_str!("../../web/app.css");
 
 /// Everything from this origin only; inline SVG figures need no more
@@ -17,11 +18,12 @@ pub const CONTENT_SECURITY_POLICY: &str = "default-src 'self'; img-src 'self' da
      style-src 'self'; script-src 'self'; connect-src 'self'; base-uri 'none'; \
      form-action 'self'; frame-ancestors 'none'";
 
-/// `GET /`, `GET /app.js`, `GET /app.css`.
+/// `GET /`, `GET /app.js`, `GET /calibration.js`, `GET /app.css`.
 pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
     Router::new()
         .route("/", get(index))
-        .route("/app.js", get(script))
+        .route("/app.js", get(|| script(SCRIPT)))
+        .route("/calibration.js", get(|| script(CALIBRATION_SCRIPT)))
         .route("/app.css", get(style))
 }
 
@@ -36,13 +38,13 @@ async fn index() -> impl IntoResponse {
     )
 }
 
-async fn script() -> impl IntoResponse {
+async fn script(source: &'static str) -> impl IntoResponse {
     (
         [
             (header::CONTENT_TYPE, "text/javascript; charset=utf-8"),
             (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
         ],
-        SCRIPT,
+        source,
     )
 }
 
