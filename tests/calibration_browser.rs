@@ -37,6 +37,7 @@ use futures_util::{SinkExt, StreamExt};
 use musculoplan::equilibrium::rest_point;
 use musculoplan::planner::{self, Model};
 use musculoplan::robustness::sampling::{Perturbation, Rng, perturbed};
+use musculoplan_api::ArmSpec;
 use nalgebra::{Vector2, Vector6};
 use serde_json::{Value, json};
 use tokio::io::{AsyncBufReadExt, BufReader};
@@ -521,8 +522,9 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     assert!(svg.contains("drawn at the goal (-0.2, 0.2) m"), "{svg}");
 
     // "Use fitted arm" hands the API's arm to the page; the download is it.
+    let arm = |v: Value| serde_json::from_value::<ArmSpec>(v).unwrap();
     b.click("cal-use").await;
-    assert_eq!(b.eval("window.handed").await, fit["arm"]);
+    assert_eq!(arm(b.eval("window.handed").await), arm(fit["arm"].clone()));
     b.click("cal-download").await;
     let file = b.downloads.join("musculoplan-fitted-arm.json");
     for _ in 0..1200 {
@@ -533,7 +535,7 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     let downloaded: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
-    assert_eq!(downloaded, fit["arm"]);
+    assert_eq!(arm(downloaded), arm(fit["arm"].clone()));
 
     // Bad pastes: the page shows the field the API names.
     let mut with_nan = pasted.clone();
@@ -562,7 +564,13 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
         assert_eq!(error["error"]["field"], want_field, "{error}");
         assert_eq!(text_of(&dom, "cal-error-field"), want_field);
         assert_eq!(text_of(&dom, "cal-error-code"), error["error"]["code"]);
-        assert_eq!(text_of(&dom, "cal-error-message"), error["error"]["message"]);
+        // The page's body has its arm before the measurements: a syntax
+        // error's column differs, not its message.
+        let at_line = |m: &str| m.split(" at line ").next().unwrap().to_string();
+        assert_eq!(
+            at_line(&text_of(&dom, "cal-error-message")),
+            at_line(error["error"]["message"].as_str().unwrap())
+        );
         assert!(attribute(tag_of(&dom, "cal-error"), "hidden").is_none());
     }
 
