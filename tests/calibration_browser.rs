@@ -22,7 +22,8 @@
 //!   bridge token is in no URL, no storage and not in the DOM.
 //!
 //! No console message or script error, and, from Chromium's network log,
-//! nothing requested outside the server.
+//! nothing requested outside the server. A screenshot of the fit lands in
+//! `target/calibration-panel.png`.
 //!
 //! Runs when `/usr/bin/chromium` exists (`.ci/run` installs it); with
 //! `MUSCULOPLAN_REQUIRE_BROWSER=1` a missing browser is a failure instead.
@@ -65,9 +66,8 @@ fn have_browser() -> bool {
     false
 }
 
-type Socket = tokio_tungstenite::WebSocketStream<
-    tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
->;
+type Socket =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 /// Headless Chromium with one page, driven over the DevTools protocol.
 struct Browser {
@@ -268,6 +268,27 @@ impl Browser {
             .to_string()
     }
 
+    /// A PNG of the element with `id` and what is around it, into `file`.
+    async fn screenshot(&mut self, id: &str, file: &Path) {
+        let rect = self
+            .eval(&format!(
+                "(() => {{ const r = document.getElementById({id:?}).getBoundingClientRect(); \
+                 return [r.left + scrollX, r.top + scrollY, r.width, r.height]; }})()"
+            ))
+            .await;
+        let r: [f64; 4] = serde_json::from_value(rect).unwrap();
+        let shot = self
+            .call(
+                "Page.captureScreenshot",
+                json!({"format": "png", "captureBeyondViewport": true,
+                    "clip": {"x": r[0], "y": r[1], "width": r[2], "height": r[3], "scale": 1}}),
+            )
+            .await;
+        let png = base64_decode(shot["data"].as_str().unwrap());
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        std::fs::write(file, png).unwrap();
+    }
+
     async fn dom(&mut self) -> String {
         self.eval("document.documentElement.outerHTML")
             .await
@@ -291,6 +312,33 @@ impl Browser {
         let _ = std::fs::remove_dir_all(&self.profile);
         reqs
     }
+}
+
+/// Standard base64 (the screenshot DevTools sends).
+fn base64_decode(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("not base64: {c}"),
+    };
+    let digits: Vec<u8> = text.bytes().filter(|&c| c != b'=').map(value).collect();
+    digits
+        .chunks(4)
+        .flat_map(|q| {
+            let n = q.iter().fold(0u32, |n, &d| n << 6 | u32::from(d)) << (6 * (4 - q.len()));
+            let bytes = n.to_be_bytes();
+            bytes[1..q.len()].to_vec()
+        })
+        .collect()
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
 }
 
 /// The `data-value` of the element with `id` in the dumped DOM.
@@ -425,8 +473,10 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     let (code, design) = api
         .post(
             "/v1/calibrate/experiment",
-            Some(json!({"count": 14, "v_min": 10.0, "v_max": 300.0, "seed": 1,
-                "noise": {"joints": JOINT_NOISE}, "prior_sigma": 0.002})),
+            Some(
+                json!({"count": 14, "v_min": 10.0, "v_max": 300.0, "seed": 1,
+                "noise": {"joints": JOINT_NOISE}, "prior_sigma": 0.002}),
+            ),
         )
         .await;
     assert_eq!(code, 200, "{design}");
@@ -440,8 +490,10 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     assert_eq!(shown, design["tensions"]);
 
     // The page's arm: without an arm editor, the server's default arm.
-    b.eval("window.handed = null; window.musculoplanSetArm = (arm) => { window.handed = arm; }; true")
-        .await;
+    b.eval(
+        "window.handed = null; window.musculoplanSetArm = (arm) => { window.handed = arm; }; true",
+    )
+    .await;
     let tensions = design["tensions"].as_array().unwrap();
     let poses = measured(tensions, design["rest_poses"].as_array().unwrap());
     assert!(poses.len() >= 12, "{} stable rest poses", poses.len());
@@ -466,7 +518,11 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
         data_value(&dom, "cal-iterations"),
         fit["iterations"].to_string()
     );
-    let count = |id: &str| attribute(tag_of(&dom, id), "data-count").unwrap().to_string();
+    let count = |id: &str| {
+        attribute(tag_of(&dom, id), "data-count")
+            .unwrap()
+            .to_string()
+    };
     assert_eq!(
         count("cal-rejected"),
         fit["rejected"].as_array().unwrap().len().to_string()
@@ -504,7 +560,8 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
             let tag = ellipses
                 .iter()
                 .find(|t| {
-                    attribute(t, "data-muscle") == Some(name) && attribute(t, "data-end") == Some(end)
+                    attribute(t, "data-muscle") == Some(name)
+                        && attribute(t, "data-end") == Some(end)
                 })
                 .unwrap_or_else(|| panic!("no ellipse for {name} {end}"));
             for (i, axis) in ["rx", "ry"].into_iter().enumerate() {
@@ -521,6 +578,9 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     assert!(svg.contains("fitted, offset from nominal ×20"));
     assert!(svg.contains("drawn at the goal (-0.2, 0.2) m"), "{svg}");
 
+    b.screenshot("cal-result", &target_dir().join("calibration-panel.png"))
+        .await;
+
     // "Use fitted arm" hands the API's arm to the page; the download is it.
     let arm = |v: Value| serde_json::from_value::<ArmSpec>(v).unwrap();
     b.click("cal-use").await;
@@ -528,8 +588,7 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     b.click("cal-download").await;
     let file = b.downloads.join("musculoplan-fitted-arm.json");
     for _ in 0..1200 {
-        if std::fs::read_to_string(&file).is_ok_and(|t| serde_json::from_str::<Value>(&t).is_ok())
-        {
+        if std::fs::read_to_string(&file).is_ok_and(|t| serde_json::from_str::<Value>(&t).is_ok()) {
             break;
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
