@@ -192,11 +192,10 @@ impl Browser {
                 assert!(v.get("error").is_none(), "{method}: {v}");
                 return v["result"].clone();
             }
-            match v["method"].as_str() {
-                Some("Runtime.consoleAPICalled" | "Runtime.exceptionThrown") => {
-                    self.console.push(v["params"].clone())
-                }
-                _ => {}
+            if let Some("Runtime.consoleAPICalled" | "Runtime.exceptionThrown") =
+                v["method"].as_str()
+            {
+                self.console.push(v["params"].clone());
             }
         }
     }
