@@ -453,17 +453,24 @@ fn measured(tensions: &[Value], predicted: &[Value]) -> Vec<Value> {
         .collect()
 }
 
+/// A server with the bridge on (token [`TOKEN`]), its page open in a
+/// browser; and the server's origin.
+async fn page_on_server(name: &str) -> (Server, String, Browser) {
+    let server = Server::start(Some(TOKEN)).await;
+    let origin = server.api().base;
+    let mut browser = Browser::launch(name).await;
+    browser.open(&format!("{origin}/")).await;
+    (server, origin, browser)
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     if !have_browser() {
         return;
     }
     let _serial = bridge_common::serial().await;
-    let server = Server::start(Some(TOKEN)).await;
+    let (server, origin, mut b) = page_on_server("calibration-fit").await;
     let api = server.api();
-    let origin = api.base.clone();
-    let mut b = Browser::launch("calibration-fit").await;
-    b.open(&format!("{origin}/")).await;
 
     // The design of the panel is the API's.
     b.fill("cal-count", "14").await;
@@ -654,9 +661,8 @@ async fn the_panel_runs_a_calibration_on_a_rig_and_stops_one() {
         return;
     }
     let _serial = bridge_common::serial().await;
-    let server = Server::start(Some(TOKEN)).await;
+    let (server, origin, mut b) = page_on_server("calibration-rig").await;
     let api = server.api();
-    let origin = api.base.clone();
     let mut bridge = Bridge::spawn(
         &server.ws(),
         "sim-1",
@@ -666,8 +672,6 @@ async fn the_panel_runs_a_calibration_on_a_rig_and_stops_one() {
     bridge.event("connected", Duration::from_secs(10)).await;
     api.wait_rig("sim-1", Duration::from_secs(5)).await;
 
-    let mut b = Browser::launch("calibration-rig").await;
-    b.open(&format!("{origin}/")).await;
     b.fill("cal-rig", "sim-1").await;
     b.fill("cal-count", "12").await;
 
