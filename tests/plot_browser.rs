@@ -702,25 +702,28 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
         .zip(design["rest_poses"].as_array().unwrap())
         .map(|(t, pose)| json!({"tension": t, "joints": pose["joints"]}))
         .collect();
-    let measured =
-        json!({"measurements": measurements, "noise": {"joints": 0.0017453292519943296}});
-    let measured_file = files.join("measured.json");
-    std::fs::write(&measured_file, measured.to_string()).unwrap();
+    // The calibration panel's fit of pasted poses (its default noise and
+    // prior σ).
     browser.eval(RECORD, json!([])).await;
     browser
-        .choose_file("calibration-file", &measured_file)
+        .eval(
+            "document.getElementById('cal-measurements').value = arguments[0];",
+            json!([Value::Array(measurements.clone()).to_string()]),
+        )
         .await;
-    browser.click("calibration-run").await;
-    browser.wait_for(&finished("calibration-status")).await;
-    let status = text(&browser, "calibration-status").await;
-    assert!(status.starts_with("Fitted (converged, "), "{status}");
+    browser.click("cal-fit").await;
+    browser.wait_for(&finished("cal-status")).await;
+    let status = text(&browser, "cal-status").await;
+    assert!(status.contains("converged"), "{status}");
     let fits = sent(&browser, &origin, "/v1/calibrate").await;
-    let mut calibration = measured.clone();
-    calibration["arm"] = arm.clone();
+    let calibration = json!({
+        "arm": arm, "prior_sigma": 0.002,
+        "noise": {"joints": 0.0017453292519943296}, "measurements": measurements,
+    });
     assert_eq!(fits.len(), 1);
     assert_eq!(floats(&fits[0]), floats(&calibration));
     let fit = post_json(&server, "/v1/calibrate", &calibration).await;
-    browser.click("calibration-use").await;
+    browser.click("cal-use").await;
     browser.wait_for(&valid).await;
     assert_eq!(json_view(&browser).await, floats(&fit["arm"]));
 

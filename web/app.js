@@ -1,8 +1,7 @@
 // The single-page planner: builds a v1 plan request from the form and the
 // arm editor (arm.js), asks the service for every method's plan and the four
 // figures, and shows them; the robustness panel runs a Monte Carlo study of
-// the same request, the calibration panel fits the edited arm to measured
-// rest poses. Same-origin
+// the same request (the calibration panel is calibration.js). Same-origin
 // requests only; no libraries. Any failure is written into #errors (and the
 // status line of what failed turns to "error"), which is what the browser
 // test reads instead of the console.
@@ -14,7 +13,6 @@ const METHODS = ["shaped", "conventional", "tracking"];
 const OWN_FIELDS = { k_e: "conventional", command_dt: "tracking", terminal: "tracking" };
 let scenarios = {};
 let last = null;
-let fitted = null;
 
 function showError(message, id = "status") {
   const li = document.createElement("li");
@@ -291,33 +289,6 @@ async function runStudy() {
   }
 }
 
-// The calibration panel: the file's measurements fitted with the edited
-// arm as the prior; the fitted arm can then replace it in the editor.
-async function runCalibration() {
-  $("errors").replaceChildren();
-  $("calibration-use").disabled = true;
-  let body;
-  try {
-    const file = $("calibration-file").files[0];
-    const measured = JSON.parse(await file.text());
-    body = Object.assign({}, measured, { arm: Arm.get() });
-  } catch (e) {
-    showError("calibration: " + e.message, "calibration-status");
-    return;
-  }
-  setStatus("running", "Fitting " + (body.measurements || []).length + " rest poses…", "calibration-status");
-  try {
-    fitted = await post("/v1/calibrate", body, "application/json");
-    const sigma = Math.max(...fitted.std.flatMap((s) => [...s.origin, ...s.insertion]));
-    $("calibration-use").disabled = false;
-    setStatus("done", "Fitted (" + fitted.status.replace("_", " ") + ", " + fitted.iterations + " iterations, "
-      + fitted.rejected.length + " of " + fitted.residuals.length + " poses left out); largest posterior σ "
-      + milli(sigma, 2) + " mm.", "calibration-status");
-  } catch (e) {
-    showError(e.message, "calibration-status");
-  }
-}
-
 function download() {
   if (last) saveJson(last, "musculoplan-plan.json");
 }
@@ -333,11 +304,6 @@ async function init() {
     ev.preventDefault();
     runStudy();
   });
-  $("calibration").addEventListener("submit", (ev) => {
-    ev.preventDefault();
-    runCalibration();
-  });
-  $("calibration-use").addEventListener("click", () => Arm.set(fitted.arm));
   $("scenario").addEventListener("change", () => {
     const req = scenarios[$("scenario").value];
     if (req) fillForm(req);

@@ -427,3 +427,8 @@ const Arm = (() => {
 
   return { init, get, set, refresh };
 })();
+
+// The calibration panel (calibration.js) reads the edited arm as its prior
+// and hands a fitted arm back through these.
+window.musculoplanArm = () => Arm.get();
+window.musculoplanSetArm = (arm) => Arm.set(arm);

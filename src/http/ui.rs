@@ -11,6 +11,7 @@ const INDEX: &str = include_str!("../../web/index.html");
 const SCRIPT: &str = include_str!("../../web/app.js");
 const ARM_SCRIPT: &str = include_str!("../../web/arm.js");
 const DOM_SCRIPT: &str = include_str!("../../web/dom.js");
+const CALIBRATION_SCRIPT: &str = include_str!("../../web/calibration.js");
 const STYLE: &str = include_str!("../../web/app.css");
 
 /// Everything from this origin only; inline SVG figures need no more
@@ -19,14 +20,16 @@ pub const CONTENT_SECURITY_POLICY: &str = "default-src 'self'; img-src 'self' da
      style-src 'self'; script-src 'self'; connect-src 'self'; base-uri 'none'; \
      form-action 'self'; frame-ancestors 'none'";
 
-/// `GET /`, its scripts (`/app.js`; `/arm.js`, the arm editor; `/dom.js`,
-/// what both share) and `GET /app.css`.
+/// `GET /`, its scripts (`/app.js`; `/arm.js`, the arm editor;
+/// `/calibration.js`, the calibration panel; `/dom.js`, what the page's
+/// scripts share) and `GET /app.css`.
 pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
     Router::new()
         .route("/", get(index))
         .route("/app.js", get(|| script(SCRIPT)))
         .route("/arm.js", get(|| script(ARM_SCRIPT)))
         .route("/dom.js", get(|| script(DOM_SCRIPT)))
+        .route("/calibration.js", get(|| script(CALIBRATION_SCRIPT)))
         .route("/app.css", get(style))
 }
 
