@@ -29,6 +29,7 @@ pub mod codec;
 pub mod command;
 #[cfg(feature = "server")]
 pub mod hub;
+pub mod jitter;
 #[cfg(feature = "server")]
 pub mod journal;
 pub mod profile;

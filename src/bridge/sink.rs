@@ -1,31 +1,35 @@
 //! Where the controller PC sends set-points: one [`Sink`] trait, four
 //! transports (`udp://`, `serial://`, `stdout`, `sim`), and a
-//! [`SinkRunner`] that owns the sink in its own task.
+//! [`SinkRunner`] that owns the sink on its own thread.
 //!
-//! The runner decouples the link from the transport: the client hands it
-//! each set-point without waiting, and the runner writes them in order from
-//! a short queue ([`QUEUE_FRAMES`]). A transport slower than the stream (a
+//! The runner decouples the link from the transport and from the
+//! network's timing: the client hands it each set-point without waiting,
+//! into a [`JitterBuffer`] that re-times them on the controller PC's clock
+//! (`--jitter-frames`, docs/bridge.md "Timing at the sink"). The runner's
+//! thread sleeps until just before the next frame is due and spins for
+//! the last [`SPIN`], then writes it, so the sink sees the stream's own
+//! rate rather than its arrivals. A transport slower than the stream (a
 //! serial line at 115 200 baud carries ≈ 1 300 lines/s at most) drops the
-//! *oldest* queued set-points rather than falling further behind, so the rig
-//! is never more than the queue behind the stream; and a safe set-point the
-//! bridge generates itself (watchdog, e-stop, link loss, shutdown) clears
-//! the queue and goes next, never stuck behind a backlog. Each write is
-//! bounded by a timeout. CAN (untestable here: no kernel support) would be
-//! one more `Sink`.
+//! *oldest* buffered set-points rather than falling further behind, so the
+//! rig is never more than [`QUEUE_FRAMES`] behind the stream; and a safe
+//! set-point the bridge generates itself (watchdog, e-stop, link loss,
+//! shutdown) discards the buffer and goes next, never stuck behind a
+//! backlog. Each write is bounded by a timeout. CAN (untestable here: no
+//! kernel support) would be one more `Sink`.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use futures_util::future::BoxFuture;
-use musculoplan_api::bridge::{FrameSource, SinkFrame, Telemetry};
+use musculoplan_api::bridge::{SinkFrame, Telemetry};
 use nalgebra::{Vector2, Vector6};
-use tokio::io::AsyncWriteExt;
-use tokio::sync::watch;
-use tokio::task::JoinHandle;
+use tokio::sync::{oneshot, watch};
 use tokio::time::Instant;
 
 use super::codec::{self, CodecError};
+pub use super::jitter::QUEUE_FRAMES;
+use super::jitter::JitterBuffer;
 use super::rig::{RigError, SimRig};
 use crate::planner::Model;
 use crate::robustness::sampling::Rng;
@@ -39,8 +43,6 @@ pub const DEFAULT_SIM_START: [f64; 2] = [0.2, 0.4];
 pub const MAX_POSE_NOISE: f64 = 0.1;
 /// How often the runner lets a sink catch up while no frame arrives.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(5);
-/// Set-points the runner queues before it drops the oldest (32 ms at 1 kHz).
-pub const QUEUE_FRAMES: usize = 32;
 
 /// A sink that cannot be opened or written.
 #[derive(Debug, thiserror::Error)]
@@ -266,7 +268,7 @@ impl SinkSpec {
     pub async fn open(&self) -> Result<Box<dyn Sink>, SinkError> {
         Ok(match self {
             SinkSpec::Stdout => Box::new(StdoutSink {
-                out: tokio::io::stdout(),
+                out: std::io::stdout(),
             }),
             SinkSpec::Sim(spec) => Box::new(SimSink::new(spec)?),
             SinkSpec::Udp { addr, format } => Box::new(UdpSink::connect(addr, *format).await?),
@@ -298,7 +300,23 @@ pub trait Sink: Send {
 
 /// NDJSON on standard output.
 struct StdoutSink {
-    out: tokio::io::Stdout,
+    out: std::io::Stdout,
+}
+
+impl StdoutSink {
+    /// Writes and flushes in place: sinks run on the runner's own thread,
+    /// where a blocking write delays nothing else, and a direct write keeps
+    /// the hand-off to a blocking pool out of the sink's timing.
+    fn write(&mut self, bytes: &[u8]) -> Result<(), SinkError> {
+        use std::io::Write;
+        let mut out = self.out.lock();
+        out.write_all(bytes)
+            .and_then(|()| out.flush())
+            .map_err(|source| SinkError::Io {
+                sink: "stdout",
+                source,
+            })
+    }
 }
 
 impl Sink for StdoutSink {
@@ -310,22 +328,12 @@ impl Sink for StdoutSink {
         Box::pin(async move {
             let mut line = codec::encode_json(frame)?;
             line.push('\n');
-            let io = |source| SinkError::Io {
-                sink: "stdout",
-                source,
-            };
-            self.out.write_all(line.as_bytes()).await.map_err(io)?;
-            self.out.flush().await.map_err(io)
+            self.write(line.as_bytes())
         })
     }
 
     fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
-        Box::pin(async move {
-            self.out.flush().await.map_err(|source| SinkError::Io {
-                sink: "stdout",
-                source,
-            })
-        })
+        Box::pin(async move { self.write(&[]) })
     }
 }
 
@@ -554,45 +562,37 @@ impl Sink for SimSink {
 pub struct SinkCounters {
     submitted: AtomicU64,
     written: AtomicU64,
-    dropped: AtomicU64,
     errors: AtomicU64,
 }
 
-/// A snapshot of [`SinkCounters`].
+/// A snapshot of [`SinkCounters`] and the jitter buffer's counters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct SinkStats {
     /// Frames handed to the runner.
     pub submitted: u64,
     /// Frames written to the transport.
     pub written: u64,
-    /// Frames dropped unwritten: the oldest of a full queue, or queued
+    /// Frames dropped unwritten: the oldest of a full buffer, or buffered
     /// frames a safe set-point superseded.
     pub dropped: u64,
+    /// Frames that reached the jitter buffer after their due time.
+    pub late: u64,
     /// Writes that failed or timed out.
     pub errors: u64,
 }
 
-impl SinkCounters {
-    fn snapshot(&self) -> SinkStats {
-        SinkStats {
-            submitted: self.submitted.load(Ordering::Relaxed),
-            written: self.written.load(Ordering::Relaxed),
-            dropped: self.dropped.load(Ordering::Relaxed),
-            errors: self.errors.load(Ordering::Relaxed),
-        }
-    }
-}
-
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Queue {
-    frames: std::collections::VecDeque<SinkFrame>,
+    buffer: JitterBuffer,
     closed: bool,
 }
 
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Shared {
     queue: std::sync::Mutex<Queue>,
-    wake: tokio::sync::Notify,
+    wake: std::sync::Condvar,
+    /// Bumped by every submit: ends the runner's spin before a due time.
+    submits: AtomicU64,
     counters: SinkCounters,
 }
 
@@ -602,29 +602,68 @@ impl Shared {
         // elsewhere cannot leave the queue inconsistent.
         self.queue.lock().unwrap_or_else(|p| p.into_inner())
     }
+
+    fn snapshot(&self) -> SinkStats {
+        let jitter = self.lock().buffer.stats();
+        let c = &self.counters;
+        SinkStats {
+            submitted: c.submitted.load(Ordering::Relaxed),
+            written: c.written.load(Ordering::Relaxed),
+            dropped: jitter.dropped,
+            late: jitter.late,
+            errors: c.errors.load(Ordering::Relaxed),
+        }
+    }
+
+    fn close(&self) {
+        self.lock().closed = true;
+        self.wake.notify_one();
+    }
 }
 
-/// Owns a sink in its own task; see the module docs.
+/// Owns a sink on its own thread; see the module docs.
 pub struct SinkRunner {
     shared: Arc<Shared>,
     telemetry: watch::Receiver<Option<Telemetry>>,
     kind: &'static str,
-    task: JoinHandle<Option<Telemetry>>,
+    done: Option<oneshot::Receiver<Option<Telemetry>>>,
 }
 
 impl SinkRunner {
-    /// Starts the runner task; each write may take at most `write_timeout`.
-    pub fn spawn(sink: Box<dyn Sink>, write_timeout: Duration) -> SinkRunner {
-        let shared = Arc::new(Shared::default());
+    /// Starts the runner's thread with a jitter buffer `jitter_frames`
+    /// deep (0: write on arrival); each write may take at most
+    /// `write_timeout`.
+    pub fn spawn(
+        sink: Box<dyn Sink>,
+        write_timeout: Duration,
+        jitter_frames: usize,
+    ) -> Result<SinkRunner, SinkError> {
+        let shared = Arc::new(Shared {
+            queue: std::sync::Mutex::new(Queue {
+                buffer: JitterBuffer::new(jitter_frames),
+                closed: false,
+            }),
+            wake: std::sync::Condvar::new(),
+            submits: AtomicU64::new(0),
+            counters: SinkCounters::default(),
+        });
         let (tel_tx, telemetry) = watch::channel(sink.telemetry());
+        let (done_tx, done) = oneshot::channel();
         let kind = sink.kind();
-        let task = tokio::spawn(run_sink(sink, shared.clone(), tel_tx, write_timeout));
-        SinkRunner {
+        let thread_shared = shared.clone();
+        std::thread::Builder::new()
+            .name(format!("sink-{kind}"))
+            .spawn(move || {
+                let telemetry = run_sink(sink, &thread_shared, &tel_tx, write_timeout);
+                let _ = done_tx.send(telemetry);
+            })
+            .map_err(|source| SinkError::Io { sink: kind, source })?;
+        Ok(SinkRunner {
             shared,
             telemetry,
             kind,
-            task,
-        }
+            done: Some(done),
+        })
     }
 
     /// Sink kind.
@@ -632,24 +671,16 @@ impl SinkRunner {
         self.kind
     }
 
-    /// Queues a frame without waiting. A frame the bridge generated itself
-    /// (not from the server) replaces everything still queued. Its `seq` is
-    /// assigned at write time.
+    /// Hands a frame to the jitter buffer without waiting. A frame the
+    /// bridge generated itself (not from the server) replaces everything
+    /// buffered and is written next. Its `seq` is assigned at write time.
     pub fn submit(&self, frame: SinkFrame) {
-        let c = &self.shared.counters;
-        c.submitted.fetch_add(1, Ordering::Relaxed);
-        {
-            let mut q = self.shared.lock();
-            let superseded = if frame.source != FrameSource::Server {
-                std::mem::take(&mut q.frames).len()
-            } else if q.frames.len() >= QUEUE_FRAMES {
-                q.frames.pop_front().map_or(0, |_| 1)
-            } else {
-                0
-            };
-            c.dropped.fetch_add(superseded as u64, Ordering::Relaxed);
-            q.frames.push_back(frame);
-        }
+        self.shared
+            .counters
+            .submitted
+            .fetch_add(1, Ordering::Relaxed);
+        self.shared.lock().buffer.push(frame, std::time::Instant::now());
+        self.shared.submits.fetch_add(1, Ordering::Release);
         self.shared.wake.notify_one();
     }
 
@@ -660,80 +691,142 @@ impl SinkRunner {
 
     /// Counters so far.
     pub fn stats(&self) -> SinkStats {
-        self.shared.counters.snapshot()
+        self.shared.snapshot()
     }
 
-    /// Writes what is queued, flushes, stops the task and returns the
+    /// Writes what is buffered, flushes, stops the thread and returns the
     /// final telemetry.
-    pub async fn close(self) -> (SinkStats, Option<Telemetry>) {
-        self.shared.lock().closed = true;
-        self.shared.wake.notify_one();
-        let telemetry = self.task.await.unwrap_or(None);
-        (self.shared.counters.snapshot(), telemetry)
+    pub async fn close(mut self) -> (SinkStats, Option<Telemetry>) {
+        self.shared.close();
+        let telemetry = match self.done.take() {
+            Some(done) => done.await.unwrap_or(None),
+            None => None,
+        };
+        (self.shared.snapshot(), telemetry)
     }
 }
 
-async fn run_sink(
+impl Drop for SinkRunner {
+    fn drop(&mut self) {
+        self.shared.close();
+    }
+}
+
+/// How long before a due time the runner stops sleeping and spins: more
+/// than the kernel's timer slack (50 µs) and wake-up latency on a lightly
+/// loaded machine.
+pub const SPIN: Duration = Duration::from_micros(200);
+
+/// What the runner does next.
+enum Next {
+    Write(SinkFrame),
+    Poll,
+    Stop,
+}
+
+/// Waits for the next frame to be due (or a sink poll), sleeping until
+/// [`SPIN`] before it and spinning for the rest, so that a write starts
+/// within microseconds of its due time.
+fn next(shared: &Shared, last_poll: std::time::Instant) -> Next {
+    let mut q = shared.lock();
+    loop {
+        let now = std::time::Instant::now();
+        let frame = if q.closed {
+            q.buffer.pop_any()
+        } else {
+            q.buffer.pop(now)
+        };
+        if let Some(frame) = frame {
+            return Next::Write(frame);
+        }
+        if q.closed {
+            return Next::Stop;
+        }
+        let poll_at = last_poll + POLL_INTERVAL;
+        let wake = q.buffer.next_due().map_or(poll_at, |d| d.min(poll_at));
+        if wake <= now {
+            return Next::Poll;
+        }
+        if wake - now > SPIN {
+            q = shared
+                .wake
+                .wait_timeout(q, wake - now - SPIN)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
+        } else {
+            let submits = shared.submits.load(Ordering::Acquire);
+            drop(q);
+            while std::time::Instant::now() < wake
+                && shared.submits.load(Ordering::Acquire) == submits
+            {
+                std::hint::spin_loop();
+            }
+            q = shared.lock();
+        }
+    }
+}
+
+/// The runner thread: its own single-threaded runtime drives the sink's
+/// writes, so that nothing else shares the thread that keeps the time.
+fn run_sink(
     mut sink: Box<dyn Sink>,
-    shared: Arc<Shared>,
-    telemetry: watch::Sender<Option<Telemetry>>,
+    shared: &Shared,
+    telemetry: &watch::Sender<Option<Telemetry>>,
     write_timeout: Duration,
 ) -> Option<Telemetry> {
-    let mut seq = 0u64;
-    let mut poll = tokio::time::interval(POLL_INTERVAL);
-    poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let kind = sink.kind();
+    let runtime = match tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            tracing::error!(sink = kind, "cannot start the sink's runtime: {e}");
+            return sink.telemetry();
+        }
+    };
+    let timed_out = || SinkError::Timeout {
+        sink: kind,
+        ms: write_timeout.as_millis() as u64,
+    };
     let counters = &shared.counters;
+    let mut seq = 0u64;
+    let mut last_poll = std::time::Instant::now();
     loop {
-        let (next, closed) = {
-            let mut q = shared.lock();
-            (q.frames.pop_front(), q.closed)
-        };
-        let Some(mut frame) = next else {
-            if closed {
-                break;
-            }
-            tokio::select! {
-                _ = shared.wake.notified() => {}
-                _ = poll.tick() => {
-                    if let Err(e) = sink.poll() {
-                        tracing::warn!(sink = kind, "sink poll failed: {e}");
-                    }
-                    telemetry.send_replace(sink.telemetry());
+        match next(shared, last_poll) {
+            Next::Stop => break,
+            Next::Poll => {
+                last_poll = std::time::Instant::now();
+                if let Err(e) = sink.poll() {
+                    tracing::warn!(sink = kind, "sink poll failed: {e}");
                 }
             }
-            continue;
-        };
-        seq += 1;
-        frame.seq = seq;
-        let result = match tokio::time::timeout(write_timeout, sink.send(&frame)).await {
-            Ok(r) => r,
-            Err(_) => Err(SinkError::Timeout {
-                sink: kind,
-                ms: write_timeout.as_millis() as u64,
-            }),
-        };
-        match result {
-            Ok(()) => {
-                counters.written.fetch_add(1, Ordering::Relaxed);
-            }
-            Err(e) => {
-                let n = counters.errors.fetch_add(1, Ordering::Relaxed);
-                // Log the first error and then every thousandth: a dead
-                // transport at 1 kHz must not flood the log.
-                if n.is_multiple_of(1000) {
-                    tracing::warn!(sink = kind, errors = n + 1, "sink write failed: {e}");
+            Next::Write(mut frame) => {
+                seq += 1;
+                frame.seq = seq;
+                let result = runtime
+                    .block_on(tokio::time::timeout(write_timeout, sink.send(&frame)))
+                    .unwrap_or_else(|_| Err(timed_out()));
+                match result {
+                    Ok(()) => {
+                        counters.written.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(e) => {
+                        let n = counters.errors.fetch_add(1, Ordering::Relaxed);
+                        // Log the first error and then every thousandth: a
+                        // dead transport at 1 kHz must not flood the log.
+                        if n.is_multiple_of(1000) {
+                            tracing::warn!(sink = kind, errors = n + 1, "sink write failed: {e}");
+                        }
+                    }
                 }
             }
         }
         telemetry.send_replace(sink.telemetry());
     }
-    if let Err(e) = tokio::time::timeout(write_timeout, sink.flush())
-        .await
-        .unwrap_or(Err(SinkError::Timeout {
-            sink: kind,
-            ms: write_timeout.as_millis() as u64,
-        }))
+    if let Err(e) = runtime
+        .block_on(tokio::time::timeout(write_timeout, sink.flush()))
+        .unwrap_or_else(|_| Err(timed_out()))
     {
         tracing::warn!(sink = kind, "sink flush failed: {e}");
     }
@@ -743,7 +836,7 @@ async fn run_sink(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use musculoplan_api::bridge::Phase;
+    use musculoplan_api::bridge::{FrameSource, Phase};
 
     /// A sink that records frames and can be held back.
     struct Recorder {
@@ -781,6 +874,14 @@ mod tests {
 
     #[tokio::test]
     async fn the_runner_keeps_order_drops_the_oldest_and_lets_safe_frames_jump() {
+        // Without a jitter buffer, and with one (whose frames, all at
+        // t = 0, are held until closing or a safe frame).
+        for depth in [0, 3] {
+            runner_keeps_order(depth).await;
+        }
+    }
+
+    async fn runner_keeps_order(depth: usize) {
         let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
         let gate = Arc::new(tokio::sync::Semaphore::new(0));
         let runner = SinkRunner::spawn(
@@ -789,7 +890,9 @@ mod tests {
                 gate: gate.clone(),
             }),
             Duration::from_secs(60),
-        );
+            depth,
+        )
+        .unwrap();
         // The transport is stuck: 100 frames queue up, the oldest are dropped.
         for seq in 1..=100 {
             runner.submit(frame(seq, FrameSource::Server));
@@ -824,7 +927,9 @@ mod tests {
                 gate: gate.clone(),
             }),
             Duration::from_secs(60),
-        );
+            depth,
+        )
+        .unwrap();
         for seq in 1..=10 {
             runner.submit(frame(seq, FrameSource::Server));
         }

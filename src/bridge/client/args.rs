@@ -1,11 +1,12 @@
 //! `musculoplan bridge`'s command line ([`BridgeArgs`]) and its validation
 //! into the [`Config`] the loop runs with: rig id, server URL, token, the
-//! rig's limits, watchdog, sink and backoff.
+//! rig's limits, watchdog, jitter buffer, sink and backoff.
 
 use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
 
+use crate::bridge::jitter::{DEFAULT_JITTER_FRAMES, MAX_JITTER_FRAMES};
 use crate::bridge::safety::{LimitError, Limits};
 use crate::bridge::sink::{SinkError, SinkSpec};
 use crate::bridge::token::Token;
@@ -34,6 +35,11 @@ pub struct BridgeArgs {
     /// Watchdog in ms: no frame for this long → the sink gets the safe set-point.
     #[arg(long, default_value_t = 50)]
     pub watchdog_ms: u64,
+    /// Jitter buffer depth in frames: the sink gets each set-point this many
+    /// stream periods after it was due, re-timed on this machine's clock
+    /// (0: written on arrival, with the network's jitter; at most 16).
+    #[arg(long, default_value_t = DEFAULT_JITTER_FRAMES)]
+    pub jitter_frames: usize,
     /// Safe set-point in N: one value for all muscles or six, comma-separated.
     #[arg(
         long,
@@ -122,6 +128,8 @@ pub struct Config {
     pub limits: Limits,
     /// Watchdog timeout.
     pub watchdog: Duration,
+    /// Jitter buffer depth in frames (0: off).
+    pub jitter_frames: usize,
     /// Sink.
     pub sink: SinkSpec,
     /// Backoff bounds.
@@ -169,6 +177,12 @@ impl Config {
                 reason: format!("{} is outside 1..60000", args.watchdog_ms),
             });
         }
+        if args.jitter_frames > MAX_JITTER_FRAMES {
+            return Err(ClientError::Arg {
+                arg: "jitter-frames",
+                reason: format!("{} is above {MAX_JITTER_FRAMES}", args.jitter_frames),
+            });
+        }
         if args.backoff_min_ms == 0 || args.backoff_min_ms > args.backoff_max_ms {
             return Err(ClientError::Arg {
                 arg: "backoff-min-ms",
@@ -187,6 +201,7 @@ impl Config {
             rig: args.rig.clone(),
             limits,
             watchdog: Duration::from_millis(args.watchdog_ms),
+            jitter_frames: args.jitter_frames,
             sink: args.sink.parse()?,
             backoff: (
                 Duration::from_millis(args.backoff_min_ms),
@@ -207,6 +222,7 @@ mod tests {
             sink: "stdout".into(),
             token: "x".repeat(20).into(),
             watchdog_ms: 50,
+            jitter_frames: 3,
             safe_tension: vec![0.0],
             v_min: vec![0.0],
             v_max: vec![500.0],
@@ -237,6 +253,7 @@ mod tests {
             |a| a.v_min = vec![-1.0],
             |a| a.slew = 0.0,
             |a| a.watchdog_ms = 0,
+            |a| a.jitter_frames = 17,
             |a| a.backoff_min_ms = 10_000,
             |a| a.sink = "can://can0".into(),
         ] {

@@ -1,7 +1,8 @@
 //! The async loop of `musculoplan bridge`: connect to the server's
 //! `/v1/bridge`, say hello, then feed every server message, heartbeat,
 //! watchdog deadline and catch-up tick to the [`ClientCore`] and its
-//! set-points to the sink; reconnect with [`Backoff`] when the link is lost;
+//! set-points to the sink's runner (which re-times them on its own
+//! thread); reconnect with [`Backoff`] when the link is lost;
 //! report what happened as event lines on standard error.
 
 use std::time::Duration;
@@ -92,13 +93,14 @@ enum SessionEnd {
 /// Runs the bridge until `shutdown` is cancelled.
 pub async fn run(config: Config, shutdown: CancellationToken) -> Result<Summary, ClientError> {
     let sink = config.sink.open().await?;
-    let runner = SinkRunner::spawn(sink, config.watchdog);
+    let runner = SinkRunner::spawn(sink, config.watchdog, config.jitter_frames)?;
     let mut core = ClientCore::new(config.limits, config.watchdog, Instant::now());
     runner.submit(core.startup(Instant::now()));
     event(
         "start",
         json!({"rig": config.rig, "sink": runner.kind(), "url": config.url,
-               "watchdog_ms": config.watchdog.as_millis() as u64, "limits": config.limits.raw()}),
+               "watchdog_ms": config.watchdog.as_millis() as u64,
+               "jitter_frames": config.jitter_frames, "limits": config.limits.raw()}),
     );
     let mut backoff = Backoff::new(config.backoff.0, config.backoff.1);
     let mut summary = Summary {

@@ -140,6 +140,16 @@ impl Hub {
             (profile, status)
         };
         let unbusy = || lock(&info).busy = false;
+        // Every refusal is decided before the journal is written: a rig
+        // whose session has ended is refused here, with no row. A session
+        // that ends during the write itself finds a journalled execution,
+        // which is answered as such (aborted), never as a refusal.
+        if commands.is_closed() {
+            unbusy();
+            return Err(HubError::RigNotConnected {
+                rig: req.rig.clone(),
+            });
+        }
         let id = match self.inner.journal.create(request, &status).await {
             Ok(id) => id,
             Err(e) => {
@@ -164,9 +174,8 @@ impl Hub {
                 s.clone()
             });
             self.inner.journal.update(&s);
-            return Err(HubError::RigNotConnected {
-                rig: req.rig.clone(),
-            });
+            unbusy();
+            return Ok(s);
         }
         Ok(shared.status())
     }
@@ -301,6 +310,50 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    #[tokio::test]
+    async fn a_refused_start_leaves_no_journal_row() {
+        let h = hub().await;
+        let rows = || async { h.journal().list(None, 100).await.unwrap().len() };
+        let refused = |r: Result<ExecutionStatus, HubError>| status_of(r.unwrap_err().code());
+        assert_eq!(
+            refused(h.start(&request("ghost"), [1.0; 6], "{}".into()).await).as_u16(),
+            409
+        );
+        // A session whose task has ended while its slot is still listed.
+        let (_core, rx) = connected(&h, "gone").await;
+        drop(rx);
+        assert_eq!(
+            refused(h.start(&request("gone"), [1.0; 6], "{}".into()).await).as_u16(),
+            409
+        );
+        let (_core, _rx) = connected(&h, "r").await;
+        assert_eq!(
+            refused(h.start(&request("r"), [f64::NAN; 6], "{}".into()).await).as_u16(),
+            422
+        );
+        assert_eq!(rows().await, 0);
+        let first = h.start(&request("r"), [1.0; 6], "{}".into()).await.unwrap();
+        assert_eq!(
+            refused(h.start(&request("r"), [1.0; 6], "{}".into()).await).as_u16(),
+            409
+        );
+        h.estop("test");
+        let (_core2, _rx2) = connected(&h, "r2").await;
+        assert_eq!(
+            refused(h.start(&request("r2"), [1.0; 6], "{}".into()).await).as_u16(),
+            409
+        );
+        let listed: Vec<u64> = h
+            .journal()
+            .list(None, 100)
+            .await
+            .unwrap()
+            .iter()
+            .map(|s| s.id)
+            .collect();
+        assert_eq!(listed, [first.id], "only the accepted execution");
     }
 
     #[tokio::test]
