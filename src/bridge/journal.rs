@@ -18,7 +18,8 @@
 //! keeping them in order without making a streaming session wait for the
 //! disk. The database runs in WAL mode with `synchronous = FULL`.
 //! Executions a crashed server left `pending`/`running` are marked
-//! `aborted` ("server restarted") when the journal is opened.
+//! `aborted` ("server restarted") when the journal is opened. What it
+//! keeps, and for how long, is `crate::bridge::retention`'s policy.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -26,6 +27,8 @@ use std::sync::{Arc, Mutex};
 use musculoplan_api::bridge::{ExecutionState, ExecutionStatus, Frame, Phase};
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::{mpsc, oneshot};
+
+use super::retention::{self, PruneReport, Retention};
 
 /// Bytes per journalled frame.
 pub const FRAME_RECORD: usize = 65;
@@ -254,6 +257,14 @@ impl Journal {
                 JournalPath::File(p) => Connection::open(p)?,
             };
             conn.busy_timeout(std::time::Duration::from_secs(5))?;
+            // Incremental auto-vacuum lets retention give freed pages back
+            // (crate::bridge::retention); a journal made without it is
+            // converted once, by a VACUUM (outside any transaction).
+            let auto_vacuum: i64 = conn.query_row("PRAGMA auto_vacuum", [], |r| r.get(0))?;
+            if auto_vacuum != 2 {
+                conn.pragma_update(None, "auto_vacuum", "INCREMENTAL")?;
+                conn.execute_batch("VACUUM")?;
+            }
             if matches!(path, JournalPath::File(_)) {
                 conn.pragma_update(None, "journal_mode", "WAL")?;
             }
@@ -349,6 +360,39 @@ impl Journal {
             time,
             kind,
             detail,
+        });
+    }
+
+    /// Applies a retention policy at `now` (seconds since the Unix epoch)
+    /// on a blocking thread, between the writer's transactions.
+    pub async fn prune(&self, policy: Retention, now: f64) -> Result<PruneReport, JournalError> {
+        blocking(&self.conn, move |c| retention::prune(c, &policy, now)).await
+    }
+
+    /// Applies `policy` every [`retention::PRUNE_EVERY`] until the last
+    /// handle of the journal is dropped.
+    pub fn keep_pruning(&self, policy: Retention) {
+        let conn = Arc::downgrade(&self.conn);
+        tokio::spawn(async move {
+            let mut every = tokio::time::interval(retention::PRUNE_EVERY);
+            every.tick().await;
+            loop {
+                every.tick().await;
+                let Some(conn) = conn.upgrade() else { break };
+                let now = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64());
+                match blocking(&conn, move |c| retention::prune(c, &policy, now)).await {
+                    Ok(r) if r.executions + r.frames_of > 0 => tracing::info!(
+                        executions = r.executions,
+                        frames_of = r.frames_of,
+                        bytes = r.bytes,
+                        "journal pruned"
+                    ),
+                    Ok(_) => {}
+                    Err(e) => tracing::error!("journal pruning failed: {e}"),
+                }
+            }
         });
     }
 
@@ -539,6 +583,110 @@ mod tests {
         let s = j.get(1).await.unwrap().unwrap();
         assert_eq!(s.state, ExecutionState::Aborted);
         assert!(s.reason.unwrap().contains("restarted"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Journals `batches` batches of 250 frames for execution `id`.
+    fn record_frames(j: &Journal, id: u64, batches: u64) {
+        for b in 0..batches {
+            let mut data = Vec::new();
+            for seq in 1 + 250 * b..=250 * (b + 1) {
+                encode_frame(&mut data, &frame(seq));
+            }
+            j.frames(id, 1 + 250 * b, 250, data);
+        }
+    }
+
+    #[tokio::test]
+    async fn retention_deletes_by_age_then_the_oldest_frames_and_never_a_running_execution() {
+        const NOW: f64 = 2.0e9;
+        const DAY: f64 = 86_400.0;
+        let dir = std::env::temp_dir().join(format!("musculoplan-retention-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("j.sqlite3");
+        let _ = std::fs::remove_file(&path);
+        let j = Journal::open(JournalPath::File(path.clone())).await.unwrap();
+        // 1: finished 100 days ago; 2: running since 100 days ago;
+        // 3..=8: finished within the last day, oldest first.
+        let mut ids = Vec::new();
+        for (n, (age_days, state)) in [(100.0, ExecutionState::Completed), (100.0, ExecutionState::Running)]
+            .into_iter()
+            .chain((0..6).map(|k| (1.0 - k as f64 * 0.1, ExecutionState::Completed)))
+            .enumerate()
+        {
+            let mut s = status("rig");
+            s.created = NOW - age_days * DAY;
+            let id = j.create("{}".into(), &s).await.unwrap();
+            assert_eq!(id, n as u64 + 1);
+            s.id = id;
+            s.state = state;
+            s.ended = state.is_terminal().then_some(s.created + 60.0);
+            j.update(&s);
+            record_frames(&j, id, 20);
+            j.event(id, s.created, "stop", "requested".into());
+            ids.push(id);
+        }
+        j.flush().await.unwrap();
+        let frames_of = |id| {
+            let j = j.clone();
+            async move { j.frames_of(id).await.unwrap().len() }
+        };
+
+        // By age: execution 1 goes with its frames and events; the running
+        // one, as old, stays.
+        let age = Retention {
+            max_age: Some(std::time::Duration::from_secs(30 * 86_400)),
+            max_bytes: None,
+        };
+        let r = j.prune(age, NOW).await.unwrap();
+        assert_eq!((r.executions, r.frames_of), (1, 0));
+        assert_eq!(j.get(1).await.unwrap(), None);
+        assert_eq!((frames_of(1).await, j.events_of(1).await.unwrap().len()), (0, 0));
+        assert_eq!(frames_of(2).await, 5000);
+        assert_eq!(j.list(None, 100).await.unwrap().len(), 7);
+        // Applying it again changes nothing.
+        assert_eq!(j.prune(age, NOW).await.unwrap().executions, 0);
+
+        // By size: a bound 2.5 executions' frames below what is held.
+        let one = 20 * 250 * FRAME_RECORD as u64;
+        let max = r.bytes - 5 * one / 2;
+        let size = Retention {
+            max_age: None,
+            max_bytes: Some(max),
+        };
+        let r = j.prune(size, NOW).await.unwrap();
+        assert!(r.bytes <= max, "{} > {max}", r.bytes);
+        let file = std::fs::metadata(&path).unwrap().len();
+        assert!(file <= max, "the file holds {file} bytes");
+        assert_eq!(r.executions, 0, "frames go before executions");
+        // The oldest finished executions lost their frames (and say so),
+        // the newer ones kept all of theirs, the running one too.
+        let mut kept = Vec::new();
+        for id in 3..=8 {
+            kept.push(frames_of(id).await);
+        }
+        let pruned = kept.iter().take_while(|&&n| n == 0).count();
+        assert_eq!(pruned as u64, r.frames_of);
+        assert!((3..=4).contains(&pruned), "{kept:?}");
+        assert!(kept[pruned..].iter().all(|&n| n == 5000), "{kept:?}");
+        assert_eq!(frames_of(2).await, 5000);
+        let events = j.events_of(3).await.unwrap();
+        assert_eq!(events.last().map(|e| e.1.as_str()), Some("pruned"));
+        assert!(j.get(3).await.unwrap().is_some(), "the row stays");
+
+        // A bound the running execution alone exceeds: every finished
+        // execution goes, the running one keeps every frame.
+        let tiny = Retention {
+            max_age: None,
+            max_bytes: Some(one / 2),
+        };
+        let r = j.prune(tiny, NOW).await.unwrap();
+        let left: Vec<u64> = j.list(None, 100).await.unwrap().iter().map(|s| s.id).collect();
+        assert_eq!(left, [2]);
+        assert_eq!(frames_of(2).await, 5000);
+        assert!(r.bytes > one / 2);
+        // The journal still takes new executions.
+        assert_eq!(j.create("{}".into(), &status("rig")).await.unwrap(), 9);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

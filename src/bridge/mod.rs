@@ -15,12 +15,14 @@
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
 //! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
+//! - [`jitter`]: the controller PC's re-timing of set-points on its clock;
 //! - [`token`]: the bearer token, which `Debug` never prints.
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
-//! - [`hub`] and [`journal`]: the server side (rigs, executions, e-stop,
-//!   the SQLite journal); its endpoints are `crate::http::bridge`. Both
+//! - [`hub`], [`journal`] and [`retention`]: the server side (rigs,
+//!   executions, e-stop, the SQLite journal and how long it keeps what);
+//!   its endpoints are `crate::http::bridge`. Both
 //!   need the `server` feature: the controller PC's lean build
 //!   (`--no-default-features`) has only the client side and the pure logic.
 
@@ -33,6 +35,8 @@ pub mod jitter;
 #[cfg(feature = "server")]
 pub mod journal;
 pub mod profile;
+#[cfg(feature = "server")]
+pub mod retention;
 pub mod rig;
 pub mod safety;
 pub mod sink;

@@ -24,6 +24,7 @@ use std::time::Duration;
 use futures_util::future::BoxFuture;
 use musculoplan_api::bridge::{SinkFrame, Telemetry};
 use nalgebra::{Vector2, Vector6};
+use tokio::io::AsyncWriteExt;
 use tokio::sync::{oneshot, watch};
 use tokio::time::Instant;
 
@@ -804,8 +805,9 @@ fn run_sink(
             Next::Write(mut frame) => {
                 seq += 1;
                 frame.seq = seq;
+                let write = async { tokio::time::timeout(write_timeout, sink.send(&frame)).await };
                 let result = runtime
-                    .block_on(tokio::time::timeout(write_timeout, sink.send(&frame)))
+                    .block_on(write)
                     .unwrap_or_else(|_| Err(timed_out()));
                 match result {
                     Ok(()) => {
@@ -824,8 +826,9 @@ fn run_sink(
         }
         telemetry.send_replace(sink.telemetry());
     }
+    let flush = async { tokio::time::timeout(write_timeout, sink.flush()).await };
     if let Err(e) = runtime
-        .block_on(tokio::time::timeout(write_timeout, sink.flush()))
+        .block_on(flush)
         .unwrap_or_else(|_| Err(timed_out()))
     {
         tracing::warn!(sink = kind, "sink flush failed: {e}");

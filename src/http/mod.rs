@@ -110,6 +110,26 @@ pub struct ServeArgs {
     /// Fastest slew the bridge ever streams, whatever a rig declares [N/s].
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_SLEW", default_value_t = 5000.0)]
     pub bridge_max_slew: f64,
+    /// Heartbeat interval of bridge sessions, both ways [ms] (10..=5000).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_HEARTBEAT_MS", default_value_t = 100)]
+    pub bridge_heartbeat_ms: u64,
+    /// Silence after which a controller PC is given up and its execution
+    /// aborted [ms] (at least two heartbeats, at most 60000).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_SILENCE_MS", default_value_t = 500)]
+    pub bridge_silence_ms: u64,
+    /// Time a new bridge connection has to say hello [ms] (100..=60000).
+    #[arg(long, env = "MUSCULOPLAN_BRIDGE_HELLO_MS", default_value_t = 2000)]
+    pub bridge_hello_ms: u64,
+    /// Journal retention by age: finished executions older than this are
+    /// deleted (`30d`, `36h`; units s, m, h, d; at least 1 h; `off`).
+    #[arg(long, env = "MUSCULOPLAN_JOURNAL_MAX_AGE", default_value = "30d",
+          value_parser = crate::bridge::retention::parse_age)]
+    pub journal_max_age: ::std::option::Option<Duration>,
+    /// Journal retention by size: beyond this the oldest finished
+    /// executions' frames are deleted (`1GiB`, `500MB`; at least 1 MiB; `off`).
+    #[arg(long, env = "MUSCULOPLAN_JOURNAL_MAX_BYTES", default_value = "1GiB",
+          value_parser = crate::bridge::retention::parse_bytes)]
+    pub journal_max_bytes: ::std::option::Option<u64>,
 }
 
 impl ServeArgs {
@@ -158,6 +178,16 @@ impl ServeArgs {
         };
         config.caps.v_max = [self.bridge_max_tension; 6];
         config.caps.slew = self.bridge_max_slew;
+        config.heartbeat = Duration::from_millis(self.bridge_heartbeat_ms);
+        config.timeout = Duration::from_millis(self.bridge_silence_ms);
+        config.hello_timeout = Duration::from_millis(self.bridge_hello_ms);
+        config.retention = crate::bridge::retention::Retention {
+            max_age: self.journal_max_age,
+            max_bytes: self.journal_max_bytes,
+        };
+        config
+            .check_timing()
+            .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
         Ok(Some(config))
     }
 }
@@ -595,5 +625,65 @@ mod tests {
             );
             assert!(default.is_absolute(), "{default:?}");
         }
+    }
+
+    #[test]
+    fn bridge_timeouts_and_journal_retention_are_serve_flags() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            serve: ServeArgs,
+        }
+        let dir = std::env::temp_dir().join(format!("musculoplan-timeouts-{}", std::process::id()));
+        let journal = dir.join("j.sqlite3");
+        let config = |extra: &[&str]| {
+            let mut args = vec!["x", "--bridge-token", "a-token-of-at-least-16-bytes"];
+            args.extend(["--journal", journal.to_str().unwrap()]);
+            args.extend(extra);
+            Cli::try_parse_from(args).map(|cli| cli.serve.bridge_config())
+        };
+        // The documented defaults.
+        let hub = config(&[]).unwrap().unwrap().unwrap();
+        assert_eq!(
+            (hub.heartbeat, hub.timeout, hub.hello_timeout),
+            (Duration::from_millis(100), Duration::from_millis(500), Duration::from_secs(2))
+        );
+        assert_eq!(hub.retention, crate::bridge::retention::Retention::default());
+        let hub = config(&[
+            "--bridge-heartbeat-ms", "50", "--bridge-silence-ms", "150", "--bridge-hello-ms", "500",
+            "--journal-max-age", "7d", "--journal-max-bytes", "off",
+        ])
+        .unwrap()
+        .unwrap()
+        .unwrap();
+        assert_eq!(
+            (hub.heartbeat, hub.timeout, hub.hello_timeout),
+            (Duration::from_millis(50), Duration::from_millis(150), Duration::from_millis(500))
+        );
+        assert_eq!(hub.retention.max_age, Some(Duration::from_secs(7 * 86_400)));
+        assert_eq!(hub.retention.max_bytes, None);
+        // Nonsense is refused, naming the flag and the bound.
+        for (extra, message) in [
+            (&["--bridge-heartbeat-ms", "0"][..], "--bridge-heartbeat-ms 0: the heartbeat interval must be 10..=5000 ms"),
+            (&["--bridge-heartbeat-ms", "10000", "--bridge-silence-ms", "30000"], "--bridge-heartbeat-ms 10000"),
+            (&["--bridge-silence-ms", "150"], "--bridge-silence-ms 150: the silence timeout must be at least two heartbeats (200 ms)"),
+            (&["--bridge-silence-ms", "600000"], "at most 60000 ms"),
+            (&["--bridge-hello-ms", "5"], "--bridge-hello-ms 5: the hello timeout must be 100..=60000 ms"),
+        ] {
+            let e = config(extra).unwrap().unwrap_err().to_string();
+            assert!(e.contains(message), "{extra:?}: {e}");
+        }
+        for (extra, message) in [
+            (&["--journal-max-age", "10m"][..], "1 h minimum"),
+            (&["--journal-max-bytes", "12 parsecs"], "unknown unit"),
+            (&["--bridge-hello-ms", "soon"], "--bridge-hello-ms"),
+        ] {
+            let Err(e) = config(extra) else {
+                panic!("{extra:?} accepted")
+            };
+            assert!(e.to_string().contains(message), "{extra:?}: {e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

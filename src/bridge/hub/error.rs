@@ -157,9 +157,9 @@ pub enum HubStartError {
     /// The caps are invalid.
     #[error("bridge caps: {0}")]
     Caps(#[from] crate::bridge::safety::LimitError),
-    /// Heartbeat and timeout are inconsistent.
-    #[error("bridge timeout must exceed twice the heartbeat interval")]
-    Timing,
+    /// Heartbeat, silence or hello timeout out of range.
+    #[error(transparent)]
+    Timing(#[from] super::config::TimingError),
     /// The journal cannot be opened.
     #[error(transparent)]
     Journal(#[from] JournalError),

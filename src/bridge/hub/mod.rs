@@ -38,7 +38,8 @@ use std::sync::Mutex;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 pub use config::{
-    FRAMES_PER_WATCHDOG, HubConfig, KEEP_FINISHED, MAX_RIGS, MIN_TOKEN_LEN, SLEW_HEADROOM,
+    FRAMES_PER_WATCHDOG, HEARTBEAT_MS, HELLO_MS, HubConfig, KEEP_FINISHED, MAX_RIGS,
+    MAX_SILENCE_MS, MIN_TOKEN_LEN, SLEW_HEADROOM, TimingError,
 };
 pub use error::{HubError, HubStartError};
 pub use execution::ExecShared;

@@ -86,15 +86,23 @@ impl Hub {
         {
             return Err(HubStartError::WeakToken);
         }
-        if config.timeout < config.heartbeat * 2 || config.heartbeat.is_zero() {
-            return Err(HubStartError::Timing);
-        }
+        config.check_timing()?;
         // The caps' own safe set-point is unused; v_min is always valid.
         let caps = Limits::new(RigLimits {
             safe: config.caps.v_min,
             ..config.caps
         })?;
         let journal = Journal::open(config.journal.clone()).await?;
+        let pruned = journal.prune(config.retention, unix_now()).await?;
+        tracing::info!(
+            max_age_s = config.retention.max_age.map(|a| a.as_secs()),
+            max_bytes = config.retention.max_bytes,
+            deleted = pruned.executions,
+            frames_deleted_of = pruned.frames_of,
+            bytes = pruned.bytes,
+            "journal retention applied"
+        );
+        journal.keep_pruning(config.retention);
         Ok(Hub {
             inner: Arc::new(Inner {
                 token: config
