@@ -16,6 +16,7 @@ a datagram once frames have arrived (udp).
 
 import gc
 import json
+import os
 import socket
 import struct
 import sys
@@ -48,17 +49,25 @@ def receive_udp(port):
 
 
 def receive_stdin():
+    # os.read returns as soon as the pipe holds data: lines that come in one
+    # read arrived together, and share its stamp.
     got = []
     clock = time.perf_counter_ns
-    for line in sys.stdin.buffer:
-        got.append((clock(), line))
-    frames = []
-    for at, line in got:
-        try:
-            f = json.loads(line)
-        except ValueError:
-            continue
-        frames.append((at, float(f["t"]), f.get("source") == "server"))
+    fd = sys.stdin.fileno()
+    while True:
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            break
+        got.append((clock(), chunk))
+    frames, rest = [], b""
+    for at, chunk in got:
+        *lines, rest = (rest + chunk).split(b"\n")
+        for line in lines:
+            try:
+                f = json.loads(line)
+            except ValueError:
+                continue
+            frames.append((at, float(f["t"]), f.get("source") == "server"))
     return frames
 
 

@@ -89,8 +89,8 @@ run_execution() {
     echo "$id $state"
 }
 
-bridge() { # rig sink
-    RUST_LOG=warn "$BIN" bridge --server "ws://127.0.0.1:$PORT" --rig "$1" --sink "$2" \
+bridge() { # rig sink (exec: in the background, $! is the bridge itself)
+    RUST_LOG=warn exec "$BIN" bridge --server "ws://127.0.0.1:$PORT" --rig "$1" --sink "$2" \
         --v-max 100 --jitter-frames "$JITTER_FRAMES"
 }
 

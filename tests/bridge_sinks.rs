@@ -233,7 +233,8 @@ async fn stdout_is_ndjson_of_the_frames_the_server_sent() {
 async fn udp_json_format_carries_the_same_frame() {
     let probe = UdpProbe::bind().await;
     let spec: SinkSpec = format!("{}?format=json", probe.url()).parse().unwrap();
-    let runner = SinkRunner::spawn(spec.open().await.unwrap(), Duration::from_millis(100), 0).unwrap();
+    let runner =
+        SinkRunner::spawn(spec.open().await.unwrap(), Duration::from_millis(100), 0).unwrap();
     let frame = SinkFrame {
         seq: 0,
         server_seq: 7,

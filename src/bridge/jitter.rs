@@ -274,7 +274,9 @@ impl JitterBuffer {
     /// when nothing is held.
     pub fn next_due(&self) -> Option<Instant> {
         let front = self.slots.front()?;
-        front.due.or_else(|| self.held_since.map(|at| at + MAX_HOLD))
+        front
+            .due
+            .or_else(|| self.held_since.map(|at| at + MAX_HOLD))
     }
 
     /// The next frame, if it is due at `now`.
@@ -432,9 +434,7 @@ mod tests {
         let t0 = Instant::now();
         // The link stalls: frames 21..=34 (in order behind one another)
         // all arrive at 35 ms; the rest on time.
-        let mut arrivals: Vec<_> = (1..=80u64)
-            .map(|k| (PERIOD * k as u32, frame(k)))
-            .collect();
+        let mut arrivals: Vec<_> = (1..=80u64).map(|k| (PERIOD * k as u32, frame(k))).collect();
         for a in &mut arrivals[20..34] {
             a.0 = us(35_000);
         }
@@ -458,9 +458,7 @@ mod tests {
     fn a_late_frame_is_released_on_arrival_and_the_rest_stay_on_time() {
         let t0 = Instant::now();
         // Frame 20, due at 23 ms, arrives at 23.5 ms with 21..=23 behind it.
-        let mut arrivals: Vec<_> = (1..=40u64)
-            .map(|k| (PERIOD * k as u32, frame(k)))
-            .collect();
+        let mut arrivals: Vec<_> = (1..=40u64).map(|k| (PERIOD * k as u32, frame(k))).collect();
         for a in &mut arrivals[19..23] {
             a.0 = us(23_500);
         }
@@ -472,7 +470,10 @@ mod tests {
         assert_eq!(left[20], (21, us(24_000)));
         assert_eq!(b.stats().late, 1);
         for &(n, at) in &left[21..] {
-            assert!(at.abs_diff(PERIOD * (n as u32 + 3)) <= us(50), "{n}: {at:?}");
+            assert!(
+                at.abs_diff(PERIOD * (n as u32 + 3)) <= us(50),
+                "{n}: {at:?}"
+            );
         }
     }
 
@@ -519,8 +520,8 @@ mod tests {
             // Each interval is the stream's own within the correction's
             // step; on average the local clock's.
             assert!(worst(tail, 1e-3) <= STEP, "{ppm} ppm");
-            let mean = (tail[tail.len() - 1].left - tail[0].left).as_secs_f64()
-                / (tail.len() - 1) as f64;
+            let mean =
+                (tail[tail.len() - 1].left - tail[0].left).as_secs_f64() / (tail.len() - 1) as f64;
             assert!((mean / 1e-3 - scale).abs() < 2e-6, "{ppm} ppm: {mean}");
             let delay = tail
                 .iter()
@@ -538,7 +539,13 @@ mod tests {
         b.push(frame(1), t0 + PERIOD);
         b.push(frame(2), t0 + PERIOD * 2);
         // A catch-up repeat of frame 2 (same t) leaves right after it.
-        b.push(SinkFrame { server_seq: 3, ..frame(2) }, t0 + PERIOD * 3);
+        b.push(
+            SinkFrame {
+                server_seq: 3,
+                ..frame(2)
+            },
+            t0 + PERIOD * 3,
+        );
         let out: Vec<_> = std::iter::from_fn(|| b.pop(t0 + PERIOD * 4))
             .map(|f| f.server_seq)
             .collect();
@@ -560,7 +567,13 @@ mod tests {
     fn a_lone_safe_frame_goes_at_once_and_a_held_frame_at_most_max_hold_late() {
         let t0 = Instant::now();
         let mut b = JitterBuffer::new(3);
-        b.push(SinkFrame { phase: Phase::Safe, ..frame(1) }, t0);
+        b.push(
+            SinkFrame {
+                phase: Phase::Safe,
+                ..frame(1)
+            },
+            t0,
+        );
         assert_eq!(b.pop(t0).map(|f| f.phase), Some(Phase::Safe));
         let mut b = JitterBuffer::new(3);
         b.push(frame(1), t0);
@@ -577,6 +590,9 @@ mod tests {
         }
         assert_eq!(b.len(), QUEUE_FRAMES);
         assert_eq!(b.stats().dropped, 40 - QUEUE_FRAMES as u64);
-        assert_eq!(b.pop_any().map(|f| f.server_seq), Some(40 - QUEUE_FRAMES as u64 + 1));
+        assert_eq!(
+            b.pop_any().map(|f| f.server_seq),
+            Some(40 - QUEUE_FRAMES as u64 + 1)
+        );
     }
 }

@@ -601,18 +601,24 @@ mod tests {
     async fn retention_deletes_by_age_then_the_oldest_frames_and_never_a_running_execution() {
         const NOW: f64 = 2.0e9;
         const DAY: f64 = 86_400.0;
-        let dir = std::env::temp_dir().join(format!("musculoplan-retention-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("musculoplan-retention-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("j.sqlite3");
         let _ = std::fs::remove_file(&path);
-        let j = Journal::open(JournalPath::File(path.clone())).await.unwrap();
+        let j = Journal::open(JournalPath::File(path.clone()))
+            .await
+            .unwrap();
         // 1: finished 100 days ago; 2: running since 100 days ago;
         // 3..=8: finished within the last day, oldest first.
         let mut ids = Vec::new();
-        for (n, (age_days, state)) in [(100.0, ExecutionState::Completed), (100.0, ExecutionState::Running)]
-            .into_iter()
-            .chain((0..6).map(|k| (1.0 - k as f64 * 0.1, ExecutionState::Completed)))
-            .enumerate()
+        for (n, (age_days, state)) in [
+            (100.0, ExecutionState::Completed),
+            (100.0, ExecutionState::Running),
+        ]
+        .into_iter()
+        .chain((0..6).map(|k| (1.0 - k as f64 * 0.1, ExecutionState::Completed)))
+        .enumerate()
         {
             let mut s = status("rig");
             s.created = NOW - age_days * DAY;
@@ -641,7 +647,10 @@ mod tests {
         let r = j.prune(age, NOW).await.unwrap();
         assert_eq!((r.executions, r.frames_of), (1, 0));
         assert_eq!(j.get(1).await.unwrap(), None);
-        assert_eq!((frames_of(1).await, j.events_of(1).await.unwrap().len()), (0, 0));
+        assert_eq!(
+            (frames_of(1).await, j.events_of(1).await.unwrap().len()),
+            (0, 0)
+        );
         assert_eq!(frames_of(2).await, 5000);
         assert_eq!(j.list(None, 100).await.unwrap().len(), 7);
         // Applying it again changes nothing.
@@ -681,7 +690,13 @@ mod tests {
             max_bytes: Some(one / 2),
         };
         let r = j.prune(tiny, NOW).await.unwrap();
-        let left: Vec<u64> = j.list(None, 100).await.unwrap().iter().map(|s| s.id).collect();
+        let left: Vec<u64> = j
+            .list(None, 100)
+            .await
+            .unwrap()
+            .iter()
+            .map(|s| s.id)
+            .collect();
         assert_eq!(left, [2]);
         assert_eq!(frames_of(2).await, 5000);
         assert!(r.bytes > one / 2);

@@ -94,7 +94,11 @@ pub fn parse_bytes(text: &str) -> Result<Option<u64>, String> {
         "MiB" => 1 << 20,
         "GiB" => 1 << 30,
         "TiB" => 1 << 40,
-        other => return Err(format!("unknown unit {other:?} (use B, kB, MB, GB, KiB, MiB, GiB, TiB or off)")),
+        other => {
+            return Err(format!(
+                "unknown unit {other:?} (use B, kB, MB, GB, KiB, MiB, GiB, TiB or off)"
+            ));
+        }
     };
     let bytes = n
         .checked_mul(unit_bytes)
@@ -152,9 +156,16 @@ pub fn prune(
     if let Some(age) = policy.max_age {
         let cutoff = now - age.as_secs_f64();
         let tx = conn.transaction()?;
-        let old = format!("SELECT id FROM executions WHERE {FINISHED} AND COALESCE(ended, created) < ?1");
-        tx.execute(&format!("DELETE FROM frames WHERE execution IN ({old})"), params![cutoff])?;
-        tx.execute(&format!("DELETE FROM events WHERE execution IN ({old})"), params![cutoff])?;
+        let old =
+            format!("SELECT id FROM executions WHERE {FINISHED} AND COALESCE(ended, created) < ?1");
+        tx.execute(
+            &format!("DELETE FROM frames WHERE execution IN ({old})"),
+            params![cutoff],
+        )?;
+        tx.execute(
+            &format!("DELETE FROM events WHERE execution IN ({old})"),
+            params![cutoff],
+        )?;
         let n = tx.execute(
             &format!("DELETE FROM executions WHERE id IN ({old})"),
             params![cutoff],

@@ -29,8 +29,8 @@ use tokio::sync::{oneshot, watch};
 use tokio::time::Instant;
 
 use super::codec::{self, CodecError};
-pub use super::jitter::QUEUE_FRAMES;
 use super::jitter::JitterBuffer;
+pub use super::jitter::QUEUE_FRAMES;
 use super::rig::{RigError, SimRig};
 use crate::planner::Model;
 use crate::robustness::sampling::Rng;
@@ -680,7 +680,10 @@ impl SinkRunner {
             .counters
             .submitted
             .fetch_add(1, Ordering::Relaxed);
-        self.shared.lock().buffer.push(frame, std::time::Instant::now());
+        self.shared
+            .lock()
+            .buffer
+            .push(frame, std::time::Instant::now());
         self.shared.submits.fetch_add(1, Ordering::Release);
         self.shared.wake.notify_one();
     }
@@ -806,9 +809,7 @@ fn run_sink(
                 seq += 1;
                 frame.seq = seq;
                 let write = async { tokio::time::timeout(write_timeout, sink.send(&frame)).await };
-                let result = runtime
-                    .block_on(write)
-                    .unwrap_or_else(|_| Err(timed_out()));
+                let result = runtime.block_on(write).unwrap_or_else(|_| Err(timed_out()));
                 match result {
                     Ok(()) => {
                         counters.written.fetch_add(1, Ordering::Relaxed);
@@ -827,10 +828,7 @@ fn run_sink(
         telemetry.send_replace(sink.telemetry());
     }
     let flush = async { tokio::time::timeout(write_timeout, sink.flush()).await };
-    if let Err(e) = runtime
-        .block_on(flush)
-        .unwrap_or_else(|_| Err(timed_out()))
-    {
+    if let Err(e) = runtime.block_on(flush).unwrap_or_else(|_| Err(timed_out())) {
         tracing::warn!(sink = kind, "sink flush failed: {e}");
     }
     sink.telemetry()

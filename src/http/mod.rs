@@ -647,29 +647,65 @@ mod tests {
         let hub = config(&[]).unwrap().unwrap().unwrap();
         assert_eq!(
             (hub.heartbeat, hub.timeout, hub.hello_timeout),
-            (Duration::from_millis(100), Duration::from_millis(500), Duration::from_secs(2))
+            (
+                Duration::from_millis(100),
+                Duration::from_millis(500),
+                Duration::from_secs(2)
+            )
         );
-        assert_eq!(hub.retention, crate::bridge::retention::Retention::default());
+        assert_eq!(
+            hub.retention,
+            crate::bridge::retention::Retention::default()
+        );
         let hub = config(&[
-            "--bridge-heartbeat-ms", "50", "--bridge-silence-ms", "150", "--bridge-hello-ms", "500",
-            "--journal-max-age", "7d", "--journal-max-bytes", "off",
+            "--bridge-heartbeat-ms",
+            "50",
+            "--bridge-silence-ms",
+            "150",
+            "--bridge-hello-ms",
+            "500",
+            "--journal-max-age",
+            "7d",
+            "--journal-max-bytes",
+            "off",
         ])
         .unwrap()
         .unwrap()
         .unwrap();
         assert_eq!(
             (hub.heartbeat, hub.timeout, hub.hello_timeout),
-            (Duration::from_millis(50), Duration::from_millis(150), Duration::from_millis(500))
+            (
+                Duration::from_millis(50),
+                Duration::from_millis(150),
+                Duration::from_millis(500)
+            )
         );
         assert_eq!(hub.retention.max_age, Some(Duration::from_secs(7 * 86_400)));
         assert_eq!(hub.retention.max_bytes, None);
         // Nonsense is refused, naming the flag and the bound.
         for (extra, message) in [
-            (&["--bridge-heartbeat-ms", "0"][..], "--bridge-heartbeat-ms 0: the heartbeat interval must be 10..=5000 ms"),
-            (&["--bridge-heartbeat-ms", "10000", "--bridge-silence-ms", "30000"], "--bridge-heartbeat-ms 10000"),
-            (&["--bridge-silence-ms", "150"], "--bridge-silence-ms 150: the silence timeout must be at least two heartbeats (200 ms)"),
+            (
+                &["--bridge-heartbeat-ms", "0"][..],
+                "--bridge-heartbeat-ms 0: the heartbeat interval must be 10..=5000 ms",
+            ),
+            (
+                &[
+                    "--bridge-heartbeat-ms",
+                    "10000",
+                    "--bridge-silence-ms",
+                    "30000",
+                ],
+                "--bridge-heartbeat-ms 10000",
+            ),
+            (
+                &["--bridge-silence-ms", "150"],
+                "--bridge-silence-ms 150: the silence timeout must be at least two heartbeats (200 ms)",
+            ),
             (&["--bridge-silence-ms", "600000"], "at most 60000 ms"),
-            (&["--bridge-hello-ms", "5"], "--bridge-hello-ms 5: the hello timeout must be 100..=60000 ms"),
+            (
+                &["--bridge-hello-ms", "5"],
+                "--bridge-hello-ms 5: the hello timeout must be 100..=60000 ms",
+            ),
         ] {
             let e = config(extra).unwrap().unwrap_err().to_string();
             assert!(e.contains(message), "{extra:?}: {e}");

@@ -75,16 +75,20 @@ impl HubConfig {
     /// `--bridge-heartbeat-ms`, `--bridge-silence-ms`, `--bridge-hello-ms`).
     pub fn check_timing(&self) -> Result<(), TimingError> {
         let ms = |d: Duration| d.as_millis();
-        let (heartbeat, silence, hello) = (ms(self.heartbeat), ms(self.timeout), ms(self.hello_timeout));
+        let (heartbeat, silence, hello) =
+            (ms(self.heartbeat), ms(self.timeout), ms(self.hello_timeout));
         let err = |flag, ms, reason: String| Err(TimingError { flag, ms, reason });
-        let range = |r: &std::ops::RangeInclusive<u64>| {
-            u128::from(*r.start())..=u128::from(*r.end())
-        };
+        let range =
+            |r: &std::ops::RangeInclusive<u64>| u128::from(*r.start())..=u128::from(*r.end());
         if !range(&HEARTBEAT_MS).contains(&heartbeat) {
             return err(
                 "bridge-heartbeat-ms",
                 heartbeat,
-                format!("the heartbeat interval must be {}..={} ms", HEARTBEAT_MS.start(), HEARTBEAT_MS.end()),
+                format!(
+                    "the heartbeat interval must be {}..={} ms",
+                    HEARTBEAT_MS.start(),
+                    HEARTBEAT_MS.end()
+                ),
             );
         }
         if silence < 2 * heartbeat || silence > u128::from(MAX_SILENCE_MS) {
@@ -101,7 +105,11 @@ impl HubConfig {
             return err(
                 "bridge-hello-ms",
                 hello,
-                format!("the hello timeout must be {}..={} ms", HELLO_MS.start(), HELLO_MS.end()),
+                format!(
+                    "the hello timeout must be {}..={} ms",
+                    HELLO_MS.start(),
+                    HELLO_MS.end()
+                ),
             );
         }
         Ok(())
