@@ -18,6 +18,9 @@
 #   RATES ["500 1000"]     set-point rates [Hz]
 #   SINKS ["udp stdout"]   sinks to measure
 #   JITTER_FRAMES [3]      --jitter-frames of the bridge (0 = off)
+#   WATCHDOG_MS [50]       --watchdog-ms of the bridge (raise it on a loaded
+#                          machine, where stalls abort the executions)
+#   SILENCE_MS [500]       --bridge-silence-ms of the server
 #   SKIP_BUILD [0]         1 = use BIN as it is
 #   BIN [target/release/musculoplan]
 set -euo pipefail
@@ -26,6 +29,8 @@ SECONDS_HELD=${SECONDS_HELD:-60}
 RATES=${RATES:-"500 1000"}
 SINKS=${SINKS:-"udp stdout"}
 JITTER_FRAMES=${JITTER_FRAMES:-3}
+WATCHDOG_MS=${WATCHDOG_MS:-50}
+SILENCE_MS=${SILENCE_MS:-500}
 SKIP_BUILD=${SKIP_BUILD:-0}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${BIN:-$ROOT/target/release/musculoplan}
@@ -62,6 +67,7 @@ echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 PORT=$(free_port)
 URL=http://127.0.0.1:$PORT
 RUST_LOG=warn "$BIN" serve --listen "127.0.0.1:$PORT" --journal "$WORK/journal.sqlite3" \
+    --bridge-silence-ms "$SILENCE_MS" \
     2>"$WORK/server.log" &
 SERVER_PID=$!
 PIDS+=("$SERVER_PID")
@@ -91,13 +97,13 @@ run_execution() {
 
 bridge() { # rig sink (exec: in the background, $! is the bridge itself)
     RUST_LOG=warn exec "$BIN" bridge --server "ws://127.0.0.1:$PORT" --rig "$1" --sink "$2" \
-        --v-max 100 --jitter-frames "$JITTER_FRAMES"
+        --v-max 100 --jitter-frames "$JITTER_FRAMES" --watchdog-ms "$WATCHDOG_MS"
 }
 
-echo "== bridge --jitter-frames $JITTER_FRAMES, ${SECONDS_HELD} s hold per run"
+echo "== bridge --jitter-frames $JITTER_FRAMES --watchdog-ms $WATCHDOG_MS, ${SECONDS_HELD} s hold per run"
 for sink in $SINKS; do
     for rate in $RATES; do
-        rig=timing-$sink-$rate
+        rig=timing-$JITTER_FRAMES-$sink-$rate
         out=$WORK/$rig.json
         case $sink in
             udp)

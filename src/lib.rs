@@ -41,7 +41,7 @@
 //!   study's (end points around the goal, distribution of the final error);
 //! - [`bridge`]: the motor bridge. Sans-IO cores (safety clamps and slew
 //!   limit, set-point profile, the checks of a tracking command, codecs,
-//!   simulated rig, the client's session core) are tested without sockets; the hub and SQLite journal are the
+//!   simulated rig, the client's session core and jitter buffer) are tested without sockets; the hub and SQLite journal are the
 //!   server side, the client and sinks the controller PC's.
 //!
 //! [`http`], [`plot`] and the bridge's server side need the `server` feature

@@ -65,74 +65,70 @@ pub struct PruneReport {
     pub bytes: u64,
 }
 
-/// The leading whole number of `text` and the unit after it.
-fn number_and_unit(text: &str) -> Result<(u64, &str), String> {
+/// A whole number of one of `units` (name, multiple), at least `min`
+/// (named `min_name` in the message), or `off` (`None`).
+fn with_unit(
+    text: &str,
+    units: &[(&str, u64)],
+    min: u64,
+    min_name: &str,
+) -> Result<Option<u64>, String> {
+    let text = text.trim();
+    if text.eq_ignore_ascii_case("off") {
+        return Ok(None);
+    }
     let split = text
         .find(|c: char| !c.is_ascii_digit())
         .unwrap_or(text.len());
     let (digits, unit) = text.split_at(split);
-    let n = digits
+    let n: u64 = digits
         .parse()
         .map_err(|_| format!("{text:?} is not a whole number with a unit"))?;
-    Ok((n, unit.trim()))
+    let names: Vec<&str> = units
+        .iter()
+        .map(|u| u.0)
+        .filter(|u| !u.is_empty())
+        .collect();
+    let &(_, multiple) = units.iter().find(|u| u.0 == unit.trim()).ok_or_else(|| {
+        format!(
+            "unknown unit {:?} (use {} or off)",
+            unit.trim(),
+            names.join(", ")
+        )
+    })?;
+    let value = n
+        .checked_mul(multiple)
+        .ok_or_else(|| format!("{text:?} is too large"))?;
+    if value < min {
+        return Err(format!(
+            "{text:?} is below the {min_name} minimum (or say off)"
+        ));
+    }
+    Ok(Some(value))
 }
 
 /// A bytes flag value: a whole number with an optional unit `B`, `kB`,
 /// `MB`, `GB`, `KiB`, `MiB`, `GiB` or `TiB`, or `off`.
 pub fn parse_bytes(text: &str) -> Result<Option<u64>, String> {
-    let text = text.trim();
-    if text.eq_ignore_ascii_case("off") {
-        return Ok(None);
-    }
-    let (n, unit) = number_and_unit(text)?;
-    let unit_bytes: u64 = match unit {
-        "" | "B" => 1,
-        "kB" => 1_000,
-        "MB" => 1_000_000,
-        "GB" => 1_000_000_000,
-        "KiB" => 1 << 10,
-        "MiB" => 1 << 20,
-        "GiB" => 1 << 30,
-        "TiB" => 1 << 40,
-        other => {
-            return Err(format!(
-                "unknown unit {other:?} (use B, kB, MB, GB, KiB, MiB, GiB, TiB or off)"
-            ));
-        }
-    };
-    let bytes = n
-        .checked_mul(unit_bytes)
-        .ok_or_else(|| format!("{text:?} is too large"))?;
-    if bytes < MIN_MAX_BYTES {
-        return Err(format!("{text:?} is below the 1 MiB minimum (or say off)"));
-    }
-    Ok(Some(bytes))
+    const UNITS: [(&str, u64); 9] = [
+        ("", 1),
+        ("B", 1),
+        ("kB", 1_000),
+        ("MB", 1_000_000),
+        ("GB", 1_000_000_000),
+        ("KiB", 1 << 10),
+        ("MiB", 1 << 20),
+        ("GiB", 1 << 30),
+        ("TiB", 1 << 40),
+    ];
+    with_unit(text, &UNITS, MIN_MAX_BYTES, "1 MiB")
 }
 
 /// An age flag value: a whole number with a unit `s`, `m`, `h` or `d`,
 /// or `off`.
 pub fn parse_age(text: &str) -> Result<Option<Duration>, String> {
-    let text = text.trim();
-    if text.eq_ignore_ascii_case("off") {
-        return Ok(None);
-    }
-    let (n, unit) = number_and_unit(text)?;
-    let unit_secs: u64 = match unit {
-        "s" => 1,
-        "m" => 60,
-        "h" => 3_600,
-        "d" => 86_400,
-        "" => return Err(format!("{text:?} needs a unit: s, m, h or d (or say off)")),
-        other => return Err(format!("unknown unit {other:?} (use s, m, h, d or off)")),
-    };
-    let secs = n
-        .checked_mul(unit_secs)
-        .ok_or_else(|| format!("{text:?} is too long"))?;
-    let age = Duration::from_secs(secs);
-    if age < MIN_MAX_AGE {
-        return Err(format!("{text:?} is below the 1 h minimum (or say off)"));
-    }
-    Ok(Some(age))
+    const UNITS: [(&str, u64); 4] = [("s", 1), ("m", 60), ("h", 3_600), ("d", 86_400)];
+    with_unit(text, &UNITS, MIN_MAX_AGE.as_secs(), "1 h").map(|s| s.map(Duration::from_secs))
 }
 
 /// Live bytes of the database: its pages less the free ones.
@@ -248,6 +244,7 @@ mod tests {
             ("1000", "1 MiB minimum"),
             ("1 PB", "unknown unit"),
             ("-1GiB", "not a whole number"),
+            ("1 PiB", "use B, kB, MB, GB, KiB, MiB, GiB, TiB or off"),
             ("99999999999TiB", "too large"),
             ("", "not a whole number"),
         ] {
@@ -255,7 +252,7 @@ mod tests {
             assert!(e.contains(why), "{bad}: {e}");
         }
         for (bad, why) in [
-            ("30", "needs a unit"),
+            ("30", "unknown unit \"\" (use s, m, h, d or off)"),
             ("10m", "1 h minimum"),
             ("0d", "1 h minimum"),
             ("1y", "unknown unit"),
