@@ -17,14 +17,16 @@
 //! - [`rest`]: when a rig has come to rest under a constant tension, and
 //!   its averaged pose (a calibration run's measurement);
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
+//! - [`jitter`]: the controller PC's re-timing of set-points on its clock;
 //! - [`token`]: the bearer token, which `Debug` never prints;
 //! - [`credentials`]: who may do what (operator and rig credentials, the
 //!   shared token), looked up from a token's hash (server side).
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
-//! - [`hub`] and [`journal`]: the server side (rigs, executions, e-stop,
-//!   the SQLite journal); its endpoints are `crate::http::bridge`. Both
+//! - [`hub`], [`journal`] and [`retention`]: the server side (rigs,
+//!   executions, e-stop, the SQLite journal and how long it keeps what);
+//!   its endpoints are `crate::http::bridge`. Both
 //!   need the `server` feature: the controller PC's lean build
 //!   (`--no-default-features`) has only the client side and the pure logic.
 
@@ -35,11 +37,14 @@ pub mod command;
 pub mod credentials;
 #[cfg(feature = "server")]
 pub mod hub;
+pub mod jitter;
 #[cfg(feature = "server")]
 pub mod journal;
 pub mod profile;
 #[cfg(feature = "server")]
 pub mod rest;
+#[cfg(feature = "server")]
+pub mod retention;
 pub mod rig;
 pub mod safety;
 pub mod sink;
