@@ -975,6 +975,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '422':
           description: Invalid query
           content:
@@ -1044,6 +1054,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -1229,7 +1249,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/CalibrationRunStatus'
         '400':
-          description: The calibration id is not an integer in 0..2⁶⁴
+          description: The calibration run id is not an integer in 0..2⁶⁴
           content:
             application/json:
               schema:
@@ -1248,6 +1268,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '404':
           description: No such calibration run
           content:
@@ -1295,7 +1325,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/CalibrationRunStatus'
         '400':
-          description: The calibration id is not an integer in 0..2⁶⁴
+          description: The calibration run id is not an integer in 0..2⁶⁴
           content:
             application/json:
               schema:
@@ -1314,6 +1344,16 @@ paths:
                 error:
                   code: unauthorized
                   message: invalid bridge token
+        '403':
+          description: 'A rig credential: this route needs an operator credential'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                error:
+                  code: forbidden
+                  message: 'credential "lab-arm-1" is a rig credential: this route needs an operator credential'
         '404':
           description: No such calibration run
           content:
