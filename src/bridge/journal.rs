@@ -306,10 +306,6 @@ fn from_json<T: serde::de::DeserializeOwned>(id: u64, json: &str) -> Result<T, J
     })
 }
 
-fn status_of(id: u64, json: &str) -> Result<ExecutionStatus, JournalError> {
-    from_json(id, json)
-}
-
 impl Journal {
     /// Opens (creating if needed) the journal and starts its writer task
     /// (which ends when the last handle drops; [`Journal::flush`] waits
@@ -344,7 +340,7 @@ impl Journal {
                 .collect::<Result<_, _>>()?;
             drop(stmt);
             for (id, json) in stale {
-                let mut s = status_of(id as u64, &json)?;
+                let mut s: ExecutionStatus = from_json(id as u64, &json)?;
                 s.state = ExecutionState::Aborted;
                 s.reason = Some("server restarted during the execution".into());
                 let json = serde_json::to_string(&s).map_err(|e| JournalError::Corrupt {
@@ -515,16 +511,7 @@ impl Journal {
 
     /// One execution's last journalled status.
     pub async fn get(&self, id: u64) -> Result<Option<ExecutionStatus>, JournalError> {
-        let json: Option<String> = blocking(&self.conn, move |c| {
-            Ok(c.query_row(
-                "SELECT status FROM executions WHERE id = ?1",
-                params![i64_of(id)],
-                |r| r.get(0),
-            )
-            .optional()?)
-        })
-        .await?;
-        json.map(|j| status_of(id, &j)).transpose()
+        self.status_row("executions", id).await
     }
 
     /// Executions, newest first, optionally of one rig, at most `limit`.
@@ -533,10 +520,40 @@ impl Journal {
         rig: Option<String>,
         limit: usize,
     ) -> Result<Vec<ExecutionStatus>, JournalError> {
+        self.status_rows("executions", rig, limit).await
+    }
+
+    /// The `status` of row `id` of `table` (`executions` or
+    /// `calibrations`, whose rows keep their latest status as JSON).
+    async fn status_row<T: serde::de::DeserializeOwned>(
+        &self,
+        table: &'static str,
+        id: u64,
+    ) -> Result<Option<T>, JournalError> {
+        let json: Option<String> = blocking(&self.conn, move |c| {
+            Ok(c.query_row(
+                &format!("SELECT status FROM {table} WHERE id = ?1"),
+                params![i64_of(id)],
+                |r| r.get(0),
+            )
+            .optional()?)
+        })
+        .await?;
+        json.map(|j| from_json(id, &j)).transpose()
+    }
+
+    /// The `status` of the rows of `table`, newest first, optionally of
+    /// one rig, at most `limit`.
+    async fn status_rows<T: serde::de::DeserializeOwned>(
+        &self,
+        table: &'static str,
+        rig: Option<String>,
+        limit: usize,
+    ) -> Result<Vec<T>, JournalError> {
         let rows: Vec<(i64, String)> = blocking(&self.conn, move |c| {
-            let mut stmt = c.prepare(
-                "SELECT id, status FROM executions WHERE (?1 IS NULL OR rig = ?1) ORDER BY id DESC LIMIT ?2",
-            )?;
+            let mut stmt = c.prepare(&format!(
+                "SELECT id, status FROM {table} WHERE (?1 IS NULL OR rig = ?1) ORDER BY id DESC LIMIT ?2"
+            ))?;
             let rows = stmt
                 .query_map(params![rig, limit as i64], |r| Ok((r.get(0)?, r.get(1)?)))?
                 .collect::<Result<_, _>>()?;
@@ -544,7 +561,7 @@ impl Journal {
         })
         .await?;
         rows.iter()
-            .map(|(id, json)| status_of(*id as u64, json))
+            .map(|(id, json)| from_json(*id as u64, json))
             .collect()
     }
 
@@ -600,16 +617,7 @@ impl Journal {
 
     /// One calibration run's last journalled status.
     pub async fn calibration(&self, id: u64) -> Result<Option<CalibrationRunStatus>, JournalError> {
-        let json: Option<String> = blocking(&self.conn, move |c| {
-            Ok(c.query_row(
-                "SELECT status FROM calibrations WHERE id = ?1",
-                params![i64_of(id)],
-                |r| r.get(0),
-            )
-            .optional()?)
-        })
-        .await?;
-        json.map(|j| from_json(id, &j)).transpose()
+        self.status_row("calibrations", id).await
     }
 
     /// Calibration runs, newest first, optionally of one rig, at most
@@ -619,19 +627,7 @@ impl Journal {
         rig: Option<String>,
         limit: usize,
     ) -> Result<Vec<CalibrationRunStatus>, JournalError> {
-        let rows: Vec<(i64, String)> = blocking(&self.conn, move |c| {
-            let mut stmt = c.prepare(
-                "SELECT id, status FROM calibrations WHERE (?1 IS NULL OR rig = ?1) ORDER BY id DESC LIMIT ?2",
-            )?;
-            let rows = stmt
-                .query_map(params![rig, limit as i64], |r| Ok((r.get(0)?, r.get(1)?)))?
-                .collect::<Result<_, _>>()?;
-            Ok(rows)
-        })
-        .await?;
-        rows.iter()
-            .map(|(id, json)| from_json(*id as u64, json))
-            .collect()
+        self.status_rows("calibrations", rig, limit).await
     }
 
     /// Events of an execution: `(time, kind, detail, credential)`.

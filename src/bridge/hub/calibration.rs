@@ -24,9 +24,9 @@ use musculoplan_api::calibration_run::{
 };
 use tokio_util::sync::CancellationToken;
 
-use super::config::KEEP_FINISHED;
 use super::error::HubError;
 use super::execution::check_rate;
+use super::recent::Ended;
 use super::registry::Hub;
 use super::{lock, unix_now};
 use crate::bridge::credentials::Credential;
@@ -56,6 +56,12 @@ const RELEASE_GRACE: Duration = Duration::from_secs(5);
 pub struct CalibrationShared {
     status: Mutex<CalibrationRunStatus>,
     stop: CancellationToken,
+}
+
+impl Ended for CalibrationShared {
+    fn ended(&self) -> bool {
+        self.status().state.is_terminal()
+    }
 }
 
 impl CalibrationShared {
@@ -205,7 +211,7 @@ impl Hub {
             status: Mutex::new(status.clone()),
             stop: CancellationToken::new(),
         });
-        self.remember_calibration(id, shared.clone());
+        self.inner.calibrations.insert(id, shared.clone());
         let run = Run {
             shared,
             by: by.clone(),
@@ -234,25 +240,8 @@ impl Hub {
         Ok(status)
     }
 
-    fn remember_calibration(&self, id: u64, shared: Arc<CalibrationShared>) {
-        let mut map = lock(&self.inner.calibrations);
-        map.insert(id, shared);
-        if map.len() > KEEP_FINISHED {
-            let mut finished: Vec<u64> = map
-                .iter()
-                .filter(|(_, c)| c.status().state.is_terminal())
-                .map(|(&id, _)| id)
-                .collect();
-            finished.sort_unstable();
-            let excess = map.len().saturating_sub(KEEP_FINISHED);
-            for id in finished.into_iter().take(excess) {
-                map.remove(&id);
-            }
-        }
-    }
-
     fn live_calibration(&self, id: u64) -> Option<Arc<CalibrationShared>> {
-        lock(&self.inner.calibrations).get(&id).cloned()
+        self.inner.calibrations.get(id)
     }
 
     /// A calibration run's status (live, else from the journal).

@@ -9,8 +9,9 @@ use std::sync::{Arc, Mutex};
 
 use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus};
 
-use super::config::{FRAMES_PER_WATCHDOG, KEEP_FINISHED, SLEW_HEADROOM};
+use super::config::{FRAMES_PER_WATCHDOG, SLEW_HEADROOM};
 use super::error::HubError;
+use super::recent::Ended;
 use super::registry::Hub;
 use super::session::Command;
 use super::{lock, unix_now};
@@ -22,6 +23,12 @@ use crate::bridge::safety::LimitError;
 #[derive(Debug)]
 pub struct ExecShared {
     pub(super) status: Mutex<ExecutionStatus>,
+}
+
+impl Ended for ExecShared {
+    fn ended(&self) -> bool {
+        self.status().state.is_terminal()
+    }
 }
 
 impl ExecShared {
@@ -192,7 +199,7 @@ impl Hub {
             status: Mutex::new(status.clone()),
         });
         lock(&info).execution = Some(id);
-        self.remember(id, shared.clone());
+        self.inner.executions.insert(id, shared.clone());
         if commands
             .send(Command::Start(Box::new(profile), shared.clone()))
             .is_err()
@@ -210,25 +217,8 @@ impl Hub {
         Ok(shared.status())
     }
 
-    fn remember(&self, id: u64, shared: Arc<ExecShared>) {
-        let mut map = lock(&self.inner.executions);
-        map.insert(id, shared);
-        if map.len() > KEEP_FINISHED {
-            let mut finished: Vec<u64> = map
-                .iter()
-                .filter(|(_, e)| e.status().state.is_terminal())
-                .map(|(&id, _)| id)
-                .collect();
-            finished.sort_unstable();
-            let excess = map.len().saturating_sub(KEEP_FINISHED);
-            for id in finished.into_iter().take(excess) {
-                map.remove(&id);
-            }
-        }
-    }
-
     fn live(&self, id: u64) -> Option<Arc<ExecShared>> {
-        lock(&self.inner.executions).get(&id).cloned()
+        self.inner.executions.get(id)
     }
 
     /// An execution's status (live, else from the journal).

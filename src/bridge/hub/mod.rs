@@ -29,6 +29,7 @@
 //! - `execution`: starting, listing and stopping executions;
 //! - `calibration`: calibration runs, a sequence of executions whose rest
 //!   poses are measured and fitted;
+//! - `recent`: the live and recently ended executions and runs, by id;
 //! - `session`: one rig's [`SessionCore`], the streaming logic of a
 //!   connection.
 
@@ -36,6 +37,7 @@ mod calibration;
 mod config;
 mod error;
 mod execution;
+mod recent;
 mod registry;
 mod session;
 #[cfg(test)]

@@ -21,6 +21,7 @@ use super::calibration::CalibrationShared;
 use super::config::{HubConfig, MIN_TOKEN_LEN};
 use super::error::{HubError, HubStartError};
 use super::execution::ExecShared;
+use super::recent::Recent;
 use super::session::{Command, SessionCore};
 use super::{lock, unix_now};
 use crate::bridge::client::valid_rig_id;
@@ -69,8 +70,8 @@ pub(super) struct Inner {
     pub(super) caps: Limits,
     pub(super) credentials: RwLock<Arc<CredentialSet>>,
     pub(super) rigs: Mutex<HashMap<String, Slot>>,
-    pub(super) executions: Mutex<HashMap<u64, Arc<ExecShared>>>,
-    pub(super) calibrations: Mutex<HashMap<u64, Arc<CalibrationShared>>>,
+    pub(super) executions: Recent<ExecShared>,
+    pub(super) calibrations: Recent<CalibrationShared>,
     pub(super) estop: AtomicBool,
     pub(super) sessions: AtomicU64,
     pub(super) journal: Journal,
@@ -127,8 +128,8 @@ impl Hub {
                 caps,
                 config,
                 rigs: Mutex::new(HashMap::new()),
-                executions: Mutex::new(HashMap::new()),
-                calibrations: Mutex::new(HashMap::new()),
+                executions: Recent::new(),
+                calibrations: Recent::new(),
                 estop: AtomicBool::new(false),
                 sessions: AtomicU64::new(0),
                 journal,
