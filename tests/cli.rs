@@ -262,3 +262,41 @@ fn a_file_that_cannot_be_read_is_a_json_error_with_exit_2() {
         );
     }
 }
+
+/// `musculoplan bridge` with `--sink ARG`: its exit code and standard error.
+fn bridge_with_sink(sink: &str) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
+        .args(["bridge", "--server", "ws://127.0.0.1:9", "--rig", "r1"])
+        .args(["--token", "a-token-of-twenty-bytes", "--sink", sink])
+        .output()
+        .expect("spawn musculoplan");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn a_bad_ros2_sink_exits_2_naming_the_parameter() {
+    for (sink, says) in [
+        ("ros2://", "topic missing: ros2:///NAMESPACE/NAME"),
+        ("ros2://robot/commands", "topic: ros2 sinks take no host"),
+        ("ros2:///arm/2nd", "topic \"/arm/2nd\" has \"2nd\", which starts with a digit"),
+        (
+            "ros2:///tension_controller/commands?domain=300",
+            "domain must be a ROS domain id in 0..=232, not \"300\"",
+        ),
+    ] {
+        let (code, stderr) = bridge_with_sink(sink);
+        assert_eq!(code, 2, "{sink}: {stderr}");
+        assert!(stderr.contains("invalid sink"), "{sink}: {stderr}");
+        assert!(stderr.contains(says), "{sink}: {stderr}");
+    }
+    // A valid URL in a build without the sink: said, exit 2, before any
+    // connection.
+    if !cfg!(feature = "ros2") {
+        let (code, stderr) = bridge_with_sink("ros2:///tension_controller/commands");
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains("needs the `ros2` feature"), "{stderr}");
+    }
+}

@@ -1,6 +1,7 @@
-//! Where the controller PC sends set-points: one [`Sink`] trait, four
-//! transports (`udp://`, `serial://`, `stdout`, `sim`), and a
-//! [`SinkRunner`] that owns the sink in its own task.
+//! Where the controller PC sends set-points: one [`Sink`] trait, five
+//! transports (`udp://`, `serial://`, `stdout`, `sim`, and `ros2://` — a
+//! ROS 2 topic, with the `ros2` feature: [`ros2`]), and a [`SinkRunner`]
+//! that owns the sink in its own task.
 //!
 //! The runner decouples the link from the transport: the client hands it
 //! each set-point without waiting, and the runner writes them in order from
@@ -29,6 +30,8 @@ use super::codec::{self, CodecError};
 use super::rig::{RigError, SimRig};
 use crate::planner::Model;
 use crate::robustness::sampling::Rng;
+
+pub mod ros2;
 
 /// Default serial baud rate.
 pub const DEFAULT_BAUD: u32 = 115_200;
@@ -77,6 +80,14 @@ pub enum SinkError {
     /// The simulated rig failed.
     #[error(transparent)]
     Rig(#[from] RigError),
+    /// The ROS 2 sink failed.
+    #[error("ros2 {topic}: {reason}")]
+    Ros2 {
+        /// The ROS topic.
+        topic: String,
+        /// What failed.
+        reason: String,
+    },
     /// A write did not complete in time.
     #[error("{sink}: write timed out after {ms} ms")]
     Timeout {
@@ -189,6 +200,9 @@ pub enum SinkSpec {
         /// Line encoding.
         format: Format,
     },
+    /// `ros2:///TOPIC[?domain=N]`.
+    #[cfg(feature = "ros2")]
+    Ros2(ros2::Ros2Spec),
 }
 
 impl std::str::FromStr for SinkSpec {
@@ -249,9 +263,13 @@ impl std::str::FromStr for SinkSpec {
                 baud,
                 format,
             }
+        } else if let Some(rest) = head.strip_prefix("ros2://") {
+            ros2::Ros2Spec::parse(rest, |k| take(k).map(str::to_string))
+                .and_then(ros2::Ros2Spec::into_sink_spec)
+                .map_err(|r| err(&r))?
         } else {
             return Err(err(
-                "expected udp://HOST:PORT, serial:///dev/..., stdout or sim",
+                "expected udp://HOST:PORT, serial:///dev/..., ros2:///TOPIC, stdout or sim",
             ));
         };
         if let Some((k, _)) = params.first() {
@@ -273,13 +291,15 @@ impl SinkSpec {
             SinkSpec::Serial { path, baud, format } => {
                 Box::new(SerialSink::open(path, *baud, *format)?)
             }
+            #[cfg(feature = "ros2")]
+            SinkSpec::Ros2(spec) => Box::new(ros2::Ros2Sink::open(spec)?),
         })
     }
 }
 
 /// A destination for set-points.
 pub trait Sink: Send {
-    /// Kind, for display (`udp`, `serial`, `stdout`, `sim`).
+    /// Kind, for display (`udp`, `serial`, `stdout`, `sim`, `ros2`).
     fn kind(&self) -> &'static str;
     /// Writes one frame.
     fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>>;
@@ -890,6 +910,10 @@ mod tests {
             "stdout?colour=red",
             "can://can0",
             "udp://h:1?format=xml",
+            "ros2://",
+            "ros2:///",
+            "ros2:///a//b",
+            "ros2:///cmd?domain=233",
         ] {
             assert!(p(bad).is_err(), "{bad} accepted");
         }
@@ -897,10 +921,42 @@ mod tests {
             ("sim?pose_noise=0.5", "pose_noise"),
             ("sim?seed=x", "seed"),
             ("sim?arm=/nonexistent/arm.json", "arm"),
+            ("ros2://", "topic"),
+            ("ros2://robot/cmd", "topic"),
+            ("ros2:///cmd?domain=x", "domain"),
         ] {
             let e = p(bad).unwrap_err().to_string();
             assert!(e.contains(parameter), "{bad}: {e}");
         }
+    }
+
+    #[cfg(feature = "ros2")]
+    #[test]
+    fn ros2_sink_specs_parse() {
+        assert_eq!(
+            "ros2:///tension_controller/commands?domain=3"
+                .parse::<SinkSpec>()
+                .unwrap(),
+            SinkSpec::Ros2(ros2::Ros2Spec {
+                topic: "/tension_controller/commands".into(),
+                domain: 3
+            })
+        );
+        let e = "ros2:///cmd?dommain=3"
+            .parse::<SinkSpec>()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown parameter \"dommain\""), "{e}");
+    }
+
+    #[cfg(not(feature = "ros2"))]
+    #[test]
+    fn the_ros2_sink_says_it_needs_its_feature() {
+        let e = "ros2:///tension_controller/commands"
+            .parse::<SinkSpec>()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("needs the `ros2` feature"), "{e}");
     }
 
     fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
