@@ -3284,7 +3284,7 @@ components:
           description: The set-point the rig holds now [N]; the next ramp starts here.
         sink:
           type: string
-          description: Kind of sink (`udp`, `serial`, `stdout`, `sim`), for display.
+          description: Kind of sink (`udp`, `serial`, `ros2`, `stdout`, `sim`), for display.
         watchdog_ms:
           type: integer
           format: int64

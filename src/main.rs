@@ -101,7 +101,8 @@ enum Command {
         name: Option<String>,
     },
     /// Controller-PC motor bridge: stream set-points from the server's
-    /// `/v1/bridge` to a rig (UDP, serial, stdout or a simulated rig).
+    /// `/v1/bridge` to a rig (UDP, serial, a ROS 2 topic, stdout or a
+    /// simulated rig).
     Bridge(BridgeArgs),
     /// Serve the HTTP API (the default when no subcommand is given).
     #[cfg(feature = "server")]

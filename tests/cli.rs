@@ -281,7 +281,10 @@ fn a_bad_ros2_sink_exits_2_naming_the_parameter() {
     for (sink, says) in [
         ("ros2://", "topic missing: ros2:///NAMESPACE/NAME"),
         ("ros2://robot/commands", "topic: ros2 sinks take no host"),
-        ("ros2:///arm/2nd", "topic \"/arm/2nd\" has \"2nd\", which starts with a digit"),
+        (
+            "ros2:///arm/2nd",
+            "topic \"/arm/2nd\" has \"2nd\", which starts with a digit",
+        ),
         (
             "ros2:///tension_controller/commands?domain=300",
             "domain must be a ROS domain id in 0..=232, not \"300\"",

@@ -11,7 +11,7 @@
 //! set-point. The **controller PC** (`musculoplan bridge`) holds one
 //! WebSocket per rig (`GET /v1/bridge?rig=ID`, `Authorization: Bearer
 //! TOKEN`), re-checks every set-point against the rig's limits and forwards
-//! it to a **sink** (UDP, serial, stdout or a simulated rig).
+//! it to a **sink** (UDP, serial, a ROS 2 topic, stdout or a simulated rig).
 //!
 //! # WebSocket messages
 //! Every message is one JSON text message with a `"type"` tag.
@@ -198,7 +198,7 @@ pub struct Hello {
     /// The client's watchdog timeout [ms]: the server refuses rates that
     /// would not feed it at least twice per timeout.
     pub watchdog_ms: u64,
-    /// Kind of sink (`udp`, `serial`, `stdout`, `sim`), for display.
+    /// Kind of sink (`udp`, `serial`, `ros2`, `stdout`, `sim`), for display.
     pub sink: String,
     /// Client software and version, for display.
     #[serde(default)]

@@ -24,7 +24,8 @@ pub struct BridgeArgs {
     #[arg(long)]
     pub rig: String,
     /// Sink: `udp://HOST:PORT[?format=json]`, `serial:///dev/…[?baud=N][&format=json]`,
-    /// `stdout` or `sim[?start=X,Y][&arm=FILE][&pose_noise=RAD][&seed=N]`.
+    /// `ros2:///TOPIC[?domain=N]` (built with the `ros2` feature), `stdout` or
+    /// `sim[?start=X,Y][&arm=FILE][&pose_noise=RAD][&seed=N]`.
     #[arg(long)]
     pub sink: String,
     /// Bearer token (prefer the environment variable: command lines are

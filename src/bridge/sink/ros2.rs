@@ -304,7 +304,11 @@ mod tests {
             ("/a__b", &[], "repeated underscore"),
             ("/cmd", &[("domain", "233")], "domain must be"),
             ("/cmd", &[("domain", "-1")], "domain must be"),
-            ("/cmd", &[("domain", "x")], "domain must be a ROS domain id in 0..=232"),
+            (
+                "/cmd",
+                &[("domain", "x")],
+                "domain must be a ROS domain id in 0..=232",
+            ),
             ("/cmd", &[("domain", "")], "domain must be"),
         ] {
             let e = parse(rest, query).unwrap_err();
@@ -314,7 +318,10 @@ mod tests {
             } else {
                 "topic"
             };
-            assert!(e.contains(parameter), "{rest:?}: {e} does not name {parameter}");
+            assert!(
+                e.contains(parameter),
+                "{rest:?}: {e} does not name {parameter}"
+            );
         }
     }
 
