@@ -17,19 +17,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-venv_only=0
-case ${1:-} in
-  --venv-only) venv_only=1 ;;
-  "") ;;
-  *) echo "usage: $0 [--venv-only]" >&2; exit 2 ;;
-esac
-if (( venv_only )) && [[ -z ${VENV:-} ]]; then
-  echo "--venv-only needs VENV=DIR (a temporary venv would be removed at once)" >&2; exit 2
-fi
-
-started_at=$SECONDS
-step() { printf '== [%3ds] %s\n' $((SECONDS - started_at)) "$*"; }
-fail() { echo "FAIL: $*" >&2; exit 1; }
+# shellcheck source=scripts/lib/venv.sh
+. scripts/lib/venv.sh
+venv_args "$@"
 
 work=$(mktemp -d)
 server_pid=
@@ -51,14 +41,7 @@ mkdir -p "$out"
 
 # ------------------------------------------------------------------ venv
 venv=${VENV:-$work/venv}
-stamp=$venv/.requirements.sha256
-want=$(sha256sum examples/python/requirements.txt | cut -d' ' -f1)
-if [[ ! -x $venv/bin/python || $(cat "$stamp" 2>/dev/null) != "$want" ]]; then
-  step "venv $venv: pip install -r examples/python/requirements.txt"
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
-  echo "$want" > "$stamp"
-fi
+ensure_venv examples/python/requirements.txt "$venv"
 py=$venv/bin/python
 (( venv_only )) && exit 0
 

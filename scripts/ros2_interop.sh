@@ -19,19 +19,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-venv_only=0
-case ${1:-} in
-  --venv-only) venv_only=1 ;;
-  "") ;;
-  *) echo "usage: $0 [--venv-only]" >&2; exit 2 ;;
-esac
-if (( venv_only )) && [[ -z ${VENV:-} ]]; then
-  echo "--venv-only needs VENV=DIR (a temporary venv would be removed at once)" >&2; exit 2
-fi
-
-started_at=$SECONDS
-step() { printf '== [%3ds] %s\n' $((SECONDS - started_at)) "$*"; }
-fail() { echo "FAIL: $*" >&2; exit 1; }
+# shellcheck source=scripts/lib/venv.sh
+. scripts/lib/venv.sh
+venv_args "$@"
 
 work=$(mktemp -d)
 cleanup() {
@@ -51,16 +41,8 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 
 # ------------------------------------------------------------------ venv
-requirements=scripts/ros2_interop/requirements.txt
 venv=${VENV:-$work/venv}
-stamp=$venv/.requirements.sha256
-want=$(sha256sum "$requirements" | cut -d' ' -f1)
-if [[ ! -x $venv/bin/python || $(cat "$stamp" 2>/dev/null) != "$want" ]]; then
-  step "venv $venv: pip install -r $requirements"
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install -q --disable-pip-version-check -r "$requirements"
-  echo "$want" > "$stamp"
-fi
+ensure_venv scripts/ros2_interop/requirements.txt "$venv"
 py=$venv/bin/python
 (( venv_only )) && exit 0
 

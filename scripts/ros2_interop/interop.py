@@ -161,8 +161,13 @@ def main():
             env=dict(env, RUST_LOG="warn"), stdout=subprocess.DEVNULL,
             stderr=open(bridge_log_path, "w"))
         children.append(bridge)
-        wait_for("the bridge to connect",
-                 lambda: any(e["event"] == "connected" for e in events(bridge_log_path)), 30)
+
+        def connected():
+            if bridge.poll() is not None:
+                fail(f"bridge exited with {bridge.returncode}")
+            return any(e["event"] == "connected" for e in events(bridge_log_path))
+
+        wait_for("the bridge to connect", connected, 30)
         wait_for("the startup set-point over DDS", take, 30)
         t_discovered = time.monotonic()
 
