@@ -267,7 +267,8 @@ fn a_file_that_cannot_be_read_is_a_json_error_with_exit_2() {
 fn bridge_with_sink(sink: &str) -> (i32, String) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))
         .args(["bridge", "--server", "ws://127.0.0.1:9", "--rig", "r1"])
-        .args(["--token", "a-token-of-twenty-bytes", "--sink", sink])
+        .args(["--sink", sink])
+        .env("MUSCULOPLAN_BRIDGE_TOKEN", "a-token-of-twenty-bytes")
         .output()
         .expect("spawn musculoplan");
     (

@@ -14,8 +14,12 @@
 //!   streamed (shape, values, the slew of its resampled frames);
 //! - [`codec`]: the binary, line and JSON encodings of a rig frame;
 //! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
+//! - [`rest`]: when a rig has come to rest under a constant tension, and
+//!   its averaged pose (a calibration run's measurement);
 //! - [`timing`]: interval statistics (the jitter) of a frame stream;
-//! - [`token`]: the bearer token, which `Debug` never prints.
+//! - [`token`]: the bearer token, which `Debug` never prints;
+//! - [`credentials`]: who may do what (operator and rig credentials, the
+//!   shared token), looked up from a token's hash (server side).
 //!
 //! I/O:
 //! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
@@ -28,10 +32,14 @@ pub mod client;
 pub mod codec;
 pub mod command;
 #[cfg(feature = "server")]
+pub mod credentials;
+#[cfg(feature = "server")]
 pub mod hub;
 #[cfg(feature = "server")]
 pub mod journal;
 pub mod profile;
+#[cfg(feature = "server")]
+pub mod rest;
 pub mod rig;
 pub mod safety;
 pub mod sink;

@@ -8,6 +8,7 @@
 
 use super::config::MIN_TOKEN_LEN;
 use crate::bridge::command::CommandError;
+use crate::bridge::credentials::{CredentialsError, Denied};
 use crate::bridge::journal::JournalError;
 use crate::error::{Error, ErrorCode};
 
@@ -23,6 +24,17 @@ pub enum HubError {
     Unauthorized {
         /// What was wrong.
         reason: &'static str,
+    },
+    /// A valid credential asked for what its role does not allow.
+    #[error(transparent)]
+    Forbidden(#[from] Denied),
+    /// The credential already holds its most sessions.
+    #[error("credential {id:?} already holds {max} rig sessions, its limit")]
+    TooManySessions {
+        /// The credential.
+        id: String,
+        /// [`HubConfig::max_sessions_per_credential`](super::HubConfig::max_sessions_per_credential).
+        max: usize,
     },
     /// The rig already has a session.
     #[error("rig {rig:?} is already connected (one controller per rig)")]
@@ -50,6 +62,16 @@ pub enum HubError {
         /// The running execution.
         execution: Option<u64>,
     },
+    /// The rig is held by a calibration run, between or during its poses.
+    #[error(
+        "rig {rig:?} is running calibration {calibration}: stop it first (POST /v1/calibrations/{calibration}/stop)"
+    )]
+    RigCalibrating {
+        /// Rig id.
+        rig: String,
+        /// The calibration run.
+        calibration: u64,
+    },
     /// The e-stop is latched.
     #[error(
         "the e-stop is latched: reset it (POST /v1/bridge/estop/reset) before starting executions"
@@ -58,6 +80,12 @@ pub enum HubError {
     /// No such execution.
     #[error("no execution {id}")]
     NotFound {
+        /// The id asked for.
+        id: u64,
+    },
+    /// No such calibration run.
+    #[error("no calibration {id}")]
+    NoCalibration {
         /// The id asked for.
         id: u64,
     },
@@ -99,11 +127,13 @@ impl HubError {
             HubError::Disabled => ErrorCode::BridgeDisabled,
             HubError::TooManyRigs { .. } => ErrorCode::TooManyRigs,
             HubError::Unauthorized { .. } => ErrorCode::Unauthorized,
+            HubError::Forbidden(_) => ErrorCode::Forbidden,
+            HubError::TooManySessions { .. } => ErrorCode::TooManySessions,
             HubError::RigConnected { .. } => ErrorCode::RigConnected,
             HubError::RigNotConnected { .. } => ErrorCode::RigNotConnected,
-            HubError::RigBusy { .. } => ErrorCode::RigBusy,
+            HubError::RigBusy { .. } | HubError::RigCalibrating { .. } => ErrorCode::RigBusy,
             HubError::Estopped => ErrorCode::EstopLatched,
-            HubError::NotFound { .. } => ErrorCode::NotFound,
+            HubError::NotFound { .. } | HubError::NoCalibration { .. } => ErrorCode::NotFound,
             HubError::Invalid { .. } => ErrorCode::OutOfRange,
             HubError::Command { source, .. } => source.code(),
             HubError::Journal(_) => ErrorCode::Internal,
@@ -121,7 +151,9 @@ impl HubError {
             HubError::RigConnected { .. }
             | HubError::RigNotConnected { .. }
             | HubError::RigBusy { .. }
+            | HubError::RigCalibrating { .. }
             | HubError::TooManyRigs { .. } => Some("rig"),
+            HubError::Forbidden(Denied::OtherRig { .. } | Denied::NotRig { .. }) => Some("rig"),
             _ => None,
         }
     }
@@ -154,6 +186,9 @@ pub enum HubStartError {
     /// The token is too short.
     #[error("the bridge token must have at least {MIN_TOKEN_LEN} bytes")]
     WeakToken,
+    /// The credentials cannot be used.
+    #[error(transparent)]
+    Credentials(#[from] CredentialsError),
     /// The caps are invalid.
     #[error("bridge caps: {0}")]
     Caps(#[from] crate::bridge::safety::LimitError),
