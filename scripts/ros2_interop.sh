@@ -19,11 +19,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# shellcheck source=scripts/lib/venv.sh
-. scripts/lib/venv.sh
-venv_args "$@"
-
-work=$(mktemp -d)
+source scripts/lib/python_server.sh "$@"
+# The server runs inside the namespace, started by interop.py: on a failure
+# show its log and the bridge's.
 cleanup() {
   local rc=$?
   if (( rc != 0 )); then
@@ -36,13 +34,8 @@ cleanup() {
   rm -rf "$work"
   exit "$rc"
 }
-trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
 
-# ------------------------------------------------------------------ venv
-venv=${VENV:-$work/venv}
-ensure_venv scripts/ros2_interop/requirements.txt "$venv"
+prepare_venv scripts/ros2_interop/requirements.txt
 py=$venv/bin/python
 (( venv_only )) && exit 0
 

@@ -1,5 +1,5 @@
 # Shared by the scripts that drive a freshly started server from Python
-# (python_examples.sh, generated_client.sh). Source it from the repository
+# (python_examples.sh, generated_client.sh, ros2_interop.sh). Source it from the repository
 # root with the script's arguments: `[--venv-only]`. It defines:
 #
 #   venv_only                1 with --venv-only (only prepare the venv)
