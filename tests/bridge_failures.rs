@@ -302,9 +302,11 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
     probe
         .until(SECS, |f| f.source == FrameSource::Startup)
         .await;
+    let mut last_sent = tokio::time::Instant::now();
     for seq in 1..=20 {
         conn.frame(seq, seq as f64 * 0.005, [seq as f64; 6], Phase::Ramp)
             .await;
+        last_sent = tokio::time::Instant::now();
         tokio::time::sleep(Duration::from_millis(5)).await;
     }
     // Then nothing — but the connection stays open.
@@ -314,19 +316,17 @@ async fn a_silent_server_trips_the_watchdog_which_latches() {
         (safe.source, safe.tension),
         (FrameSource::Watchdog, [0.0; 6])
     );
-    let last = tail
-        .iter()
-        .rev()
-        .find(|(_, f)| f.source == FrameSource::Server)
-        .unwrap()
-        .0;
-    let gap = at_safe.duration_since(last);
+    assert!(tail.iter().any(|(_, f)| f.source == FrameSource::Server));
+    // The watchdog measures arrivals, and the last frame arrived after it
+    // was sent; the sink wrote it up to the jitter buffer's delay later,
+    // so the gap is taken from the send, not from the sink's write.
+    let gap = at_safe.duration_since(last_sent);
     eprintln!(
-        "silent server: watchdog safe set-point {:.1} ms after the last frame (timeout 250 ms)",
+        "silent server: watchdog safe set-point {:.1} ms after the last frame was sent (timeout 250 ms)",
         gap.as_secs_f64() * 1e3
     );
     assert!(
-        gap >= Duration::from_millis(240) && gap < Duration::from_secs(2),
+        gap >= Duration::from_millis(250) && gap < Duration::from_secs(2),
         "{gap:?}"
     );
     bridge.event("watchdog", SECS).await;

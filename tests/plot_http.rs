@@ -470,9 +470,26 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
         "\"/v1/robustness\"",
         "\"/v1/plot/robustness\"",
         "\"/v1/defaults\"",
-        "\"/v1/calibrate\"",
     ] {
         assert!(js.contains(call), "{call}");
     }
+    // The calibration panel's script only calls this server's API too.
+    let js = client()
+        .get(server.url("/calibration.js"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    for call in [
+        "\"/v1/calibrate\"",
+        "\"/v1/calibrate/experiment\"",
+        "\"/v1/calibrations",
+        "\"/v1/defaults\"",
+    ] {
+        assert!(js.contains(call), "{call}");
+    }
+    assert!(!js.contains("http://") && !js.contains("https://"));
     server.stop().await;
 }

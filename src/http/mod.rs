@@ -724,10 +724,13 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("musculoplan-timeouts-{}", std::process::id()));
         let journal = dir.join("j.sqlite3");
         let config = |extra: &[&str]| {
-            let mut args = vec!["x", "--bridge-token", "a-token-of-at-least-16-bytes"];
-            args.extend(["--journal", journal.to_str().unwrap()]);
+            let mut args = vec!["x", "--journal", journal.to_str().unwrap()];
             args.extend(extra);
-            Cli::try_parse_from(args).map(|cli| cli.serve.bridge_config())
+            // The token comes from the environment only; set as if it had.
+            Cli::try_parse_from(args).map(|mut cli| {
+                cli.serve.bridge_token = Some("a-token-of-at-least-16-bytes".into());
+                cli.serve.bridge_config()
+            })
         };
         // The documented defaults.
         let hub = config(&[]).unwrap().unwrap().unwrap();
