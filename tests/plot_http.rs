@@ -454,42 +454,44 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
             "{path} loads more code"
         );
     }
-    // The script only calls this server's API.
-    let js = client()
-        .get(server.url("/app.js"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    for call in [
-        "\"/v1/scenarios\"",
-        "\"/v1/plan\"",
-        "\"/v1/plot/\"",
-        "\"/v1/robustness\"",
-        "\"/v1/plot/robustness\"",
-        "\"/v1/defaults\"",
-    ] {
-        assert!(js.contains(call), "{call}");
+    // Each script calls this server's API, by path.
+    let scripts = [
+        (
+            "/app.js",
+            &[
+                "\"/v1/scenarios\"",
+                "\"/v1/plan\"",
+                "\"/v1/plot/\"",
+                "\"/v1/robustness\"",
+                "\"/v1/plot/robustness\"",
+                "\"/v1/defaults\"",
+            ][..],
+        ),
+        (
+            "/calibration.js",
+            &[
+                "\"/v1/calibrate\"",
+                "\"/v1/calibrate/experiment\"",
+                "\"/v1/calibrations",
+                "\"/v1/defaults\"",
+            ][..],
+        ),
+    ];
+    let mut js = String::new();
+    for (path, calls) in scripts {
+        js = client()
+            .get(server.url(path))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        for call in calls {
+            assert!(js.contains(call), "{path}: {call}");
+        }
     }
-    // The calibration panel's script only calls this server's API too.
-    let js = client()
-        .get(server.url("/calibration.js"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    for call in [
-        "\"/v1/calibrate\"",
-        "\"/v1/calibrate/experiment\"",
-        "\"/v1/calibrations",
-        "\"/v1/defaults\"",
-    ] {
-        assert!(js.contains(call), "{call}");
-    }
+    // The calibration panel's script names no other origin.
     assert!(!js.contains("http://") && !js.contains("https://"));
     server.stop().await;
 }

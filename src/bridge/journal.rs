@@ -292,6 +292,26 @@ async fn writer(conn: Arc<Mutex<Connection>>, mut rx: mpsc::UnboundedReceiver<Op
     }
 }
 
+/// The columns of a new `executions` or `calibrations` row that its
+/// status does not hold as JSON alone.
+struct NewRow {
+    table: &'static str,
+    rig: String,
+    created: f64,
+    state: &'static str,
+}
+
+impl NewRow {
+    fn of(table: &'static str, rig: &str, created: f64, state: &'static str) -> NewRow {
+        NewRow {
+            table,
+            rig: rig.to_string(),
+            created,
+            state,
+        }
+    }
+}
+
 fn to_json<T: serde::Serialize>(id: u64, value: &T) -> Result<String, JournalError> {
     serde_json::to_string(value).map_err(|e| JournalError::Corrupt {
         id,
@@ -386,23 +406,41 @@ impl Journal {
         status: &ExecutionStatus,
         credential: &str,
     ) -> Result<u64, JournalError> {
-        let mut status = status.clone();
+        let row = NewRow::of(
+            "executions",
+            &status.rig,
+            status.created,
+            status.state.as_str(),
+        );
+        self.insert(row, request, credential, status.clone(), |s, id| s.id = id)
+            .await
+    }
+
+    /// Inserts a row of `row.table` and stores `status`, its id set by
+    /// `set_id` to the row's, as the row's `status`, in one transaction.
+    async fn insert<T: serde::Serialize + Send + 'static>(
+        &self,
+        row: NewRow,
+        request: String,
+        credential: &str,
+        mut status: T,
+        set_id: fn(&mut T, u64),
+    ) -> Result<u64, JournalError> {
         let credential = credential.to_string();
         blocking(&self.conn, move |c| {
             let tx = c.transaction()?;
             tx.execute(
-                "INSERT INTO executions (rig, created, request, state, status, credential) VALUES (?1, ?2, ?3, ?4, '{}', ?5)",
-                params![status.rig, status.created, request, status.state.as_str(), credential],
+                &format!(
+                    "INSERT INTO {} (rig, created, request, state, status, credential) VALUES (?1, ?2, ?3, ?4, '{{}}', ?5)",
+                    row.table
+                ),
+                params![row.rig, row.created, request, row.state, credential],
             )?;
             let id = tx.last_insert_rowid() as u64;
-            status.id = id;
-            let json = serde_json::to_string(&status).map_err(|e| JournalError::Corrupt {
-                id,
-                reason: e.to_string(),
-            })?;
+            set_id(&mut status, id);
             tx.execute(
-                "UPDATE executions SET status = ?1 WHERE id = ?2",
-                params![json, id as i64],
+                &format!("UPDATE {} SET status = ?1 WHERE id = ?2", row.table),
+                params![to_json(id, &status)?, i64_of(id)],
             )?;
             tx.commit()?;
             Ok(id)
@@ -591,23 +629,14 @@ impl Journal {
         status: &CalibrationRunStatus,
         credential: &str,
     ) -> Result<u64, JournalError> {
-        let mut status = status.clone();
-        let credential = credential.to_string();
-        blocking(&self.conn, move |c| {
-            let tx = c.transaction()?;
-            tx.execute(
-                "INSERT INTO calibrations (rig, created, request, state, status, credential) VALUES (?1, ?2, ?3, ?4, '{}', ?5)",
-                params![status.rig, status.created, request, status.state.as_str(), credential],
-            )?;
-            status.id = tx.last_insert_rowid() as u64;
-            tx.execute(
-                "UPDATE calibrations SET status = ?1 WHERE id = ?2",
-                params![to_json(status.id, &status)?, i64_of(status.id)],
-            )?;
-            tx.commit()?;
-            Ok(status.id)
-        })
-        .await
+        let row = NewRow::of(
+            "calibrations",
+            &status.rig,
+            status.created,
+            status.state.as_str(),
+        );
+        self.insert(row, request, credential, status.clone(), |s, id| s.id = id)
+            .await
     }
 
     /// Queues the latest status of a calibration run.
