@@ -2,22 +2,37 @@
 # Timing at the sink: how steadily a controller PC's sink receives
 # set-points (figures in docs/bridge.md, "Timing at the sink").
 #
-#   scripts/sink_timing.sh                      # buffer on (the default depth)
-#   JITTER_FRAMES=0 scripts/sink_timing.sh      # buffer off: written on arrival
+#   scripts/sink_timing.sh                      # as a lab runs it (see below)
+#   JITTER_FRAMES=0 SINK_PRIORITY= scripts/sink_timing.sh   # buffer off, ordinary priority
 #
-# For each sink (a UDP socket, binary layout; the stdout sink, NDJSON piped
-# into the receiver) and each rate, it runs one execution of a constant
-# tension held for SECONDS on a local release server, streamed to a local
-# `musculoplan bridge`, and a receiver (scripts/sink_timing.py) stamps each
-# set-point on arrival and prints p50/p99/max of |interval - 1/rate| in ms
-# (also without the intervals across a tick the server skipped). Targets:
-# p99 <= 0.2 ms, max <= 1 ms. Timing belongs here, not in cargo tests.
+# For each sink (a UDP socket, binary layout; the stdout sink, NDJSON on a
+# Unix datagram socket the receiver hands the bridge as its standard output)
+# and each rate, it runs one execution of a constant tension held for
+# SECONDS on a local release server, streamed to a local `musculoplan
+# bridge`, and a receiver (scripts/sink_timing.py) stamps each set-point
+# twice (the kernel's receive stamp, which on the loopback and on a Unix
+# socket is the sink's write, and the receiver's read) and prints p50, p99,
+# p99.9 and max of |interval - 1/rate| in ms. Targets: p99 <= 0.2 ms,
+# max <= 1 ms. Timing belongs here, not in cargo tests.
+#
+# Where the process may use SCHED_FIFO (root, or CAP_SYS_NICE), the bridge's
+# sink thread runs at SINK_PRIORITY and the receiver at RECEIVER_PRIORITY,
+# as a controller PC and a motor controller run their loops; and, where
+# cyclictest (apt: rt-tests) is installed, it runs alongside each execution
+# at OS_FLOOR_PRIORITY (below both) and reports the wake-up latency that the
+# machine itself gives a real-time thread under the same load: the floor
+# under any sleeping sink thread.
 #
 # Environment (defaults in brackets):
 #   SECONDS_HELD [60]      hold of each execution [s]
 #   RATES ["500 1000"]     set-point rates [Hz]
 #   SINKS ["udp stdout"]   sinks to measure
-#   JITTER_FRAMES [3]      --jitter-frames of the bridge (0 = off)
+#   JITTER_FRAMES [the bridge's default]  --jitter-frames (0 = off)
+#   SINK_PRIORITY [80]     --sink-priority of the bridge (empty: ordinary)
+#   SINK_SPIN_US [the bridge's default]   --sink-spin-us
+#   RECEIVER_PRIORITY [70] SCHED_FIFO priority of the receiver (empty: ordinary)
+#   OS_FLOOR [1]           1 = run cyclictest alongside, if installed
+#   OS_FLOOR_PRIORITY [60]
 #   WATCHDOG_MS [50]       --watchdog-ms of the bridge (raise it on a loaded
 #                          machine, where stalls abort the executions)
 #   SILENCE_MS [500]       --bridge-silence-ms of the server
@@ -28,7 +43,12 @@ set -euo pipefail
 SECONDS_HELD=${SECONDS_HELD:-60}
 RATES=${RATES:-"500 1000"}
 SINKS=${SINKS:-"udp stdout"}
-JITTER_FRAMES=${JITTER_FRAMES:-3}
+JITTER_FRAMES=${JITTER_FRAMES-}
+SINK_PRIORITY=${SINK_PRIORITY-80}
+SINK_SPIN_US=${SINK_SPIN_US-}
+RECEIVER_PRIORITY=${RECEIVER_PRIORITY-70}
+OS_FLOOR=${OS_FLOOR:-1}
+OS_FLOOR_PRIORITY=${OS_FLOOR_PRIORITY:-60}
 WATCHDOG_MS=${WATCHDOG_MS:-50}
 SILENCE_MS=${SILENCE_MS:-500}
 SKIP_BUILD=${SKIP_BUILD:-0}
@@ -95,32 +115,75 @@ run_execution() {
     echo "$id $state"
 }
 
-bridge() { # rig sink (exec: in the background, $! is the bridge itself)
-    RUST_LOG=warn exec "$BIN" bridge --server "ws://127.0.0.1:$PORT" --rig "$1" --sink "$2" \
-        --v-max 100 --jitter-frames "$JITTER_FRAMES" --watchdog-ms "$WATCHDOG_MS"
+# SCHED_FIFO where this process may use it; otherwise ordinary scheduling.
+if ! chrt -f 1 true 2>/dev/null; then
+    echo "SCHED_FIFO not permitted here: sink thread and receiver at ordinary priority" >&2
+    SINK_PRIORITY= RECEIVER_PRIORITY= OS_FLOOR=0
+fi
+command -v cyclictest >/dev/null || OS_FLOOR=0
+receiver() { # args of sink_timing.py
+    if [[ -n $RECEIVER_PRIORITY ]]; then
+        exec chrt -f "$RECEIVER_PRIORITY" python3 "$RECEIVER" "$@"
+    fi
+    exec python3 "$RECEIVER" "$@"
+}
+BRIDGE_FLAGS=(--v-max 100 --watchdog-ms "$WATCHDOG_MS")
+[[ -n $JITTER_FRAMES ]] && BRIDGE_FLAGS+=(--jitter-frames "$JITTER_FRAMES")
+[[ -n $SINK_PRIORITY ]] && BRIDGE_FLAGS+=(--sink-priority "$SINK_PRIORITY")
+[[ -n $SINK_SPIN_US ]] && BRIDGE_FLAGS+=(--sink-spin-us "$SINK_SPIN_US")
+bridge_command() { # rig sink
+    BRIDGE=("$BIN" bridge --server "ws://127.0.0.1:$PORT" --rig "$1" --sink "$2" "${BRIDGE_FLAGS[@]}")
+}
+# Summarises a cyclictest histogram: the wake-up latency of a SCHED_FIFO
+# thread sleeping 1 ms at a time (p50, p99, p99.9, max in ms; wake-ups
+# later than 0.2 and 1 ms).
+os_floor() {
+    python3 - "$1" <<'PY'
+import json, sys
+hist = {}
+for line in open(sys.argv[1]):
+    parts = line.split()
+    if len(parts) >= 2 and parts[0].isdigit():
+        hist[int(parts[0])] = int(parts[1])
+    elif line.startswith("# Max Latencies:"):
+        top = int(line.split(":")[1].split()[0])
+n = sum(hist.values())
+def q(p):
+    acc = 0
+    for us in sorted(hist):
+        acc += hist[us]
+        if acc >= p * n:
+            return us / 1000
+print(json.dumps({"wakeups": n, "p50_ms": q(0.5), "p99_ms": q(0.99), "p999_ms": q(0.999),
+                  "max_ms": top / 1000,
+                  "over_0.2ms": sum(v for us, v in hist.items() if us > 200),
+                  "over_1ms": sum(v for us, v in hist.items() if us > 1000)}))
+PY
 }
 
-echo "== bridge --jitter-frames $JITTER_FRAMES --watchdog-ms $WATCHDOG_MS, ${SECONDS_HELD} s hold per run"
+echo "== bridge ${BRIDGE_FLAGS[*]}, receiver priority ${RECEIVER_PRIORITY:-ordinary}, ${SECONDS_HELD} s hold per run"
 for sink in $SINKS; do
     for rate in $RATES; do
-        rig=timing-$JITTER_FRAMES-$sink-$rate
+        rig=timing-$sink-$rate
         out=$WORK/$rig.json
         case $sink in
             udp)
                 uport=$(free_port)
-                python3 "$RECEIVER" udp "$uport" "$rate" >"$out" 2>"$WORK/$rig.receiver" &
+                receiver udp "$uport" "$rate" >"$out" 2>"$WORK/$rig.receiver" &
                 receiver=$!
                 for _ in $(seq 50); do grep -q ready "$WORK/$rig.receiver" 2>/dev/null && break; sleep 0.1; done
-                bridge "$rig" "udp://127.0.0.1:$uport" 2>"$WORK/$rig.bridge" &
+                bridge_command "$rig" "udp://127.0.0.1:$uport"
+                RUST_LOG=warn "${BRIDGE[@]}" 2>"$WORK/$rig.bridge" &
                 bridge_pid=$!
                 ;;
             stdout)
-                # The bridge is the pipe's writer: $! is the receiver.
-                bridge "$rig" stdout 2>"$WORK/$rig.bridge" | python3 "$RECEIVER" stdin "$rate" >"$out" &
+                # The receiver starts the bridge, its stdout on a socket.
+                bridge_command "$rig" stdout
+                RUST_LOG=warn receiver stdout "$rate" -- "${BRIDGE[@]}" >"$out" 2>"$WORK/$rig.bridge" &
                 receiver=$!
                 bridge_pid=
                 for _ in $(seq 50); do
-                    bridge_pid=$(pgrep -n -f -- "--rig $rig " || true)
+                    bridge_pid=$(pgrep -P "$receiver" || true)
                     [[ -n $bridge_pid ]] && break
                     sleep 0.1
                 done
@@ -128,6 +191,13 @@ for sink in $SINKS; do
             *) echo "unknown sink $sink" >&2; exit 2 ;;
         esac
         PIDS+=("$bridge_pid")
+        floor=
+        if [[ $OS_FLOOR == 1 ]]; then
+            cyclictest -q -m -p "$OS_FLOOR_PRIORITY" -t 1 -i 1000 -D "$((SECONDS_HELD + 1))" \
+                -h 100000 >"$WORK/$rig.cyclictest" 2>&1 &
+            floor=$!
+            PIDS+=("$floor")
+        fi
         result=$(run_execution "$rig" "$rate")
         sleep 0.5
         stop "$bridge_pid"
@@ -135,5 +205,9 @@ for sink in $SINKS; do
         printf '%-6s %5s Hz  execution %s  load %s\n  %s\n' "$sink" "$rate" "$result" \
             "$(cut -d' ' -f1-3 /proc/loadavg)" "$(cat "$out")"
         grep -h '"event":"summary"' "$WORK/$rig.bridge" | sed 's/^/  bridge: /' || true
+        if [[ -n $floor ]]; then
+            wait "$floor" || true
+            echo "  os floor (cyclictest, SCHED_FIFO $OS_FLOOR_PRIORITY, 1 ms sleeps): $(os_floor "$WORK/$rig.cyclictest")"
+        fi
     done
 done

@@ -10,7 +10,8 @@ use std::time::Duration;
 
 use bridge_common::{Bridge, Server, TOKEN, UdpProbe};
 use musculoplan::bridge::codec;
-use musculoplan::bridge::sink::{SinkRunner, SinkSpec};
+use musculoplan::bridge::sink::runner::DEFAULT_SPIN;
+use musculoplan::bridge::sink::{RunnerConfig, SinkRunner, SinkSpec};
 use musculoplan_api::bridge::{Frame, FrameSource, Phase, SinkFrame};
 use serde_json::json;
 use tokio::io::{AsyncBufReadExt, BufReader};
@@ -233,8 +234,13 @@ async fn stdout_is_ndjson_of_the_frames_the_server_sent() {
 async fn udp_json_format_carries_the_same_frame() {
     let probe = UdpProbe::bind().await;
     let spec: SinkSpec = format!("{}?format=json", probe.url()).parse().unwrap();
-    let runner =
-        SinkRunner::spawn(spec.open().await.unwrap(), Duration::from_millis(100), 0).unwrap();
+    let config = RunnerConfig {
+        write_timeout: Duration::from_millis(100),
+        jitter_frames: 0,
+        priority: None,
+        spin: DEFAULT_SPIN,
+    };
+    let runner = SinkRunner::spawn(spec.open().await.unwrap(), config).unwrap();
     let frame = SinkFrame {
         seq: 0,
         server_seq: 7,

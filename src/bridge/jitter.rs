@@ -35,8 +35,11 @@ use std::time::{Duration, Instant};
 
 use musculoplan_api::bridge::{FrameSource, Phase, SinkFrame};
 
-/// Default depth of `musculoplan bridge --jitter-frames`.
-pub const DEFAULT_JITTER_FRAMES: usize = 3;
+/// Default depth of `musculoplan bridge --jitter-frames`: 8 ms at 1 kHz,
+/// 16 ms at 500 Hz, more than the server's stalls measured on a shared
+/// 2-core machine (docs/bridge.md "Timing at the sink"), which the server
+/// catches up frame by frame.
+pub const DEFAULT_JITTER_FRAMES: usize = 8;
 /// Largest accepted depth (16 ms of delay at 1 kHz).
 pub const MAX_JITTER_FRAMES: usize = 16;
 /// Set-points held before the oldest is dropped (32 ms at 1 kHz).

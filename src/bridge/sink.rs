@@ -3,40 +3,35 @@
 //! ROS 2 topic, with the `ros2` feature: [`ros2`]), and a [`SinkRunner`]
 //! that owns the sink on its own thread.
 //!
-//! The runner decouples the link from the transport and from the
-//! network's timing: the client hands it each set-point without waiting,
-//! into a [`JitterBuffer`] that re-times them on the controller PC's clock
-//! (`--jitter-frames`, docs/bridge.md "Timing at the sink"). The runner's
-//! thread sleeps until just before the next frame is due and spins for
-//! the last [`SPIN`], then writes it, so the sink sees the stream's own
-//! rate rather than its arrivals. A transport slower than the stream (a
-//! serial line at 115 200 baud carries ≈ 1 300 lines/s at most) drops the
-//! *oldest* buffered set-points rather than falling further behind, so the
-//! rig is never more than [`QUEUE_FRAMES`] behind the stream; and a safe
-//! set-point the bridge generates itself (watchdog, e-stop, link loss,
-//! shutdown) discards the buffer and goes next, never stuck behind a
-//! backlog. Each write is bounded by a timeout. CAN (untestable here: no
-//! kernel support) would be one more `Sink`.
+//! The runner ([`runner`]) decouples the link from the transport and from
+//! the network's timing: it owns the sink on a thread of its own and writes
+//! each set-point when the jitter buffer says it is due. A transport slower
+//! than the stream (a serial line at 115 200 baud carries ≈ 1 300 lines/s
+//! at most) drops the *oldest* buffered set-points rather than falling
+//! further behind, so the rig is never more than [`QUEUE_FRAMES`] behind the
+//! stream; and a safe set-point the bridge generates itself (watchdog,
+//! e-stop, link loss, shutdown) discards the buffer and goes next, never
+//! stuck behind a backlog. CAN (untestable here: no kernel support) would
+//! be one more `Sink`.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use futures_util::future::BoxFuture;
 use musculoplan_api::bridge::{SinkFrame, Telemetry};
 use nalgebra::{Vector2, Vector6};
 use tokio::io::AsyncWriteExt;
-use tokio::sync::{oneshot, watch};
 use tokio::time::Instant;
 
 use super::codec::{self, CodecError};
-use super::jitter::JitterBuffer;
 pub use super::jitter::QUEUE_FRAMES;
 use super::rig::{RigError, SimRig};
 use crate::planner::Model;
 use crate::robustness::sampling::Rng;
 
 pub mod ros2;
+pub mod runner;
+
+pub use runner::{RunnerConfig, SinkRunner, SinkStats};
 
 /// Default serial baud rate.
 pub const DEFAULT_BAUD: u32 = 115_200;
@@ -98,6 +93,14 @@ pub enum SinkError {
         sink: &'static str,
         /// The timeout \[ms\].
         ms: u64,
+    },
+    /// The sink's thread could not be given its real-time priority.
+    #[error("sink-priority {priority}: {reason}")]
+    Realtime {
+        /// The `SCHED_FIFO` priority asked for.
+        priority: u8,
+        /// Why the system refused it.
+        reason: String,
     },
 }
 
@@ -578,400 +581,9 @@ impl Sink for SimSink {
     }
 }
 
-/// Counters of a [`SinkRunner`].
-#[derive(Debug, Default)]
-pub struct SinkCounters {
-    submitted: AtomicU64,
-    written: AtomicU64,
-    errors: AtomicU64,
-}
-
-/// A snapshot of [`SinkCounters`] and the jitter buffer's counters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub struct SinkStats {
-    /// Frames handed to the runner.
-    pub submitted: u64,
-    /// Frames written to the transport.
-    pub written: u64,
-    /// Frames dropped unwritten: the oldest of a full buffer, or buffered
-    /// frames a safe set-point superseded.
-    pub dropped: u64,
-    /// Frames that reached the jitter buffer after their due time.
-    pub late: u64,
-    /// Writes that failed or timed out.
-    pub errors: u64,
-}
-
-#[derive(Debug)]
-struct Queue {
-    buffer: JitterBuffer,
-    closed: bool,
-}
-
-#[derive(Debug)]
-struct Shared {
-    queue: std::sync::Mutex<Queue>,
-    wake: std::sync::Condvar,
-    /// Bumped by every submit: ends the runner's spin before a due time.
-    submits: AtomicU64,
-    counters: SinkCounters,
-}
-
-impl Shared {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Queue> {
-        // The critical sections only move frames in and out: a panic
-        // elsewhere cannot leave the queue inconsistent.
-        self.queue.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    fn snapshot(&self) -> SinkStats {
-        let jitter = self.lock().buffer.stats();
-        let c = &self.counters;
-        SinkStats {
-            submitted: c.submitted.load(Ordering::Relaxed),
-            written: c.written.load(Ordering::Relaxed),
-            dropped: jitter.dropped,
-            late: jitter.late,
-            errors: c.errors.load(Ordering::Relaxed),
-        }
-    }
-
-    fn close(&self) {
-        self.lock().closed = true;
-        self.wake.notify_one();
-    }
-}
-
-/// Owns a sink on its own thread; see the module docs.
-pub struct SinkRunner {
-    shared: Arc<Shared>,
-    telemetry: watch::Receiver<Option<Telemetry>>,
-    kind: &'static str,
-    done: Option<oneshot::Receiver<Option<Telemetry>>>,
-}
-
-impl SinkRunner {
-    /// Starts the runner's thread with a jitter buffer `jitter_frames`
-    /// deep (0: write on arrival); each write may take at most
-    /// `write_timeout`.
-    pub fn spawn(
-        sink: Box<dyn Sink>,
-        write_timeout: Duration,
-        jitter_frames: usize,
-    ) -> Result<SinkRunner, SinkError> {
-        let shared = Arc::new(Shared {
-            queue: std::sync::Mutex::new(Queue {
-                buffer: JitterBuffer::new(jitter_frames),
-                closed: false,
-            }),
-            wake: std::sync::Condvar::new(),
-            submits: AtomicU64::new(0),
-            counters: SinkCounters::default(),
-        });
-        let (tel_tx, telemetry) = watch::channel(sink.telemetry());
-        let (done_tx, done) = oneshot::channel();
-        let kind = sink.kind();
-        let thread_shared = shared.clone();
-        std::thread::Builder::new()
-            .name(format!("sink-{kind}"))
-            .spawn(move || {
-                let telemetry = run_sink(sink, &thread_shared, &tel_tx, write_timeout);
-                let _ = done_tx.send(telemetry);
-            })
-            .map_err(|source| SinkError::Io { sink: kind, source })?;
-        Ok(SinkRunner {
-            shared,
-            telemetry,
-            kind,
-            done: Some(done),
-        })
-    }
-
-    /// Sink kind.
-    pub fn kind(&self) -> &'static str {
-        self.kind
-    }
-
-    /// Hands a frame to the jitter buffer without waiting. A frame the
-    /// bridge generated itself (not from the server) replaces everything
-    /// buffered and is written next. Its `seq` is assigned at write time.
-    pub fn submit(&self, frame: SinkFrame) {
-        self.shared
-            .counters
-            .submitted
-            .fetch_add(1, Ordering::Relaxed);
-        self.shared
-            .lock()
-            .buffer
-            .push(frame, std::time::Instant::now());
-        self.shared.submits.fetch_add(1, Ordering::Release);
-        self.shared.wake.notify_one();
-    }
-
-    /// Latest telemetry.
-    pub fn telemetry(&self) -> Option<Telemetry> {
-        *self.telemetry.borrow()
-    }
-
-    /// Counters so far.
-    pub fn stats(&self) -> SinkStats {
-        self.shared.snapshot()
-    }
-
-    /// Writes what is buffered, flushes, stops the thread and returns the
-    /// final telemetry.
-    pub async fn close(mut self) -> (SinkStats, Option<Telemetry>) {
-        self.shared.close();
-        let telemetry = match self.done.take() {
-            Some(done) => done.await.unwrap_or(None),
-            None => None,
-        };
-        (self.shared.snapshot(), telemetry)
-    }
-}
-
-impl Drop for SinkRunner {
-    fn drop(&mut self) {
-        self.shared.close();
-    }
-}
-
-/// How long before a due time the runner stops sleeping and spins: more
-/// than the kernel's timer slack (50 µs) and wake-up latency on a lightly
-/// loaded machine.
-pub const SPIN: Duration = Duration::from_micros(200);
-
-/// What the runner does next.
-enum Next {
-    Write(SinkFrame),
-    Poll,
-    Stop,
-}
-
-/// Waits for the next frame to be due (or a sink poll), sleeping until
-/// [`SPIN`] before it and spinning for the rest, so that a write starts
-/// within microseconds of its due time.
-fn next(shared: &Shared, last_poll: std::time::Instant) -> Next {
-    let mut q = shared.lock();
-    loop {
-        let now = std::time::Instant::now();
-        let frame = if q.closed {
-            q.buffer.pop_any()
-        } else {
-            q.buffer.pop(now)
-        };
-        if let Some(frame) = frame {
-            return Next::Write(frame);
-        }
-        if q.closed {
-            return Next::Stop;
-        }
-        let poll_at = last_poll + POLL_INTERVAL;
-        let wake = q.buffer.next_due().map_or(poll_at, |d| d.min(poll_at));
-        if wake <= now {
-            return Next::Poll;
-        }
-        if wake - now > SPIN {
-            q = shared
-                .wake
-                .wait_timeout(q, wake - now - SPIN)
-                .unwrap_or_else(|p| p.into_inner())
-                .0;
-        } else {
-            let submits = shared.submits.load(Ordering::Acquire);
-            drop(q);
-            while std::time::Instant::now() < wake
-                && shared.submits.load(Ordering::Acquire) == submits
-            {
-                std::hint::spin_loop();
-            }
-            q = shared.lock();
-        }
-    }
-}
-
-/// The runner thread: its own single-threaded runtime drives the sink's
-/// writes, so that nothing else shares the thread that keeps the time.
-fn run_sink(
-    mut sink: Box<dyn Sink>,
-    shared: &Shared,
-    telemetry: &watch::Sender<Option<Telemetry>>,
-    write_timeout: Duration,
-) -> Option<Telemetry> {
-    let kind = sink.kind();
-    let runtime = match tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-    {
-        Ok(rt) => rt,
-        Err(e) => {
-            tracing::error!(sink = kind, "cannot start the sink's runtime: {e}");
-            return sink.telemetry();
-        }
-    };
-    let timed_out = || SinkError::Timeout {
-        sink: kind,
-        ms: write_timeout.as_millis() as u64,
-    };
-    let counters = &shared.counters;
-    let mut seq = 0u64;
-    let mut last_poll = std::time::Instant::now();
-    loop {
-        match next(shared, last_poll) {
-            Next::Stop => break,
-            Next::Poll => {
-                last_poll = std::time::Instant::now();
-                if let Err(e) = sink.poll() {
-                    tracing::warn!(sink = kind, "sink poll failed: {e}");
-                }
-            }
-            Next::Write(mut frame) => {
-                seq += 1;
-                frame.seq = seq;
-                let write = async { tokio::time::timeout(write_timeout, sink.send(&frame)).await };
-                let result = runtime.block_on(write).unwrap_or_else(|_| Err(timed_out()));
-                match result {
-                    Ok(()) => {
-                        counters.written.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Err(e) => {
-                        let n = counters.errors.fetch_add(1, Ordering::Relaxed);
-                        // Log the first error and then every thousandth: a
-                        // dead transport at 1 kHz must not flood the log.
-                        if n.is_multiple_of(1000) {
-                            tracing::warn!(sink = kind, errors = n + 1, "sink write failed: {e}");
-                        }
-                    }
-                }
-            }
-        }
-        telemetry.send_replace(sink.telemetry());
-    }
-    let flush = async { tokio::time::timeout(write_timeout, sink.flush()).await };
-    if let Err(e) = runtime.block_on(flush).unwrap_or_else(|_| Err(timed_out())) {
-        tracing::warn!(sink = kind, "sink flush failed: {e}");
-    }
-    sink.telemetry()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use musculoplan_api::bridge::{FrameSource, Phase};
-
-    /// A sink that records frames and can be held back.
-    struct Recorder {
-        frames: Arc<std::sync::Mutex<Vec<SinkFrame>>>,
-        gate: Arc<tokio::sync::Semaphore>,
-    }
-
-    impl Sink for Recorder {
-        fn kind(&self) -> &'static str {
-            "recorder"
-        }
-        fn send<'a>(&'a mut self, frame: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
-            Box::pin(async move {
-                self.gate.acquire().await.map(|p| p.forget()).ok();
-                self.frames.lock().unwrap().push(*frame);
-                Ok(())
-            })
-        }
-        fn flush(&mut self) -> BoxFuture<'_, Result<(), SinkError>> {
-            Box::pin(async { Ok(()) })
-        }
-    }
-
-    fn frame(server_seq: u64, source: FrameSource) -> SinkFrame {
-        SinkFrame {
-            seq: 0,
-            server_seq,
-            t: 0.0,
-            tension: [server_seq as f64; 6],
-            phase: Phase::Hold,
-            limited: false,
-            source,
-        }
-    }
-
-    #[tokio::test]
-    async fn the_runner_keeps_order_drops_the_oldest_and_lets_safe_frames_jump() {
-        // Without a jitter buffer, and with one (whose frames, all at
-        // t = 0, are held until closing or a safe frame).
-        for depth in [0, 3] {
-            runner_keeps_order(depth).await;
-        }
-    }
-
-    async fn runner_keeps_order(depth: usize) {
-        let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
-        let gate = Arc::new(tokio::sync::Semaphore::new(0));
-        let runner = SinkRunner::spawn(
-            Box::new(Recorder {
-                frames: frames.clone(),
-                gate: gate.clone(),
-            }),
-            Duration::from_secs(60),
-            depth,
-        )
-        .unwrap();
-        // The transport is stuck: 100 frames queue up, the oldest are dropped.
-        for seq in 1..=100 {
-            runner.submit(frame(seq, FrameSource::Server));
-        }
-        tokio::task::yield_now().await;
-        gate.add_permits(1000);
-        let (stats, _) = runner.close().await;
-        let got = frames.lock().unwrap().clone();
-        // The first frame may have been taken before the queue filled.
-        let tail: Vec<u64> = got
-            .iter()
-            .map(|f| f.server_seq)
-            .filter(|&s| s > 1)
-            .collect();
-        assert_eq!(
-            tail,
-            (100 - QUEUE_FRAMES as u64 + 1..=100).collect::<Vec<_>>()
-        );
-        assert!(
-            got.windows(2)
-                .all(|w| w[1].seq == w[0].seq + 1 && w[1].server_seq > w[0].server_seq)
-        );
-        assert_eq!(stats.submitted, 100);
-        assert_eq!(stats.written + stats.dropped, 100);
-
-        // A watchdog frame replaces the backlog and is written next.
-        let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
-        let gate = Arc::new(tokio::sync::Semaphore::new(0));
-        let runner = SinkRunner::spawn(
-            Box::new(Recorder {
-                frames: frames.clone(),
-                gate: gate.clone(),
-            }),
-            Duration::from_secs(60),
-            depth,
-        )
-        .unwrap();
-        for seq in 1..=10 {
-            runner.submit(frame(seq, FrameSource::Server));
-        }
-        runner.submit(frame(10, FrameSource::Watchdog));
-        runner.submit(frame(11, FrameSource::Server));
-        gate.add_permits(1000);
-        let (stats, _) = runner.close().await;
-        let got: Vec<(u64, FrameSource)> = frames
-            .lock()
-            .unwrap()
-            .iter()
-            .map(|f| (f.server_seq, f.source))
-            .collect();
-        let wd = got
-            .iter()
-            .position(|g| g.1 == FrameSource::Watchdog)
-            .unwrap();
-        assert!(wd <= 1, "the safe frame went next: {got:?}");
-        assert_eq!(got[wd + 1..], [(11, FrameSource::Server)]);
-        assert_eq!(stats.written + stats.dropped, 12);
-    }
 
     #[test]
     fn sink_specs_parse() {

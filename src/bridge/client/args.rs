@@ -11,6 +11,7 @@ use musculoplan_api::bridge::RigLimits;
 
 use crate::bridge::jitter::{DEFAULT_JITTER_FRAMES, MAX_JITTER_FRAMES};
 use crate::bridge::safety::{LimitError, Limits};
+use crate::bridge::sink::runner::{DEFAULT_SPIN, MAX_PRIORITY, MAX_SPIN};
 use crate::bridge::sink::{SinkError, SinkSpec};
 use crate::bridge::token::Token;
 
@@ -49,6 +50,17 @@ pub struct BridgeArgs {
     /// (0: written on arrival, with the network's jitter; at most 16).
     #[arg(long, default_value_t = DEFAULT_JITTER_FRAMES)]
     pub jitter_frames: usize,
+    /// Run the sink's thread under `SCHED_FIFO` at this priority (1–99), as
+    /// a real-time control loop: ordinary processes then cannot delay its
+    /// writes. Needs `CAP_SYS_NICE` or an `RLIMIT_RTPRIO` at least this high;
+    /// refused, the bridge does not start. Default: ordinary scheduling.
+    #[arg(long)]
+    pub sink_priority: Option<u8>,
+    /// µs before each write at which the sink's thread stops sleeping and
+    /// spins (at most 1000): a wake-up later than this writes late, and
+    /// each frame costs up to this much CPU.
+    #[arg(long, default_value_t = DEFAULT_SPIN.as_micros() as u64)]
+    pub sink_spin_us: u64,
     /// Safe set-point in N: one value for all muscles or six, comma-separated.
     #[arg(
         long,
@@ -146,6 +158,10 @@ pub struct Config {
     pub watchdog: Duration,
     /// Jitter buffer depth in frames (0: off).
     pub jitter_frames: usize,
+    /// `SCHED_FIFO` priority of the sink's thread (`None`: ordinary).
+    pub sink_priority: Option<u8>,
+    /// The sink thread's spin before each write.
+    pub sink_spin: Duration,
     /// Sink.
     pub sink: SinkSpec,
     /// Backoff bounds.
@@ -212,6 +228,20 @@ impl Config {
                 reason: format!("{} is above {MAX_JITTER_FRAMES}", args.jitter_frames),
             });
         }
+        if let Some(p) = args.sink_priority
+            && !(1..=MAX_PRIORITY).contains(&p)
+        {
+            return Err(ClientError::Arg {
+                arg: "sink-priority",
+                reason: format!("{p} is outside 1..={MAX_PRIORITY}"),
+            });
+        }
+        if args.sink_spin_us > MAX_SPIN.as_micros() as u64 {
+            return Err(ClientError::Arg {
+                arg: "sink-spin-us",
+                reason: format!("{} is above {}", args.sink_spin_us, MAX_SPIN.as_micros()),
+            });
+        }
         if args.backoff_min_ms == 0 || args.backoff_min_ms > args.backoff_max_ms {
             return Err(ClientError::Arg {
                 arg: "backoff-min-ms",
@@ -232,6 +262,8 @@ impl Config {
             limits,
             watchdog: Duration::from_millis(args.watchdog_ms),
             jitter_frames: args.jitter_frames,
+            sink_priority: args.sink_priority,
+            sink_spin: Duration::from_micros(args.sink_spin_us),
             sink: args.sink.parse()?,
             backoff: (
                 Duration::from_millis(args.backoff_min_ms),
@@ -254,6 +286,8 @@ mod tests {
             token: Some("x".repeat(20).into()),
             watchdog_ms: 50,
             jitter_frames: 3,
+            sink_priority: None,
+            sink_spin_us: 200,
             safe_tension: vec![0.0],
             v_min: vec![0.0],
             v_max: vec![500.0],
@@ -296,6 +330,9 @@ mod tests {
             |a| a.slew = 0.0,
             |a| a.watchdog_ms = 0,
             |a| a.jitter_frames = 17,
+            |a| a.sink_priority = Some(0),
+            |a| a.sink_priority = Some(100),
+            |a| a.sink_spin_us = 1001,
             |a| a.backoff_min_ms = 10_000,
             |a| a.sink = "can://can0".into(),
         ] {

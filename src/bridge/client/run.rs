@@ -18,7 +18,7 @@ use tokio_util::sync::CancellationToken;
 
 use super::args::{ClientError, Config};
 use super::core::ClientCore;
-use crate::bridge::sink::SinkRunner;
+use crate::bridge::sink::{RunnerConfig, SinkRunner};
 
 /// How often a lagging bridge moves on towards the last frame's set-point.
 pub const CATCH_UP_EVERY: Duration = Duration::from_millis(2);
@@ -93,14 +93,24 @@ enum SessionEnd {
 /// Runs the bridge until `shutdown` is cancelled.
 pub async fn run(config: Config, shutdown: CancellationToken) -> Result<Summary, ClientError> {
     let sink = config.sink.open().await?;
-    let runner = SinkRunner::spawn(sink, config.watchdog, config.jitter_frames)?;
+    let runner = SinkRunner::spawn(
+        sink,
+        RunnerConfig {
+            write_timeout: config.watchdog,
+            jitter_frames: config.jitter_frames,
+            priority: config.sink_priority,
+            spin: config.sink_spin,
+        },
+    )?;
     let mut core = ClientCore::new(config.limits, config.watchdog, Instant::now());
     runner.submit(core.startup(Instant::now()));
     event(
         "start",
         json!({"rig": config.rig, "sink": runner.kind(), "url": config.url,
                "watchdog_ms": config.watchdog.as_millis() as u64,
-               "jitter_frames": config.jitter_frames, "limits": config.limits.raw()}),
+               "jitter_frames": config.jitter_frames, "sink_priority": config.sink_priority,
+               "sink_spin_us": config.sink_spin.as_micros() as u64,
+               "limits": config.limits.raw()}),
     );
     let mut backoff = Backoff::new(config.backoff.0, config.backoff.1);
     let mut summary = Summary {

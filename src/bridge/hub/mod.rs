@@ -54,7 +54,7 @@ pub use config::{
 pub use error::{HubError, HubStartError};
 pub use execution::ExecShared;
 pub use registry::{Hub, Reservation};
-pub use session::{Command, Replies, SessionCore};
+pub use session::{CATCH_UP, Command, Replies, SessionCore};
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     // Every critical section here only assigns plain fields, so a panic

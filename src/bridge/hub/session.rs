@@ -16,9 +16,20 @@ use tokio::time::Instant;
 use super::execution::ExecShared;
 use super::registry::{Hub, RigInfo, Slot};
 use super::{lock, unix_now};
+use crate::bridge::jitter::REANCHOR;
 use crate::bridge::journal::{self, FRAME_BATCH};
 use crate::bridge::profile::Profile;
 use crate::bridge::timing::IntervalStats;
+
+/// How late a tick may be served and still send its own frame. After a
+/// stall of the server the execution clock catches up (the WebSocket loop's
+/// interval bursts): every tick the stall delayed is served at once, in
+/// order, with the set-point of its own instant, and the bridge's jitter
+/// buffer puts the frames back in their slots by their `t`, so a short
+/// stall costs the sink nothing. A tick later than this is skipped (counted
+/// in `timing.skipped`): the buffer would re-anchor on a frame that late
+/// anyway ([`REANCHOR`]), and an old set-point is no use to the rig.
+pub const CATCH_UP: Duration = REANCHOR;
 
 /// Commands to a rig's session.
 #[derive(Debug)]
@@ -267,12 +278,16 @@ impl SessionCore {
 
     /// A tick of the execution's clock, scheduled at `deadline` (actual
     /// time `now`): the frame of that tick, and the end notice after the
-    /// final frame.
+    /// final frame; nothing for a tick more than [`CATCH_UP`] late.
     pub fn on_tick(&mut self, deadline: Instant, now: Instant) -> Replies {
         let Some(run) = self.current.as_mut() else {
             return Replies::default();
         };
         let start = *run.start.get_or_insert(deadline);
+        if now.saturating_duration_since(deadline) > CATCH_UP {
+            // Counted as skipped by the next tick served.
+            return Replies::default();
+        }
         let rate = run.profile.rate_hz();
         let k = (deadline.saturating_duration_since(start).as_secs_f64() * rate).round() as u64;
         if let Some(last) = run.last_k {
@@ -556,6 +571,53 @@ mod tests {
         assert_eq!(h.journal().frames_of(st.id).await.unwrap(), frames);
         let s = h.get(st.id).await.unwrap();
         assert_eq!((s.command_duration, s.hold), (Some(0.2), 0.3));
+    }
+
+    #[tokio::test]
+    async fn a_stall_is_caught_up_with_each_ticks_own_frame_up_to_the_bound() {
+        let h = hub().await;
+        let (mut core, mut rx) = connected(&h, "r").await;
+        let mut req = request("r");
+        req.hold = 10.0;
+        let st = h
+            .start(&req, [100.0; 6], "{}".into(), &by(&h))
+            .await
+            .unwrap();
+        let t0 = Instant::now();
+        core.on_command(rx.try_recv().unwrap(), t0);
+        let period = core.tick_period().unwrap(); // 10 ms: CATCH_UP is 2 periods
+        let mut sent = Vec::new();
+        let mut tick = |n: u32, at: Instant| {
+            for m in core.on_tick(t0 + period * n, at).messages {
+                if let ServerMessage::Frame(f) = m {
+                    sent.push((n, f.t));
+                }
+            }
+        };
+        for n in 0..10 {
+            tick(n, t0 + period * n);
+        }
+        // A 35 ms stall: ticks 10..=13 are served together at 13.5 periods,
+        // as the bursting interval hands them out. 10 and 11 are more than
+        // CATCH_UP late; 12 and 13 still carry their own set-points.
+        let late = t0 + period * 13 + period / 2;
+        for n in 10..=13 {
+            tick(n, late);
+        }
+        tick(14, t0 + period * 14);
+        let ticks: Vec<u32> = sent.iter().map(|&(n, _)| n).collect();
+        assert_eq!(ticks, [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13, 14]);
+        // Each frame's `t` is its own tick's time, not the time it was sent.
+        assert!(
+            sent.iter()
+                .all(|&(n, t)| (t - n as f64 * 0.01).abs() < 1e-9)
+        );
+        h.stop(st.id, &by(&h)).await.unwrap();
+        core.on_command(rx.try_recv().unwrap(), t0);
+        let (_, end) = stream(&mut core, t0, 15);
+        assert_eq!(end.unwrap().state, ExecutionState::Stopped);
+        let s = h.get(st.id).await.unwrap();
+        assert_eq!(s.timing.unwrap().skipped, 2);
     }
 
     #[tokio::test]

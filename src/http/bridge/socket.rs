@@ -3,8 +3,9 @@
 //! connection.
 //!
 //! The loop feeds a [`SessionCore`] with client messages, execution ticks
-//! (a tokio interval at `rate_hz`, `MissedTickBehavior::Skip`: a late tick
-//! sends the set-point of its own time, never a backlog), heartbeats and
+//! (a tokio interval at `rate_hz`, `MissedTickBehavior::Burst`: after a
+//! stall the ticks it delayed are served at once, each with the set-point
+//! of its own time, up to [`CATCH_UP`](crate::bridge::hub::CATCH_UP) late), heartbeats and
 //! hub commands, and sends what it returns; a reader task receives and
 //! timestamps the client's messages, so that a send held up by a slow
 //! client never looks like the client's silence. Sessions are tracked by
@@ -311,7 +312,7 @@ async fn session(mut socket: WebSocket, hub: Hub, reservation: Reservation) {
         match (core.tick_period(), ticker.is_some()) {
             (Some(period), false) => {
                 let mut t = tokio::time::interval_at(Instant::now(), period);
-                t.set_missed_tick_behavior(MissedTickBehavior::Skip);
+                t.set_missed_tick_behavior(MissedTickBehavior::Burst);
                 ticker = Some(t);
             }
             (None, true) => ticker = None,
