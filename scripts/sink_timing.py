@@ -5,10 +5,11 @@
     sink_timing.py udp PORT RATE_HZ             # binary UDP datagrams on 127.0.0.1:PORT
     sink_timing.py stdout RATE_HZ -- BRIDGE...  # runs the bridge, its stdout sink's NDJSON
 
-For the stdout sink the receiver starts the bridge itself, with standard
+For the stdout sink the receiver runs the bridge itself, with standard
 output on one end of a Unix datagram socket pair instead of a pipe: each
 line the sink writes (one write per line) is one datagram, and the kernel
-stamps it as it is written, which a pipe cannot.
+stamps it as it is written, which a pipe cannot. The receiver stops the
+bridge (SIGTERM) when its recording ends.
 
 Two clocks stamp each frame:
 - "kernel": the kernel's receive timestamp (SO_TIMESTAMPNS). On the
@@ -29,6 +30,7 @@ a datagram once frames have arrived (udp).
 
 import gc
 import json
+import signal
 import socket
 import struct
 import subprocess
@@ -85,7 +87,13 @@ def receive_stdout(command):
     theirs.close()
     ours.settimeout(120.0)
     got = stamped(ours)
-    bridge.wait()
+    # The recording is over: the bridge, whose lifetime is ours, stops.
+    bridge.send_signal(signal.SIGTERM)
+    try:
+        bridge.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        bridge.kill()
+        bridge.wait()
     frames, rest = [], b""
     for stamps, data in got:
         *lines, rest = (rest + data).split(b"\n")

@@ -100,7 +100,7 @@ run_execution() {
     body=$(printf '{"rig":"%s","tension":[20,20,20,20,20,20],"ramp":0.5,"hold":%s,"release":0.5,"rate_hz":%s}' \
         "$rig" "$SECONDS_HELD" "$rate")
     for _ in $(seq 100); do
-        if id=$(curl -sf -m 5 "${AUTH[@]}" -d "$body" "$URL/v1/executions" | field '["id"]'); then
+        if id=$(curl -sf -m 5 "${AUTH[@]}" -d "$body" "$URL/v1/executions" | field '["id"]' 2>/dev/null); then
             break
         fi
         id=
@@ -177,16 +177,12 @@ for sink in $SINKS; do
                 bridge_pid=$!
                 ;;
             stdout)
-                # The receiver starts the bridge, its stdout on a socket.
+                # The receiver runs the bridge, its stdout on a socket, and
+                # stops it when the recording ends.
                 bridge_command "$rig" stdout
                 RUST_LOG=warn receiver stdout "$rate" -- "${BRIDGE[@]}" >"$out" 2>"$WORK/$rig.bridge" &
                 receiver=$!
-                bridge_pid=
-                for _ in $(seq 50); do
-                    bridge_pid=$(pgrep -P "$receiver" || true)
-                    [[ -n $bridge_pid ]] && break
-                    sleep 0.1
-                done
+                bridge_pid=$receiver
                 ;;
             *) echo "unknown sink $sink" >&2; exit 2 ;;
         esac
@@ -200,7 +196,7 @@ for sink in $SINKS; do
         fi
         result=$(run_execution "$rig" "$rate")
         sleep 0.5
-        stop "$bridge_pid"
+        [[ $sink == stdout ]] || stop "$bridge_pid"
         wait "$receiver" || true
         printf '%-6s %5s Hz  execution %s  load %s\n  %s\n' "$sink" "$rate" "$result" \
             "$(cut -d' ' -f1-3 /proc/loadavg)" "$(cat "$out")"

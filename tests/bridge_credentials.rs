@@ -3,7 +3,8 @@
 //! executions but opens no rig session, any valid credential presses the
 //! e-stop; a rig id cannot be taken over while its controller is away; the
 //! journal records which credential caused each execution and event; a
-//! running `musculoplan serve` re-reads its credentials file on SIGHUP (and
+//! revoked rig credential loses its session; a running `musculoplan
+//! serve` re-reads its credentials file on SIGHUP (and
 //! keeps the old credentials when the new file is bad); no token reaches
 //! the server's log at any level.
 
@@ -196,6 +197,61 @@ async fn a_rig_id_cannot_be_taken_over_while_its_controller_is_away() {
     let again = operator.wait_rig("arm-a", SECS).await["session"].clone();
     assert_ne!(again, session);
     back.terminate().await;
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn revoking_a_rig_credential_ends_its_session_and_keeps_it_out() {
+    let _serial = bridge_common::serial().await;
+    let server = lab_server().await;
+    let operator = server.api().with_token(Some(OPERATOR));
+    let mut a = Bridge::spawn_with_token(&server.ws(), "arm-a", "sim", SLOW_WATCHDOG, ARM_A);
+    let mut b = Bridge::spawn_with_token(&server.ws(), "arm-b", "sim", SLOW_WATCHDOG, ARM_B);
+    a.event("connected", SECS).await;
+    b.event("connected", SECS).await;
+    let on_a = start_streaming(&operator, "arm-a").await;
+    let on_b = start_streaming(&operator, "arm-b").await;
+
+    // The reloaded file drops arm-a; alice and arm-b stay as they were.
+    let kept = credentials_file(&[("operator", "alice", OPERATOR), ("rig", "arm-b", ARM_B)]);
+    server
+        .hub
+        .reload_credentials(CredentialSet::parse(&kept).unwrap())
+        .unwrap();
+    let done = operator.wait_terminal(on_a, SECS).await;
+    assert_eq!(
+        (&done["state"], &done["reason"]),
+        (&json!("aborted"), &json!("credential \"arm-a\" revoked"))
+    );
+    // The bridge lost its link and went to the safe set-point; it cannot
+    // come back with the revoked token.
+    a.event("disconnected", SECS).await;
+    let refused = a.event("connect_failed", SECS).await;
+    assert!(
+        refused["reason"].as_str().unwrap_or("").contains("401"),
+        "{refused}"
+    );
+    assert!(operator.wait_rig_gone("arm-a", SECS).await);
+    let (code, body) = handshake(
+        &format!("{}/v1/bridge?rig=arm-a", server.ws()),
+        Some(&bearer(ARM_A)),
+    )
+    .await;
+    assert_eq!(
+        (code, &body["error"]["code"]),
+        (401, &json!("unauthorized"))
+    );
+    // The other rig streams on, untouched.
+    let (_, b_now) = operator.get(&format!("/v1/executions/{on_b}")).await;
+    assert_eq!(b_now["state"], "running", "{b_now}");
+    let (code, _) = operator
+        .post(&format!("/v1/executions/{on_b}/stop"), None)
+        .await;
+    assert_eq!(code, 202);
+    assert_eq!(operator.wait_terminal(on_b, SECS).await["state"], "stopped");
+    let summary = a.terminate().await;
+    assert_eq!(summary["setpoint"], json!(vec![0.0; 6]), "{summary}");
+    b.terminate().await;
     server.stop().await;
 }
 

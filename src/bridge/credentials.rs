@@ -309,6 +309,22 @@ impl CredentialSet {
             .map(|e| &e.credential)
     }
 
+    /// The ids of this set's credentials that `newer` no longer grants as
+    /// they were: gone, or with another token or role. Their holders'
+    /// sessions end when `newer` takes over.
+    pub fn revoked_in(&self, newer: &CredentialSet) -> Vec<Arc<str>> {
+        self.entries
+            .iter()
+            .filter(|e| {
+                !newer
+                    .entries
+                    .iter()
+                    .any(|n| n.credential == e.credential && n.hash == e.hash)
+            })
+            .map(|e| e.credential.id.clone())
+            .collect()
+    }
+
     /// Number of credentials.
     pub fn len(&self) -> usize {
         self.entries.len()
@@ -351,6 +367,26 @@ mod tests {
             hex("arm-1-token-0123456789"),
             hex("arm-2-token-0123456789").to_uppercase(),
         )
+    }
+
+    #[test]
+    fn a_credential_gone_or_with_another_token_or_role_is_revoked() {
+        let old = CredentialSet::parse(&file()).unwrap();
+        assert!(old.revoked_in(&old).is_empty());
+        // arm-1 keeps its token; arm-2's is rotated; alice becomes a rig
+        // credential (another role); nobody else is left.
+        let newer = CredentialSet::parse(&format!(
+            "[[rig]]\nid = \"arm-1\"\ntoken_sha256 = \"{}\"\n\
+             [[rig]]\nid = \"arm-2\"\ntoken_sha256 = \"{}\"\n\
+             [[rig]]\nid = \"alice\"\ntoken_sha256 = \"{}\"\n",
+            hex("arm-1-token-0123456789"),
+            hex("arm-2-token-rotated-0123"),
+            hex("alice-token-0123456789"),
+        ))
+        .unwrap();
+        let revoked = old.revoked_in(&newer);
+        let ids: Vec<&str> = revoked.iter().map(|id| &**id).collect();
+        assert_eq!(ids, ["alice", "arm-2"]);
     }
 
     #[test]

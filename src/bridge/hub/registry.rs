@@ -165,20 +165,54 @@ impl Hub {
 
     /// Replaces the credentials file's entries (the shared token, if
     /// configured, stays). Requests already authorised keep their
-    /// credential; sessions keep running until they end. Returns the
-    /// numbers of operator and rig credentials now in force.
+    /// credential; the rig sessions of a credential the new file revokes
+    /// (gone, or with another token or role) end: a connected session
+    /// aborts its execution and closes, one still saying hello is refused.
+    /// Returns the numbers of operator and rig credentials now in force.
     pub fn reload_credentials(
         &self,
         file: CredentialSet,
     ) -> Result<(usize, usize), CredentialsError> {
-        let set = Self::with_shared(&self.inner.config, file)?;
+        let set = Arc::new(Self::with_shared(&self.inner.config, file)?);
         let counts = set.counts();
-        *self
-            .inner
-            .credentials
-            .write()
-            .unwrap_or_else(|p| p.into_inner()) = Arc::new(set);
+        let old = std::mem::replace(
+            &mut *self
+                .inner
+                .credentials
+                .write()
+                .unwrap_or_else(|p| p.into_inner()),
+            set.clone(),
+        );
+        let revoked = old.revoked_in(&set);
+        if !revoked.is_empty() {
+            self.end_sessions_of(&revoked);
+        }
         Ok(counts)
+    }
+
+    /// Ends the rig sessions held by the `revoked` credentials.
+    fn end_sessions_of(&self, revoked: &[Arc<str>]) {
+        lock(&self.inner.rigs).retain(|rig, slot| {
+            if !revoked.iter().any(|r| **r == *slot.holder()) {
+                return true;
+            }
+            tracing::warn!(
+                rig,
+                credential = slot.holder(),
+                "credential revoked: its session ends"
+            );
+            match slot {
+                Slot::Connected { commands, by, .. } => {
+                    let _ = commands.send(Command::Revoke {
+                        credential: by.clone(),
+                    });
+                    // The session removes its slot as it closes.
+                    true
+                }
+                // Its activation finds the slot gone and refuses.
+                Slot::Reserved { .. } => false,
+            }
+        });
     }
 
     /// The configuration.
@@ -419,14 +453,21 @@ impl Reservation {
             calibration: None,
         }));
         let (tx, rx) = mpsc::unbounded_channel();
-        lock(&self.hub.inner.rigs).insert(
-            self.rig.clone(),
-            Slot::Connected {
-                info: info.clone(),
-                commands: tx,
-                by: self.by.clone(),
-            },
-        );
+        {
+            let mut rigs = lock(&self.hub.inner.rigs);
+            // The slot is gone if the credential was revoked since.
+            if !matches!(rigs.get(&self.rig), Some(Slot::Reserved { by }) if *by == self.by) {
+                return Err(format!("credential {:?} revoked", &*self.by));
+            }
+            rigs.insert(
+                self.rig.clone(),
+                Slot::Connected {
+                    info: info.clone(),
+                    commands: tx,
+                    by: self.by.clone(),
+                },
+            );
+        }
         self.active = true;
         let config = &self.hub.inner.config;
         let welcome = Welcome {
@@ -462,7 +503,7 @@ impl Drop for Reservation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::testing::{TOKEN, by, connected, hello, hub, request};
+    use crate::bridge::hub::testing::{TOKEN, by, connected, hello, hub, request, sha256_hex};
     use crate::http::error::status_of;
     use musculoplan_api::bridge::{ExecutionState, ServerMessage};
     use tokio::time::Instant;
@@ -543,19 +584,77 @@ mod tests {
     }
 
     #[tokio::test]
+    async fn a_revoked_rig_credential_ends_its_session_and_refuses_its_hello() {
+        use crate::bridge::credentials::CredentialSet;
+        let entry = |kind: &str, id: &str, token: &str| {
+            format!(
+                "[[{kind}]]\nid = \"{id}\"\ntoken_sha256 = \"{}\"\n",
+                sha256_hex(token)
+            )
+        };
+        let (op, arm, spare) = (
+            entry("operator", "op", "operator-token-0123"),
+            entry("rig", "arm", "arm-token-0123456789"),
+            entry("rig", "spare", "spare-token-0123456"),
+        );
+        let h = Hub::new(HubConfig {
+            credentials: Some(CredentialSet::parse(&format!("{op}{arm}{spare}")).unwrap()),
+            ..HubConfig::default()
+        })
+        .await
+        .unwrap();
+        let who = |t: &str| h.authorize(Some(format!("Bearer {t}").as_bytes())).unwrap();
+        let operator = who("operator-token-0123");
+        let (mut core, mut rx, _) = h
+            .reserve("arm", &who("arm-token-0123456789"))
+            .unwrap()
+            .activate(&hello())
+            .unwrap();
+        // "spare" has passed the upgrade but not yet said hello.
+        let saying_hello = h.reserve("spare", &who("spare-token-0123456")).unwrap();
+        let st = h
+            .start(&request("arm"), [50.0; 6], "{}".into(), &operator)
+            .await
+            .unwrap();
+        let t0 = Instant::now();
+        core.on_command(rx.try_recv().unwrap(), t0);
+        assert!(!core.on_tick(t0, t0).messages.is_empty());
+
+        // The new file rotates arm's token and drops spare; op is unchanged.
+        let rotated = entry("rig", "arm", "arm-token-rotated-0123");
+        h.reload_credentials(CredentialSet::parse(&format!("{op}{rotated}")).unwrap())
+            .unwrap();
+        let revoke = rx.try_recv().unwrap();
+        assert!(matches!(&revoke, Command::Revoke { credential } if &**credential == "arm"));
+        let r = core.on_command(revoke, t0);
+        let reason = "credential \"arm\" revoked".to_string();
+        assert_eq!(
+            r.messages,
+            vec![SessionCore::notice(
+                st.id,
+                ExecutionState::Aborted,
+                Some(reason.clone())
+            )]
+        );
+        assert_eq!(r.close, Some(reason));
+        assert_eq!(h.get(st.id).await.unwrap().state, ExecutionState::Aborted);
+        assert_eq!(
+            saying_hello.activate(&hello()).unwrap_err(),
+            "credential \"spare\" revoked"
+        );
+        // The operator's credential was kept as it was: it still works,
+        // and nothing else was ended.
+        assert!(rx.try_recv().is_err());
+        assert_eq!(who("operator-token-0123").id(), "op");
+    }
+
+    #[tokio::test]
     async fn rig_sessions_need_the_rigs_own_credential_and_are_bounded_per_credential() {
         use crate::bridge::credentials::CredentialSet;
-        let hash = |t: &str| {
-            use sha2::Digest;
-            sha2::Sha256::digest(t.as_bytes())
-                .iter()
-                .map(|b| format!("{b:02x}"))
-                .collect::<String>()
-        };
         let file = format!(
             "[[operator]]\nid = \"op\"\ntoken_sha256 = \"{}\"\n[[rig]]\nid = \"arm\"\ntoken_sha256 = \"{}\"\n",
-            hash("operator-token-0123"),
-            hash("arm-token-0123456789")
+            sha256_hex("operator-token-0123"),
+            sha256_hex("arm-token-0123456789")
         );
         let h = Hub::new(HubConfig {
             token: Some(TOKEN.into()),

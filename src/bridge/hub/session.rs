@@ -43,6 +43,12 @@ pub enum Command {
         /// Who asked.
         by: Arc<str>,
     },
+    /// The credential that opened the session was revoked: abort the
+    /// execution and close.
+    Revoke {
+        /// The credential's id.
+        credential: Arc<str>,
+    },
     /// Drop to safe at once (pressed by the credential `by`).
     Estop {
         /// Why.
@@ -256,6 +262,15 @@ impl SessionCore {
                     }
                 }
                 Replies::default()
+            }
+            Command::Revoke { credential } => {
+                let reason = format!("credential {:?} revoked", &*credential);
+                let mut r = Replies::default();
+                if let Some(n) = self.finish(ExecutionState::Aborted, Some(reason.clone()), None) {
+                    r.messages.push(n);
+                }
+                r.close = Some(reason);
+                r
             }
             Command::Estop { reason, by } => {
                 let mut r = Replies::one(ServerMessage::Estop(EstopNotice {

@@ -24,6 +24,15 @@ pub(super) async fn hub() -> Hub {
     .unwrap()
 }
 
+/// The hex SHA-256 of a token, as a credentials file holds it.
+pub(super) fn sha256_hex(token: &str) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(token.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
 /// The credential of [`TOKEN`] on `h` (the shared token: every role).
 pub(super) fn by(h: &Hub) -> Credential {
     h.authorize(Some(format!("Bearer {TOKEN}").as_bytes()))

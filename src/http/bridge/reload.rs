@@ -1,8 +1,9 @@
 //! SIGHUP re-reads the bridge's credentials file: a file that parses
 //! replaces the credentials in force (the shared token stays); one that
 //! does not is logged at warn with the reason, and the previous
-//! credentials stay in force. Requests and sessions already authorised are
-//! not affected.
+//! credentials stay in force. Requests already authorised are not
+//! affected; the rig sessions of a credential the new file revokes end
+//! (`Hub::reload_credentials`).
 
 use std::path::{Path, PathBuf};
 
