@@ -201,6 +201,8 @@ for sink in $SINKS; do
         printf '%-6s %5s Hz  execution %s  load %s\n  %s\n' "$sink" "$rate" "$result" \
             "$(cut -d' ' -f1-3 /proc/loadavg)" "$(cat "$out")"
         grep -h '"event":"summary"' "$WORK/$rig.bridge" | sed 's/^/  bridge: /' || true
+        grep -h '"event":"execution"' "$WORK/$rig.bridge" | grep -o '"sink_writes":{[^}]*}' |
+            sed 's/^/  bridge, its own write timing: /' || true
         if [[ -n $floor ]]; then
             wait "$floor" || true
             echo "  os floor (cyclictest, SCHED_FIFO $OS_FLOOR_PRIORITY, 1 ms sleeps): $(os_floor "$WORK/$rig.cyclictest")"

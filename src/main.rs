@@ -103,10 +103,10 @@ enum Command {
     /// Controller-PC motor bridge: stream set-points from the server's
     /// `/v1/bridge` to a rig (UDP, serial, a ROS 2 topic, stdout or a
     /// simulated rig).
-    Bridge(BridgeArgs),
+    Bridge(Box<BridgeArgs>),
     /// Serve the HTTP API (the default when no subcommand is given).
     #[cfg(feature = "server")]
-    Serve(musculoplan::http::ServeArgs),
+    Serve(Box<musculoplan::http::ServeArgs>),
     /// Print the OpenAPI document as YAML (`musculoplan openapi > openapi.yaml`).
     #[cfg(feature = "server")]
     Openapi,
@@ -306,7 +306,7 @@ fn main() -> ExitCode {
             }
             Some(rows) => emit(&scenarios::markdown(&rows)),
         },
-        Command::Bridge(args) => bridge(args),
+        Command::Bridge(args) => bridge(*args),
         Command::Defaults => print_json(&planner::defaults()),
         Command::Scenarios { name: None } => {
             let all: serde_json::Map<String, serde_json::Value> = scenarios::all()
@@ -323,7 +323,7 @@ fn main() -> ExitCode {
             }
         },
         #[cfg(feature = "server")]
-        Command::Serve(args) => serve(args),
+        Command::Serve(args) => serve(*args),
         #[cfg(feature = "server")]
         Command::Openapi => emit(&musculoplan::http::openapi::yaml()),
         #[cfg(feature = "server")]

@@ -7,6 +7,7 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Bridge, Server, TOKEN, fig4_request};
+use musculoplan::bridge::sink::QUEUE_FRAMES;
 use musculoplan::tracking::TensionCommand;
 use serde_json::{Value, json};
 
@@ -78,6 +79,21 @@ async fn run_on_sim(body: Value, rate: f64) -> SimRun {
     assert_eq!(ended["state"], "completed", "{ended}");
     assert_eq!(ended["frames"]["applied"].as_u64().unwrap(), sent);
     assert_eq!(ended["frames"]["dropped"].as_u64().unwrap(), 0);
+    // The sink's own write timing covers the execution's frames written
+    // by its end (the jitter buffer still holds the last few, never more
+    // than its queue), with ordered quantiles.
+    let writes = &ended["sink_writes"];
+    let counted = writes["intervals"].as_u64().unwrap();
+    assert!(
+        counted < sent && counted + QUEUE_FRAMES as u64 >= sent - 1,
+        "{counted} intervals of {sent} frames: {writes}"
+    );
+    eprintln!("sink writes (|Δwrite − Δt|): {writes}");
+    let q = |k: &str| writes[k].as_f64().unwrap();
+    assert!(
+        q("p50_ms") <= q("p99_ms") && q("p99_ms") <= q("p999_ms") && q("p999_ms") <= q("max_ms"),
+        "{writes}"
+    );
     // Frames the bridge's own slew budget had to hold back: only when the
     // stream stalled for longer than its 20 ms burst (heavily loaded cores).
     eprintln!(

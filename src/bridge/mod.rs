@@ -23,7 +23,8 @@
 //!   shared token), looked up from a token's hash (server side).
 //!
 //! I/O:
-//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`);
+//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`;
+//!   `sink::runner` owns the sink on a thread of its own, real-time if asked);
 //! - [`hub`], [`journal`] and [`retention`]: the server side (rigs,
 //!   executions, e-stop, the SQLite journal and how long it keeps what);
 //!   its endpoints are `crate::http::bridge`. Both

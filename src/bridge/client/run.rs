@@ -345,11 +345,16 @@ fn handle(text: &str, core: &mut ClientCore, runner: &SinkRunner, summary: &mut 
         }
         Ok(ServerMessage::Execution(n)) => {
             let receipt = core.on_execution(&n);
+            // Starts the sink's write timing afresh for a new execution;
+            // reports it (the writes so far: the buffer's last frames are
+            // still to come) when one ends.
+            let writes = runner.take_write_timing();
             let mut fields = json!({"id": n.id, "state": n.state, "reason": n.reason});
             if let Some(r) = receipt {
                 fields["frames"] =
                     json!({"applied": r.applied, "dropped": r.dropped, "limited": r.limited});
                 fields["arrival"] = json!(r.timing());
+                fields["sink_writes"] = json!(writes);
                 fields["telemetry"] = json!(runner.telemetry());
                 fields["setpoint"] = json!(core.setpoint());
             }

@@ -19,11 +19,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use musculoplan_api::bridge::{SinkFrame, Telemetry};
+use musculoplan_api::bridge::{FrameSource, SinkFrame, Telemetry};
 use tokio::sync::{oneshot, watch};
 
 use super::{POLL_INTERVAL, Sink, SinkError};
 use crate::bridge::jitter::JitterBuffer;
+use crate::bridge::timing::{WriteTiming, WriteTimingSummary};
 
 /// Highest `SCHED_FIFO` priority accepted for the sink's thread (Linux's
 /// range is 1–99).
@@ -106,6 +107,10 @@ struct Shared {
     /// runner's spin before the old one.
     submits: AtomicU64,
     counters: SinkCounters,
+    /// The server's set-points' write instants against their `t`.
+    writes: std::sync::Mutex<WriteTiming>,
+    /// Origin of the write instants recorded in `writes`.
+    origin: std::time::Instant,
 }
 
 impl Shared {
@@ -153,6 +158,8 @@ impl SinkRunner {
             wake: std::sync::Condvar::new(),
             submits: AtomicU64::new(0),
             counters: SinkCounters::default(),
+            writes: std::sync::Mutex::new(WriteTiming::default()),
+            origin: std::time::Instant::now(),
         });
         let (tel_tx, telemetry) = watch::channel(sink.telemetry());
         let (done_tx, done) = oneshot::channel();
@@ -229,6 +236,14 @@ impl SinkRunner {
     /// Counters so far.
     pub fn stats(&self) -> SinkStats {
         self.shared.snapshot()
+    }
+
+    /// How faithfully the writes of the server's set-points reproduced the
+    /// stream's spacing since the last call (`None`: no interval yet);
+    /// starts afresh.
+    pub fn take_write_timing(&self) -> Option<WriteTimingSummary> {
+        let mut w = self.shared.writes.lock().unwrap_or_else(|p| p.into_inner());
+        std::mem::take(&mut *w).summary()
     }
 
     /// Writes what is buffered, flushes, stops the thread and returns the
@@ -344,11 +359,17 @@ fn run_sink(
             Next::Write(mut frame) => {
                 seq += 1;
                 frame.seq = seq;
+                let at = std::time::Instant::now();
                 let write = async { tokio::time::timeout(write_timeout, sink.send(&frame)).await };
                 let result = runtime.block_on(write).unwrap_or_else(|_| Err(timed_out()));
                 match result {
                     Ok(()) => {
                         counters.written.fetch_add(1, Ordering::Relaxed);
+                        if frame.source == FrameSource::Server {
+                            let written = at.duration_since(shared.origin).as_secs_f64();
+                            let mut w = shared.writes.lock().unwrap_or_else(|p| p.into_inner());
+                            w.record(frame.t, written);
+                        }
                     }
                     Err(e) => {
                         let n = counters.errors.fetch_add(1, Ordering::Relaxed);
