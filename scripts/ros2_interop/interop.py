@@ -187,6 +187,11 @@ def main():
         receipt = wait_for("the bridge's execution event", lambda: next(
             (e for e in events(bridge_log_path) if e["event"] == "execution"
              and e.get("id") == eid and "frames" in e), None), 10)
+        # The jitter buffer writes the last set-points up to its delay after
+        # they arrive; a shutdown before then would (rightly) discard them
+        # for the safe set-point.
+        wait_for("the sink to write the execution's last set-point",
+                 lambda: len(take()) >= 1 + end["frames_sent"], 10)
         t_executed = time.monotonic()
 
         bridge.send_signal(signal.SIGTERM)
