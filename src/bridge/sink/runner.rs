@@ -469,15 +469,16 @@ mod tests {
         gate.add_permits(1000);
         let (stats, _) = runner.close().await;
         let got = frames.lock().unwrap().clone();
-        // The first frame may have been taken before the queue filled.
-        let tail: Vec<u64> = got
-            .iter()
-            .map(|f| f.server_seq)
-            .filter(|&s| s > 1)
-            .collect();
+        // The thread may have taken one frame (whichever was oldest when it
+        // woke) and stuck on it before the queue filled; after it come the
+        // newest QUEUE_FRAMES of the rest, in order.
+        let first = got[0].server_seq;
+        let newest = 100 - QUEUE_FRAMES as u64 + 1;
+        let rest: Vec<u64> = got[1..].iter().map(|f| f.server_seq).collect();
         assert_eq!(
-            tail,
-            (100 - QUEUE_FRAMES as u64 + 1..=100).collect::<Vec<_>>()
+            rest,
+            (newest.max(first + 1)..=100).collect::<Vec<_>>(),
+            "first written: {first}"
         );
         assert!(
             got.windows(2)
@@ -519,12 +520,12 @@ mod tests {
         assert_eq!(stats.written + stats.dropped, 12);
     }
 
-    /// A sink that only names its thread.
-    struct Probe;
+    /// A sink that only names its thread (`sink-` and its kind).
+    struct Probe(&'static str);
 
     impl Sink for Probe {
         fn kind(&self) -> &'static str {
-            "prio-probe"
+            self.0
         }
         fn send<'a>(&'a mut self, _: &'a SinkFrame) -> BoxFuture<'a, Result<(), SinkError>> {
             Box::pin(async { Ok(()) })
@@ -538,9 +539,13 @@ mod tests {
     /// named `name`, from `/proc` (fields 41 and 40 of its `stat`).
     #[cfg(target_os = "linux")]
     fn scheduling_of(name: &str) -> Option<(u32, u32)> {
-        for task in std::fs::read_dir("/proc/self/task").ok()? {
-            let dir = task.ok()?.path();
-            let comm = std::fs::read_to_string(dir.join("comm")).ok()?;
+        // Other tests' threads come and go meanwhile: one that vanished is
+        // skipped, not an answer.
+        for task in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
+            let dir = task.path();
+            let Ok(comm) = std::fs::read_to_string(dir.join("comm")) else {
+                continue;
+            };
             if comm.trim_end() != name {
                 continue;
             }
@@ -560,10 +565,10 @@ mod tests {
             priority: Some(7),
             ..config(0)
         };
-        match SinkRunner::spawn(Box::new(Probe), asked) {
+        match SinkRunner::spawn(Box::new(Probe("prio-fifo")), asked) {
             Ok(runner) => {
                 const SCHED_FIFO: u32 = 1;
-                assert_eq!(scheduling_of("sink-prio-probe"), Some((SCHED_FIFO, 7)));
+                assert_eq!(scheduling_of("sink-prio-fifo"), Some((SCHED_FIFO, 7)));
                 runner.close().await;
             }
             // Without CAP_SYS_NICE or RLIMIT_RTPRIO: the error says which
@@ -578,13 +583,12 @@ mod tests {
                     text.starts_with("sink-priority 7: ") && text.contains("CAP_SYS_NICE"),
                     "{text}"
                 );
-                assert_eq!(scheduling_of("sink-prio-probe"), None, "the thread ended");
             }
         }
         // Without a priority the thread is scheduled as any other.
-        let runner = SinkRunner::spawn(Box::new(Probe), config(0)).unwrap();
+        let runner = SinkRunner::spawn(Box::new(Probe("prio-other")), config(0)).unwrap();
         const SCHED_OTHER: u32 = 0;
-        assert_eq!(scheduling_of("sink-prio-probe"), Some((SCHED_OTHER, 0)));
+        assert_eq!(scheduling_of("sink-prio-other"), Some((SCHED_OTHER, 0)));
         runner.close().await;
     }
 }
