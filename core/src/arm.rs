@@ -17,11 +17,11 @@ pub const REACH_MARGIN: f64 = 1e-3;
 /// Physical parameters of one link (Table 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Link {
-    /// Mass `m` [kg].
+    /// Mass `m` \[kg\].
     pub mass: f64,
-    /// Length `l` [m].
+    /// Length `l` \[m\].
     pub length: f64,
-    /// Distance `lg` of the centre of gravity from the proximal joint [m].
+    /// Distance `lg` of the centre of gravity from the proximal joint \[m\].
     pub com: f64,
     /// Moment of inertia `I` about the centre of gravity [kg m²].
     pub inertia: f64,

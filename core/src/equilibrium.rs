@@ -46,9 +46,9 @@ fn positive_definite(k: &Matrix2<f64>) -> bool {
 /// A rest point `θ*` of a constant tension: `W(θ*) v = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RestPoint {
-    /// `θ*` [rad].
+    /// `θ*` \[rad\].
     pub theta: Vector2<f64>,
-    /// Its end point, forward kinematics of `θ*` [m].
+    /// Its end point, forward kinematics of `θ*` \[m\].
     pub point: Vector2<f64>,
     /// `K(θ*)` [N m/rad].
     pub stiffness: Matrix2<f64>,

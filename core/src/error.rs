@@ -34,19 +34,19 @@ pub enum ModelError {
         point[0], point[1]
     )]
     Unreachable {
-        /// The point [m].
+        /// The point \[m\].
         point: [f64; 2],
-        /// Its distance from the shoulder [m].
+        /// Its distance from the shoulder \[m\].
         radius: f64,
-        /// Smallest admissible distance [m].
+        /// Smallest admissible distance \[m\].
         inner: f64,
-        /// Largest admissible distance [m].
+        /// Largest admissible distance \[m\].
         outer: f64,
     },
     /// The end-point Jacobian is singular at this pose.
     #[error("the arm is singular at θ = [{}, {}]", theta[0], theta[1])]
     Singular {
-        /// The pose [rad].
+        /// The pose \[rad\].
         theta: [f64; 2],
     },
     /// A muscle's attachment violates the arrangement's rules.
@@ -63,9 +63,9 @@ pub enum ModelError {
         theta[0], theta[1]
     )]
     RankDeficient {
-        /// The pose [rad].
+        /// The pose \[rad\].
         theta: [f64; 2],
-        /// Smallest singular value of `W` [m].
+        /// Smallest singular value of `W` \[m\].
         sigma_min: f64,
     },
 }

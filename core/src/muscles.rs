@@ -16,7 +16,7 @@ use crate::error::ModelError;
 /// `W(θ)`: 2 joints × 6 muscles.
 pub type Matrix2x6 = SMatrix<f64, 2, 6>;
 
-/// Shortest muscle we accept [m]: a zero-length wire has no pull direction.
+/// Shortest muscle we accept \[m\]: a zero-length wire has no pull direction.
 pub const MIN_LENGTH: f64 = 1e-4;
 
 /// Number of attachment coordinates: four per muscle (origin x, y and
@@ -25,7 +25,7 @@ pub const ATTACHMENT_COORDINATES: usize = 24;
 
 /// The attachment coordinates of an arrangement, muscle j in entries
 /// `4j..4j+4`: origin x, origin y, insertion x, insertion y, each in its
-/// body's frame [m] (the order [`Arrangement::moment_arm_gradients`]
+/// body's frame \[m\] (the order [`Arrangement::moment_arm_gradients`]
 /// differentiates in).
 pub type Coordinates = SVector<f64, ATTACHMENT_COORDINATES>;
 
@@ -37,7 +37,7 @@ pub fn coordinate_name(i: usize) -> String {
     format!("m{}.{end}.{axis}", i / 4 + 1)
 }
 
-/// Largest attachment coordinate we accept [m]; anything larger is a unit
+/// Largest attachment coordinate we accept \[m\]; anything larger is a unit
 /// mistake (millimetres sent as metres), not a rig.
 pub const MAX_COORDINATE: f64 = 10.0;
 
@@ -69,7 +69,7 @@ impl Body {
 pub struct Attachment {
     /// The body the point is fixed on.
     pub body: Body,
-    /// Coordinates in that body's frame [m].
+    /// Coordinates in that body's frame \[m\].
     pub at: Vector2<f64>,
 }
 
@@ -359,7 +359,7 @@ impl Arrangement {
     }
 
     /// World positions `(origin, insertion)` of each muscle's two
-    /// attachment points at pose `theta`, m1..m6 [m]: the straight wire of
+    /// attachment points at pose `theta`, m1..m6 \[m\]: the straight wire of
     /// Eq. (1) runs between them (for drawing the arm, Fig. 1).
     pub fn endpoints(&self, arm: &Arm, theta: &Vector2<f64>) -> [(Vector2<f64>, Vector2<f64>); 6] {
         let f = Frames::new(arm, &Pose::new(theta));

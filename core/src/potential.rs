@@ -47,7 +47,7 @@ impl<'a> PotentialField<'a> {
         }
     }
 
-    /// `P(θ)`, Eq. (14) [J].
+    /// `P(θ)`, Eq. (14) \[J\].
     pub fn at(&self, theta: &Vector2<f64>) -> f64 {
         (self.muscles.lengths(self.arm, theta) - self.q_goal).dot(&self.v)
     }

@@ -8,7 +8,7 @@ use musculoplan_api::{
 use crate::error::{Error, ErrorCode};
 use crate::planner;
 
-/// Table 3: goal name, position [m] and arrival time `T` [s], from the
+/// Table 3: goal name, position \[m\] and arrival time `T` \[s\], from the
 /// initial position `[−0.2, 0.3]`.
 pub const TABLE3: [(&str, [f64; 2], f64); 8] = [
     ("a", [-0.094, 0.406], 1.0),
@@ -83,7 +83,7 @@ pub struct Comparison {
     pub tracking_quintic: Result<PlanResponse, Error>,
 }
 
-/// Horizon used for the comparisons [s]: long enough for the conventional
+/// Horizon used for the comparisons \[s\]: long enough for the conventional
 /// input's slow settling (docs/model.md §6: up to ≈ 3.4 s).
 pub const COMPARISON_HORIZON: f64 = 10.0;
 

@@ -13,11 +13,11 @@ use crate::error::ModelError;
 /// 6σ⁵` (Flash & Hogan 1985), whose acceleration also vanishes at both ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DesiredPath {
-    /// Initial position `x0` [m].
+    /// Initial position `x0` \[m\].
     pub start: Vector2<f64>,
-    /// Desired position `xf` [m].
+    /// Desired position `xf` \[m\].
     pub goal: Vector2<f64>,
-    /// Arrival time `T` [s] (> 0).
+    /// Arrival time `T` \[s\] (> 0).
     pub arrival_time: f64,
     /// The time profile `s(σ)`.
     pub shape: PathShape,
@@ -37,11 +37,11 @@ fn quintic(sg: f64) -> (f64, f64, f64) {
 /// torque `τ_d(x_i)` (Eqs. 23, 26).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// `t_i = iT/n` [s].
+    /// `t_i = iT/n` \[s\].
     pub t: f64,
-    /// `x_i` [m].
+    /// `x_i` \[m\].
     pub x: Vector2<f64>,
-    /// `θ_d(t_i)` [rad].
+    /// `θ_d(t_i)` \[rad\].
     pub theta: Vector2<f64>,
     /// `θ̇_d(t_i)` [rad/s].
     pub theta_dot: Vector2<f64>,

@@ -17,7 +17,7 @@
 //! interpolation, sampled on whole ticks so that the frames hit the
 //! instants and the step at `T` exactly), the command's terminal tension is
 //! held for `hold` seconds after `T`, and the release starts from it. The
-//! command must pass [`command::check`](super::command::check) first: its
+//! command must pass [`command::check`] first: its
 //! own changes are the plan, so one the slew limit would cut is refused,
 //! never smoothed.
 //!
@@ -250,7 +250,7 @@ impl Profile {
     /// `limits`. The target and start must lie within the limits (a target
     /// outside is refused, not clamped: clamping would move the equilibrium
     /// the plan computed); a command must pass
-    /// [`command::check`](super::command::check).
+    /// [`command::check`].
     pub fn new(limits: Limits, spec: &ProfileSpec) -> Result<Profile, ProfileError> {
         if !spec.rate_hz.is_finite() {
             return Err(ProfileError::NotFinite { what: "rate_hz" });

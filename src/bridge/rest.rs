@@ -24,23 +24,23 @@ pub struct RestSettings {
     /// Readings averaged per pose (at least 1).
     pub samples: usize,
     /// Time after reaching the tension at which the pose is taken even
-    /// if the rig is not at rest [s].
+    /// if the rig is not at rest \[s\].
     pub settle: f64,
 }
 
 /// A measured pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
-    /// Mean joint angles [rad].
+    /// Mean joint angles \[rad\].
     pub joints: [f64; 2],
-    /// Mean end point [m].
+    /// Mean end point \[m\].
     pub point: [f64; 2],
     /// Readings averaged.
     pub samples: usize,
     /// Whether every averaged reading was still, after
     /// [`STILL_READINGS`] still ones.
     pub at_rest: bool,
-    /// Time of the first averaged reading, from reaching the tension [s].
+    /// Time of the first averaged reading, from reaching the tension \[s\].
     pub settle_time: f64,
 }
 

@@ -86,11 +86,11 @@ pub struct ServeArgs {
     /// Requests that may wait for a worker before the server answers 503.
     #[arg(long, env = "MUSCULOPLAN_QUEUE", default_value_t = Config::DEFAULT_QUEUE)]
     pub queue: usize,
-    /// Compute time limit per request, queueing included (504 beyond it) [ms].
+    /// Compute time limit per request, queueing included (504 beyond it), in ms.
     #[arg(long = "timeout-ms", env = "MUSCULOPLAN_TIMEOUT_MS", default_value_t = 30_000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub timeout_ms: u64,
-    /// Largest accepted request body (413 beyond it) [bytes].
+    /// Largest accepted request body (413 beyond it), in bytes.
     #[arg(long, env = "MUSCULOPLAN_BODY_LIMIT", default_value_t = Config::DEFAULT_BODY_LIMIT)]
     pub body_limit: usize,
     /// Log format (the filter is `RUST_LOG`, default `info`).
@@ -124,20 +124,20 @@ pub struct ServeArgs {
     /// directory, so a server run from a checkout leaves nothing in it.
     #[arg(long, env = "MUSCULOPLAN_JOURNAL")]
     pub journal: Option<std::path::PathBuf>,
-    /// Highest tension the bridge ever streams, whatever a rig declares [N].
+    /// Highest tension the bridge ever streams, whatever a rig declares, in N.
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_TENSION", default_value_t = 1000.0)]
     pub bridge_max_tension: f64,
     /// Fastest slew the bridge ever streams, whatever a rig declares [N/s].
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_MAX_SLEW", default_value_t = 5000.0)]
     pub bridge_max_slew: f64,
-    /// Heartbeat interval of bridge sessions, both ways [ms] (10..=5000).
+    /// Heartbeat interval of bridge sessions, both ways, in ms (10..=5000).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_HEARTBEAT_MS", default_value_t = 100)]
     pub bridge_heartbeat_ms: u64,
     /// Silence after which a controller PC is given up and its execution
-    /// aborted [ms] (at least two heartbeats, at most 60000).
+    /// aborted, in ms (at least two heartbeats, at most 60000).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_SILENCE_MS", default_value_t = 500)]
     pub bridge_silence_ms: u64,
-    /// Time a new bridge connection has to say hello [ms] (100..=60000).
+    /// Time a new bridge connection has to say hello, in ms (100..=60000).
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_HELLO_MS", default_value_t = 2000)]
     pub bridge_hello_ms: u64,
     /// Journal retention by age: finished executions older than this are
@@ -240,7 +240,7 @@ pub struct Config {
     pub queue: usize,
     /// Compute limit per request, queueing included.
     pub compute_timeout: Duration,
-    /// Largest request body [bytes].
+    /// Largest request body, in bytes.
     pub body_limit: usize,
 }
 

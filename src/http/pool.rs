@@ -42,7 +42,7 @@ pub enum PoolError {
     /// Waiting plus computing took longer than the limit.
     #[error("the computation did not finish within {limit_ms} ms")]
     Timeout {
-        /// The limit [ms].
+        /// The limit \[ms\].
         limit_ms: u128,
     },
     /// The job panicked (a bug; the payload is logged by the caller).

@@ -263,7 +263,7 @@ pub struct Comparison {
 const METHODS: [Method; 3] = [Method::Shaped, Method::Conventional, Method::Tracking];
 
 /// Longest side of the potential grid a figure evaluates when the request
-/// gives none [cells]; also the cap per axis on a grid it does give, so a
+/// gives none \[cells\]; also the cap per axis on a grid it does give, so a
 /// figure stays a few hundred kilobytes at most.
 pub const MAX_PLOT_GRID: u32 = 120;
 
@@ -411,7 +411,7 @@ fn colour(m: Method) -> (u8, u8, u8) {
 
 /// The potential grid of a figure whose request gives none: the box around
 /// start and goal, padded by 40% of their distance (at least 8 cm) so a
-/// bulging path stays inside, at [`DEFAULT_GRID_POINTS`] points along its
+/// bulging path stays inside, at `DEFAULT_GRID_POINTS` (80) points along its
 /// longer side.
 pub fn default_grid(start: [f64; 2], goal: [f64; 2]) -> GridSpec {
     let dist = ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt();

@@ -256,9 +256,9 @@ fn failure_note(c: &Cloud<'_>, samples: u32) -> Option<String> {
 }
 
 /// The study drawn: (a) every simulated plant's end point relative to the
-/// goal [mm], one marker shape and colour per method, with the linearised
+/// goal \[mm\], one marker shape and colour per method, with the linearised
 /// 1-σ circle of radius `drift_per_mm × σ_attachment` when the attachment
-/// σ is positive; (b) the empirical distribution of the final error [mm]
+/// σ is positive; (b) the empirical distribution of the final error \[mm\]
 /// per method with the report's p50 and p90 marked. `req` is the request
 /// the study ran (its goal, perturbation and horizon); the report must
 /// hold its sample records. A method whose every plant failed is named in

@@ -27,7 +27,7 @@ use crate::robustness::sampling::Rng;
 pub const DRAWS_PER_CANDIDATE: usize = 50;
 
 /// How far inside the reachable annulus a candidate's rest pose must lie
-/// [m], beyond the inverse kinematics' own 1 mm: a rig 1 mm off its model
+/// \[m\], beyond the inverse kinematics' own 1 mm: a rig 1 mm off its model
 /// rests some 20–30 mm from the predicted pose (docs/model.md §19), and a
 /// pose closer to the rim may end on it, where the arm is singular and a
 /// measured point has no inverse kinematics.
@@ -37,7 +37,7 @@ pub const RIM_CLEARANCE: f64 = 0.025;
 /// (as for a conventional `k_e`, docs/model.md §9).
 const BOUND_TOLERANCE: f64 = 1e-9;
 
-/// A task-space box [m].
+/// A task-space box \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Region {
     /// `[x_min, x_max]`.
@@ -62,9 +62,9 @@ pub struct DesignOptions {
     pub count: usize,
     /// Valid candidates to choose them from.
     pub candidates: usize,
-    /// Lower bound of each tension [N].
+    /// Lower bound of each tension \[N\].
     pub lower: Vector6<f64>,
-    /// Upper bound of each tension [N].
+    /// Upper bound of each tension \[N\].
     pub upper: Vector6<f64>,
     /// Where the rest poses must lie.
     pub region: Region,
@@ -74,18 +74,18 @@ pub struct DesignOptions {
     pub min_stiffness: f64,
     /// How the poses will be measured.
     pub noise: PoseNoise,
-    /// σ of the prior on each coordinate [m].
+    /// σ of the prior on each coordinate \[m\].
     pub prior_sigma: f64,
 }
 
 /// A tension and its rest pose on the nominal model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Candidate {
-    /// `v` [N].
+    /// `v` \[N\].
     pub tension: Vector6<f64>,
-    /// Its rest pose `θ` [rad].
+    /// Its rest pose `θ` \[rad\].
     pub theta: Vector2<f64>,
-    /// The rest pose's end point [m].
+    /// The rest pose's end point \[m\].
     pub point: Vector2<f64>,
 }
 
@@ -94,7 +94,7 @@ pub struct Candidate {
 pub struct Design {
     /// Most informative first: each adds the most to those before it.
     pub chosen: Vec<Candidate>,
-    /// Posterior σ of each coordinate a fit of their rest poses would have [m].
+    /// Posterior σ of each coordinate a fit of their rest poses would have \[m\].
     pub predicted_std: Coordinates,
     /// Valid candidates they were chosen from.
     pub candidates: usize,
@@ -170,7 +170,7 @@ fn rows(
         .collect()
 }
 
-/// Posterior σ of each coordinate [m] that a fit of measurements of these
+/// Posterior σ of each coordinate \[m\] that a fit of measurements of these
 /// rest poses (with `noise`) and the prior would have, to first order.
 pub fn predicted_std(
     model: &Model,

@@ -46,9 +46,9 @@ pub const REWEIGHT_TOLERANCE: f64 = 0.01;
 /// How a rest pose was measured.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Observed {
-    /// Joint angles `θ` [rad].
+    /// Joint angles `θ` \[rad\].
     Joints(Vector2<f64>),
-    /// End point `x` [m], converted to joints by the model's inverse
+    /// End point `x` \[m\], converted to joints by the model's inverse
     /// kinematics on its elbow branch (link lengths as in the model).
     Point(Vector2<f64>),
 }
@@ -56,7 +56,7 @@ pub enum Observed {
 /// One rest pose: the tension applied and the pose measured at rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
-    /// `v_m` [N], finite and ≥ 0.
+    /// `v_m` \[N\], finite and ≥ 0.
     pub tension: Vector6<f64>,
     /// The measured pose.
     pub pose: Observed,
@@ -66,16 +66,16 @@ pub struct Measurement {
 /// measurements use must have one.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Noise {
-    /// σ of each joint angle [rad].
+    /// σ of each joint angle \[rad\].
     pub joints: Option<f64>,
-    /// σ of each end-point coordinate [m].
+    /// σ of each end-point coordinate \[m\].
     pub point: Option<f64>,
 }
 
 /// Settings of a fit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitOptions {
-    /// σ of the prior on each coordinate about the nominal one [m].
+    /// σ of the prior on each coordinate about the nominal one \[m\].
     pub prior_sigma: f64,
     /// The measurement noise.
     pub noise: Noise,
@@ -110,7 +110,7 @@ pub enum Unusable {
     /// saddle or maximum of the potential.
     #[error("the rest point near the measured pose, θ = [{:.6}, {:.6}], is not stable", .theta[0], .theta[1])]
     Saddle {
-        /// The rest point [rad].
+        /// The rest point \[rad\].
         theta: [f64; 2],
     },
 }
@@ -120,8 +120,8 @@ pub enum Unusable {
 pub struct Residual {
     /// `W(θ_m) v_m` on the fitted model [N m].
     pub torque: Vector2<f64>,
-    /// Predicted rest pose minus measured, as joints [rad] and as end
-    /// points [m]; `None` when the fitted model has no stable rest point
+    /// Predicted rest pose minus measured, as joints \[rad\] and as end
+    /// points \[m\]; `None` when the fitted model has no stable rest point
     /// near the measured pose.
     pub pose: Option<(Vector2<f64>, Vector2<f64>)>,
 }
@@ -131,7 +131,7 @@ pub struct Residual {
 pub struct Fit {
     /// The fitted arrangement (names and bodies of the nominal one).
     pub muscles: Arrangement,
-    /// Posterior σ of each coordinate [m] (prior included).
+    /// Posterior σ of each coordinate \[m\] (prior included).
     pub std: Coordinates,
     /// Singular values of the whitened Jacobian of the usable measurements,
     /// without the prior, descending [1/m].

@@ -23,7 +23,7 @@ pub fn stack(rows: &[SMatrix<f64, 2, ATTACHMENT_COORDINATES>]) -> DMatrix<f64> {
     j
 }
 
-/// Posterior σ of each coordinate [m]: the square roots of the diagonal of
+/// Posterior σ of each coordinate \[m\]: the square roots of the diagonal of
 /// `(JᵀJ + I/σ_p²)⁻¹`, from the triangular factor of `[J; I/σ_p]` (never
 /// forming `JᵀJ`, whose condition number is the square of `J`'s).
 pub fn posterior_std(jacobian: &DMatrix<f64>, prior_sigma: f64) -> Coordinates {

@@ -23,9 +23,9 @@ use crate::muscles::Arrangement;
 /// How a pose is measured, with the standard deviation of the noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PoseNoise {
-    /// Joint angles with independent errors of σ [rad] each.
+    /// Joint angles with independent errors of σ \[rad\] each.
     Joints(f64),
-    /// End point with independent errors of σ [m] per coordinate; as joints,
+    /// End point with independent errors of σ \[m\] per coordinate; as joints,
     /// `Σθ = σ² J⁻¹ J⁻ᵀ` (Eq. 7).
     Point(f64),
 }
@@ -35,9 +35,9 @@ pub enum PoseNoise {
 /// (`calibration::fit` refreshes it between passes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Balance {
-    /// The measured pose `θ_m` [rad].
+    /// The measured pose `θ_m` \[rad\].
     pub theta: Vector2<f64>,
-    /// The tension applied `v_m` [N].
+    /// The tension applied `v_m` \[N\].
     pub tension: Vector6<f64>,
     /// `A` with `Aᵀ A = (K Σθ Kᵀ)⁻¹` [1/(N m)]: `K⁻¹/σ` for joints,
     /// `J K⁻¹/σ` for a point.

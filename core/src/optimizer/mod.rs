@@ -328,9 +328,9 @@ pub enum OptimizerError {
     InvertedBounds {
         /// 0-based muscle index.
         muscle: usize,
-        /// Its lower bound [N].
+        /// Its lower bound \[N\].
         lower: f64,
-        /// Its upper bound [N].
+        /// Its upper bound \[N\].
         upper: f64,
     },
     /// `BᵀB ≠ I`.
@@ -355,9 +355,9 @@ pub enum OptimizerError {
          (lower = {lower:?} N, upper = {upper:?} N)"
     )]
     Infeasible {
-        /// Lower bounds [N].
+        /// Lower bounds \[N\].
         lower: [f64; 6],
-        /// Upper bounds [N].
+        /// Upper bounds \[N\].
         upper: [f64; 6],
     },
     /// A solver option is out of range.
@@ -413,9 +413,9 @@ pub enum OptimizerError {
     StiffnessInfeasible {
         /// The requested `k_min` [N·m/rad].
         min_eigenvalue: f64,
-        /// Lower bounds [N].
+        /// Lower bounds \[N\].
         lower: [f64; 6],
-        /// Upper bounds [N].
+        /// Upper bounds \[N\].
         upper: [f64; 6],
     },
     /// A [`DriftBound`] entry is out of range.
@@ -438,9 +438,9 @@ pub enum OptimizerError {
     DriftInfeasible {
         /// The bound `c` [rad/m].
         max_ratio: f64,
-        /// Lower bounds [N].
+        /// Lower bounds \[N\].
         lower: [f64; 6],
-        /// Upper bounds [N].
+        /// Upper bounds \[N\].
         upper: [f64; 6],
     },
     /// Nelder–Mead's repaired iterate still exceeds the drift bound.
@@ -471,9 +471,9 @@ pub enum OptimizerError {
          (> {tolerance:e} N) after feasibility repair"
     )]
     RepairFailed {
-        /// Remaining violation [N].
+        /// Remaining violation \[N\].
         violation: f64,
-        /// Accepted violation [N].
+        /// Accepted violation \[N\].
         tolerance: f64,
     },
 }

@@ -307,11 +307,11 @@ fn nelder_mead(
 /// The final iterate is repaired into the box (and up to the stiffness) if it
 /// violates a bound (minimum norm correction in `z`, so `N v = v` still holds)
 /// and the repair is reported in [`Solution::repaired`]; a violation above
-/// [`REPAIR_TOLERANCE`] after repair is [`OptimizerError::RepairFailed`], a
-/// stiffness shortfall above [`STIFFNESS_REPAIR_TOLERANCE`] is
+/// `REPAIR_TOLERANCE` after repair is [`OptimizerError::RepairFailed`], a
+/// stiffness shortfall above `STIFFNESS_REPAIR_TOLERANCE` is
 /// [`OptimizerError::StiffnessRepairFailed`] (NM has no infeasibility
 /// certificate, so an unreachable `k_min` also ends there), a drift ratio
-/// above the bound by more than [`DRIFT_REPAIR_TOLERANCE`] of it is
+/// above the bound by more than `DRIFT_REPAIR_TOLERANCE` of it is
 /// [`OptimizerError::DriftRepairFailed`]. `iterations` counts outer
 /// iterations, `evaluations` objective calls; `gap` is `None` (no certificate).
 pub fn solve_nelder_mead(

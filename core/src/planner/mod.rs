@@ -34,18 +34,18 @@ pub use model::{Model, defaults};
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
 pub const MAX_SAMPLES: u32 = 1000;
-/// Shortest arrival time `T` [s] (the documented minimum): the computed
+/// Shortest arrival time `T` \[s\] (the documented minimum): the computed
 /// torques of Eq. (26) grow as 1/T², and below this they leave the range
 /// where Eq. (17) can be evaluated (at T ≈ 1e-104 s they overflow).
 pub const MIN_ARRIVAL_TIME: f64 = 1e-3;
-/// Longest arrival time `T` [s].
+/// Longest arrival time `T` \[s\].
 pub const MAX_ARRIVAL_TIME: f64 = 60.0;
 /// Largest `max_sensitivity.absolute` [m per mm]: a metre of drift per mm
 /// of error bounds nothing, so a larger value is a unit mistake.
 pub const MAX_SENSITIVITY_ABSOLUTE: f64 = 1.0;
 /// Largest `max_sensitivity.relative` (times the conventional tension's).
 pub const MAX_SENSITIVITY_RELATIVE: f64 = 1000.0;
-/// Largest tension bound accepted [N]: far above any wire rig, it only
+/// Largest tension bound accepted \[N\]: far above any wire rig, it only
 /// catches unit mistakes and keeps the optimiser well scaled.
 pub const MAX_TENSION: f64 = 1e6;
 
@@ -372,10 +372,10 @@ fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> {
     ))
 }
 
-/// Fixed RK4 step [s] of `"integrator": "rk4"` (docs/model.md §14's comparison).
+/// Fixed RK4 step \[s\] of `"integrator": "rk4"` (docs/model.md §14's comparison).
 pub const RK4_STEP: f64 = 1e-4;
 
-/// End-point distance to the goal [m] within which a run counts as converged.
+/// End-point distance to the goal \[m\] within which a run counts as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 1e-3;
 
 /// End-point speed [m/s] at the end of the run below which the arm counts as
@@ -384,7 +384,7 @@ pub const CONVERGENCE_TOLERANCE: f64 = 1e-3;
 /// away afterwards.
 pub const REST_SPEED: f64 = 1e-3;
 
-/// Coarsest time step [s] on which the metrics are measured, whatever the
+/// Coarsest time step \[s\] on which the metrics are measured, whatever the
 /// output step: a 0.5 s output grid read the bulge as 13 mm (23 mm at 1 ms)
 /// and the peak speed as 0.30 m/s (1.25 m/s). The simulation is sampled at
 /// `dt / m` with `m = ⌊dt / METRIC_DT⌋` (so 1–2 ms), the response keeps every
@@ -822,7 +822,7 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
 pub struct PlanRun {
     /// The metrics, as [`plan`] reports them for that plant.
     pub metrics: Metrics,
-    /// The end point at the end of the run [m], the last sample of the
+    /// The end point at the end of the run \[m\], the last sample of the
     /// simulation [`plan`] would report: where the arm came to rest (or
     /// was when the horizon ended). `metrics.final_error` is its distance
     /// to the goal; a study keeps this instead of the whole trace.

@@ -2,7 +2,7 @@
 //! whose arrangement and inertias differ from the model's.
 //!
 //! - [`sampling`]: the seeded generator, random plants and percentiles;
-//! - [`study`]: the Monte Carlo study of `POST /v1/robustness`.
+//! - [`study()`]: the Monte Carlo study of `POST /v1/robustness`.
 
 pub mod sampling;
 pub mod study;

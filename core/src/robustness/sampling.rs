@@ -48,7 +48,7 @@ impl Rng {
 /// Standard deviations of the errors a real rig has against its model.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Perturbation {
-    /// Each attachment coordinate (origin and insertion, x and y) [m].
+    /// Each attachment coordinate (origin and insertion, x and y) \[m\].
     pub attachment: f64,
     /// Link masses, relative (0.1 = 10 %).
     pub mass: f64,
@@ -56,7 +56,7 @@ pub struct Perturbation {
     pub inertia: f64,
     /// Joint viscosities, relative.
     pub viscosity: f64,
-    /// Link lengths [m]; the centre of gravity keeps its fraction of the length.
+    /// Link lengths \[m\]; the centre of gravity keeps its fraction of the length.
     pub length: f64,
 }
 

@@ -17,7 +17,7 @@ use crate::planner::{self, Model, PlanRun};
 pub const MAX_STUDY_SAMPLES: u32 = 5_000;
 
 /// Most simulated time one study may ask for, `samples × methods ×
-/// duration` [s]: 5,000 plants × 2 methods × 5 s. A 60 s horizon therefore
+/// duration` \[s\]: 5,000 plants × 2 methods × 5 s. A 60 s horizon therefore
 /// allows about 830 plants; beyond, the request is refused before any work.
 pub const MAX_SIMULATED_SECONDS: f64 = 50_000.0;
 

@@ -9,11 +9,11 @@ use nalgebra::Vector6;
 /// under.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TensionCommand {
-    /// Command instants [s].
+    /// Command instants \[s\].
     pub t: Vec<f64>,
-    /// The tension at each instant [N].
+    /// The tension at each instant \[N\].
     pub tension: Vec<Vector6<f64>>,
-    /// The constant tension from `T` on [N].
+    /// The constant tension from `T` on \[N\].
     pub terminal: Vector6<f64>,
 }
 

@@ -30,26 +30,26 @@ pub const RESIDUAL_SLACK: f64 = 1e-7;
 /// One instant's problem.
 #[derive(Debug, Clone, Copy)]
 pub struct InstantProblem {
-    /// `W(θ_k)` [m].
+    /// `W(θ_k)` \[m\].
     pub w: Matrix2x6,
     /// `τ_k` [N m].
     pub torque: Vector2<f64>,
     /// `∇²q_j(θ_k)` [m/rad].
     pub hessians: [Matrix2<f64>; 6],
-    /// Lower and upper tension bounds [N].
+    /// Lower and upper tension bounds \[N\].
     pub lower: Vector6<f64>,
-    /// Upper bounds [N].
+    /// Upper bounds \[N\].
     pub upper: Vector6<f64>,
     /// The stiffness floor `k_min` [N m/rad], if any.
     pub min_stiffness: Option<f64>,
-    /// The reference tension `r` [N].
+    /// The reference tension `r` \[N\].
     pub reference: Vector6<f64>,
 }
 
 /// One instant's answer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InstantTension {
-    /// `α_k` [N].
+    /// `α_k` \[N\].
     pub tension: Vector6<f64>,
     /// `‖W(θ_k) α_k − τ_k‖` [N m].
     pub residual: f64,

@@ -28,11 +28,11 @@ use crate::muscles::Arrangement;
 use crate::trajectory::DesiredPath;
 use instant::{InstantError, InstantProblem};
 
-/// Shortest command step [s].
+/// Shortest command step \[s\].
 pub const MIN_COMMAND_DT: f64 = 1e-3;
-/// Longest command step [s].
+/// Longest command step \[s\].
 pub const MAX_COMMAND_DT: f64 = 0.1;
-/// Default command step [s].
+/// Default command step \[s\].
 pub const DEFAULT_COMMAND_DT: f64 = 0.01;
 /// Residual [N m] above which an instant with a tension at a bound counts
 /// as saturated.
@@ -45,15 +45,15 @@ pub struct TrackingSpec<'a> {
     pub path: &'a DesiredPath,
     /// Its inverse-kinematics branch.
     pub branch: ElbowBranch,
-    /// Command step `Δ` [s], validated by the caller.
+    /// Command step `Δ` \[s\], validated by the caller.
     pub command_dt: f64,
-    /// Tension bounds [N].
+    /// Tension bounds \[N\].
     pub lower: Vector6<f64>,
-    /// Upper bounds [N].
+    /// Upper bounds \[N\].
     pub upper: Vector6<f64>,
     /// The stiffness floor of every instant [N m/rad], if any.
     pub min_stiffness: Option<f64>,
-    /// The terminal tension `v_f`, also every instant's reference [N].
+    /// The terminal tension `v_f`, also every instant's reference \[N\].
     pub terminal: Vector6<f64>,
 }
 
@@ -75,7 +75,7 @@ pub enum TrackingError {
     /// The desired path leaves the workspace at an instant.
     #[error("at t = {t} s: {source}")]
     Path {
-        /// The instant [s].
+        /// The instant \[s\].
         t: f64,
         /// Why.
         source: ModelError,
@@ -83,7 +83,7 @@ pub enum TrackingError {
     /// An instant has no tension.
     #[error("at t = {t} s: {source}")]
     Instant {
-        /// The instant [s].
+        /// The instant \[s\].
         t: f64,
         /// Why.
         source: InstantError,
@@ -108,7 +108,7 @@ pub fn instants(arrival_time: f64, command_dt: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Distance to a bound [N] within which a tension counts as at the bound:
+/// Distance to a bound \[N\] within which a tension counts as at the bound:
 /// the cone solver's answers stop about 1e-8 N inside the box.
 pub const AT_BOUND: f64 = 1e-6;
 

@@ -7,7 +7,8 @@
 //! frame to the sink. It trusts nothing it receives:
 //! - frames must arrive with increasing `seq` (duplicates and out-of-order
 //!   frames are dropped) and be finite;
-//! - every set-point passes the bridge's own [`SlewBudget`] (clamp into the
+//! - every set-point passes the bridge's own
+//!   [`SlewBudget`](crate::bridge::safety::SlewBudget) (clamp into the
 //!   rig's limits, slew limit against wall-clock time as a token bucket of
 //!   [`MAX_FRAME_DT`], so that jitter does not make the rig lag and a burst
 //!   after a pause cannot step);

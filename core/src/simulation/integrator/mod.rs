@@ -6,10 +6,10 @@
 //!   Dormand and Prince (order 5 with an embedded order-4 error estimate, FSAL),
 //!   with Hairer's PI step-size controller and Shampine's 4th-order continuous
 //!   extension, so that output samples land exactly on the requested grid
-//!   without constraining the step sizes ([`dormand_prince`]);
+//!   without constraining the step sizes (`dormand_prince`);
 //! * [`Integrator::Rk4`] — classical fixed-step Runge–Kutta, resampled to the
 //!   output grid by cubic Hermite interpolation, kept as an independent second
-//!   solver for cross-checks ([`rk4`]).
+//!   solver for cross-checks (`rk4`).
 //!
 //! This file holds what both share: the limits and options, their
 //! validation in [`integrate`], the output grid and the error type. Every
