@@ -326,6 +326,15 @@ fn from_json<T: serde::de::DeserializeOwned>(id: u64, json: &str) -> Result<T, J
     })
 }
 
+/// The `(id, status)` rows `sql` selects: what a crash left unfinished.
+fn unfinished(conn: &Connection, sql: &str) -> rusqlite::Result<Vec<(i64, String)>> {
+    let mut stmt = conn.prepare(sql)?;
+    let rows = stmt
+        .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
+        .collect();
+    rows
+}
+
 impl Journal {
     /// Opens (creating if needed) the journal and starts its writer task
     /// (which ends when the last handle drops; [`Journal::flush`] waits
@@ -352,33 +361,23 @@ impl Journal {
             conn.execute_batch(SCHEMA)?;
             migrate(&conn)?;
             // Recover from a crash: nothing streams any more.
-            let mut stmt = conn.prepare(
+            let stale = unfinished(
+                &conn,
                 "SELECT id, status FROM executions WHERE state IN ('pending', 'running')",
             )?;
-            let stale: Vec<(i64, String)> = stmt
-                .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
-                .collect::<Result<_, _>>()?;
-            drop(stmt);
             for (id, json) in stale {
                 let mut s: ExecutionStatus = from_json(id as u64, &json)?;
                 s.state = ExecutionState::Aborted;
                 s.reason = Some("server restarted during the execution".into());
-                let json = serde_json::to_string(&s).map_err(|e| JournalError::Corrupt {
-                    id: s.id,
-                    reason: e.to_string(),
-                })?;
                 conn.execute(
                     "UPDATE executions SET state = 'aborted', reason = ?1, status = ?2 WHERE id = ?3",
-                    params![s.reason, json, id],
+                    params![s.reason, to_json(s.id, &s)?, id],
                 )?;
             }
-            let mut stmt = conn.prepare(
+            let stale = unfinished(
+                &conn,
                 "SELECT id, status FROM calibrations WHERE state IN ('pending', 'measuring', 'fitting')",
             )?;
-            let stale: Vec<(i64, String)> = stmt
-                .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
-                .collect::<Result<_, _>>()?;
-            drop(stmt);
             for (id, json) in stale {
                 let mut s: CalibrationRunStatus = from_json(id as u64, &json)?;
                 s.state = CalibrationState::Aborted;
