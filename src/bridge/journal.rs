@@ -329,10 +329,8 @@ fn from_json<T: serde::de::DeserializeOwned>(id: u64, json: &str) -> Result<T, J
 /// The `(id, status)` rows `sql` selects: what a crash left unfinished.
 fn unfinished(conn: &Connection, sql: &str) -> rusqlite::Result<Vec<(i64, String)>> {
     let mut stmt = conn.prepare(sql)?;
-    let rows = stmt
-        .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
-        .collect();
-    rows
+    stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
+        .collect()
 }
 
 impl Journal {
