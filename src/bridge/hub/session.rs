@@ -588,18 +588,31 @@ mod tests {
         assert_eq!((s.command_duration, s.hold), (Some(0.2), 0.3));
     }
 
-    #[tokio::test]
-    async fn a_stall_is_caught_up_with_each_ticks_own_frame_up_to_the_bound() {
-        let h = hub().await;
-        let (mut core, mut rx) = connected(&h, "r").await;
+    /// A session on rig "r" running a 10 s hold of 100 N, its start taken.
+    async fn holding_100_n(
+        h: &Hub,
+    ) -> (
+        SessionCore,
+        tokio::sync::mpsc::UnboundedReceiver<Command>,
+        musculoplan_api::bridge::ExecutionStatus,
+        Instant,
+    ) {
+        let (mut core, mut rx) = connected(h, "r").await;
         let mut req = request("r");
         req.hold = 10.0;
         let st = h
-            .start(&req, [100.0; 6], "{}".into(), &by(&h))
+            .start(&req, [100.0; 6], "{}".into(), &by(h))
             .await
             .unwrap();
         let t0 = Instant::now();
         core.on_command(rx.try_recv().unwrap(), t0);
+        (core, rx, st, t0)
+    }
+
+    #[tokio::test]
+    async fn a_stall_is_caught_up_with_each_ticks_own_frame_up_to_the_bound() {
+        let h = hub().await;
+        let (mut core, mut rx, st, t0) = holding_100_n(&h).await;
         let period = core.tick_period().unwrap(); // 10 ms: CATCH_UP is 2 periods
         let mut sent = Vec::new();
         let mut tick = |n: u32, at: Instant| {
@@ -638,15 +651,7 @@ mod tests {
     #[tokio::test]
     async fn stop_releases_smoothly_and_ends_stopped() {
         let h = hub().await;
-        let (mut core, mut rx) = connected(&h, "r").await;
-        let mut req = request("r");
-        req.hold = 10.0;
-        let st = h
-            .start(&req, [100.0; 6], "{}".into(), &by(&h))
-            .await
-            .unwrap();
-        let t0 = Instant::now();
-        core.on_command(rx.try_recv().unwrap(), t0);
+        let (mut core, mut rx, st, t0) = holding_100_n(&h).await;
         let period = core.tick_period().unwrap();
         for n in 0..50 {
             core.on_tick(t0 + period * n, t0 + period * n);

@@ -450,17 +450,26 @@ mod tests {
         }
     }
 
-    async fn runner_keeps_order(depth: usize) {
+    /// A runner on a [`Recorder`] whose writes wait for `gate`'s permits.
+    fn held_back(
+        depth: usize,
+    ) -> (
+        SinkRunner,
+        Arc<std::sync::Mutex<Vec<SinkFrame>>>,
+        Arc<tokio::sync::Semaphore>,
+    ) {
         let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
         let gate = Arc::new(tokio::sync::Semaphore::new(0));
-        let runner = SinkRunner::spawn(
-            Box::new(Recorder {
-                frames: frames.clone(),
-                gate: gate.clone(),
-            }),
-            config(depth),
-        )
-        .unwrap();
+        let recorder = Recorder {
+            frames: frames.clone(),
+            gate: gate.clone(),
+        };
+        let runner = SinkRunner::spawn(Box::new(recorder), config(depth)).unwrap();
+        (runner, frames, gate)
+    }
+
+    async fn runner_keeps_order(depth: usize) {
+        let (runner, frames, gate) = held_back(depth);
         // The transport is stuck: 100 frames queue up, the oldest are dropped.
         for seq in 1..=100 {
             runner.submit(frame(seq, FrameSource::Server));
@@ -488,16 +497,7 @@ mod tests {
         assert_eq!(stats.written + stats.dropped, 100);
 
         // A watchdog frame replaces the backlog and is written next.
-        let frames = Arc::new(std::sync::Mutex::new(Vec::new()));
-        let gate = Arc::new(tokio::sync::Semaphore::new(0));
-        let runner = SinkRunner::spawn(
-            Box::new(Recorder {
-                frames: frames.clone(),
-                gate: gate.clone(),
-            }),
-            config(depth),
-        )
-        .unwrap();
+        let (runner, frames, gate) = held_back(depth);
         for seq in 1..=10 {
             runner.submit(frame(seq, FrameSource::Server));
         }
