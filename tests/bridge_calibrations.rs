@@ -9,7 +9,7 @@ mod bridge_common;
 
 use std::time::Duration;
 
-use bridge_common::{Api, Bridge, Server, TOKEN};
+use bridge_common::{Api, Server, TOKEN};
 use musculoplan::bridge::credentials::SHARED_ID;
 use musculoplan_api::calibration_run::CalibrationState;
 use serde_json::{Value, json};
@@ -29,18 +29,6 @@ fn tensions() -> Value {
         [117.2, 107.7, 107.4, 136.3, 26.1, 24.5],
         [47.0, 215.1, 189.0, 276.1, 82.6, 62.7]
     ])
-}
-
-async fn sim_rig(server: &Server) -> Bridge {
-    let mut bridge = Bridge::spawn(
-        &server.ws(),
-        "sim-1",
-        "sim?start=0.2,0.4",
-        &["--watchdog-ms", "1000"],
-    );
-    bridge.event("connected", Duration::from_secs(10)).await;
-    server.api().wait_rig("sim-1", Duration::from_secs(5)).await;
-    bridge
 }
 
 fn error_of(body: &Value) -> (&str, &str) {
@@ -98,7 +86,7 @@ async fn bad_runs_are_refused_before_the_rig_moves() {
         .await;
     assert_eq!(code, 401);
 
-    let bridge = sim_rig(&server).await;
+    let bridge = server.sim_rig().await;
     let mut high = tensions();
     high[4][2] = json!(5000.0); // above the sim rig's 1000 N
     let few: Vec<Value> = tensions().as_array().unwrap()[..5].to_vec();
@@ -157,7 +145,7 @@ async fn a_run_holds_the_rig_and_a_stop_releases_it() {
     let _serial = bridge_common::serial().await;
     let server = Server::start(Some(TOKEN)).await;
     let api = server.api();
-    let bridge = sim_rig(&server).await;
+    let bridge = server.sim_rig().await;
     let body = json!({"rig": "sim-1", "tensions": tensions(), "settle": 30});
     let (code, created) = api.post("/v1/calibrations", Some(body.clone())).await;
     assert_eq!(code, 201, "{created}");
@@ -263,7 +251,7 @@ async fn an_estop_aborts_the_run() {
     let _serial = bridge_common::serial().await;
     let server = Server::start(Some(TOKEN)).await;
     let api = server.api();
-    let bridge = sim_rig(&server).await;
+    let bridge = server.sim_rig().await;
     let (code, created) = api
         .post(
             "/v1/calibrations",

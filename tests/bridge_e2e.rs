@@ -6,7 +6,7 @@ mod bridge_common;
 
 use std::time::Duration;
 
-use bridge_common::{Bridge, Server, TOKEN, fig4_request};
+use bridge_common::{Server, TOKEN, fig4_request};
 use musculoplan::bridge::sink::QUEUE_FRAMES;
 use musculoplan::tracking::TensionCommand;
 use serde_json::{Value, json};
@@ -39,15 +39,7 @@ async fn run_on_sim(body: Value, rate: f64) -> SimRun {
     let _serial = bridge_common::serial().await;
     let server = Server::start(Some(TOKEN)).await;
     let api = server.api();
-    // A generous watchdog: this test is about the motion and the stream,
-    // on shared CI cores; the 50 ms default is exercised in bridge_failures.
-    let mut bridge = Bridge::spawn(
-        &server.ws(),
-        "sim-1",
-        "sim?start=0.2,0.4",
-        &["--watchdog-ms", "1000"],
-    );
-    bridge.event("connected", Duration::from_secs(10)).await;
+    let mut bridge = server.sim_rig().await;
     let rig = api.wait_rig("sim-1", Duration::from_secs(5)).await;
     assert_eq!(rig["sink"], "sim");
     assert_eq!(rig["state"], "idle");

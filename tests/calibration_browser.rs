@@ -33,7 +33,7 @@ mod bridge_common;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use bridge_common::{Bridge, Server, TOKEN};
+use bridge_common::{Server, TOKEN};
 use futures_util::{SinkExt, StreamExt};
 use musculoplan::equilibrium::rest_point;
 use musculoplan::planner::{self, Model};
@@ -663,14 +663,7 @@ async fn the_panel_runs_a_calibration_on_a_rig_and_stops_one() {
     let _serial = bridge_common::serial().await;
     let (server, origin, mut b) = page_on_server("calibration-rig").await;
     let api = server.api();
-    let mut bridge = Bridge::spawn(
-        &server.ws(),
-        "sim-1",
-        "sim?start=0.2,0.4",
-        &["--watchdog-ms", "1000"],
-    );
-    bridge.event("connected", Duration::from_secs(10)).await;
-    api.wait_rig("sim-1", Duration::from_secs(5)).await;
+    let bridge = server.sim_rig().await;
 
     b.fill("cal-rig", "sim-1").await;
     b.fill("cal-count", "12").await;

@@ -88,6 +88,22 @@ impl Server {
         format!("ws://{}", self.addr)
     }
 
+    /// A `musculoplan bridge --sink sim` as rig "sim-1", at Fig. 4's start,
+    /// connected and seen by the server. Its watchdog is generous: these
+    /// tests are about motion and streams on shared CI cores (the 50 ms
+    /// default is exercised in tests/bridge_failures.rs).
+    pub async fn sim_rig(&self) -> Bridge {
+        let mut bridge = Bridge::spawn(
+            &self.ws(),
+            "sim-1",
+            "sim?start=0.2,0.4",
+            &["--watchdog-ms", "1000"],
+        );
+        bridge.event("connected", Duration::from_secs(10)).await;
+        self.api().wait_rig("sim-1", Duration::from_secs(5)).await;
+        bridge
+    }
+
     pub fn api(&self) -> Api {
         Api {
             base: format!("http://{}", self.addr),
