@@ -9,8 +9,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use musculoplan::equilibrium::{self, CertifiedDrift};
 use musculoplan::planner::{self, Model};
-use musculoplan::simulation::{self, SimOptions};
-use musculoplan::tracking::TensionCommand;
+use musculoplan::simulation::{self, SimOptions, TensionCommand};
 use musculoplan_api::{
     GridSpec, Method, PlanRequest, SensitivityBound, Simulate, SimulateOptions, Solver,
 };

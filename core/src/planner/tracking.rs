@@ -4,7 +4,8 @@
 use musculoplan_api::{CommandReport, Method, PlanRequest, Terminal, TerminalMethod};
 use nalgebra::Vector6;
 
-use super::{Setup, finite, out_of_range, six};
+use super::six;
+use super::validate::{Setup, finite, out_of_range};
 use crate::error::{Error, ErrorCode, Num};
 use crate::tracking::{
     self, DEFAULT_COMMAND_DT, MAX_COMMAND_DT, MIN_COMMAND_DT, TrackingError, TrackingPlan,

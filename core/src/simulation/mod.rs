@@ -7,6 +7,9 @@
 //! (Dormand–Prince 5(4) with dense output, or fixed-step RK4, which know
 //! nothing about arms); [`energy`] and [`dissipation`] give the energy
 //! balance `d/dt (½θ̇ᵀMθ̇ + P) = −θ̇ᵀDθ̇` that checks the model end to end.
+//! [`simulate_command`] integrates under a time-varying input instead, a
+//! [`TensionCommand`] (values at instants, linear between them, then a
+//! constant tension), which the tracking method produces.
 //!
 //! Every input is validated and every failure is a [`SimError`]; nothing here
 //! panics.
@@ -17,11 +20,12 @@ use thiserror::Error;
 use crate::arm::Arm;
 use crate::muscles::Arrangement;
 use crate::potential::PotentialField;
-use crate::tracking::TensionCommand;
 
+mod command;
 mod dynamics;
 pub mod integrator;
 
+pub use command::TensionCommand;
 pub use dynamics::{dynamics, dynamics_piecewise};
 pub use integrator::{
     DEFAULT_ATOL, DEFAULT_MAX_STEPS, DEFAULT_RTOL, IntegrationError, Integrator, MAX_DURATION,

@@ -16,10 +16,8 @@
 //! the command is smooth where the bounds are not active, and arrives at
 //! `T` near the tension it then holds.
 
-mod command;
 pub mod instant;
 
-pub use command::TensionCommand;
 use nalgebra::Vector6;
 
 use crate::arm::{Arm, ElbowBranch};
@@ -27,6 +25,10 @@ use crate::error::ModelError;
 use crate::muscles::Arrangement;
 use crate::trajectory::DesiredPath;
 use instant::{InstantError, InstantProblem};
+
+/// The simulation's input signal, which a tracking plan produces: named
+/// here too for the callers that plan and send commands.
+pub use crate::simulation::TensionCommand;
 
 /// Shortest command step \[s\].
 pub const MIN_COMMAND_DT: f64 = 1e-3;

@@ -1,5 +1,7 @@
 //! A time-varying tension command: values at instants, linear between
-//! them, then a constant terminal tension (docs/model.md §22).
+//! them, then a constant terminal tension (docs/model.md §22). It is the
+//! input signal of [`simulate_command`](super::simulate_command); a
+//! tracking plan produces one, and the bridge plays one on a rig.
 
 use nalgebra::Vector6;
 
