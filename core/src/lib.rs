@@ -19,12 +19,16 @@
 //! - [`trajectory`]: the desired path (the paper's cubic, Eq. 22, or the
 //!   minimum-jerk quintic) and computed torques (Eqs. 22–26);
 //! - [`optimizer`]: the shaping problem (Eqs. 15–21) as a second-order cone
-//!   program (a dense interior point, with Clarabel as its fallback) or by
-//!   the paper's augmented-Lagrangian Nelder–Mead;
+//!   program (a dense interior point, with Clarabel as its fallback; one
+//!   file per stage under `optimizer/socp/`) or by the paper's
+//!   augmented-Lagrangian Nelder–Mead;
 //! - [`simulation`]: forward dynamics under the step tension input
-//!   (Eqs. 9–11) or a time-varying command, Dormand–Prince 5(4) or RK4;
+//!   (Eqs. 9–11) or a time-varying
+//!   [`TensionCommand`](simulation::TensionCommand), Dormand–Prince 5(4) or
+//!   RK4;
 //! - [`tracking`]: a tension that follows the desired path instant by
-//!   instant, then holds a constant internal force;
+//!   instant, then holds a constant internal force: it produces the
+//!   simulation's command;
 //! - [`path_metrics`]: settling time, bulge and tracking error of a path;
 //! - [`equilibrium`]: where a tension really settles on another arm (the
 //!   rig, the `plant`) and the drift of that rest point per attachment error;
@@ -32,9 +36,11 @@
 //!   choice of tensions to measure them with.
 //!
 //! [`planner`] is the request → response pipeline (validation naming the
-//! request field, then the modules above); [`robustness`] runs a plan on
-//! random plants (Monte Carlo); [`scenarios`] holds the paper's presets. [`error`] has the model errors, with structured fields, and the
-//! one client-facing error with its wire code.
+//! request field, the method's tension, the tracking command, the
+//! simulation report, each in a file of its own); [`robustness`] runs a
+//! plan on random plants (Monte Carlo); [`scenarios`] holds the paper's
+//! presets. [`error`] has the model errors, with structured fields, and
+//! the one client-facing error with its wire code.
 //!
 //! A lab can call the planner from its own Rust code:
 //! ```

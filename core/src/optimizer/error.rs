@@ -101,7 +101,7 @@ pub enum OptimizerError {
         muscle: usize,
         /// `|H₀₁ − H₁₀|` [m/rad].
         deviation: f64,
-        /// Accepted relative deviation ([`SYMMETRY_TOLERANCE`]).
+        /// Accepted relative deviation ([`SYMMETRY_TOLERANCE`](super::SYMMETRY_TOLERANCE)).
         tolerance: f64,
     },
     /// The bounds alone are feasible, but no internal force within them makes
@@ -119,7 +119,7 @@ pub enum OptimizerError {
         /// Upper bounds \[N\].
         upper: [f64; 6],
     },
-    /// A [`DriftBound`] entry is out of range.
+    /// A [`DriftBound`](super::DriftBound) entry is out of range.
     #[error("invalid {field} = {value}: {reason}")]
     InvalidDriftBound {
         /// Which entry.

@@ -34,6 +34,17 @@
 //! add `λ_min(H(v)) ≥ k_min`. `H` is linear in `v` and `λ_min` is concave, so
 //! the problem stays convex: for `H = [[a, b], [b, c]]` the constraint is the
 //! second-order cone `‖(2b, a − c)‖ ≤ a + c − 2 k_min`.
+//!
+//! ## Layout
+//! This module holds the problem ([`ShapingProblem`], [`Stiffness`]) and
+//! Eq. (17) itself; `reduced` validates a problem and maps it to `z`;
+//! `socp/` (one file per stage: program assembly, the fast path on the
+//! dense interior point of `ipm/`, the Clarabel fallback, clipping, the
+//! dual bound, infeasibility diagnosis, the least-tension stage) and
+//! `nelder_mead/` (outer loop, simplex, repair) solve it; `drift` adds the
+//! optional drift bound; `solution` and `error` are what a solve returns;
+//! `triplets` builds Clarabel's matrices, here and for
+//! [`tracking`](crate::tracking).
 
 use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector6};
 
@@ -50,6 +61,7 @@ mod socp;
 mod solution;
 #[cfg(test)]
 pub(crate) mod testkit;
+pub(crate) mod triplets;
 
 pub use drift::{DriftBound, certified_ratio, drift_report};
 pub use error::OptimizerError;

@@ -429,4 +429,3 @@ mod tests {
         assert!(reduce(&p).is_ok());
     }
 }
-

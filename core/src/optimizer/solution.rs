@@ -61,7 +61,7 @@ pub struct Solution {
     pub objective: f64,
     /// The first-stage optimum `f*` of Eq. (17) (N·m), before the
     /// least-tension stage; `objective ≤ f*·(1 + ε) + δ`
-    /// ([`LEAST_TENSION_REL`], [`LEAST_TENSION_ABS`]).
+    /// ([`LEAST_TENSION_REL`](super::LEAST_TENSION_REL), [`LEAST_TENSION_ABS`](super::LEAST_TENSION_ABS)).
     pub first_stage_objective: f64,
     /// The first-stage answer (N); equal to `v` unless the least-tension stage
     /// found a feasible tension of smaller norm (`least_tension`).
@@ -82,15 +82,15 @@ pub struct Solution {
     /// Largest positive part of the twelve inequalities of Eq. (19)
     /// (generalised to `lower`/`upper`), in N, after any clip or repair.
     pub max_violation: f64,
-    /// `λ_min(H(v))` [N·m/rad] at the answer when a [`Stiffness`] was given.
+    /// `λ_min(H(v))` [N·m/rad] at the answer when a [`Stiffness`](super::Stiffness) was given.
     pub min_eigenvalue: Option<f64>,
-    /// `max(0, k_min − λ_min(H(v)))` [N·m/rad]; 0 without a [`Stiffness`].
+    /// `max(0, k_min − λ_min(H(v)))` [N·m/rad]; 0 without a [`Stiffness`](super::Stiffness).
     /// Kept apart from `max_violation` because the units differ.
     pub stiffness_shortfall: f64,
     /// The certified ratio `ρ(v)` [rad/m] at the answer when a
-    /// [`DriftBound`] was given ([`certified_ratio`]).
+    /// [`DriftBound`](super::DriftBound) was given ([`certified_ratio`](super::certified_ratio)).
     pub drift_ratio: Option<f64>,
-    /// `max(0, ρ(v) − c)` [rad/m]; 0 without a [`DriftBound`].
+    /// `max(0, ρ(v) − c)` [rad/m]; 0 without a [`DriftBound`](super::DriftBound).
     pub drift_excess: f64,
     /// SOCP: certified duality gap `f*₁ − LB` of the *first stage*, where
     /// `f*₁` is `first_stage_objective` and `LB` a lower bound on the optimum
@@ -99,7 +99,7 @@ pub struct Solution {
     /// Nelder–Mead.
     pub gap: Option<f64>,
     /// `true` when `v` was moved after the solver returned: an interior-point
-    /// round-off clip (≤ [`CLIP_TOLERANCE`]) for the SOCP, a feasibility repair
+    /// round-off clip (≤ [`CLIP_TOLERANCE`](super::CLIP_TOLERANCE)) for the SOCP, a feasibility repair
     /// for Nelder–Mead.
     pub repaired: bool,
     /// Which solver produced the first-stage answer: [`Backend::DenseIpm`]
@@ -120,7 +120,11 @@ impl Solution {
     /// with [`objective`], 1e-9 N·m of round-off) and carries less tension.
     /// The status, certificate, backend and counts stay the first stage's.
     /// Returns whether `v` was taken. Both solvers' second stages end here.
-    pub(super) fn adopt_least_tension(&mut self, problem: &ShapingProblem, v: Vector6<f64>) -> bool {
+    pub(super) fn adopt_least_tension(
+        &mut self,
+        problem: &ShapingProblem,
+        v: Vector6<f64>,
+    ) -> bool {
         let violation = max_violation(problem, &v);
         let (min_eigenvalue, shortfall) = stiffness_report(problem, &v);
         let (drift_ratio, drift_excess) = drift_report(problem, &v);

@@ -42,12 +42,12 @@ mod validate;
 pub use batch::{batch, for_method, potential};
 pub use model::{Model, defaults};
 pub use simulate::{CONVERGENCE_TOLERANCE, METRIC_DT, PlanRun, REST_SPEED, run_plan};
-pub(crate) use validate::{finite, out_of_range, span, tension_bounds};
+use simulate::{Input, simulate};
 pub use validate::{
     MAX_ARRIVAL_TIME, MAX_SAMPLES, MAX_SENSITIVITY_ABSOLUTE, MAX_SENSITIVITY_RELATIVE,
     MAX_STIFFNESS, MAX_TENSION, MIN_ARRIVAL_TIME, RK4_STEP,
 };
-use simulate::{Input, simulate};
+pub(crate) use validate::{finite, out_of_range, span, tension_bounds};
 use validate::{grid_axes, optimised, setup, sim_options};
 
 /// A 2-vector as the wire writes it.

@@ -17,6 +17,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{Matrix2, Vector2, Vector6};
 
+use crate::optimizer::triplets::{Sparsity, Triplets};
 use crate::optimizer::{Matrix2x6, min_eigenvalue_2x2, stiffness_matrix};
 
 /// Torque residual [N m] below which `τ_k` counts as reached exactly.
@@ -158,7 +159,7 @@ impl InstantProblem {
     /// `K(α) = [[a, b], [b, c]]`. Returns `α`, clipped into the box (the
     /// interior point's round-off).
     fn cone_stage(&self, cap: Option<f64>) -> Result<Vector6<f64>, InstantError> {
-        let mut t = Triplets::default();
+        let mut t = Triplets::new(Sparsity::NonZero, 0);
         let mut b = Vec::new();
         let mut cones = Vec::new();
         // Box: α_j ≤ upper_j, −α_j ≤ −lower_j.
@@ -207,7 +208,7 @@ impl InstantProblem {
             b.extend([-2.0 * k_min, 0.0, 0.0]);
             cones.push(SupportedConeT::SecondOrderConeT(3));
         }
-        let a = CscMatrix::new_from_triplets(b.len(), 7, t.rows, t.cols, t.vals);
+        let a = t.into_csc(b.len(), 7);
         let p = CscMatrix::<f64>::zeros((7, 7));
         let q = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
         let settings = DefaultSettings {
@@ -236,21 +237,3 @@ impl InstantProblem {
 
 /// Newton iterations of the projection; converged ones take 2–6.
 const PROJECTION_ITERATIONS: usize = 50;
-
-/// Clarabel's constraint matrix under construction.
-#[derive(Default)]
-struct Triplets {
-    rows: Vec<usize>,
-    cols: Vec<usize>,
-    vals: Vec<f64>,
-}
-
-impl Triplets {
-    fn push(&mut self, r: usize, c: usize, value: f64) {
-        if value != 0.0 {
-            self.rows.push(r);
-            self.cols.push(c);
-            self.vals.push(value);
-        }
-    }
-}

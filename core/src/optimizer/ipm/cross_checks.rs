@@ -127,7 +127,7 @@ fn clarabel_dense(program: &Program) -> (DMatrix<f64>, DVector<f64>, usize, usiz
     let (t, b) = program.clarabel_data();
     let nx = 4 + program.red.a.len();
     let mut a = DMatrix::zeros(b.len(), nx);
-    for ((&r, &c), &v) in t.rows.iter().zip(&t.cols).zip(&t.vals) {
+    for (r, c, v) in t.entries() {
         a[(r, c)] += v;
     }
     (a, DVector::from_vec(b), program.bound_rows.len(), nx)

@@ -256,10 +256,8 @@ fn nelder_mead_matches_socp_with_active_stiffness() {
         let (socp, nm) = assert_close_to_socp(&p, &format!("stiff {k}"));
         let k_min = p.stiffness.as_ref().unwrap().min_eigenvalue;
         let st = p.stiffness.as_ref().unwrap();
-        let l = super::super::min_eigenvalue_2x2(&super::super::stiffness_matrix(
-            &st.hessians,
-            &nm.v,
-        ));
+        let l =
+            super::super::min_eigenvalue_2x2(&super::super::stiffness_matrix(&st.hessians, &nm.v));
         assert!(l >= k_min - 1e-6, "stiff {k}: λ_min {l} < {k_min}");
         assert_eq!(nm.min_eigenvalue, Some(l));
         assert!(nm.stiffness_shortfall <= 1e-6);

@@ -1,0 +1,90 @@
+//! The fast path: the dense interior-point method of `ipm`, specialised
+//! to this program, whose answer is kept only with its certificate.
+
+use std::time::Instant;
+
+use super::SocpOptions;
+use super::clip::finish;
+use super::program::Program;
+use crate::optimizer::ipm;
+use crate::optimizer::{Backend, ShapingProblem, Solution, Status};
+
+/// Stopping tolerance of the dense interior-point method on the relative
+/// gap and the residuals (the options' tolerances when those are tighter).
+/// Tighter than Clarabel's default 1e-10 because the optimum is flat along
+/// some tensions (v is only fixed to about √tolerance of the force scale),
+/// and the extra iterations cost a few microseconds here.
+pub const IPM_TOLERANCE: f64 = 1e-12;
+
+/// Newton-step cap of the dense interior-point method (the options' cap if
+/// lower); converged solves take about 10–20.
+pub const IPM_MAX_ITER: u32 = 60;
+
+/// The fast path: the dense interior-point method, or `None` to fall back.
+pub(in crate::optimizer) fn dense_ipm(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    start: Instant,
+) -> Option<Solution> {
+    let cone = program.cone_program()?;
+    let max_iter = opts.max_iter.min(IPM_MAX_ITER);
+    // Stage 1 stops early and polishes; stage 2 resumes to the tight
+    // tolerance if no polished point was certified.
+    let stages = [
+        ipm::Settings {
+            max_iter,
+            gap_abs: IPM_POLISH_TOLERANCE,
+            gap_rel: IPM_POLISH_TOLERANCE,
+            feas: IPM_POLISH_TOLERANCE,
+        },
+        ipm::Settings {
+            max_iter,
+            gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
+            gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
+            feas: opts.tol_feas.min(IPM_TOLERANCE),
+        },
+    ];
+    let mut solver = ipm::Ipm::new(&cone);
+    for settings in &stages {
+        let converged = solver.run(settings);
+        let out = solver.outcome(converged);
+        if !(out.converged || out.merit <= ipm::POLISH_MERIT) {
+            continue;
+        }
+        // The polished point first (more accurate where the optimum is
+        // flat), then the iterate itself; each only with its certificate.
+        let polished = ipm::polish(&cone, &out);
+        let candidates = polished
+            .iter()
+            .map(|(z, dual)| (z, dual.as_slice()))
+            .chain(std::iter::once((&out.z, out.dual.as_slice())));
+        for (z, dual) in candidates {
+            if !z.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let sol = finish(
+                problem,
+                program,
+                z,
+                dual,
+                Status::Optimal,
+                out.iterations,
+                Backend::DenseIpm,
+                start,
+            );
+            let certified = sol.gap.is_some_and(|gap| {
+                gap <= opts.tol_gap_abs + opts.tol_gap_rel * sol.objective.abs()
+            });
+            if certified && sol.max_violation == 0.0 {
+                return Some(sol);
+            }
+        }
+    }
+    None
+}
+
+/// Tolerance at which the dense interior-point method first stops to
+/// polish (see `ipm::polish`); resumed to [`IPM_TOLERANCE`] only if no
+/// polished point is certified.
+pub const IPM_POLISH_TOLERANCE: f64 = 1e-9;

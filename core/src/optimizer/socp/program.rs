@@ -1,0 +1,304 @@
+//! The conic program of one solve (Eqs. 17–21 in epigraph form, with the
+//! optional stiffness cone and drift bound): its row layout, the dense
+//! interior point's form and Clarabel's.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+use nalgebra::{Matrix3x4, SMatrix, Vector3, Vector4};
+
+use super::SocpOptions;
+use crate::optimizer::drift::ReducedDrift;
+use crate::optimizer::ipm;
+use crate::optimizer::triplets::{Sparsity, Triplets};
+use crate::optimizer::{OptimizerError, Reduced, ReducedStiffness};
+
+/// One bound row of the conic program: `c_jᵀ z ≤ d` (or `= d`).
+#[derive(Debug, Clone, Copy)]
+pub(in crate::optimizer) struct BoundRow {
+    pub(super) muscle: usize,
+    /// +1 for `(Bz)_j ≤ upper_j`, −1 for `−(Bz)_j ≤ −lower_j`.
+    pub(super) sign: f64,
+    pub(super) rhs: f64,
+}
+
+/// The drift bound's two cones as rows of `G x + s = 0` (`x = [z; …; κ]`):
+/// `[a + c − 2κ; 2b; a − c] ∈ SOC(3)` (`K(Bz) ⪰ κ I`) with `z`-part
+/// `k_z` (the stiffness cone's rows at `k_min = 0`) and `κ` coefficient
+/// `+2` in its first row, and `[c κ; diag(g) B z] ∈ SOC(7)` with `z`-part
+/// `−diag(g) B` and `κ` coefficient `−c` in its first row; then the
+/// NonnegativeCone row `κ − k_min ≥ 0` (`κ` coefficient `−1`, `h = −k_min`),
+/// without which `z = 0, κ = 0` would meet both cones.
+#[derive(Clone, Copy)]
+pub(super) struct DriftCones {
+    pub(super) k_z: Matrix3x4<f64>,
+    pub(super) d_z: SMatrix<f64, 7, 4>,
+    pub(super) ratio: f64,
+    pub(super) kappa_min: f64,
+    pub(super) kappa_max: f64,
+}
+
+/// Constraint rows of [`DriftCones`]: SOC(3), SOC(7) and one nonnegative row.
+const DRIFT_ROWS: usize = 11;
+
+impl DriftCones {
+    fn new(d: &ReducedDrift) -> Self {
+        let mut d_z = SMatrix::<f64, 7, 4>::zeros();
+        d_z.fixed_rows_mut::<6>(1).copy_from(&(-d.gains));
+        DriftCones {
+            k_z: stiffness_cone(&d.stiffness).0,
+            d_z,
+            ratio: d.max_ratio,
+            kappa_min: d.stiffness.k_min,
+            kappa_max: d.kappa_max,
+        }
+    }
+}
+
+/// The stiffness cone as rows of `G z + s = e`: `s = e − G z =
+/// [a + c − 2k_min; 2b; a − c]` with `a = αᵀz`, `b = βᵀz`, `c = γᵀz`.
+fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
+    let g = Matrix3x4::from_rows(&[
+        (-(st.alpha + st.gamma)).transpose(),
+        (st.beta * -2.0).transpose(),
+        (-(st.alpha - st.gamma)).transpose(),
+    ]);
+    (g, Vector3::new(-2.0 * st.k_min, 0.0, 0.0))
+}
+
+/// The conic program of one solve, shared by both backends and the dual bound.
+///
+/// Constraint rows (`G x + s = h`, `x = [z; t]`): equalities first
+/// (ZeroCone), then inequalities (NonnegativeCone), then one SOC(3)
+/// `s = [t_i; b_i − A_i z]` per sample, then the stiffness SOC(3) if any,
+/// then the drift bound's SOC(3) and SOC(7) if any ([`DriftCones`], with
+/// `κ` appended to `x`). Constant rows (B_j ≈ 0) were checked by the caller
+/// and are left out: they would be all-zero rows.
+///
+/// With `cap` (the least-tension stage) the variables are `x = [z; t; κ?; s]`,
+/// the objective is `s`, and two cones follow the rows above: one
+/// NonnegativeCone row `cap − Σ t_i ≥ 0` and `[s; z] ∈ SOC(5)`. Only
+/// Clarabel solves that program, and it has no dual bound.
+#[derive(Clone)]
+pub(in crate::optimizer) struct Program<'a> {
+    pub(in crate::optimizer) red: &'a Reduced,
+    pub(super) stiffness: Option<(Matrix3x4<f64>, Vector3<f64>)>,
+    pub(super) drift: Option<DriftCones>,
+    pub(in crate::optimizer) bound_rows: Vec<BoundRow>,
+    pub(super) equalities: usize,
+    pub(super) cap: Option<f64>,
+}
+
+impl<'a> Program<'a> {
+    pub(in crate::optimizer) fn new(
+        red: &'a Reduced,
+        stiffness: Option<&'a ReducedStiffness>,
+        drift: Option<&'a ReducedDrift>,
+    ) -> Self {
+        let mut equalities = Vec::new();
+        let mut inequalities = Vec::new();
+        for j in 0..6 {
+            if red.is_constant_row(j) {
+                continue;
+            }
+            if red.lower[j] == red.upper[j] {
+                equalities.push(BoundRow {
+                    muscle: j,
+                    sign: 1.0,
+                    rhs: red.upper[j],
+                });
+            } else {
+                inequalities.push(BoundRow {
+                    muscle: j,
+                    sign: 1.0,
+                    rhs: red.upper[j],
+                });
+                inequalities.push(BoundRow {
+                    muscle: j,
+                    sign: -1.0,
+                    rhs: -red.lower[j],
+                });
+            }
+        }
+        let n_eq = equalities.len();
+        Program {
+            red,
+            stiffness: stiffness.map(stiffness_cone),
+            drift: drift.map(DriftCones::new),
+            bound_rows: equalities.into_iter().chain(inequalities).collect(),
+            equalities: n_eq,
+            cap: None,
+        }
+    }
+
+    /// Number of constraint rows.
+    pub(super) fn rows(&self) -> usize {
+        self.bound_rows.len()
+            + 3 * self.red.a.len()
+            + if self.stiffness.is_some() { 3 } else { 0 }
+            + if self.drift.is_some() { DRIFT_ROWS } else { 0 }
+            + if self.cap.is_some() { 6 } else { 0 }
+    }
+
+    /// Column of `κ` (after `z` and `t`), with a drift bound.
+    pub(super) fn kappa_column(&self) -> Option<usize> {
+        self.drift.map(|_| 4 + self.red.a.len())
+    }
+
+    /// Number of variables: `z`, `t`, then `κ` and `s` when present.
+    pub(super) fn columns(&self) -> usize {
+        4 + self.red.a.len() + usize::from(self.drift.is_some()) + usize::from(self.cap.is_some())
+    }
+
+    /// `c_r` of a bound row: `c_rᵀ z ≤ rhs` (or `=`).
+    pub(super) fn bound_coefficients(&self, row: &BoundRow) -> Vector4<f64> {
+        self.red.basis.row(row.muscle).transpose() * row.sign
+    }
+
+    /// The program in the dense IPM's form, same row layout; `None` with
+    /// equality rows, the least-tension cap or a drift bound, which the
+    /// dense method does not handle.
+    pub(in crate::optimizer) fn cone_program(&self) -> Option<ipm::ConeProgram> {
+        if self.equalities > 0 || self.cap.is_some() || self.drift.is_some() {
+            return None;
+        }
+        let red = self.red;
+        let n = red.a.len();
+        let k = n + usize::from(self.stiffness.is_some());
+        let mut cone = ipm::ConeProgram {
+            lp_c: Vec::with_capacity(self.bound_rows.len()),
+            lp_d: Vec::with_capacity(self.bound_rows.len()),
+            soc_g: Vec::with_capacity(k),
+            soc_h: Vec::with_capacity(k),
+            epigraph: n,
+        };
+        for row in &self.bound_rows {
+            cone.lp_c.push(self.bound_coefficients(row));
+            cone.lp_d.push(row.rhs);
+        }
+        for (a, b) in red.a.iter().zip(&red.b) {
+            let mut g = Matrix3x4::zeros();
+            g.fixed_rows_mut::<2>(1).copy_from(a);
+            cone.soc_g.push(g);
+            cone.soc_h.push(Vector3::new(0.0, b[0], b[1]));
+        }
+        if let Some((g, e)) = self.stiffness {
+            cone.soc_g.push(g);
+            cone.soc_h.push(e);
+        }
+        Some(cone)
+    }
+
+    /// Clarabel's `A` (as triplets, in the row layout of [`Program`]) and `b`.
+    pub(in crate::optimizer) fn clarabel_data(&self) -> (Triplets, Vec<f64>) {
+        let red = self.red;
+        let n = red.a.len();
+        let m = self.rows();
+        // Clarabel's `A` as triplets (non-zeros only) and `b`.
+        let cap = 4 * self.bound_rows.len() + 9 * n + 12;
+        let mut t = Triplets::new(Sparsity::Structural, cap);
+        let mut b = Vec::with_capacity(m);
+        for (r, row) in self.bound_rows.iter().enumerate() {
+            t.push_row(r, self.bound_coefficients(row).iter());
+            b.push(row.rhs);
+        }
+        let offset = self.bound_rows.len();
+        for (i, (a, bi)) in red.a.iter().zip(&red.b).enumerate() {
+            let r0 = offset + 3 * i;
+            t.push(r0, 4 + i, -1.0);
+            b.push(0.0);
+            for k in 0..2 {
+                t.push_row(r0 + 1 + k, a.row(k).transpose().iter());
+                b.push(bi[k]);
+            }
+        }
+        if let Some((g, e)) = &self.stiffness {
+            let r0 = offset + 3 * n;
+            for k in 0..3 {
+                t.push_row(r0 + k, g.row(k).transpose().iter());
+            }
+            b.extend(e.iter());
+        }
+        if let (Some(d), Some(kappa)) = (&self.drift, self.kappa_column()) {
+            let r0 = b.len();
+            for k in 0..3 {
+                t.push_row(r0 + k, d.k_z.row(k).transpose().iter());
+            }
+            t.push(r0, kappa, 2.0);
+            for k in 0..7 {
+                t.push_row(r0 + 3 + k, d.d_z.row(k).transpose().iter());
+            }
+            t.push(r0 + 3, kappa, -d.ratio);
+            t.push(r0 + 10, kappa, -1.0);
+            b.extend([0.0; 10]);
+            b.push(-d.kappa_min);
+        }
+        if let Some(cap) = self.cap {
+            // cap − Σ t_i ≥ 0, then s_cone = [s; z] ∈ SOC(5).
+            let r0 = b.len();
+            for i in 0..n {
+                t.push(r0, 4 + i, 1.0);
+            }
+            b.push(cap);
+            t.push(r0 + 1, self.columns() - 1, -1.0);
+            for k in 0..4 {
+                t.push(r0 + 2 + k, k, -1.0);
+            }
+            b.extend([0.0; 5]);
+        }
+        (t, b)
+    }
+
+    pub(super) fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
+        let n = self.red.a.len();
+        let nx = self.columns();
+        let (t, b) = self.clarabel_data();
+        let a_mat = t.into_csc(b.len(), nx);
+        let p_mat = CscMatrix::<f64>::zeros((nx, nx));
+        let mut q = vec![0.0; nx];
+        if self.cap.is_some() {
+            q[nx - 1] = 1.0;
+        } else {
+            q[4..4 + n].fill(1.0);
+        }
+
+        let inequalities = self.bound_rows.len() - self.equalities;
+        let mut cones = Vec::with_capacity(3 + n);
+        if self.equalities > 0 {
+            cones.push(SupportedConeT::ZeroConeT(self.equalities));
+        }
+        if inequalities > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(inequalities));
+        }
+        cones.extend(std::iter::repeat_n(SupportedConeT::SecondOrderConeT(3), n));
+        if self.stiffness.is_some() {
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+        if self.drift.is_some() {
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+            cones.push(SupportedConeT::SecondOrderConeT(7));
+            cones.push(SupportedConeT::NonnegativeConeT(1));
+        }
+        if self.cap.is_some() {
+            cones.push(SupportedConeT::NonnegativeConeT(1));
+            cones.push(SupportedConeT::SecondOrderConeT(5));
+        }
+
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: opts.max_iter,
+            time_limit: opts.time_limit_seconds,
+            tol_gap_abs: opts.tol_gap_abs,
+            tol_gap_rel: opts.tol_gap_rel,
+            tol_feas: opts.tol_feas,
+            ..DefaultSettings::default()
+        };
+        let mut solver =
+            DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|e| {
+                OptimizerError::SolverSetup {
+                    reason: e.to_string(),
+                }
+            })?;
+        solver.solve();
+        Ok(solver)
+    }
+}
