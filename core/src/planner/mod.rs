@@ -47,6 +47,7 @@ pub use validate::{
     MAX_ARRIVAL_TIME, MAX_SAMPLES, MAX_SENSITIVITY_ABSOLUTE, MAX_SENSITIVITY_RELATIVE,
     MAX_STIFFNESS, MAX_TENSION, MIN_ARRIVAL_TIME, RK4_STEP,
 };
+// The field checks the calibration requests share.
 pub(crate) use validate::{finite, out_of_range, span, tension_bounds};
 use validate::{grid_axes, optimised, setup, sim_options};
 
