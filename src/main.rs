@@ -6,21 +6,28 @@
 //! Built without the `server` feature (the lean controller-PC binary), it
 //! has no server, figures or OpenAPI document: `serve`, `openapi`, `plot`,
 //! `healthcheck` and the bare command say so and exit 2.
+//!
+//! This file is the command line and its dispatch; [`cli::io`] reads
+//! requests and prints answers, [`cli::runtime`] runs `serve` and `bridge`.
 
-use std::io::Read;
+mod cli;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 #[cfg(feature = "server")]
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use musculoplan::bridge::client::{self, BridgeArgs, Config};
-use musculoplan::error::{Error, ErrorCode, decode_json, decode_object};
+use cli::io::{answer, emit, fail, print_json, read_input};
+use cli::runtime::bridge;
+#[cfg(feature = "server")]
+use cli::runtime::serve;
+use musculoplan::bridge::client::BridgeArgs;
+use musculoplan::error::{Error, decode_json, decode_object};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{calibration, planner, scenarios};
 use musculoplan_api::PlanRequest;
-use tokio_util::sync::CancellationToken;
 
 #[derive(Parser)]
 #[command(
@@ -156,79 +163,6 @@ fn server_only(what: &str) -> ExitCode {
     ExitCode::from(2)
 }
 
-/// Reads a request document from a file or standard input.
-/// The request bytes of `file`, or of standard input. A file that cannot be
-/// read is a failed request like any other: the JSON error object, exit 2.
-fn read_input(file: Option<&PathBuf>) -> Result<Vec<u8>, Error> {
-    let unreadable = |what: String, e: std::io::Error| {
-        Error::field(
-            ErrorCode::BadRequest,
-            "file",
-            format!("cannot read {what}: {e}"),
-        )
-    };
-    match file {
-        Some(path) => std::fs::read(path).map_err(|e| unreadable(path.display().to_string(), e)),
-        None => {
-            let mut buf = Vec::new();
-            std::io::stdin()
-                .read_to_end(&mut buf)
-                .map_err(|e| unreadable("standard input".to_owned(), e))?;
-            Ok(buf)
-        }
-    }
-}
-
-/// Writes `text` to standard output. A reader that stops early (`| head`)
-/// closes the pipe: that is not an error of ours, so it ends quietly.
-fn emit(text: &str) -> ExitCode {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("musculoplan: cannot write the output: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
-    match serde_json::to_string_pretty(value) {
-        Ok(s) => emit(&(s + "\n")),
-        Err(e) => {
-            eprintln!("musculoplan: cannot encode the output: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-/// A request error: the same body as HTTP's, on standard output, exit 2.
-fn fail(err: &Error) -> ExitCode {
-    print_json(&err.to_body());
-    ExitCode::from(2)
-}
-
-/// Reads the request object in `file` (or standard input), answers it with
-/// `respond` and prints the response, as the HTTP route would.
-fn answer<Req, Resp>(
-    file: Option<&PathBuf>,
-    respond: impl FnOnce(&Req) -> Result<Resp, Error>,
-) -> ExitCode
-where
-    Req: serde::de::DeserializeOwned,
-    Resp: serde::Serialize,
-{
-    match read_input(file).and_then(|bytes| decode_object::<Req>(&bytes)) {
-        Ok(request) => match respond(&request) {
-            Ok(response) => print_json(&response),
-            Err(e) => fail(&e),
-        },
-        Err(e) => fail(&e),
-    }
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let Some(command) = cli.command else {
@@ -345,95 +279,4 @@ fn main() -> ExitCode {
         #[cfg(not(feature = "server"))]
         Command::Healthcheck(_) => server_only("`healthcheck`"),
     }
-}
-
-/// Runs the HTTP server until SIGINT/SIGTERM.
-#[cfg(feature = "server")]
-fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
-    let runtime = match tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-    {
-        Ok(rt) => rt,
-        Err(e) => {
-            eprintln!("musculoplan: cannot start the runtime: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    let result = runtime.block_on(musculoplan::http::serve(args));
-    // A computation whose request already timed out cannot be interrupted;
-    // it must not hold the process long after shutdown.
-    runtime.shutdown_timeout(Duration::from_secs(5));
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("musculoplan: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-/// Cancels `token` on SIGINT or SIGTERM.
-async fn cancel_on_signal(token: CancellationToken) {
-    #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        _ = term => {}
-    }
-    token.cancel();
-}
-
-/// `musculoplan bridge`: runs until SIGINT/SIGTERM, then puts the rig to
-/// its safe set-point and prints a summary event on standard error.
-fn bridge(args: BridgeArgs) -> ExitCode {
-    let mut filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    // tungstenite logs the whole handshake request, the bearer token
-    // included, at trace level: never below debug there, whatever RUST_LOG
-    // asks (a later directive for the same target replaces the user's).
-    if let Ok(cap) = "tungstenite::handshake::client=debug".parse() {
-        filter = filter.add_directive(cap);
-    }
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(filter)
-        .init();
-    let config = match Config::from_args(&args) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("musculoplan bridge: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let runtime = match tokio::runtime::Runtime::new() {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("musculoplan bridge: cannot start the runtime: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    runtime.block_on(async {
-        let token = CancellationToken::new();
-        tokio::spawn(cancel_on_signal(token.clone()));
-        match client::run(config, token).await {
-            Ok(summary) => {
-                client::event("summary", serde_json::json!(summary));
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("musculoplan bridge: {e}");
-                ExitCode::FAILURE
-            }
-        }
-    })
 }

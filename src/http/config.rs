@@ -1,0 +1,49 @@
+//! The service's limits ([`Config`]): compute workers, queue, compute
+//! time limit and body size, whatever set them (the `serve` flags of
+//! [`super::args`], or a test).
+
+use std::num::NonZeroUsize;
+use std::time::Duration;
+
+/// Service limits, independent of how they were configured.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Config {
+    /// Compute workers (≥ 1).
+    pub workers: usize,
+    /// Waiting slots behind the workers (0 = none: a busy pool answers 503).
+    pub queue: usize,
+    /// Compute limit per request, queueing included.
+    pub compute_timeout: Duration,
+    /// Largest request body, in bytes.
+    pub body_limit: usize,
+}
+
+impl Config {
+    /// Default queue length: enough for a lab's burst of scripted requests.
+    pub const DEFAULT_QUEUE: usize = 64;
+    /// Default body limit: a 64-request batch with custom arms fits easily.
+    pub const DEFAULT_BODY_LIMIT: usize = 1 << 20;
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            workers: default_workers(),
+            queue: Self::DEFAULT_QUEUE,
+            compute_timeout: Duration::from_secs(30),
+            body_limit: Self::DEFAULT_BODY_LIMIT,
+        }
+    }
+}
+
+/// One worker more than there are cores. A worker's permit is held from
+/// the moment its job is handed to a blocking thread until the job ends, so
+/// with `workers = cores` each hand-off (semaphore wake-up on the runtime,
+/// then the blocking thread's wake-up) leaves a core idle: under the load test
+/// of docs/benchmarks.md only 1.65 of 2 cores were busy (2,110 req/s). The extra worker keeps
+/// a job ready to fill that gap (2,535 req/s, p99 19.2 → 16.2 ms;
+/// docs/benchmarks.md), at the price of at most one job's worth of time
+/// slicing.
+pub(super) fn default_workers() -> usize {
+    std::thread::available_parallelism().map_or(1, NonZeroUsize::get) + 1
+}
