@@ -29,11 +29,17 @@
 //! `MUSCULOPLAN_REQUIRE_BROWSER=1` a missing browser is a failure instead.
 
 mod bridge_common;
+#[path = "support/browser.rs"]
+mod browser;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use bridge_common::{Server, TOKEN};
+use browser::{
+    CHROMIUM, QUIET_FLAGS, Request, attribute, data_value, installed, requests, tag_of, target_dir,
+    text_of,
+};
 use futures_util::{SinkExt, StreamExt};
 use musculoplan::equilibrium::rest_point;
 use musculoplan::planner::{self, Model};
@@ -44,27 +50,11 @@ use serde_json::{Value, json};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio_tungstenite::tungstenite::Message;
 
-const CHROMIUM: &str = "/usr/bin/chromium";
-
 /// The drawing's stated exaggeration of offsets and σ (web/calibration.js).
 const EXAGGERATION: f64 = 20.0;
 
 /// The 0.1° joint noise the panel declares by default [rad].
 const JOINT_NOISE: f64 = 0.0017453292519943296;
-
-/// Whether the browser is there; a missing browser fails under
-/// `MUSCULOPLAN_REQUIRE_BROWSER`.
-fn have_browser() -> bool {
-    if Path::new(CHROMIUM).exists() {
-        return true;
-    }
-    assert!(
-        std::env::var_os("MUSCULOPLAN_REQUIRE_BROWSER").is_none(),
-        "MUSCULOPLAN_REQUIRE_BROWSER is set but {CHROMIUM} is missing (apt-get install -y chromium)"
-    );
-    eprintln!("skipped: {CHROMIUM} is not installed");
-    false
-}
 
 type Socket =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
@@ -90,21 +80,8 @@ impl Browser {
         let net_log = profile.join("net-log.json");
         let downloads = profile.join("downloads");
         let mut child = tokio::process::Command::new(CHROMIUM)
-            .args([
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--disable-default-apps",
-                "--disable-extensions",
-                "--disable-features=AutofillServerCommunication,Translate,OptimizationHints,MediaRouter",
-                "--no-first-run",
-                "--no-default-browser-check",
-                "--remote-debugging-port=0",
-                "--window-size=1280,900",
-            ])
+            .args(QUIET_FLAGS)
+            .args(["--remote-debugging-port=0", "--window-size=1280,900"])
             .arg(format!("--user-data-dir={}", profile.display()))
             .arg(format!("--log-net-log={}", net_log.display()))
             .arg("about:blank")
@@ -298,7 +275,7 @@ impl Browser {
 
     /// Closes the browser (which writes its network log) and returns every
     /// request it started.
-    async fn close(mut self) -> Vec<(String, String, String)> {
+    async fn close(mut self) -> Vec<Request> {
         self.next_id += 1;
         let command = json!({"id": self.next_id, "method": "Browser.close"}).to_string();
         let _ = self.page.send(Message::text(command)).await;
@@ -334,83 +311,12 @@ fn base64_decode(text: &str) -> Vec<u8> {
         .collect()
 }
 
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
-}
-
-/// The `data-value` of the element with `id` in the dumped DOM.
-fn data_value(dom: &str, id: &str) -> String {
-    attribute(tag_of(dom, id), "data-value")
-        .unwrap_or_else(|| panic!("#{id} has no data-value"))
-        .to_string()
-}
-
-/// The opening tag of the element with `id`.
-fn tag_of<'a>(dom: &'a str, id: &str) -> &'a str {
-    let tag = dom
-        .split(&format!("id=\"{id}\""))
-        .nth(1)
-        .unwrap_or_else(|| panic!("no element #{id} in the page"));
-    &tag[..tag.find('>').unwrap()]
-}
-
-/// The value of attribute `name` in a tag's text.
-fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
-    tag.split(&format!(" {name}=\""))
-        .nth(1)
-        .and_then(|v| v.split('"').next())
-}
-
-/// The text of the element with `id` (up to its first child tag).
-fn text_of(dom: &str, id: &str) -> String {
-    let rest = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
-    let rest = &rest[rest.find('>').unwrap() + 1..];
-    rest[..rest.find('<').unwrap()].to_string()
-}
-
-/// Every URL Chromium's network stack started a job for, with the origin
-/// that initiated it (`"not an origin"` for the browser's own machinery,
-/// and for the top-level navigation).
-fn requests(net_log: &Path) -> Vec<(String, String, String)> {
-    let log: Value = serde_json::from_str(&std::fs::read_to_string(net_log).unwrap()).unwrap();
-    let start_job = &log["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"];
-    log["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|e| &e["type"] == start_job && e["params"]["url"].is_string())
-        .map(|e| {
-            let p = &e["params"];
-            let s = |k: &str| p[k].as_str().unwrap_or("").to_string();
-            (s("url"), s("initiator"), s("request_type"))
-        })
-        .collect()
-}
-
-/// Every request the page made went to `origin` (the browser's own carry
-/// no initiating origin), and none named the token; returns the page's.
-fn only_this_server(reqs: &[(String, String, String)], origin: &str) -> Vec<String> {
-    for (url, initiator, _) in reqs {
-        assert!(
-            initiator == "not an origin" || initiator == origin,
-            "{url} initiated by {initiator}"
-        );
-        assert!(!url.contains(TOKEN), "the token is in a URL: {url}");
+/// [`browser::only_this_server`], and no URL names the token.
+fn only_this_server(reqs: &[Request], origin: &str) -> Vec<String> {
+    for r in reqs {
+        assert!(!r.url.contains(TOKEN), "the token is in a URL: {}", r.url);
     }
-    let page: Vec<String> = reqs
-        .iter()
-        .filter(|(_, initiator, ty)| initiator == origin || ty == "main frame")
-        .map(|(url, _, _)| url.clone())
-        .collect();
-    for url in &page {
-        assert!(
-            url.starts_with(&format!("{origin}/")),
-            "the page requested {url}"
-        );
-    }
-    page
+    browser::only_this_server(reqs, origin)
 }
 
 /// The opening tags of the drawing's elements of `class`.
@@ -465,7 +371,7 @@ async fn page_on_server(name: &str) -> (Server, String, Browser) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
-    if !have_browser() {
+    if !installed(&[CHROMIUM]) {
         return;
     }
     let _serial = bridge_common::serial().await;
@@ -657,7 +563,7 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_panel_runs_a_calibration_on_a_rig_and_stops_one() {
-    if !have_browser() {
+    if !installed(&[CHROMIUM]) {
         return;
     }
     let _serial = bridge_common::serial().await;

@@ -25,51 +25,25 @@
 //! missing one is a failure instead.
 
 // Only part of the shared server helpers is used here.
+#[path = "support/browser.rs"]
+mod browser;
 #[allow(dead_code)]
 mod support;
 #[path = "support/webdriver.rs"]
 mod webdriver;
 
-use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use browser::{
+    CHROMIUM, QUIET_FLAGS, attribute, data_value, installed, only_this_server, requests, tag_of,
+    target_dir, text_of,
+};
 use serde_json::{Value, json};
 use support::{Server, client, config};
 use webdriver::{Browser, CHROMEDRIVER};
 
-const CHROMIUM: &str = "/usr/bin/chromium";
-
-/// Headless Chromium, with nothing of its own on the network.
-const FLAGS: [&str; 13] = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--disable-default-apps",
-    "--disable-extensions",
-    "--disable-features=AutofillServerCommunication,Translate,OptimizationHints,MediaRouter",
-    "--no-first-run",
-    "--no-default-browser-check",
-    "--enable-logging=stderr",
-    "--v=0",
-];
-
-/// Whether the browser tests can run: `tools` exist, or the test is
-/// skipped, unless `MUSCULOPLAN_REQUIRE_BROWSER` makes that a failure.
-fn browser_installed(tools: &[&str]) -> bool {
-    let missing: Vec<_> = tools.iter().filter(|t| !Path::new(t).exists()).collect();
-    if missing.is_empty() {
-        return true;
-    }
-    assert!(
-        std::env::var_os("MUSCULOPLAN_REQUIRE_BROWSER").is_none(),
-        "MUSCULOPLAN_REQUIRE_BROWSER is set but {missing:?} is missing (apt-get install -y chromium chromium-driver)"
-    );
-    eprintln!("skipped: {missing:?} not installed");
-    false
-}
+/// Chromium's own log on standard error, where the page's console lines show.
+const LOGGING: [&str; 2] = ["--enable-logging=stderr", "--v=0"];
 
 /// The page as the test loads it: Fig. 4 asking for the tracking method
 /// with a 20 ms command step, then the study.
@@ -78,62 +52,9 @@ const PAGE: &str = "/?scenario=fig4&method=tracking&command_dt=0.02&robustness";
 /// The tracking command step the page is given [s].
 const COMMAND_DT: f64 = 0.02;
 
-/// The `data-value` of the element with `id` in the dumped DOM.
-fn data_value(dom: &str, id: &str) -> String {
-    let tag = dom
-        .split(&format!("id=\"{id}\""))
-        .nth(1)
-        .unwrap_or_else(|| panic!("no element #{id} in the page"));
-    let tag = &tag[..tag.find('>').unwrap()];
-    tag.split("data-value=\"")
-        .nth(1)
-        .and_then(|v| v.split('"').next())
-        .unwrap_or_else(|| panic!("#{id} has no data-value"))
-        .to_string()
-}
-
-/// Whether the element with `id` has a data-value (cells without a number
-/// have none).
-fn has_data_value(dom: &str, id: &str) -> bool {
-    let tag = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
-    tag[..tag.find('>').unwrap()].contains("data-value=")
-}
-
-/// The text of the element with `id` (up to its first child tag).
-fn text_of(dom: &str, id: &str) -> String {
-    let rest = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
-    let rest = &rest[rest.find('>').unwrap() + 1..];
-    rest[..rest.find('<').unwrap()].to_string()
-}
-
-/// Every URL Chromium's network stack started a job for, with the origin
-/// that initiated it (`"not an origin"` for the browser's own machinery,
-/// and for the top-level navigation).
-fn requests(net_log: &Path) -> Vec<(String, String, String)> {
-    let log: Value = serde_json::from_str(&std::fs::read_to_string(net_log).unwrap()).unwrap();
-    let start_job = &log["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"];
-    log["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|e| &e["type"] == start_job && e["params"]["url"].is_string())
-        .map(|e| {
-            let p = &e["params"];
-            let s = |k: &str| p[k].as_str().unwrap_or("").to_string();
-            (s("url"), s("initiator"), s("request_type"))
-        })
-        .collect()
-}
-
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
-    if !browser_installed(&[CHROMIUM]) {
+    if !installed(&[CHROMIUM]) {
         return;
     }
     let server = Server::start(config(2, 16)).await;
@@ -145,7 +66,8 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     let _ = std::fs::remove_file(&screenshot);
 
     let child = tokio::process::Command::new(CHROMIUM)
-        .args(FLAGS)
+        .args(QUIET_FLAGS)
+        .args(LOGGING)
         // Virtual time stands still while requests are in flight, so the
         // dump waits for every plan and figure, however slow the machine.
         .arg("--virtual-time-budget=120000")
@@ -266,7 +188,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         let saturated = format!("{method}-saturated-fraction");
         if method != "tracking" {
             for id in [&residual, &saturated] {
-                assert!(!has_data_value(&dom, id), "{id}");
+                assert!(attribute(tag_of(&dom, id), "data-value").is_none(), "{id}");
                 assert_eq!(text_of(&dom, id), "—", "{id}");
             }
             continue;
@@ -341,24 +263,8 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     // navigation) asked for went to the server's origin. Requests Chromium
     // makes for itself carry no initiating origin and are not the page's.
     let origin = server.base.clone();
-    let reqs = requests(&net_log);
-    let page: Vec<_> = reqs
-        .iter()
-        .filter(|(_, initiator, ty)| initiator == &origin || ty == "main frame")
-        .collect();
+    let page = only_this_server(&requests(&net_log), &origin);
     assert!(page.len() >= 11, "page requests: {page:#?}");
-    for (url, _, _) in &page {
-        assert!(
-            url.starts_with(&format!("{origin}/")),
-            "the page requested {url}"
-        );
-    }
-    for (url, initiator, _) in &reqs {
-        assert!(
-            initiator == "not an origin" || initiator == &origin,
-            "{url} initiated by {initiator}"
-        );
-    }
     for path in [
         "/app.js",
         "/arm.js",
@@ -375,7 +281,7 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         "/v1/plot/robustness",
     ] {
         assert!(
-            page.iter().any(|(u, _, _)| *u == format!("{origin}{path}")),
+            page.iter().any(|u| *u == format!("{origin}{path}")),
             "{path} not requested"
         );
     }
@@ -402,14 +308,8 @@ async fn answer(request: reqwest::RequestBuilder) -> Value {
 
 /// The `data-state` of the status line with `id`.
 fn data_state(dom: &str, id: &str) -> String {
-    let tag = dom.split(&format!("id=\"{id}\"")).nth(1).unwrap();
-    let tag = &tag[..tag.find('>').unwrap()];
-    tag.split("data-state=\"")
-        .nth(1)
-        .unwrap()
-        .split('"')
-        .next()
-        .unwrap()
+    attribute(tag_of(dom, id), "data-state")
+        .unwrap_or_else(|| panic!("#{id} has no data-state"))
         .to_string()
 }
 
@@ -490,7 +390,7 @@ async fn shown(browser: &Browser, id: &str) -> f64 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
-    if !browser_installed(&[CHROMIUM, CHROMEDRIVER]) {
+    if !installed(&[CHROMIUM, CHROMEDRIVER]) {
         return;
     }
     let server = Server::start(config(2, 16)).await;
@@ -498,7 +398,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     let files = std::env::temp_dir().join(format!("musculoplan-arm-editor-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&files);
     std::fs::create_dir_all(&files).unwrap();
-    let mut flags = FLAGS.to_vec();
+    let mut flags = [&QUIET_FLAGS[..], &LOGGING].concat();
     flags.push("--window-size=1280,900");
     let browser = Browser::start(&flags, &files).await;
     let valid = state_is("arm-status", "valid");
