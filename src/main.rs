@@ -23,7 +23,9 @@ use cli::runtime::bridge;
 #[cfg(feature = "server")]
 use cli::runtime::serve;
 use musculoplan::bridge::client::BridgeArgs;
-use musculoplan::error::{Error, decode_json, decode_object};
+#[cfg(feature = "server")]
+use musculoplan::error::decode_object;
+use musculoplan::error::{Error, decode_json};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{calibration, planner, scenarios};
