@@ -8,6 +8,8 @@ use std::time::Duration;
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
 use tokio_util::sync::CancellationToken;
 
+use super::signal::terminated;
+
 /// Runs the HTTP server until SIGINT/SIGTERM.
 #[cfg(feature = "server")]
 pub fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
@@ -21,7 +23,7 @@ pub fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let result = runtime.block_on(musculoplan::http::serve(args));
+    let result = runtime.block_on(musculoplan::http::serve(args, terminated()));
     // A computation whose request already timed out cannot be interrupted;
     // it must not hold the process long after shutdown.
     runtime.shutdown_timeout(Duration::from_secs(5));
@@ -32,26 +34,6 @@ pub fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-/// Cancels `token` on SIGINT or SIGTERM.
-async fn cancel_on_signal(token: CancellationToken) {
-    #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        _ = term => {}
-    }
-    token.cancel();
 }
 
 /// `musculoplan bridge`: runs until SIGINT/SIGTERM, then puts the rig to
@@ -85,7 +67,11 @@ pub fn bridge(args: BridgeArgs) -> ExitCode {
     };
     runtime.block_on(async {
         let token = CancellationToken::new();
-        tokio::spawn(cancel_on_signal(token.clone()));
+        let cancel = token.clone();
+        tokio::spawn(async move {
+            terminated().await;
+            cancel.cancel();
+        });
         match client::run(config, token).await {
             Ok(summary) => {
                 client::event("summary", serde_json::json!(summary));

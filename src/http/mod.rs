@@ -15,6 +15,13 @@
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
 //! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
+//!
+//! This file assembles them: [`app`] is every route behind the middleware
+//! of [`with_middleware`], over the handlers' shared [`AppState`]. Around
+//! the app: [`args`], the flags of `musculoplan serve` and the bridge
+//! configuration they give; [`config`], the service limits; [`serve`], the
+//! listeners (plain and TLS) with their graceful drain; [`logging`], the
+//! log format and subscriber.
 
 pub mod args;
 pub mod batch;
@@ -34,7 +41,6 @@ pub mod potential;
 pub mod robustness;
 pub mod scenarios;
 pub mod serve;
-mod shutdown;
 pub mod tls;
 pub mod ui;
 

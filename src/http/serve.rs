@@ -1,7 +1,7 @@
 //! The listeners: the service served on a TCP listener ([`run`]) or over
 //! TLS ([`run_tls`]) until a shutdown future resolves, with a graceful
-//! drain, and `musculoplan serve` ([`serve`]) putting flags, log, TLS,
-//! motor bridge and signals together.
+//! drain, and `musculoplan serve` ([`serve`]) putting flags, log, TLS and
+//! motor bridge together.
 
 use std::future::Future;
 use std::sync::Arc;
@@ -11,7 +11,6 @@ use tokio::net::TcpListener;
 use super::args::ServeArgs;
 use super::config::Config;
 use super::logging::init_tracing;
-use super::shutdown::shutdown_signal;
 use super::{AppState, app, metrics, tls};
 
 /// Run the service on `listener` until `shutdown` resolves, then stop
@@ -70,8 +69,12 @@ where
     result
 }
 
-/// `musculoplan serve`: log setup, bind, serve until SIGINT/SIGTERM.
-pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
+/// `musculoplan serve`: log setup, bind, serve until `shutdown` resolves
+/// (the command passes SIGINT/SIGTERM).
+pub async fn serve(
+    args: ServeArgs,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
     init_tracing(args.log_format);
     let config = Config::from(&args);
     let tls = match (&args.tls_cert, &args.tls_key) {
@@ -132,7 +135,7 @@ pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
     };
     let state = AppState::with_bridge(config, bridge);
     match tls {
-        Some(tls) => run_tls(listener, tls, state, shutdown_signal()).await,
-        None => run(listener, state, shutdown_signal()).await,
+        Some(tls) => run_tls(listener, tls, state, shutdown).await,
+        None => run(listener, state, shutdown).await,
     }
 }

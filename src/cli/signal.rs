@@ -1,10 +1,10 @@
-//! When the server stops: the signals that start its graceful shutdown.
+//! The signals that end a long-running subcommand.
 
-/// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM (`docker stop`).
-pub(super) async fn shutdown_signal() {
+/// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM (`docker stop`). A
+/// signal whose handler cannot be installed is not waited for.
+pub async fn terminated() {
     let ctrl_c = async {
         if tokio::signal::ctrl_c().await.is_err() {
-            // No SIGINT handler available: rely on SIGTERM alone.
             std::future::pending::<()>().await;
         }
     };
