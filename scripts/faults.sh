@@ -43,40 +43,28 @@ BIN=target/$PROFILE/musculoplan
 FAIL=0
 fail() { echo "FAIL: $*"; FAIL=1; }
 
-# start_server LOG ARGS... : sets SERVER (pid) and BASE (http://addr).
+source scripts/lib/server.sh
+# start_server LOG ARGS... : `serve --log-format json ARGS` (server_start of
+# scripts/lib/server.sh: sets server_pid); sets BASE (http://addr).
 start_server() {
   local log=$1; shift
-  MUSCULOPLAN_LISTEN=127.0.0.1:0 "$BIN" serve --log-format json "$@" >"$log" 2>&1 &
-  SERVER=$!
-  local addr=
-  for _ in $(seq 300); do
-    addr=$(grep -o '"addr":"127\.0\.0\.1:[0-9]*"' "$log" | head -1 | cut -d'"' -f4 || true)
-    [[ -n $addr ]] && break
-    kill -0 "$SERVER" 2>/dev/null || { cat "$log"; echo "server exited" >&2; exit 1; }
-    sleep 0.1
-  done
-  [[ -n $addr ]] || { cat "$log"; echo "no address in the server log" >&2; exit 1; }
-  BASE=http://$addr
+  server_start "$log" "$BIN" serve --log-format json "$@"
+  BASE=$url
 }
 rss_kb() { awk '/^VmRSS/ {print $2}' "/proc/$1/status"; }
 
-cleanup() {
-  [[ -n ${SERVER:-} ]] && kill "$SERVER" 2>/dev/null
-  [[ -n ${BRIDGE:-} ]] && kill "$BRIDGE" 2>/dev/null
-  true
-}
-trap cleanup EXIT
+at_exit '[[ -z ${BRIDGE:-} ]] || kill "$BRIDGE" 2>/dev/null'
 
 # ---------------------------------------------------------------- 1. overload
 echo "== 1. overload: --workers 1 --queue 2, wrk -c$CONNECTIONS, 2 × ${LOAD_SECONDS}s"
 LOG1=$OUT/overload.log
 start_server "$LOG1" --workers 1 --queue 2 --timeout-ms 5000
-RSS0=$(rss_kb "$SERVER")
+RSS0=$(rss_kb "$server_pid")
 declare -a RSS_AFTER
 for phase in 1 2; do
   wrk -t2 -c"$CONNECTIONS" -d"${LOAD_SECONDS}s" --timeout 30s -s scripts/faults/mix.lua "$BASE" \
     >"$OUT/wrk$phase.txt" 2>&1
-  RSS_AFTER[$phase]=$(rss_kb "$SERVER")
+  RSS_AFTER[$phase]=$(rss_kb "$server_pid")
   grep STATUS_MIX "$OUT/wrk$phase.txt" | sed "s/^STATUS_MIX/phase $phase:/"
 done
 echo "RSS: start ${RSS0} kB, after phase 1 ${RSS_AFTER[1]} kB, after phase 2 ${RSS_AFTER[2]} kB"
@@ -106,8 +94,7 @@ cat "$OUT/overload-check.txt"
 code=$(curl -s -o /dev/null -w '%{http_code}' -H 'Content-Type: application/json' \
   -d '{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":false}' "$BASE/v1/plan")
 [[ $code == 200 ]] || fail "after the load a plan answered $code"
-kill -TERM "$SERVER"; wait "$SERVER" || fail "server exit code $? after phase 1"
-SERVER=
+server_stop || fail "server exit code $? after phase 1"
 P=$(grep -c panicked "$LOG1" || true)
 [[ $P -eq 0 ]] || fail "$P panics in $LOG1"
 # tower-http logs every 5xx at ERROR, the expected 503/504 included: any
@@ -144,9 +131,7 @@ for _ in $(seq 100); do
 done
 sleep 2
 SIG_NS=$(date +%s%N)
-kill -TERM "$SERVER"
-set +e; wait "$SERVER"; RC=$?; set -e
-SERVER=
+set +e; server_stop; RC=$?; set -e
 for p in "${LOOPS[@]}"; do wait "$p"; done
 python3 - "$LOG2" "$SIG_NS" "$OUT"/client*.txt >"$OUT/sigterm-check.txt" <<'PY' || FAIL=1
 import json, sys
@@ -264,9 +249,7 @@ for _ in $(seq 100); do
 done
 touch "$OUT/stop-executions"
 kill -INT "$WRK"; wait "$WRK" 2>/dev/null || true # wrk prints its tally on SIGINT
-kill -TERM "$SERVER"
-set +e; wait "$SERVER"; RC3=$?; set -e
-SERVER=
+set +e; server_stop; RC3=$?; set -e
 wait "$DRIVER" 2>/dev/null || true
 kill -TERM "$BRIDGE" 2>/dev/null; wait "$BRIDGE" 2>/dev/null || true
 [[ $RC3 -eq 0 ]] || fail "server exited $RC3 after SIGTERM (bridge phase)"
@@ -301,8 +284,7 @@ LISTED=$(curl -s -H "$AUTH" "$BASE/v1/executions?limit=1000" | grep -o '"id":[0-
 MISSING=$(comm -23 <(echo "$ACCEPTED") <(echo "$LISTED") | grep -c . || true)
 echo "after a restart the server lists $(echo "$LISTED" | grep -c .) executions; accepted but missing: $MISSING"
 [[ $MISSING -eq 0 ]] || fail "$MISSING accepted executions missing after a restart"
-kill -TERM "$SERVER"; wait "$SERVER" || fail "restarted server exit code $?"
-SERVER=
+server_stop || fail "restarted server exit code $?"
 grep -q '"event":"connected"' "$BLOG" || fail "no bridge connection logged"
 LEAKS=$(cat "$LOG3" "$BLOG" "$OUT/bridge-restart.log" | grep -cF "$MUSCULOPLAN_BRIDGE_TOKEN" || true)
 JLEAK=$(grep -caF "$MUSCULOPLAN_BRIDGE_TOKEN" "$JOURNAL" || true)

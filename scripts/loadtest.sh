@@ -62,26 +62,18 @@ if [[ $SKIP_BUILD != 1 ]]; then
 fi
 
 WORK=$(mktemp -d)
-SERVER_PID=
 SAMPLER_PID=
-cleanup() {
-    if [[ -n $SAMPLER_PID ]]; then kill "$SAMPLER_PID" 2>/dev/null || true; fi
-    if [[ -n $SERVER_PID ]] && kill -0 "$SERVER_PID" 2>/dev/null; then
-        kill -TERM "$SERVER_PID" 2>/dev/null || true
-        for _ in $(seq 100); do kill -0 "$SERVER_PID" 2>/dev/null || break; sleep 0.1; done
-        kill -KILL "$SERVER_PID" 2>/dev/null || true
-    fi
-    rm -rf "$WORK"
-}
-trap cleanup EXIT
+source "$ROOT/scripts/lib/server.sh"
+at_exit '[[ -z $SAMPLER_PID ]] || kill "$SAMPLER_PID" 2>/dev/null'
+at_exit 'rm -rf "$WORK"'
 
 mem() { # VmRSS and VmHWM of the server, in MiB
-    awk '/^VmRSS|^VmHWM/ {printf "%s %.1f MiB  ", $1, $2 / 1024} END {print ""}' "/proc/$SERVER_PID/status"
+    awk '/^VmRSS|^VmHWM/ {printf "%s %.1f MiB  ", $1, $2 / 1024} END {print ""}' "/proc/$server_pid/status"
 }
-rss_kib() { awk '/^VmRSS/ {print $2}' "/proc/$SERVER_PID/status"; }
+rss_kib() { awk '/^VmRSS/ {print $2}' "/proc/$server_pid/status"; }
 # User + system CPU time of the server so far, in clock ticks (fields 14 and 15
 # of /proc/PID/stat; the command name in field 2 has no spaces here).
-cpu_ticks() { awk '{print $14 + $15}' "/proc/$SERVER_PID/stat"; }
+cpu_ticks() { awk '{print $14 + $15}' "/proc/$server_pid/stat"; }
 TICKS=$(getconf CLK_TCK)
 # Busy and total clock ticks of the whole machine (first line of /proc/stat).
 machine_ticks() { awk '/^cpu / {busy = $2 + $3 + $4 + $7 + $8; print busy, busy + $5 + $6}' /proc/stat; }
@@ -92,19 +84,9 @@ echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 
 server_args=(serve --listen 127.0.0.1:0)
 if [[ -n $WORKERS ]]; then server_args+=(--workers "$WORKERS"); fi
-RUST_LOG=$SERVER_LOG "$BIN" "${server_args[@]}" 2>"$WORK/server.log" &
-SERVER_PID=$!
-ADDR=
-for _ in $(seq 100); do
-    ADDR=$(grep -o 'addr=[0-9.]*:[0-9]*' "$WORK/server.log" | head -1 | cut -d= -f2 || true)
-    [[ -n $ADDR ]] && break
-    kill -0 "$SERVER_PID" 2>/dev/null || { cat "$WORK/server.log" >&2; exit 1; }
-    sleep 0.1
-done
-[[ -n $ADDR ]] || { echo "server did not report its address" >&2; cat "$WORK/server.log" >&2; exit 1; }
-URL=http://$ADDR
-for _ in $(seq 50); do curl -sf -m 1 "$URL/healthz" >/dev/null && break; sleep 0.1; done
-echo "server: pid $SERVER_PID at $URL, $(grep -o 'workers=[0-9]*' "$WORK/server.log" | head -1), RUST_LOG=$SERVER_LOG"
+RUST_LOG=$SERVER_LOG server_start "$WORK/server.log" "$BIN" "${server_args[@]}"
+URL=$url
+echo "server: pid $server_pid at $URL, $(grep -o 'workers=[0-9]*' "$WORK/server.log" | head -1), RUST_LOG=$SERVER_LOG"
 echo "idle after start:   $(mem)"
 
 # One checked request: the load below must be answering real plans.
@@ -133,7 +115,7 @@ timeout 120 wrk -t"$THREADS" -c"$CONNECTIONS" -d"$WARMUP" -s "$WORK/plan.lua" "$
 
 echo
 echo "== POST /v1/plan: wrk -t$THREADS -c$CONNECTIONS -d$DURATION --latency (shaped Fig. 4, simulate 3 s at dt = 0.01)"
-(while kill -0 "$SERVER_PID" 2>/dev/null; do rss_kib; sleep 0.5; done) >"$WORK/rss.txt" &
+(while kill -0 "$server_pid" 2>/dev/null; do rss_kib; sleep 0.5; done) >"$WORK/rss.txt" &
 SAMPLER_PID=$!
 cpu0=$(cpu_ticks)
 read -r mbusy0 mtotal0 < <(machine_ticks)

@@ -21,29 +21,16 @@ if [[ ! -x $bin ]]; then
   cargo build --release --locked
 fi
 
+source scripts/lib/server.sh
 work=$(mktemp -d)
-server_pid=
-cleanup() {
-  if [[ -n $server_pid ]] && kill -0 "$server_pid" 2>/dev/null; then kill "$server_pid"; fi
-  rm -rf "$work"
-}
-trap cleanup EXIT
+at_exit 'rm -rf "$work"'
 
 # Every curl of the examples reports its status on stderr, stdout untouched
 # (pipes between curls keep working).
 printf 'write-out = "%%{stderr}HTTP_STATUS %%{http_code}\\n"\n' > "$work/.curlrc"
 
-MUSCULOPLAN_LISTEN=127.0.0.1:0 RUST_LOG=info "$bin" > "$work/server.log" 2>&1 &
-server_pid=$!
-addr=
-for _ in $(seq 1 300); do
-  addr=$(grep -o 'addr=127\.0\.0\.1:[0-9]*' "$work/server.log" | head -1 | cut -d= -f2 || true)
-  [[ -n $addr ]] && break
-  kill -0 "$server_pid" 2>/dev/null || { cat "$work/server.log"; echo "server exited" >&2; exit 1; }
-  sleep 0.1
-done
-[[ -n $addr ]] || { cat "$work/server.log"; echo "server did not report its address" >&2; exit 1; }
-export MP="http://$addr"
+RUST_LOG=info server_start "$work/server.log" "$bin"
+export MP=$url
 echo "server at $MP (pid $server_pid)"
 
 # Collect (expectation, command) pairs from ```sh blocks. A command runs
@@ -88,9 +75,7 @@ while IFS= read -r line || [[ -n $line ]]; do
 done < "$snippet"
 
 # Graceful shutdown: SIGTERM, and the server exits cleanly.
-kill -TERM "$server_pid"
-wait "$server_pid" && code=0 || code=$?
-server_pid=
+server_stop && code=0 || code=$?
 if (( code != 0 )); then echo "FAIL: server exited with $code after SIGTERM" >&2; failed=$((failed + 1)); fi
 grep -q 'shutting down' "$work/server.log" || { echo "FAIL: no shutdown log line" >&2; failed=$((failed + 1)); }
 

@@ -39,24 +39,13 @@ rm -f "$OUT"/journal.sqlite3*
 # The token only ever travels in the environment and the Authorization header.
 MUSCULOPLAN_BRIDGE_TOKEN=$(head -c 24 /dev/urandom | base64)
 export MUSCULOPLAN_BRIDGE_TOKEN
-MUSCULOPLAN_LISTEN=127.0.0.1:0 "$BIN" serve --workers 2 --queue 64 --timeout-ms 30000 \
-  --journal "$OUT/journal.sqlite3" >"$LOG" 2>&1 &
-SERVER=$!
+source scripts/lib/server.sh
 BRIDGE=
-stop_all() {
-  [[ -n $BRIDGE ]] && kill -TERM "$BRIDGE" 2>/dev/null || true
-  kill -TERM "$SERVER" 2>/dev/null || true
-}
-trap stop_all EXIT
-ADDR=
-for _ in $(seq 300); do
-  ADDR=$(grep -o 'addr=127\.0\.0\.1:[0-9]*' "$LOG" | head -1 | cut -d= -f2 || true)
-  [[ -n $ADDR ]] && break
-  kill -0 "$SERVER" 2>/dev/null || { cat "$LOG"; exit 1; }
-  sleep 0.1
-done
-[[ -n $ADDR ]] || { cat "$LOG"; echo "no address in the server log" >&2; exit 1; }
-BASE=http://$ADDR
+at_exit '[[ -z $BRIDGE ]] || kill -TERM "$BRIDGE" 2>/dev/null'
+server_start "$LOG" "$BIN" serve --workers 2 --queue 64 --timeout-ms 30000 \
+  --journal "$OUT/journal.sqlite3"
+ADDR=$addr
+BASE=$url
 "$BIN" bridge --server "ws://$ADDR" --rig lab-arm-1 --sink sim >/dev/null 2>"$BRIDGE_LOG" &
 BRIDGE=$!
 for _ in $(seq 100); do
@@ -82,10 +71,10 @@ set +e
 ST=${PIPESTATUS[0]}
 set -e
 
-trap - EXIT
 set +e
 kill -TERM "$BRIDGE"; wait "$BRIDGE"; BRIDGE_RC=$?
-kill -TERM "$SERVER"; wait "$SERVER"; SERVER_RC=$?
+BRIDGE=
+server_stop; SERVER_RC=$?
 set -e
 
 PANICS=$(cat "$LOG" "$BRIDGE_LOG" | grep -c "panicked" || true)

@@ -77,7 +77,8 @@ cleanup() {
     for pid in "${PIDS[@]}"; do stop "$pid"; done
     rm -rf "$WORK"
 }
-trap cleanup EXIT
+source "$ROOT/scripts/lib/server.sh"
+at_exit cleanup
 
 free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 field() { python3 -c "import json,sys; print(json.load(sys.stdin)$1)"; }
@@ -86,12 +87,8 @@ echo "== machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 PORT=$(free_port)
 URL=http://127.0.0.1:$PORT
-RUST_LOG=warn "$BIN" serve --listen "127.0.0.1:$PORT" --journal "$WORK/journal.sqlite3" \
-    --bridge-silence-ms "$SILENCE_MS" \
-    2>"$WORK/server.log" &
-SERVER_PID=$!
-PIDS+=("$SERVER_PID")
-for _ in $(seq 100); do curl -sf -m 1 "$URL/healthz" >/dev/null && break; sleep 0.1; done
+RUST_LOG=warn server_start "$WORK/server.log" "$BIN" serve --listen "127.0.0.1:$PORT" --journal "$WORK/journal.sqlite3" \
+    --bridge-silence-ms "$SILENCE_MS"
 AUTH=(-H "Authorization: Bearer $TOKEN" -H 'Content-Type: application/json')
 
 # Starts an execution on RIG once its bridge is connected; waits for its end.

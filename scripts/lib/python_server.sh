@@ -1,19 +1,19 @@
 # Shared by the scripts that drive a freshly started server from Python
-# (python_examples.sh, generated_client.sh, ros2_interop.sh). Source it from the repository
-# root with the script's arguments: `[--venv-only]`. It defines:
+# (python_examples.sh, generated_client.sh, ros2_interop.sh), on server.sh.
+# Source it from the repository root with the script's arguments:
+# `[--venv-only]`. It defines:
 #
 #   venv_only                1 with --venv-only (only prepare the venv)
 #   step MSG / fail MSG      progress line with the elapsed time / abort
-#   work                     a temporary directory, removed on exit
+#   work                     a temporary directory, removed on exit by
+#                            `cleanup` (a script may redefine it)
 #   prepare_venv REQS        $VENV (default: temporary) with REQS installed,
 #                            reused while REQS is unchanged; sets `venv`
 #   start_server             BIN (default: the release binary, else the
 #                            debug one, else a release build) on a port the
-#                            OS picks; sets `server_pid` and `addr`
+#                            OS picks (server_start of server.sh); sets
+#                            `server_pid` and `addr`
 #   stop_server              SIGTERM, and a clean exit expected
-#
-# On exit the server is stopped and, after a failure, the end of its log
-# shown.
 
 venv_only=0
 case ${1:-} in
@@ -29,21 +29,10 @@ started_at=$SECONDS
 step() { printf '== [%3ds] %s\n' $((SECONDS - started_at)) "$*"; }
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
+source scripts/lib/server.sh
 work=$(mktemp -d)
-server_pid=
-cleanup() {
-  local rc=$?
-  if [[ -n $server_pid ]] && kill -0 "$server_pid" 2>/dev/null; then kill "$server_pid"; fi
-  if (( rc != 0 )) && [[ -f $work/server.log ]]; then
-    echo "--- server log (last 20 lines)" >&2; tail -20 "$work/server.log" >&2
-  fi
-  rm -rf "$work"
-  exit "$rc"
-}
-trap cleanup EXIT
-# A signal ends the script through exit, so that cleanup runs.
-trap 'exit 130' INT
-trap 'exit 143' TERM
+cleanup() { rm -rf "$work"; }
+at_exit cleanup
 
 prepare_venv() {
   local requirements=$1 want
@@ -70,23 +59,12 @@ start_server() {
   fi
   [[ -x $bin ]] || fail "no binary at $bin"
   step "server: $bin"
-  MUSCULOPLAN_LISTEN=127.0.0.1:0 RUST_LOG=info "$bin" > "$work/server.log" 2>&1 &
-  server_pid=$!
-  addr=
-  for _ in $(seq 1 300); do
-    addr=$(grep -o 'addr=127\.0\.0\.1:[0-9]*' "$work/server.log" | head -1 | cut -d= -f2 || true)
-    [[ -n $addr ]] && break
-    kill -0 "$server_pid" 2>/dev/null || fail "server exited"
-    sleep 0.1
-  done
-  [[ -n $addr ]] || fail "server did not report its address"
-  echo "  at http://$addr"
+  RUST_LOG=info server_start "$work/server.log" "$bin"
+  echo "  at $url"
 }
 
 stop_server() {
   local code
-  kill -TERM "$server_pid"
-  wait "$server_pid" && code=0 || code=$?
-  server_pid=
+  server_stop && code=0 || code=$?
   (( code == 0 )) || fail "server exited with $code after SIGTERM"
 }
