@@ -19,7 +19,7 @@
 //! This file assembles them: [`app`] is every route behind the middleware
 //! of [`with_middleware`], over the handlers' shared [`AppState`]. Around
 //! the app: [`args`], the flags of `musculoplan serve` and the bridge
-//! configuration they give; [`config`], the service limits; [`serve`], the
+//! configuration they give; [`config`], the service limits; [`serve`](mod@serve), the
 //! listeners (plain and TLS) with their graceful drain; [`logging`], the
 //! log format and subscriber.
 
