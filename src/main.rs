@@ -14,7 +14,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use musculoplan::bridge::client::{self, BridgeArgs, Config};
+use musculoplan::bridge::controller::client::{self, BridgeArgs, Config};
 use musculoplan::error::{Error, ErrorCode, decode_json, decode_object};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};

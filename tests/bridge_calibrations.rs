@@ -10,7 +10,7 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Api, Server, TOKEN};
-use musculoplan::bridge::credentials::SHARED_ID;
+use musculoplan::bridge::server::credentials::SHARED_ID;
 use musculoplan_api::calibration_run::CalibrationState;
 use serde_json::{Value, json};
 

@@ -13,8 +13,8 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Api, Bridge, ServeProcess, Server, credentials_file, handshake, scratch};
-use musculoplan::bridge::credentials::CredentialSet;
-use musculoplan::bridge::hub::HubConfig;
+use musculoplan::bridge::server::credentials::CredentialSet;
+use musculoplan::bridge::server::hub::HubConfig;
 use serde_json::{Value, json};
 
 const SECS: Duration = Duration::from_secs(15);
@@ -143,7 +143,7 @@ async fn each_credential_is_held_to_its_role_and_journalled() {
             Some("alice")
         );
     }
-    let who = |events: Vec<musculoplan::bridge::journal::Event>| {
+    let who = |events: Vec<musculoplan::bridge::server::journal::Event>| {
         events
             .into_iter()
             .map(|(_, kind, _, by)| (kind, by))

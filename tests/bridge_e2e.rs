@@ -7,7 +7,7 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Server, TOKEN, fig4_request};
-use musculoplan::bridge::sink::QUEUE_FRAMES;
+use musculoplan::bridge::controller::sink::QUEUE_FRAMES;
 use musculoplan::tracking::TensionCommand;
 use serde_json::{Value, json};
 

@@ -8,8 +8,8 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Bridge, FakeServer, Server, TOKEN, UdpProbe, handshake};
-use musculoplan::bridge::hub::HubConfig;
-use musculoplan::bridge::journal::JournalPath;
+use musculoplan::bridge::server::hub::HubConfig;
+use musculoplan::bridge::server::journal::JournalPath;
 use musculoplan_api::bridge::{
     ExecutionNotice, ExecutionState, FrameSource, Phase, ServerMessage, SinkFrame,
 };

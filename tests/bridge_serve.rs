@@ -121,8 +121,8 @@ async fn serve_and_bridge_processes_stream_journal_and_shut_down_cleanly() {
     bridge.terminate().await;
 
     // The journal file holds both executions and every frame.
-    let j = musculoplan::bridge::journal::Journal::open(
-        musculoplan::bridge::journal::JournalPath::File(journal.clone()),
+    let j = musculoplan::bridge::server::journal::Journal::open(
+        musculoplan::bridge::server::journal::JournalPath::File(journal.clone()),
     )
     .await
     .unwrap();

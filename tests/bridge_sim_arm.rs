@@ -382,7 +382,7 @@ async fn calibration_table_through_the_bridge() {
     let _serial = bridge_common::serial().await;
     let server = Server::start_with(
         "127.0.0.1:0".parse().unwrap(),
-        musculoplan::bridge::hub::HubConfig {
+        musculoplan::bridge::server::hub::HubConfig {
             token: Some(TOKEN.into()),
             timeout: Duration::from_secs(5),
             ..Default::default()

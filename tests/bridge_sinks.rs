@@ -9,9 +9,9 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use bridge_common::{Bridge, Server, TOKEN, UdpProbe};
-use musculoplan::bridge::codec;
-use musculoplan::bridge::sink::runner::DEFAULT_SPIN;
-use musculoplan::bridge::sink::{RunnerConfig, SinkRunner, SinkSpec};
+use musculoplan::bridge::controller::sink::runner::DEFAULT_SPIN;
+use musculoplan::bridge::controller::sink::{RunnerConfig, SinkRunner, SinkSpec};
+use musculoplan::bridge::shared::codec;
 use musculoplan_api::bridge::{Frame, FrameSource, Phase, SinkFrame};
 use serde_json::json;
 use tokio::io::{AsyncBufReadExt, BufReader};

@@ -14,8 +14,8 @@ use bridge_common::{
     Bridge, ServeProcess, Server, UdpProbe, credentials_file, scratch, self_signed,
     write_self_signed,
 };
-use musculoplan::bridge::credentials::CredentialSet;
-use musculoplan::bridge::hub::HubConfig;
+use musculoplan::bridge::server::credentials::CredentialSet;
+use musculoplan::bridge::server::hub::HubConfig;
 use musculoplan_api::bridge::{FrameSource, Phase};
 use serde_json::{Value, json};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};

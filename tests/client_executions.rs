@@ -11,7 +11,7 @@ mod support;
 use std::process::Stdio;
 use std::time::Duration;
 
-use musculoplan::bridge::hub::{Hub, HubConfig};
+use musculoplan::bridge::server::hub::{Hub, HubConfig};
 use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus, Phase};
 use musculoplan_api::client::{Client, ClientError};
 use reqwest::StatusCode;

@@ -75,9 +75,9 @@ async fn the_bridge_never_logs_its_token_even_at_trace_level() {
     let (cert_pem, key_pem) = bridge_common::write_self_signed(&dir);
     let tls = Server::start_tls(
         "127.0.0.1:0".parse().unwrap(),
-        musculoplan::bridge::hub::HubConfig {
+        musculoplan::bridge::server::hub::HubConfig {
             credentials: Some(
-                musculoplan::bridge::credentials::CredentialSet::parse(
+                musculoplan::bridge::server::credentials::CredentialSet::parse(
                     &bridge_common::credentials_file(&[("rig", "trace-tls", RIG)]),
                 )
                 .unwrap(),
@@ -143,7 +143,7 @@ async fn an_unparsable_execution_id_is_a_documented_json_400() {
 /// loses less than 1 mN.
 #[test]
 fn the_line_format_never_rounds_a_tension_up() {
-    use musculoplan::bridge::codec::{decode_line, encode_line};
+    use musculoplan::bridge::shared::codec::{decode_line, encode_line};
     use musculoplan_api::bridge::{FrameSource, Phase, SinkFrame};
     let mut f = SinkFrame {
         seq: 723_401_728_380_766_730,

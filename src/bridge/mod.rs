@@ -5,49 +5,24 @@
 //! Wire types and layouts live in `musculoplan_api::bridge`; `docs/bridge.md`
 //! describes the protocol and how to run a controller PC.
 //!
-//! Pure logic, no I/O:
-//! - [`safety`]: validated rig limits and the slew limiter, applied on both
-//!   ends of the link;
-//! - [`profile`]: the set-point generator (smooth ramp, hold or a tracking
-//!   command, release);
-//! - [`command`]: the checks a tracking command passes before it is
-//!   streamed (shape, values, the slew of its resampled frames);
-//! - [`codec`]: the binary, line and JSON encodings of a rig frame;
-//! - [`rig`]: a simulated rig integrating Eq. (9) under the streamed tension;
-//! - [`rest`]: when a rig has come to rest under a constant tension, and
-//!   its averaged pose (a calibration run's measurement);
-//! - [`timing`]: interval statistics (the jitter) of a frame stream;
-//! - [`jitter`]: the controller PC's re-timing of set-points on its clock;
-//! - [`token`]: the bearer token, which `Debug` never prints;
-//! - [`credentials`]: who may do what (operator and rig credentials, the
-//!   shared token), looked up from a token's hash (server side).
+//! Three parts, one folder each:
+//! - [`shared`]: what both ends of the link use, free of I/O — the frame
+//!   codec, the rig limits and slew limiter, the set-point profile, the
+//!   tracking-command checks, the rest-pose detector, rig ids, the bearer
+//!   token and interval statistics;
+//! - [`controller`]: the controller PC's side (`musculoplan bridge`) — the
+//!   client loop, the jitter buffer, the sinks and the thread that owns
+//!   them, and the simulated rig behind the `sim` sink;
+//! - [`server`]: the server's side — the hub (rigs, executions, calibration
+//!   runs, e-stop), the SQLite journal with its retention, and the
+//!   credentials; its endpoints are `crate::http::bridge`. It needs the
+//!   `server` feature: the controller PC's lean build
+//!   (`--no-default-features`) has only the other two.
 //!
-//! I/O:
-//! - [`client`] and [`sink`]: the controller-PC side (`musculoplan bridge`;
-//!   `sink::runner` owns the sink on a thread of its own, real-time if asked);
-//! - [`hub`], [`journal`] and [`retention`]: the server side (rigs,
-//!   executions, e-stop, the SQLite journal and how long it keeps what);
-//!   its endpoints are `crate::http::bridge`. Both
-//!   need the `server` feature: the controller PC's lean build
-//!   (`--no-default-features`) has only the client side and the pure logic.
+//! `shared` imports neither of the others; `controller` and `server` import
+//! `shared` only, never each other.
 
-pub mod client;
-pub mod codec;
-pub mod command;
+pub mod controller;
 #[cfg(feature = "server")]
-pub mod credentials;
-#[cfg(feature = "server")]
-pub mod hub;
-pub mod jitter;
-#[cfg(feature = "server")]
-pub mod journal;
-pub mod profile;
-#[cfg(feature = "server")]
-pub mod rest;
-#[cfg(feature = "server")]
-pub mod retention;
-pub mod rig;
-pub mod safety;
-pub mod sink;
-pub mod timing;
-pub mod token;
+pub mod server;
+pub mod shared;

@@ -95,8 +95,8 @@ impl From<super::pool::PoolError> for ApiError {
     }
 }
 
-impl From<crate::bridge::hub::HubError> for ApiError {
-    fn from(e: crate::bridge::hub::HubError) -> Self {
+impl From<crate::bridge::server::hub::HubError> for ApiError {
+    fn from(e: crate::bridge::server::hub::HubError) -> Self {
         match e.into_error() {
             Ok(e) => ApiError(e),
             Err(fault) => ApiError::internal(format_args!("bridge journal: {fault}")),

@@ -100,7 +100,7 @@ pub struct ServeArgs {
     /// role: read from `MUSCULOPLAN_BRIDGE_TOKEN` only (≥ 16 bytes), never
     /// a flag, so that it does not show in `ps`.
     #[arg(skip = shared_token_from_env())]
-    pub bridge_token: Option<crate::bridge::token::Token>,
+    pub bridge_token: Option<crate::bridge::shared::token::Token>,
     /// Operator and rig credentials of the motor bridge (TOML, token hashes
     /// only; docs/bridge.md); re-read on SIGHUP. With neither this nor
     /// MUSCULOPLAN_BRIDGE_TOKEN the bridge endpoints answer 503 (disabled,
@@ -109,7 +109,7 @@ pub struct ServeArgs {
     pub credentials: Option<std::path::PathBuf>,
     /// Most rig sessions one bridge credential may hold at once.
     #[arg(long, env = "MUSCULOPLAN_BRIDGE_SESSIONS_PER_CREDENTIAL",
-          default_value_t = NonZeroUsize::new(crate::bridge::hub::MAX_SESSIONS_PER_CREDENTIAL)
+          default_value_t = NonZeroUsize::new(crate::bridge::server::hub::MAX_SESSIONS_PER_CREDENTIAL)
               .unwrap_or(NonZeroUsize::MIN))]
     pub bridge_sessions_per_credential: NonZeroUsize,
     /// TLS certificate chain (PEM, leaf first): serve HTTPS and `wss://`.
@@ -143,17 +143,17 @@ pub struct ServeArgs {
     /// Journal retention by age: finished executions older than this are
     /// deleted (`30d`, `36h`; units s, m, h, d; at least 1 h; `off`).
     #[arg(long, env = "MUSCULOPLAN_JOURNAL_MAX_AGE", default_value = "30d",
-          value_parser = crate::bridge::retention::parse_age)]
+          value_parser = crate::bridge::server::journal::retention::parse_age)]
     pub journal_max_age: ::std::option::Option<Duration>,
     /// Journal retention by size: beyond this the oldest finished
     /// executions' frames are deleted (`1GiB`, `500MB`; at least 1 MiB; `off`).
     #[arg(long, env = "MUSCULOPLAN_JOURNAL_MAX_BYTES", default_value = "1GiB",
-          value_parser = crate::bridge::retention::parse_bytes)]
+          value_parser = crate::bridge::server::journal::retention::parse_bytes)]
     pub journal_max_bytes: ::std::option::Option<u64>,
 }
 
 /// `MUSCULOPLAN_BRIDGE_TOKEN`, if set and not empty.
-fn shared_token_from_env() -> Option<crate::bridge::token::Token> {
+fn shared_token_from_env() -> Option<crate::bridge::shared::token::Token> {
     std::env::var("MUSCULOPLAN_BRIDGE_TOKEN")
         .ok()
         .filter(|t| !t.is_empty())
@@ -182,7 +182,7 @@ impl ServeArgs {
     /// The bridge's configuration, if a token or a credentials file is
     /// set (the file is read here); an error when the file is unusable or
     /// the journal has no place to go.
-    pub fn bridge_config(&self) -> std::io::Result<Option<crate::bridge::hub::HubConfig>> {
+    pub fn bridge_config(&self) -> std::io::Result<Option<crate::bridge::server::hub::HubConfig>> {
         let token = self.bridge_token.clone().filter(|t| !t.expose().is_empty());
         let credentials = match &self.credentials {
             Some(path) => Some(
@@ -208,11 +208,11 @@ impl ServeArgs {
                 ))
             })?;
         }
-        let mut config = crate::bridge::hub::HubConfig {
+        let mut config = crate::bridge::server::hub::HubConfig {
             token,
             credentials,
             max_sessions_per_credential: self.bridge_sessions_per_credential.get(),
-            journal: crate::bridge::journal::JournalPath::File(journal),
+            journal: crate::bridge::server::journal::JournalPath::File(journal),
             ..Default::default()
         };
         config.caps.v_max = [self.bridge_max_tension; 6];
@@ -220,7 +220,7 @@ impl ServeArgs {
         config.heartbeat = Duration::from_millis(self.bridge_heartbeat_ms);
         config.timeout = Duration::from_millis(self.bridge_silence_ms);
         config.hello_timeout = Duration::from_millis(self.bridge_hello_ms);
-        config.retention = crate::bridge::retention::Retention {
+        config.retention = crate::bridge::server::journal::retention::Retention {
             max_age: self.journal_max_age,
             max_bytes: self.journal_max_bytes,
         };
@@ -295,7 +295,7 @@ struct StateInner {
     config: Config,
     pool: Pool,
     draining: AtomicBool,
-    bridge: Option<crate::bridge::hub::Hub>,
+    bridge: Option<crate::bridge::server::hub::Hub>,
 }
 
 impl AppState {
@@ -306,7 +306,7 @@ impl AppState {
     }
 
     /// A fresh service state with a motor bridge (`None`: disabled).
-    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::hub::Hub>) -> Self {
+    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::server::hub::Hub>) -> Self {
         // Install the recorder first so the pool's gauges are recorded.
         metrics::handle();
         let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
@@ -321,7 +321,7 @@ impl AppState {
     }
 
     /// The motor bridge, if configured.
-    pub fn bridge(&self) -> Option<&crate::bridge::hub::Hub> {
+    pub fn bridge(&self) -> Option<&crate::bridge::server::hub::Hub> {
         self.inner.bridge.as_ref()
     }
 
@@ -504,16 +504,16 @@ pub async fn serve(args: ServeArgs) -> std::io::Result<()> {
     let bridge = match args.bridge_config()? {
         Some(bridge) => {
             let journal = match &bridge.journal {
-                crate::bridge::journal::JournalPath::File(p) => p.display().to_string(),
-                crate::bridge::journal::JournalPath::Memory => "memory".to_string(),
+                crate::bridge::server::journal::JournalPath::File(p) => p.display().to_string(),
+                crate::bridge::server::journal::JournalPath::Memory => "memory".to_string(),
             };
             let shared = bridge.token.is_some();
-            let hub = crate::bridge::hub::Hub::new(bridge)
+            let hub = crate::bridge::server::hub::Hub::new(bridge)
                 .await
                 .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
             if shared {
                 tracing::warn!(
-                    credential = crate::bridge::credentials::SHARED_ID,
+                    credential = crate::bridge::server::credentials::SHARED_ID,
                     "MUSCULOPLAN_BRIDGE_TOKEN is one credential with every role: whoever holds \
                      it may open any rig's session and start executions; give rigs and operators \
                      their own tokens in a --credentials file"
@@ -744,7 +744,7 @@ mod tests {
         );
         assert_eq!(
             hub.retention,
-            crate::bridge::retention::Retention::default()
+            crate::bridge::server::journal::retention::Retention::default()
         );
         let hub = config(&[
             "--bridge-heartbeat-ms",

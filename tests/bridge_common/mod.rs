@@ -10,7 +10,7 @@ use std::process::Stdio;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use musculoplan::bridge::hub::{Hub, HubConfig};
+use musculoplan::bridge::server::hub::{Hub, HubConfig};
 use serde_json::Value;
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::sync::{mpsc, oneshot};
@@ -551,7 +551,7 @@ impl UdpProbe {
         let at = tokio::time::Instant::now();
         Some((
             at,
-            musculoplan::bridge::codec::decode_binary(&buf[..n]).expect("valid datagram"),
+            musculoplan::bridge::shared::codec::decode_binary(&buf[..n]).expect("valid datagram"),
         ))
     }
 

@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use musculoplan::bridge::hub::Hub;
+use musculoplan::bridge::server::hub::Hub;
 use musculoplan::http::{AppState, Config};
 use serde_json::Value;
 use tokio::sync::oneshot;

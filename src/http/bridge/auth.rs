@@ -19,8 +19,8 @@ use axum::extract::FromRequestParts;
 use axum::http::header;
 use axum::http::request::Parts;
 
-use crate::bridge::credentials::Credential;
-use crate::bridge::hub::{Hub, HubError};
+use crate::bridge::server::credentials::Credential;
+use crate::bridge::server::hub::{Hub, HubError};
 use crate::http::AppState;
 use crate::http::error::ApiError;
 

@@ -18,7 +18,7 @@ use super::auth::Operator;
 use super::examples::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
 use super::executions::{LIST_DEFAULT, LIST_MAX, ListQuery, limit_error};
 use super::query::BridgeQuery;
-use crate::bridge::hub::Fitter;
+use crate::bridge::server::hub::Fitter;
 use crate::error::Error;
 use crate::http::AppState;
 use crate::http::error::ApiError;

@@ -14,9 +14,9 @@ use utoipa::{IntoResponses, ToSchema};
 
 use super::executions::limit_error;
 use super::socket::{missing_upgrade, rig_error};
-use crate::bridge::command::CommandError;
-use crate::bridge::credentials::Denied;
-use crate::bridge::hub::{HubError, MAX_RIGS, MAX_SESSIONS_PER_CREDENTIAL};
+use crate::bridge::server::credentials::Denied;
+use crate::bridge::server::hub::{HubError, MAX_RIGS, MAX_SESSIONS_PER_CREDENTIAL};
+use crate::bridge::shared::command::CommandError;
 use crate::error::{Error, ErrorCode};
 use crate::http::error::status_of;
 
@@ -260,7 +260,7 @@ impl IntoResponses for ExecutionErrors {
             "Target outside the rig's limits (refused, never clamped), or an invalid rate or duration",
             vec![HubError::Invalid {
                 field: "tension".into(),
-                message: crate::bridge::safety::LimitError::OutOfRange {
+                message: crate::bridge::shared::safety::LimitError::OutOfRange {
                     what: "target",
                     muscle: 2,
                     value: 604.3,
@@ -335,7 +335,7 @@ impl IntoResponses for CalibrationErrors {
                 field: "tensions[4]".into(),
                 message: format!(
                     "tension 5 of 24: {}",
-                    crate::bridge::safety::LimitError::OutOfRange {
+                    crate::bridge::shared::safety::LimitError::OutOfRange {
                         what: "tension",
                         muscle: 2,
                         value: 604.3,

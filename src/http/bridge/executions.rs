@@ -12,9 +12,9 @@ use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, 
 use super::auth::Operator;
 use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
 use super::query::{BridgeParams, BridgeQuery};
-use crate::bridge::command;
-use crate::bridge::hub::HubError;
-use crate::bridge::profile::Target;
+use crate::bridge::server::hub::HubError;
+use crate::bridge::shared::command;
+use crate::bridge::shared::profile::Target;
 use crate::error::{Error, ErrorCode};
 use crate::http::AppState;
 use crate::http::error::ApiError;

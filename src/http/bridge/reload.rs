@@ -7,8 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::bridge::credentials::{CredentialSet, CredentialsError};
-use crate::bridge::hub::Hub;
+use crate::bridge::server::credentials::{CredentialSet, CredentialsError};
+use crate::bridge::server::hub::Hub;
 
 /// Reads and parses a credentials file (blocking: call it at startup or on
 /// a blocking thread).

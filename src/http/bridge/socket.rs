@@ -5,7 +5,7 @@
 //! The loop feeds a [`SessionCore`] with client messages, execution ticks
 //! (a tokio interval at `rate_hz`, `MissedTickBehavior::Burst`: after a
 //! stall the ticks it delayed are served at once, each with the set-point
-//! of its own time, up to [`CATCH_UP`](crate::bridge::hub::CATCH_UP) late), heartbeats and
+//! of its own time, up to [`CATCH_UP`](crate::bridge::server::hub::CATCH_UP) late), heartbeats and
 //! hub commands, and sends what it returns; a reader task receives and
 //! timestamps the client's messages, so that a send held up by a slow
 //! client never looks like the client's silence. Sessions are tracked by
@@ -28,7 +28,7 @@ use tokio::time::{Instant, MissedTickBehavior};
 use super::auth::Authenticated;
 use super::examples::SocketErrors;
 use super::query::{BridgeParams, BridgeQuery};
-use crate::bridge::hub::{Hub, HubError, Replies, Reservation, SessionCore};
+use crate::bridge::server::hub::{Hub, HubError, Replies, Reservation, SessionCore};
 use crate::error::{Error, ErrorCode};
 use crate::http::error::ApiError;
 

@@ -7,9 +7,9 @@
 //! so the bridge has no table of statuses of its own.
 
 use super::config::MIN_TOKEN_LEN;
-use crate::bridge::command::CommandError;
-use crate::bridge::credentials::{CredentialsError, Denied};
-use crate::bridge::journal::JournalError;
+use crate::bridge::server::credentials::{CredentialsError, Denied};
+use crate::bridge::server::journal::JournalError;
+use crate::bridge::shared::command::CommandError;
 use crate::error::{Error, ErrorCode};
 
 /// A request the bridge refuses.
@@ -191,7 +191,7 @@ pub enum HubStartError {
     Credentials(#[from] CredentialsError),
     /// The caps are invalid.
     #[error("bridge caps: {0}")]
-    Caps(#[from] crate::bridge::safety::LimitError),
+    Caps(#[from] crate::bridge::shared::safety::LimitError),
     /// Heartbeat, silence or hello timeout out of range.
     #[error(transparent)]
     Timing(#[from] super::config::TimingError),

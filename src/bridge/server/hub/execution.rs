@@ -15,9 +15,9 @@ use super::recent::Ended;
 use super::registry::Hub;
 use super::session::Command;
 use super::{lock, unix_now};
-use crate::bridge::credentials::Credential;
-use crate::bridge::profile::{Profile, ProfileError, ProfileSpec, Target};
-use crate::bridge::safety::LimitError;
+use crate::bridge::server::credentials::Credential;
+use crate::bridge::shared::profile::{Profile, ProfileError, ProfileSpec, Target};
+use crate::bridge::shared::safety::LimitError;
 
 /// Live record of one execution, shared by the hub and the session.
 #[derive(Debug)]
@@ -273,7 +273,7 @@ impl Hub {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::testing::{by, command, connected, hub, request};
+    use crate::bridge::server::hub::testing::{by, command, connected, hub, request};
     use crate::http::error::status_of;
 
     #[tokio::test]

@@ -16,6 +16,11 @@ pub const MAX_TENSION: f64 = 1e5;
 pub const MIN_SLEW: f64 = 0.1;
 /// Fastest slew limit accepted \[N/s\].
 pub const MAX_SLEW: f64 = 1e6;
+/// Relative margin on the slew a generated set-point stream may use: a
+/// profile's blends are lengthened by it and a tracking command's frames
+/// must keep under the limit divided by it, so that rounding never makes
+/// the [`SlewLimiter`] bite on a well-formed stream.
+pub const SLEW_MARGIN: f64 = 1.0 + 1e-6;
 
 /// A limit that cannot be honoured.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

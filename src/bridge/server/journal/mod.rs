@@ -31,7 +31,7 @@
 //! disk. The database runs in WAL mode with `synchronous = FULL`.
 //! Executions and calibrations a crashed server left unfinished are marked
 //! `aborted` ("server restarted") when the journal is opened. What it
-//! keeps, and for how long, is `crate::bridge::retention`'s policy.
+//! keeps, and for how long, is `crate::bridge::server::journal::retention`'s policy.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -41,7 +41,9 @@ use musculoplan_api::calibration_run::{CalibrationRunStatus, CalibrationState};
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::{mpsc, oneshot};
 
-use super::retention::{self, PruneReport, Retention};
+pub mod retention;
+
+use self::retention::{PruneReport, Retention};
 
 /// Bytes per journalled frame.
 pub const FRAME_RECORD: usize = 65;
@@ -345,7 +347,7 @@ impl Journal {
             };
             conn.busy_timeout(std::time::Duration::from_secs(5))?;
             // Incremental auto-vacuum lets retention give freed pages back
-            // (crate::bridge::retention); a journal made without it is
+            // (crate::bridge::server::journal::retention); a journal made without it is
             // converted once, by a VACUUM (outside any transaction).
             let auto_vacuum: i64 = conn.query_row("PRAGMA auto_vacuum", [], |r| r.get(0))?;
             if auto_vacuum != 2 {

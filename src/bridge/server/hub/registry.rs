@@ -24,10 +24,10 @@ use super::execution::ExecShared;
 use super::recent::Recent;
 use super::session::{Command, SessionCore};
 use super::{lock, unix_now};
-use crate::bridge::client::valid_rig_id;
-use crate::bridge::credentials::{Credential, CredentialSet, CredentialsError};
-use crate::bridge::journal::Journal;
-use crate::bridge::safety::Limits;
+use crate::bridge::server::credentials::{Credential, CredentialSet, CredentialsError};
+use crate::bridge::server::journal::Journal;
+use crate::bridge::shared::rig_id::valid_rig_id;
+use crate::bridge::shared::safety::Limits;
 
 #[derive(Debug)]
 pub(super) struct RigInfo {
@@ -503,7 +503,9 @@ impl Drop for Reservation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::testing::{TOKEN, by, connected, hello, hub, request, sha256_hex};
+    use crate::bridge::server::hub::testing::{
+        TOKEN, by, connected, hello, hub, request, sha256_hex,
+    };
     use crate::http::error::status_of;
     use musculoplan_api::bridge::{ExecutionState, ServerMessage};
     use tokio::time::Instant;
@@ -585,7 +587,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_revoked_rig_credential_ends_its_session_and_refuses_its_hello() {
-        use crate::bridge::credentials::CredentialSet;
+        use crate::bridge::server::credentials::CredentialSet;
         let entry = |kind: &str, id: &str, token: &str| {
             format!(
                 "[[{kind}]]\nid = \"{id}\"\ntoken_sha256 = \"{}\"\n",
@@ -650,7 +652,7 @@ mod tests {
 
     #[tokio::test]
     async fn rig_sessions_need_the_rigs_own_credential_and_are_bounded_per_credential() {
-        use crate::bridge::credentials::CredentialSet;
+        use crate::bridge::server::credentials::CredentialSet;
         let file = format!(
             "[[operator]]\nid = \"op\"\ntoken_sha256 = \"{}\"\n[[rig]]\nid = \"arm\"\ntoken_sha256 = \"{}\"\n",
             sha256_hex("operator-token-0123"),

@@ -22,9 +22,9 @@ use nalgebra::{Vector2, Vector6};
 use tokio::io::AsyncWriteExt;
 use tokio::time::Instant;
 
-use super::codec::{self, CodecError};
 pub use super::jitter::QUEUE_FRAMES;
 use super::rig::{RigError, SimRig};
+use crate::bridge::shared::codec::{self, CodecError};
 use crate::planner::Model;
 use crate::robustness::sampling::Rng;
 

@@ -10,7 +10,7 @@ use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use super::{Command, Hub, HubConfig, SessionCore};
-use crate::bridge::credentials::Credential;
+use crate::bridge::server::credentials::Credential;
 use crate::tracking::TensionCommand;
 
 pub(super) const TOKEN: &str = "0123456789abcdef-test";

@@ -7,13 +7,13 @@
 //! - without a configured credential the bridge is disabled (every call
 //!   fails with [`HubError::Disabled`]); a token is looked up by its hash in
 //!   constant time, and its role checked
-//!   ([`credentials`](crate::bridge::credentials)): only a rig's own
+//!   ([`credentials`](crate::bridge::server::credentials)): only a rig's own
 //!   credential opens its session, only an operator's starts or stops
 //!   executions; sessions per credential are bounded;
 //! - one session per rig; one execution per rig at a time;
 //! - a target outside the rig's limits is refused, never clamped (clamping
 //!   would move the equilibrium the plan computed), and every set-point
-//!   passes the profile's limiter ([`Profile`](super::profile::Profile));
+//!   passes the profile's limiter ([`Profile`](crate::bridge::shared::profile::Profile));
 //! - an execution is streamed at a steady rate fast enough to feed the
 //!   client's watchdog at least twice per timeout;
 //! - a silent or vanished client, a watchdog trip reported by the client,

@@ -3,9 +3,17 @@
 //! PC's receipts report (docs/bridge.md, "Timing"), by Welford's running
 //! mean and variance; and [`WriteTiming`], how faithfully a sink's writes
 //! reproduce the stream's own spacing (quantiles from a histogram, the
-//! figures of "Timing at the sink").
+//! figures of "Timing at the sink"); and [`REANCHOR`], how far off its
+//! schedule a frame may be before the controller's jitter buffer starts the
+//! stream over, which also bounds how late the server catches up.
+
+use std::time::Duration;
 
 use musculoplan_api::bridge::TimingStats;
+
+/// A frame further than this from its due time re-anchors the
+/// controller's jitter buffer.
+pub const REANCHOR: Duration = Duration::from_millis(20);
 
 /// Running statistics of the intervals between events.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

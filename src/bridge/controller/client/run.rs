@@ -18,7 +18,7 @@ use tokio_util::sync::CancellationToken;
 
 use super::args::{ClientError, Config};
 use super::core::ClientCore;
-use crate::bridge::sink::{RunnerConfig, SinkRunner};
+use crate::bridge::controller::sink::{RunnerConfig, SinkRunner};
 
 /// How often a lagging bridge moves on towards the last frame's set-point.
 pub const CATCH_UP_EVERY: Duration = Duration::from_millis(2);
@@ -78,7 +78,7 @@ pub struct Summary {
     /// E-stops received.
     pub estops: u64,
     /// Sink counters.
-    pub sink: crate::bridge::sink::SinkStats,
+    pub sink: crate::bridge::controller::sink::SinkStats,
     /// Final telemetry (simulated rig).
     pub telemetry: Option<Telemetry>,
     /// Final set-point \[N\].

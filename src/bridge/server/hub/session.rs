@@ -16,10 +16,10 @@ use tokio::time::Instant;
 use super::execution::ExecShared;
 use super::registry::{Hub, RigInfo, Slot};
 use super::{lock, unix_now};
-use crate::bridge::jitter::REANCHOR;
-use crate::bridge::journal::{self, FRAME_BATCH};
-use crate::bridge::profile::Profile;
-use crate::bridge::timing::IntervalStats;
+use crate::bridge::server::journal::{self, FRAME_BATCH};
+use crate::bridge::shared::profile::Profile;
+use crate::bridge::shared::timing::IntervalStats;
+use crate::bridge::shared::timing::REANCHOR;
 
 /// How late a tick may be served and still send its own frame. After a
 /// stall of the server the execution clock catches up (the WebSocket loop's
@@ -476,10 +476,12 @@ impl Drop for SessionCore {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::hub::SLEW_HEADROOM;
-    use crate::bridge::hub::testing::{by, command, connected, hello, hub, request, stream};
-    use crate::bridge::profile::{ProfileSpec, Target};
-    use crate::bridge::safety::Limits;
+    use crate::bridge::server::hub::SLEW_HEADROOM;
+    use crate::bridge::server::hub::testing::{
+        by, command, connected, hello, hub, request, stream,
+    };
+    use crate::bridge::shared::profile::{ProfileSpec, Target};
+    use crate::bridge::shared::safety::Limits;
     use musculoplan_api::bridge::Phase;
 
     #[tokio::test]

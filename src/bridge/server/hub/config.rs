@@ -5,10 +5,10 @@ use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
 
-use crate::bridge::credentials::CredentialSet;
-use crate::bridge::journal::JournalPath;
-use crate::bridge::retention::Retention;
-use crate::bridge::token::Token;
+use crate::bridge::server::credentials::CredentialSet;
+use crate::bridge::server::journal::JournalPath;
+use crate::bridge::server::journal::retention::Retention;
+use crate::bridge::shared::token::Token;
 
 /// Shortest accepted token \[bytes\]: a guessable token is no protection.
 pub const MIN_TOKEN_LEN: usize = 16;
@@ -54,7 +54,7 @@ pub struct TimingError {
 #[derive(Debug, Clone)]
 pub struct HubConfig {
     /// The shared bearer token: one credential with every role
-    /// ([`SHARED_ID`](crate::bridge::credentials::SHARED_ID)).
+    /// ([`SHARED_ID`](crate::bridge::server::credentials::SHARED_ID)).
     pub token: Option<Token>,
     /// Operator and rig credentials (a credentials file). With neither
     /// this nor `token` the bridge is disabled.

@@ -29,10 +29,10 @@ use super::execution::check_rate;
 use super::recent::Ended;
 use super::registry::Hub;
 use super::{lock, unix_now};
-use crate::bridge::credentials::Credential;
-use crate::bridge::journal::Journal;
-use crate::bridge::profile::Target;
-use crate::bridge::rest::{Pose, RestDetector, RestSettings, Step};
+use crate::bridge::server::credentials::Credential;
+use crate::bridge::server::journal::Journal;
+use crate::bridge::shared::profile::Target;
+use crate::bridge::shared::settling::{Pose, RestDetector, RestSettings, Step};
 use crate::error::Error;
 
 /// Fits the measured rest poses (`POST /v1/calibrate`'s computation, run

@@ -9,14 +9,12 @@ use std::time::Duration;
 
 use musculoplan_api::bridge::RigLimits;
 
-use crate::bridge::jitter::{DEFAULT_JITTER_FRAMES, MAX_JITTER_FRAMES};
-use crate::bridge::safety::{LimitError, Limits};
-use crate::bridge::sink::runner::{DEFAULT_SPIN, MAX_PRIORITY, MAX_SPIN};
-use crate::bridge::sink::{SinkError, SinkSpec};
-use crate::bridge::token::Token;
-
-/// Rig ids: 1–64 of `A–Z a–z 0–9 . _ -` (they travel in a URL and a log).
-pub const MAX_RIG_ID: usize = 64;
+use crate::bridge::controller::jitter::{DEFAULT_JITTER_FRAMES, MAX_JITTER_FRAMES};
+use crate::bridge::controller::sink::runner::{DEFAULT_SPIN, MAX_PRIORITY, MAX_SPIN};
+use crate::bridge::controller::sink::{SinkError, SinkSpec};
+use crate::bridge::shared::rig_id::valid_rig_id;
+use crate::bridge::shared::safety::{LimitError, Limits};
+use crate::bridge::shared::token::Token;
 
 /// Command-line arguments of `musculoplan bridge`.
 #[derive(Debug, Clone, clap::Args)]
@@ -119,15 +117,6 @@ pub enum ClientError {
     /// The sink cannot be opened.
     #[error(transparent)]
     Sink(#[from] SinkError),
-}
-
-/// Checks a rig id.
-pub fn valid_rig_id(id: &str) -> bool {
-    !id.is_empty()
-        && id.len() <= MAX_RIG_ID
-        && id
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'_' || b == b'-')
 }
 
 fn six(arg: &'static str, v: &[f64]) -> Result<[f64; 6], ClientError> {

@@ -138,7 +138,7 @@ mod publisher {
     use serde::Serialize;
 
     use super::Ros2Spec;
-    use crate::bridge::sink::{Sink, SinkError};
+    use crate::bridge::controller::sink::{Sink, SinkError};
 
     /// The DDS type name of `std_msgs/msg/Float64MultiArray`.
     pub const DDS_TYPE: &str = "std_msgs::msg::dds_::Float64MultiArray_";

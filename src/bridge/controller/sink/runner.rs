@@ -23,8 +23,8 @@ use musculoplan_api::bridge::{FrameSource, SinkFrame, Telemetry};
 use tokio::sync::{oneshot, watch};
 
 use super::{POLL_INTERVAL, Sink, SinkError};
-use crate::bridge::jitter::JitterBuffer;
-use crate::bridge::timing::{WriteTiming, WriteTimingSummary};
+use crate::bridge::controller::jitter::JitterBuffer;
+use crate::bridge::shared::timing::{WriteTiming, WriteTimingSummary};
 
 /// Highest `SCHED_FIFO` priority accepted for the sink's thread (Linux's
 /// range is 1–99).
@@ -394,7 +394,7 @@ fn run_sink(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::sink::QUEUE_FRAMES;
+    use crate::bridge::controller::sink::QUEUE_FRAMES;
     use futures_util::future::BoxFuture;
     use musculoplan_api::bridge::{FrameSource, Phase};
 

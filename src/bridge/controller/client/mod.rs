@@ -8,7 +8,7 @@
 //! - frames must arrive with increasing `seq` (duplicates and out-of-order
 //!   frames are dropped) and be finite;
 //! - every set-point passes the bridge's own
-//!   [`SlewBudget`](crate::bridge::safety::SlewBudget) (clamp into the
+//!   [`SlewBudget`](crate::bridge::shared::safety::SlewBudget) (clamp into the
 //!   rig's limits, slew limit against wall-clock time as a token bucket of
 //!   [`MAX_FRAME_DT`], so that jitter does not make the rig lag and a burst
 //!   after a pause cannot step);
@@ -34,7 +34,7 @@ mod args;
 mod core;
 mod run;
 
-pub use self::args::{BridgeArgs, ClientError, Config, MAX_RIG_ID, valid_rig_id};
+pub use self::args::{BridgeArgs, ClientError, Config};
 pub use self::core::{ClientCore, DropReason, ExecutionReceipt, MAX_FRAME_DT};
 pub use self::run::{
     Backoff, CATCH_UP_EVERY, CONNECT_TIMEOUT, Summary, WELCOME_TIMEOUT, event, run,

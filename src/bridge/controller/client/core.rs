@@ -13,8 +13,8 @@ use musculoplan_api::bridge::{
 };
 use tokio::time::Instant;
 
-use crate::bridge::safety::{Limits, SlewBudget};
-use crate::bridge::timing::IntervalStats;
+use crate::bridge::shared::safety::{Limits, SlewBudget};
+use crate::bridge::shared::timing::IntervalStats;
 
 /// Burst of the bridge's slew budget ([`SlewBudget`]): the arrival jitter
 /// a well-formed stream may have without being limited, and the most a

@@ -37,7 +37,7 @@ use std::sync::Arc;
 use sha2::{Digest, Sha256};
 use subtle::{ConditionallySelectable, ConstantTimeEq};
 
-use crate::bridge::client::valid_rig_id;
+use crate::bridge::shared::rig_id::valid_rig_id;
 
 /// The credential id of the single shared token (`MUSCULOPLAN_BRIDGE_TOKEN`).
 pub const SHARED_ID: &str = "shared-token";

@@ -28,7 +28,7 @@
 use musculoplan_api::bridge::{MAX_RATE_HZ, Phase};
 
 use super::command::{self, CommandError};
-use super::safety::{LimitError, Limits, SlewLimiter};
+use super::safety::{LimitError, Limits, SLEW_MARGIN, SlewLimiter};
 use crate::tracking::TensionCommand;
 
 /// Peak slope of the smoothstep, `max s'(u) = s'(½) = 15/8`.
@@ -39,10 +39,6 @@ pub const MAX_BLEND: f64 = 60.0;
 pub const MAX_HOLD: f64 = 3600.0;
 /// Longest execution, after lengthening the blends \[s\].
 pub const MAX_DURATION: f64 = 4.0 * 3600.0;
-/// Relative margin on the slew-limited blend duration (and on the slew a
-/// tracking command may use), so that rounding never makes the second
-/// guard bite on a well-formed profile.
-pub(super) const SLEW_MARGIN: f64 = 1.0 + 1e-6;
 
 /// A profile that cannot be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -16,8 +16,7 @@
 
 use musculoplan_api::bridge::ExecutionCommand;
 
-use super::profile::SLEW_MARGIN;
-use super::safety::{LimitError, Limits};
+use super::safety::{LimitError, Limits, SLEW_MARGIN};
 use crate::error::ErrorCode;
 use crate::planner::MAX_ARRIVAL_TIME;
 use crate::tracking::TensionCommand;

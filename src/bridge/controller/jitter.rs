@@ -35,6 +35,8 @@ use std::time::{Duration, Instant};
 
 use musculoplan_api::bridge::{FrameSource, Phase, SinkFrame};
 
+use crate::bridge::shared::timing::REANCHOR;
+
 /// Default depth of `musculoplan bridge --jitter-frames`: 8 ms at 1 kHz,
 /// 16 ms at 500 Hz, more than the server's stalls measured on a shared
 /// 2-core machine (docs/bridge.md "Timing at the sink"), which the server
@@ -46,8 +48,6 @@ pub const MAX_JITTER_FRAMES: usize = 16;
 pub const QUEUE_FRAMES: usize = 32;
 /// Longest a frame is held before the stream is anchored.
 pub const MAX_HOLD: Duration = Duration::from_millis(20);
-/// A frame further than this from its due time re-anchors the stream.
-pub const REANCHOR: Duration = Duration::from_millis(20);
 /// Fastest drift correction, as a fraction of stream time (1000 ppm).
 pub const MAX_DRIFT: f64 = 1e-3;
 /// Weight of one frame in the smoothed arrival margin (≈ 64 frames).
