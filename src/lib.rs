@@ -39,10 +39,12 @@
 //!   maps each [`error::ErrorCode`] to its status in one exhaustive match;
 //! - [`plot`]: the paper's figures as SVG (plotters), and the robustness
 //!   study's (end points around the goal, distribution of the final error);
-//! - [`bridge`]: the motor bridge. Sans-IO cores (safety clamps and slew
-//!   limit, set-point profile, the checks of a tracking command, codecs,
-//!   simulated rig, the client's session core and jitter buffer) are tested without sockets; the hub and SQLite journal are the
-//!   server side, the client and sinks the controller PC's;
+//! - [`bridge`]: the motor bridge, in three parts: `bridge::shared`, the
+//!   sans-IO logic both ends use (safety clamps and slew limit, set-point
+//!   profile, the checks of a tracking command, codecs, rest-pose
+//!   detection), tested without sockets; `bridge::server`, the hub, the
+//!   SQLite journal and the credentials; `bridge::controller`, the
+//!   controller PC's client, jitter buffer, sinks and simulated rig;
 //! - [`tls`]: the rustls configurations of the `wss://` client and the
 //!   server's `--tls-cert/--tls-key`.
 //!

@@ -235,7 +235,7 @@ async fn a_run_holds_the_rig_and_a_stop_releases_it() {
         server
             .hub
             .journal()
-            .calibration(id)
+            .get::<musculoplan_api::calibration_run::CalibrationRunStatus>(id)
             .await
             .unwrap()
             .unwrap()

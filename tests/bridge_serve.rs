@@ -9,7 +9,7 @@ use std::process::Stdio;
 use std::time::Duration;
 
 use bridge_common::{Api, Bridge, TOKEN, UdpProbe};
-use musculoplan_api::bridge::{FrameSource, Phase};
+use musculoplan_api::bridge::{ExecutionStatus, FrameSource, Phase};
 use serde_json::json;
 
 const SECS: Duration = Duration::from_secs(15);
@@ -126,13 +126,13 @@ async fn serve_and_bridge_processes_stream_journal_and_shut_down_cleanly() {
     )
     .await
     .unwrap();
-    let done = j.get(id).await.unwrap().unwrap();
+    let done: ExecutionStatus = j.get(id).await.unwrap().unwrap();
     assert_eq!(done.state.as_str(), "completed");
     assert_eq!(
         j.frames_of(id).await.unwrap().len() as u64,
         done.frames_sent
     );
-    let cut = j.get(interrupted).await.unwrap().unwrap();
+    let cut: ExecutionStatus = j.get(interrupted).await.unwrap().unwrap();
     assert_eq!(cut.state.as_str(), "aborted");
     assert_eq!(cut.reason.as_deref(), Some("server shutting down"));
     assert_eq!(

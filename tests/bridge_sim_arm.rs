@@ -212,7 +212,7 @@ async fn rest_poses_measured_through_the_bridge_calibrate_the_arm() {
         server
             .hub
             .journal()
-            .calibration(id)
+            .get::<musculoplan_api::calibration_run::CalibrationRunStatus>(id)
             .await
             .unwrap()
             .unwrap()

@@ -16,8 +16,7 @@ use musculoplan_api::calibration_run::{
 
 use super::auth::Operator;
 use super::examples::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
-use super::executions::{LIST_DEFAULT, LIST_MAX, ListQuery, limit_error};
-use super::query::BridgeQuery;
+use super::query::{BridgeQuery, ListQuery};
 use crate::bridge::server::hub::Fitter;
 use crate::error::Error;
 use crate::http::AppState;
@@ -77,7 +76,8 @@ pub async fn create_calibration(
     let fitter: Fitter = Box::new(move |fit| Box::pin(fit_on(pool, fit)));
     let raw = serde_json::to_string(&req).unwrap_or_default();
     let status = hub
-        .start_calibration(&req, tensions, field, raw, &credential, fitter)
+        .calibrations()
+        .start(&req, tensions, field, raw, &credential, fitter)
         .await?;
     let location = format!("/v1/calibrations/{}", status.id);
     Ok((
@@ -131,13 +131,9 @@ pub async fn list_calibrations(
     Operator { hub, .. }: Operator,
     BridgeQuery(query): BridgeQuery<ListQuery>,
 ) -> Result<Json<CalibrationList>, ApiError> {
-    let limit = match query.limit {
-        None => LIST_DEFAULT,
-        Some(l) if (1..=LIST_MAX).contains(&l) => l,
-        Some(_) => return Err(ApiError(limit_error())),
-    };
+    let limit = query.limit()?;
     Ok(Json(CalibrationList {
-        calibrations: hub.calibrations(query.rig, limit).await?,
+        calibrations: hub.calibrations().list(query.rig, limit).await?,
     }))
 }
 
@@ -158,7 +154,7 @@ pub async fn get_calibration(
     Path(id): Path<u64>,
     Operator { hub, .. }: Operator,
 ) -> Result<Json<CalibrationRunStatus>, ApiError> {
-    Ok(Json(hub.calibration(id).await?))
+    Ok(Json(hub.calibrations().get(id).await?))
 }
 
 /// Stop a calibration run: the current pose is released smoothly and the
@@ -180,6 +176,6 @@ pub async fn stop_calibration(
 ) -> Result<(StatusCode, Json<CalibrationRunStatus>), ApiError> {
     Ok((
         StatusCode::ACCEPTED,
-        Json(hub.stop_calibration(id, &credential).await?),
+        Json(hub.calibrations().stop(id, &credential).await?),
     ))
 }

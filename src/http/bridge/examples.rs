@@ -12,7 +12,7 @@ use utoipa::openapi::response::{Response as DocResponse, ResponseBuilder};
 use utoipa::openapi::{ContentBuilder, Ref, RefOr};
 use utoipa::{IntoResponses, ToSchema};
 
-use super::executions::limit_error;
+use super::query::limit_error;
 use super::socket::{missing_upgrade, rig_error};
 use crate::bridge::server::credentials::Denied;
 use crate::bridge::server::hub::{HubError, MAX_RIGS, MAX_SESSIONS_PER_CREDENTIAL};

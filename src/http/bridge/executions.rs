@@ -11,7 +11,7 @@ use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, 
 
 use super::auth::Operator;
 use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
-use super::query::{BridgeParams, BridgeQuery};
+use super::query::{BridgeQuery, ListQuery};
 use crate::bridge::server::hub::HubError;
 use crate::bridge::shared::command;
 use crate::bridge::shared::profile::Target;
@@ -20,36 +20,6 @@ use crate::http::AppState;
 use crate::http::error::ApiError;
 use crate::http::json::ApiJson;
 use crate::tracking::TensionCommand;
-
-/// Default and largest page of `GET /v1/executions`.
-pub const LIST_DEFAULT: usize = 100;
-/// Largest page of `GET /v1/executions`.
-pub const LIST_MAX: usize = 1000;
-
-/// The query of `GET /v1/executions` (and `GET /v1/calibrations`).
-#[derive(Debug, serde::Deserialize)]
-pub struct ListQuery {
-    /// Only this rig.
-    pub(super) rig: Option<String>,
-    /// At most this many, 1..=[`LIST_MAX`].
-    pub(super) limit: Option<usize>,
-}
-
-impl BridgeParams for ListQuery {
-    // `limit` is the one parameter whose value can fail to parse.
-    fn rejection(_detail: &str) -> Error {
-        limit_error()
-    }
-}
-
-/// A `limit` that is not a whole number in 1..=[`LIST_MAX`].
-pub(super) fn limit_error() -> Error {
-    Error::field(
-        ErrorCode::OutOfRange,
-        "limit",
-        format!("limit must be 1..{LIST_MAX}"),
-    )
-}
 
 /// Run a tension command on a rig: ramp from the rig's current set-point,
 /// hold (or follow a tracking command, then hold its terminal tension),
@@ -107,7 +77,10 @@ pub async fn create_execution(
     };
     // The journal keeps the request as accepted, defaults filled in.
     let raw = serde_json::to_string(&req).unwrap_or_default();
-    let status = hub.start(&req, target, raw, &credential).await?;
+    let status = hub
+        .executions()
+        .start(&req, target, raw, &credential)
+        .await?;
     let location = format!("/v1/executions/{}", status.id);
     Ok((
         StatusCode::CREATED,
@@ -136,13 +109,9 @@ pub async fn list_executions(
     Operator { hub, .. }: Operator,
     BridgeQuery(query): BridgeQuery<ListQuery>,
 ) -> Result<Json<ExecutionList>, ApiError> {
-    let limit = match query.limit {
-        None => LIST_DEFAULT,
-        Some(l) if (1..=LIST_MAX).contains(&l) => l,
-        Some(_) => return Err(ApiError(limit_error())),
-    };
+    let limit = query.limit()?;
     Ok(Json(ExecutionList {
-        executions: hub.list(query.rig, limit).await?,
+        executions: hub.executions().list(query.rig, limit).await?,
     }))
 }
 
@@ -164,7 +133,7 @@ pub async fn get_execution(
     Path(id): Path<u64>,
     Operator { hub, .. }: Operator,
 ) -> Result<Json<ExecutionStatus>, ApiError> {
-    Ok(Json(hub.get(id).await?))
+    Ok(Json(hub.executions().get(id).await?))
 }
 
 /// Every frame the server sent for an execution, from the journal (what
@@ -184,7 +153,7 @@ pub async fn execution_frames(
     Path(id): Path<u64>,
     Operator { hub, .. }: Operator,
 ) -> Result<Json<Vec<Frame>>, ApiError> {
-    hub.get(id).await?;
+    hub.executions().get(id).await?;
     hub.journal().flush().await.map_err(HubError::from)?;
     Ok(Json(
         hub.journal().frames_of(id).await.map_err(HubError::from)?,
@@ -208,5 +177,8 @@ pub async fn stop_execution(
     Path(id): Path<u64>,
     Operator { hub, credential }: Operator,
 ) -> Result<(StatusCode, Json<ExecutionStatus>), ApiError> {
-    Ok((StatusCode::ACCEPTED, Json(hub.stop(id, &credential).await?)))
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(hub.executions().stop(id, &credential).await?),
+    ))
 }

@@ -41,10 +41,9 @@ pub use examples::{
     LookupErrors, OperatorErrors, SocketErrors,
 };
 pub use executions::{
-    LIST_DEFAULT, LIST_MAX, create_execution, execution_frames, get_execution, list_executions,
-    stop_execution,
+    create_execution, execution_frames, get_execution, list_executions, stop_execution,
 };
-pub use query::BridgeQuery;
+pub use query::{BridgeQuery, LIST_DEFAULT, LIST_MAX};
 pub use socket::bridge_socket;
 
 /// The WebSocket messages and the rig's frame, which no route body

@@ -26,8 +26,8 @@ use tokio_util::sync::CancellationToken;
 
 use super::error::HubError;
 use super::execution::check_rate;
-use super::recent::Ended;
 use super::registry::Hub;
+use super::runs::{Live, Runs};
 use super::{lock, unix_now};
 use crate::bridge::server::credentials::Credential;
 use crate::bridge::server::journal::Journal;
@@ -58,17 +58,19 @@ pub struct CalibrationShared {
     stop: CancellationToken,
 }
 
-impl Ended for CalibrationShared {
-    fn ended(&self) -> bool {
-        self.status().state.is_terminal()
-    }
-}
+impl Live for CalibrationShared {
+    type Status = CalibrationRunStatus;
 
-impl CalibrationShared {
     fn status(&self) -> CalibrationRunStatus {
         lock(&self.status).clone()
     }
 
+    fn not_found(id: u64) -> HubError {
+        HubError::NoCalibration { id }
+    }
+}
+
+impl CalibrationShared {
     fn update<T>(&self, f: impl FnOnce(&mut CalibrationRunStatus) -> T) -> T {
         f(&mut lock(&self.status))
     }
@@ -96,7 +98,7 @@ impl Run {
             f(s);
             s.clone()
         });
-        self.journal.update_calibration(&s);
+        self.journal.update(&s);
         s
     }
 }
@@ -116,7 +118,7 @@ impl End {
     }
 }
 
-impl Hub {
+impl Runs<'_, CalibrationShared> {
     /// Starts a calibration run of `tensions` (the request's, or those the
     /// caller designed from its `experiment`) on the request's rig, and
     /// returns its first status, for the operator credential `by`. `field`
@@ -124,7 +126,35 @@ impl Hub {
     /// `experiment`); `request` is the body as accepted (for the journal,
     /// with `by`'s id). Everything that can be refused
     /// is refused before anything is journalled or the rig moves.
-    pub async fn start_calibration(
+    pub async fn start(
+        &self,
+        req: &CalibrationRunRequest,
+        tensions: Vec<[f64; 6]>,
+        field: &str,
+        request: String,
+        by: &Credential,
+        fitter: Fitter,
+    ) -> Result<CalibrationRunStatus, HubError> {
+        self.hub
+            .start_calibration(req, tensions, field, request, by, fitter)
+            .await
+    }
+
+    /// Asks a run to stop, for the operator credential `by`: its current
+    /// pose is released smoothly and it ends `stopped`, without a fit.
+    pub async fn stop(&self, id: u64, by: &Credential) -> Result<CalibrationRunStatus, HubError> {
+        by.require_operator()?;
+        let Some(c) = self.live(id) else {
+            return self.get(id).await;
+        };
+        c.stop.cancel();
+        Ok(c.status())
+    }
+}
+
+impl Hub {
+    /// [`Runs::start`] of the calibration runs.
+    async fn start_calibration(
         &self,
         req: &CalibrationRunRequest,
         tensions: Vec<[f64; 6]>,
@@ -188,12 +218,7 @@ impl Hub {
                 result: None,
             }
         };
-        let id = match self
-            .inner
-            .journal
-            .create_calibration(request, &status, by.id())
-            .await
-        {
+        let id = match self.inner.journal.create(request, &status, by.id()).await {
             Ok(id) => id,
             Err(e) => {
                 release_hold(&info, 0);
@@ -238,52 +263,6 @@ impl Hub {
         self.tracker()
             .spawn(self.clone().run_calibration(run, fitter));
         Ok(status)
-    }
-
-    fn live_calibration(&self, id: u64) -> Option<Arc<CalibrationShared>> {
-        self.inner.calibrations.get(id)
-    }
-
-    /// A calibration run's status (live, else from the journal).
-    pub async fn calibration(&self, id: u64) -> Result<CalibrationRunStatus, HubError> {
-        if let Some(c) = self.live_calibration(id) {
-            return Ok(c.status());
-        }
-        self.inner
-            .journal
-            .calibration(id)
-            .await?
-            .ok_or(HubError::NoCalibration { id })
-    }
-
-    /// Calibration runs, newest first (journal, overlaid with live state).
-    pub async fn calibrations(
-        &self,
-        rig: Option<String>,
-        limit: usize,
-    ) -> Result<Vec<CalibrationRunStatus>, HubError> {
-        let mut rows = self.inner.journal.calibrations(rig, limit).await?;
-        for row in &mut rows {
-            if let Some(c) = self.live_calibration(row.id) {
-                *row = c.status();
-            }
-        }
-        Ok(rows)
-    }
-
-    /// Asks a run to stop, for the operator credential `by`: its current
-    /// pose is released smoothly and it ends `stopped`, without a fit.
-    pub async fn stop_calibration(
-        &self,
-        id: u64,
-        by: &Credential,
-    ) -> Result<CalibrationRunStatus, HubError> {
-        by.require_operator()?;
-        let Some(c) = self.live_calibration(id) else {
-            return self.calibration(id).await;
-        };
-        c.stop.cancel();
-        Ok(c.status())
     }
 
     fn telemetry(&self, rig: &str) -> Option<Telemetry> {
@@ -398,6 +377,7 @@ impl Hub {
                 () = tokio::time::sleep(POLL) => {}
             }
             let s = self
+                .executions()
                 .get(exec.id)
                 .await
                 .map_err(|e| End::aborted(e.to_string()))?;
@@ -431,6 +411,7 @@ impl Hub {
     /// Stops a pose's execution and waits until its release has ended.
     async fn release_pose(&self, id: u64, by: &Credential) -> Result<(), End> {
         let s = self
+            .executions()
             .stop(id, by)
             .await
             .map_err(|e| End::aborted(e.to_string()))?;
@@ -438,6 +419,7 @@ impl Hub {
             tokio::time::Instant::now() + Duration::from_secs_f64(s.release) + RELEASE_GRACE;
         loop {
             let s = self
+                .executions()
                 .get(id)
                 .await
                 .map_err(|e| End::aborted(e.to_string()))?;

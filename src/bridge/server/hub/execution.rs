@@ -1,5 +1,5 @@
 //! Executions: a tension command (a constant target or a tracking
-//! command) run on one rig. [`Hub::start`] validates the request against
+//! command) run on one rig. [`Runs::start`] validates the request against
 //! the rig's limits and hands the session a [`Profile`]; the live record
 //! ([`ExecShared`]) is shared with the session that streams it and
 //! overlaid on the journal for reads; stopping asks the session for a
@@ -11,8 +11,8 @@ use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus}
 
 use super::config::{FRAMES_PER_WATCHDOG, SLEW_HEADROOM};
 use super::error::HubError;
-use super::recent::Ended;
 use super::registry::Hub;
+use super::runs::{Live, Runs};
 use super::session::Command;
 use super::{lock, unix_now};
 use crate::bridge::server::credentials::Credential;
@@ -25,18 +25,19 @@ pub struct ExecShared {
     pub(super) status: Mutex<ExecutionStatus>,
 }
 
-impl Ended for ExecShared {
-    fn ended(&self) -> bool {
-        self.status().state.is_terminal()
+impl Live for ExecShared {
+    type Status = ExecutionStatus;
+
+    fn status(&self) -> ExecutionStatus {
+        lock(&self.status).clone()
+    }
+
+    fn not_found(id: u64) -> HubError {
+        HubError::NotFound { id }
     }
 }
 
 impl ExecShared {
-    /// A snapshot of the status.
-    pub fn status(&self) -> ExecutionStatus {
-        lock(&self.status).clone()
-    }
-
     pub(super) fn update<T>(&self, f: impl FnOnce(&mut ExecutionStatus) -> T) -> T {
         f(&mut lock(&self.status))
     }
@@ -58,7 +59,7 @@ pub(super) fn check_rate(rate_hz: f64, watchdog_ms: u64) -> Result<(), HubError>
     Ok(())
 }
 
-impl Hub {
+impl Runs<'_, ExecShared> {
     /// Starts an execution of `target` (the request's tension, its plan's
     /// tension or command, or its command) on the rig of `req`, for the
     /// operator credential `by`. `request` is the request body as the
@@ -70,11 +71,37 @@ impl Hub {
         request: String,
         by: &Credential,
     ) -> Result<ExecutionStatus, HubError> {
-        self.start_for(req, target.into(), request, by, None).await
+        self.hub
+            .start_for(req, target.into(), request, by, None)
+            .await
     }
 
-    /// [`Hub::start`] on behalf of `calibration` (one of its poses), which
-    /// holds the rig against every other execution until it ends.
+    /// Asks the session to release the execution smoothly, for the
+    /// operator credential `by`.
+    pub async fn stop(&self, id: u64, by: &Credential) -> Result<ExecutionStatus, HubError> {
+        by.require_operator()?;
+        let Some(exec) = self.live(id) else {
+            // Finished long ago (or never existed).
+            return self.get(id).await;
+        };
+        let status = exec.status();
+        if status.state.is_terminal() {
+            return Ok(status);
+        }
+        if let Some((_, commands)) = self.hub.rig(&status.rig) {
+            let _ = commands.send(Command::Stop {
+                id,
+                by: by.shared_id(),
+            });
+        }
+        Ok(exec.status())
+    }
+}
+
+impl Hub {
+    /// Starts an execution: [`Runs::start`]'s, or one on behalf of
+    /// `calibration` (one of its poses), which holds the rig against every
+    /// other execution until it ends.
     pub(super) async fn start_for(
         &self,
         req: &ExecutionRequest,
@@ -216,58 +243,6 @@ impl Hub {
         }
         Ok(shared.status())
     }
-
-    fn live(&self, id: u64) -> Option<Arc<ExecShared>> {
-        self.inner.executions.get(id)
-    }
-
-    /// An execution's status (live, else from the journal).
-    pub async fn get(&self, id: u64) -> Result<ExecutionStatus, HubError> {
-        if let Some(e) = self.live(id) {
-            return Ok(e.status());
-        }
-        self.inner
-            .journal
-            .get(id)
-            .await?
-            .ok_or(HubError::NotFound { id })
-    }
-
-    /// Executions, newest first (journal, overlaid with live state).
-    pub async fn list(
-        &self,
-        rig: Option<String>,
-        limit: usize,
-    ) -> Result<Vec<ExecutionStatus>, HubError> {
-        let mut rows = self.inner.journal.list(rig, limit).await?;
-        for row in &mut rows {
-            if let Some(e) = self.live(row.id) {
-                *row = e.status();
-            }
-        }
-        Ok(rows)
-    }
-
-    /// Asks the session to release the execution smoothly, for the
-    /// operator credential `by`.
-    pub async fn stop(&self, id: u64, by: &Credential) -> Result<ExecutionStatus, HubError> {
-        by.require_operator()?;
-        let Some(exec) = self.live(id) else {
-            // Finished long ago (or never existed).
-            return self.get(id).await;
-        };
-        let status = exec.status();
-        if status.state.is_terminal() {
-            return Ok(status);
-        }
-        if let Some((_, commands)) = self.rig(&status.rig) {
-            let _ = commands.send(Command::Stop {
-                id,
-                by: by.shared_id(),
-            });
-        }
-        Ok(exec.status())
-    }
 }
 
 #[cfg(test)]
@@ -280,7 +255,8 @@ mod tests {
     async fn invalid_executions_are_refused_with_the_field() {
         let h = hub().await;
         assert!(matches!(
-            h.start(&request("ghost"), [0.0; 6], "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("ghost"), [0.0; 6], "{}".into(), &by(&h))
                 .await,
             Err(HubError::RigNotConnected { .. })
         ));
@@ -288,6 +264,7 @@ mod tests {
         let mut too_big = [10.0; 6];
         too_big[3] = 200.5;
         let e = h
+            .executions()
             .start(&request("r"), too_big, "{}".into(), &by(&h))
             .await
             .unwrap_err();
@@ -297,6 +274,7 @@ mod tests {
         );
         assert!(e.to_string().contains("m4"), "{e}");
         let e = h
+            .executions()
             .start(&request("r"), [f64::NAN; 6], "{}".into(), &by(&h))
             .await
             .unwrap_err();
@@ -304,6 +282,7 @@ mod tests {
         let mut slow = request("r");
         slow.rate_hz = 30.0; // < 2 frames per 50 ms watchdog
         let e = h
+            .executions()
             .start(&slow, [1.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap_err();
@@ -311,7 +290,8 @@ mod tests {
         let mut fast = request("r");
         fast.rate_hz = 1001.0;
         assert_eq!(
-            h.start(&fast, [1.0; 6], "{}".into(), &by(&h))
+            h.executions()
+                .start(&fast, [1.0; 6], "{}".into(), &by(&h))
                 .await
                 .unwrap_err()
                 .field(),
@@ -320,7 +300,8 @@ mod tests {
         let mut narrow = request("r");
         narrow.v_max = Some(musculoplan_api::Bound::Scalar(100.0));
         assert_eq!(
-            h.start(&narrow, [150.0; 6], "{}".into(), &by(&h))
+            h.executions()
+                .start(&narrow, [150.0; 6], "{}".into(), &by(&h))
                 .await
                 .unwrap_err()
                 .field(),
@@ -328,11 +309,13 @@ mod tests {
         );
         // Nothing was reserved by the refusals.
         assert!(
-            h.start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
                 .await
                 .is_ok()
         );
         let e = h
+            .executions()
             .start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap_err();
@@ -348,11 +331,18 @@ mod tests {
     #[tokio::test]
     async fn a_refused_start_leaves_no_journal_row() {
         let h = hub().await;
-        let rows = || async { h.journal().list(None, 100).await.unwrap().len() };
+        let rows = || async {
+            h.journal()
+                .list::<ExecutionStatus>(None, 100)
+                .await
+                .unwrap()
+                .len()
+        };
         let refused = |r: Result<ExecutionStatus, HubError>| status_of(r.unwrap_err().code());
         assert_eq!(
             refused(
-                h.start(&request("ghost"), [1.0; 6], "{}".into(), &by(&h))
+                h.executions()
+                    .start(&request("ghost"), [1.0; 6], "{}".into(), &by(&h))
                     .await
             )
             .as_u16(),
@@ -363,7 +353,8 @@ mod tests {
         drop(rx);
         assert_eq!(
             refused(
-                h.start(&request("gone"), [1.0; 6], "{}".into(), &by(&h))
+                h.executions()
+                    .start(&request("gone"), [1.0; 6], "{}".into(), &by(&h))
                     .await
             )
             .as_u16(),
@@ -372,7 +363,8 @@ mod tests {
         let (_core, _rx) = connected(&h, "r").await;
         assert_eq!(
             refused(
-                h.start(&request("r"), [f64::NAN; 6], "{}".into(), &by(&h))
+                h.executions()
+                    .start(&request("r"), [f64::NAN; 6], "{}".into(), &by(&h))
                     .await
             )
             .as_u16(),
@@ -380,18 +372,25 @@ mod tests {
         );
         assert_eq!(rows().await, 0);
         let first = h
+            .executions()
             .start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
         assert_eq!(
-            refused(h.start(&request("r"), [1.0; 6], "{}".into(), &by(&h)).await).as_u16(),
+            refused(
+                h.executions()
+                    .start(&request("r"), [1.0; 6], "{}".into(), &by(&h))
+                    .await
+            )
+            .as_u16(),
             409
         );
         h.estop("test", &by(&h));
         let (_core2, _rx2) = connected(&h, "r2").await;
         assert_eq!(
             refused(
-                h.start(&request("r2"), [1.0; 6], "{}".into(), &by(&h))
+                h.executions()
+                    .start(&request("r2"), [1.0; 6], "{}".into(), &by(&h))
                     .await
             )
             .as_u16(),
@@ -399,7 +398,7 @@ mod tests {
         );
         let listed: Vec<u64> = h
             .journal()
-            .list(None, 100)
+            .list::<ExecutionStatus>(None, 100)
             .await
             .unwrap()
             .iter()
@@ -423,7 +422,8 @@ mod tests {
         let mut nan = command();
         nan.tension[1][2] = f64::NAN;
         let (status, code, field, _) = refusal(
-            h.start(&request("r"), nan, "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("r"), nan, "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -434,7 +434,8 @@ mod tests {
         let mut high = command();
         high.tension[1][2] = 200.5; // the rig's v_max is 200 N
         let (status, code, field, message) = refusal(
-            h.start(&request("r"), high, "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("r"), high, "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -449,7 +450,8 @@ mod tests {
         let mut backwards = command();
         backwards.t[2] = backwards.t[1];
         let (status, code, field, _) = refusal(
-            h.start(&request("r"), backwards, "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("r"), backwards, "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -462,7 +464,8 @@ mod tests {
         let mut step = command();
         step.terminal[5] += 20.0;
         let (status, code, field, message) = refusal(
-            h.start(&request("r"), step.clone(), "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("r"), step.clone(), "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -483,7 +486,8 @@ mod tests {
             ..request("r")
         };
         let (status, _, field, message) = refusal(
-            h.start(&planned, step, "{}".into(), &by(&h))
+            h.executions()
+                .start(&planned, step, "{}".into(), &by(&h))
                 .await
                 .unwrap_err(),
         );
@@ -494,6 +498,7 @@ mod tests {
         );
         // Nothing was reserved by the refusals; the command as it is starts.
         let st = h
+            .executions()
             .start(&request("r"), command(), "{}".into(), &by(&h))
             .await
             .unwrap();

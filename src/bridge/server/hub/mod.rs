@@ -26,10 +26,13 @@
 //!   [`ErrorCode`](crate::error::ErrorCode) the HTTP layer maps to a status;
 //! - `registry`: the [`Hub`] itself — authorisation, the rig slots and
 //!   their [`Reservation`]s, the e-stop latch, status, shutdown;
-//! - `execution`: starting, listing and stopping executions;
+//! - `runs`: [`Runs`], one kind of run (executions or calibration runs)
+//!   with one set of methods — `start`, `get`, `list`, `stop` — over its
+//!   [`Live`] record and the journal's row;
+//! - `execution`: starting and stopping executions;
 //! - `calibration`: calibration runs, a sequence of executions whose rest
 //!   poses are measured and fitted;
-//! - `recent`: the live and recently ended executions and runs, by id;
+//! - `recent`: the live and recently ended runs of one kind, by id;
 //! - `session`: one rig's [`SessionCore`], the streaming logic of a
 //!   connection.
 
@@ -39,6 +42,7 @@ mod error;
 mod execution;
 mod recent;
 mod registry;
+mod runs;
 mod session;
 #[cfg(test)]
 mod testing;
@@ -46,7 +50,7 @@ mod testing;
 use std::sync::Mutex;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-pub use calibration::Fitter;
+pub use calibration::{CalibrationShared, Fitter};
 pub use config::{
     FRAMES_PER_WATCHDOG, HEARTBEAT_MS, HELLO_MS, HubConfig, KEEP_FINISHED, MAX_RIGS,
     MAX_SESSIONS_PER_CREDENTIAL, MAX_SILENCE_MS, MIN_TOKEN_LEN, SLEW_HEADROOM, TimingError,
@@ -54,6 +58,7 @@ pub use config::{
 pub use error::{HubError, HubStartError};
 pub use execution::ExecShared;
 pub use registry::{Hub, Reservation};
+pub use runs::{Live, Runs};
 pub use session::{CATCH_UP, Command, Replies, SessionCore};
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {

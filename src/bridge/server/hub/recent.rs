@@ -7,17 +7,14 @@ use std::sync::{Arc, Mutex};
 
 use super::config::KEEP_FINISHED;
 use super::lock;
-
-/// A record that can tell whether it has ended.
-pub(super) trait Ended {
-    fn ended(&self) -> bool;
-}
+use super::runs::Live;
+use crate::bridge::server::journal::Run;
 
 /// Live and recently ended records by id: at most [`KEEP_FINISHED`]
 /// beyond the live ones, the oldest ended dropped first.
 pub(super) struct Recent<T>(Mutex<HashMap<u64, Arc<T>>>);
 
-impl<T: Ended> Recent<T> {
+impl<T: Live> Recent<T> {
     pub(super) fn new() -> Self {
         Recent(Mutex::new(HashMap::new()))
     }
@@ -28,7 +25,7 @@ impl<T: Ended> Recent<T> {
         if map.len() > KEEP_FINISHED {
             let mut ended: Vec<u64> = map
                 .iter()
-                .filter(|(_, r)| r.ended())
+                .filter(|(_, r)| r.status().finished())
                 .map(|(&id, _)| id)
                 .collect();
             ended.sort_unstable();

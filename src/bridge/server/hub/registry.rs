@@ -615,6 +615,7 @@ mod tests {
         // "spare" has passed the upgrade but not yet said hello.
         let saying_hello = h.reserve("spare", &who("spare-token-0123456")).unwrap();
         let st = h
+            .executions()
             .start(&request("arm"), [50.0; 6], "{}".into(), &operator)
             .await
             .unwrap();
@@ -639,7 +640,10 @@ mod tests {
             )]
         );
         assert_eq!(r.close, Some(reason));
-        assert_eq!(h.get(st.id).await.unwrap().state, ExecutionState::Aborted);
+        assert_eq!(
+            h.executions().get(st.id).await.unwrap().state,
+            ExecutionState::Aborted
+        );
         assert_eq!(
             saying_hello.activate(&hello()).unwrap_err(),
             "credential \"spare\" revoked"
@@ -763,6 +767,7 @@ mod tests {
         let (mut a, mut rx_a) = connected(&h, "a").await;
         let (mut b, mut rx_b) = connected(&h, "b").await;
         let st = h
+            .executions()
             .start(&request("a"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
@@ -781,14 +786,20 @@ mod tests {
         );
         let rb = b.on_command(rx_b.try_recv().unwrap(), t0);
         assert_eq!(rb.messages.len(), 1, "idle rig gets the e-stop only");
-        assert_eq!(h.get(st.id).await.unwrap().state, ExecutionState::Aborted);
+        assert_eq!(
+            h.executions().get(st.id).await.unwrap().state,
+            ExecutionState::Aborted
+        );
         assert!(matches!(
-            h.start(&request("a"), [1.0; 6], "{}".into(), &by(&h)).await,
+            h.executions()
+                .start(&request("a"), [1.0; 6], "{}".into(), &by(&h))
+                .await,
             Err(HubError::Estopped)
         ));
         h.reset_estop(&by(&h));
         assert!(
-            h.start(&request("a"), [1.0; 6], "{}".into(), &by(&h))
+            h.executions()
+                .start(&request("a"), [1.0; 6], "{}".into(), &by(&h))
                 .await
                 .is_ok()
         );

@@ -15,6 +15,7 @@ use tokio::time::Instant;
 
 use super::execution::ExecShared;
 use super::registry::{Hub, RigInfo, Slot};
+use super::runs::Live;
 use super::{lock, unix_now};
 use crate::bridge::server::journal::{self, FRAME_BATCH};
 use crate::bridge::shared::profile::Profile;
@@ -490,6 +491,7 @@ mod tests {
         let (mut core, mut rx) = connected(&h, "r").await;
         let target = [10.0, 150.0, 0.0, 5.0, 60.0, 200.0];
         let st = h
+            .executions()
             .start(&request("r"), target, "{\"x\":1}".into(), &by(&h))
             .await
             .unwrap();
@@ -529,7 +531,7 @@ mod tests {
                 .iter()
                 .any(|f| f.phase == Phase::Hold && f.tension == target)
         );
-        let s = h.get(st.id).await.unwrap();
+        let s = h.executions().get(st.id).await.unwrap();
         assert_eq!(
             (s.state, s.frames_sent, s.first_seq, s.last_seq),
             (
@@ -544,10 +546,21 @@ mod tests {
         assert!((timing.mean_ms - 10.0).abs() < 1e-6 && timing.std_ms < 1e-6);
         h.journal().flush().await.unwrap();
         assert_eq!(h.journal().frames_of(st.id).await.unwrap(), frames);
-        assert_eq!(h.journal().get(st.id).await.unwrap().unwrap(), s);
-        assert_eq!(h.list(Some("r".into()), 10).await.unwrap()[0].id, st.id);
+        assert_eq!(
+            h.journal()
+                .get::<musculoplan_api::bridge::ExecutionStatus>(st.id)
+                .await
+                .unwrap()
+                .unwrap(),
+            s
+        );
+        assert_eq!(
+            h.executions().list(Some("r".into()), 10).await.unwrap()[0].id,
+            st.id
+        );
         // The rig is free again, back at its safe set-point.
         let st2 = h
+            .executions()
             .start(&request("r"), target, "{}".into(), &by(&h))
             .await
             .unwrap();
@@ -560,6 +573,7 @@ mod tests {
         let (mut core, mut rx) = connected(&h, "r").await;
         let c = command();
         let st = h
+            .executions()
             .start(&request("r"), c.clone(), "{}".into(), &by(&h))
             .await
             .unwrap();
@@ -586,7 +600,7 @@ mod tests {
         assert_eq!(frames.last().unwrap().phase, Phase::Safe);
         h.journal().flush().await.unwrap();
         assert_eq!(h.journal().frames_of(st.id).await.unwrap(), frames);
-        let s = h.get(st.id).await.unwrap();
+        let s = h.executions().get(st.id).await.unwrap();
         assert_eq!((s.command_duration, s.hold), (Some(0.2), 0.3));
     }
 
@@ -603,6 +617,7 @@ mod tests {
         let mut req = request("r");
         req.hold = 10.0;
         let st = h
+            .executions()
             .start(&req, [100.0; 6], "{}".into(), &by(h))
             .await
             .unwrap();
@@ -642,11 +657,11 @@ mod tests {
             sent.iter()
                 .all(|&(n, t)| (t - n as f64 * 0.01).abs() < 1e-9)
         );
-        h.stop(st.id, &by(&h)).await.unwrap();
+        h.executions().stop(st.id, &by(&h)).await.unwrap();
         core.on_command(rx.try_recv().unwrap(), t0);
         let (_, end) = stream(&mut core, t0, 15);
         assert_eq!(end.unwrap().state, ExecutionState::Stopped);
-        let s = h.get(st.id).await.unwrap();
+        let s = h.executions().get(st.id).await.unwrap();
         assert_eq!(s.timing.unwrap().skipped, 2);
     }
 
@@ -658,7 +673,7 @@ mod tests {
         for n in 0..50 {
             core.on_tick(t0 + period * n, t0 + period * n);
         }
-        h.stop(st.id, &by(&h)).await.unwrap();
+        h.executions().stop(st.id, &by(&h)).await.unwrap();
         assert!(
             core.on_command(rx.try_recv().unwrap(), t0)
                 .messages
@@ -679,7 +694,10 @@ mod tests {
                 .windows(2)
                 .all(|w| (0..6).all(|j| (w[1].tension[j] - w[0].tension[j]).abs() <= 20.0 + 1e-9))
         );
-        assert_eq!(h.get(st.id).await.unwrap().state, ExecutionState::Stopped);
+        assert_eq!(
+            h.executions().get(st.id).await.unwrap().state,
+            ExecutionState::Stopped
+        );
     }
 
     #[tokio::test]
@@ -688,6 +706,7 @@ mod tests {
         // Silence.
         let (mut core, mut rx) = connected(&h, "r").await;
         let st = h
+            .executions()
             .start(&request("r"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
@@ -705,24 +724,26 @@ mod tests {
         ));
         let r = core.on_heartbeat_due(t0 + Duration::from_millis(501));
         assert!(r.close.unwrap().contains("silent"));
-        let s = h.get(st.id).await.unwrap();
+        let s = h.executions().get(st.id).await.unwrap();
         assert_eq!(s.state, ExecutionState::Aborted);
         assert!(s.reason.unwrap().contains("silent"));
         // Disconnection.
         let st = h
+            .executions()
             .start(&request("r"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
         core.on_command(rx.try_recv().unwrap(), t0);
         core.on_tick(t0, t0);
         core.on_disconnect("reset by peer");
-        let s = h.get(st.id).await.unwrap();
+        let s = h.executions().get(st.id).await.unwrap();
         assert_eq!(s.state, ExecutionState::Aborted);
         assert!(s.reason.unwrap().contains("disconnected"));
         assert!(h.status().rigs.is_empty());
         // A client that tripped its watchdog during this execution.
         let (mut core, mut rx) = connected(&h, "r").await;
         let st = h
+            .executions()
             .start(&request("r"), [50.0; 6], "{}".into(), &by(&h))
             .await
             .unwrap();
@@ -747,7 +768,8 @@ mod tests {
             matches!(&r.messages[0], ServerMessage::Execution(n) if n.state == ExecutionState::Aborted)
         );
         assert!(
-            h.get(st.id)
+            h.executions()
+                .get(st.id)
                 .await
                 .unwrap()
                 .reason
