@@ -218,7 +218,7 @@ impl Hub {
                 result: None,
             }
         };
-        let id = match self.inner.journal.create(request, &status, by.id()).await {
+        let id = match self.journal().create(request, &status, by.id()).await {
             Ok(id) => id,
             Err(e) => {
                 release_hold(&info, 0);
@@ -236,7 +236,7 @@ impl Hub {
             status: Mutex::new(status.clone()),
             stop: CancellationToken::new(),
         });
-        self.inner.calibrations.insert(id, shared.clone());
+        self.calibrations().insert(id, shared.clone());
         let run = Run {
             shared,
             by: by.clone(),

@@ -214,7 +214,7 @@ impl Hub {
                 rig: req.rig.clone(),
             });
         }
-        let id = match self.inner.journal.create(request, &status, by.id()).await {
+        let id = match self.journal().create(request, &status, by.id()).await {
             Ok(id) => id,
             Err(e) => {
                 unbusy();
@@ -226,7 +226,7 @@ impl Hub {
             status: Mutex::new(status.clone()),
         });
         lock(&info).execution = Some(id);
-        self.inner.executions.insert(id, shared.clone());
+        self.executions().insert(id, shared.clone());
         if commands
             .send(Command::Start(Box::new(profile), shared.clone()))
             .is_err()
@@ -237,7 +237,7 @@ impl Hub {
                 s.ended = Some(unix_now());
                 s.clone()
             });
-            self.inner.journal.update(&s);
+            self.journal().update(&s);
             unbusy();
             return Ok(s);
         }

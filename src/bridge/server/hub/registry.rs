@@ -22,6 +22,7 @@ use super::config::{HubConfig, MIN_TOKEN_LEN};
 use super::error::{HubError, HubStartError};
 use super::execution::ExecShared;
 use super::recent::Recent;
+use super::runs::Runs;
 use super::session::{Command, SessionCore};
 use super::{lock, unix_now};
 use crate::bridge::server::credentials::{Credential, CredentialSet, CredentialsError};
@@ -46,7 +47,7 @@ pub(super) struct RigInfo {
 }
 
 #[derive(Debug)]
-pub(super) enum Slot {
+enum Slot {
     Reserved {
         by: Arc<str>,
     },
@@ -65,24 +66,24 @@ impl Slot {
     }
 }
 
-pub(super) struct Inner {
-    pub(super) config: HubConfig,
-    pub(super) caps: Limits,
-    pub(super) credentials: RwLock<Arc<CredentialSet>>,
-    pub(super) rigs: Mutex<HashMap<String, Slot>>,
-    pub(super) executions: Recent<ExecShared>,
-    pub(super) calibrations: Recent<CalibrationShared>,
-    pub(super) estop: AtomicBool,
-    pub(super) sessions: AtomicU64,
-    pub(super) journal: Journal,
-    pub(super) tracker: TaskTracker,
-    pub(super) cancel: CancellationToken,
+struct Inner {
+    config: HubConfig,
+    caps: Limits,
+    credentials: RwLock<Arc<CredentialSet>>,
+    rigs: Mutex<HashMap<String, Slot>>,
+    executions: Recent<ExecShared>,
+    calibrations: Recent<CalibrationShared>,
+    estop: AtomicBool,
+    sessions: AtomicU64,
+    journal: Journal,
+    tracker: TaskTracker,
+    cancel: CancellationToken,
 }
 
 /// The bridge's shared state (cheap to clone).
 #[derive(Clone)]
 pub struct Hub {
-    pub(super) inner: Arc<Inner>,
+    inner: Arc<Inner>,
 }
 
 impl std::fmt::Debug for Hub {
@@ -302,6 +303,25 @@ impl Hub {
             by: by.shared_id(),
             active: false,
         })
+    }
+
+    /// The executions.
+    pub fn executions(&self) -> Runs<'_, ExecShared> {
+        Runs::new(self, &self.inner.executions)
+    }
+
+    /// The calibration runs.
+    pub fn calibrations(&self) -> Runs<'_, CalibrationShared> {
+        Runs::new(self, &self.inner.calibrations)
+    }
+
+    /// Frees `rig`'s slot if session `session` still holds it.
+    pub(super) fn release(&self, rig: &str, session: u64) {
+        let mut rigs = lock(&self.inner.rigs);
+        let ours = matches!(rigs.get(rig), Some(Slot::Connected { info, .. }) if lock(info).session == session);
+        if ours {
+            rigs.remove(rig);
+        }
     }
 
     pub(super) fn rig(

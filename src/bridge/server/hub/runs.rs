@@ -7,9 +7,7 @@
 
 use std::sync::Arc;
 
-use super::calibration::CalibrationShared;
 use super::error::HubError;
-use super::execution::ExecShared;
 use super::recent::Recent;
 use super::registry::Hub;
 use crate::bridge::server::journal::Run;
@@ -30,25 +28,19 @@ pub struct Runs<'a, T> {
     live: &'a Recent<T>,
 }
 
-impl Hub {
-    /// The executions.
-    pub fn executions(&self) -> Runs<'_, ExecShared> {
-        Runs {
-            hub: self,
-            live: &self.inner.executions,
-        }
-    }
-
-    /// The calibration runs.
-    pub fn calibrations(&self) -> Runs<'_, CalibrationShared> {
-        Runs {
-            hub: self,
-            live: &self.inner.calibrations,
-        }
+impl<'a, T: Live> Runs<'a, T> {
+    /// The runs of `live`, the hub's record of one kind.
+    pub(super) fn new(hub: &'a Hub, live: &'a Recent<T>) -> Self {
+        Runs { hub, live }
     }
 }
 
 impl<T: Live> Runs<'_, T> {
+    /// Keeps the live record of the new run `id`.
+    pub(super) fn insert(&self, id: u64, record: Arc<T>) {
+        self.live.insert(id, record);
+    }
+
     /// The live record of run `id`, while the hub keeps it.
     pub(super) fn live(&self, id: u64) -> Option<Arc<T>> {
         self.live.get(id)

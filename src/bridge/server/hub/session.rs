@@ -14,7 +14,7 @@ use musculoplan_api::bridge::{
 use tokio::time::Instant;
 
 use super::execution::ExecShared;
-use super::registry::{Hub, RigInfo, Slot};
+use super::registry::{Hub, RigInfo};
 use super::runs::Live;
 use super::{lock, unix_now};
 use crate::bridge::server::journal::{self, FRAME_BATCH};
@@ -459,11 +459,7 @@ impl SessionCore {
         );
         if !self.closed {
             self.closed = true;
-            let mut rigs = lock(&self.hub.inner.rigs);
-            let ours = matches!(rigs.get(&self.rig), Some(Slot::Connected { info, .. }) if lock(info).session == self.session);
-            if ours {
-                rigs.remove(&self.rig);
-            }
+            self.hub.release(&self.rig, self.session);
         }
     }
 }

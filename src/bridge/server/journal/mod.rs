@@ -5,7 +5,7 @@
 //! Schema (version 2):
 //! - `executions(id, rig, created, request, state, reason, started, ended,
 //!   frames_sent, status, credential)`: `request` is the `POST /v1/executions` body as
-//!   JSON, `status` the latest [`ExecutionStatus`] as JSON, `credential`
+//!   JSON, `status` the latest [`ExecutionStatus`](musculoplan_api::bridge::ExecutionStatus) as JSON, `credential`
 //!   the id of the operator credential that started it;
 //! - `frames(execution, first_seq, count, data)`: the frames sent, in
 //!   batches; `data` is `count` records of 65 bytes, little-endian:
@@ -18,7 +18,7 @@
 //!   which calibration pose an execution held (`calibration`);
 //! - `calibrations(id, rig, created, request, state, status, credential)`:
 //!   calibration runs, `request` the `POST /v1/calibrations` body, `status`
-//!   the latest [`CalibrationRunStatus`] (poses and fit included) as JSON,
+//!   the latest [`CalibrationRunStatus`](musculoplan_api::calibration_run::CalibrationRunStatus) (poses and fit included) as JSON,
 //!   `credential` the operator who started it.
 //!
 //! A version-1 database gains the `credential` columns when opened; its
@@ -31,7 +31,16 @@
 //! disk. The database runs in WAL mode with `synchronous = FULL`.
 //! Executions and calibrations a crashed server left unfinished are marked
 //! `aborted` ("server restarted") when the journal is opened. What it
-//! keeps, and for how long, is `crate::bridge::server::journal::retention`'s policy.
+//! keeps, and for how long, is [`retention`]'s policy.
+//!
+//! The journal owns all of its SQL, one file per part:
+//! - `schema`: the tables, the migration and the connection's settings,
+//!   and the crash recovery;
+//! - [`Run`] (`run`): the row both kinds of run share, and how it is
+//!   brought up to a new status;
+//! - `frames`: the frame records;
+//! - `writer`: the queue and the task that writes it;
+//! - [`retention`]: the policy, and the pruning the journal applies.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};

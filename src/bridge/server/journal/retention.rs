@@ -2,8 +2,9 @@
 //! that a journal recording every frame at up to 1 kHz (≈ 65 kB/s while
 //! streaming) does not grow without bound.
 //!
-//! [`prune`] runs on a connection with the time passed in (tests inject
-//! it), in this order:
+//! The journal applies it ([`Journal::prune`](super::Journal::prune)) on
+//! its own connection, with the time passed in (tests inject it), in this
+//! order:
 //! 1. executions that ended (or, if they never did, were created) more
 //!    than `max_age` ago are deleted with their frames and events;
 //! 2. while the database holds more than `max_bytes` of live pages, the
@@ -54,7 +55,7 @@ impl Default for Retention {
     }
 }
 
-/// What [`prune`] deleted.
+/// What a pass of [`Journal::prune`](super::Journal::prune) deleted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PruneReport {
     /// Executions deleted (with their frames and events).
@@ -132,7 +133,7 @@ pub fn parse_age(text: &str) -> Result<Option<Duration>, String> {
 }
 
 /// Live bytes of the database: its pages less the free ones.
-pub fn live_bytes(conn: &Connection) -> Result<u64, JournalError> {
+fn live_bytes(conn: &Connection) -> Result<u64, JournalError> {
     let pragma = |name: &str| -> Result<u64, JournalError> {
         Ok(conn.query_row(&format!("PRAGMA {name}"), [], |r| r.get::<_, i64>(0))? as u64)
     };
@@ -143,7 +144,7 @@ const FINISHED: &str = "state NOT IN ('pending', 'running')";
 
 /// Applies `policy` at `now` (seconds since the Unix epoch); see the module
 /// docs. Must not run inside a transaction.
-pub fn prune(
+pub(super) fn prune(
     conn: &mut Connection,
     policy: &Retention,
     now: f64,

@@ -74,9 +74,9 @@ pub(super) fn connect(path: &JournalPath) -> Result<Connection, JournalError> {
         JournalPath::File(p) => Connection::open(p)?,
     };
     conn.busy_timeout(std::time::Duration::from_secs(5))?;
-    // Incremental auto-vacuum lets retention give freed pages back
-    // (crate::bridge::server::journal::retention); a journal made without it is
-    // converted once, by a VACUUM (outside any transaction).
+    // Incremental auto-vacuum lets the retention give freed pages back; a
+    // journal made without it is converted once, by a VACUUM (outside any
+    // transaction).
     let auto_vacuum: i64 = conn.query_row("PRAGMA auto_vacuum", [], |r| r.get(0))?;
     if auto_vacuum != 2 {
         conn.pragma_update(None, "auto_vacuum", "INCREMENTAL")?;
