@@ -135,43 +135,14 @@ impl Runs<'_, CalibrationShared> {
         by: &Credential,
         fitter: Fitter,
     ) -> Result<CalibrationRunStatus, HubError> {
-        self.hub
-            .start_calibration(req, tensions, field, request, by, fitter)
-            .await
-    }
-
-    /// Asks a run to stop, for the operator credential `by`: its current
-    /// pose is released smoothly and it ends `stopped`, without a fit.
-    pub async fn stop(&self, id: u64, by: &Credential) -> Result<CalibrationRunStatus, HubError> {
+        let hub = self.hub;
         by.require_operator()?;
-        let Some(c) = self.live(id) else {
-            return self.get(id).await;
-        };
-        c.stop.cancel();
-        Ok(c.status())
-    }
-}
-
-impl Hub {
-    /// [`Runs::start`] of the calibration runs.
-    async fn start_calibration(
-        &self,
-        req: &CalibrationRunRequest,
-        tensions: Vec<[f64; 6]>,
-        field: &str,
-        request: String,
-        by: &Credential,
-        fitter: Fitter,
-    ) -> Result<CalibrationRunStatus, HubError> {
-        by.require_operator()?;
-        if self.estopped() {
+        if hub.estopped() {
             return Err(HubError::Estopped);
         }
-        let (info, _) = self
-            .rig(&req.rig)
-            .ok_or_else(|| HubError::RigNotConnected {
-                rig: req.rig.clone(),
-            })?;
+        let (info, _) = hub.rig(&req.rig).ok_or_else(|| HubError::RigNotConnected {
+            rig: req.rig.clone(),
+        })?;
         let status = {
             let mut i = lock(&info);
             check_rate(req.rate_hz, i.watchdog_ms)?;
@@ -218,7 +189,7 @@ impl Hub {
                 result: None,
             }
         };
-        let id = match self.journal().create(request, &status, by.id()).await {
+        let id = match hub.journal().create(request, &status, by.id()).await {
             Ok(id) => id,
             Err(e) => {
                 release_hold(&info, 0);
@@ -236,11 +207,11 @@ impl Hub {
             status: Mutex::new(status.clone()),
             stop: CancellationToken::new(),
         });
-        self.calibrations().insert(id, shared.clone());
+        self.insert(id, shared.clone());
         let run = Run {
             shared,
             by: by.clone(),
-            journal: self.journal().clone(),
+            journal: hub.journal().clone(),
             id,
             rig: req.rig.clone(),
             settings: RestSettings {
@@ -260,11 +231,24 @@ impl Hub {
             },
         };
         tracing::info!(rig = %req.rig, id, poses = status.tensions.len(), "calibration started");
-        self.tracker()
-            .spawn(self.clone().run_calibration(run, fitter));
+        hub.tracker()
+            .spawn(hub.clone().run_calibration(run, fitter));
         Ok(status)
     }
 
+    /// Asks a run to stop, for the operator credential `by`: its current
+    /// pose is released smoothly and it ends `stopped`, without a fit.
+    pub async fn stop(&self, id: u64, by: &Credential) -> Result<CalibrationRunStatus, HubError> {
+        by.require_operator()?;
+        let Some(c) = self.live(id) else {
+            return self.get(id).await;
+        };
+        c.stop.cancel();
+        Ok(c.status())
+    }
+}
+
+impl Hub {
     fn telemetry(&self, rig: &str) -> Option<Telemetry> {
         self.rig(rig).and_then(|(info, _)| lock(&info).telemetry)
     }

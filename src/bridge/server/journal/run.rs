@@ -41,29 +41,37 @@ pub trait Run:
     fn columns(&self) -> Vec<(&'static str, Value)>;
 }
 
+/// The methods of [`Run`] that read the fields both statuses name alike
+/// (`id`, `rig`, `created`, `state`).
+macro_rules! status_fields {
+    () => {
+        fn id(&self) -> u64 {
+            self.id
+        }
+        fn set_id(&mut self, id: u64) {
+            self.id = id;
+        }
+        fn rig(&self) -> &str {
+            &self.rig
+        }
+        fn created(&self) -> f64 {
+            self.created
+        }
+        fn state(&self) -> &'static str {
+            self.state.as_str()
+        }
+        fn finished(&self) -> bool {
+            self.state.is_terminal()
+        }
+    };
+}
+
 impl Run for ExecutionStatus {
     const TABLE: &'static str = "executions";
     const UNFINISHED: &'static str = "'pending', 'running'";
     const RESTARTED: &'static str = "server restarted during the execution";
 
-    fn id(&self) -> u64 {
-        self.id
-    }
-    fn set_id(&mut self, id: u64) {
-        self.id = id;
-    }
-    fn rig(&self) -> &str {
-        &self.rig
-    }
-    fn created(&self) -> f64 {
-        self.created
-    }
-    fn state(&self) -> &'static str {
-        self.state.as_str()
-    }
-    fn finished(&self) -> bool {
-        self.state.is_terminal()
-    }
+    status_fields!();
     fn abort(&mut self, reason: &str) {
         self.state = ExecutionState::Aborted;
         self.reason = Some(reason.into());
@@ -83,24 +91,7 @@ impl Run for CalibrationRunStatus {
     const UNFINISHED: &'static str = "'pending', 'measuring', 'fitting'";
     const RESTARTED: &'static str = "server restarted during the calibration";
 
-    fn id(&self) -> u64 {
-        self.id
-    }
-    fn set_id(&mut self, id: u64) {
-        self.id = id;
-    }
-    fn rig(&self) -> &str {
-        &self.rig
-    }
-    fn created(&self) -> f64 {
-        self.created
-    }
-    fn state(&self) -> &'static str {
-        self.state.as_str()
-    }
-    fn finished(&self) -> bool {
-        self.state.is_terminal()
-    }
+    status_fields!();
     fn abort(&mut self, reason: &str) {
         self.state = CalibrationState::Aborted;
         self.reason = Some(reason.into());
