@@ -22,7 +22,7 @@ use cli::io::{answer, emit, fail, print_json, read_input};
 use cli::runtime::bridge;
 #[cfg(feature = "server")]
 use cli::runtime::serve;
-use musculoplan::bridge::client::BridgeArgs;
+use musculoplan::bridge::controller::client::BridgeArgs;
 #[cfg(feature = "server")]
 use musculoplan::error::decode_object;
 use musculoplan::error::{Error, decode_json};

@@ -1,4 +1,4 @@
-//! The rig-frame codecs (`musculoplan::bridge::codec`, layouts in
+//! The rig-frame codecs (`musculoplan::bridge::shared::codec`, layouts in
 //! docs/bridge.md) and the bridge's JSON messages
 //! (`musculoplan_api::bridge`), fed with arbitrary bytes.
 //!
@@ -19,8 +19,8 @@
 
 use libfuzzer_sys::arbitrary::{Result as ArbResult, Unstructured};
 use libfuzzer_sys::fuzz_target;
-use musculoplan::bridge::codec::{decode_binary, decode_line, encode_binary, encode_line};
-use musculoplan::bridge::safety::MAX_TENSION;
+use musculoplan::bridge::shared::codec::{decode_binary, decode_line, encode_binary, encode_line};
+use musculoplan::bridge::shared::safety::MAX_TENSION;
 use musculoplan_api::bridge::{ClientMessage, FrameSource, Phase, ServerMessage, SinkFrame};
 
 const PHASES: [Phase; 4] = [Phase::Ramp, Phase::Hold, Phase::Release, Phase::Safe];

@@ -85,7 +85,7 @@ struct StateInner {
     config: Config,
     pool: Pool,
     draining: AtomicBool,
-    bridge: Option<crate::bridge::hub::Hub>,
+    bridge: Option<crate::bridge::server::hub::Hub>,
 }
 
 impl AppState {
@@ -96,7 +96,7 @@ impl AppState {
     }
 
     /// A fresh service state with a motor bridge (`None`: disabled).
-    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::hub::Hub>) -> Self {
+    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::server::hub::Hub>) -> Self {
         // Install the recorder first so the pool's gauges are recorded.
         metrics::handle();
         let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
@@ -111,7 +111,7 @@ impl AppState {
     }
 
     /// The motor bridge, if configured.
-    pub fn bridge(&self) -> Option<&crate::bridge::hub::Hub> {
+    pub fn bridge(&self) -> Option<&crate::bridge::server::hub::Hub> {
         self.inner.bridge.as_ref()
     }
 
