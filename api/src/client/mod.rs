@@ -13,8 +13,8 @@
 //! for `https`.
 //!
 //! ```no_run
-//! use musculoplan_api::PlanRequest;
 //! use musculoplan_api::client::{Client, ClientError};
+//! use musculoplan_api::{ErrorCode, PlanRequest};
 //!
 //! async fn fig4() -> Result<(), ClientError> {
 //!     let client = Client::new("http://127.0.0.1:8080")?;
@@ -23,7 +23,10 @@
 //!     println!("tension {:?} N", plan.tension);
 //!     // A refusal carries the server's error object.
 //!     match client.plan(&PlanRequest::new([0.2, 0.4], [0.9, 0.0])).await {
-//!         Err(e) => assert_eq!((e.code(), e.field()), (Some("unreachable"), Some("goal"))),
+//!         Err(e) => assert_eq!(
+//!             (e.code(), e.field()),
+//!             (Some(ErrorCode::Unreachable), Some("goal"))
+//!         ),
 //!         Ok(_) => unreachable!("0.9 m is out of reach"),
 //!     }
 //!     Ok(())
@@ -48,8 +51,6 @@ use serde::de::DeserializeOwned;
 pub use builder::ClientBuilder;
 pub use error::ClientError;
 pub use planning::Figure;
-
-use crate::ErrorBody;
 
 /// A client of one musculoplan server. Cheap to clone (the connection pool
 /// is shared).
@@ -139,7 +140,8 @@ impl Client {
         }
     }
 
-    /// Send, and turn an error status into [`ClientError::Api`].
+    /// Send, and turn an error status into [`ClientError::Api`] (or
+    /// [`ClientError::UnknownCode`]).
     async fn send(&self, request: RequestBuilder) -> Result<Response, ClientError> {
         let response = request.send().await.map_err(ClientError::Transport)?;
         let status = response.status();
@@ -153,14 +155,7 @@ impl Client {
             .and_then(|v| v.trim().parse::<u64>().ok())
             .map(Duration::from_secs);
         let bytes = response.bytes().await.map_err(ClientError::Transport)?;
-        match serde_json::from_slice::<ErrorBody>(&bytes) {
-            Ok(body) => Err(ClientError::Api {
-                status,
-                body,
-                retry_after,
-            }),
-            Err(source) => Err(ClientError::Decode { status, source }),
-        }
+        Err(ClientError::refusal(status, retry_after, &bytes))
     }
 }
 
