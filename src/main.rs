@@ -15,7 +15,8 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
-use musculoplan::error::{Error, ErrorCode, decode_json, decode_object};
+use musculoplan::error::{Error, ErrorCode};
+use musculoplan_api::decode::{decode_json, decode_object};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{calibration, planner, scenarios};
@@ -220,7 +221,7 @@ where
     Req: serde::de::DeserializeOwned,
     Resp: serde::Serialize,
 {
-    match read_input(file).and_then(|bytes| decode_object::<Req>(&bytes)) {
+    match read_input(file).and_then(|bytes| decode_object::<Req>(&bytes).map_err(Error::from_detail)) {
         Ok(request) => match respond(&request) {
             Ok(response) => print_json(&response),
             Err(e) => fail(&e),
@@ -250,7 +251,9 @@ fn main() -> ExitCode {
                 Ok(b) => b,
                 Err(e) => return fail(&e),
             };
-            match decode_object::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
+            match decode_object::<PlanRequest>(&bytes)
+                .map_err(Error::from_detail)
+                .and_then(|r| plot::render(kind, &r)) {
                 Ok(figure) => {
                     if let Some(omitted) = &figure.omitted {
                         eprintln!("musculoplan: not drawn: {omitted} (the figure says why)");
@@ -267,7 +270,7 @@ fn main() -> ExitCode {
             };
             let requests = match decode_json::<Vec<PlanRequest>>(&bytes) {
                 Ok(r) => r,
-                Err(e) => return fail(&e),
+                Err(e) => return fail(&Error::from_detail(e)),
             };
             let results: Vec<serde_json::Value> = planner::batch(&requests)
                 .into_iter()

@@ -13,6 +13,7 @@ use std::time::Duration;
 
 use musculoplan::bridge::hub::{Hub, HubConfig};
 use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus, Phase};
+use musculoplan_api::ErrorCode;
 use musculoplan_api::client::{Client, ClientError};
 use reqwest::StatusCode;
 use support::{Server, client, config};
@@ -23,7 +24,7 @@ const RIG: &str = "client-rig";
 /// The refusal's (status, code).
 fn refusal<T: std::fmt::Debug>(r: Result<T, ClientError>) -> (StatusCode, String) {
     match r {
-        Err(e @ ClientError::Api { .. }) => (e.status().unwrap(), e.code().unwrap().to_owned()),
+        Err(e @ ClientError::Api { .. }) => (e.status().unwrap(), e.wire_code().unwrap().to_owned()),
         other => panic!("not a refusal: {other:?}"),
     }
 }
@@ -113,7 +114,7 @@ async fn executions_run_stop_and_are_refused_through_the_typed_client() {
         (e.status(), e.code(), e.field()),
         (
             Some(StatusCode::UNPROCESSABLE_ENTITY),
-            Some("out_of_range"),
+            Some(ErrorCode::OutOfRange),
             Some("limit")
         )
     );

@@ -9,7 +9,7 @@ mod support;
 
 use std::io::Write;
 
-use musculoplan_api::PlanRequest;
+use musculoplan_api::{ErrorCode, PlanRequest};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, client, config};
@@ -98,7 +98,7 @@ async fn a_figure_draws_the_method_that_planned_and_says_why_the_other_is_missin
         (e.status(), e.code(), e.field()),
         (
             Some(StatusCode::UNPROCESSABLE_ENTITY),
-            Some("infeasible"),
+            Some(ErrorCode::Infeasible),
             Some("k_e")
         )
     );
@@ -113,7 +113,7 @@ async fn a_k_e_sent_with_the_shaped_method_is_refused_not_ignored() {
     assert_eq!(e.status(), Some(StatusCode::UNPROCESSABLE_ENTITY));
     assert_eq!(
         (e.code(), e.field()),
-        (Some("invalid_request"), Some("k_e"))
+        (Some(ErrorCode::InvalidRequest), Some("k_e"))
     );
     let message = &e.detail().unwrap().message;
     assert!(message.contains("conventional"), "{message}");

@@ -9,7 +9,7 @@ mod support;
 use compare::{assert_same, without_timing};
 use musculoplan::{planner, scenarios};
 use musculoplan_api::batch::{BatchRequest, BatchResult};
-use musculoplan_api::{Method, PlanRequest, Simulate, SimulateOptions, Solver};
+use musculoplan_api::{ErrorCode, Method, PlanRequest, Simulate, SimulateOptions, Solver};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -115,7 +115,7 @@ async fn batch_answers_in_order_with_per_request_errors() {
     let BatchResult::Error(e) = &results[1] else {
         panic!("results[1] planned: {:?}", results[1]);
     };
-    assert_eq!(e.error.code, "unreachable");
+    assert_eq!(e.error.code, ErrorCode::Unreachable);
     assert_eq!(e.error.field.as_deref(), Some("goal"));
     server.stop().await;
 }

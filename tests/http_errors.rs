@@ -9,7 +9,7 @@ mod support;
 
 use musculoplan::http::Config;
 use musculoplan::planner;
-use musculoplan_api::PlanRequest;
+use musculoplan_api::{ErrorBody, ErrorCode, PlanRequest};
 use musculoplan_api::client::ClientError;
 use post::post_json;
 use reqwest::StatusCode;
@@ -41,8 +41,8 @@ async fn malformed_json_is_400() {
         let r = post_json(&server, "/v1/plan", body).await;
         let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
         // The same bytes give the same error as the CLI's decoder.
-        let want = musculoplan::error::decode_json::<PlanRequest>(body.as_bytes()).unwrap_err();
-        assert_eq!(e, as_json(&want.to_body()), "{body}");
+        let want = musculoplan_api::decode::decode_json::<PlanRequest>(body.as_bytes()).unwrap_err();
+        assert_eq!(e, as_json(&ErrorBody::from(want)), "{body}");
     }
     server.stop().await;
 }
@@ -326,7 +326,7 @@ async fn unknown_paths_and_methods_are_json_404_405() {
     // The typed client's error is the same object.
     let e = server.api().scenario("fig5").await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::NOT_FOUND));
-    assert_eq!((e.code(), e.field()), (Some("not_found"), Some("name")));
+    assert_eq!((e.code(), e.field()), (Some(ErrorCode::NotFound), Some("name")));
     assert!(e.to_string().contains("table3-a"), "{e}");
 
     let r = client().get(server.url("/v1/plan")).send().await.unwrap();

@@ -213,40 +213,6 @@ fn error_examples_use_the_wire_codes() {
 
 /// The status of a wire code, by way of the server's own mapping.
 fn status_for(code: &str) -> u16 {
-    use musculoplan::error::ErrorCode::*;
-    let all = [
-        InvalidJson,
-        InvalidRequest,
-        BadRequest,
-        OutOfRange,
-        NotFinite,
-        Unreachable,
-        Singular,
-        InvalidArrangement,
-        Infeasible,
-        SolverFailed,
-        SimulationFailed,
-        NotImplemented,
-        PayloadTooLarge,
-        UnsupportedMediaType,
-        NotFound,
-        MethodNotAllowed,
-        RequestTimeout,
-        Overloaded,
-        Timeout,
-        Internal,
-        BridgeDisabled,
-        Unauthorized,
-        Forbidden,
-        TooManySessions,
-        TooManyRigs,
-        RigConnected,
-        RigNotConnected,
-        RigBusy,
-        EstopLatched,
-        InvalidRig,
-        UpgradeRequired,
-    ];
-    let c = all.into_iter().find(|c| c.as_str() == code).unwrap();
+    let c = musculoplan_api::ErrorCode::from_wire(code).unwrap();
     musculoplan::http::error::status_of(c).as_u16()
 }

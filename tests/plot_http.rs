@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::scenarios;
-use musculoplan_api::PlanRequest;
+use musculoplan_api::{ErrorCode, PlanRequest};
 use musculoplan_api::client::ClientError;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -85,13 +85,13 @@ async fn bad_kinds_and_bad_requests_are_json_errors() {
     let api = server.api();
     let e = api.plot("fig7", &typed(quick_fig4())).await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::NOT_FOUND));
-    assert_eq!((e.code(), e.field()), (Some("not_found"), Some("kind")));
+    assert_eq!((e.code(), e.field()), (Some(ErrorCode::NotFound), Some("kind")));
     assert!(e.detail().unwrap().message.contains("timeseries"), "{e}");
 
     let unreachable = PlanRequest::new([0.2, 0.4], [0.9, 0.2]);
     let e = api.plot("path", &unreachable).await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::UNPROCESSABLE_ENTITY));
-    assert_eq!((e.code(), e.field()), (Some("unreachable"), Some("goal")));
+    assert_eq!((e.code(), e.field()), (Some(ErrorCode::Unreachable), Some("goal")));
 
     // What the typed client cannot send: an unknown field, no content type.
 
@@ -389,7 +389,7 @@ async fn figures_run_on_the_bounded_pool() {
         }) => {
             assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
             assert_eq!(retry_after, Some(Duration::from_secs(1)));
-            assert_eq!(body.error.code, "overloaded");
+            assert_eq!(body.error.code, ErrorCode::Overloaded);
         }
         other => panic!("{other:?}"),
     }

@@ -204,7 +204,8 @@ fn nulls(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
 /// documented; at exactly 1 ms every number of the plan is finite.
 #[test]
 fn arrival_times_below_one_millisecond_are_refused_and_the_minimum_plans_finitely() {
-    use musculoplan::error::{ErrorCode, decode_json};
+    use musculoplan::error::ErrorCode;
+    use musculoplan_api::decode::decode_json;
     use musculoplan::planner;
     use musculoplan_api::PlanRequest;
     let crash = br#"{"start": [-0.2, 0.3], "goal": [-0.2, 0.45], "arrival_time": 5.01e-0104, "solver": "nelder_mead", "min_stiffness": null, "simulate": false}"#;

@@ -140,6 +140,16 @@ impl Error {
         self
     }
 
+    /// A refusal of the wire itself (a body that does not decode, see
+    /// [`musculoplan_api::decode`]), answered like the planner's own.
+    pub fn from_detail(e: ErrorDetail) -> Self {
+        Error {
+            code: e.code,
+            field: e.field,
+            message: e.message,
+        }
+    }
+
     /// The wire form of this error (docs/model.md §17).
     pub fn to_body(&self) -> musculoplan_api::ErrorBody {
         ErrorDetail {
@@ -148,17 +158,5 @@ impl Error {
             message: self.message.clone(),
         }
         .into()
-    }
-}
-
-/// A refusal of the wire itself (a body that does not decode, see
-/// [`musculoplan_api::decode`]) answered like the planner's own.
-impl From<ErrorDetail> for Error {
-    fn from(e: ErrorDetail) -> Self {
-        Error {
-            code: e.code,
-            field: e.field,
-            message: e.message,
-        }
     }
 }

@@ -12,7 +12,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use musculoplan::error::decode_json;
+use musculoplan_api::decode::decode_json;
 use musculoplan::{planner, potential, simulation};
 use musculoplan_api::{PlanRequest, Simulate, SimulateOptions};
 

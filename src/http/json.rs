@@ -23,7 +23,9 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
-use crate::error::{ErrorCode, decode_object};
+use musculoplan_api::decode::decode_object;
+
+use crate::error::{Error, ErrorCode};
 
 /// The largest request body \[bytes\], compressed or not, as a request
 /// extension: the router sets it from the server's configuration, so the
@@ -68,7 +70,7 @@ where
         } else {
             bytes
         };
-        Ok(ApiJson(decode_object(&bytes)?))
+        Ok(ApiJson(decode_object(&bytes).map_err(Error::from_detail)?))
     }
 }
 
@@ -89,7 +91,7 @@ fn is_gzip(headers: &axum::http::HeaderMap) -> Result<bool, ApiError> {
     match encoding.as_str() {
         "identity" | "" => Ok(false),
         "gzip" | "x-gzip" => Ok(true),
-        _ => Err(ApiError(crate::error::Error::field(
+        _ => Err(ApiError(Error::field(
             ErrorCode::UnsupportedMediaType,
             "Content-Encoding",
             format!(
@@ -109,7 +111,7 @@ fn gunzip(bytes: &[u8], limit: usize) -> Result<Vec<u8>, ApiError> {
         .take(cap)
         .read_to_end(&mut out)
         .map_err(|e| {
-            ApiError(crate::error::Error::field(
+            ApiError(Error::field(
                 ErrorCode::InvalidJson,
                 "Content-Encoding",
                 format!("the body is not valid gzip: {e}"),
