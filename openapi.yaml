@@ -146,7 +146,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -197,25 +197,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -653,7 +653,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -704,25 +704,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -814,7 +814,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -865,25 +865,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -1043,7 +1043,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '401':
           description: Missing or wrong bearer token
           content:
@@ -1138,25 +1138,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 out_of_range_tensions[4]:
                   value:
                     error:
@@ -1497,7 +1497,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '401':
           description: Missing or wrong bearer token
           content:
@@ -1592,13 +1592,13 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 invalid_request_command.t[3]:
                   value:
                     error:
@@ -1610,13 +1610,13 @@ paths:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 out_of_range_command.terminal:
                   value:
                     error:
@@ -1979,7 +1979,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -2030,25 +2030,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2173,7 +2173,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '404':
           description: No such figure
           content:
@@ -2235,25 +2235,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2357,7 +2357,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -2408,25 +2408,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2526,7 +2526,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -2577,25 +2577,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2698,7 +2698,7 @@ paths:
                 error:
                   code: not_found
                   field: name
-                  message: 'no scenario `fig5`; known: fig4, table3-a, ...'
+                  message: 'no scenario `fig5`; known: fig4, table3-a, table3-b, table3-c, table3-d, table3-e, table3-f, table3-g, table3-h'
 components:
   schemas:
     ArmSpec:
@@ -3353,6 +3353,44 @@ components:
           code: unreachable
           field: goal
           message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+    ErrorCode:
+      type: string
+      description: |-
+        Machine-readable error class, one snake_case string on the wire. Codes
+        are added, never renamed; a client that meets a code it does not know
+        can still act on the HTTP status.
+      enum:
+      - invalid_json
+      - invalid_request
+      - bad_request
+      - out_of_range
+      - not_finite
+      - unreachable
+      - singular
+      - invalid_arrangement
+      - infeasible
+      - solver_failed
+      - simulation_failed
+      - not_implemented
+      - payload_too_large
+      - unsupported_media_type
+      - not_found
+      - method_not_allowed
+      - request_timeout
+      - overloaded
+      - timeout
+      - internal
+      - bridge_disabled
+      - unauthorized
+      - forbidden
+      - too_many_sessions
+      - too_many_rigs
+      - rig_connected
+      - rig_not_connected
+      - rig_busy
+      - estop_latched
+      - invalid_rig
+      - upgrade_required
     ErrorDetail:
       type: object
       description: Machine-readable error.
@@ -3361,7 +3399,7 @@ components:
       - message
       properties:
         code:
-          type: string
+          $ref: '#/components/schemas/ErrorCode'
           description: |-
             Error class: `invalid_json`, `out_of_range`, `not_finite`, `unreachable`,
             `singular`, `invalid_arrangement`, `infeasible`, `solver_failed`, ...

@@ -16,11 +16,11 @@ use std::time::Duration;
 use clap::{Parser, Subcommand};
 use musculoplan::bridge::client::{self, BridgeArgs, Config};
 use musculoplan::error::{Error, ErrorCode};
-use musculoplan_api::decode::{decode_json, decode_object};
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{calibration, planner, scenarios};
 use musculoplan_api::PlanRequest;
+use musculoplan_api::decode::{decode_json, decode_object};
 use tokio_util::sync::CancellationToken;
 
 #[derive(Parser)]
@@ -221,7 +221,9 @@ where
     Req: serde::de::DeserializeOwned,
     Resp: serde::Serialize,
 {
-    match read_input(file).and_then(|bytes| decode_object::<Req>(&bytes).map_err(Error::from_detail)) {
+    match read_input(file)
+        .and_then(|bytes| decode_object::<Req>(&bytes).map_err(Error::from_detail))
+    {
         Ok(request) => match respond(&request) {
             Ok(response) => print_json(&response),
             Err(e) => fail(&e),
@@ -253,7 +255,8 @@ fn main() -> ExitCode {
             };
             match decode_object::<PlanRequest>(&bytes)
                 .map_err(Error::from_detail)
-                .and_then(|r| plot::render(kind, &r)) {
+                .and_then(|r| plot::render(kind, &r))
+            {
                 Ok(figure) => {
                     if let Some(omitted) = &figure.omitted {
                         eprintln!("musculoplan: not drawn: {omitted} (the figure says why)");

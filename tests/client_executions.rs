@@ -12,8 +12,8 @@ use std::process::Stdio;
 use std::time::Duration;
 
 use musculoplan::bridge::hub::{Hub, HubConfig};
-use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus, Phase};
 use musculoplan_api::ErrorCode;
+use musculoplan_api::bridge::{ExecutionRequest, ExecutionState, ExecutionStatus, Phase};
 use musculoplan_api::client::{Client, ClientError};
 use reqwest::StatusCode;
 use support::{Server, client, config};
@@ -24,7 +24,9 @@ const RIG: &str = "client-rig";
 /// The refusal's (status, code).
 fn refusal<T: std::fmt::Debug>(r: Result<T, ClientError>) -> (StatusCode, String) {
     match r {
-        Err(e @ ClientError::Api { .. }) => (e.status().unwrap(), e.wire_code().unwrap().to_owned()),
+        Err(e @ ClientError::Api { .. }) => {
+            (e.status().unwrap(), e.wire_code().unwrap().to_owned())
+        }
         other => panic!("not a refusal: {other:?}"),
     }
 }

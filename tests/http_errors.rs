@@ -9,8 +9,8 @@ mod support;
 
 use musculoplan::http::Config;
 use musculoplan::planner;
-use musculoplan_api::{ErrorBody, ErrorCode, PlanRequest};
 use musculoplan_api::client::ClientError;
+use musculoplan_api::{ErrorBody, ErrorCode, PlanRequest};
 use post::post_json;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -41,7 +41,8 @@ async fn malformed_json_is_400() {
         let r = post_json(&server, "/v1/plan", body).await;
         let e = error_of(r, StatusCode::BAD_REQUEST, "invalid_json").await;
         // The same bytes give the same error as the CLI's decoder.
-        let want = musculoplan_api::decode::decode_json::<PlanRequest>(body.as_bytes()).unwrap_err();
+        let want =
+            musculoplan_api::decode::decode_json::<PlanRequest>(body.as_bytes()).unwrap_err();
         assert_eq!(e, as_json(&ErrorBody::from(want)), "{body}");
     }
     server.stop().await;
@@ -326,7 +327,10 @@ async fn unknown_paths_and_methods_are_json_404_405() {
     // The typed client's error is the same object.
     let e = server.api().scenario("fig5").await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::NOT_FOUND));
-    assert_eq!((e.code(), e.field()), (Some(ErrorCode::NotFound), Some("name")));
+    assert_eq!(
+        (e.code(), e.field()),
+        (Some(ErrorCode::NotFound), Some("name"))
+    );
     assert!(e.to_string().contains("table3-a"), "{e}");
 
     let r = client().get(server.url("/v1/plan")).send().await.unwrap();

@@ -11,8 +11,8 @@ use std::time::Duration;
 
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::scenarios;
-use musculoplan_api::{ErrorCode, PlanRequest};
 use musculoplan_api::client::ClientError;
+use musculoplan_api::{ErrorCode, PlanRequest};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -85,13 +85,19 @@ async fn bad_kinds_and_bad_requests_are_json_errors() {
     let api = server.api();
     let e = api.plot("fig7", &typed(quick_fig4())).await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::NOT_FOUND));
-    assert_eq!((e.code(), e.field()), (Some(ErrorCode::NotFound), Some("kind")));
+    assert_eq!(
+        (e.code(), e.field()),
+        (Some(ErrorCode::NotFound), Some("kind"))
+    );
     assert!(e.detail().unwrap().message.contains("timeseries"), "{e}");
 
     let unreachable = PlanRequest::new([0.2, 0.4], [0.9, 0.2]);
     let e = api.plot("path", &unreachable).await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::UNPROCESSABLE_ENTITY));
-    assert_eq!((e.code(), e.field()), (Some(ErrorCode::Unreachable), Some("goal")));
+    assert_eq!(
+        (e.code(), e.field()),
+        (Some(ErrorCode::Unreachable), Some("goal"))
+    );
 
     // What the typed client cannot send: an unknown field, no content type.
 

@@ -205,9 +205,9 @@ fn nulls(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
 #[test]
 fn arrival_times_below_one_millisecond_are_refused_and_the_minimum_plans_finitely() {
     use musculoplan::error::ErrorCode;
-    use musculoplan_api::decode::decode_json;
     use musculoplan::planner;
     use musculoplan_api::PlanRequest;
+    use musculoplan_api::decode::decode_json;
     let crash = br#"{"start": [-0.2, 0.3], "goal": [-0.2, 0.45], "arrival_time": 5.01e-0104, "solver": "nelder_mead", "min_stiffness": null, "simulate": false}"#;
     let req: PlanRequest = decode_json(crash).unwrap();
     let e = planner::plan(&req).unwrap_err();

@@ -15,11 +15,13 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-/// Machine-readable error class, one snake_case string on the wire.
-///
-/// Deliberately exhaustive (not `#[non_exhaustive]`): the codes are the wire
-/// contract, and the server's code → status map must fail to compile when a
-/// code is added without a status.
+/// Machine-readable error class, one snake_case string on the wire. Codes
+/// are added, never renamed; a client that meets a code it does not know
+/// can still act on the HTTP status.
+//
+// Deliberately exhaustive (not `#[non_exhaustive]`): the codes are the wire
+// contract, and the server's code → status map must fail to compile when a
+// code is added without a status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ErrorCode {

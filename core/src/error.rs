@@ -6,12 +6,12 @@
 
 use std::fmt;
 
-use musculoplan_api::ErrorDetail;
 /// The wire's error classes, defined by the `api` crate with the rest of the
 /// error object. Re-exported here because every numerics module that refuses
 /// a request names its code next to the domain error it maps
 /// (`crate::error::{Error, ErrorCode}`).
 pub use musculoplan_api::ErrorCode;
+use musculoplan_api::ErrorDetail;
 
 /// A failure of the model itself: bad parameters or a pose where an
 /// equation of the paper has no (well-conditioned) solution.

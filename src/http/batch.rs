@@ -11,8 +11,8 @@ use rayon::prelude::*;
 
 use super::AppState;
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::ApiJson;
-use super::openapi::JsonBodyErrors;
 use crate::error::{Error, ErrorCode};
 
 /// Most plan requests one batch may hold.

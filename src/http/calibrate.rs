@@ -9,8 +9,8 @@ use musculoplan_api::calibration::{
 
 use super::AppState;
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 
 /// Fit the 24 attachment coordinates of `arm` so that every measured pose
 /// is a rest pose of its tension (the torque balance of Eq. 12, whitened by

@@ -14,7 +14,9 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use crate::error::{Error, ErrorCode};
+use musculoplan_api::ErrorCode;
+
+use crate::error::Error;
 
 /// Seconds a client should wait before retrying an overloaded server.
 pub const RETRY_AFTER_SECONDS: u32 = 1;
@@ -76,10 +78,11 @@ impl ApiError {
         })
     }
 
-    /// A server fault: `detail` goes to the log, the client sees a generic message.
+    /// A server fault: `detail` goes to the log, the client sees
+    /// [`internal_error`].
     pub fn internal(detail: impl std::fmt::Display) -> Self {
         tracing::error!(%detail, "internal error");
-        Self::new(ErrorCode::Internal, "internal server error")
+        ApiError(internal_error())
     }
 }
 
@@ -101,6 +104,15 @@ impl From<crate::bridge::hub::HubError> for ApiError {
             Ok(e) => ApiError(e),
             Err(fault) => ApiError::internal(format_args!("bridge journal: {fault}")),
         }
+    }
+}
+
+/// What a client sees of a server fault: no details.
+pub fn internal_error() -> Error {
+    Error {
+        code: ErrorCode::Internal,
+        field: None,
+        message: "internal server error".to_owned(),
     }
 }
 
@@ -167,6 +179,27 @@ pub async fn json_errors(
     if !(status.is_client_error() || status.is_server_error()) || is_json {
         return response;
     }
+    let body = error_for_status(status, &method, &path, body_limit).to_body();
+    let (mut parts, _) = response.into_parts();
+    parts.headers.remove(header::CONTENT_LENGTH);
+    parts.headers.remove(header::CONTENT_ENCODING);
+    parts.headers.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    // `status` stays what the inner layer chose; only the body changes.
+    let bytes = serde_json::to_vec(&body).unwrap_or_default();
+    Response::from_parts(parts, Body::from(bytes))
+}
+
+/// The error object that replaces a non-JSON error response of `status`
+/// to `method path` (`body_limit` is the server's, for a 413).
+pub fn error_for_status(
+    status: StatusCode,
+    method: &axum::http::Method,
+    path: &str,
+    body_limit: usize,
+) -> Error {
     let (code, message) = match status {
         StatusCode::NOT_FOUND => (ErrorCode::NotFound, format!("no route for {method} {path}")),
         StatusCode::METHOD_NOT_ALLOWED => (
@@ -181,10 +214,7 @@ pub async fn json_errors(
             ErrorCode::RequestTimeout,
             "the request was not completed in time".to_owned(),
         ),
-        StatusCode::UNSUPPORTED_MEDIA_TYPE => (
-            ErrorCode::UnsupportedMediaType,
-            "expected a body with Content-Type: application/json".to_owned(),
-        ),
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => return super::json::not_json().0,
         StatusCode::SERVICE_UNAVAILABLE => (
             ErrorCode::Overloaded,
             "the server is busy; retry later".to_owned(),
@@ -195,7 +225,7 @@ pub async fn json_errors(
         ),
         s if s.is_server_error() => {
             tracing::error!(status = s.as_u16(), "non-JSON server error replaced");
-            (ErrorCode::Internal, "internal server error".to_owned())
+            return internal_error();
         }
         StatusCode::BAD_REQUEST => (
             ErrorCode::BadRequest,
@@ -206,17 +236,7 @@ pub async fn json_errors(
             s.canonical_reason().unwrap_or("invalid request").to_owned(),
         ),
     };
-    let body = ApiError::new(code, message).0.to_body();
-    let (mut parts, _) = response.into_parts();
-    parts.headers.remove(header::CONTENT_LENGTH);
-    parts.headers.remove(header::CONTENT_ENCODING);
-    parts.headers.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/json"),
-    );
-    // `status` stays what the inner layer chose; only the body changes.
-    let bytes = serde_json::to_vec(&body).unwrap_or_default();
-    Response::from_parts(parts, Body::from(bytes))
+    ApiError::new(code, message).0
 }
 
 #[cfg(test)]

@@ -23,9 +23,10 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
+use musculoplan_api::ErrorCode;
 use musculoplan_api::decode::decode_object;
 
-use crate::error::{Error, ErrorCode};
+use crate::error::Error;
 
 /// The largest request body \[bytes\], compressed or not, as a request
 /// extension: the router sets it from the server's configuration, so the
@@ -46,10 +47,7 @@ where
 
     async fn from_request(request: Request, state: &S) -> Result<Self, ApiError> {
         if !is_json(request.headers()) {
-            return Err(ApiError::new(
-                ErrorCode::UnsupportedMediaType,
-                "expected a body with Content-Type: application/json",
-            ));
+            return Err(not_json());
         }
         let gzip = is_gzip(request.headers())?;
         let limit = request.extensions().get::<BodyLimit>().map(|l| l.0);
@@ -74,6 +72,26 @@ where
     }
 }
 
+/// The refusal of a body not declared as JSON.
+pub fn not_json() -> ApiError {
+    ApiError::new(
+        ErrorCode::UnsupportedMediaType,
+        "expected a body with Content-Type: application/json",
+    )
+}
+
+/// The refusal of a body in an encoding the server cannot decode
+/// (`encoding` as the `Content-Encoding` header gives it).
+pub fn unsupported_encoding(encoding: &str) -> ApiError {
+    ApiError(Error::field(
+        ErrorCode::UnsupportedMediaType,
+        "Content-Encoding",
+        format!(
+            "Content-Encoding {encoding:?} is not supported; send the body uncompressed or as gzip"
+        ),
+    ))
+}
+
 fn too_large() -> ApiError {
     ApiError::new(
         ErrorCode::PayloadTooLarge,
@@ -91,14 +109,7 @@ fn is_gzip(headers: &axum::http::HeaderMap) -> Result<bool, ApiError> {
     match encoding.as_str() {
         "identity" | "" => Ok(false),
         "gzip" | "x-gzip" => Ok(true),
-        _ => Err(ApiError(Error::field(
-            ErrorCode::UnsupportedMediaType,
-            "Content-Encoding",
-            format!(
-                "Content-Encoding {:?} is not supported; send the body uncompressed or as gzip",
-                value.to_str().unwrap_or("(not text)")
-            ),
-        ))),
+        _ => Err(unsupported_encoding(value.to_str().unwrap_or("(not text)"))),
     }
 }
 

@@ -14,12 +14,15 @@
 //!   computation 504;
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
+//! - [`error_catalogue`]: every route's documented errors, built from the
+//!   errors the routes really return;
 //! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
 
 pub mod batch;
 pub mod bridge;
 pub mod calibrate;
 pub mod error;
+pub mod error_catalogue;
 pub mod health;
 pub mod json;
 pub mod metrics;

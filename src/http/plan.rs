@@ -5,8 +5,8 @@ use musculoplan_api::{PlanRequest, PlanResponse};
 
 use super::AppState;
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
 /// (Eqs. 10–14) and, for `method: shaped`, shapes the path towards the

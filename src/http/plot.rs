@@ -8,8 +8,8 @@ use musculoplan_api::PlanRequest;
 
 use super::AppState;
 use super::error::ApiError;
+use super::error_catalogue::{JsonBodyErrors, UnknownPlotKind};
 use super::json::ApiJson;
-use super::openapi::{JsonBodyErrors, UnknownPlotKind};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
 
@@ -55,9 +55,7 @@ pub async fn plot(
     Path(kind): Path<String>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Response, ApiError> {
-    let kind: PlotKind = kind
-        .parse()
-        .map_err(|e: plot::PlotError| Error::field(ErrorCode::NotFound, "kind", e.to_string()))?;
+    let kind = parse_kind(&kind)?;
     // A study simulates its plants in parallel: like `/v1/robustness`, it
     // takes every worker, so a busy pool answers 503 rather than stalling.
     let weight = match kind {
@@ -82,4 +80,10 @@ pub async fn plot(
         }
     }
     Ok(response)
+}
+
+/// The figure a path names, or the 404 naming `kind`.
+pub fn parse_kind(kind: &str) -> Result<PlotKind, Error> {
+    kind.parse()
+        .map_err(|e: plot::PlotError| Error::field(ErrorCode::NotFound, "kind", e.to_string()))
 }

@@ -5,8 +5,8 @@ use musculoplan_api::{PlanRequest, PotentialGrid};
 
 use super::AppState;
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
 /// `θ = IK(x, y)`; unreachable cells are `null`. The request is a plan

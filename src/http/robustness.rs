@@ -7,8 +7,8 @@ use musculoplan_api::robustness::RobustnessReport;
 
 use super::AppState;
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 
 /// Plan once per method on `arm`, draw `robustness.samples` random plants
 /// around it (seeded: the same seed gives the same plants), run each

@@ -8,7 +8,7 @@ use axum::extract::Path;
 use musculoplan_api::{ArmSpec, PlanRequest};
 
 use super::error::ApiError;
-use super::openapi::NotFoundError;
+use super::error_catalogue::NotFoundError;
 use crate::error::{Error, ErrorCode};
 
 /// Every paper preset by name, as `musculoplan scenarios` prints them.
@@ -50,16 +50,20 @@ pub async fn list() -> Json<ScenarioMap> {
     )
 )]
 pub async fn get(Path(name): Path<String>) -> Result<Json<PlanRequest>, ApiError> {
-    crate::scenarios::get(&name).map(Json).ok_or_else(|| {
-        let known: Vec<String> = crate::scenarios::all()
-            .into_iter()
-            .map(|(n, _)| n)
-            .collect();
-        Error::field(
-            ErrorCode::NotFound,
-            "name",
-            format!("no scenario `{name}`; known: {}", known.join(", ")),
-        )
-        .into()
-    })
+    crate::scenarios::get(&name)
+        .map(Json)
+        .ok_or_else(|| unknown_scenario(&name).into())
+}
+
+/// The 404 of a preset `name` that does not exist, naming the known ones.
+pub fn unknown_scenario(name: &str) -> Error {
+    let known: Vec<String> = crate::scenarios::all()
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
+    Error::field(
+        ErrorCode::NotFound,
+        "name",
+        format!("no scenario `{name}`; known: {}", known.join(", ")),
+    )
 }

@@ -15,13 +15,13 @@ use musculoplan_api::calibration_run::{
 };
 
 use super::auth::Operator;
-use super::examples::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
 use super::executions::{LIST_DEFAULT, LIST_MAX, ListQuery, limit_error};
 use super::query::BridgeQuery;
 use crate::bridge::hub::Fitter;
 use crate::error::Error;
 use crate::http::AppState;
 use crate::http::error::ApiError;
+use crate::http::error_catalogue::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
 use crate::http::json::ApiJson;
 use crate::http::pool::{Pool, PoolError};
 

@@ -5,8 +5,8 @@ use axum::Json;
 use musculoplan_api::bridge::{BridgeStatus, EstopResponse};
 
 use super::auth::{Authenticated, Operator};
-use super::examples::{AuthErrors, OperatorErrors};
 use crate::http::error::ApiError;
+use crate::http::error_catalogue::{AuthErrors, OperatorErrors};
 
 /// Connected rigs (limits, set-point, link state, telemetry) and the
 /// e-stop latch (operator credential).

@@ -10,7 +10,6 @@ use axum::response::{IntoResponse, Response};
 use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, Frame};
 
 use super::auth::Operator;
-use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
 use super::query::{BridgeParams, BridgeQuery};
 use crate::bridge::command;
 use crate::bridge::hub::HubError;
@@ -18,6 +17,7 @@ use crate::bridge::profile::Target;
 use crate::error::{Error, ErrorCode};
 use crate::http::AppState;
 use crate::http::error::ApiError;
+use crate::http::error_catalogue::{ExecutionErrors, ListErrors, LookupErrors};
 use crate::http::json::ApiJson;
 use crate::tracking::TensionCommand;
 
@@ -43,7 +43,7 @@ impl BridgeParams for ListQuery {
 }
 
 /// A `limit` that is not a whole number in 1..=[`LIST_MAX`].
-pub(super) fn limit_error() -> Error {
+pub(crate) fn limit_error() -> Error {
     Error::field(
         ErrorCode::OutOfRange,
         "limit",

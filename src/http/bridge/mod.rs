@@ -18,13 +18,13 @@
 //! query through [`BridgeQuery`] ([`query`]), and answers errors as
 //! [`ApiError`](crate::http::error::ApiError): the hub's refusals carry an
 //! [`ErrorCode`](crate::error::ErrorCode) that `crate::http::error::status_of`
-//! maps to the status, like every other error of the service. [`examples`]
-//! documents those errors in the OpenAPI document.
+//! maps to the status, like every other error of the service.
+//! [`error_catalogue`](crate::http::error_catalogue) documents those errors
+//! in the OpenAPI document.
 
 pub mod auth;
 pub mod calibrations;
 pub mod control;
-pub mod examples;
 pub mod executions;
 pub mod query;
 pub mod reload;
@@ -36,10 +36,6 @@ use utoipa_axum::routes;
 use super::AppState;
 pub use auth::{Authenticated, Operator};
 pub use control::{bridge_status, estop, estop_reset};
-pub use examples::{
-    AuthErrors, CalibrationErrors, CalibrationLookupErrors, ExecutionErrors, ListErrors,
-    LookupErrors, OperatorErrors, SocketErrors,
-};
 pub use executions::{
     LIST_DEFAULT, LIST_MAX, create_execution, execution_frames, get_execution, list_executions,
     stop_execution,

@@ -26,11 +26,11 @@ use tokio::sync::mpsc;
 use tokio::time::{Instant, MissedTickBehavior};
 
 use super::auth::Authenticated;
-use super::examples::SocketErrors;
 use super::query::{BridgeParams, BridgeQuery};
 use crate::bridge::hub::{Hub, HubError, Replies, Reservation, SessionCore};
 use crate::error::{Error, ErrorCode};
 use crate::http::error::ApiError;
+use crate::http::error_catalogue::SocketErrors;
 
 /// The query of the WebSocket upgrade.
 #[derive(Debug, serde::Deserialize)]
@@ -46,12 +46,12 @@ impl BridgeParams for SocketQuery {
 }
 
 /// A missing or invalid rig id.
-pub(super) fn rig_error(message: impl Into<String>) -> Error {
+pub(crate) fn rig_error(message: impl Into<String>) -> Error {
     Error::field(ErrorCode::InvalidRig, "rig", message)
 }
 
 /// A request to the socket route that is not a WebSocket upgrade.
-pub(super) fn missing_upgrade(detail: impl std::fmt::Display) -> Error {
+pub(crate) fn missing_upgrade(detail: impl std::fmt::Display) -> Error {
     Error {
         code: ErrorCode::UpgradeRequired,
         field: None,

@@ -1,26 +1,57 @@
-//! The documented error responses of the bridge routes: each group of
-//! errors a route can answer, as OpenAPI examples built from the very
-//! errors the hub and the handlers return, so that a documented code,
-//! status and message cannot drift from the served ones. The status of
-//! each example is [`status_of`] its code, as for a served error.
+//! The catalogue of documented errors: each group of errors a route can
+//! answer, as OpenAPI examples built from the very errors the decoders,
+//! the planner, the pool, the hub and the handlers return, so that a
+//! documented code, status and message cannot drift from the served ones.
+//! The status of each example is [`status_of`] its code, as for a served
+//! error. Every route's `responses(...)` names one of these groups.
 
 use std::collections::BTreeMap;
+use std::sync::LazyLock;
 
-use musculoplan_api::ErrorBody;
+use axum::http::{Method, StatusCode};
+use musculoplan_api::decode::decode_object;
+use musculoplan_api::{Bound, ErrorBody, PlanRequest};
 use utoipa::openapi::example::ExampleBuilder;
 use utoipa::openapi::response::{Response as DocResponse, ResponseBuilder};
 use utoipa::openapi::{ContentBuilder, Ref, RefOr};
 use utoipa::{IntoResponses, ToSchema};
 
-use super::executions::limit_error;
-use super::socket::{missing_upgrade, rig_error};
+use super::Config;
+use super::bridge::executions::limit_error;
+use super::bridge::socket::{missing_upgrade, rig_error};
+use super::error::{ApiError, error_for_status, internal_error, status_of};
+use super::json::{not_json, unsupported_encoding};
+use super::pool::PoolError;
 use crate::bridge::command::CommandError;
 use crate::bridge::credentials::Denied;
 use crate::bridge::hub::{HubError, MAX_RIGS, MAX_SESSIONS_PER_CREDENTIAL};
 use crate::error::{Error, ErrorCode};
-use crate::http::error::status_of;
 
 type Responses = BTreeMap<String, RefOr<DocResponse>>;
+
+/// A documented response of `code`'s status, with the [`ErrorBody`] schema
+/// and, for an overloaded pool, its `Retry-After` header.
+fn new_response(description: &str, code: ErrorCode) -> RefOr<DocResponse> {
+    let mut response = ResponseBuilder::new().description(description).content(
+        "application/json",
+        ContentBuilder::new()
+            .schema(Some(Ref::from_schema_name(ErrorBody::name().as_ref())))
+            .build(),
+    );
+    if code == ErrorCode::Overloaded {
+        response = response.header(
+            "Retry-After",
+            utoipa::openapi::HeaderBuilder::new()
+                .schema(Some(
+                    utoipa::openapi::ObjectBuilder::new()
+                        .schema_type(utoipa::openapi::Type::Integer),
+                ))
+                .description(Some("Seconds to wait before retrying"))
+                .build(),
+        );
+    }
+    response.build().into()
+}
 
 /// Adds `errors` as examples to the documented responses of their statuses
 /// (creating a response, or merging into one that another group of errors
@@ -28,18 +59,9 @@ type Responses = BTreeMap<String, RefOr<DocResponse>>;
 fn document(responses: &mut Responses, description: &str, errors: &[Error]) {
     for error in errors {
         let key = status_of(error.code).as_u16().to_string();
-        let entry = responses.entry(key).or_insert_with(|| {
-            ResponseBuilder::new()
-                .description(description)
-                .content(
-                    "application/json",
-                    ContentBuilder::new()
-                        .schema(Some(Ref::from_schema_name(ErrorBody::name().as_ref())))
-                        .build(),
-                )
-                .build()
-                .into()
-        });
+        let entry = responses
+            .entry(key)
+            .or_insert_with(|| new_response(description, error.code));
         let RefOr::T(response) = entry else { continue };
         if !response.description.contains(description) {
             response.description = format!("{}; {description}", response.description);
@@ -58,13 +80,9 @@ fn document(responses: &mut Responses, description: &str, errors: &[Error]) {
             );
         }
         let code = error.code.as_str();
-        let mut detail = serde_json::json!({"code": code, "message": error.message});
-        if let Some(f) = &error.field {
-            detail["field"] = serde_json::json!(f);
-        }
-        let value = serde_json::json!({ "error": detail });
+        let value = serde_json::to_value(error.to_body()).unwrap_or_default();
         // Examples are keyed by name: a second example of one code is told
-        // apart by its field, as in the other routes' documents.
+        // apart by its field.
         let name = match &error.field {
             Some(f) if content.examples.contains_key(code) => format!("{code}_{f}"),
             _ => code.to_string(),
@@ -78,6 +96,141 @@ fn document(responses: &mut Responses, description: &str, errors: &[Error]) {
         {
             content.example = only.value;
         }
+    }
+}
+
+/// A plan request's refusal by the planner (`None`, and so no example, if
+/// it were answered), as `POST /v1/plan` answers it.
+fn refused(request: &PlanRequest) -> Option<Error> {
+    crate::planner::plan(request).err()
+}
+
+/// A body's refusal by the request decoder (`None` if it decoded).
+fn undecodable(body: &str) -> Option<Error> {
+    decode_object::<PlanRequest>(body.as_bytes())
+        .err()
+        .map(Error::from_detail)
+}
+
+/// The errors of every route that takes a JSON body and computes, built
+/// once (the examples plan requests).
+static JSON_BODY_ERRORS: LazyLock<Responses> = LazyLock::new(|| {
+    let mut r = BTreeMap::new();
+    let plan = PlanRequest::new([0.2, 0.4], [-0.2, 0.2]);
+    document(
+        &mut r,
+        "Malformed JSON",
+        undecodable(r#"{"start": [0.2, 0.4], "goal": [-0.2, 0.2]} {"#).as_slice(),
+    );
+    document(
+        &mut r,
+        "Body larger than the server's limit (`--body-limit`)",
+        &[error_for_status(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            &Method::POST,
+            "/v1/plan",
+            Config::DEFAULT_BODY_LIMIT,
+        )],
+    );
+    document(
+        &mut r,
+        "Missing or non-JSON Content-Type, or a Content-Encoding other than gzip",
+        &[not_json().0, unsupported_encoding("br").0],
+    );
+    document(
+        &mut r,
+        "The body did not arrive in time (a client that stalls half-way)",
+        &[error_for_status(
+            StatusCode::REQUEST_TIMEOUT,
+            &Method::POST,
+            "/v1/plan",
+            Config::DEFAULT_BODY_LIMIT,
+        )],
+    );
+    document(
+        &mut r,
+        "Well-formed but invalid or infeasible: `field` names the culprit",
+        &[
+            undecodable(r#"{"start": [0.2, 0.4], "goal": [-0.2, 0.2], "sample": 4}"#),
+            refused(&PlanRequest::new([0.2, 0.4], [0.9, 0.0])),
+            refused(&PlanRequest {
+                arrival_time: 0.0,
+                ..plan.clone()
+            }),
+            undecodable(r#"{"start": [0.2, 0.4], "goal": [1e999, 0.2]}"#),
+            refused(&PlanRequest {
+                v_max: Bound::Scalar(1.0),
+                simulate: Some(musculoplan_api::Simulate::Enabled(false)),
+                ..plan
+            }),
+        ]
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>(),
+    );
+    // No route of this build refuses a feature; the code is documented as
+    // part of the contract.
+    document(
+        &mut r,
+        "A requested feature is not available in this build",
+        &[Error::field(
+            ErrorCode::NotImplemented,
+            "solver",
+            "this solver is not available",
+        )],
+    );
+    document(
+        &mut r,
+        "Compute pool and queue full: retry after `Retry-After` seconds",
+        &[ApiError::from(PoolError::Overloaded {
+            workers: 2,
+            queue: 64,
+        })
+        .0],
+    );
+    document(
+        &mut r,
+        "The computation exceeded the server's limit (`--timeout-ms`)",
+        &[ApiError::from(PoolError::Timeout { limit_ms: 30_000 }).0],
+    );
+    document(
+        &mut r,
+        "Server fault (details are in the server log, never in the response)",
+        &[internal_error()],
+    );
+    r
+});
+
+/// The errors of every route that takes a JSON body and computes.
+pub struct JsonBodyErrors;
+
+impl IntoResponses for JsonBodyErrors {
+    fn responses() -> Responses {
+        JSON_BODY_ERRORS.clone()
+    }
+}
+
+/// The error of `POST /v1/plot/{kind}` for a kind that does not exist.
+pub struct UnknownPlotKind;
+
+impl IntoResponses for UnknownPlotKind {
+    fn responses() -> Responses {
+        let mut r = BTreeMap::new();
+        let unknown = super::plot::parse_kind("fig7").err();
+        document(&mut r, "No such figure", unknown.as_slice());
+        r
+    }
+}
+
+/// The error of a lookup by name.
+pub struct NotFoundError;
+
+impl IntoResponses for NotFoundError {
+    fn responses() -> Responses {
+        let mut r = BTreeMap::new();
+        let unknown = super::scenarios::unknown_scenario("fig5");
+        document(&mut r, "No such preset", &[unknown]);
+        r
     }
 }
 
@@ -223,11 +376,12 @@ fn lookup_errors(what: &str, not_found: HubError) -> Responses {
     document(
         &mut r,
         &format!("The {what} id is not an integer in 0..2⁶⁴"),
-        &[Error {
-            code: ErrorCode::BadRequest,
-            field: None,
-            message: "the request line or a path parameter is malformed".into(),
-        }],
+        &[error_for_status(
+            StatusCode::BAD_REQUEST,
+            &Method::GET,
+            "/v1/executions/x",
+            Config::DEFAULT_BODY_LIMIT,
+        )],
     );
     document_hub(&mut r, &format!("No such {what}"), vec![not_found]);
     r
@@ -239,7 +393,7 @@ pub struct ExecutionErrors;
 
 impl IntoResponses for ExecutionErrors {
     fn responses() -> Responses {
-        let mut r = crate::http::openapi::JsonBodyErrors::responses();
+        let mut r = JsonBodyErrors::responses();
         operator_errors(&mut r);
         document_hub(
             &mut r,
@@ -312,7 +466,7 @@ pub struct CalibrationErrors;
 
 impl IntoResponses for CalibrationErrors {
     fn responses() -> Responses {
-        let mut r = crate::http::openapi::JsonBodyErrors::responses();
+        let mut r = JsonBodyErrors::responses();
         operator_errors(&mut r);
         document_hub(
             &mut r,
