@@ -254,44 +254,20 @@ mod tests {
     #[test]
     fn client_errors_are_4xx_and_faults_5xx() {
         use ErrorCode::*;
-        for c in [
-            InvalidJson,
-            InvalidRequest,
-            BadRequest,
-            OutOfRange,
-            NotFinite,
-            Unreachable,
-            Singular,
-            InvalidArrangement,
-            Infeasible,
-            SolverFailed,
-            SimulationFailed,
-            PayloadTooLarge,
-            UnsupportedMediaType,
-            NotFound,
-            MethodNotAllowed,
-            RequestTimeout,
-            Unauthorized,
-            Forbidden,
-            TooManySessions,
-            RigConnected,
-            RigNotConnected,
-            RigBusy,
-            EstopLatched,
-            InvalidRig,
-            UpgradeRequired,
-        ] {
-            assert!(status_of(c).is_client_error(), "{c}");
-        }
-        for c in [
+        let faults = [
             NotImplemented,
             Overloaded,
             Timeout,
             Internal,
             BridgeDisabled,
             TooManyRigs,
-        ] {
-            assert!(status_of(c).is_server_error(), "{c}");
+        ];
+        for c in ErrorCode::ALL {
+            if faults.contains(&c) {
+                assert!(status_of(c).is_server_error(), "{c}");
+            } else {
+                assert!(status_of(c).is_client_error(), "{c}");
+            }
         }
     }
 }
