@@ -23,13 +23,14 @@ use cli::runtime::bridge;
 #[cfg(feature = "server")]
 use cli::runtime::serve;
 use musculoplan::bridge::controller::client::BridgeArgs;
-#[cfg(feature = "server")]
-use musculoplan::error::decode_object;
-use musculoplan::error::{Error, decode_json};
+use musculoplan::error::Error;
 #[cfg(feature = "server")]
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{calibration, planner, scenarios};
 use musculoplan_api::PlanRequest;
+use musculoplan_api::decode::decode_json;
+#[cfg(feature = "server")]
+use musculoplan_api::decode::decode_object;
 
 #[derive(Parser)]
 #[command(
@@ -186,7 +187,10 @@ fn main() -> ExitCode {
                 Ok(b) => b,
                 Err(e) => return fail(&e),
             };
-            match decode_object::<PlanRequest>(&bytes).and_then(|r| plot::render(kind, &r)) {
+            match decode_object::<PlanRequest>(&bytes)
+                .map_err(Error::from_detail)
+                .and_then(|r| plot::render(kind, &r))
+            {
                 Ok(figure) => {
                     if let Some(omitted) = &figure.omitted {
                         eprintln!("musculoplan: not drawn: {omitted} (the figure says why)");
@@ -203,7 +207,7 @@ fn main() -> ExitCode {
             };
             let requests = match decode_json::<Vec<PlanRequest>>(&bytes) {
                 Ok(r) => r,
-                Err(e) => return fail(&e),
+                Err(e) => return fail(&Error::from_detail(e)),
             };
             let results: Vec<serde_json::Value> = planner::batch(&requests)
                 .into_iter()

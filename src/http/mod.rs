@@ -14,6 +14,8 @@
 //!   computation 504;
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
+//! - [`error_catalogue`]: every route's documented errors, built from the
+//!   errors the routes really return;
 //! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
 //!
 //! This file assembles them: [`app`] is every route behind the middleware
@@ -29,6 +31,7 @@ pub mod bridge;
 pub mod calibrate;
 pub mod config;
 pub mod error;
+pub mod error_catalogue;
 pub mod health;
 pub mod json;
 pub mod logging;

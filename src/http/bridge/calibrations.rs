@@ -15,12 +15,12 @@ use musculoplan_api::calibration_run::{
 };
 
 use super::auth::Operator;
-use super::examples::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
 use super::query::{BridgeQuery, ListQuery};
 use crate::bridge::server::hub::Fitter;
 use crate::error::Error;
 use crate::http::AppState;
 use crate::http::error::ApiError;
+use crate::http::error_catalogue::{CalibrationErrors, CalibrationLookupErrors, ListErrors};
 use crate::http::json::ApiJson;
 use crate::http::pool::{Pool, PoolError};
 

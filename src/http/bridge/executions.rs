@@ -10,7 +10,6 @@ use axum::response::{IntoResponse, Response};
 use musculoplan_api::bridge::{ExecutionList, ExecutionRequest, ExecutionStatus, Frame};
 
 use super::auth::Operator;
-use super::examples::{ExecutionErrors, ListErrors, LookupErrors};
 use super::query::{BridgeQuery, ListQuery};
 use crate::bridge::server::hub::HubError;
 use crate::bridge::shared::command;
@@ -18,6 +17,7 @@ use crate::bridge::shared::profile::Target;
 use crate::error::{Error, ErrorCode};
 use crate::http::AppState;
 use crate::http::error::ApiError;
+use crate::http::error_catalogue::{ExecutionErrors, ListErrors, LookupErrors};
 use crate::http::json::ApiJson;
 use crate::tracking::TensionCommand;
 

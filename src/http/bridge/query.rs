@@ -66,7 +66,7 @@ impl BridgeParams for ListQuery {
 }
 
 /// A `limit` that is not a whole number in 1..=[`LIST_MAX`].
-pub(super) fn limit_error() -> Error {
+pub(crate) fn limit_error() -> Error {
     Error::field(
         ErrorCode::OutOfRange,
         "limit",
