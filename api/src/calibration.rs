@@ -107,11 +107,20 @@ pub struct CalibrateResponse {
     /// Measurements left out of the fit because their pose is not a stable
     /// rest pose of the fitted model, by index.
     pub rejected: Vec<Rejected>,
-    /// Levenberg–Marquardt iterations, over every reweighting pass.
+    /// Measurements left out of the fit because their residual is beyond
+    /// what the noise explains (found by a robust fit; the answer is the
+    /// fit of the others), by index.
+    pub outliers: Vec<Outlier>,
+    /// Levenberg–Marquardt iterations, over every pass of the robust fit
+    /// and of the final one.
     pub iterations: u32,
-    /// `converged`, or `max_iterations` when the fit or its reweighting did
-    /// not settle.
+    /// `converged`; `max_iterations` when the fit or its reweighting did not
+    /// settle; `collapsed` or `far_from_prior` when it settled on an arm not
+    /// to be trusted (`reason` says why).
     pub status: FitStatus,
+    /// Why `status` is `collapsed` or `far_from_prior`; absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 /// Standard deviations of one muscle's attachment coordinates.
@@ -159,6 +168,18 @@ pub struct Rejected {
     pub reason: String,
 }
 
+/// A measurement the fit left out as an outlier.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Outlier {
+    /// Index in `measurements` (0-based).
+    pub index: u32,
+    /// Its noise-whitened residual on the fitted model, `‖K⁻¹ W v‖ / σ`
+    /// (about the rest-pose error in σ of the declared noise).
+    pub residual: f64,
+    /// Why it is an outlier: the residual and the threshold it exceeds.
+    pub reason: String,
+}
+
 /// How a fit ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -167,6 +188,11 @@ pub enum FitStatus {
     Converged,
     /// An iteration limit was reached first.
     MaxIterations,
+    /// The fitted arm has (almost) no stiffness at a rest pose it was
+    /// fitted to: its moment arms collapsed (insertions on their joints).
+    Collapsed,
+    /// The fit moved an attachment point by more than 5 prior σ.
+    FarFromPrior,
 }
 
 /// An experiment design: which tensions to apply so that their rest poses

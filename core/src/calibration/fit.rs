@@ -18,9 +18,13 @@
 
 use nalgebra::{DMatrix, DVector, Vector2, Vector6};
 
-use super::information::{posterior_std, singular_values, stack, unobserved};
+use super::information::{
+    determined_directions, distinct_poses, posterior_std, singular_values, stack, unobserved,
+};
+use super::plausibility::{self, Implausible};
 use super::residual::{Balance, PoseNoise};
-use super::symmetry::nearest_on_orbits;
+use super::robust::{Outlier, cauchy_weight, outlying};
+use super::symmetry::{nearest_on_orbits, turns};
 use super::{CalibrationError, MIN_MEASUREMENTS};
 use crate::arm::{Arm, Pose};
 use crate::equilibrium::{self, RestPointError, least_eigenvalue, rest_point};
@@ -31,8 +35,17 @@ use crate::planner::Model;
 /// Most Levenberg–Marquardt iterations of one pass.
 pub const MAX_ITERATIONS: usize = 100;
 
-/// Most reweighting passes.
+/// Most reweighting passes of the least-squares fit.
 pub const MAX_PASSES: usize = 5;
+
+/// Most reweighting passes of the robust fit that finds the outliers: from
+/// the prior every pose starts as far out as an outlier (the nominal model
+/// is centimetres off the rig), and the Cauchy weights let the poses back in
+/// over a few more passes than least squares needs.
+pub const MAX_ROBUST_PASSES: usize = 30;
+
+/// Most rounds of least-squares fit and outlier screening on it.
+pub const MAX_OUTLIER_ROUNDS: usize = 3;
 
 /// A pass has converged when its step is below this fraction of the prior σ
 /// in every coordinate (0.2 pm at the default 2 mm): far below any rig's
@@ -142,7 +155,13 @@ pub struct Fit {
     pub residuals: Vec<Residual>,
     /// Measurements left out (index, reason), by the screening of the fit.
     pub rejected: Vec<(usize, Unusable)>,
-    /// Levenberg–Marquardt iterations over all passes.
+    /// Measurements left out because their residual is too large for the
+    /// noise ([`outlying`]), on the fitted model, by index.
+    pub outliers: Vec<Outlier>,
+    /// Why the fit is not to be trusted although it converged, if it is not
+    /// ([`plausibility::check`]).
+    pub implausible: Option<Implausible>,
+    /// Levenberg–Marquardt iterations over all passes, robust and final.
     pub iterations: usize,
     /// The last pass converged and the reweighting settled.
     pub converged: bool,
@@ -386,43 +405,95 @@ fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
     }
 }
 
-/// Fits the attachment coordinates of `model.muscles` (the prior mean and
-/// the starting point) to `measurements`; the links stay `model.arm`'s.
-/// Tensions must be finite and non-negative (the request layer checks).
-/// Errors: a pose the arm cannot take, a kind of pose without its noise,
-/// or fewer than [`MIN_MEASUREMENTS`] usable rest poses.
-pub fn fit(
-    model: &Model,
-    measurements: &[Measurement],
-    options: &FitOptions,
-) -> Result<Fit, CalibrationError> {
-    let resolved = resolve(model, measurements, &options.noise)?;
-    let (arm, template) = (&model.arm, &model.muscles);
-    let sigma = options.prior_sigma;
-    let prior = template.coordinates();
-    // The nominal model is some 20 mm per mm of error off the rig (§19):
-    // its rest points need not be near the measured poses, so the first
-    // pass keeps every pose that can be a stable rest pose near it, and the
-    // rest-point test applies from the first fit on.
-    let screen_all = |p: &Coordinates, rest_points: bool| -> Vec<Result<Balance, Unusable>> {
-        let muscles = template.with_coordinates(p);
+/// The measurements of one fit, resolved to joints, with the model they
+/// are fitted on.
+struct Data<'a> {
+    arm: &'a Arm,
+    template: &'a Arrangement,
+    prior: Coordinates,
+    prior_sigma: f64,
+    resolved: Vec<Resolved>,
+    tensions: Vec<Vector6<f64>>,
+}
+
+impl Data<'_> {
+    /// Each measurement's screening on the arrangement `p`: its whitened
+    /// balance there, or why it is no stable rest pose of it. Only the local
+    /// test ([`whiten`]) unless `rest_points`; `None` for a measurement not
+    /// `included`.
+    fn screen_all(
+        &self,
+        p: &Coordinates,
+        included: &[bool],
+        rest_points: bool,
+    ) -> Vec<Option<Result<Balance, Unusable>>> {
+        let muscles = self.template.with_coordinates(p);
         let test = if rest_points { screen } else { whiten };
-        resolved
+        self.resolved
             .iter()
-            .zip(measurements)
-            .map(|(r, m)| test(arm, &muscles, r, &m.tension))
+            .zip(&self.tensions)
+            .zip(included)
+            .map(|((r, v), &inc)| inc.then(|| test(self.arm, &muscles, r, v)))
             .collect()
-    };
-    let mut p = prior;
+    }
+
+    /// The outliers on the arrangement `p` ([`outlying`]) among the
+    /// measurements that are stable rest poses of it.
+    fn outliers(&self, p: &Coordinates) -> Vec<Outlier> {
+        let muscles = self.template.with_coordinates(p);
+        let every = vec![true; self.resolved.len()];
+        let norms: Vec<Option<f64>> = self
+            .screen_all(p, &every, true)
+            .into_iter()
+            .map(|s| s?.ok().map(|b| b.residual(self.arm, &muscles).norm()))
+            .collect();
+        outlying(&norms)
+    }
+}
+
+/// The loss a run of passes minimises over the whitened residuals `e_m`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Loss {
+    /// `½ Σ ‖e_m‖²`: the fit itself.
+    Squares,
+    /// Cauchy's `½ c² Σ ln(1 + ‖e_m‖²/c²)` by iteratively reweighted least
+    /// squares ([`robust`](super::robust)): the search for outliers.
+    Cauchy,
+}
+
+/// Where a run of passes ended.
+struct Passes {
+    p: Coordinates,
+    /// The whitened Jacobian of the poses used, at `p`.
+    jacobian: DMatrix<f64>,
+    std: Coordinates,
+    iterations: usize,
+    /// The last pass converged and the reweighting settled.
+    converged: bool,
+}
+
+/// Reweighting passes from the prior mean over the `included`
+/// measurements (module doc): each screens them on its reference model,
+/// whitens the usable ones there (and, for [`Loss::Cauchy`], scales each by
+/// the square root of its robust weight at the reference) and runs
+/// Levenberg–Marquardt with those weights fixed; at most `max_passes`.
+fn passes(
+    data: &Data,
+    included: &[bool],
+    loss: Loss,
+    max_passes: usize,
+) -> Result<Passes, CalibrationError> {
+    let (arm, template, sigma) = (data.arm, data.template, data.prior_sigma);
+    let mut p = data.prior;
     let mut iterations = 0;
     let mut last_pass_converged = false;
     let mut settled = false;
     // The previous pass: the measurements it used, its reference model, and
     // the Jacobian and posterior σ at its answer `p`.
     let mut previous: Option<(Vec<bool>, Coordinates, DMatrix<f64>, Coordinates)> = None;
-    for pass in 0..MAX_PASSES {
-        let screened = screen_all(&p, pass > 0);
-        let used: Vec<bool> = screened.iter().map(Result::is_ok).collect();
+    for pass in 0..max_passes {
+        let screened = data.screen_all(&p, included, pass > 0);
+        let used: Vec<bool> = screened.iter().map(|s| matches!(s, Some(Ok(_)))).collect();
         if let Some((prev_used, reference, _, std)) = &previous {
             let moved = (p - reference).component_div(std).amax();
             if *prev_used == used && moved <= REWEIGHT_TOLERANCE {
@@ -433,20 +504,29 @@ pub fn fit(
         let rejected: Vec<(usize, Unusable)> = screened
             .iter()
             .enumerate()
-            .filter_map(|(i, s)| s.as_ref().err().map(|e| (i, e.clone())))
+            .filter_map(|(i, s)| match s {
+                Some(Err(e)) => Some((i, e.clone())),
+                _ => None,
+            })
             .collect();
-        let rows: Vec<Balance> = screened.into_iter().filter_map(Result::ok).collect();
+        let mut rows: Vec<Balance> = screened.into_iter().flatten().flatten().collect();
         if rows.len() < MIN_MEASUREMENTS {
             return Err(CalibrationError::TooFewUsable {
                 usable: rows.len(),
                 rejected,
             });
         }
+        if loss == Loss::Cauchy {
+            let muscles = template.with_coordinates(&p);
+            for b in &mut rows {
+                b.weight *= cauchy_weight(b.residual(arm, &muscles).norm()).sqrt();
+            }
+        }
         let problem = Problem {
             arm,
             template,
             rows,
-            prior,
+            prior: data.prior,
             prior_sigma: sigma,
         };
         let outcome = levenberg_marquardt(&problem, p);
@@ -457,29 +537,120 @@ pub fn fit(
         previous = Some((used, p, jac, std));
         p = outcome.p;
     }
-    let Some((_, _, jac, std)) = previous else {
-        unreachable!("MAX_PASSES ≥ 1: at least one pass runs");
+    let Some((_, _, jacobian, std)) = previous else {
+        unreachable!("max_passes ≥ 1: at least one pass runs");
     };
-    let muscles = template.with_coordinates(&p);
-    let rejected = screen_all(&p, true)
-        .into_iter()
-        .enumerate()
-        .filter_map(|(i, s)| s.err().map(|e| (i, e)))
-        .collect();
-    let residuals = resolved
+    Ok(Passes {
+        p,
+        jacobian,
+        std,
+        iterations,
+        converged: settled && last_pass_converged,
+    })
+}
+
+/// Fits the attachment coordinates of `model.muscles` (the prior mean and
+/// the starting point) to `measurements`; the links stay `model.arm`'s.
+/// Tensions must be finite and non-negative (the request layer checks).
+///
+/// A robust fit (Cauchy loss) first finds the outliers
+/// ([`outlying`]); the answer is then the least-squares fit of the
+/// others, exactly as if the outliers had not been measured, and the
+/// outliers are judged again on it until the set no longer changes.
+/// Errors: a pose the arm cannot take, a kind of pose without its noise,
+/// fewer than [`MIN_MEASUREMENTS`] distinct or usable rest poses, or rest
+/// poses that leave a direction other than the turns of [`symmetry`]
+/// undetermined.
+///
+/// [`symmetry`]: super::symmetry
+pub fn fit(
+    model: &Model,
+    measurements: &[Measurement],
+    options: &FitOptions,
+) -> Result<Fit, CalibrationError> {
+    let tensions: Vec<Vector6<f64>> = measurements.iter().map(|m| m.tension).collect();
+    let distinct = distinct_poses(&tensions);
+    if distinct < MIN_MEASUREMENTS {
+        return Err(CalibrationError::TooFewDistinct {
+            distinct,
+            total: measurements.len(),
+        });
+    }
+    let data = Data {
+        arm: &model.arm,
+        template: &model.muscles,
+        prior: model.muscles.coordinates(),
+        prior_sigma: options.prior_sigma,
+        resolved: resolve(model, measurements, &options.noise)?,
+        tensions,
+    };
+    let every = vec![true; measurements.len()];
+    let robust = passes(&data, &every, Loss::Cauchy, MAX_ROBUST_PASSES)?;
+    let mut iterations = robust.iterations;
+    let mut outliers = data.outliers(&robust.p);
+    let mut rounds = 0;
+    let (fitted, settled) = loop {
+        let included: Vec<bool> = (0..measurements.len())
+            .map(|i| outliers.iter().all(|o| o.index != i))
+            .collect();
+        let fitted = passes(&data, &included, Loss::Squares, MAX_PASSES)?;
+        iterations += fitted.iterations;
+        let again = data.outliers(&fitted.p);
+        rounds += 1;
+        let same = again.iter().map(|o| o.index).eq(outliers.iter().map(|o| o.index));
+        outliers = again;
+        if same || rounds == MAX_OUTLIER_ROUNDS {
+            break (fitted, same);
+        }
+    };
+    let (arm, template, sigma) = (data.arm, data.template, data.prior_sigma);
+    let muscles = template.with_coordinates(&fitted.p);
+    let singular_values = singular_values(&fitted.jacobian);
+    let needed = ATTACHMENT_COORDINATES - turns(arm, template);
+    let determined = determined_directions(&singular_values);
+    if determined < needed {
+        return Err(CalibrationError::Unobservable {
+            determined,
+            needed,
+            unobserved: unobserved(&fitted.std, sigma),
+        });
+    }
+    let screened = data.screen_all(&fitted.p, &every, true);
+    let rejected = screened
         .iter()
-        .zip(measurements)
-        .map(|(r, m)| residual(arm, &muscles, r, &m.tension))
+        .enumerate()
+        .filter(|(i, _)| outliers.iter().all(|o| o.index != *i))
+        .filter_map(|(i, s)| match s {
+            Some(Err(e)) => Some((i, e.clone())),
+            _ => None,
+        })
+        .collect();
+    let rested_on: Vec<(usize, Vector2<f64>, Vector6<f64>)> = screened
+        .iter()
+        .zip(&data.resolved)
+        .zip(&data.tensions)
+        .enumerate()
+        .filter(|(i, _)| outliers.iter().all(|o| o.index != *i))
+        .filter_map(|(i, ((s, r), v))| matches!(s, Some(Ok(_))).then_some((i, r.theta, *v)))
+        .collect();
+    let implausible = plausibility::check(arm, template, &muscles, sigma, &rested_on);
+    let residuals = data
+        .resolved
+        .iter()
+        .zip(&data.tensions)
+        .map(|(r, v)| residual(arm, &muscles, r, v))
         .collect();
     Ok(Fit {
-        unobserved: unobserved(&std, sigma),
-        singular_values: singular_values(&jac),
-        std,
+        unobserved: unobserved(&fitted.std, sigma),
+        singular_values,
+        std: fitted.std,
         muscles,
         residuals,
         rejected,
+        outliers,
+        implausible,
         iterations,
-        converged: settled && last_pass_converged,
+        converged: settled && fitted.converged,
     })
 }
 

@@ -1,9 +1,10 @@
 //! What a set of rest poses tells about the attachment coordinates: the
 //! Gauss–Newton information `JᵀJ` of their whitened residuals, combined
 //! with the prior `N(p_nominal, σ_p² I)` into posterior standard
-//! deviations, and the singular values of `J` alone (observability).
+//! deviations, the singular values of `J` alone (observability), its rank,
+//! and how many distinct poses a set of tensions measures.
 
-use nalgebra::{DMatrix, SMatrix};
+use nalgebra::{DMatrix, SMatrix, Vector6};
 
 use crate::muscles::{ATTACHMENT_COORDINATES, Coordinates};
 
@@ -59,4 +60,47 @@ pub fn unobserved(std: &Coordinates, prior_sigma: f64) -> Vec<usize> {
     (0..ATTACHMENT_COORDINATES)
         .filter(|&i| std[i] > UNOBSERVED_RATIO * prior_sigma)
         .collect()
+}
+
+/// A singular value of `J` below this fraction of the largest is round-off:
+/// an exactly undetermined direction (the turns of
+/// [`symmetry`](super::symmetry) sit at ~10⁻¹⁷, the weakest data direction
+/// of a designed experiment at ~10⁻⁴).
+pub const RANK_TOLERANCE: f64 = 1e-12;
+
+/// How many directions of the coordinates the measurements determine at
+/// all: the numerical rank of `J` from its descending singular values.
+pub fn determined_directions(singular_values: &[f64]) -> usize {
+    let largest = singular_values.first().copied().unwrap_or(0.0);
+    singular_values
+        .iter()
+        .filter(|&&s| s > RANK_TOLERANCE * largest)
+        .count()
+}
+
+/// Tensions closer than this (each scaled to unit length, largest
+/// difference) are the same tension.
+pub const SAME_TENSION: f64 = 1e-9;
+
+/// How many distinct poses the tensions measure. The rest poses of `v` and
+/// of `s v` (`s > 0`) are the same (`W(θ) v = 0` is homogeneous in `v`), and
+/// so are their whitened residuals (`K` scales with `v` too): repeated or
+/// proportional tensions give the same two equations, and count once.
+pub fn distinct_poses(tensions: &[Vector6<f64>]) -> usize {
+    let directions: Vec<Vector6<f64>> = tensions
+        .iter()
+        .map(|v| {
+            let n = v.norm();
+            if n > 0.0 { v / n } else { *v }
+        })
+        .collect();
+    directions
+        .iter()
+        .enumerate()
+        .filter(|(i, d)| {
+            directions[..*i]
+                .iter()
+                .all(|e| (*d - e).amax() > SAME_TENSION)
+        })
+        .count()
 }

@@ -10,12 +10,17 @@
 //!
 //! - [`residual`]: one rest pose's torque balance, whitened by its
 //!   linearised noise, and its analytic Jacobian;
-//! - [`information`]: posterior σ and observability of a set of rest poses;
+//! - [`information`]: posterior σ and observability of a set of rest poses,
+//!   and how many distinct poses they are;
 //! - [`symmetry`]: the four directions (one turn per single-joint muscle)
 //!   no rest pose can determine;
 //! - [`fit`]: Levenberg–Marquardt with the prior as regularisation, in
 //!   reweighting passes that screen out poses that are not stable rest
 //!   poses of the model;
+//! - [`robust`]: the Cauchy loss of the robust fit and the residual test
+//!   that names outlying poses, left out of the answer;
+//! - [`plausibility`]: the checks that flag a converged fit far from the
+//!   prior or without stiffness at its own rest poses (the collapse);
 //! - [`experiment`]: the choice of the tensions (greedy D-optimal design
 //!   over seeded candidates);
 //! - [`calibrate`] and [`design_experiment`]: the wire requests of
@@ -29,13 +34,16 @@
 pub mod experiment;
 pub mod fit;
 pub mod information;
+pub mod plausibility;
 mod request;
 pub mod residual;
+pub mod robust;
 pub mod symmetry;
 
 pub use request::{calibrate, check_run, design_experiment};
 
 use crate::error::ModelError;
+use crate::muscles::coordinate_name;
 use fit::Unusable;
 
 /// Fewest usable rest poses a fit needs: 24 coordinates less the 4 that no
@@ -82,6 +90,33 @@ pub enum CalibrationError {
         usable: usize,
         /// The others, with the reason.
         rejected: Vec<(usize, Unusable)>,
+    },
+    /// Too few of the measurements are distinct poses.
+    #[error(
+        "only {distinct} of the {total} rest poses are distinct (a repeated tension, or one \
+         proportional to another, rests at the same pose and gives the same equations); a fit \
+         needs at least {MIN_MEASUREMENTS}"
+    )]
+    TooFewDistinct {
+        /// Distinct tensions (up to scale).
+        distinct: usize,
+        /// Measurements given.
+        total: usize,
+    },
+    /// The usable rest poses leave directions of the coordinates that
+    /// rest poses can determine undetermined.
+    #[error(
+        "the rest poses determine only {determined} of the {needed} directions of the attachment \
+         coordinates that rest poses can determine; unobserved: {}",
+        .unobserved.iter().map(|&i| coordinate_name(i)).collect::<Vec<_>>().join(", ")
+    )]
+    Unobservable {
+        /// The rank of the whitened Jacobian.
+        determined: usize,
+        /// 24 less the turns of the single-joint muscles.
+        needed: usize,
+        /// Coordinates whose posterior σ stayed near the prior's.
+        unobserved: Vec<usize>,
     },
     /// The region and bounds admit too few candidates.
     #[error(

@@ -3,14 +3,15 @@
 
 use musculoplan_api::calibration::{
     AttachmentStd, CalibrateRequest, CalibrateResponse, ExperimentRequest, ExperimentResponse,
-    FitSpec, FitStatus, Measurement as WireMeasurement, NoiseSpec, Observability, Rejected,
-    Residual, RestPose,
+    FitSpec, FitStatus, Measurement as WireMeasurement, NoiseSpec, Observability, Outlier,
+    Rejected, Residual, RestPose,
 };
 use musculoplan_api::calibration_run::CalibrationRunRequest;
 use nalgebra::{Vector2, Vector6};
 
 use super::experiment::{self, DesignOptions, Region};
 use super::fit::{self, FitOptions, Measurement, Noise, Observed};
+use super::plausibility::Implausible;
 use super::residual::PoseNoise;
 use super::{CalibrationError, MAX_CANDIDATES, MAX_COUNT, MAX_MEASUREMENTS, MIN_MEASUREMENTS};
 use crate::error::{Error, ErrorCode, Num};
@@ -125,7 +126,9 @@ fn calibration_error(e: CalibrationError, measurements: &[Measurement]) -> Error
             format!("noise.{kind}"),
             e.to_string(),
         ),
-        CalibrationError::TooFewUsable { .. } => {
+        CalibrationError::TooFewUsable { .. }
+        | CalibrationError::TooFewDistinct { .. }
+        | CalibrationError::Unobservable { .. } => {
             Error::field(ErrorCode::OutOfRange, "measurements", e.to_string())
         }
         // The region is what most often holds no stable rest pose within
@@ -312,12 +315,23 @@ pub fn calibrate(req: &CalibrateRequest) -> Result<CalibrateResponse, Error> {
                 reason: why.to_string(),
             })
             .collect(),
+        outliers: fit
+            .outliers
+            .iter()
+            .map(|o| Outlier {
+                index: o.index as u32,
+                residual: o.residual,
+                reason: o.to_string(),
+            })
+            .collect(),
         iterations: fit.iterations as u32,
-        status: if fit.converged {
-            FitStatus::Converged
-        } else {
-            FitStatus::MaxIterations
+        status: match (&fit.implausible, fit.converged) {
+            (Some(Implausible::Collapsed { .. }), _) => FitStatus::Collapsed,
+            (Some(Implausible::FarFromPrior { .. }), _) => FitStatus::FarFromPrior,
+            (None, true) => FitStatus::Converged,
+            (None, false) => FitStatus::MaxIterations,
         },
+        reason: fit.implausible.as_ref().map(ToString::to_string),
     })
 }
 

@@ -36,6 +36,16 @@ fn joint(arm: &Arm, origin: Body, insertion: Body) -> Option<(Vector2<f64>, Vect
     }
 }
 
+/// How many of the arrangement's muscles cross a single joint, each with
+/// one turn no rest pose determines.
+pub fn turns(arm: &Arm, template: &Arrangement) -> usize {
+    template
+        .muscles
+        .iter()
+        .filter(|m| joint(arm, m.origin.body, m.insertion.body).is_some())
+        .count()
+}
+
 /// `p` with each single-joint muscle's origin and insertion turned together
 /// about its joint by the angle that brings them closest (in least squares)
 /// to their coordinates in `reference`: `α = atan2(Σ xᵢ × yᵢ, Σ xᵢ · yᵢ)`
