@@ -15,9 +15,13 @@ use musculoplan_core::calibration::{self as cal, CalibrationError, MIN_MEASUREME
 use musculoplan_core::equilibrium::rest_point;
 use musculoplan_core::muscles::{ATTACHMENT_COORDINATES, coordinate_name};
 use musculoplan_core::planner::{self, Model};
-use musculoplan_core::robustness::sampling::{Perturbation, Rng, perturbed};
+use musculoplan_core::robustness::sampling::Rng;
 use musculoplan_core::scenarios;
 use nalgebra::{Vector2, Vector6};
+
+mod calibration_support;
+
+use calibration_support::{final_errors, max, median, truth};
 
 const PRIOR_SIGMA: f64 = 0.002;
 /// The true arms of the offline study: the default arm with every
@@ -43,19 +47,6 @@ fn options(count: usize, seed: u64) -> DesignOptions {
         noise: PoseNoise::Joints(tenth_of_a_degree()),
         prior_sigma: PRIOR_SIGMA,
     }
-}
-
-fn truth(seed: u64) -> (ArmSpec, Model) {
-    let spec = perturbed(
-        &planner::defaults(),
-        &Perturbation {
-            attachment: 1e-3,
-            ..Perturbation::default()
-        },
-        &mut Rng::new(seed),
-    );
-    let model = Model::from_spec(Some(&spec)).unwrap();
-    (spec, model)
 }
 
 /// The rest pose of each tension on the true arm (Newton from the pose the
@@ -97,56 +88,6 @@ fn fitted_spec(fit: &Fit) -> ArmSpec {
         ..Model::paper()
     }
     .to_spec()
-}
-
-/// Final error [m] at the nine paper goals of a plan made on `arm` and run
-/// on `plant`: the distance from the goal of the plant's stable rest point,
-/// or, where Newton's method finds none near the goal (a plan on the
-/// nominal arm can miss by 20 cm), of where a 20 s simulation ends.
-fn final_errors(arm: &ArmSpec, plant: &ArmSpec, method: Method) -> Vec<f64> {
-    scenarios::all()
-        .into_iter()
-        .map(|(name, req)| {
-            let req = PlanRequest {
-                method,
-                arm: Some(arm.clone()),
-                plant: Some(plant.clone()),
-                simulate: Some(Simulate::Enabled(false)),
-                ..req
-            };
-            let plan = planner::plan(&req).unwrap_or_else(|e| panic!("{name}: {e}"));
-            match plan.plant_equilibrium.filter(|rest| rest.stable) {
-                Some(rest) => (Vector2::from(rest.point) - Vector2::from(req.goal)).norm(),
-                None => {
-                    let simulated = planner::plan(&PlanRequest {
-                        simulate: Some(Simulate::Options(SimulateOptions {
-                            duration: 20.0,
-                            dt: 0.01,
-                            ..SimulateOptions::default()
-                        })),
-                        ..req
-                    })
-                    .unwrap();
-                    simulated.metrics.unwrap().final_error
-                }
-            }
-        })
-        .collect()
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
-}
-
-fn max(v: &[f64]) -> f64 {
-    v.iter().copied().fold(0.0, f64::max)
 }
 
 fn rms(v: &[f64]) -> f64 {
