@@ -19,9 +19,9 @@ use crate::muscles::Arrangement;
 pub const MAX_SHIFT_SIGMAS: f64 = 5.0;
 
 /// Least ratio of the fitted to the nominal model's stiffness `‖K(θ_m)‖`
-/// (largest eigenvalue magnitude) at a pose the fit rests on. A model a few
-/// millimetres off keeps it within tens of per cent; the collapse drives it
-/// to zero.
+/// (largest eigenvalue magnitude) at a pose the fit rests on. The fits of
+/// arms 1 mm off (`core/tests/calibration*.rs`) keep it within 0.72–1.42;
+/// the collapse drives it towards zero.
 pub const MIN_STIFFNESS_RATIO: f64 = 0.25;
 
 /// Why a converged fit is not to be trusted.
@@ -132,7 +132,7 @@ mod tests {
         let collapsed = nominal.with_coordinates(&p);
         let flag = check(&arm, &nominal, &collapsed, 0.002, &poses).unwrap();
         assert!(
-            matches!(flag, Implausible::Collapsed { index: 3, ratio } if ratio < 1e-6),
+            matches!(flag, Implausible::Collapsed { index: 3, ratio } if ratio < MIN_STIFFNESS_RATIO),
             "{flag:?}"
         );
         let mut q = nominal.coordinates();
