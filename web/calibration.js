@@ -271,8 +271,11 @@
     $("cal-use").disabled = typeof window.musculoplanSetArm !== "function";
     $("cal-download").disabled = false;
     await draw(nominal, result);
-    setStatus("done", "Fitted " + source + ": " + result.status + " after " + result.iterations +
-      " iterations, " + result.rejected.length + " poses rejected.");
+    const outliers = result.outliers.map((o) => "pose " + o.index + " (" + o.residual.toFixed(0) + " σ)");
+    setStatus("done", "Fitted " + source + ": " + result.status +
+      (result.reason ? " (" + result.reason + ")" : "") + " after " + result.iterations +
+      " iterations, " + result.rejected.length + " poses rejected, " + outliers.length +
+      " outliers left out" + (outliers.length ? ": " + outliers.join(", ") : "") + ".");
   }
 
   function item(s) {

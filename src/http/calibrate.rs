@@ -16,8 +16,10 @@ use super::openapi::JsonBodyErrors;
 /// is a rest pose of its tension (the torque balance of Eq. 12, whitened by
 /// the measurement noise, with the prior `N(arm, prior_sigma²)`); the links
 /// stay as given. Poses that are no stable rest pose of the fitted model
-/// are left out and listed in `rejected`. The answer's `arm` is ready to
-/// send as a plan's `arm`.
+/// are left out and listed in `rejected`; poses whose residual the noise
+/// cannot explain are found by a robust fit, left out and listed in
+/// `outliers`. The answer's `arm` is ready to send as a plan's `arm` when
+/// `status` is `converged`.
 #[utoipa::path(
     post,
     path = "/v1/calibrate",
