@@ -21,19 +21,16 @@ use nalgebra::{Vector2, Vector6};
 
 mod calibration_support;
 
-use calibration_support::{final_errors, max, median, truth};
+use calibration_support::{
+    PRIOR_SIGMA, final_errors, max, median, tenth_of_a_degree, truth, try_fit_joints,
+};
 
-const PRIOR_SIGMA: f64 = 0.002;
 /// The true arms of the offline study: the default arm with every
 /// attachment coordinate off by σ = 1 mm, one draw per seed.
 const TRUTH_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 /// The one design every true arm is measured with (a lab designs on its
 /// nominal model, before it knows its errors).
 const DESIGN_SEED: u64 = 7;
-
-fn tenth_of_a_degree() -> f64 {
-    0.1_f64.to_radians()
-}
 
 fn options(count: usize, seed: u64) -> DesignOptions {
     DesignOptions {
@@ -68,18 +65,7 @@ fn measure(truth: &Model, chosen: &[Candidate], sigma: f64, rng: &mut Rng) -> Ve
 }
 
 fn fit_joints(measurements: &[Measurement], sigma: f64) -> Fit {
-    fit::fit(
-        &Model::paper(),
-        measurements,
-        &FitOptions {
-            prior_sigma: PRIOR_SIGMA,
-            noise: Noise {
-                joints: Some(sigma),
-                point: None,
-            },
-        },
-    )
-    .unwrap()
+    try_fit_joints(measurements, sigma).unwrap()
 }
 
 fn fitted_spec(fit: &Fit) -> ArmSpec {
@@ -348,18 +334,7 @@ fn a_pose_that_is_no_stable_rest_pose_is_reported_and_left_out() {
     // With fewer usable poses than a fit needs, the error says how many.
     let mut too_few = good[..MIN_MEASUREMENTS].to_vec();
     too_few[0] = unstable_measurement();
-    let e = fit::fit(
-        &Model::paper(),
-        &too_few,
-        &FitOptions {
-            prior_sigma: PRIOR_SIGMA,
-            noise: Noise {
-                joints: Some(sigma),
-                point: None,
-            },
-        },
-    )
-    .unwrap_err();
+    let e = try_fit_joints(&too_few, sigma).unwrap_err();
     assert!(
         matches!(e, CalibrationError::TooFewUsable { usable: 9, .. }),
         "{e:?}"

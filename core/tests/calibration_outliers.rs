@@ -5,24 +5,20 @@
 
 mod calibration_support;
 
-use calibration_support::{final_errors, max, median, truth};
+use calibration_support::{
+    PRIOR_SIGMA, final_errors, max, median, tenth_of_a_degree, truth, try_fit_joints,
+};
 use musculoplan_api::calibration::{
     CalibrateRequest, CalibrateResponse, ExperimentRequest, FitSpec, FitStatus,
     Measurement as WireMeasurement, NoiseSpec,
 };
 use musculoplan_api::{ArmSpec, Method};
-use musculoplan_core::calibration::fit::{self, FitOptions, Measurement, Noise, Observed};
+use musculoplan_core::calibration::fit::{Measurement, Observed};
 use musculoplan_core::calibration::{self as cal, CalibrationError};
 use musculoplan_core::equilibrium::rest_point;
 use musculoplan_core::planner::{self, Model};
 use musculoplan_core::robustness::sampling::Rng;
 use nalgebra::{Matrix6, Vector2, Vector6};
-
-const PRIOR_SIGMA: f64 = 0.002;
-
-fn tenth_of_a_degree() -> f64 {
-    0.1_f64.to_radians()
-}
 
 /// The scenario of issue 27: the true arm is the default one with N(0,
 /// 1 mm) on each attachment coordinate (seed 1); the 40 tensions are what
@@ -187,21 +183,10 @@ fn a_fit_that_moves_points_far_beyond_the_prior_is_flagged_not_converged() {
     .unwrap();
     assert_eq!(resp.status, FitStatus::FarFromPrior);
     let reason = resp.reason.unwrap();
-    assert!(reason.contains("prior σ") && reason.contains("'s "), "{reason}");
-}
-
-fn fit_joints(measurements: &[Measurement]) -> Result<fit::Fit, CalibrationError> {
-    fit::fit(
-        &Model::paper(),
-        measurements,
-        &FitOptions {
-            prior_sigma: PRIOR_SIGMA,
-            noise: Noise {
-                joints: Some(tenth_of_a_degree()),
-                point: None,
-            },
-        },
-    )
+    assert!(
+        reason.contains("prior σ") && reason.contains("'s "),
+        "{reason}"
+    );
 }
 
 fn core_measurement(m: &WireMeasurement) -> Measurement {
@@ -242,13 +227,13 @@ fn repeated_poses_count_once() {
         assert!(e.message.contains(text), "{}", e.message);
         let core: Vec<Measurement> = measurements.iter().map(core_measurement).collect();
         assert!(matches!(
-            fit_joints(&core),
+            try_fit_joints(&core, tenth_of_a_degree()),
             Err(CalibrationError::TooFewDistinct { .. })
         ));
     }
     // Ten distinct poses are enough.
     let ten: Vec<Measurement> = clean[..10].iter().map(core_measurement).collect();
-    assert!(fit_joints(&ten).is_ok());
+    assert!(try_fit_joints(&ten, tenth_of_a_degree()).is_ok());
 }
 
 #[test]
@@ -279,7 +264,7 @@ fn distinct_tensions_that_all_rest_at_one_pose_are_refused_as_unobservable() {
         assert!(m.tension.min() > 0.0);
         assert!((w * m.tension).norm() < 1e-9 * m.tension.norm());
     }
-    let e = fit_joints(&measurements).unwrap_err();
+    let e = try_fit_joints(&measurements, tenth_of_a_degree()).unwrap_err();
     let CalibrationError::Unobservable {
         determined, needed, ..
     } = &e

@@ -15,6 +15,15 @@
 //! keeps the same measurements: the answer is then the weighted least
 //! squares fit with weights evaluated at the answer, and every measurement
 //! it rests on is a stable rest pose of it.
+//!
+//! Least squares does not survive one outlying pose: moving every insertion
+//! onto its joint meets every torque balance and costs only the prior's
+//! penalty. The passes are therefore run twice (docs/calibration.md §4.2):
+//! first with Cauchy's loss ([`robust`](super::robust)), to find the poses
+//! whose residual the noise cannot explain, then as least squares on the
+//! others from the prior, so the answer is exactly the fit of the poses the
+//! outliers are not; [`plausibility`](super::plausibility) then flags an
+//! answer far from the prior or without stiffness at its own rest poses.
 
 use nalgebra::{DMatrix, DVector, Vector2, Vector6};
 
@@ -568,6 +577,7 @@ pub fn fit(
     measurements: &[Measurement],
     options: &FitOptions,
 ) -> Result<Fit, CalibrationError> {
+    let resolved = resolve(model, measurements, &options.noise)?;
     let tensions: Vec<Vector6<f64>> = measurements.iter().map(|m| m.tension).collect();
     let distinct = distinct_poses(&tensions);
     if distinct < MIN_MEASUREMENTS {
@@ -581,7 +591,7 @@ pub fn fit(
         template: &model.muscles,
         prior: model.muscles.coordinates(),
         prior_sigma: options.prior_sigma,
-        resolved: resolve(model, measurements, &options.noise)?,
+        resolved,
         tensions,
     };
     let every = vec![true; measurements.len()];
@@ -597,7 +607,10 @@ pub fn fit(
         iterations += fitted.iterations;
         let again = data.outliers(&fitted.p);
         rounds += 1;
-        let same = again.iter().map(|o| o.index).eq(outliers.iter().map(|o| o.index));
+        let same = again
+            .iter()
+            .map(|o| o.index)
+            .eq(outliers.iter().map(|o| o.index));
         outliers = again;
         if same || rounds == MAX_OUTLIER_ROUNDS {
             break (fitted, same);

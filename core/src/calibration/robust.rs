@@ -104,7 +104,11 @@ mod tests {
         let scaled: Vec<Option<f64>> = norms.iter().map(|r| r.map(|r| 3.0 * r)).collect();
         let out = outlying(&scaled);
         assert_eq!(out.len(), 1);
-        assert!(out[0].threshold > 2.0 * OUTLIER_SIGMAS, "{}", out[0].threshold);
+        assert!(
+            out[0].threshold > 2.0 * OUTLIER_SIGMAS,
+            "{}",
+            out[0].threshold
+        );
         assert!(outlying(&[None, None]).is_empty());
         assert!(cauchy_weight(0.0) == 1.0 && cauchy_weight(100.0) < 1e-3);
     }

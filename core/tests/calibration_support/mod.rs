@@ -2,10 +2,36 @@
 //! the final error of plans made on a fitted arm and run on the truth.
 
 use musculoplan_api::{ArmSpec, Method, PlanRequest, Simulate, SimulateOptions};
+use musculoplan_core::calibration::CalibrationError;
+use musculoplan_core::calibration::fit::{self, Fit, FitOptions, Measurement, Noise};
 use musculoplan_core::planner::{self, Model};
 use musculoplan_core::robustness::sampling::{Perturbation, Rng, perturbed};
 use musculoplan_core::scenarios;
 use nalgebra::Vector2;
+
+/// σ of the prior of every fit [m].
+pub const PRIOR_SIGMA: f64 = 0.002;
+
+/// 0.1° [rad], the joint noise of the study.
+pub fn tenth_of_a_degree() -> f64 {
+    0.1_f64.to_radians()
+}
+
+/// A fit of joint measurements on the default arm, with noise `sigma`
+/// [rad] and the prior of [`PRIOR_SIGMA`].
+pub fn try_fit_joints(measurements: &[Measurement], sigma: f64) -> Result<Fit, CalibrationError> {
+    fit::fit(
+        &Model::paper(),
+        measurements,
+        &FitOptions {
+            prior_sigma: PRIOR_SIGMA,
+            noise: Noise {
+                joints: Some(sigma),
+                point: None,
+            },
+        },
+    )
+}
 
 /// A true arm: the default arm with every attachment coordinate off by an
 /// independent Gaussian error of σ = 1 mm, drawn with `seed`.
@@ -71,4 +97,3 @@ pub fn median(v: &[f64]) -> f64 {
 pub fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(0.0, f64::max)
 }
-
