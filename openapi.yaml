@@ -522,8 +522,10 @@ paths:
         is a rest pose of its tension (the torque balance of Eq. 12, whitened by
         the measurement noise, with the prior `N(arm, prior_sigma²)`); the links
         stay as given. Poses that are no stable rest pose of the fitted model
-        are left out and listed in `rejected`. The answer's `arm` is ready to
-        send as a plan's `arm`.
+        are left out and listed in `rejected`; poses whose residual the noise
+        cannot explain are found by a robust fit, left out and listed in
+        `outliers`. The answer's `arm` is ready to send as a plan's `arm` when
+        `status` is `converged`.
       operationId: calibrate
       requestBody:
         description: '10 to 1,000 rest poses, each a tension and the measured joints or end point, and the noise of each kind given. The example: the ten tensions `POST /v1/calibrate/experiment` chooses for `{"count": 10, "v_min": 10, "v_max": 300, "seed": 1}` at their rest poses on the default arm, rounded.'
@@ -2889,6 +2891,7 @@ components:
       - observability
       - residuals
       - rejected
+      - outliers
       - iterations
       - status
       properties:
@@ -2900,11 +2903,26 @@ components:
         iterations:
           type: integer
           format: int32
-          description: Levenberg–Marquardt iterations, over every reweighting pass.
+          description: |-
+            Levenberg–Marquardt iterations, over every pass of the robust fit
+            and of the final one.
           minimum: 0
         observability:
           $ref: '#/components/schemas/Observability'
           description: What the measurements determine, apart from the prior.
+        outliers:
+          type: array
+          items:
+            $ref: '#/components/schemas/Outlier'
+          description: |-
+            Measurements left out of the fit because their residual is beyond
+            what the noise explains (found by a robust fit; the answer is the
+            fit of the others), by index.
+        reason:
+          type:
+          - string
+          - 'null'
+          description: Why `status` is `collapsed` or `far_from_prior`; absent otherwise.
         rejected:
           type: array
           items:
@@ -2920,8 +2938,9 @@ components:
         status:
           $ref: '#/components/schemas/FitStatus'
           description: |-
-            `converged`, or `max_iterations` when the fit or its reweighting did
-            not settle.
+            `converged`; `max_iterations` when the fit or its reweighting did not
+            settle; `collapsed` or `far_from_prior` when it settled on an arm not
+            to be trusted (`reason` says why).
         std:
           type: array
           items:
@@ -3913,6 +3932,8 @@ components:
       enum:
       - converged
       - max_iterations
+      - collapsed
+      - far_from_prior
     Frame:
       type: object
       description: One tension set-point streamed by the server.
@@ -4458,6 +4479,28 @@ components:
         status:
           type: string
           description: Solver status (`optimal`, ...; `given` for the conventional method).
+    Outlier:
+      type: object
+      description: A measurement the fit left out as an outlier.
+      required:
+      - index
+      - residual
+      - reason
+      properties:
+        index:
+          type: integer
+          format: int32
+          description: Index in `measurements` (0-based).
+          minimum: 0
+        reason:
+          type: string
+          description: 'Why it is an outlier: the residual and the threshold it exceeds.'
+        residual:
+          type: number
+          format: double
+          description: |-
+            Its noise-whitened residual on the fitted model, `‖K⁻¹ W v‖ / σ`
+            (about the rest-pose error in σ of the declared noise).
     PathShape:
       type: string
       description: The time profile of the desired straight-line path.

@@ -109,7 +109,8 @@ pub struct CalibrateResponse {
     pub rejected: Vec<Rejected>,
     /// Measurements left out of the fit because their residual is beyond
     /// what the noise explains (found by a robust fit; the answer is the
-    /// fit of the others), by index.
+    /// fit of the others), by index; absent (in a stored result) means none.
+    #[serde(default)]
     pub outliers: Vec<Outlier>,
     /// Levenberg–Marquardt iterations, over every pass of the robust fit
     /// and of the final one.
