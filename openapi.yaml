@@ -2891,7 +2891,6 @@ components:
       - observability
       - residuals
       - rejected
-      - outliers
       - iterations
       - status
       properties:
@@ -2917,7 +2916,7 @@ components:
           description: |-
             Measurements left out of the fit because their residual is beyond
             what the noise explains (found by a robust fit; the answer is the
-            fit of the others), by index.
+            fit of the others), by index; absent (in a stored result) means none.
         reason:
           type:
           - string

@@ -88,10 +88,12 @@ pub fn check(
     let collapsed = rested_on.iter().find_map(|(index, theta, v)| {
         let reference = norm(&stiffness(arm, nominal, theta, v));
         let ratio = norm(&stiffness(arm, fitted, theta, v)) / reference;
-        (reference > 0.0 && !(ratio >= MIN_STIFFNESS_RATIO)).then_some(Implausible::Collapsed {
-            index: *index,
-            ratio,
-        })
+        (reference > 0.0 && (ratio.is_nan() || ratio < MIN_STIFFNESS_RATIO)).then_some(
+            Implausible::Collapsed {
+                index: *index,
+                ratio,
+            },
+        )
     });
     collapsed.or_else(|| {
         let (p, p0) = (fitted.coordinates(), nominal.coordinates());
