@@ -22,7 +22,7 @@
 //! first with Cauchy's loss ([`robust`](super::robust)), to find the poses
 //! whose residual the noise cannot explain, then as least squares on the
 //! others from the prior, so the answer is exactly the fit of the poses the
-//! outliers are not; [`plausibility`](super::plausibility) then flags an
+//! outliers are not; [`plausibility`] then flags an
 //! answer far from the prior or without stiffness at its own rest poses.
 
 use nalgebra::{DMatrix, DVector, Vector2, Vector6};
