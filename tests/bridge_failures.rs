@@ -768,13 +768,17 @@ async fn out_of_range_tensions_never_reach_a_sink() {
     while let Some((_, f)) = probe.recv(Duration::from_millis(500)).await {
         got.push(f);
     }
-    // Catch-up frames repeat the server seq they are heading for.
+    // Catch-up frames repeat the server seq they are heading for. The
+    // slew limit makes a few dozen of them per applied frame; on a starved
+    // machine the sink thread's full buffer drops the oldest (counted in
+    // the summary), so a valid frame may be missing, never an invalid one.
     let mut applied: Vec<u64> = got.iter().map(|f| f.server_seq).collect();
     applied.dedup();
-    assert_eq!(
-        applied,
-        [1, 3, 4, 5],
-        "only valid, in-order frames were forwarded"
+    assert!(
+        applied.windows(2).all(|w| w[0] < w[1])
+            && applied.iter().all(|s| [1, 3, 4, 5].contains(s))
+            && applied.last() == Some(&5),
+        "only valid, in-order frames were forwarded: {applied:?}"
     );
     for f in &got {
         assert!(f.limited, "{f:?}");
@@ -789,6 +793,12 @@ async fn out_of_range_tensions_never_reach_a_sink() {
         got[0].tension
     );
     let summary = bridge.terminate().await;
+    if applied != [1, 3, 4, 5] {
+        assert!(
+            summary["sink"]["dropped"].as_u64() > Some(0),
+            "a valid frame went missing without a drop: {applied:?}, {summary}"
+        );
+    }
     assert!(
         summary["setpoint"]
             .as_array()
