@@ -237,7 +237,7 @@ curl -s -o "$work/slow.json" -w '%{http_code}' --max-time 120 \
 curl_pids+=($!)
 busy=0
 for _ in $(seq 1 200); do
-  busy=$(curl -s "$mp/readyz" | jq '.pool.busy') || busy=0
+  busy=$(curl -s "$mp/readyz" | jq '.lanes.study.busy') || busy=0
   (( busy > 0 )) && break
   sleep 0.05
 done

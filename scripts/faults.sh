@@ -103,11 +103,12 @@ ERRORS=$(grep '"level":"ERROR"' "$LOG1" | grep -cv 'Status code: 50[34] ' || tru
 [[ $ERRORS -eq 0 ]] || fail "$ERRORS unexpected ERROR lines in $LOG1"
 
 # ------------------------------------------------------ 2. SIGTERM under load
-echo "== 2. SIGTERM under load: 6 curl loops, --workers 1 --queue 2"
+echo "== 2. SIGTERM under load: 6 curl loops, --study-workers 1 --queue 2"
 LOG2=$OUT/sigterm.log
-RUST_LOG=info,tower_http=debug start_server "$LOG2" --workers 1 --queue 2 --timeout-ms 20000
-# A plan that computes for a while (a 5 s simulation at 0.1 ms output steps):
-# the pool is busy and its queue full when the signal arrives.
+RUST_LOG=info,tower_http=debug start_server "$LOG2" --workers 1 --study-workers 1 --queue 2 --timeout-ms 20000
+# A plan that computes for a while (a 5 s simulation at 0.1 ms output steps,
+# a study-lane job): the lane is busy and its queue full when the signal
+# arrives; during the drain's grace the loops get 503, then refused connections.
 BODY='{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":{"duration":5.0,"dt":0.0001}}'
 LOOPS=()
 for k in 1 2 3 4 5 6; do
@@ -124,9 +125,9 @@ for k in 1 2 3 4 5 6; do
   ) >"$OUT/client$k.txt" &
   LOOPS+=($!)
 done
-# Signal once the pool is saturated (or after 10 s).
+# Signal once the study lane is saturated (or after 10 s).
 for _ in $(seq 100); do
-  [[ $(curl -s -o /dev/null -w '%{http_code}' "$BASE/readyz") == 503 ]] && break
+  curl -s "$BASE/readyz" | grep -q '"study":{[^}]*"queued":2}' && break
   sleep 0.1
 done
 sleep 2

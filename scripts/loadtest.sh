@@ -2,7 +2,8 @@
 # Load test of the HTTP service against its performance targets (figures in
 # docs/benchmarks.md).
 #
-#   scripts/loadtest.sh            # build the release server, run, print the figures
+#   scripts/loadtest.sh                # build the release server, run, print the figures
+#   PROFILE=mixed scripts/loadtest.sh  # small plans alone, then beside running studies
 #
 # What it does, bounded in time (about DURATION + WARMUP + 40 s after the build):
 #   1. installs wrk, curl and jq with apt-get when they are missing;
@@ -20,11 +21,19 @@
 #      with curl (server plus transfer time, from curl's own clock: no
 #      process start-up);
 #   6. stops the server (SIGTERM, then SIGKILL after 10 s) and exits.
+# With PROFILE=mixed, steps 4-5 are replaced by the lanes' check
+# (docs/reliability.md, "Lanes"): wrk with MIXED_CONNECTIONS connections posts
+# small plans (Fig. 4, "simulate": false) for DURATION alone, then again while
+# STUDIES curl loops post 1,000-plant studies to /v1/robustness back to back;
+# it prints the small plans' latency percentiles both times and the studies'
+# statuses.
 #
 # Environment (defaults in brackets):
 #   DURATION [15s] WARMUP [3s] CONNECTIONS [32] THREADS [2]  wrk's settings
 #   BATCH_RUNS [50]                                           timed batch requests
-#   WORKERS []        --workers of the server (default: the number of cores)
+#   WORKERS []        --workers of the server (default: the number of cores + 1)
+#   PROFILE [plan]    plan, or mixed (small plans beside studies)
+#   STUDIES [2] MIXED_CONNECTIONS [2]                         the mixed profile's load
 #   SERVER_LOG [info] RUST_LOG of the server (its default, info, logs one line per request;
 #                     "warn,musculoplan=info" keeps only the start-up line the script reads)
 #   SKIP_BUILD [0]    1 = use target/release/musculoplan as it is
@@ -39,6 +48,10 @@ BATCH_RUNS=${BATCH_RUNS:-50}
 WORKERS=${WORKERS:-}
 SERVER_LOG=${SERVER_LOG:-info}
 SKIP_BUILD=${SKIP_BUILD:-0}
+PROFILE=${PROFILE:-plan}
+STUDIES=${STUDIES:-2}
+MIXED_CONNECTIONS=${MIXED_CONNECTIONS:-2}
+[[ $PROFILE == plan || $PROFILE == mixed ]] || { echo "PROFILE must be plan or mixed, not $PROFILE" >&2; exit 2; }
 
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${BIN:-$ROOT/target/release/musculoplan}
@@ -94,6 +107,58 @@ code=$(curl -s -m 10 -o "$WORK/plan.json" -w '%{http_code}' -H 'Content-Type: ap
     --data-binary "$BODY" "$URL/v1/plan")
 [[ $code == 200 ]] || { echo "POST /v1/plan answered $code: $(head -c 300 "$WORK/plan.json")" >&2; exit 1; }
 echo "POST /v1/plan: 200, $(wc -c <"$WORK/plan.json") bytes, $(jq '.simulation.t | length' "$WORK/plan.json") samples, optimizer $(jq -c '{status: .optimizer.status, objective: .optimizer.objective}' "$WORK/plan.json")"
+
+# A wrk script posting $1 that prints one SUMMARY line labelled $2.
+wrk_script() {
+    cat <<EOF
+wrk.method = "POST"
+wrk.body = '$1'
+wrk.headers["Content-Type"] = "application/json"
+
+function done(summary, latency, requests)
+  local e = summary.errors
+  io.write(string.format("SUMMARY $2 requests=%d rps=%.1f p50_ms=%.3f p90_ms=%.3f p99_ms=%.3f max_ms=%.3f non2xx=%d socket_errors=%d\n",
+    summary.requests, summary.requests / (summary.duration / 1e6),
+    latency:percentile(50) / 1e3, latency:percentile(90) / 1e3, latency:percentile(99) / 1e3,
+    latency.max / 1e3, e.status, e.connect + e.read + e.write + e.timeout))
+end
+EOF
+}
+
+if [[ $PROFILE == mixed ]]; then
+    SMALL='{"start":[0.2,0.4],"goal":[-0.2,0.2],"simulate":false}'
+    STUDY='{"start":[0.2,0.4],"goal":[-0.2,0.2],"robustness":{"samples":1000,"seed":1}}'
+    wrk_script "$SMALL" small-alone >"$WORK/small-alone.lua"
+    wrk_script "$SMALL" small-beside-studies >"$WORK/small-studies.lua"
+    echo
+    echo "== mixed: small plans (Fig. 4, simulate false), wrk -t1 -c$MIXED_CONNECTIONS -d$DURATION --latency"
+    timeout 120 wrk -t1 -c"$MIXED_CONNECTIONS" -d"$WARMUP" -s "$WORK/small-alone.lua" "$URL/v1/plan" >/dev/null
+    echo "-- alone"
+    timeout 300 wrk -t1 -c"$MIXED_CONNECTIONS" -d"$DURATION" --latency --timeout 5s \
+        -s "$WORK/small-alone.lua" "$URL/v1/plan" | grep '^SUMMARY'
+    echo "-- beside $STUDIES loops of 1,000-plant studies (POST /v1/robustness back to back)"
+    LOOP_PIDS=()
+    for k in $(seq "$STUDIES"); do
+        (while :; do
+            curl -s -m 120 -o /dev/null -w '%{http_code} %{time_total}\n' -H 'Content-Type: application/json' \
+                --data-binary "$STUDY" "$URL/v1/robustness" || break
+        done) >"$WORK/studies-$k.txt" &
+        LOOP_PIDS+=($!)
+    done
+    at_exit 'for p in "${LOOP_PIDS[@]}"; do kill "$p" 2>/dev/null; done'
+    until curl -s "$URL/readyz" | jq -e '.lanes.study.busy > 0' >/dev/null; do sleep 0.05; done
+    echo "readyz with a study running: $(curl -s -w ' %{http_code}' "$URL/readyz")"
+    timeout 300 wrk -t1 -c"$MIXED_CONNECTIONS" -d"$DURATION" --latency --timeout 5s \
+        -s "$WORK/small-studies.lua" "$URL/v1/plan" | grep '^SUMMARY'
+    for p in "${LOOP_PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
+    wait "${LOOP_PIDS[@]}" 2>/dev/null || true
+    cat "$WORK"/studies-*.txt | awk '{n[$1]++; if ($1 == 200) {t += $2; ok++}} END {
+        printf "SUMMARY studies"; for (c in n) printf " http_%s=%d", c, n[c]
+        if (ok) printf " mean_200_s=%.2f", t / ok; print "" }'
+    echo "idle after load:    $(mem)"
+    echo "load at end: $(cut -d' ' -f1-3 /proc/loadavg)"
+    exit 0
+fi
 
 cat >"$WORK/plan.lua" <<EOF
 wrk.method = "POST"

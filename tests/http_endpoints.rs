@@ -168,9 +168,12 @@ async fn defaults_health_readiness() {
     assert_eq!(status, StatusCode::OK);
     assert_eq!(
         ready,
-        json!({"status": "ready", "pool": {"workers": 3, "queue": 5, "busy": 0, "queued": 0}})
+        json!({"status": "ready", "lanes": {
+            "small": {"workers": 3, "queue": 5, "busy": 0, "queued": 0},
+            "study": {"workers": 3, "queue": 5, "busy": 0, "queued": 0},
+        }})
     );
-    assert_eq!(ready["pool"], as_json(&server.state.pool().stats()));
+    assert_eq!(ready["lanes"], as_json(&server.state.lanes().stats()));
 
     // The container health check probes the same endpoint without curl.
     let addr: std::net::SocketAddr = server.base.trim_start_matches("http://").parse().unwrap();

@@ -197,8 +197,10 @@ async fn invalid_requests_are_422_naming_the_field() {
             .contains("missing field")
     );
     // Failed computations give their worker back.
-    let stats = server.state.pool().stats();
-    assert_eq!((stats.busy, stats.queued), (0, 0));
+    let lanes = server.state.lanes().stats();
+    for stats in [lanes.small, lanes.study] {
+        assert_eq!((stats.busy, stats.queued), (0, 0));
+    }
     server.stop().await;
 }
 

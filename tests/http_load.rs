@@ -14,7 +14,7 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use compare::{assert_same, without_timing};
-use musculoplan::http::{Config, Pool, PoolError};
+use musculoplan::http::{Config, Lane, Pool, PoolError};
 use musculoplan::planner;
 use musculoplan_api::{GridSpec, Method, PlanRequest, Simulate};
 use reqwest::StatusCode;
@@ -107,7 +107,7 @@ async fn sixty_four_concurrent_plans_all_succeed_and_are_correct() {
 async fn a_full_pool_answers_503_with_retry_after_then_recovers() {
     let server = Server::start(config(1, 0)).await;
     let body = as_json(&plan_request([-0.1, 0.35]));
-    let (release, jobs) = occupy(server.state.pool(), 1).await;
+    let (release, jobs) = occupy(server.state.lane(Lane::Small), 1).await;
 
     assert_overloaded(post(&server, "/v1/plan", &body).await).await;
     assert_overloaded(post(&server, "/v1/potential", &body).await).await;
@@ -191,7 +191,7 @@ async fn the_compute_limit_answers_504() {
         ..config(1, 1)
     })
     .await;
-    let (release, jobs) = occupy(server.state.pool(), 1).await;
+    let (release, jobs) = occupy(server.state.lane(Lane::Small), 1).await;
     let r = post(&server, "/v1/plan", &as_json(&plan_request([-0.1, 0.35]))).await;
     assert_eq!(r.status(), StatusCode::GATEWAY_TIMEOUT);
     let body: Value = r.json().await.unwrap();
@@ -228,7 +228,7 @@ async fn the_compute_limit_answers_504() {
 #[tokio::test]
 async fn graceful_shutdown_completes_the_in_flight_request() {
     let server = Server::start(config(1, 1)).await;
-    let pool = server.state.pool().clone();
+    let pool = server.state.lane(Lane::Small).clone();
     let (release, jobs) = occupy(&pool, 1).await;
     let req = plan_request([-0.1, 0.35]);
     let url = server.url("/v1/plan");

@@ -277,14 +277,20 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         "/v1/plot/timeseries",
         "/v1/plot/tension",
         "/v1/plot/potential",
-        "/v1/robustness",
-        "/v1/plot/robustness",
+        "/v1/robustness?figure=true",
     ] {
         assert!(
             page.iter().any(|u| *u == format!("{origin}{path}")),
             "{path} not requested"
         );
     }
+    // The study's figure came with the study: it was not run a second time.
+    assert!(
+        !page
+            .iter()
+            .any(|u| *u == format!("{origin}/v1/plot/robustness")),
+        "the study was run twice: {page:#?}"
+    );
 
     let png = std::fs::read(&screenshot).expect("screenshot written");
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
@@ -489,7 +495,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     browser.type_into("study-samples", "20").await;
     browser.click("study-run").await;
     browser.wait_for(&finished("study-status")).await;
-    let studies = sent(&browser, &origin, "/v1/robustness").await;
+    let studies = sent(&browser, &origin, "/v1/robustness?figure=true").await;
     assert_eq!(studies.len(), 1);
     let mut study = fig4.clone();
     study["robustness"] =

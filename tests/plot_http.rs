@@ -9,6 +9,7 @@ mod support;
 use std::sync::mpsc;
 use std::time::Duration;
 
+use musculoplan::http::Lane;
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::scenarios;
 use musculoplan_api::PlanRequest;
@@ -335,22 +336,24 @@ async fn a_bad_study_is_refused_naming_the_field_as_by_v1_robustness() {
     server.stop().await;
 }
 
-/// Holds one worker of the server's pool until the sender is dropped.
+/// Holds one worker of the server's `lane` until the sender is dropped.
 async fn occupy_one_worker(
     server: &Server,
+    lane: Lane,
 ) -> (
     mpsc::Sender<()>,
     tokio::task::JoinHandle<Result<(), musculoplan::http::PoolError>>,
 ) {
     let (tx, rx) = mpsc::channel::<()>();
-    let pool = server.state.pool().clone();
+    let pool = server.state.lane(lane).clone();
+    let held = pool.clone();
     let job = tokio::spawn(async move {
-        pool.run(1, move || {
+        held.run(1, move || {
             let _ = rx.recv();
         })
         .await
     });
-    while server.state.pool().stats().busy != 1 {
+    while pool.stats().busy != 1 {
         tokio::time::sleep(Duration::from_millis(2)).await;
     }
     (tx, job)
@@ -358,12 +361,12 @@ async fn occupy_one_worker(
 
 #[tokio::test]
 async fn the_robustness_figure_takes_every_worker() {
-    // Two workers, no queue, one of them busy: a plan figure still fits,
-    // the study (which simulates its plants in parallel) is refused.
+    // Two workers per lane, no queue, one study worker busy: a plan figure
+    // still fits, the study (which simulates its plants in parallel) is refused.
     let server = Server::start(config(2, 0)).await;
     let api = server.api();
     let (study, fig4) = (typed(quick_study()), typed(quick_fig4()));
-    let (tx, job) = occupy_one_worker(&server).await;
+    let (tx, job) = occupy_one_worker(&server, Lane::Study).await;
     let e = api.plot("robustness", &study).await.unwrap_err();
     assert_eq!(e.status(), Some(StatusCode::SERVICE_UNAVAILABLE));
     api.plot("tension", &fig4).await.unwrap();
@@ -379,7 +382,7 @@ async fn figures_run_on_the_bounded_pool() {
     // with 503 (not computed on the async runtime); once released it is drawn.
     let server = Server::start(config(1, 0)).await;
     let api = server.api();
-    let (tx, job) = occupy_one_worker(&server).await;
+    let (tx, job) = occupy_one_worker(&server, Lane::Small).await;
     let body = typed(quick_fig4());
     match api.plot("tension", &body).await {
         Err(ClientError::Api {
@@ -462,8 +465,7 @@ async fn the_page_and_its_assets_are_served_from_this_origin_only() {
                 "\"/v1/scenarios\"",
                 "\"/v1/plan\"",
                 "\"/v1/plot/\"",
-                "\"/v1/robustness\"",
-                "\"/v1/plot/robustness\"",
+                "\"/v1/robustness?figure=true\"",
                 "\"/v1/defaults\"",
             ][..],
         ),

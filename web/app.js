@@ -259,8 +259,8 @@ function showStudy(report) {
 }
 
 // The robustness panel: the form's request with a study of seeded random
-// plants whose attachments err by σ. The numbers come from /v1/robustness,
-// the figure from /v1/plot/robustness: the same seed, the same plants.
+// plants whose attachments err by σ. One request, /v1/robustness?figure=true,
+// answers the study's numbers and its figure, drawn from the same plants.
 async function runStudy() {
   $("errors").replaceChildren();
   let body;
@@ -279,10 +279,9 @@ async function runStudy() {
   const n = body.robustness.samples;
   setStatus("running", "Simulating " + n + " plants per method…", "study-status");
   try {
-    // One after the other: each study takes every worker of the server.
-    showStudy(await post("/v1/robustness", body, "application/json"));
-    setStatus("running", "Drawing…", "study-status");
-    $("plot-robustness").innerHTML = await post("/v1/plot/robustness", body, "image/svg+xml");
+    const study = await post("/v1/robustness?figure=true", body, "application/json");
+    showStudy(study);
+    $("plot-robustness").innerHTML = study.figure;
     setStatus("done", "Done: " + n + " plants per method.", "study-status");
   } catch (e) {
     showError(e.message, "study-status");

@@ -18,8 +18,12 @@ spec:
       labels:
         app.kubernetes.io/name: musculoplan
     spec:
-      # Longer than the compute limit (MUSCULOPLAN_TIMEOUT_MS), so a replica
-      # being replaced finishes its in-flight plans before it is killed.
+      # The drain of a replaced pod (docs/scaling.md, "Rolling updates"):
+      # preStop sleep (3 s, still serving while the endpoint removal
+      # propagates) + MUSCULOPLAN_DRAIN_GRACE_MS (5 s: /readyz 503 draining,
+      # stragglers 503 + Retry-After) + the compute limit
+      # (MUSCULOPLAN_TIMEOUT_MS, 30 s: in-flight work finishes) + 2 s of
+      # margin. Shorter, and the kubelet's SIGKILL cuts a study off.
       terminationGracePeriodSeconds: 40
       securityContext:
         runAsNonRoot: true
@@ -42,10 +46,19 @@ spec:
             # hand-off between jobs (README: --workers).
             - name: MUSCULOPLAN_WORKERS
               value: "3"
+            # The study lane's own workers: studies, batches, experiments,
+            # calibrations, long simulations and dense grids never hold the
+            # workers above (docs/reliability.md, "Lanes").
+            - name: MUSCULOPLAN_STUDY_WORKERS
+              value: "3"
             - name: MUSCULOPLAN_QUEUE
               value: "64"
             - name: MUSCULOPLAN_TIMEOUT_MS
               value: "30000"
+            # After SIGTERM: keep accepting for 5 s with /readyz at 503
+            # draining, so two failed readiness probes (every 2 s) fit in it.
+            - name: MUSCULOPLAN_DRAIN_GRACE_MS
+              value: "5000"
             - name: MUSCULOPLAN_LOG_FORMAT
               value: json
             - name: RUST_LOG
@@ -61,11 +74,21 @@ spec:
             limits:
               cpu: "2"
               memory: 512Mi
+          # SIGTERM comes after this hook: the 3 s let the endpoint
+          # controllers and kube-proxy stop routing here while the server
+          # still answers normally. The image has no shell, hence the
+          # kubelet's own sleep action rather than `exec: sleep`.
+          lifecycle:
+            preStop:
+              sleep:
+                seconds: 3
+          # 503 while the small lane is full (a new plan would be refused)
+          # or the server drains; a full study lane alone keeps it ready.
           readinessProbe:
             httpGet:
               path: /readyz
               port: http
-            periodSeconds: 5
+            periodSeconds: 2
             failureThreshold: 2
           livenessProbe:
             httpGet:

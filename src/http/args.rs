@@ -16,10 +16,17 @@ pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, env = "MUSCULOPLAN_LISTEN", default_value = "127.0.0.1:8080")]
     pub listen: SocketAddr,
-    /// Compute workers (concurrent plans); default: the number of cores + 1.
+    /// Compute workers of the small lane (concurrent small plans, figures,
+    /// coarse grids); default: the number of cores + 1.
     #[arg(long, env = "MUSCULOPLAN_WORKERS")]
     pub workers: Option<NonZeroUsize>,
-    /// Requests that may wait for a worker before the server answers 503.
+    /// Compute workers of the study lane (studies, batches, experiments,
+    /// calibrations, long simulations, dense grids); default: the number of
+    /// cores + 1.
+    #[arg(long, env = "MUSCULOPLAN_STUDY_WORKERS")]
+    pub study_workers: Option<NonZeroUsize>,
+    /// Requests that may wait for a worker of each lane before the server
+    /// answers 503.
     #[arg(long, env = "MUSCULOPLAN_QUEUE", default_value_t = Config::DEFAULT_QUEUE)]
     pub queue: usize,
     /// Compute time limit per request, queueing included (504 beyond it), in ms.
@@ -29,6 +36,12 @@ pub struct ServeArgs {
     /// Largest accepted request body (413 beyond it), in bytes.
     #[arg(long, env = "MUSCULOPLAN_BODY_LIMIT", default_value_t = Config::DEFAULT_BODY_LIMIT)]
     pub body_limit: usize,
+    /// After SIGTERM: how long the listener keeps accepting while `/readyz`
+    /// answers 503 `draining` and new work 503, before in-flight requests
+    /// are finished and the process exits, in ms (0: stop accepting at once).
+    #[arg(long = "drain-grace-ms", env = "MUSCULOPLAN_DRAIN_GRACE_MS",
+          default_value_t = Config::DEFAULT_DRAIN_GRACE.as_millis() as u64)]
+    pub drain_grace_ms: u64,
     /// Log format (the filter is `RUST_LOG`, default `info`).
     #[arg(long, env = "MUSCULOPLAN_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -171,9 +184,13 @@ impl From<&ServeArgs> for Config {
     fn from(args: &ServeArgs) -> Self {
         Config {
             workers: args.workers.map_or_else(default_workers, NonZeroUsize::get),
+            study_workers: args
+                .study_workers
+                .map_or_else(default_workers, NonZeroUsize::get),
             queue: args.queue,
             compute_timeout: Duration::from_millis(args.timeout_ms),
             body_limit: args.body_limit,
+            drain_grace: Duration::from_millis(args.drain_grace_ms),
         }
     }
 }
@@ -196,12 +213,16 @@ mod tests {
         assert_eq!(c.queue, Config::DEFAULT_QUEUE);
         assert_eq!(c.compute_timeout, Duration::from_secs(30));
         assert_eq!(c.workers, default_workers());
+        assert_eq!(c.study_workers, default_workers());
+        assert_eq!(c.drain_grace, Config::DEFAULT_DRAIN_GRACE);
         let cli = Cli::try_parse_from([
             "x",
             "--listen",
             "0.0.0.0:9000",
             "--workers",
             "3",
+            "--study-workers",
+            "2",
             "--queue",
             "0",
             "--timeout-ms",
@@ -210,6 +231,8 @@ mod tests {
             "4096",
             "--log-format",
             "json",
+            "--drain-grace-ms",
+            "1500",
         ])
         .unwrap();
         let c = Config::from(&cli.serve);
@@ -217,9 +240,11 @@ mod tests {
             c,
             Config {
                 workers: 3,
+                study_workers: 2,
                 queue: 0,
                 compute_timeout: Duration::from_millis(250),
-                body_limit: 4096
+                body_limit: 4096,
+                drain_grace: Duration::from_millis(1500),
             }
         );
         assert_eq!(cli.serve.log_format, LogFormat::Json);

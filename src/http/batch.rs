@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use super::AppState;
 use super::error::ApiError;
 use super::json::ApiJson;
+use super::lane::Work;
 use super::openapi::JsonBodyErrors;
 use crate::error::{Error, ErrorCode};
 
@@ -93,7 +94,7 @@ pub async fn batch(
     }
     // The batch is spread over the cores: it occupies up to `n` workers.
     let parts = state
-        .pool()
+        .pool_for(Work::Study)
         .run(n, move || plan_and_encode(&batch.requests))
         .await?
         .map_err(ApiError::internal)?;

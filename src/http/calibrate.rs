@@ -10,6 +10,7 @@ use musculoplan_api::calibration::{
 use super::AppState;
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
+use super::lane::Work;
 use super::openapi::JsonBodyErrors;
 
 /// Fit the 24 attachment coordinates of `arm` so that every measured pose
@@ -49,7 +50,7 @@ pub async fn calibrate(
     ApiJson(request): ApiJson<CalibrateRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Study)
         .run(1, move || {
             JsonBody::encode(&crate::calibration::calibrate(&request)?)
         })
@@ -80,7 +81,7 @@ pub async fn experiment(
     ApiJson(request): ApiJson<ExperimentRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Study)
         .run(1, move || {
             JsonBody::encode(&crate::calibration::design_experiment(&request)?)
         })

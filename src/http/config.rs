@@ -1,5 +1,5 @@
-//! The service's limits ([`Config`]): compute workers, queue, compute
-//! time limit and body size, whatever set them (the `serve` flags of
+//! The service's limits ([`Config`]): compute workers of each lane, queue,
+//! compute time limit, body size and shutdown grace, whatever set them (the `serve` flags of
 //! [`super::args`], or a test).
 
 use std::num::NonZeroUsize;
@@ -8,14 +8,23 @@ use std::time::Duration;
 /// Service limits, independent of how they were configured.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Config {
-    /// Compute workers (≥ 1).
+    /// Compute workers of the small lane (≥ 1): plans, figures of one plan,
+    /// coarse grids ([`super::lane`]).
     pub workers: usize,
-    /// Waiting slots behind the workers (0 = none: a busy pool answers 503).
+    /// Compute workers of the study lane (≥ 1): studies, batches,
+    /// experiments, calibrations, long simulations, dense grids.
+    pub study_workers: usize,
+    /// Waiting slots behind each lane's workers (0 = none: a busy lane
+    /// answers 503).
     pub queue: usize,
     /// Compute limit per request, queueing included.
     pub compute_timeout: Duration,
     /// Largest request body, in bytes.
     pub body_limit: usize,
+    /// After a shutdown signal: how long the listener keeps accepting,
+    /// `/readyz` answering 503 `draining` and new work 503, so that a load
+    /// balancer's probe sees it before connections are refused.
+    pub drain_grace: Duration,
 }
 
 impl Config {
@@ -23,15 +32,20 @@ impl Config {
     pub const DEFAULT_QUEUE: usize = 64;
     /// Default body limit: a 64-request batch with custom arms fits easily.
     pub const DEFAULT_BODY_LIMIT: usize = 1 << 20;
+    /// Default drain grace: two probes of a readiness check every 2 s
+    /// (deploy/kubernetes) fall inside it.
+    pub const DEFAULT_DRAIN_GRACE: Duration = Duration::from_secs(5);
 }
 
 impl Default for Config {
     fn default() -> Self {
         Config {
             workers: default_workers(),
+            study_workers: default_workers(),
             queue: Self::DEFAULT_QUEUE,
             compute_timeout: Duration::from_secs(30),
             body_limit: Self::DEFAULT_BODY_LIMIT,
+            drain_grace: Self::DEFAULT_DRAIN_GRACE,
         }
     }
 }

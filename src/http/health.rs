@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::AppState;
-use super::pool::PoolStats;
+use super::lane::{Lane, LaneStats};
 
 /// Liveness.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
@@ -18,13 +18,16 @@ pub struct Health {
     pub version: String,
 }
 
-/// Readiness and the pool's occupancy.
+/// Readiness and the occupancy of both compute lanes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, ToSchema)]
 pub struct Readiness {
-    /// `ready`, `saturated` (pool and queue full) or `draining` (shutting down).
+    /// `ready`, `saturated` (the small lane's workers and queue are full: a
+    /// new plan would be refused) or `draining` (shutting down).
     pub status: String,
-    /// Occupancy of the compute pool.
-    pub pool: PoolStats,
+    /// Occupancy of each lane (`small`: plans, figures of one plan, coarse
+    /// grids; `study`: studies, batches, experiments, calibrations, long
+    /// simulations, dense grids).
+    pub lanes: LaneStats,
 }
 
 /// Liveness: 200 while the process serves HTTP.
@@ -42,25 +45,31 @@ pub async fn healthz() -> Json<Health> {
     })
 }
 
-/// Readiness: 200 when a plan would be admitted now; 503 when the pool and
-/// its queue are full or the server is shutting down, so that a load
-/// balancer routes elsewhere.
+/// Readiness: 200 when a small plan would be admitted now; 503 when the
+/// small lane's workers and queue are full (`saturated`) or the server is
+/// shutting down (`draining`), so that a load balancer routes elsewhere. A
+/// full study lane alone leaves the server ready: the small lane still
+/// answers at once, and a study is refused with its own 503.
 #[utoipa::path(
     get,
     path = "/readyz",
     tag = "operations",
     responses(
         (status = 200, description = "Ready", body = Readiness,
-         example = json!({"status": "ready", "pool": {"workers": 2, "queue": 64, "busy": 0, "queued": 0}})),
+         example = json!({"status": "ready", "lanes": {
+             "small": {"workers": 3, "queue": 64, "busy": 0, "queued": 0},
+             "study": {"workers": 3, "queue": 64, "busy": 3, "queued": 0}}})),
         (status = 503, description = "Saturated or draining", body = Readiness,
-         example = json!({"status": "draining", "pool": {"workers": 2, "queue": 64, "busy": 1, "queued": 0}})),
+         example = json!({"status": "draining", "lanes": {
+             "small": {"workers": 3, "queue": 64, "busy": 1, "queued": 0},
+             "study": {"workers": 3, "queue": 64, "busy": 0, "queued": 0}}})),
     )
 )]
 pub async fn readyz(State(state): State<AppState>) -> (StatusCode, Json<Readiness>) {
-    let pool = state.pool().stats();
+    let lanes = state.lanes().stats();
     let (code, status) = if state.is_draining() {
         (StatusCode::SERVICE_UNAVAILABLE, "draining")
-    } else if !state.pool().has_capacity() {
+    } else if !state.lane(Lane::Small).has_capacity() {
         (StatusCode::SERVICE_UNAVAILABLE, "saturated")
     } else {
         (StatusCode::OK, "ready")
@@ -69,7 +78,7 @@ pub async fn readyz(State(state): State<AppState>) -> (StatusCode, Json<Readines
         code,
         Json(Readiness {
             status: status.to_owned(),
-            pool,
+            lanes,
         }),
     )
 }

@@ -1,9 +1,10 @@
 //! `GET /metrics`: Prometheus text exposition.
 //!
 //! Series: `http_requests_total{method,route,status}`,
-//! `http_request_duration_seconds{method,route}` (histogram), and the pool's
-//! `musculoplan_pool_{workers,queue_capacity,busy,queued}` gauges and
-//! `musculoplan_pool_{rejections,timeouts}_total` counters.
+//! `http_request_duration_seconds{method,route}` (histogram), and the pools'
+//! `musculoplan_pool_{workers,queue_capacity,busy,queued}{lane}` gauges (one
+//! series per lane, `small` and `study`) and
+//! `musculoplan_pool_{rejections,timeouts}_total` counters (both lanes).
 //!
 //! The `metrics` facade has one global recorder per process. It is
 //! installed at most once ([`OnceLock`]) and shared by every server the

@@ -12,6 +12,10 @@
 //! - [`pool`]: the bounded blocking worker pool — CPU work never runs on the
 //!   async runtime; a full queue answers 503 with `Retry-After`, a slow
 //!   computation 504;
+//! - [`lane`]: the two pools (small requests, studies) and the one function
+//!   that chooses a request's, so a small plan never queues behind a study;
+//! - [`drain`]: new work refused (503 + `Retry-After`) while the server
+//!   drains after a shutdown signal;
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
 //! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
@@ -28,9 +32,11 @@ pub mod batch;
 pub mod bridge;
 pub mod calibrate;
 pub mod config;
+pub mod drain;
 pub mod error;
 pub mod health;
 pub mod json;
+pub mod lane;
 pub mod logging;
 pub mod metrics;
 pub mod openapi;
@@ -63,6 +69,7 @@ use tracing::Level;
 
 pub use args::ServeArgs;
 pub use config::Config;
+pub use lane::{Lane, Lanes, Work};
 pub use logging::LogFormat;
 pub use pool::{Pool, PoolError, PoolStats};
 pub use serve::{run, run_tls, serve};
@@ -83,13 +90,13 @@ pub struct AppState {
 
 struct StateInner {
     config: Config,
-    pool: Pool,
+    lanes: Lanes,
     draining: AtomicBool,
     bridge: Option<crate::bridge::hub::Hub>,
 }
 
 impl AppState {
-    /// A fresh service state (its own worker pool) for `config`, with the
+    /// A fresh service state (its own worker pools) for `config`, with the
     /// motor bridge disabled.
     pub fn new(config: Config) -> Self {
         Self::with_bridge(config, None)
@@ -99,11 +106,17 @@ impl AppState {
     pub fn with_bridge(config: Config, bridge: Option<crate::bridge::hub::Hub>) -> Self {
         // Install the recorder first so the pool's gauges are recorded.
         metrics::handle();
-        let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
+        let pool = |lane: Lane, workers| {
+            Pool::new(lane.name(), workers, config.queue, config.compute_timeout)
+        };
+        let lanes = Lanes::new(
+            pool(Lane::Small, config.workers),
+            pool(Lane::Study, config.study_workers),
+        );
         AppState {
             inner: Arc::new(StateInner {
                 config,
-                pool,
+                lanes,
                 draining: AtomicBool::new(false),
                 bridge,
             }),
@@ -120,13 +133,24 @@ impl AppState {
         &self.inner.config
     }
 
-    /// The compute pool (tests occupy it to provoke 503/504 deterministically).
-    pub fn pool(&self) -> &Pool {
-        &self.inner.pool
+    /// Both compute lanes.
+    pub fn lanes(&self) -> &Lanes {
+        &self.inner.lanes
     }
 
-    /// Mark the service as shutting down: `/readyz` answers 503 from now on
-    /// so that a load balancer stops sending work while in-flight requests finish.
+    /// The pool of `lane` (tests occupy it to provoke 503/504 deterministically).
+    pub fn lane(&self, lane: Lane) -> &Pool {
+        self.inner.lanes.pool(lane)
+    }
+
+    /// The pool `work` computes on ([`Lane::of`]).
+    pub fn pool_for(&self, work: Work<'_>) -> &Pool {
+        self.lane(Lane::of(work))
+    }
+
+    /// Mark the service as shutting down: from now on `/readyz` answers 503
+    /// `draining` and new work 503 ([`drain`]), so that a load balancer stops
+    /// sending work while in-flight requests finish.
     pub fn start_draining(&self) {
         self.inner.draining.store(true, Ordering::SeqCst);
     }
@@ -138,7 +162,8 @@ impl AppState {
 }
 
 /// The service: every route of [`openapi::routes`], the embedded docs, a
-/// JSON 404 fallback, and the middleware stack of [`with_middleware`].
+/// JSON 404 fallback, the drain guard of [`drain::refuse_new_work`], and the
+/// middleware stack of [`with_middleware`].
 pub fn app(state: AppState) -> Router {
     let (api_routes, _) = openapi::routes().split_for_parts();
     // The document is served by `openapi::openapi_json` (documented like
@@ -148,7 +173,11 @@ pub fn app(state: AppState) -> Router {
     let routes = api_routes
         .merge(docs)
         .merge(ui::routes())
-        .fallback(error::not_found);
+        .fallback(error::not_found)
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            drain::refuse_new_work,
+        ));
     with_middleware(routes, state.config()).with_state(state)
 }
 

@@ -6,6 +6,7 @@ use musculoplan_api::{PlanRequest, PlanResponse};
 use super::AppState;
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
+use super::lane::Work;
 use super::openapi::JsonBodyErrors;
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
@@ -38,7 +39,7 @@ pub async fn plan(
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Plan(&request))
         .run(1, move || {
             JsonBody::encode(&crate::planner::plan(&request)?)
         })

@@ -9,6 +9,7 @@ use musculoplan_api::PlanRequest;
 use super::AppState;
 use super::error::ApiError;
 use super::json::ApiJson;
+use super::lane::Work;
 use super::openapi::{JsonBodyErrors, UnknownPlotKind};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
@@ -59,13 +60,14 @@ pub async fn plot(
         .parse()
         .map_err(|e: plot::PlotError| Error::field(ErrorCode::NotFound, "kind", e.to_string()))?;
     // A study simulates its plants in parallel: like `/v1/robustness`, it
-    // takes every worker, so a busy pool answers 503 rather than stalling.
-    let weight = match kind {
-        PlotKind::Robustness => usize::MAX,
-        _ => 1,
+    // takes every worker of its lane, so a busy lane answers 503 rather
+    // than stalling.
+    let (weight, work) = match kind {
+        PlotKind::Robustness => (usize::MAX, Work::Study),
+        _ => (1, Work::Figure(&request)),
     };
     let figure = state
-        .pool()
+        .pool_for(work)
         .run(weight, move || plot::render(kind, &request))
         .await?
         .map_err(|e| match e.code {

@@ -82,6 +82,7 @@ pub struct Pool {
 
 #[derive(Debug)]
 struct Inner {
+    lane: &'static str,
     workers: usize,
     queue: usize,
     timeout: Duration,
@@ -136,19 +137,24 @@ impl Inner {
     }
 
     fn publish(&self) {
-        metrics::gauge!("musculoplan_pool_queued").set(self.queued.load(Ordering::SeqCst) as f64);
-        metrics::gauge!("musculoplan_pool_busy").set(self.busy.load(Ordering::SeqCst) as f64);
+        let lane = self.lane;
+        metrics::gauge!("musculoplan_pool_queued", "lane" => lane)
+            .set(self.queued.load(Ordering::SeqCst) as f64);
+        metrics::gauge!("musculoplan_pool_busy", "lane" => lane)
+            .set(self.busy.load(Ordering::SeqCst) as f64);
     }
 }
 
 impl Pool {
     /// A pool of `workers` (at least 1) compute slots and `queue` waiting
-    /// slots; a job's wait plus compute is limited to `timeout`.
-    pub fn new(workers: usize, queue: usize, timeout: Duration) -> Self {
+    /// slots; a job's wait plus compute is limited to `timeout`. Its gauges
+    /// carry the label `lane` (`small`, `study`: [`super::lane`]).
+    pub fn new(lane: &'static str, workers: usize, queue: usize, timeout: Duration) -> Self {
         let workers = workers.max(1);
-        metrics::gauge!("musculoplan_pool_workers").set(workers as f64);
-        metrics::gauge!("musculoplan_pool_queue_capacity").set(queue as f64);
+        metrics::gauge!("musculoplan_pool_workers", "lane" => lane).set(workers as f64);
+        metrics::gauge!("musculoplan_pool_queue_capacity", "lane" => lane).set(queue as f64);
         let inner = Arc::new(Inner {
+            lane,
             workers,
             queue,
             timeout,
@@ -260,7 +266,7 @@ mod tests {
 
     #[tokio::test]
     async fn runs_jobs_and_returns_their_values() {
-        let pool = Pool::new(2, 0, Duration::from_secs(60));
+        let pool = Pool::new("test", 2, 0, Duration::from_secs(60));
         let v = pool.run(1, || (1..=10).sum::<u32>()).await.unwrap();
         assert_eq!(v, 55);
         assert_eq!(pool.stats().busy, 0);
@@ -268,7 +274,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_full_pool_refuses_at_once_and_recovers() {
-        let pool = Pool::new(1, 0, Duration::from_secs(60));
+        let pool = Pool::new("test", 1, 0, Duration::from_secs(60));
         let (tx, job) = occupy(&pool).await;
         assert!(!pool.has_capacity());
         assert_eq!(
@@ -285,7 +291,7 @@ mod tests {
 
     #[tokio::test]
     async fn queued_jobs_wait_for_a_worker() {
-        let pool = Pool::new(1, 1, Duration::from_secs(60));
+        let pool = Pool::new("test", 1, 1, Duration::from_secs(60));
         let (tx, job) = occupy(&pool).await;
         let p = pool.clone();
         let waiting = tokio::spawn(async move { p.run(1, || 3).await });
@@ -313,7 +319,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_queued_job_times_out_and_is_uncounted() {
-        let pool = Pool::new(1, 1, Duration::from_millis(20));
+        let pool = Pool::new("test", 1, 1, Duration::from_millis(20));
         let (tx, job) = occupy(&pool).await;
         // The worker is held for longer than the limit: the queued job must time out.
         assert_eq!(
@@ -333,7 +339,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_panicking_job_is_an_error_and_frees_its_worker() {
-        let pool = Pool::new(1, 0, Duration::from_secs(60));
+        let pool = Pool::new("test", 1, 0, Duration::from_secs(60));
         let r: Result<(), _> = pool.run(1, || panic!("boom")).await;
         assert_eq!(r, Err(PoolError::Panicked));
         assert_eq!(pool.run(1, || 1).await, Ok(1));
@@ -341,7 +347,7 @@ mod tests {
 
     #[tokio::test]
     async fn weight_takes_several_workers() {
-        let pool = Pool::new(2, 0, Duration::from_secs(60));
+        let pool = Pool::new("test", 2, 0, Duration::from_secs(60));
         let (tx, job) = occupy(&pool).await;
         // One of two workers busy, no queue: a weight-2 job cannot be admitted.
         assert!(matches!(

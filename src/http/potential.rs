@@ -6,6 +6,7 @@ use musculoplan_api::{PlanRequest, PotentialGrid};
 use super::AppState;
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
+use super::lane::Work;
 use super::openapi::JsonBodyErrors;
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
@@ -32,7 +33,7 @@ pub async fn potential(
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Potential(&request))
         .run(1, move || {
             JsonBody::encode(&crate::planner::potential(&request)?)
         })

@@ -1,6 +1,7 @@
 //! The listeners: the service served on a TCP listener ([`run`]) or over
 //! TLS ([`run_tls`]) until a shutdown future resolves, with a graceful
-//! drain, and `musculoplan serve` ([`serve`]) putting flags, log, TLS and
+//! drain (a grace period still accepting, [`super::drain`], then in-flight
+//! requests finished), and `musculoplan serve` ([`serve`]) putting flags, log, TLS and
 //! motor bridge together.
 
 use std::future::Future;
@@ -13,8 +14,10 @@ use super::config::Config;
 use super::logging::init_tracing;
 use super::{AppState, app, metrics, tls};
 
-/// Run the service on `listener` until `shutdown` resolves, then stop
-/// accepting, let in-flight requests finish, and return.
+/// Run the service on `listener` until `shutdown` resolves; then drain:
+/// for the configured grace period keep accepting, with `/readyz` at 503
+/// `draining` and new work refused ([`super::drain`]), then stop accepting,
+/// let in-flight requests finish, and return.
 pub async fn run(
     listener: TcpListener,
     state: AppState,
@@ -56,7 +59,13 @@ where
         .with_graceful_shutdown(async move {
             shutdown.await;
             drain.start_draining();
-            tracing::info!("shutting down: finishing in-flight requests");
+            let grace = drain.config().drain_grace;
+            tracing::info!(
+                grace_ms = grace.as_millis() as u64,
+                "shutting down: /readyz answers 503 draining, new work is refused"
+            );
+            tokio::time::sleep(grace).await;
+            tracing::info!("closing the listener: finishing in-flight requests");
             // Bridge sessions are upgraded connections, which axum does not
             // wait for (axum#3003): abort their executions, send Close
             // frames and wait for them here.
@@ -89,6 +98,7 @@ pub async fn serve(
         addr = %listener.local_addr()?,
         tls = tls.is_some(),
         workers = config.workers,
+        study_workers = config.study_workers,
         queue = config.queue,
         timeout_ms = config.compute_timeout.as_millis() as u64,
         body_limit = config.body_limit,

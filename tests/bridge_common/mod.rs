@@ -63,7 +63,11 @@ impl Server {
         let addr = listener.local_addr().unwrap();
         let (tx, rx) = oneshot::channel::<()>();
         let state = musculoplan::http::AppState::with_bridge(
-            musculoplan::http::Config::default(),
+            musculoplan::http::Config {
+                // Stop at once: no bridge test probes the drain's grace.
+                drain_grace: std::time::Duration::ZERO,
+                ..musculoplan::http::Config::default()
+            },
             Some(hub.clone()),
         );
         let task = tokio::spawn(async move {

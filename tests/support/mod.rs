@@ -15,7 +15,7 @@ use tokio::task::JoinHandle;
 pub struct Server {
     /// `http://127.0.0.1:PORT`
     pub base: String,
-    /// Its state (tests occupy its pool to provoke 503/504 deterministically).
+    /// Its state (tests occupy its lanes to provoke 503/504 deterministically).
     pub state: AppState,
     shutdown: oneshot::Sender<()>,
     task: JoinHandle<std::io::Result<()>>,
@@ -74,11 +74,14 @@ pub fn client() -> reqwest::Client {
         .unwrap()
 }
 
-/// Config for tests: `workers` and `queue` as given, generous limits.
+/// Config for tests: `workers` in each lane and `queue` as given, generous
+/// limits, and no drain grace (a stopped server stops accepting at once).
 pub fn config(workers: usize, queue: usize) -> Config {
     Config {
         workers,
+        study_workers: workers,
         queue,
+        drain_grace: Duration::ZERO,
         ..Config::default()
     }
 }

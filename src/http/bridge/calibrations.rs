@@ -23,6 +23,7 @@ use crate::error::Error;
 use crate::http::AppState;
 use crate::http::error::ApiError;
 use crate::http::json::ApiJson;
+use crate::http::lane::Work;
 use crate::http::pool::{Pool, PoolError};
 
 /// Run a calibration on a rig: for each tension (given, or designed from
@@ -57,7 +58,7 @@ pub async fn create_calibration(
                 ..experiment.clone()
             };
             let design = state
-                .pool()
+                .pool_for(Work::Study)
                 .run(1, move || {
                     crate::calibration::design_experiment(&experiment)
                 })
@@ -73,7 +74,7 @@ pub async fn create_calibration(
         }
         (None, tensions) => (tensions.clone().unwrap_or_default(), "tensions"),
     };
-    let pool = state.pool().clone();
+    let pool = state.pool_for(Work::Study).clone();
     let fitter: Fitter = Box::new(move |fit| Box::pin(fit_on(pool, fit)));
     let raw = serde_json::to_string(&req).unwrap_or_default();
     let status = hub

@@ -19,6 +19,7 @@ use crate::error::{Error, ErrorCode};
 use crate::http::AppState;
 use crate::http::error::ApiError;
 use crate::http::json::ApiJson;
+use crate::http::lane::Work;
 use crate::tracking::TensionCommand;
 
 /// Default and largest page of `GET /v1/executions`.
@@ -81,7 +82,7 @@ pub async fn create_execution(
         (None, Some(plan), None) => {
             let plan = plan.clone();
             let resp = state
-                .pool()
+                .pool_for(Work::Plan(&plan))
                 .run(1, move || crate::planner::plan(&plan))
                 .await?
                 .map_err(|mut e| {
