@@ -59,9 +59,11 @@ paths:
       tags:
       - operations
       summary: |-
-        Readiness: 200 when a plan would be admitted now; 503 when the pool and
-        its queue are full or the server is shutting down, so that a load
-        balancer routes elsewhere.
+        Readiness: 200 when a small plan would be admitted now; 503 when the
+        small lane's workers and queue are full (`saturated`) or the server is
+        shutting down (`draining`), so that a load balancer routes elsewhere. A
+        full study lane alone leaves the server ready: the small lane still
+        answers at once, and a study is refused with its own 503.
       operationId: readyz
       responses:
         '200':
@@ -71,11 +73,17 @@ paths:
               schema:
                 $ref: '#/components/schemas/Readiness'
               example:
-                pool:
-                  busy: 0
-                  queue: 64
-                  queued: 0
-                  workers: 2
+                lanes:
+                  small:
+                    busy: 0
+                    queue: 64
+                    queued: 0
+                    workers: 3
+                  study:
+                    busy: 3
+                    queue: 64
+                    queued: 0
+                    workers: 3
                 status: ready
         '503':
           description: Saturated or draining
@@ -84,11 +92,17 @@ paths:
               schema:
                 $ref: '#/components/schemas/Readiness'
               example:
-                pool:
-                  busy: 1
-                  queue: 64
-                  queued: 0
-                  workers: 2
+                lanes:
+                  small:
+                    busy: 1
+                    queue: 64
+                    queued: 0
+                    workers: 3
+                  study:
+                    busy: 0
+                    queue: 64
+                    queued: 0
+                    workers: 3
                 status: draining
   /v1/batch:
     post:
@@ -2488,9 +2502,21 @@ paths:
         around it (seeded: the same seed gives the same plants), run each
         method's tension on each plant as `POST /v1/plan` with that `plant`
         would, and summarise final error, bulge, path error and settling time.
-        The study takes every worker of the pool at once (it computes its plants
-        in parallel), so a full pool answers 503 rather than stalling.
+        With `?figure=true` the response also carries the study's figure, drawn
+        from the same plants (one study, not two requests).
+        The study takes every worker of the study lane at once (it computes its
+        plants in parallel), so a full lane answers 503 rather than stalling;
+        plans on the small lane are not kept waiting.
       operationId: robustness
+      parameters:
+      - name: figure
+        in: query
+        description: |-
+          Also draw the study's figure (`POST /v1/plot/robustness`'s SVG)
+          from the same plants, in the response's `figure`.
+        required: false
+        schema:
+          type: boolean
       requestBody:
         description: A plan request with a `robustness` object (all of its fields have defaults); `plant` is not allowed (the study draws the plants).
         content:
@@ -2512,11 +2538,11 @@ paths:
         required: true
       responses:
         '200':
-          description: The study
+          description: The study (with `?figure=true`, and its figure)
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/RobustnessReport'
+                $ref: '#/components/schemas/StudyResponse'
         '400':
           description: Malformed JSON
           content:
@@ -4052,6 +4078,21 @@ components:
       description: How a command runs between its instants.
       enum:
       - linear
+    LaneStats:
+      type: object
+      description: Occupancy of both lanes, as `/readyz` reports it.
+      required:
+      - small
+      - study
+      properties:
+        small:
+          $ref: '#/components/schemas/PoolStats'
+          description: The small lane (plans, figures of one plan, coarse grids).
+        study:
+          $ref: '#/components/schemas/PoolStats'
+          description: |-
+            The study lane (studies, batches, experiments, calibrations, long
+            simulations, dense grids).
     LinkSpec:
       type: object
       description: One link (Table 1).
@@ -4860,17 +4901,22 @@ components:
           description: Row coordinates [m].
     Readiness:
       type: object
-      description: Readiness and the pool's occupancy.
+      description: Readiness and the occupancy of both compute lanes.
       required:
       - status
-      - pool
+      - lanes
       properties:
-        pool:
-          $ref: '#/components/schemas/PoolStats'
-          description: Occupancy of the compute pool.
+        lanes:
+          $ref: '#/components/schemas/LaneStats'
+          description: |-
+            Occupancy of each lane (`small`: plans, figures of one plan, coarse
+            grids; `study`: studies, batches, experiments, calibrations, long
+            simulations, dense grids).
         status:
           type: string
-          description: '`ready`, `saturated` (pool and queue full) or `draining` (shutting down).'
+          description: |-
+            `ready`, `saturated` (the small lane's workers and queue are full: a
+            new plan would be refused) or `draining` (shutting down).
     RegionSpec:
       type: object
       description: A task-space box.
@@ -5457,6 +5503,20 @@ components:
         stable:
           type: boolean
           description: Whether the goal is a strict local minimum of P.
+    StudyResponse:
+      allOf:
+      - $ref: '#/components/schemas/RobustnessReport'
+        description: The study, exactly as without `figure`.
+      - type: object
+        properties:
+          figure:
+            type:
+            - string
+            - 'null'
+            description: |-
+              With `?figure=true`: the figure of `POST /v1/plot/robustness` for the
+              same request (SVG 1.1), drawn from these plants.
+      description: The study, and with `?figure=true` its figure.
     Telemetry:
       type: object
       description: |-

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use musculoplan::http::Lane;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use support::{Server, client, config};
+use support::{Server, as_json, client, config};
 
 /// What a small plan may take beyond its own compute time while a study
 /// runs: CPU shared with the study, never a wait for it.
@@ -102,6 +102,7 @@ async fn small_plans_do_not_queue_behind_a_study_and_readyz_reports_the_lanes() 
     assert_eq!(ready["status"], "ready");
     assert_eq!(ready["lanes"]["study"]["busy"], 2, "{ready}");
     assert_eq!(ready["lanes"]["small"]["busy"], 0, "{ready}");
+    assert_eq!(ready["lanes"], as_json(&server.state.lanes().stats()));
     // A second study finds its lane full: refused at once, not queued.
     let r = client()
         .post(server.url("/v1/robustness"))
