@@ -4,12 +4,14 @@
 //! study is refused, and `/readyz` reports both lanes, answering 503 only
 //! when the small lane is full.
 
+#[path = "support/occupy.rs"]
+mod occupy;
 mod support;
 
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use musculoplan::http::Lane;
+use occupy::{occupy, wait_until};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -92,9 +94,7 @@ async fn small_plans_do_not_queue_behind_a_study_and_readyz_reports_the_lanes() 
         (r.status(), r.text().await.unwrap())
     });
     let study_lane = server.state.lane(Lane::Study).clone();
-    while study_lane.stats().busy != 2 {
-        tokio::time::sleep(Duration::from_millis(2)).await;
-    }
+    wait_until(|| study_lane.stats().busy == 2).await;
 
     // Ready: a small plan would be admitted; both lanes are reported.
     let (status, ready) = readyz(&server).await;
@@ -131,27 +131,12 @@ async fn small_plans_do_not_queue_behind_a_study_and_readyz_reports_the_lanes() 
     // Holding both small workers (queue 0) makes the server unready, and
     // says which lane is full.
     let small = server.state.lane(Lane::Small).clone();
-    let (tx, rx) = mpsc::channel::<()>();
-    let rx = std::sync::Arc::new(std::sync::Mutex::new(rx));
-    let held: Vec<_> = (0..2)
-        .map(|_| {
-            let (pool, rx) = (small.clone(), rx.clone());
-            tokio::spawn(async move {
-                pool.run(1, move || {
-                    let _ = rx.lock().map(|r| r.recv());
-                })
-                .await
-            })
-        })
-        .collect();
-    while small.stats().busy != 2 {
-        tokio::time::sleep(Duration::from_millis(2)).await;
-    }
+    let (release, held) = occupy(&small, 2).await;
     let (status, ready) = readyz(&server).await;
     assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{ready}");
     assert_eq!(ready["status"], "saturated");
     assert_eq!(ready["lanes"]["small"]["busy"], 2, "{ready}");
-    drop(tx);
+    drop(release);
     for job in held {
         job.await.unwrap().unwrap();
     }

@@ -2,55 +2,26 @@
 //! plans, 503 when the pool and queue are full, 504 past the compute limit,
 //! and a graceful shutdown that lets an in-flight request finish.
 //!
-//! Saturation is made deterministic by occupying the server's own pool
+//! Saturation is made deterministic by occupying the server's own lanes
 //! with a job that blocks until the test releases it; no assertion depends
 //! on how fast this machine is.
 
 #[path = "support/compare.rs"]
 mod compare;
+#[path = "support/occupy.rs"]
+mod occupy;
 mod support;
 
-use std::sync::mpsc;
 use std::time::Duration;
 
 use compare::{assert_same, without_timing};
-use musculoplan::http::{Config, Lane, Pool, PoolError};
+use musculoplan::http::{Config, Lane, PoolError};
 use musculoplan::planner;
 use musculoplan_api::{GridSpec, Method, PlanRequest, Simulate};
+use occupy::{occupy, wait_until};
 use reqwest::StatusCode;
 use serde_json::Value;
 use support::{Server, as_json, client, config};
-use tokio::task::JoinHandle;
-
-/// Hold `n` workers of `pool` until the returned sender is dropped.
-async fn occupy(
-    pool: &Pool,
-    n: usize,
-) -> (mpsc::Sender<()>, Vec<JoinHandle<Result<(), PoolError>>>) {
-    let (tx, rx) = mpsc::channel::<()>();
-    let rx = std::sync::Arc::new(std::sync::Mutex::new(rx));
-    let before = pool.stats().busy;
-    let jobs = (0..n)
-        .map(|_| {
-            let (pool, rx) = (pool.clone(), rx.clone());
-            tokio::spawn(async move {
-                pool.run(1, move || {
-                    // Each job waits for its own release message (or the sender's drop).
-                    let _ = rx.lock().map(|r| r.recv());
-                })
-                .await
-            })
-        })
-        .collect();
-    wait_until(|| pool.stats().busy == before + n).await;
-    (tx, jobs)
-}
-
-async fn wait_until(mut cond: impl FnMut() -> bool) {
-    while !cond() {
-        tokio::time::sleep(Duration::from_millis(2)).await;
-    }
-}
 
 fn plan_request(goal: [f64; 2]) -> PlanRequest {
     let mut r = PlanRequest::new([-0.2, 0.3], goal);
