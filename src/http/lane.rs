@@ -20,8 +20,9 @@ use super::pool::{Pool, PoolStats};
 /// default simulation (5 s sampled every 1 ms by Dormand–Prince, docs/model.md
 /// §14) is 5,000 output samples; 20,000 allows a 20 s horizon at the
 /// default sampling, or 2 s of fixed-step RK4 (0.1 ms steps). On the
-/// benchmark machine of docs/benchmarks.md such a plan computes in tens of
-/// milliseconds: anything beyond is a study-sized job.
+/// benchmark machine of docs/benchmarks.md (release build) a 20 s plan
+/// answers in 14–21 ms and the default one in 7–13 ms, response included:
+/// anything beyond is a study-sized job.
 pub const SMALL_STEPS: u64 = 20_000;
 
 /// Most command instants (`arrival_time / command_dt`, one tracking QP
