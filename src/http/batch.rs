@@ -13,6 +13,7 @@ use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::ApiJson;
+use super::lane::Work;
 use crate::error::{Error, ErrorCode};
 
 /// Most plan requests one batch may hold.
@@ -93,7 +94,7 @@ pub async fn batch(
     }
     // The batch is spread over the cores: it occupies up to `n` workers.
     let parts = state
-        .pool()
+        .pool_for(Work::Study)
         .run(n, move || plan_and_encode(&batch.requests))
         .await?
         .map_err(ApiError::internal)?;

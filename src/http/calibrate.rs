@@ -11,6 +11,7 @@ use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
+use super::lane::Work;
 
 /// Fit the 24 attachment coordinates of `arm` so that every measured pose
 /// is a rest pose of its tension (the torque balance of Eq. 12, whitened by
@@ -51,7 +52,7 @@ pub async fn calibrate(
     ApiJson(request): ApiJson<CalibrateRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Study)
         .run(1, move || {
             JsonBody::encode(&crate::calibration::calibrate(&request)?)
         })
@@ -82,7 +83,7 @@ pub async fn experiment(
     ApiJson(request): ApiJson<ExperimentRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Study)
         .run(1, move || {
             JsonBody::encode(&crate::calibration::design_experiment(&request)?)
         })

@@ -7,6 +7,7 @@ use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
+use super::lane::Work;
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
 /// (Eqs. 10–14) and, for `method: shaped`, shapes the path towards the
@@ -38,7 +39,7 @@ pub async fn plan(
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Plan(&request))
         .run(1, move || {
             JsonBody::encode(&crate::planner::plan(&request)?)
         })

@@ -7,6 +7,7 @@ use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
+use super::lane::Work;
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
 /// `θ = IK(x, y)`; unreachable cells are `null`. The request is a plan
@@ -32,7 +33,7 @@ pub async fn potential(
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
     state
-        .pool()
+        .pool_for(Work::Potential(&request))
         .run(1, move || {
             JsonBody::encode(&crate::planner::potential(&request)?)
         })

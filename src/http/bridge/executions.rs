@@ -19,6 +19,7 @@ use crate::http::AppState;
 use crate::http::error::ApiError;
 use crate::http::error_catalogue::{ExecutionErrors, ListErrors, LookupErrors};
 use crate::http::json::ApiJson;
+use crate::http::lane::Work;
 use crate::tracking::TensionCommand;
 
 /// Run a tension command on a rig: ramp from the rig's current set-point,
@@ -51,7 +52,7 @@ pub async fn create_execution(
         (None, Some(plan), None) => {
             let plan = plan.clone();
             let resp = state
-                .pool()
+                .pool_for(Work::Plan(&plan))
                 .run(1, move || crate::planner::plan(&plan))
                 .await?
                 .map_err(|mut e| {
