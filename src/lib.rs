@@ -24,7 +24,9 @@
 //!   (request → response, validation naming the field), [`robustness`]
 //!   (the Monte Carlo study over random plants), [`calibration`] (the
 //!   arrangement fitted to measured rest poses), [`scenarios`] (the
-//!   paper's presets) and [`error`] (model errors with structured fields, and
+//!   paper's presets), [`cancel`] (the token every long loop checks),
+//!   [`cost`] (a request's predicted work, in integrator steps) and
+//!   [`error`] (model errors with structured fields, and
 //!   the one client-facing error with its wire code). They are re-exported
 //!   here under the same names;
 //! - `musculoplan` (this crate, `src/`): the service around them.
@@ -53,7 +55,7 @@
 #![warn(missing_docs)]
 
 pub use musculoplan_core::{
-    arm, calibration, equilibrium, error, internal_force, muscles, optimizer, path_metrics,
+    arm, calibration, cancel, cost, equilibrium, error, internal_force, muscles, optimizer, path_metrics,
     planner, potential, robustness, scenarios, simulation, tracking, trajectory,
 };
 

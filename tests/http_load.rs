@@ -34,7 +34,7 @@ async fn occupy(
         .map(|_| {
             let (pool, rx) = (pool.clone(), rx.clone());
             tokio::spawn(async move {
-                pool.run(1, move || {
+                pool.run(1, move |_| {
                     // Each job waits for its own release message (or the sender's drop).
                     let _ = rx.lock().map(|r| r.recv());
                 })

@@ -345,7 +345,7 @@ async fn occupy_one_worker(
     let (tx, rx) = mpsc::channel::<()>();
     let pool = server.state.pool().clone();
     let job = tokio::spawn(async move {
-        pool.run(1, move || {
+        pool.run(1, move |_| {
             let _ = rx.recv();
         })
         .await

@@ -236,6 +236,18 @@ impl Error {
         Error::field(code, field, err.to_string())
     }
 
+    /// A cancelled computation (see [`crate::cancel`]): the class of one
+    /// that ran out of time (`timeout`), with no field — the request was
+    /// valid, it was just no longer waited for. A plain function, not a
+    /// `From`, so that `?` on an `Error` never needs its source spelled out.
+    pub fn cancelled(e: crate::cancel::Cancelled) -> Self {
+        Error {
+            code: ErrorCode::Timeout,
+            field: None,
+            message: e.to_string(),
+        }
+    }
+
     /// Appends a hint on what to change to the message.
     pub fn with_hint(mut self, hint: &str) -> Self {
         self.message = format!("{} ({hint})", self.message);

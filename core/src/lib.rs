@@ -35,6 +35,10 @@
 //! - [`calibration`]: the arrangement fitted to measured rest poses, and the
 //!   choice of tensions to measure them with.
 //!
+//! [`cancel`] is the token every long loop checks, so that a computation
+//! nobody waits for stops; [`cost`] predicts a request's work, in integrator
+//! steps, before it runs.
+//!
 //! [`planner`] is the request → response pipeline (validation naming the
 //! request field, the method's tension, the tracking command, the
 //! simulation report, each in a file of its own); [`robustness`] runs a
@@ -52,6 +56,8 @@
 
 pub mod arm;
 pub mod calibration;
+pub mod cancel;
+pub mod cost;
 pub mod equilibrium;
 pub mod error;
 pub mod internal_force;

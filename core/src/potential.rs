@@ -6,6 +6,7 @@
 use nalgebra::{Matrix2, Vector2, Vector6};
 
 use crate::arm::{Arm, ElbowBranch};
+use crate::cancel::{Cancelled, checkpoint};
 use crate::muscles::Arrangement;
 
 /// Largest grid the service evaluates (cells).
@@ -75,17 +76,26 @@ impl<'a> PotentialField<'a> {
 
     /// `P` over a task-space grid: row `r` is `y[r]`, column `c` is `x[c]`;
     /// `None` where the point cannot be reached on `branch` (docs/model.md §8).
-    pub fn grid(&self, xs: &[f64], ys: &[f64], branch: ElbowBranch) -> Vec<Vec<Option<f64>>> {
+    /// The computation's [`Cancel`](crate::cancel::Cancel) token is checked
+    /// once per row.
+    pub fn grid(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        branch: ElbowBranch,
+    ) -> Result<Vec<Vec<Option<f64>>>, Cancelled> {
         ys.iter()
             .map(|&y| {
-                xs.iter()
+                checkpoint()?;
+                Ok(xs
+                    .iter()
                     .map(|&x| {
                         self.arm
                             .inverse(&Vector2::new(x, y), branch)
                             .ok()
                             .map(|th| self.at(&th))
                     })
-                    .collect()
+                    .collect())
             })
             .collect()
     }
@@ -213,7 +223,7 @@ mod tests {
         let p = PotentialField::new(&arm, &mus, &th, v);
         let xs = linspace(-0.6, 0.6, 13);
         let ys = linspace(0.0, 0.5, 6);
-        let g = p.grid(&xs, &ys, ElbowBranch::Positive);
+        let g = p.grid(&xs, &ys, ElbowBranch::Positive).unwrap();
         assert_eq!(g.len(), 6);
         assert!(g.iter().all(|row| row.len() == 13));
         assert_eq!(g[0][0], None); // (−0.6, 0) is out of reach

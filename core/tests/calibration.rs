@@ -333,7 +333,7 @@ fn the_design_beats_random_tensions_of_the_same_count() {
         let design = experiment::design(&model, &opts).unwrap();
         // Random tensions: the first 24 candidates of the same seeded pool,
         // a uniform draw from it.
-        let pool = experiment::candidates(&model, &opts);
+        let pool = experiment::candidates(&model, &opts).unwrap();
         assert_eq!(pool.len(), 2000);
         let picked = &pool[..24];
         let std_random = experiment::predicted_std(&model, picked, opts.noise, PRIOR_SIGMA);

@@ -26,6 +26,13 @@ pub struct ServeArgs {
     #[arg(long = "timeout-ms", env = "MUSCULOPLAN_TIMEOUT_MS", default_value_t = 30_000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub timeout_ms: u64,
+    /// Largest predicted cost of one request, in integrator steps (422
+    /// beyond it, before any work; docs/model.md §23). The default admits
+    /// the largest study the study limits allow (5.0e8 steps).
+    #[arg(long = "max-cost", env = "MUSCULOPLAN_MAX_COST",
+          default_value_t = crate::cost::DEFAULT_MAX_COST,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_cost: u64,
     /// Largest accepted request body (413 beyond it), in bytes.
     #[arg(long, env = "MUSCULOPLAN_BODY_LIMIT", default_value_t = Config::DEFAULT_BODY_LIMIT)]
     pub body_limit: usize,
@@ -174,6 +181,7 @@ impl From<&ServeArgs> for Config {
             queue: args.queue,
             compute_timeout: Duration::from_millis(args.timeout_ms),
             body_limit: args.body_limit,
+            max_cost: args.max_cost,
         }
     }
 }
@@ -196,6 +204,7 @@ mod tests {
         assert_eq!(c.queue, Config::DEFAULT_QUEUE);
         assert_eq!(c.compute_timeout, Duration::from_secs(30));
         assert_eq!(c.workers, default_workers());
+        assert_eq!(c.max_cost, crate::cost::DEFAULT_MAX_COST);
         let cli = Cli::try_parse_from([
             "x",
             "--listen",
@@ -208,6 +217,8 @@ mod tests {
             "250",
             "--body-limit",
             "4096",
+            "--max-cost",
+            "1000000",
             "--log-format",
             "json",
         ])
@@ -219,7 +230,8 @@ mod tests {
                 workers: 3,
                 queue: 0,
                 compute_timeout: Duration::from_millis(250),
-                body_limit: 4096
+                body_limit: 4096,
+                max_cost: 1_000_000,
             }
         );
         assert_eq!(cli.serve.log_format, LogFormat::Json);

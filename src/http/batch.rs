@@ -9,10 +9,11 @@ pub use musculoplan_api::batch::{BatchRequest, BatchResponse, BatchResult};
 use musculoplan_api::{PlanRequest, PlanResponse};
 use rayon::prelude::*;
 
-use super::AppState;
+use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::ApiJson;
 use super::openapi::JsonBodyErrors;
+use crate::cancel::{Cancel, Cancelled, checkpoint};
 use crate::error::{Error, ErrorCode};
 
 /// Most plan requests one batch may hold.
@@ -26,20 +27,42 @@ fn result_of(r: Result<PlanResponse, Error>) -> BatchResult {
     }
 }
 
+/// Why a batch has no encoded results.
+#[derive(Debug, thiserror::Error)]
+pub enum Encoded {
+    /// The computation's token was set (each item checks it first, and its
+    /// plan at every long loop).
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+    /// A result did not encode (a bug).
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
 /// Plans every request on rayon's pool and encodes each result right after
 /// it is planned, on the same thread: `parts[i]` is
-/// `serde_json::to_vec(&BatchResult)` of request `i`.
+/// `serde_json::to_vec(&BatchResult)` of request `i`. Each item runs under
+/// the caller's [`Cancel`] token.
 ///
 /// Why not plan, then let axum's `Json` encode: the nine paper presets with
 /// their default 5 s simulations answer about 4 MB of JSON, and encoding it on
 /// one async thread took as long as planning on all cores
 /// (docs/benchmarks.md). Encoding here spreads it over the cores and keeps
 /// this CPU work inside the worker pool's accounting.
-pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<Vec<u8>>, serde_json::Error> {
-    requests
+pub fn plan_and_encode(requests: &[PlanRequest]) -> Result<Vec<Vec<u8>>, Encoded> {
+    let cancel = Cancel::current();
+    let parts = requests
         .par_iter()
-        .map(|r| serde_json::to_vec(&result_of(crate::planner::plan(r))))
-        .collect()
+        .map(|r| {
+            cancel.scope(|| {
+                checkpoint()?;
+                Ok(serde_json::to_vec(&result_of(crate::planner::plan(r)))?)
+            })
+        })
+        .collect::<Result<Vec<_>, Encoded>>()?;
+    // A plan cancelled midway reads as its error slot: the batch is void.
+    checkpoint()?;
+    Ok(parts)
 }
 
 /// The body `{"results":[p0,p1,…]}` as chunks around the encoded results
@@ -92,11 +115,15 @@ pub async fn batch(
         .into());
     }
     // The batch is spread over the cores: it occupies up to `n` workers.
-    let parts = state
-        .pool()
-        .run(n, move || plan_and_encode(&batch.requests))
-        .await?
-        .map_err(ApiError::internal)?;
+    let cost = crate::cost::batch(&batch.requests);
+    let parts = budget::run(&state, state.pool(), n, cost, move |_| {
+        plan_and_encode(&batch.requests)
+    })
+    .await?
+    .map_err(|e| match e {
+        Encoded::Cancelled(c) => ApiError::from(Error::cancelled(c)),
+        Encoded::Json(e) => ApiError::internal(e),
+    })?;
     let chunks = body_chunks(parts);
     let length: usize = chunks.iter().map(Bytes::len).sum();
     let stream =

@@ -7,7 +7,7 @@ use musculoplan_api::calibration::{
     CalibrateRequest, CalibrateResponse, ExperimentRequest, ExperimentResponse,
 };
 
-use super::AppState;
+use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
@@ -48,12 +48,11 @@ pub async fn calibrate(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<CalibrateRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool()
-        .run(1, move || {
-            JsonBody::encode(&crate::calibration::calibrate(&request)?)
-        })
-        .await?
+    let cost = crate::cost::calibrate(&request);
+    budget::run(&state, state.pool(), 1, cost, move |_| {
+        JsonBody::encode(&crate::calibration::calibrate(&request)?)
+    })
+    .await?
 }
 
 /// Choose `count` tensions whose rest poses on `arm` (reachable in
@@ -79,10 +78,9 @@ pub async fn experiment(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<ExperimentRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool()
-        .run(1, move || {
-            JsonBody::encode(&crate::calibration::design_experiment(&request)?)
-        })
-        .await?
+    let cost = crate::cost::experiment(&request);
+    budget::run(&state, state.pool(), 1, cost, move |_| {
+        JsonBody::encode(&crate::calibration::design_experiment(&request)?)
+    })
+    .await?
 }

@@ -1,5 +1,5 @@
 //! The service's limits ([`Config`]): compute workers, queue, compute
-//! time limit and body size, whatever set them (the `serve` flags of
+//! time limit, body size and cost bound, whatever set them (the `serve` flags of
 //! [`super::args`], or a test).
 
 use std::num::NonZeroUsize;
@@ -16,6 +16,10 @@ pub struct Config {
     pub compute_timeout: Duration,
     /// Largest request body, in bytes.
     pub body_limit: usize,
+    /// Largest predicted cost of one request, in integrator steps (the
+    /// cost model of docs/model.md §23): a request over it is refused
+    /// (422) before it runs.
+    pub max_cost: u64,
 }
 
 impl Config {
@@ -32,6 +36,7 @@ impl Default for Config {
             queue: Self::DEFAULT_QUEUE,
             compute_timeout: Duration::from_secs(30),
             body_limit: Self::DEFAULT_BODY_LIMIT,
+            max_cost: crate::cost::DEFAULT_MAX_COST,
         }
     }
 }

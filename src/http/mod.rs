@@ -11,7 +11,9 @@
 //!   field path, never axum's plain-text rejections);
 //! - [`pool`]: the bounded blocking worker pool — CPU work never runs on the
 //!   async runtime; a full queue answers 503 with `Retry-After`, a slow
-//!   computation 504;
+//!   computation 504 and is cancelled;
+//! - [`budget`]: the cost bound in front of it (422 over `--max-cost`) and
+//!   the 504 that says what the request cost;
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
 //! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
@@ -26,6 +28,7 @@
 pub mod args;
 pub mod batch;
 pub mod bridge;
+pub mod budget;
 pub mod calibrate;
 pub mod config;
 pub mod error;

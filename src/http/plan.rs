@@ -3,7 +3,7 @@
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PlanResponse};
 
-use super::AppState;
+use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
@@ -37,10 +37,9 @@ pub async fn plan(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool()
-        .run(1, move || {
-            JsonBody::encode(&crate::planner::plan(&request)?)
-        })
-        .await?
+    let cost = crate::cost::plan(&request);
+    budget::run(&state, state.pool(), 1, cost, move |_| {
+        JsonBody::encode(&crate::planner::plan(&request)?)
+    })
+    .await?
 }

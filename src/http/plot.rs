@@ -6,7 +6,7 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use musculoplan_api::PlanRequest;
 
-use super::AppState;
+use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::ApiJson;
 use super::openapi::{JsonBodyErrors, UnknownPlotKind};
@@ -64,11 +64,12 @@ pub async fn plot(
         PlotKind::Robustness => usize::MAX,
         _ => 1,
     };
-    let figure = state
-        .pool()
-        .run(weight, move || plot::render(kind, &request))
-        .await?
-        .map_err(|e| match e.code {
+    let cost = plot::cost(kind, &request);
+    let figure = budget::run(&state, state.pool(), weight, cost, move |_| {
+        plot::render(kind, &request)
+    })
+    .await?
+    .map_err(|e| match e.code {
             // A drawing fault is ours: log it, do not send internals.
             ErrorCode::Internal => ApiError::internal(e),
             _ => ApiError(e),

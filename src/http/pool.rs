@@ -11,16 +11,21 @@
 //!   job that finds no permit is refused at once (503 + `Retry-After`)
 //!   instead of queueing without bound.
 //!
-//! Both permits move into the blocking closure, so they are released when
-//! the computation really ends — not when its request times out (504) or
-//! its client goes away. A timed-out job keeps its worker busy until it
-//! finishes (the numerics cannot be interrupted); new requests see that as
-//! back-pressure rather than piling more work onto busy cores.
+//! Every job gets its own [`Cancel`] token and runs inside its scope, so
+//! every long loop of the numerics checks it (`musculoplan_core::cancel`).
+//! The pool sets it when the limit passes (the request answers 504 at
+//! once) and when the awaiting future is dropped (the client went away), so
+//! an abandoned computation stops within one unit of work — an integrator
+//! step, a plant, a potential row — instead of holding a worker until it
+//! would have finished. Both permits move into the blocking closure, so
+//! they are released when the computation really returns, never earlier:
+//! the cores stay accounted for while a cancelled job unwinds.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
+use musculoplan_core::cancel::Cancel;
 use serde::Serialize;
 use tokio::sync::Semaphore;
 use utoipa::ToSchema;
@@ -141,6 +146,16 @@ impl Inner {
     }
 }
 
+/// Sets a job's token when dropped: when `run` returns, and when its future
+/// is dropped at an await point (the client disconnected).
+struct CancelOnDrop(Cancel);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
+}
+
 impl Pool {
     /// A pool of `workers` (at least 1) compute slots and `queue` waiting
     /// slots; a job's wait plus compute is limited to `timeout`.
@@ -176,20 +191,25 @@ impl Pool {
         self.inner.admitted.available_permits() > 0
     }
 
-    /// Run `job` on a blocking thread once a worker is free. `weight` is
-    /// the number of workers the job occupies (clamped to `1..=workers`):
-    /// a batch that computes its plans in parallel takes several.
+    /// Run `job` on a blocking thread once a worker is free, inside the
+    /// scope of its own [`Cancel`] token, which it is also handed (a
+    /// parallel loop scopes each item in it). `weight` is the number of
+    /// workers the job occupies (clamped to `1..=workers`): a batch that
+    /// computes its plans in parallel takes several.
     ///
     /// Errors: [`PoolError::Overloaded`] at once when the job cannot even
     /// queue; [`PoolError::Timeout`] when waiting plus computing exceeds the
-    /// limit (the job still runs to completion, holding its worker);
-    /// [`PoolError::Panicked`] if the job panicked.
+    /// limit (the token is set: the job stops at its next checkpoint and
+    /// holds its worker until then); [`PoolError::Panicked`] if the job
+    /// panicked. Dropping the returned future sets the token too.
     pub async fn run<T, F>(&self, weight: usize, job: F) -> Result<T, PoolError>
     where
         T: Send + 'static,
-        F: FnOnce() -> T + Send + 'static,
+        F: FnOnce(&Cancel) -> T + Send + 'static,
     {
         let inner = &self.inner;
+        let cancel = Cancel::new();
+        let _cancel_on_drop = CancelOnDrop(cancel.clone());
         let weight = weight.clamp(1, inner.workers) as u32;
         let admitted = match inner.admitted.clone().try_acquire_many_owned(weight) {
             Ok(permit) => permit,
@@ -211,9 +231,10 @@ impl Pool {
                 .map_err(|_| PoolError::Panicked)?; // never closed
             drop(queued);
             let busy = Held::new(inner, Slot::Busy, weight as usize);
+            let token = cancel.clone();
             let handle = tokio::task::spawn_blocking(move || {
                 let _held = (admitted, running, busy);
-                job()
+                token.scope(|| job(&token))
             });
             handle.await.map_err(|e| {
                 tracing::error!(error = %e, "compute job failed");
@@ -223,6 +244,7 @@ impl Pool {
         match tokio::time::timeout(inner.timeout, work).await {
             Ok(result) => result,
             Err(_) => {
+                cancel.cancel();
                 metrics::counter!("musculoplan_pool_timeouts_total").increment(1);
                 Err(PoolError::Timeout {
                     limit_ms: inner.timeout.as_millis(),
@@ -247,7 +269,7 @@ mod tests {
         let (tx, rx) = mpsc::channel::<()>();
         let p = pool.clone();
         let job = tokio::spawn(async move {
-            p.run(1, move || {
+            p.run(1, move |_| {
                 let _ = rx.recv();
             })
             .await
@@ -261,7 +283,7 @@ mod tests {
     #[tokio::test]
     async fn runs_jobs_and_returns_their_values() {
         let pool = Pool::new(2, 0, Duration::from_secs(60));
-        let v = pool.run(1, || (1..=10).sum::<u32>()).await.unwrap();
+        let v = pool.run(1, |_| (1..=10).sum::<u32>()).await.unwrap();
         assert_eq!(v, 55);
         assert_eq!(pool.stats().busy, 0);
     }
@@ -272,7 +294,7 @@ mod tests {
         let (tx, job) = occupy(&pool).await;
         assert!(!pool.has_capacity());
         assert_eq!(
-            pool.run(1, || ()).await,
+            pool.run(1, |_| ()).await,
             Err(PoolError::Overloaded {
                 workers: 1,
                 queue: 0
@@ -280,7 +302,7 @@ mod tests {
         );
         tx.send(()).unwrap();
         job.await.unwrap().unwrap();
-        assert_eq!(pool.run(1, || 7).await, Ok(7));
+        assert_eq!(pool.run(1, |_| 7).await, Ok(7));
     }
 
     #[tokio::test]
@@ -288,13 +310,13 @@ mod tests {
         let pool = Pool::new(1, 1, Duration::from_secs(60));
         let (tx, job) = occupy(&pool).await;
         let p = pool.clone();
-        let waiting = tokio::spawn(async move { p.run(1, || 3).await });
+        let waiting = tokio::spawn(async move { p.run(1, |_| 3).await });
         while pool.stats().queued == 0 {
             tokio::task::yield_now().await;
         }
         // Queue (1) and worker (1) full: a third job is refused.
         assert!(matches!(
-            pool.run(1, || 0).await,
+            pool.run(1, |_| 0).await,
             Err(PoolError::Overloaded { .. })
         ));
         tx.send(()).unwrap();
@@ -317,7 +339,7 @@ mod tests {
         let (tx, job) = occupy(&pool).await;
         // The worker is held for longer than the limit: the queued job must time out.
         assert_eq!(
-            pool.run(1, || ()).await,
+            pool.run(1, |_| ()).await,
             Err(PoolError::Timeout { limit_ms: 20 })
         );
         assert_eq!(pool.stats().queued, 0);
@@ -331,12 +353,57 @@ mod tests {
         assert!(pool.has_capacity());
     }
 
+    /// Wait until no worker is busy; bounded so that a job that ignores its
+    /// token fails the test instead of hanging it.
+    async fn until_idle(pool: &Pool) {
+        let deadline = std::time::Instant::now() + Duration::from_secs(5);
+        while pool.stats().busy != 0 {
+            assert!(std::time::Instant::now() < deadline, "the job still runs");
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+    }
+
+    #[tokio::test]
+    async fn a_timed_out_job_is_cancelled_and_frees_its_worker() {
+        let pool = Pool::new(1, 0, Duration::from_millis(20));
+        // Without cancellation this job would never end.
+        let r = pool
+            .run(1, |_| {
+                while musculoplan_core::cancel::checkpoint().is_ok() {
+                    std::thread::yield_now();
+                }
+            })
+            .await;
+        assert_eq!(r, Err(PoolError::Timeout { limit_ms: 20 }));
+        until_idle(&pool).await;
+        assert_eq!(pool.run(1, |_| 4).await, Ok(4));
+    }
+
+    #[tokio::test]
+    async fn dropping_the_request_cancels_its_job() {
+        let pool = Pool::new(1, 0, Duration::from_secs(60));
+        let p = pool.clone();
+        let request = tokio::spawn(async move {
+            p.run(1, |cancel| {
+                while !cancel.is_cancelled() {
+                    std::thread::yield_now();
+                }
+            })
+            .await
+        });
+        while pool.stats().busy == 0 {
+            tokio::task::yield_now().await;
+        }
+        request.abort();
+        until_idle(&pool).await;
+    }
+
     #[tokio::test]
     async fn a_panicking_job_is_an_error_and_frees_its_worker() {
         let pool = Pool::new(1, 0, Duration::from_secs(60));
-        let r: Result<(), _> = pool.run(1, || panic!("boom")).await;
+        let r: Result<(), _> = pool.run(1, |_| panic!("boom")).await;
         assert_eq!(r, Err(PoolError::Panicked));
-        assert_eq!(pool.run(1, || 1).await, Ok(1));
+        assert_eq!(pool.run(1, |_| 1).await, Ok(1));
     }
 
     #[tokio::test]
@@ -345,11 +412,11 @@ mod tests {
         let (tx, job) = occupy(&pool).await;
         // One of two workers busy, no queue: a weight-2 job cannot be admitted.
         assert!(matches!(
-            pool.run(2, || ()).await,
+            pool.run(2, |_| ()).await,
             Err(PoolError::Overloaded { .. })
         ));
         tx.send(()).unwrap();
         job.await.unwrap().unwrap();
-        assert_eq!(pool.run(5, || 2).await, Ok(2)); // clamped to 2
+        assert_eq!(pool.run(5, |_| 2).await, Ok(2)); // clamped to 2
     }
 }

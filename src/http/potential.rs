@@ -3,7 +3,7 @@
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PotentialGrid};
 
-use super::AppState;
+use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
@@ -31,10 +31,9 @@ pub async fn potential(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool()
-        .run(1, move || {
-            JsonBody::encode(&crate::planner::potential(&request)?)
-        })
-        .await?
+    let cost = crate::cost::plan(&request);
+    budget::run(&state, state.pool(), 1, cost, move |_| {
+        JsonBody::encode(&crate::planner::potential(&request)?)
+    })
+    .await?
 }

@@ -5,7 +5,7 @@ use axum::extract::State;
 use musculoplan_api::PlanRequest;
 use musculoplan_api::robustness::RobustnessReport;
 
-use super::AppState;
+use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
@@ -35,10 +35,9 @@ pub async fn robustness(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool()
-        .run(usize::MAX, move || {
-            JsonBody::encode(&crate::robustness::study(&request)?)
-        })
-        .await?
+    let cost = crate::cost::study(&request);
+    budget::run(&state, state.pool(), usize::MAX, cost, move |_| {
+        JsonBody::encode(&crate::robustness::study(&request)?)
+    })
+    .await?
 }

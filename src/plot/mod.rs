@@ -267,6 +267,45 @@ const METHODS: [Method; 3] = [Method::Shaped, Method::Conventional, Method::Trac
 /// figure stays a few hundred kilobytes at most.
 pub const MAX_PLOT_GRID: u32 = 120;
 
+/// `req` as a figure of `kind` plans it with each method: a simulation for
+/// the paths and time series (even if the request turned it off), none for
+/// the tensions, and a potential grid (the request's, capped at
+/// [`MAX_PLOT_GRID`] points per axis, or [`default_grid`]) for the potential.
+fn planned_request(kind: PlotKind, req: &PlanRequest) -> PlanRequest {
+    let mut base = req.clone();
+    base.simulate = match (kind, req.simulate) {
+        (PlotKind::Tension, _) => Some(Simulate::Enabled(false)),
+        (_, Some(Simulate::Enabled(false))) => Some(Simulate::Enabled(true)),
+        (_, s) => s,
+    };
+    base.potential = match kind {
+        PlotKind::Potential => Some(match req.potential {
+            Some(g) => GridSpec {
+                resolution: g.resolution.map(|n| n.min(MAX_PLOT_GRID)),
+                ..g
+            },
+            None => default_grid(req.start, req.goal),
+        }),
+        _ => None,
+    };
+    base
+}
+
+/// The predicted cost of figure `kind` of `req` (docs/model.md §23): the
+/// study for `robustness`, else one plan per method as [`render`] plans
+/// them.
+pub fn cost(kind: PlotKind, req: &PlanRequest) -> crate::cost::Cost {
+    if kind == PlotKind::Robustness {
+        return crate::cost::study(req);
+    }
+    let base = planned_request(kind, req);
+    let plans: Vec<PlanRequest> = METHODS
+        .iter()
+        .map(|&m| planner::for_method(&base, m))
+        .collect();
+    crate::cost::comparison(&plans)
+}
+
 /// Grid points along the longer side of the default potential grid.
 const DEFAULT_GRID_POINTS: u32 = 80;
 
@@ -278,22 +317,7 @@ impl Comparison {
     /// the potential. The robustness figure draws a study, not a
     /// comparison ([`render`]); for it this plans as for the paths.
     pub fn plan(kind: PlotKind, req: &PlanRequest) -> Result<Self, Error> {
-        let mut base = req.clone();
-        base.simulate = match (kind, req.simulate) {
-            (PlotKind::Tension, _) => Some(Simulate::Enabled(false)),
-            (_, Some(Simulate::Enabled(false))) => Some(Simulate::Enabled(true)),
-            (_, s) => s,
-        };
-        base.potential = match kind {
-            PlotKind::Potential => Some(match req.potential {
-                Some(g) => GridSpec {
-                    resolution: g.resolution.map(|n| n.min(MAX_PLOT_GRID)),
-                    ..g
-                },
-                None => default_grid(req.start, req.goal),
-            }),
-            _ => None,
-        };
+        let base = planned_request(kind, req);
         let model = Model::from_spec(req.arm.as_ref())?;
         let run = |method: Method| planner::plan(&planner::for_method(&base, method));
         // The requested method must plan; the others are only comparisons,
@@ -314,6 +338,9 @@ impl Comparison {
                 Err(e) => omitted.push((method, e)),
             }
         }
+        // A comparison cancelled midway reads as omitted methods: the
+        // figure is void.
+        crate::cancel::checkpoint().map_err(Error::cancelled)?;
         let [shaped, conventional, tracking] = planned;
         Ok(Comparison {
             request: req.clone(),

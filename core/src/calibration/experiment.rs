@@ -16,6 +16,7 @@ use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
 use super::CalibrationError;
 use super::information::{posterior_std, stack};
 use super::residual::{Balance, PoseNoise};
+use crate::cancel::{Cancelled, checkpoint};
 use crate::equilibrium::{least_eigenvalue, stiffness};
 use crate::internal_force::NullSpace;
 use crate::muscles::{ATTACHMENT_COORDINATES, Coordinates};
@@ -102,8 +103,9 @@ pub struct Design {
 
 /// Up to `options.candidates` valid candidates, in draw order; each draw
 /// takes eight uniforms (goal x, y, then `k_1..k_6`) from SplitMix64 seeded
-/// with `options.seed`, so the same options give the same candidates.
-pub fn candidates(model: &Model, options: &DesignOptions) -> Vec<Candidate> {
+/// with `options.seed`, so the same options give the same candidates. The
+/// computation's token is checked once per draw.
+pub fn candidates(model: &Model, options: &DesignOptions) -> Result<Vec<Candidate>, Cancelled> {
     let mut rng = Rng::new(options.seed);
     let lerp = |[lo, hi]: [f64; 2], u: f64| lo + (hi - lo) * u;
     let mut out = Vec::with_capacity(options.candidates);
@@ -111,6 +113,7 @@ pub fn candidates(model: &Model, options: &DesignOptions) -> Vec<Candidate> {
         if out.len() == options.candidates {
             break;
         }
+        checkpoint()?;
         let x = Vector2::new(
             lerp(options.region.x, rng.uniform()),
             lerp(options.region.y, rng.uniform()),
@@ -118,7 +121,7 @@ pub fn candidates(model: &Model, options: &DesignOptions) -> Vec<Candidate> {
         let k = Vector6::from_fn(|j, _| lerp([options.lower[j], options.upper[j]], rng.uniform()));
         out.extend(candidate(model, &x, &k, options));
     }
-    out
+    Ok(out)
 }
 
 /// The candidate of goal `x` and arbitrary vector `k`, if it is valid.
@@ -184,7 +187,7 @@ pub fn predicted_std(
 /// Chooses `options.count` of the candidates by greedy D-optimal design.
 /// Errors when fewer valid candidates than `count` exist.
 pub fn design(model: &Model, options: &DesignOptions) -> Result<Design, CalibrationError> {
-    let pool = candidates(model, options);
+    let pool = candidates(model, options)?;
     if pool.len() < options.count {
         return Err(CalibrationError::TooFewCandidates {
             found: pool.len(),
@@ -193,7 +196,7 @@ pub fn design(model: &Model, options: &DesignOptions) -> Result<Design, Calibrat
         });
     }
     let rows = rows(model, &pool, options.noise);
-    let picked = greedy(&rows, options.count, options.prior_sigma);
+    let picked = greedy(&rows, options.count, options.prior_sigma)?;
     let chosen: Vec<Candidate> = picked.iter().map(|&i| pool[i]).collect();
     Ok(Design {
         predicted_std: predicted_std(model, &chosen, options.noise, options.prior_sigma),
@@ -207,17 +210,19 @@ pub fn design(model: &Model, options: &DesignOptions) -> Result<Design, Calibrat
 /// `det(I + J_c A⁻¹ J_cᵀ)`, so each step takes the candidate maximising that
 /// 2 × 2 determinant (the first of equals) and updates `P = A⁻¹` by the
 /// Woodbury identity, `P ← P − P J_cᵀ (I + J_c P J_cᵀ)⁻¹ J_c P`, starting
-/// from the prior's `σ_p² I`.
+/// from the prior's `σ_p² I`. The computation's token is checked once per
+/// pick.
 fn greedy(
     rows: &[SMatrix<f64, 2, ATTACHMENT_COORDINATES>],
     count: usize,
     prior_sigma: f64,
-) -> Vec<usize> {
+) -> Result<Vec<usize>, Cancelled> {
     let mut p = SMatrix::<f64, ATTACHMENT_COORDINATES, ATTACHMENT_COORDINATES>::identity()
         * prior_sigma.powi(2);
     let mut used = vec![false; rows.len()];
     let mut picked = Vec::with_capacity(count);
     for _ in 0..count {
+        checkpoint()?;
         let mut best: Option<(usize, f64)> = None;
         for (i, j) in rows.iter().enumerate().filter(|&(i, _)| !used[i]) {
             let gain = (Matrix2::identity() + j * p * j.transpose()).determinant();
@@ -238,5 +243,5 @@ fn greedy(
             p = (p + p.transpose()) * 0.5;
         }
     }
-    picked
+    Ok(picked)
 }

@@ -23,6 +23,7 @@ use super::residual::{Balance, PoseNoise};
 use super::symmetry::nearest_on_orbits;
 use super::{CalibrationError, MIN_MEASUREMENTS};
 use crate::arm::{Arm, Pose};
+use crate::cancel::{Cancelled, checkpoint};
 use crate::equilibrium::{self, RestPointError, least_eigenvalue, rest_point};
 use crate::error::{ModelError, Num};
 use crate::muscles::{ATTACHMENT_COORDINATES, Arrangement, Coordinates};
@@ -293,7 +294,9 @@ fn least_squares(a: DMatrix<f64>, mut b: DVector<f64>) -> DVector<f64> {
 /// [`STEP_TOLERANCE`] × σ_p in every coordinate. Each iteration reduces `[J; I/σ_p] δ ≈ −[e; (p − p₀)/σ_p]`
 /// to a triangular `R δ ≈ c` by QR, so the damped steps `[R; √(μD)] δ ≈ [c; 0]`
 /// never square the condition number (it reaches 10⁹ with precise poses).
-fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
+///
+/// The computation's token is checked once per iteration.
+fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Result<Outcome, Cancelled> {
     let n = ATTACHMENT_COORDINATES;
     let inv_sigma = 1.0 / problem.prior_sigma;
     let tolerance = STEP_TOLERANCE * problem.prior_sigma;
@@ -303,6 +306,7 @@ fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
     let mut mu: Option<f64> = None;
     let mut nu = 2.0;
     for iteration in 1..=MAX_ITERATIONS {
+        checkpoint()?;
         let m = jac.nrows();
         let mut a = DMatrix::zeros(m + n, n);
         a.rows_mut(0, m).copy_from(&jac);
@@ -321,11 +325,11 @@ fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
             .solve_upper_triangular(&c)
             .map_or(f64::INFINITY, |step| step.amax());
         if gauss_newton <= tolerance {
-            return Outcome {
+            return Ok(Outcome {
                 p,
                 iterations: iteration,
                 converged: true,
-            };
+            });
         }
         // Marquardt's scaling: the squared column norms of [J; I/σ_p], so
         // the damping μ is relative to each coordinate's own curvature.
@@ -342,20 +346,20 @@ fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
             let delta = least_squares(damped, rhs);
             if !delta.iter().all(|x| x.is_finite()) {
                 // Only an overflowing damping gets here: give up the pass.
-                return Outcome {
+                return Ok(Outcome {
                     p,
                     iterations: iteration,
                     converged: false,
-                };
+                });
             }
             if delta.amax() <= tolerance {
                 // μ has grown until the step vanished and no step reduces
                 // the cost: p is stationary to round-off.
-                return Outcome {
+                return Ok(Outcome {
                     p,
                     iterations: iteration,
                     converged: true,
-                };
+                });
             }
             let predicted = 0.5 * (c.norm_squared() - (&c - &r * &delta).norm_squared());
             // Turned to the prior's point of its orbits: the same residuals,
@@ -379,11 +383,11 @@ fn levenberg_marquardt(problem: &Problem, start: Coordinates) -> Outcome {
             nu *= 2.0;
         }
     }
-    Outcome {
+    Ok(Outcome {
         p,
         iterations: MAX_ITERATIONS,
         converged: false,
-    }
+    })
 }
 
 /// Fits the attachment coordinates of `model.muscles` (the prior mean and
@@ -449,7 +453,7 @@ pub fn fit(
             prior,
             prior_sigma: sigma,
         };
-        let outcome = levenberg_marquardt(&problem, p);
+        let outcome = levenberg_marquardt(&problem, p)?;
         iterations += outcome.iterations;
         last_pass_converged = outcome.converged;
         let (_, jac) = problem.evaluate(&outcome.p);

@@ -95,6 +95,10 @@ pub enum CalibrationError {
         /// Draws made.
         draws: usize,
     },
+    /// The computation's token was set (checked once per candidate, per
+    /// greedy pick and per fit iteration).
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 /// The first few rejections, for a message.

@@ -133,6 +133,7 @@ fn calibration_error(e: CalibrationError, measurements: &[Measurement]) -> Error
         CalibrationError::TooFewCandidates { .. } => {
             Error::field(ErrorCode::Infeasible, "region", e.to_string())
         }
+        CalibrationError::Cancelled(c) => Error::cancelled(*c),
     }
 }
 

@@ -5,6 +5,7 @@ use musculoplan_api::{Method, PlanRequest, PlanResponse, PotentialGrid, Simulate
 use rayon::prelude::*;
 
 use super::plan;
+use crate::cancel::Cancel;
 use crate::error::{Error, ErrorCode};
 
 /// `req` for `method`, as a comparison of methods plans it: the fields only
@@ -41,7 +42,11 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
         .ok_or_else(|| Error::field(ErrorCode::OutOfRange, "potential", "no grid was computed"))
 }
 
-/// Plans many requests in parallel (rayon), results in request order.
+/// Plans many requests in parallel (rayon), results in request order; each
+/// runs under the caller's [`Cancel`] token.
 pub fn batch(reqs: &[PlanRequest]) -> Vec<Result<PlanResponse, Error>> {
-    reqs.par_iter().map(plan).collect()
+    let cancel = Cancel::current();
+    reqs.par_iter()
+        .map(|r| cancel.scope(|| plan(r)))
+        .collect()
 }

@@ -130,14 +130,18 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
             stable: rest.stable,
         })
     });
-    let potential = grid.map(|(xs, ys)| {
-        let values = field.grid(&xs, &ys, s.model.branch);
-        PotentialGrid {
-            x: xs,
-            y: ys,
-            values,
-        }
-    });
+    let potential = grid
+        .map(|(xs, ys)| {
+            let values = field
+                .grid(&xs, &ys, s.model.branch)
+                .map_err(Error::cancelled)?;
+            Ok::<_, Error>(PotentialGrid {
+                x: xs,
+                y: ys,
+                values,
+            })
+        })
+        .transpose()?;
     let (simulation, metrics) = match sim {
         Some(opts) => {
             let (report, mut metrics) = simulate(&s, input, &opts)?;

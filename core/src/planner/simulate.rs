@@ -11,7 +11,9 @@ use super::{pair, tracking};
 use crate::arm::Pose;
 use crate::error::{Error, ErrorCode};
 use crate::path_metrics::path_metrics;
-use crate::simulation::{self, SimOptions, TensionCommand};
+use crate::cancel::Cancelled;
+use crate::cost;
+use crate::simulation::{self, IntegrationError, SimError, SimOptions, TensionCommand};
 
 /// End-point distance to the goal \[m\] within which a run counts as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 1e-3;
@@ -61,15 +63,26 @@ pub(super) fn simulate(
     // Metrics on a grid of at most 2 ms whatever the output step; at the
     // default 1 ms output (m = 1) this is the output grid itself.
     let m = ((opts.dt / METRIC_DT).floor() as usize).max(1);
+    // The step budget is the cost model's (docs/model.md §23), so a
+    // request's predicted cost bounds the steps it really takes.
+    let pieces = match input {
+        Input::Constant(_) => 1,
+        Input::Command(c) => c.breaks().len() + 1,
+    };
+    let budget = cost::simulation_steps(opts.duration, &opts.integrator, pieces);
     let fine = SimOptions {
         dt: opts.dt / m as f64,
+        max_steps: usize::try_from(budget).unwrap_or(usize::MAX),
         ..*opts
     };
     let traj = match input {
         Input::Constant(v) => simulation::simulate(arm, &model.muscles, v, theta0, &fine),
         Input::Command(c) => simulation::simulate_command(arm, &model.muscles, c, theta0, &fine),
     }
-    .map_err(|e| Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()))?;
+    .map_err(|e| match e {
+        SimError::Integration(IntegrationError::Cancelled { .. }) => Error::cancelled(Cancelled),
+        e => Error::field(ErrorCode::SimulationFailed, "simulate", e.to_string()),
+    })?;
     let mut x = Vec::with_capacity(traj.y.len());
     let mut peak_speed: f64 = 0.0;
     let mut final_speed = 0.0;

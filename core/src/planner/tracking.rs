@@ -95,6 +95,7 @@ pub(super) fn command(
             "min_stiffness",
             format!("{e}; raise v_max, or lower min_stiffness"),
         ),
+        TrackingError::Cancelled(c) => Error::cancelled(c),
     })
 }
 

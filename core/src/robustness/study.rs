@@ -10,6 +10,7 @@ use musculoplan_api::{Method, Metrics, PlanRequest, PlanResponse, Simulate, Simu
 use rayon::prelude::*;
 
 use super::sampling::{Percentiles, Perturbation, Rng, perturbed};
+use crate::cancel::{Cancel, Cancelled, checkpoint};
 use crate::error::{Error, ErrorCode, Num};
 use crate::planner::{self, Model, PlanRun};
 
@@ -91,21 +92,30 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     // The plan is computed on `arm`, so it is the same on every plant: each
     // plant only runs the nominal tension, through the very simulation
     // `POST /v1/plan` with that plant uses (a record replays exactly).
+    // Each plant runs under the caller's token (checked once per plant and
+    // per integrator step); a cancelled run would read as a failed plant,
+    // so the study as a whole answers `Cancelled` once the token is set.
+    let cancel = Cancel::current();
     let runs: Vec<Vec<Result<PlanRun, Error>>> = plants
         .par_iter()
         .map(|plant| {
-            nominal
-                .iter()
-                .map(|(m, plan)| {
-                    let on_plant = PlanRequest {
-                        plant: Some(plant.clone()),
-                        ..planner::for_method(&base, *m)
-                    };
-                    planner::run_plan(&on_plant, plan)
-                })
-                .collect()
+            cancel.scope(|| {
+                checkpoint()?;
+                Ok(nominal
+                    .iter()
+                    .map(|(m, plan)| {
+                        let on_plant = PlanRequest {
+                            plant: Some(plant.clone()),
+                            ..planner::for_method(&base, *m)
+                        };
+                        planner::run_plan(&on_plant, plan)
+                    })
+                    .collect())
+            })
         })
-        .collect();
+        .collect::<Result<_, Cancelled>>()
+        .map_err(Error::cancelled)?;
+    checkpoint().map_err(Error::cancelled)?;
     let mut studies = MethodStudies {
         conventional: None,
         shaped: None,

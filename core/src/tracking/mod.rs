@@ -90,6 +90,9 @@ pub enum TrackingError {
         /// Why.
         source: InstantError,
     },
+    /// The computation's token was set (checked once per instant).
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 /// The command instants: `k·Δ` for `k < K` and exactly `T` last, `K` the
@@ -139,6 +142,7 @@ pub fn plan(
     let mut residuals = Vec::with_capacity(t.len());
     let mut saturated = Vec::with_capacity(t.len());
     for &tk in &t {
+        crate::cancel::checkpoint()?;
         let sample = spec
             .path
             .sample_at(arm, spec.branch, tk)

@@ -20,7 +20,7 @@ use super::executions::{LIST_DEFAULT, LIST_MAX, ListQuery, limit_error};
 use super::query::BridgeQuery;
 use crate::bridge::hub::Fitter;
 use crate::error::Error;
-use crate::http::AppState;
+use crate::http::{AppState, budget};
 use crate::http::error::ApiError;
 use crate::http::json::ApiJson;
 use crate::http::pool::{Pool, PoolError};
@@ -56,19 +56,24 @@ pub async fn create_calibration(
                 arm: experiment.arm.clone().or_else(|| req.arm.clone()),
                 ..experiment.clone()
             };
-            let design = state
-                .pool()
-                .run(1, move || {
-                    crate::calibration::design_experiment(&experiment)
-                })
-                .await?
-                .map_err(|mut e: Error| {
-                    e.field = Some(match e.field.take() {
-                        Some(f) => format!("experiment.{f}"),
-                        None => "experiment".into(),
-                    });
-                    e
-                })?;
+            let in_experiment = |mut e: Error| {
+                e.field = Some(match e.field.take() {
+                    Some(f) => format!("experiment.{f}"),
+                    None => "experiment".into(),
+                });
+                e
+            };
+            // Over the cost bound, the 422 names the experiment's field.
+            let cost = crate::cost::experiment(&experiment);
+            let design = budget::run(&state, state.pool(), 1, cost, move |_| {
+                crate::calibration::design_experiment(&experiment)
+            })
+            .await
+            .map_err(|e| match e.0.field {
+                Some(_) => ApiError(in_experiment(e.0)),
+                None => e,
+            })?
+            .map_err(in_experiment)?;
             (design.tensions, "experiment")
         }
         (None, tensions) => (tensions.clone().unwrap_or_default(), "tensions"),
@@ -98,7 +103,7 @@ async fn fit_on(pool: Pool, fit: CalibrateRequest) -> Result<CalibrateResponse, 
     loop {
         let job = fit.clone();
         match pool
-            .run(1, move || crate::calibration::calibrate(&job))
+            .run(1, move |_| crate::calibration::calibrate(&job))
             .await
         {
             Ok(result) => return result,

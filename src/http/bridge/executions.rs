@@ -82,7 +82,7 @@ pub async fn create_execution(
             let plan = plan.clone();
             let resp = state
                 .pool()
-                .run(1, move || crate::planner::plan(&plan))
+                .run(1, move |_| crate::planner::plan(&plan))
                 .await?
                 .map_err(|mut e| {
                     e.field = Some(match e.field.take() {

@@ -182,6 +182,9 @@ pub(super) fn solve<const N: usize, F: FnMut(usize, f64, &SVector<f64, N>) -> SV
                 None => IntegrationError::StepSizeUnderflow { t, h },
             });
         }
+        if crate::cancel::checkpoint().is_err() {
+            return Err(IntegrationError::Cancelled { t });
+        }
         attempts += 1;
         // Stretch the step by up to 1% to reach the end of the piece rather
         // than leave a sliver; the last step ends exactly there.

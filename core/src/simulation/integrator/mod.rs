@@ -204,6 +204,13 @@ pub enum IntegrationError {
         /// Time of the offending evaluation \[s\].
         t: f64,
     },
+    /// The computation's [`Cancel`](crate::cancel::Cancel) token was set:
+    /// both integrators check it once per step.
+    #[error("integration cancelled at t = {t} s")]
+    Cancelled {
+        /// Time reached \[s\].
+        t: f64,
+    },
     /// The adaptive step size fell below the resolution of `t`.
     #[error("step size {h} s underflowed at t = {t} s")]
     StepSizeUnderflow {

@@ -63,6 +63,9 @@ pub(super) fn solve<const N: usize, F: FnMut(usize, f64, &SVector<f64, N>) -> SV
         let mut f0 = eval(piece, start, &y, &mut evaluations)?;
         for i in 0..n_steps {
             let t = start + i as f64 * h;
+            if crate::cancel::checkpoint().is_err() {
+                return Err(IntegrationError::Cancelled { t });
+            }
             let t_new = if i + 1 == n_steps {
                 end
             } else {
