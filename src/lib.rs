@@ -55,8 +55,8 @@
 #![warn(missing_docs)]
 
 pub use musculoplan_core::{
-    arm, calibration, cancel, cost, equilibrium, error, internal_force, muscles, optimizer, path_metrics,
-    planner, potential, robustness, scenarios, simulation, tracking, trajectory,
+    arm, calibration, cancel, cost, equilibrium, error, internal_force, muscles, optimizer,
+    path_metrics, planner, potential, robustness, scenarios, simulation, tracking, trajectory,
 };
 
 pub mod bridge;

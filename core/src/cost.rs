@@ -1,5 +1,5 @@
 //! The cost model: what a request will cost, in one unit, computed from the
-//! request alone before any of it runs (docs/model.md §23).
+//! request alone before any of it runs (docs/model.md §24).
 //!
 //! The unit is one **integrator step** — one attempt of Dormand–Prince 5(4)
 //! or one RK4 step, seven or five evaluations of the equation of motion
@@ -14,9 +14,11 @@
 //! (`SimOptions::max_steps`). RK4's count is known in advance and always
 //! within it; Dormand–Prince's adaptive steps do not depend on the output
 //! step `dt` (samples come from the dense output), only on the dynamics, and
-//! are budgeted at one per [`DP_REFERENCE_STEP`] of simulated time — ten
-//! times the mean step the paper's presets take — so a simulation that would
-//! need more stops with a step-limit error instead of running past its cost.
+//! are budgeted at one per [`DP_REFERENCE_STEP`] of simulated time, the RK4
+//! step — the presets and random plans of `core/tests/cost.rs` take 100–300
+//! per simulated second, so the budget leaves a factor of 30 or more for
+//! stiffer plans — and a simulation that would need more stops with a
+//! step-limit error instead of running past its cost.
 //!
 //! Every factor is clamped to the limit its validation enforces, so a
 //! request outside a limit costs at most what the limit allows and is
@@ -143,7 +145,7 @@ impl Cost {
             ErrorCode::OutOfRange,
             self.dominant().unwrap_or("request"),
             format!(
-                "the request would cost {}, over this server's bound of {} steps (docs/model.md §23); reduce the first of these fields",
+                "the request would cost {}, over this server's bound of {} steps (docs/model.md §24); reduce the first of these fields",
                 self.summary(),
                 sci(bound)
             ),
@@ -163,7 +165,11 @@ fn sci(u: u64) -> String {
 /// `ceil(span / unit)` for finite positive values, clamped to `u64`.
 fn intervals(span: f64, unit: f64) -> u64 {
     let r = (span / unit).ceil();
-    if r.is_finite() && r > 0.0 { r.min(1e18) as u64 } else { 1 }
+    if r.is_finite() && r > 0.0 {
+        r.min(1e18) as u64
+    } else {
+        1
+    }
 }
 
 /// The step budget of one simulation of `duration` with `integrator` and an
@@ -201,8 +207,7 @@ fn integrator(kind: IntegratorKind) -> Integrator {
 /// Command instants of a tracking request: `⌈T / Δ⌉ + 1`.
 fn instants(req: &PlanRequest) -> u64 {
     let arrival = if req.arrival_time.is_finite() {
-        req.arrival_time
-            .clamp(MIN_ARRIVAL_TIME, MAX_ARRIVAL_TIME)
+        req.arrival_time.clamp(MIN_ARRIVAL_TIME, MAX_ARRIVAL_TIME)
     } else {
         MAX_ARRIVAL_TIME
     };

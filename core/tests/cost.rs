@@ -1,4 +1,4 @@
-//! The cost model's promise (docs/model.md §23): the predicted simulation
+//! The cost model's promise (docs/model.md §24): the predicted simulation
 //! cost of a request bounds the integrator steps (accepted plus rejected)
 //! its simulation really takes, on random requests — measured with the
 //! integrators' default step limit, far above the budget, so the bound is

@@ -27,7 +27,7 @@ pub struct ServeArgs {
           value_parser = clap::value_parser!(u64).range(1..))]
     pub timeout_ms: u64,
     /// Largest predicted cost of one request, in integrator steps (422
-    /// beyond it, before any work; docs/model.md §23). The default admits
+    /// beyond it, before any work; docs/model.md §24). The default admits
     /// the largest study the study limits allow (5.0e8 steps).
     #[arg(long = "max-cost", env = "MUSCULOPLAN_MAX_COST",
           default_value_t = crate::cost::DEFAULT_MAX_COST,

@@ -9,10 +9,10 @@ pub use musculoplan_api::batch::{BatchRequest, BatchResponse, BatchResult};
 use musculoplan_api::{PlanRequest, PlanResponse};
 use rayon::prelude::*;
 
-use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::ApiJson;
 use super::openapi::JsonBodyErrors;
+use super::{AppState, budget};
 use crate::cancel::{Cancel, Cancelled, checkpoint};
 use crate::error::{Error, ErrorCode};
 

@@ -1,5 +1,5 @@
 //! The cost bound around the pool: a request's predicted cost (the core's
-//! [`cost`](crate::cost) model, docs/model.md §23) is checked against the
+//! [`cost`](crate::cost) model, docs/model.md §24) is checked against the
 //! server's `--max-cost` before it is queued — 422 naming the field that
 //! dominates, with the cost and the bound — and a request that runs out of
 //! time answers a 504 that says what it cost and which fields reduce it.
@@ -50,7 +50,7 @@ fn timed_out(e: &PoolError, cost: &Cost) -> ApiError {
     ApiError::new(
         ErrorCode::Timeout,
         format!(
-            "{e} and was stopped; the request was predicted to cost {} (docs/model.md §23){reduce}",
+            "{e} and was stopped; the request was predicted to cost {} (docs/model.md §24){reduce}",
             cost.summary()
         ),
     )

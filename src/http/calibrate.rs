@@ -7,10 +7,10 @@ use musculoplan_api::calibration::{
     CalibrateRequest, CalibrateResponse, ExperimentRequest, ExperimentResponse,
 };
 
-use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
+use super::{AppState, budget};
 
 /// Fit the 24 attachment coordinates of `arm` so that every measured pose
 /// is a rest pose of its tension (the torque balance of Eq. 12, whitened by

@@ -17,7 +17,7 @@ pub struct Config {
     /// Largest request body, in bytes.
     pub body_limit: usize,
     /// Largest predicted cost of one request, in integrator steps (the
-    /// cost model of docs/model.md §23): a request over it is refused
+    /// cost model of docs/model.md §24): a request over it is refused
     /// (422) before it runs.
     pub max_cost: u64,
 }

@@ -3,10 +3,10 @@
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PlanResponse};
 
-use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
+use super::{AppState, budget};
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
 /// (Eqs. 10–14) and, for `method: shaped`, shapes the path towards the

@@ -6,10 +6,10 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use musculoplan_api::PlanRequest;
 
-use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::ApiJson;
 use super::openapi::{JsonBodyErrors, UnknownPlotKind};
+use super::{AppState, budget};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
 
@@ -70,10 +70,10 @@ pub async fn plot(
     })
     .await?
     .map_err(|e| match e.code {
-            // A drawing fault is ours: log it, do not send internals.
-            ErrorCode::Internal => ApiError::internal(e),
-            _ => ApiError(e),
-        })?;
+        // A drawing fault is ours: log it, do not send internals.
+        ErrorCode::Internal => ApiError::internal(e),
+        _ => ApiError(e),
+    })?;
     let mut response = ([(header::CONTENT_TYPE, "image/svg+xml")], figure.svg).into_response();
     if let Some(omitted) = figure.omitted {
         // `conventional: infeasible`: ASCII by construction (a method name

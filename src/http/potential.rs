@@ -3,10 +3,10 @@
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PotentialGrid};
 
-use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
+use super::{AppState, budget};
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
 /// `θ = IK(x, y)`; unreachable cells are `null`. The request is a plan

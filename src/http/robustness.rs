@@ -5,10 +5,10 @@ use axum::extract::State;
 use musculoplan_api::PlanRequest;
 use musculoplan_api::robustness::RobustnessReport;
 
-use super::{AppState, budget};
 use super::error::ApiError;
 use super::json::{ApiJson, JsonBody};
 use super::openapi::JsonBodyErrors;
+use super::{AppState, budget};
 
 /// Plan once per method on `arm`, draw `robustness.samples` random plants
 /// around it (seeded: the same seed gives the same plants), run each

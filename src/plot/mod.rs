@@ -291,7 +291,7 @@ fn planned_request(kind: PlotKind, req: &PlanRequest) -> PlanRequest {
     base
 }
 
-/// The predicted cost of figure `kind` of `req` (docs/model.md §23): the
+/// The predicted cost of figure `kind` of `req` (docs/model.md §24): the
 /// study for `robustness`, else one plan per method as [`render`] plans
 /// them.
 pub fn cost(kind: PlotKind, req: &PlanRequest) -> crate::cost::Cost {

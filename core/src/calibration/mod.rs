@@ -1,5 +1,5 @@
 //! Calibration of the muscle arrangement from rest poses (docs/calibration.md,
-//! docs/model.md §23).
+//! docs/model.md §24).
 //!
 //! Sensor-less positioning is only as good as the arrangement model: the
 //! rest point drifts about 20 mm per mm of attachment error (§19). A lab

@@ -46,7 +46,5 @@ pub fn potential(req: &PlanRequest) -> Result<PotentialGrid, Error> {
 /// runs under the caller's [`Cancel`] token.
 pub fn batch(reqs: &[PlanRequest]) -> Vec<Result<PlanResponse, Error>> {
     let cancel = Cancel::current();
-    reqs.par_iter()
-        .map(|r| cancel.scope(|| plan(r)))
-        .collect()
+    reqs.par_iter().map(|r| cancel.scope(|| plan(r))).collect()
 }

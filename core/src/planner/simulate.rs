@@ -9,10 +9,10 @@ use nalgebra::{Vector2, Vector6};
 use super::validate::{Setup, setup, sim_options};
 use super::{pair, tracking};
 use crate::arm::Pose;
-use crate::error::{Error, ErrorCode};
-use crate::path_metrics::path_metrics;
 use crate::cancel::Cancelled;
 use crate::cost;
+use crate::error::{Error, ErrorCode};
+use crate::path_metrics::path_metrics;
 use crate::simulation::{self, IntegrationError, SimError, SimOptions, TensionCommand};
 
 /// End-point distance to the goal \[m\] within which a run counts as converged.
@@ -63,7 +63,7 @@ pub(super) fn simulate(
     // Metrics on a grid of at most 2 ms whatever the output step; at the
     // default 1 ms output (m = 1) this is the output grid itself.
     let m = ((opts.dt / METRIC_DT).floor() as usize).max(1);
-    // The step budget is the cost model's (docs/model.md §23), so a
+    // The step budget is the cost model's (docs/model.md §24), so a
     // request's predicted cost bounds the steps it really takes.
     let pieces = match input {
         Input::Constant(_) => 1,

@@ -20,10 +20,10 @@ use super::executions::{LIST_DEFAULT, LIST_MAX, ListQuery, limit_error};
 use super::query::BridgeQuery;
 use crate::bridge::hub::Fitter;
 use crate::error::Error;
-use crate::http::{AppState, budget};
 use crate::http::error::ApiError;
 use crate::http::json::ApiJson;
 use crate::http::pool::{Pool, PoolError};
+use crate::http::{AppState, budget};
 
 /// Run a calibration on a rig: for each tension (given, or designed from
 /// `experiment` on the request's `arm`), ramp to it, hold it until the

@@ -1,0 +1,125 @@
+//! A request past its compute limit is cancelled, not left running: with a
+//! 2 s limit, each of the long requests of issue 26 (a 5,000-plant study, a
+//! batch of 60 s tracking plans, a 10⁶-cell potential grid) answers 504
+//! within 2.1 s, saying what it cost, and a small plan sent right after
+//! answers 200 within 0.2 s — the workers are free again, not still busy
+//! for the next 30 s. A request over the cost bound is refused before it
+//! runs. The bounds are generous relative to the numerics: what they tell
+//! apart is "freed" from "still running".
+
+mod support;
+
+use std::time::{Duration, Instant};
+
+use musculoplan::http::Config;
+use serde_json::{Value, json};
+use support::{Server, client};
+
+/// The server's defaults, with the 2 s compute limit of the issue.
+fn two_seconds() -> Config {
+    Config {
+        compute_timeout: Duration::from_millis(2_000),
+        ..Config::default()
+    }
+}
+
+/// POST `body` to `path`: status, parsed body and the round-trip time.
+async fn post(server: &Server, path: &str, body: &Value) -> (u16, Value, Duration) {
+    let started = Instant::now();
+    let r = client()
+        .post(server.url(path))
+        .json(body)
+        .send()
+        .await
+        .unwrap();
+    let status = r.status().as_u16();
+    let body: Value = r.json().await.unwrap();
+    (status, body, started.elapsed())
+}
+
+/// The small plan of the issue: no simulation.
+fn small_plan() -> Value {
+    json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "simulate": false})
+}
+
+/// `long` answers 504 within 2.1 s naming `field` as what to reduce, and a
+/// small plan sent right after answers 200 within 0.2 s.
+async fn cancelled_then_free(path: &str, long: Value, field: &str) {
+    let server = Server::start(two_seconds()).await;
+    let (status, body, elapsed) = post(&server, path, &long).await;
+    assert_eq!(status, 504, "{body}");
+    assert!(
+        elapsed < Duration::from_millis(2_100),
+        "504 after {elapsed:?}"
+    );
+    let message = body["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("steps") && message.contains(field),
+        "{message}"
+    );
+    let (status, body, elapsed) = post(&server, "/v1/plan", &small_plan()).await;
+    assert_eq!(status, 200, "{body}");
+    assert!(
+        elapsed < Duration::from_millis(200),
+        "small plan after {elapsed:?}"
+    );
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_timed_out_study_frees_the_pool() {
+    let study = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2],
+        "simulate": {"duration": 5, "dt": 0.0001},
+        "robustness": {"samples": 5000, "seed": 1}});
+    cancelled_then_free("/v1/robustness", study, "robustness.samples").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_timed_out_tracking_batch_frees_the_pool() {
+    let tracking = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "tracking",
+        "arrival_time": 60, "command_dt": 0.001,
+        "simulate": {"duration": 60, "dt": 0.001}});
+    let batch = json!({"requests": vec![tracking; 8]});
+    cancelled_then_free("/v1/batch", batch, "command_dt").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_timed_out_potential_grid_frees_the_pool() {
+    // 10⁶ cells, the largest grid a request may ask for.
+    let grid = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional",
+        "potential": {"x": [-0.45, 0.45], "y": [0.0, 0.55], "resolution": [1000, 1000]}});
+    cancelled_then_free("/v1/potential", grid, "potential.resolution").await;
+}
+
+#[tokio::test]
+async fn a_request_over_the_cost_bound_is_refused_before_it_runs() {
+    let server = Server::start(Config {
+        max_cost: 1_000_000,
+        ..Config::default()
+    })
+    .await;
+    let study = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2],
+        "robustness": {"samples": 100, "seed": 1}});
+    let mut fastest = Duration::MAX;
+    for _ in 0..5 {
+        let (status, body, elapsed) = post(&server, "/v1/robustness", &study).await;
+        assert_eq!(status, 422, "{body}");
+        assert_eq!(body["error"]["code"], "out_of_range");
+        assert_eq!(body["error"]["field"], "robustness.samples");
+        let message = body["error"]["message"].as_str().unwrap();
+        // 100 plants × 2 methods × 50,017 steps, and the bound.
+        assert!(
+            message.contains("1.0e7") && message.contains("1.0e6"),
+            "{message}"
+        );
+        fastest = fastest.min(elapsed);
+    }
+    // No work is done: the fastest of five round trips (scheduling noise
+    // aside) is well under the 10 ms of the issue.
+    assert!(fastest < Duration::from_millis(10), "{fastest:?}");
+    assert_eq!(server.state.pool().stats().busy, 0);
+    // A small plan is within the bound.
+    let (status, body, _) = post(&server, "/v1/plan", &small_plan()).await;
+    assert_eq!(status, 200, "{body}");
+    server.stop().await;
+}
