@@ -13,13 +13,13 @@ use std::time::{Duration, Instant};
 
 use musculoplan::http::Config;
 use serde_json::{Value, json};
-use support::{Server, client};
+use support::{Server, as_json, client, config};
 
-/// The server's defaults, with the 2 s compute limit of the issue.
+/// The issue's server: 3 workers, the default queue, a 2 s compute limit.
 fn two_seconds() -> Config {
     Config {
         compute_timeout: Duration::from_millis(2_000),
-        ..Config::default()
+        ..config(3, Config::DEFAULT_QUEUE)
     }
 }
 
@@ -117,7 +117,7 @@ async fn a_request_over_the_cost_bound_is_refused_before_it_runs() {
     // No work is done: the fastest of five round trips (scheduling noise
     // aside) is well under the 10 ms of the issue.
     assert!(fastest < Duration::from_millis(10), "{fastest:?}");
-    assert_eq!(server.state.pool().stats().busy, 0);
+    assert_eq!(as_json(&server.state.pool().stats())["busy"], 0);
     // A small plan is within the bound.
     let (status, body, _) = post(&server, "/v1/plan", &small_plan()).await;
     assert_eq!(status, 200, "{body}");

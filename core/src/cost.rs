@@ -114,7 +114,7 @@ impl Cost {
     /// The terms, largest first.
     pub fn terms(&self) -> Vec<&Term> {
         let mut terms: Vec<&Term> = self.terms.iter().collect();
-        terms.sort_by(|a, b| b.units.cmp(&a.units));
+        terms.sort_by_key(|t| std::cmp::Reverse(t.units));
         terms
     }
 
