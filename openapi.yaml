@@ -146,7 +146,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -197,25 +197,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -522,8 +522,10 @@ paths:
         is a rest pose of its tension (the torque balance of Eq. 12, whitened by
         the measurement noise, with the prior `N(arm, prior_sigma²)`); the links
         stay as given. Poses that are no stable rest pose of the fitted model
-        are left out and listed in `rejected`. The answer's `arm` is ready to
-        send as a plan's `arm`.
+        are left out and listed in `rejected`; poses whose residual the noise
+        cannot explain are found by a robust fit, left out and listed in
+        `outliers`. The answer's `arm` is ready to send as a plan's `arm` when
+        `status` is `converged`.
       operationId: calibrate
       requestBody:
         description: '10 to 1,000 rest poses, each a tension and the measured joints or end point, and the noise of each kind given. The example: the ten tensions `POST /v1/calibrate/experiment` chooses for `{"count": 10, "v_min": 10, "v_max": 300, "seed": 1}` at their rest poses on the default arm, rounded.'
@@ -653,7 +655,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -704,25 +706,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -814,7 +816,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -865,25 +867,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -1043,7 +1045,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '401':
           description: Missing or wrong bearer token
           content:
@@ -1138,25 +1140,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 out_of_range_tensions[4]:
                   value:
                     error:
@@ -1497,7 +1499,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '401':
           description: Missing or wrong bearer token
           content:
@@ -1592,13 +1594,13 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 invalid_request_command.t[3]:
                   value:
                     error:
@@ -1610,13 +1612,13 @@ paths:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 out_of_range_command.terminal:
                   value:
                     error:
@@ -1979,7 +1981,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -2030,25 +2032,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2173,7 +2175,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '404':
           description: No such figure
           content:
@@ -2235,25 +2237,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2357,7 +2359,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -2408,25 +2410,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2526,7 +2528,7 @@ paths:
               example:
                 error:
                   code: invalid_json
-                  message: EOF while parsing an object at line 1 column 19
+                  message: trailing characters at line 1 column 44
         '408':
           description: The body did not arrive in time (a client that stalls half-way)
           content:
@@ -2577,25 +2579,25 @@ paths:
                     error:
                       code: infeasible
                       field: v_max
-                      message: no tension satisfies v_min ≤ v ≤ v_max
+                      message: 'stiffness infeasible: no tension within the bounds (lower = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] N, upper = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] N) makes the goal that stiff (λ_min(H(v)) ≥ 0.5 N·m/rad); raise v_max, or lower min_stiffness (null: no floor, the paper''s problem)'
                 invalid_request:
                   value:
                     error:
                       code: invalid_request
                       field: sample
-                      message: unknown field `sample`, expected one of `arm`, `start`, `goal`, ...
+                      message: unknown field `sample`, expected one of `arm`, `plant`, `robustness`, `start`, `goal`, `method`, `path`, `command_dt`, `terminal`, `arrival_time`, `samples`, `v_max`, `v_min`, `solver`, `min_stiffness`, `max_sensitivity`, `k_e`, `simulate`, `potential` at line 1 column 51
                 not_finite:
                   value:
                     error:
                       code: not_finite
                       field: goal[0]
-                      message: number out of range at line 1 column 37
+                      message: must be a finite number (number out of range at line 1 column 36)
                 out_of_range:
                   value:
                     error:
                       code: out_of_range
                       field: arrival_time
-                      message: arrival_time must be in 0.001..=60 s
+                      message: must be in [0.001, 60] s, got 0
                 unreachable:
                   value:
                     error:
@@ -2698,7 +2700,7 @@ paths:
                 error:
                   code: not_found
                   field: name
-                  message: 'no scenario `fig5`; known: fig4, table3-a, ...'
+                  message: 'no scenario `fig5`; known: fig4, table3-a, table3-b, table3-c, table3-d, table3-e, table3-f, table3-g, table3-h'
 components:
   schemas:
     ArmSpec:
@@ -2900,11 +2902,26 @@ components:
         iterations:
           type: integer
           format: int32
-          description: Levenberg–Marquardt iterations, over every reweighting pass.
+          description: |-
+            Levenberg–Marquardt iterations, over every pass of the robust fit
+            and of the final one.
           minimum: 0
         observability:
           $ref: '#/components/schemas/Observability'
           description: What the measurements determine, apart from the prior.
+        outliers:
+          type: array
+          items:
+            $ref: '#/components/schemas/Outlier'
+          description: |-
+            Measurements left out of the fit because their residual is beyond
+            what the noise explains (found by a robust fit; the answer is the
+            fit of the others), by index; absent (in a stored result) means none.
+        reason:
+          type:
+          - string
+          - 'null'
+          description: Why `status` is `collapsed` or `far_from_prior`; absent otherwise.
         rejected:
           type: array
           items:
@@ -2920,8 +2937,9 @@ components:
         status:
           $ref: '#/components/schemas/FitStatus'
           description: |-
-            `converged`, or `max_iterations` when the fit or its reweighting did
-            not settle.
+            `converged`; `max_iterations` when the fit or its reweighting did not
+            settle; `collapsed` or `far_from_prior` when it settled on an arm not
+            to be trusted (`reason` says why).
         std:
           type: array
           items:
@@ -3353,6 +3371,44 @@ components:
           code: unreachable
           field: goal
           message: point [0.9, 0] is at distance 0.9000 m from the shoulder; reachable (non-singular) distances are 0.0820..0.5480 m
+    ErrorCode:
+      type: string
+      description: |-
+        Machine-readable error class, one snake_case string on the wire. Codes
+        are added, never renamed; a client that meets a code it does not know
+        can still act on the HTTP status.
+      enum:
+      - invalid_json
+      - invalid_request
+      - bad_request
+      - out_of_range
+      - not_finite
+      - unreachable
+      - singular
+      - invalid_arrangement
+      - infeasible
+      - solver_failed
+      - simulation_failed
+      - not_implemented
+      - payload_too_large
+      - unsupported_media_type
+      - not_found
+      - method_not_allowed
+      - request_timeout
+      - overloaded
+      - timeout
+      - internal
+      - bridge_disabled
+      - unauthorized
+      - forbidden
+      - too_many_sessions
+      - too_many_rigs
+      - rig_connected
+      - rig_not_connected
+      - rig_busy
+      - estop_latched
+      - invalid_rig
+      - upgrade_required
     ErrorDetail:
       type: object
       description: Machine-readable error.
@@ -3361,7 +3417,7 @@ components:
       - message
       properties:
         code:
-          type: string
+          $ref: '#/components/schemas/ErrorCode'
           description: |-
             Error class: `invalid_json`, `out_of_range`, `not_finite`, `unreachable`,
             `singular`, `invalid_arrangement`, `infeasible`, `solver_failed`, ...
@@ -3913,6 +3969,8 @@ components:
       enum:
       - converged
       - max_iterations
+      - collapsed
+      - far_from_prior
     Frame:
       type: object
       description: One tension set-point streamed by the server.
@@ -4458,6 +4516,28 @@ components:
         status:
           type: string
           description: Solver status (`optimal`, ...; `given` for the conventional method).
+    Outlier:
+      type: object
+      description: A measurement the fit left out as an outlier.
+      required:
+      - index
+      - residual
+      - reason
+      properties:
+        index:
+          type: integer
+          format: int32
+          description: Index in `measurements` (0-based).
+          minimum: 0
+        reason:
+          type: string
+          description: 'Why it is an outlier: the residual and the threshold it exceeds.'
+        residual:
+          type: number
+          format: double
+          description: |-
+            Its noise-whitened residual on the fitted model, `‖K⁻¹ W v‖ / σ`
+            (about the rest-pose error in σ of the declared noise).
     PathShape:
       type: string
       description: The time profile of the desired straight-line path.

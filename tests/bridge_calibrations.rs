@@ -10,7 +10,7 @@ mod bridge_common;
 use std::time::Duration;
 
 use bridge_common::{Api, Server, TOKEN};
-use musculoplan::bridge::credentials::SHARED_ID;
+use musculoplan::bridge::server::credentials::SHARED_ID;
 use musculoplan_api::calibration_run::CalibrationState;
 use serde_json::{Value, json};
 
@@ -235,7 +235,7 @@ async fn a_run_holds_the_rig_and_a_stop_releases_it() {
         server
             .hub
             .journal()
-            .calibration(id)
+            .get::<musculoplan_api::calibration_run::CalibrationRunStatus>(id)
             .await
             .unwrap()
             .unwrap()

@@ -1,4 +1,4 @@
-//! The controller PC's decisions (`musculoplan::bridge::client::ClientCore`)
+//! The controller PC's decisions (`musculoplan::bridge::controller::client::ClientCore`)
 //! under a hostile or broken server: arbitrary rig limits, then an arbitrary
 //! sequence of frames (any seq, time, tension — NaN, ∞, negative, huge —
 //! and phase), execution notices, e-stops, link losses, watchdog checks,
@@ -20,8 +20,8 @@ use tokio::time::Instant;
 
 use libfuzzer_sys::arbitrary::{Result as ArbResult, Unstructured};
 use libfuzzer_sys::fuzz_target;
-use musculoplan::bridge::client::{ClientCore, DropReason, MAX_FRAME_DT};
-use musculoplan::bridge::safety::Limits;
+use musculoplan::bridge::controller::client::{ClientCore, DropReason, MAX_FRAME_DT};
+use musculoplan::bridge::shared::safety::Limits;
 use musculoplan_api::bridge::{
     ExecutionNotice, ExecutionState, Frame, FrameSource, Phase, RigLimits, SinkFrame,
 };

@@ -6,7 +6,8 @@ use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use musculoplan::error::{Error, ErrorCode, decode_object};
+use musculoplan::error::{Error, ErrorCode};
+use musculoplan_api::decode::decode_object;
 
 /// The request bytes of `file`, or of standard input. A file that cannot be
 /// read is a failed request like any other: the JSON error object, exit 2.
@@ -71,7 +72,9 @@ where
     Req: serde::de::DeserializeOwned,
     Resp: serde::Serialize,
 {
-    match read_input(file).and_then(|bytes| decode_object::<Req>(&bytes)) {
+    match read_input(file)
+        .and_then(|bytes| decode_object::<Req>(&bytes).map_err(Error::from_detail))
+    {
         Ok(request) => match respond(&request) {
             Ok(response) => print_json(&response),
             Err(e) => fail(&e),

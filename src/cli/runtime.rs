@@ -5,7 +5,7 @@ use std::process::ExitCode;
 #[cfg(feature = "server")]
 use std::time::Duration;
 
-use musculoplan::bridge::client::{self, BridgeArgs, Config};
+use musculoplan::bridge::controller::client::{self, BridgeArgs, Config};
 use tokio_util::sync::CancellationToken;
 
 use super::signal::terminated;

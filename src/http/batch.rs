@@ -10,8 +10,8 @@ use musculoplan_api::{PlanRequest, PlanResponse};
 use rayon::prelude::*;
 
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::ApiJson;
-use super::openapi::JsonBodyErrors;
 use super::{AppState, budget};
 use crate::cancel::{Cancel, Cancelled, checkpoint};
 use crate::error::{Error, ErrorCode};

@@ -23,7 +23,10 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
-use crate::error::{ErrorCode, decode_object};
+use musculoplan_api::ErrorCode;
+use musculoplan_api::decode::decode_object;
+
+use crate::error::Error;
 
 /// The largest request body \[bytes\], compressed or not, as a request
 /// extension: the router sets it from the server's configuration, so the
@@ -44,10 +47,7 @@ where
 
     async fn from_request(request: Request, state: &S) -> Result<Self, ApiError> {
         if !is_json(request.headers()) {
-            return Err(ApiError::new(
-                ErrorCode::UnsupportedMediaType,
-                "expected a body with Content-Type: application/json",
-            ));
+            return Err(not_json());
         }
         let gzip = is_gzip(request.headers())?;
         let limit = request.extensions().get::<BodyLimit>().map(|l| l.0);
@@ -68,8 +68,28 @@ where
         } else {
             bytes
         };
-        Ok(ApiJson(decode_object(&bytes)?))
+        Ok(ApiJson(decode_object(&bytes).map_err(Error::from_detail)?))
     }
+}
+
+/// The refusal of a body not declared as JSON.
+pub fn not_json() -> ApiError {
+    ApiError::new(
+        ErrorCode::UnsupportedMediaType,
+        "expected a body with Content-Type: application/json",
+    )
+}
+
+/// The refusal of a body in an encoding the server cannot decode
+/// (`encoding` as the `Content-Encoding` header gives it).
+pub fn unsupported_encoding(encoding: &str) -> ApiError {
+    ApiError(Error::field(
+        ErrorCode::UnsupportedMediaType,
+        "Content-Encoding",
+        format!(
+            "Content-Encoding {encoding:?} is not supported; send the body uncompressed or as gzip"
+        ),
+    ))
 }
 
 fn too_large() -> ApiError {
@@ -89,14 +109,7 @@ fn is_gzip(headers: &axum::http::HeaderMap) -> Result<bool, ApiError> {
     match encoding.as_str() {
         "identity" | "" => Ok(false),
         "gzip" | "x-gzip" => Ok(true),
-        _ => Err(ApiError(crate::error::Error::field(
-            ErrorCode::UnsupportedMediaType,
-            "Content-Encoding",
-            format!(
-                "Content-Encoding {:?} is not supported; send the body uncompressed or as gzip",
-                value.to_str().unwrap_or("(not text)")
-            ),
-        ))),
+        _ => Err(unsupported_encoding(value.to_str().unwrap_or("(not text)"))),
     }
 }
 
@@ -109,7 +122,7 @@ fn gunzip(bytes: &[u8], limit: usize) -> Result<Vec<u8>, ApiError> {
         .take(cap)
         .read_to_end(&mut out)
         .map_err(|e| {
-            ApiError(crate::error::Error::field(
+            ApiError(Error::field(
                 ErrorCode::InvalidJson,
                 "Content-Encoding",
                 format!("the body is not valid gzip: {e}"),

@@ -16,6 +16,8 @@
 //!   the 504 that says what the request cost;
 //! - [`openapi`]: the OpenAPI 3.1 document (`/openapi.json`, committed as
 //!   `openapi.yaml`) and the embedded Swagger UI at `/docs`;
+//! - [`error_catalogue`]: every route's documented errors, built from the
+//!   errors the routes really return;
 //! - [`tls`]: the TLS listener of `--tls-cert/--tls-key` (HTTPS, `wss://`).
 //!
 //! This file assembles them: [`app`] is every route behind the middleware
@@ -32,6 +34,7 @@ pub mod budget;
 pub mod calibrate;
 pub mod config;
 pub mod error;
+pub mod error_catalogue;
 pub mod health;
 pub mod json;
 pub mod logging;
@@ -88,7 +91,7 @@ struct StateInner {
     config: Config,
     pool: Pool,
     draining: AtomicBool,
-    bridge: Option<crate::bridge::hub::Hub>,
+    bridge: Option<crate::bridge::server::hub::Hub>,
 }
 
 impl AppState {
@@ -99,7 +102,7 @@ impl AppState {
     }
 
     /// A fresh service state with a motor bridge (`None`: disabled).
-    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::hub::Hub>) -> Self {
+    pub fn with_bridge(config: Config, bridge: Option<crate::bridge::server::hub::Hub>) -> Self {
         // Install the recorder first so the pool's gauges are recorded.
         metrics::handle();
         let pool = Pool::new(config.workers, config.queue, config.compute_timeout);
@@ -114,7 +117,7 @@ impl AppState {
     }
 
     /// The motor bridge, if configured.
-    pub fn bridge(&self) -> Option<&crate::bridge::hub::Hub> {
+    pub fn bridge(&self) -> Option<&crate::bridge::server::hub::Hub> {
         self.inner.bridge.as_ref()
     }
 

@@ -4,8 +4,8 @@ use axum::extract::State;
 use musculoplan_api::{PlanRequest, PlanResponse};
 
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 use super::{AppState, budget};
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium

@@ -4,8 +4,8 @@ use axum::extract::State;
 use musculoplan_api::{PlanRequest, PotentialGrid};
 
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 use super::{AppState, budget};
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at

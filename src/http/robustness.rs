@@ -6,8 +6,8 @@ use musculoplan_api::PlanRequest;
 use musculoplan_api::robustness::RobustnessReport;
 
 use super::error::ApiError;
+use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
-use super::openapi::JsonBodyErrors;
 use super::{AppState, budget};
 
 /// Plan once per method on `arm`, draw `robustness.samples` random plants

@@ -104,16 +104,16 @@ pub async fn serve(
     let bridge = match args.bridge_config()? {
         Some(bridge) => {
             let journal = match &bridge.journal {
-                crate::bridge::journal::JournalPath::File(p) => p.display().to_string(),
-                crate::bridge::journal::JournalPath::Memory => "memory".to_string(),
+                crate::bridge::server::journal::JournalPath::File(p) => p.display().to_string(),
+                crate::bridge::server::journal::JournalPath::Memory => "memory".to_string(),
             };
             let shared = bridge.token.is_some();
-            let hub = crate::bridge::hub::Hub::new(bridge)
+            let hub = crate::bridge::server::hub::Hub::new(bridge)
                 .await
                 .map_err(|e| std::io::Error::other(format!("motor bridge: {e}")))?;
             if shared {
                 tracing::warn!(
-                    credential = crate::bridge::credentials::SHARED_ID,
+                    credential = crate::bridge::server::credentials::SHARED_ID,
                     "MUSCULOPLAN_BRIDGE_TOKEN is one credential with every role: whoever holds \
                      it may open any rig's session and start executions; give rigs and operators \
                      their own tokens in a --credentials file"
