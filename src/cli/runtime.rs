@@ -24,8 +24,8 @@ pub fn serve(args: musculoplan::http::ServeArgs) -> ExitCode {
         }
     };
     let result = runtime.block_on(musculoplan::http::serve(args, terminated()));
-    // A computation whose request already timed out cannot be interrupted;
-    // it must not hold the process long after shutdown.
+    // An abandoned computation stops at its next cancellation checkpoint;
+    // the bound keeps anything still unwinding from holding the process.
     runtime.shutdown_timeout(Duration::from_secs(5));
     match result {
         Ok(()) => ExitCode::SUCCESS,
