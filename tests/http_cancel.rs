@@ -91,6 +91,40 @@ async fn a_timed_out_potential_grid_frees_the_pool() {
     cancelled_then_free("/v1/potential", grid, "potential.resolution").await;
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_that_goes_away_frees_its_workers() {
+    use tokio::io::AsyncWriteExt;
+    // No compute limit to speak of: only the disconnection can stop it.
+    let server = Server::start(config(3, Config::DEFAULT_QUEUE)).await;
+    let study = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2],
+        "robustness": {"samples": 5000, "seed": 1}})
+    .to_string();
+    let addr = server.base.trim_start_matches("http://").to_owned();
+    let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    let head = format!(
+        "POST /v1/robustness HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
+        study.len()
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    stream.write_all(study.as_bytes()).await.unwrap();
+    let pool = server.state.pool().clone();
+    while pool.stats().busy == 0 {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    drop(stream);
+    let gone = Instant::now();
+    while pool.stats().busy != 0 {
+        assert!(
+            gone.elapsed() < Duration::from_secs(2),
+            "the study still runs"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    let (status, body, _) = post(&server, "/v1/plan", &small_plan()).await;
+    assert_eq!(status, 200, "{body}");
+    server.stop().await;
+}
+
 #[tokio::test]
 async fn a_request_over_the_cost_bound_is_refused_before_it_runs() {
     let server = Server::start(Config {

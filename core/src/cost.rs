@@ -76,6 +76,9 @@ pub const DRAW_UNITS: u64 = 100;
 /// the other limits is refused by default.
 pub const DEFAULT_MAX_COST: u64 = 600_000_000;
 
+/// The pseudo-field of a request's fixed work, which no field reduces.
+const FIXED: &str = "request";
+
 /// One part of a request's cost, charged to the field that scales it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Term {
@@ -123,11 +126,19 @@ impl Cost {
         self.terms().first().map(|t| t.field.as_str())
     }
 
-    /// `what the request cost`: the total and its largest terms, for a
-    /// message (`6.1e8 steps (robustness.samples 6.0e8, samples 2.0e3)`).
+    /// The terms a client can reduce (every term but a plan's fixed work),
+    /// largest first: the fields to name in a message.
+    pub fn reducible(&self) -> Vec<&Term> {
+        let mut terms = self.terms();
+        terms.retain(|t| t.field != FIXED);
+        terms
+    }
+
+    /// What the request costs: the total and its largest reducible terms,
+    /// for a message (`5.0e8 steps (robustness.samples 5.0e8, samples 2000)`).
     pub fn summary(&self) -> String {
         let parts: Vec<String> = self
-            .terms()
+            .reducible()
             .iter()
             .take(3)
             .map(|t| format!("{} {}", t.field, sci(t.units)))
@@ -143,7 +154,7 @@ impl Cost {
         }
         Err(Error::field(
             ErrorCode::OutOfRange,
-            self.dominant().unwrap_or("request"),
+            self.dominant().unwrap_or(FIXED),
             format!(
                 "the request would cost {}, over this server's bound of {} steps (docs/model.md §24); reduce the first of these fields",
                 self.summary(),
@@ -243,7 +254,7 @@ fn simulation_cost(req: &PlanRequest) -> Option<u64> {
 /// The cost of `req`'s plan without its simulation.
 fn planning(req: &PlanRequest) -> Cost {
     let mut cost = Cost::default();
-    cost.add("request", PLAN_UNITS);
+    cost.add(FIXED, PLAN_UNITS);
     if req.method == Method::Shaped {
         let samples = u64::from(req.samples.min(MAX_SAMPLES));
         cost.add("samples", samples * SHAPING_SAMPLE_UNITS);
@@ -318,7 +329,7 @@ pub fn study(req: &PlanRequest) -> Cost {
 pub fn calibrate(req: &CalibrateRequest) -> Cost {
     let rows = req.measurements.len().min(MAX_MEASUREMENTS) as u64;
     let mut cost = Cost::default();
-    cost.add("request", PLAN_UNITS);
+    cost.add(FIXED, PLAN_UNITS);
     let per_row = (fit::MAX_PASSES * fit::MAX_ITERATIONS) as u64 * FIT_ROW_UNITS + DRAW_UNITS;
     cost.add("measurements", rows * per_row);
     cost
@@ -330,7 +341,7 @@ pub fn experiment(req: &ExperimentRequest) -> Cost {
     let candidates = (req.candidates as usize).min(MAX_CANDIDATES) as u64;
     let count = (req.count as usize).min(MAX_COUNT) as u64;
     let mut cost = Cost::default();
-    cost.add("request", PLAN_UNITS);
+    cost.add(FIXED, PLAN_UNITS);
     let draws = experiment::DRAWS_PER_CANDIDATE as u64 * candidates;
     cost.add("candidates", draws * DRAW_UNITS);
     cost.add("count", count * candidates);

@@ -36,9 +36,8 @@ where
 /// cost, and the fields that dominate it, largest first.
 fn timed_out(e: &PoolError, cost: &Cost) -> ApiError {
     let fields: Vec<&str> = cost
-        .terms()
+        .reducible()
         .into_iter()
-        .filter(|t| t.field != "request")
         .take(3)
         .map(|t| t.field.as_str())
         .collect();

@@ -146,8 +146,9 @@ impl Inner {
     }
 }
 
-/// Sets a job's token when dropped: when `run` returns, and when its future
-/// is dropped at an await point (the client disconnected).
+/// Sets a job's token when dropped: when `run` returns (past the limit, the
+/// job is still running and stops), and when its future is dropped at an
+/// await point (the client disconnected).
 struct CancelOnDrop(Cancel);
 
 impl Drop for CancelOnDrop {
@@ -244,7 +245,7 @@ impl Pool {
         match tokio::time::timeout(inner.timeout, work).await {
             Ok(result) => result,
             Err(_) => {
-                cancel.cancel();
+                // `_cancel_on_drop` sets the token as this returns.
                 metrics::counter!("musculoplan_pool_timeouts_total").increment(1);
                 Err(PoolError::Timeout {
                     limit_ms: inner.timeout.as_millis(),
