@@ -12,7 +12,8 @@
 //! draws against time. The renderers are pure functions from a
 //! [`Comparison`] (or, for the robustness figure, a study's report) to an
 //! SVG document; [`render`] runs the planner for every method (or the
-//! study) first.
+//! study) first, with the requests of `planned`, which also predicts what
+//! that costs ([`cost`]).
 //!
 //! The SVG is drawn by plotters' SVG backend: text is emitted as
 //! `<text font-family="sans-serif">` (no font files are needed on either
@@ -22,6 +23,7 @@
 
 mod contour;
 mod path;
+mod planned;
 mod potential;
 mod robustness;
 mod simplify;
@@ -33,7 +35,7 @@ use std::str::FromStr;
 
 use musculoplan_api::robustness::RobustnessSpec;
 use musculoplan_api::{
-    GridSpec, Method, PathShape, PlanRequest, PlanResponse, Simulate, Terminal, TerminalMethod,
+    GridSpec, Method, PathShape, PlanRequest, PlanResponse, Terminal, TerminalMethod,
 };
 use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
@@ -45,6 +47,8 @@ use crate::error::{Error, ErrorCode};
 use crate::planner::{self, Model};
 
 pub use path::path;
+pub use planned::cost;
+use planned::planned_request;
 pub use potential::{BANDS, band_colour, potential};
 pub use robustness::robustness;
 pub use tension::{HOLD_FRACTION, tension};
@@ -266,45 +270,6 @@ const METHODS: [Method; 3] = [Method::Shaped, Method::Conventional, Method::Trac
 /// gives none \[cells\]; also the cap per axis on a grid it does give, so a
 /// figure stays a few hundred kilobytes at most.
 pub const MAX_PLOT_GRID: u32 = 120;
-
-/// `req` as a figure of `kind` plans it with each method: a simulation for
-/// the paths and time series (even if the request turned it off), none for
-/// the tensions, and a potential grid (the request's, capped at
-/// [`MAX_PLOT_GRID`] points per axis, or [`default_grid`]) for the potential.
-fn planned_request(kind: PlotKind, req: &PlanRequest) -> PlanRequest {
-    let mut base = req.clone();
-    base.simulate = match (kind, req.simulate) {
-        (PlotKind::Tension, _) => Some(Simulate::Enabled(false)),
-        (_, Some(Simulate::Enabled(false))) => Some(Simulate::Enabled(true)),
-        (_, s) => s,
-    };
-    base.potential = match kind {
-        PlotKind::Potential => Some(match req.potential {
-            Some(g) => GridSpec {
-                resolution: g.resolution.map(|n| n.min(MAX_PLOT_GRID)),
-                ..g
-            },
-            None => default_grid(req.start, req.goal),
-        }),
-        _ => None,
-    };
-    base
-}
-
-/// The predicted cost of figure `kind` of `req` (docs/model.md §24): the
-/// study for `robustness`, else one plan per method as [`render`] plans
-/// them.
-pub fn cost(kind: PlotKind, req: &PlanRequest) -> crate::cost::Cost {
-    if kind == PlotKind::Robustness {
-        return crate::cost::study(req);
-    }
-    let base = planned_request(kind, req);
-    let plans: Vec<PlanRequest> = METHODS
-        .iter()
-        .map(|&m| planner::for_method(&base, m))
-        .collect();
-    crate::cost::comparison(&plans)
-}
 
 /// Grid points along the longer side of the default potential grid.
 const DEFAULT_GRID_POINTS: u32 = 80;
