@@ -354,7 +354,7 @@ async fn occupy_one_worker(
     let pool = server.state.lane(lane).clone();
     let held = pool.clone();
     let job = tokio::spawn(async move {
-        held.run(1, move || {
+        held.run(1, move |_| {
             let _ = rx.recv();
         })
         .await

@@ -33,6 +33,13 @@ pub struct ServeArgs {
     #[arg(long = "timeout-ms", env = "MUSCULOPLAN_TIMEOUT_MS", default_value_t = 30_000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub timeout_ms: u64,
+    /// Largest predicted cost of one request, in integrator steps (422
+    /// beyond it, before any work; docs/model.md §24). The default admits
+    /// the largest study the study limits allow (5.0e8 steps).
+    #[arg(long = "max-cost", env = "MUSCULOPLAN_MAX_COST",
+          default_value_t = crate::cost::DEFAULT_MAX_COST,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_cost: u64,
     /// Largest accepted request body (413 beyond it), in bytes.
     #[arg(long, env = "MUSCULOPLAN_BODY_LIMIT", default_value_t = Config::DEFAULT_BODY_LIMIT)]
     pub body_limit: usize,
@@ -191,6 +198,7 @@ impl From<&ServeArgs> for Config {
             compute_timeout: Duration::from_millis(args.timeout_ms),
             body_limit: args.body_limit,
             drain_grace: Duration::from_millis(args.drain_grace_ms),
+            max_cost: args.max_cost,
         }
     }
 }
@@ -215,6 +223,7 @@ mod tests {
         assert_eq!(c.workers, default_workers());
         assert_eq!(c.study_workers, default_workers());
         assert_eq!(c.drain_grace, Config::DEFAULT_DRAIN_GRACE);
+        assert_eq!(c.max_cost, crate::cost::DEFAULT_MAX_COST);
         let cli = Cli::try_parse_from([
             "x",
             "--listen",
@@ -229,6 +238,8 @@ mod tests {
             "250",
             "--body-limit",
             "4096",
+            "--max-cost",
+            "1000000",
             "--log-format",
             "json",
             "--drain-grace-ms",
@@ -245,6 +256,7 @@ mod tests {
                 compute_timeout: Duration::from_millis(250),
                 body_limit: 4096,
                 drain_grace: Duration::from_millis(1500),
+                max_cost: 1_000_000,
             }
         );
         assert_eq!(cli.serve.log_format, LogFormat::Json);

@@ -7,11 +7,11 @@ use musculoplan_api::calibration::{
     CalibrateRequest, CalibrateResponse, ExperimentRequest, ExperimentResponse,
 };
 
-use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
 use super::lane::Work;
+use super::{AppState, budget};
 
 /// Fit the 24 attachment coordinates of `arm` so that every measured pose
 /// is a rest pose of its tension (the torque balance of Eq. 12, whitened by
@@ -51,12 +51,11 @@ pub async fn calibrate(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<CalibrateRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool_for(Work::Study)
-        .run(1, move || {
-            JsonBody::encode(&crate::calibration::calibrate(&request)?)
-        })
-        .await?
+    let cost = crate::cost::calibrate(&request);
+    budget::run(&state, state.pool_for(Work::Study), 1, cost, move |_| {
+        JsonBody::encode(&crate::calibration::calibrate(&request)?)
+    })
+    .await?
 }
 
 /// Choose `count` tensions whose rest poses on `arm` (reachable in
@@ -82,10 +81,9 @@ pub async fn experiment(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<ExperimentRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool_for(Work::Study)
-        .run(1, move || {
-            JsonBody::encode(&crate::calibration::design_experiment(&request)?)
-        })
-        .await?
+    let cost = crate::cost::experiment(&request);
+    budget::run(&state, state.pool_for(Work::Study), 1, cost, move |_| {
+        JsonBody::encode(&crate::calibration::design_experiment(&request)?)
+    })
+    .await?
 }

@@ -1,5 +1,5 @@
 //! The service's limits ([`Config`]): compute workers of each lane, queue,
-//! compute time limit, body size and shutdown grace, whatever set them (the `serve` flags of
+//! compute time limit, body size, cost bound and shutdown grace, whatever set them (the `serve` flags of
 //! [`super::args`], or a test).
 
 use std::num::NonZeroUsize;
@@ -25,6 +25,10 @@ pub struct Config {
     /// `/readyz` answering 503 `draining` and new work 503, so that a load
     /// balancer's probe sees it before connections are refused.
     pub drain_grace: Duration,
+    /// Largest predicted cost of one request, in integrator steps (the
+    /// cost model of docs/model.md §24): a request over it is refused
+    /// (422) before it runs.
+    pub max_cost: u64,
 }
 
 impl Config {
@@ -46,6 +50,7 @@ impl Default for Config {
             compute_timeout: Duration::from_secs(30),
             body_limit: Self::DEFAULT_BODY_LIMIT,
             drain_grace: Self::DEFAULT_DRAIN_GRACE,
+            max_cost: crate::cost::DEFAULT_MAX_COST,
         }
     }
 }

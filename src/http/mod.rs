@@ -11,7 +11,9 @@
 //!   field path, never axum's plain-text rejections);
 //! - [`pool`]: the bounded blocking worker pool — CPU work never runs on the
 //!   async runtime; a full queue answers 503 with `Retry-After`, a slow
-//!   computation 504;
+//!   computation 504 and is cancelled;
+//! - [`budget`]: the cost bound in front of it (422 over `--max-cost`) and
+//!   the 504 that says what the request cost;
 //! - [`lane`]: the two pools (small requests, studies) and the one function
 //!   that chooses a request's, so a small plan never queues behind a study;
 //! - [`drain`]: new work refused (503 + `Retry-After`) while the server
@@ -32,6 +34,7 @@
 pub mod args;
 pub mod batch;
 pub mod bridge;
+pub mod budget;
 pub mod calibrate;
 pub mod config;
 pub mod drain;

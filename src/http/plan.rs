@@ -3,11 +3,11 @@
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PlanResponse};
 
-use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
 use super::lane::Work;
+use super::{AppState, budget};
 
 /// Plan a motion: the tension `v` that makes `goal` a stable equilibrium
 /// (Eqs. 10–14) and, for `method: shaped`, shapes the path towards the
@@ -38,10 +38,13 @@ pub async fn plan(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool_for(Work::Plan(&request))
-        .run(1, move || {
-            JsonBody::encode(&crate::planner::plan(&request)?)
-        })
-        .await?
+    let cost = crate::cost::plan(&request);
+    budget::run(
+        &state,
+        state.pool_for(Work::Plan(&request)),
+        1,
+        cost,
+        move |_| JsonBody::encode(&crate::planner::plan(&request)?),
+    )
+    .await?
 }

@@ -6,11 +6,11 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use musculoplan_api::PlanRequest;
 
-use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::{JsonBodyErrors, UnknownPlotKind};
 use super::json::ApiJson;
 use super::lane::Work;
+use super::{AppState, budget};
 use crate::error::{Error, ErrorCode};
 use crate::plot::{self, PlotKind};
 
@@ -64,15 +64,16 @@ pub async fn plot(
         PlotKind::Robustness => (usize::MAX, Work::Study),
         _ => (1, Work::Figure(&request)),
     };
-    let figure = state
-        .pool_for(work)
-        .run(weight, move || plot::render(kind, &request))
-        .await?
-        .map_err(|e| match e.code {
-            // A drawing fault is ours: log it, do not send internals.
-            ErrorCode::Internal => ApiError::internal(e),
-            _ => ApiError(e),
-        })?;
+    let cost = plot::cost(kind, &request);
+    let figure = budget::run(&state, state.pool_for(work), weight, cost, move |_| {
+        plot::render(kind, &request)
+    })
+    .await?
+    .map_err(|e| match e.code {
+        // A drawing fault is ours: log it, do not send internals.
+        ErrorCode::Internal => ApiError::internal(e),
+        _ => ApiError(e),
+    })?;
     let mut response = ([(header::CONTENT_TYPE, "image/svg+xml")], figure.svg).into_response();
     if let Some(omitted) = figure.omitted {
         // `conventional: infeasible`: ASCII by construction (a method name

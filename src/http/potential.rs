@@ -3,11 +3,11 @@
 use axum::extract::State;
 use musculoplan_api::{PlanRequest, PotentialGrid};
 
-use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
 use super::lane::Work;
+use super::{AppState, budget};
 
 /// Evaluate `P(θ) = (q(θ) − q(θd))ᵀ v` (Eq. 14) over a task-space grid, at
 /// `θ = IK(x, y)`; unreachable cells are `null`. The request is a plan
@@ -32,10 +32,13 @@ pub async fn potential(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool_for(Work::Potential(&request))
-        .run(1, move || {
-            JsonBody::encode(&crate::planner::potential(&request)?)
-        })
-        .await?
+    let cost = crate::cost::plan(&request);
+    budget::run(
+        &state,
+        state.pool_for(Work::Potential(&request)),
+        1,
+        cost,
+        move |_| JsonBody::encode(&crate::planner::potential(&request)?),
+    )
+    .await?
 }

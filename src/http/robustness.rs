@@ -9,11 +9,11 @@ use musculoplan_api::robustness::{RobustnessReport, RobustnessSpec};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
 
-use super::AppState;
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
 use super::json::{ApiJson, JsonBody};
 use super::lane::Work;
+use super::{AppState, budget};
 use crate::error::ErrorCode;
 
 /// The query of `POST /v1/robustness`.
@@ -68,16 +68,23 @@ pub async fn robustness(
     Query(query): Query<StudyQuery>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<JsonBody, ApiError> {
-    state
-        .pool_for(Work::Study)
-        .run(usize::MAX, move || {
+    let cost = crate::cost::study(&request);
+    // The figure is drawn from the study's own plants: it adds no
+    // simulation, so the study's cost is the request's.
+    budget::run(
+        &state,
+        state.pool_for(Work::Study),
+        usize::MAX,
+        cost,
+        move |_| {
             if query.figure {
                 JsonBody::encode(&with_figure(&request)?)
             } else {
                 JsonBody::encode(&crate::robustness::study(&request)?)
             }
-        })
-        .await?
+        },
+    )
+    .await?
 }
 
 /// The study of `request` and its figure. The figure needs every plant's

@@ -12,7 +12,8 @@
 //! draws against time. The renderers are pure functions from a
 //! [`Comparison`] (or, for the robustness figure, a study's report) to an
 //! SVG document; [`render`] runs the planner for every method (or the
-//! study) first.
+//! study) first, with the requests of `planned`, which also predicts what
+//! that costs ([`cost`]).
 //!
 //! The SVG is drawn by plotters' SVG backend: text is emitted as
 //! `<text font-family="sans-serif">` (no font files are needed on either
@@ -22,6 +23,7 @@
 
 mod contour;
 mod path;
+mod planned;
 mod potential;
 mod robustness;
 mod simplify;
@@ -33,7 +35,7 @@ use std::str::FromStr;
 
 use musculoplan_api::robustness::RobustnessSpec;
 use musculoplan_api::{
-    GridSpec, Method, PathShape, PlanRequest, PlanResponse, Simulate, Terminal, TerminalMethod,
+    GridSpec, Method, PathShape, PlanRequest, PlanResponse, Terminal, TerminalMethod,
 };
 use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
@@ -45,6 +47,8 @@ use crate::error::{Error, ErrorCode};
 use crate::planner::{self, Model};
 
 pub use path::path;
+pub use planned::cost;
+use planned::planned_request;
 pub use potential::{BANDS, band_colour, potential};
 pub use robustness::robustness;
 pub use tension::{HOLD_FRACTION, tension};
@@ -278,22 +282,7 @@ impl Comparison {
     /// the potential. The robustness figure draws a study, not a
     /// comparison ([`render`]); for it this plans as for the paths.
     pub fn plan(kind: PlotKind, req: &PlanRequest) -> Result<Self, Error> {
-        let mut base = req.clone();
-        base.simulate = match (kind, req.simulate) {
-            (PlotKind::Tension, _) => Some(Simulate::Enabled(false)),
-            (_, Some(Simulate::Enabled(false))) => Some(Simulate::Enabled(true)),
-            (_, s) => s,
-        };
-        base.potential = match kind {
-            PlotKind::Potential => Some(match req.potential {
-                Some(g) => GridSpec {
-                    resolution: g.resolution.map(|n| n.min(MAX_PLOT_GRID)),
-                    ..g
-                },
-                None => default_grid(req.start, req.goal),
-            }),
-            _ => None,
-        };
+        let base = planned_request(kind, req);
         let model = Model::from_spec(req.arm.as_ref())?;
         let run = |method: Method| planner::plan(&planner::for_method(&base, method));
         // The requested method must plan; the others are only comparisons,
@@ -314,6 +303,9 @@ impl Comparison {
                 Err(e) => omitted.push((method, e)),
             }
         }
+        // A comparison cancelled midway reads as omitted methods: the
+        // figure is void.
+        crate::cancel::checkpoint().map_err(Error::cancelled)?;
         let [shaped, conventional, tracking] = planned;
         Ok(Comparison {
             request: req.clone(),

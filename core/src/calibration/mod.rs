@@ -1,5 +1,5 @@
 //! Calibration of the muscle arrangement from rest poses (docs/calibration.md,
-//! docs/model.md §23).
+//! docs/model.md §24).
 //!
 //! Sensor-less positioning is only as good as the arrangement model: the
 //! rest point drifts about 20 mm per mm of attachment error (§19). A lab
@@ -130,6 +130,10 @@ pub enum CalibrationError {
         /// Draws made.
         draws: usize,
     },
+    /// The computation's token was set (checked once per candidate, per
+    /// greedy pick and per fit iteration).
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 /// The first few rejections, for a message.
