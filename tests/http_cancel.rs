@@ -15,13 +15,16 @@ use musculoplan::http::{Config, Lane};
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
 
-/// The server: 3 workers, the default queue, a 2 s compute limit.
-fn two_seconds() -> Config {
+/// The server: 3 workers, the default queue, a compute limit.
+fn limited(limit: Duration) -> Config {
     Config {
-        compute_timeout: Duration::from_millis(2_000),
+        compute_timeout: limit,
         ..config(3, Config::DEFAULT_QUEUE)
     }
 }
+
+/// The compute limit.
+const TWO_SECONDS: Duration = Duration::from_millis(2_000);
 
 /// POST `body` to `path`: status, parsed body and the round-trip time.
 async fn post(server: &Server, path: &str, body: &Value) -> (u16, Value, Duration) {
@@ -42,14 +45,15 @@ fn small_plan() -> Value {
     json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "simulate": false})
 }
 
-/// `long` answers 504 within 2.1 s naming `field` as what to reduce, and a
-/// small plan sent right after answers 200 within 0.2 s.
-async fn cancelled_then_free(path: &str, long: Value, field: &str) {
-    let server = Server::start(two_seconds()).await;
+/// Under a compute limit of `limit`, `long` answers 504 within the limit
+/// and 0.1 s, naming `field` as what to reduce, and a small plan sent right
+/// after answers 200 within 0.2 s.
+async fn cancelled_then_free(limit: Duration, path: &str, long: Value, field: &str) {
+    let server = Server::start(limited(limit)).await;
     let (status, body, elapsed) = post(&server, path, &long).await;
     assert_eq!(status, 504, "{body}");
     assert!(
-        elapsed < Duration::from_millis(2_100),
+        elapsed < limit + Duration::from_millis(100),
         "504 after {elapsed:?}"
     );
     let message = body["error"]["message"].as_str().unwrap();
@@ -71,7 +75,7 @@ async fn a_timed_out_study_frees_the_pool() {
     let study = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2],
         "simulate": {"duration": 5, "dt": 0.0001},
         "robustness": {"samples": 5000, "seed": 1}});
-    cancelled_then_free("/v1/robustness", study, "robustness.samples").await;
+    cancelled_then_free(TWO_SECONDS, "/v1/robustness", study, "robustness.samples").await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -80,15 +84,24 @@ async fn a_timed_out_tracking_batch_frees_the_pool() {
         "arrival_time": 60, "command_dt": 0.001,
         "simulate": {"duration": 60, "dt": 0.001}});
     let batch = json!({"requests": vec![tracking; 8]});
-    cancelled_then_free("/v1/batch", batch, "command_dt").await;
+    cancelled_then_free(TWO_SECONDS, "/v1/batch", batch, "command_dt").await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_timed_out_potential_grid_frees_the_pool() {
-    // 10⁶ cells, the largest grid a request may ask for.
+    // 10⁶ cells, the largest grid a request may ask for. Its numerics are
+    // optimised even in test builds and finish in about a second on an idle
+    // core, so 2 s would not always reach the deadline: a 20 ms limit does,
+    // on any machine, a few rows into the grid.
     let grid = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "conventional",
         "potential": {"x": [-0.45, 0.45], "y": [0.0, 0.55], "resolution": [1000, 1000]}});
-    cancelled_then_free("/v1/potential", grid, "potential.resolution").await;
+    cancelled_then_free(
+        Duration::from_millis(20),
+        "/v1/potential",
+        grid,
+        "potential.resolution",
+    )
+    .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
