@@ -1,6 +1,6 @@
 //! A request past its compute limit is cancelled, not left running: with a
-//! 2 s limit, each of the long requests of issue 26 (a 5,000-plant study, a
-//! batch of 60 s tracking plans, a 10⁶-cell potential grid) answers 504
+//! 2 s limit, each of three long requests (a 5,000-plant study, a
+//! batch of 60 s tracking plans; a 10⁶-cell potential grid under 20 ms) answers 504
 //! within 2.1 s, saying what it cost, and a small plan sent right after
 //! answers 200 within 0.2 s — the workers are free again, not still busy
 //! for the next 30 s. A request over the cost bound is refused before it
@@ -15,7 +15,7 @@ use musculoplan::http::{Config, Lane};
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
 
-/// The issue's server: 3 workers, the default queue, a compute limit.
+/// The server: 3 workers, the default queue, a compute limit.
 fn limited(limit: Duration) -> Config {
     Config {
         compute_timeout: limit,
@@ -23,7 +23,7 @@ fn limited(limit: Duration) -> Config {
     }
 }
 
-/// The issue's compute limit.
+/// The compute limit of the study and batch cases.
 const TWO_SECONDS: Duration = Duration::from_millis(2_000);
 
 /// POST `body` to `path`: status, parsed body and the round-trip time.
@@ -40,7 +40,7 @@ async fn post(server: &Server, path: &str, body: &Value) -> (u16, Value, Duratio
     (status, body, started.elapsed())
 }
 
-/// The small plan of the issue: no simulation.
+/// A small plan: no simulation.
 fn small_plan() -> Value {
     json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2], "simulate": false})
 }
@@ -162,7 +162,7 @@ async fn a_request_over_the_cost_bound_is_refused_before_it_runs() {
         fastest = fastest.min(elapsed);
     }
     // No work is done: the fastest of five round trips (scheduling noise
-    // aside) is well under the 10 ms of the issue.
+    // aside) is well under 10 ms: a refusal before any work is done.
     assert!(fastest < Duration::from_millis(10), "{fastest:?}");
     assert_eq!(as_json(&server.state.lane(Lane::Study).stats())["busy"], 0);
     // A small plan is within the bound.

@@ -20,7 +20,7 @@ use musculoplan_core::planner::{self, Model};
 use musculoplan_core::robustness::sampling::Rng;
 use nalgebra::{Matrix6, Vector2, Vector6};
 
-/// The scenario of issue 27: the true arm is the default one with N(0,
+/// The outlier scenario of docs/calibration.md §4.2: the true arm is the default one with N(0,
 /// 1 mm) on each attachment coordinate (seed 1); the 40 tensions are what
 /// `POST /v1/calibrate/experiment` designs for `{"count": 40, "v_min": 10,
 /// "v_max": 300, "seed": 1}`; each is measured at its rest pose on the true

@@ -212,7 +212,7 @@ mod tests {
 
     #[test]
     fn a_long_simulation_is_a_study() {
-        // The 5 s at 0.1 ms of issue 26's study: 50,000 steps.
+        // A 5 s simulation sampled every 0.1 ms: 50,000 steps.
         let r = simulating(5.0, 0.0001, IntegratorKind::Dp45);
         assert_eq!(Lane::of(Work::Plan(&r)), Lane::Study);
         assert_eq!(Lane::of(Work::Figure(&r)), Lane::Study);
