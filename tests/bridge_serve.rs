@@ -8,19 +8,11 @@ mod bridge_common;
 use std::process::Stdio;
 use std::time::Duration;
 
-use bridge_common::{Api, Bridge, TOKEN, UdpProbe};
+use bridge_common::{Api, Bridge, TOKEN, UdpProbe, free_port};
 use musculoplan_api::bridge::{ExecutionStatus, FrameSource, Phase};
 use serde_json::json;
 
 const SECS: Duration = Duration::from_secs(15);
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 fn serve(port: u16, token: &str, journal: &std::path::Path) -> tokio::process::Child {
     tokio::process::Command::new(env!("CARGO_BIN_EXE_musculoplan"))

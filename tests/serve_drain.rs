@@ -3,23 +3,18 @@
 //! answers 503 `draining` and new work 503 with `Retry-After` and the error
 //! object; the study answers 200; the process exits 0.
 
+mod bridge_common;
+
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+use bridge_common::free_port;
 use serde_json::{Value, json};
 
 /// The grace period given to the server.
 const GRACE: Duration = Duration::from_millis(3000);
 
 const SECS: Duration = Duration::from_secs(60);
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 fn client() -> reqwest::Client {
     reqwest::Client::builder()

@@ -680,3 +680,12 @@ impl FakeConn {
         .await;
     }
 }
+
+/// A loopback port free at the time of asking, for a server started as its own process.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
