@@ -156,11 +156,13 @@ impl SessionCore {
 
     /// Ends the running execution; an abort is journalled as an event
     /// caused by the credential `by` (`None`: by the server itself).
+    /// `setpoint` is the final frame's tension when the end streamed one.
     fn finish(
         &mut self,
         state: ExecutionState,
         reason: Option<String>,
         by: Option<&str>,
+        setpoint: Option<[f64; 6]>,
     ) -> Option<ServerMessage> {
         let mut run = self.current.take()?;
         let journal = self.hub.journal();
@@ -171,6 +173,17 @@ impl SessionCore {
                 run.batch_count,
                 std::mem::take(&mut run.batch),
             );
+        }
+        // The rig is freed before the end is published: whoever sees the
+        // terminal state (a calibration run going on to its next pose, a
+        // script polling the status) may start the next execution at once.
+        {
+            let mut i = lock(&self.info);
+            if let Some(sp) = setpoint {
+                i.setpoint = sp;
+            }
+            i.busy = false;
+            i.execution = None;
         }
         let status = run.shared.update(|s| {
             s.state = state;
@@ -192,11 +205,6 @@ impl SessionCore {
             );
         }
         journal.update(&status);
-        {
-            let mut i = lock(&self.info);
-            i.busy = false;
-            i.execution = None;
-        }
         tracing::info!(rig = %self.rig, id = run.id, state = state.as_str(), ?reason, frames = status.frames_sent, "execution ended");
         Some(Self::notice(run.id, state, reason))
     }
@@ -267,7 +275,9 @@ impl SessionCore {
             Command::Revoke { credential } => {
                 let reason = format!("credential {:?} revoked", &*credential);
                 let mut r = Replies::default();
-                if let Some(n) = self.finish(ExecutionState::Aborted, Some(reason.clone()), None) {
+                if let Some(n) =
+                    self.finish(ExecutionState::Aborted, Some(reason.clone()), None, None)
+                {
                     r.messages.push(n);
                 }
                 r.close = Some(reason);
@@ -277,16 +287,18 @@ impl SessionCore {
                 let mut r = Replies::one(ServerMessage::Estop(EstopNotice {
                     reason: reason.clone(),
                 }));
+                {
+                    let mut i = lock(&self.info);
+                    i.setpoint = *i.limits.safe();
+                }
                 if let Some(n) = self.finish(
                     ExecutionState::Aborted,
                     Some(format!("e-stop: {reason}")),
                     Some(&by),
+                    None,
                 ) {
                     r.messages.push(n);
                 }
-                let mut i = lock(&self.info);
-                i.setpoint = *i.limits.safe();
-                drop(i);
                 r
             }
         }
@@ -354,7 +366,7 @@ impl SessionCore {
         if let Some(s) = started {
             self.hub.journal().update(&s);
         }
-        lock(&self.info).setpoint = frame.tension;
+        let tension = frame.tension;
         let mut r = Replies::one(ServerMessage::Frame(frame));
         if run.profile.is_finished() {
             let state = if run.stopping {
@@ -363,9 +375,11 @@ impl SessionCore {
                 ExecutionState::Completed
             };
             let reason = run.stopping.then(|| "stopped on request".to_string());
-            if let Some(n) = self.finish(state, reason, None) {
+            if let Some(n) = self.finish(state, reason, None, Some(tension)) {
                 r.messages.push(n);
             }
+        } else {
+            lock(&self.info).setpoint = tension;
         }
         r
     }
@@ -394,7 +408,9 @@ impl SessionCore {
                     let why = format!("the client reported {:?}", hb.state).to_lowercase();
                     let mut r = Replies::default();
                     let by = self.by.clone();
-                    if let Some(n) = self.finish(ExecutionState::Aborted, Some(why), Some(&by)) {
+                    if let Some(n) =
+                        self.finish(ExecutionState::Aborted, Some(why), Some(&by), None)
+                    {
                         r.messages.push(n);
                     }
                     return r;
@@ -422,7 +438,12 @@ impl SessionCore {
             let reason = format!("client silent for more than {} ms", timeout.as_millis());
             let mut r = Replies::default();
             let by = self.by.clone();
-            if let Some(n) = self.finish(ExecutionState::Aborted, Some(reason.clone()), Some(&by)) {
+            if let Some(n) = self.finish(
+                ExecutionState::Aborted,
+                Some(reason.clone()),
+                Some(&by),
+                None,
+            ) {
                 r.messages.push(n);
             }
             r.close = Some(reason);
@@ -441,6 +462,7 @@ impl SessionCore {
             ExecutionState::Aborted,
             Some("server shutting down".into()),
             None,
+            None,
         ) {
             r.messages.push(n);
         }
@@ -456,6 +478,7 @@ impl SessionCore {
             ExecutionState::Aborted,
             Some(format!("client disconnected: {reason}")),
             Some(&by),
+            None,
         );
         if !self.closed {
             self.closed = true;
@@ -659,6 +682,51 @@ mod tests {
         assert_eq!(end.unwrap().state, ExecutionState::Stopped);
         let s = h.executions().get(st.id).await.unwrap();
         assert_eq!(s.timing.unwrap().skipped, 2);
+    }
+
+    #[tokio::test]
+    async fn the_end_of_an_execution_is_published_only_once_the_rig_is_free() {
+        let h = hub().await;
+        let (mut core, mut rx, st, t0) = holding_100_n(&h).await;
+        h.executions().stop(st.id, &by(&h)).await.unwrap();
+        core.on_command(rx.try_recv().unwrap(), t0);
+        // The tick of the final frame, from a copy of the released profile.
+        let mut copy = core.current.as_ref().unwrap().profile.clone();
+        let last = (0..).find(|&k| copy.next(k).is_some() && copy.is_finished());
+        let last = u32::try_from(last.unwrap()).unwrap();
+        let period = core.tick_period().unwrap();
+        for n in 0..last {
+            core.on_tick(t0 + period * n, t0 + period * n);
+        }
+        let shared = core.current.as_ref().unwrap().shared.clone();
+        let info = core.info.clone();
+        // The final tick runs on another thread while the rig's lock is
+        // held here: the end must not be published before the lock is had.
+        let held = lock(&info);
+        let streaming = std::thread::spawn(move || {
+            let at = t0 + period * last;
+            core.on_tick(at, at).messages
+        });
+        let mut seen = Vec::new();
+        for _ in 0..100 {
+            seen.push(shared.status().state);
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        assert!(held.busy);
+        drop(held);
+        assert!(
+            seen.iter().all(|s| !s.is_terminal()),
+            "published as ended while the rig was still held: {seen:?}"
+        );
+        let messages = streaming.join().unwrap();
+        assert!(matches!(
+            messages.last(),
+            Some(ServerMessage::Execution(e)) if e.state == ExecutionState::Stopped
+        ));
+        let i = lock(&info);
+        assert!(!i.busy && i.execution.is_none());
+        assert_eq!(i.setpoint, [0.0; 6], "the final, safe frame's set-point");
+        assert_eq!(shared.status().state, ExecutionState::Stopped);
     }
 
     #[tokio::test]
