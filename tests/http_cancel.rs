@@ -11,6 +11,7 @@ mod support;
 
 use std::time::{Duration, Instant};
 
+use musculoplan::bridge::server::hub::{Hub, HubConfig};
 use musculoplan::http::{Config, Lane};
 use serde_json::{Value, json};
 use support::{Server, as_json, client, config};
@@ -168,5 +169,48 @@ async fn a_request_over_the_cost_bound_is_refused_before_it_runs() {
     // A small plan is within the bound.
     let (status, body, _) = post(&server, "/v1/plan", &small_plan()).await;
     assert_eq!(status, 200, "{body}");
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn an_execution_planned_over_the_cost_bound_is_refused_naming_its_plan_field() {
+    const TOKEN: &str = "0123456789abcdef-cost";
+    let hub = Hub::new(HubConfig {
+        token: Some(TOKEN.into()),
+        ..HubConfig::default()
+    })
+    .await
+    .unwrap();
+    let server = Server::start_with_bridge(
+        Config {
+            max_cost: 1_000_000,
+            ..Config::default()
+        },
+        Some(hub),
+    )
+    .await;
+    // A 60 s simulation of the tracking command's 6,001 pieces (6.1·10⁵
+    // steps) and its 6,001 instants (6.0·10⁵): over the bound of 10⁶.
+    let execution = json!({"rig": "sim-1", "plan": {
+        "start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": "tracking",
+        "arrival_time": 60, "command_dt": 0.01, "simulate": {"duration": 60}}});
+    let r = client()
+        .post(server.url("/v1/executions"))
+        .bearer_auth(TOKEN)
+        .json(&execution)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 422);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "out_of_range", "{body}");
+    assert_eq!(body["error"]["field"], "plan.simulate.duration", "{body}");
+    let message = body["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("1.2e6 steps (plan.simulate.duration 6.1e5, plan.command_dt 6.0e5)")
+            && message.contains("bound of 1.0e6"),
+        "{message}"
+    );
+    assert_eq!(as_json(&server.state.lane(Lane::Small).stats())["busy"], 0);
     server.stop().await;
 }

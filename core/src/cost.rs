@@ -103,10 +103,24 @@ impl Cost {
         }
     }
 
+    /// Adds `other`'s terms under `prefix`; the fixed work stays one term
+    /// of its own, which no field reduces.
     fn extend(&mut self, other: Cost, prefix: &str) {
         for t in other.terms {
-            self.add(format!("{prefix}{}", t.field), t.units);
+            if t.field == FIXED {
+                self.add(FIXED, t.units);
+            } else {
+                self.add(format!("{prefix}{}", t.field), t.units);
+            }
         }
+    }
+
+    /// The same cost charged to the fields under `prefix` (`plan.`: a plan
+    /// nested in another request).
+    pub fn under(self, prefix: &str) -> Cost {
+        let mut cost = Cost::default();
+        cost.extend(self, prefix);
+        cost
     }
 
     /// The total \[steps\].
@@ -400,10 +414,22 @@ mod tests {
             dt: 0.01,
             ..SimulateOptions::default()
         }));
-        let c = batch(&[plan_request(Some(Simulate::Enabled(false))), long]);
+        let c = batch(&[plan_request(Some(Simulate::Enabled(false))), long.clone()]);
         assert_eq!(c.dominant(), Some("requests[1].simulate.duration"));
         let e = c.check(1_000).unwrap_err();
         assert_eq!(e.field.as_deref(), Some("requests[1].simulate.duration"));
+        // The items' fixed work is one term, never named as a field.
+        let fixed: Vec<&str> = c.terms().iter().map(|t| t.field.as_str()).collect();
+        assert_eq!(fixed.iter().filter(|f| f.ends_with(FIXED)).count(), 1);
+        assert!(c.reducible().iter().all(|t| t.field != FIXED));
+        assert_eq!(
+            c.terms().iter().find(|t| t.field == FIXED).unwrap().units,
+            2 * PLAN_UNITS
+        );
+        // A nested plan's fields are under its prefix.
+        let nested = plan(&long).under("plan.");
+        assert_eq!(nested.dominant(), Some("plan.simulate.duration"));
+        assert_eq!(nested.units(), plan(&long).units());
     }
 
     #[test]

@@ -15,11 +15,11 @@ use crate::bridge::server::hub::HubError;
 use crate::bridge::shared::command;
 use crate::bridge::shared::profile::Target;
 use crate::error::{Error, ErrorCode};
-use crate::http::AppState;
 use crate::http::error::ApiError;
 use crate::http::error_catalogue::{ExecutionErrors, ListErrors, LookupErrors};
 use crate::http::json::ApiJson;
 use crate::http::lane::Work;
+use crate::http::{AppState, budget};
 use crate::tracking::TensionCommand;
 
 /// Run a tension command on a rig: ramp from the rig's current set-point,
@@ -51,9 +51,9 @@ pub async fn create_execution(
         (Some(t), None, None) => Target::Constant(*t),
         (None, Some(plan), None) => {
             let plan = plan.clone();
-            let resp = state
-                .pool_for(Work::Plan(&plan))
-                .run(1, move |_| crate::planner::plan(&plan))
+            let cost = crate::cost::plan(&plan).under("plan.");
+            let pool = state.pool_for(Work::Plan(&plan));
+            let resp = budget::run(&state, pool, 1, cost, move |_| crate::planner::plan(&plan))
                 .await?
                 .map_err(|mut e| {
                     e.field = Some(match e.field.take() {
