@@ -22,9 +22,12 @@ pub struct RobustnessSpec {
     /// Standard deviations of the plant's errors against `arm`.
     #[serde(default)]
     pub perturbation: PerturbationSpec,
-    /// Methods to plan and run on every plant (default: both).
-    #[serde(default = "default_methods")]
-    pub methods: Vec<Method>,
+    /// Methods to plan and run on every plant, each at most once; the
+    /// request's `method` must be among them. Omitted → the request's
+    /// `method` and the default methods (`conventional`, `shaped`), so a
+    /// tracking request studies all three.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub methods: Option<Vec<Method>>,
     /// Also return every plant (in `arm` format) with each method's metrics
     /// and end point, so any sample can be replayed through `POST /v1/plan`
     /// with `plant`.
@@ -36,40 +39,40 @@ fn default_samples() -> u32 {
     500
 }
 
-fn default_methods() -> Vec<Method> {
-    vec![Method::Conventional, Method::Shaped]
-}
-
 impl Default for RobustnessSpec {
     fn default() -> Self {
         RobustnessSpec {
             samples: default_samples(),
             seed: 0,
             perturbation: PerturbationSpec::default(),
-            methods: default_methods(),
+            methods: None,
             include_samples: false,
         }
     }
 }
 
-/// Gaussian errors of a plant against the model, each parameter independent.
+/// Gaussian errors of a plant against the model, each parameter independent,
+/// each σ bounded so that a plant stays a physical arm (docs/model.md §20,
+/// "Bounds on σ").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PerturbationSpec {
-    /// σ of each of the 24 attachment coordinates [m] (default 0.001).
+    /// σ of each of the 24 attachment coordinates [m] (default 0.001), at
+    /// most 5 % of `arm`'s shortest link (0.01575 m on the default arm).
     #[schema(default = 0.001, minimum = 0.0)]
     pub attachment: f64,
-    /// σ of each link mass, relative (0.1 = 10 %; default 0).
-    #[schema(default = 0.0, minimum = 0.0)]
+    /// σ of each link mass, relative (0.1 = 10 %; default 0), at most 0.25.
+    #[schema(default = 0.0, minimum = 0.0, maximum = 0.25)]
     pub mass: f64,
-    /// σ of each link inertia, relative (default 0).
-    #[schema(default = 0.0, minimum = 0.0)]
+    /// σ of each link inertia, relative (default 0), at most 0.25.
+    #[schema(default = 0.0, minimum = 0.0, maximum = 0.25)]
     pub inertia: f64,
-    /// σ of each joint viscosity, relative (default 0).
-    #[schema(default = 0.0, minimum = 0.0)]
+    /// σ of each joint viscosity, relative (default 0), at most 0.25.
+    #[schema(default = 0.0, minimum = 0.0, maximum = 0.25)]
     pub viscosity: f64,
-    /// σ of each link length [m] (default 0); the centre of gravity keeps
-    /// its fraction of the length.
+    /// σ of each link length [m] (default 0), at most 5 % of `arm`'s
+    /// shortest link; the centre of gravity keeps its fraction of the
+    /// length.
     #[schema(default = 0.0, minimum = 0.0)]
     pub length: f64,
 }
@@ -120,6 +123,9 @@ pub struct MethodStudies {
 pub struct MethodStudy {
     /// The tension planned on `arm` and run on every plant [N].
     pub tension: [f64; 6],
+    /// Plants simulated: `samples` less the `failed` ones. Every statistic
+    /// below is over these.
+    pub simulated: u32,
     /// Fraction of the simulated plants that converged (`metrics.converged`).
     pub convergence_rate: f64,
     /// `final_error` over the simulated plants [m]; `null` if none was.
@@ -140,7 +146,8 @@ pub struct MethodStudy {
     /// final error, divided by `perturbation.attachment` in mm [m per mm];
     /// `null` without attachment error.
     pub final_error_rms_per_mm: Option<f64>,
-    /// Plants that could not be simulated, and why.
+    /// Plants that could not be simulated (an invalid draw, a start the
+    /// plant cannot reach, a simulation that failed), each with why.
     pub failed: Vec<FailedSample>,
 }
 

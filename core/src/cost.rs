@@ -301,8 +301,10 @@ pub fn comparison(reqs: &[PlanRequest]) -> Cost {
     cost
 }
 
-/// `POST /v1/robustness`: one plan per method, then every plant runs every
-/// method's input for the request's simulation (default 5 s), charged to
+/// `POST /v1/robustness`: one plan per studied method
+/// ([`robustness::scope::methods`](crate::robustness::scope::methods); none
+/// for a list the study refuses), then every plant runs every method's
+/// input for the request's simulation (default 5 s), charged to
 /// `robustness.samples`.
 pub fn study(req: &PlanRequest) -> Cost {
     let spec = req.robustness.clone().unwrap_or_default();
@@ -315,7 +317,8 @@ pub fn study(req: &PlanRequest) -> Cost {
         },
         ..req.clone()
     };
-    for &method in &spec.methods {
+    let methods = crate::robustness::scope::methods(req).unwrap_or_default();
+    for method in methods {
         let r = crate::planner::for_method(&simulated, method);
         cost.extend(planning(&r), "");
         let steps = simulation_cost(&r).unwrap_or(0);

@@ -151,9 +151,9 @@ fn bad_studies_are_refused_naming_the_field() {
             with(|s| s.perturbation.mass = f64::NAN),
             "robustness.perturbation.mass",
         ),
-        (with(|s| s.methods = vec![]), "robustness.methods"),
+        (with(|s| s.methods = Some(vec![])), "robustness.methods"),
         (
-            with(|s| s.methods = vec![Method::Shaped, Method::Shaped]),
+            with(|s| s.methods = Some(vec![Method::Shaped, Method::Shaped])),
             "robustness.methods",
         ),
         (
@@ -201,7 +201,7 @@ fn a_study_runs_the_tracking_command_on_every_plant() {
     let spec = |attachment: f64| RobustnessSpec {
         samples: 3,
         seed: 7,
-        methods: vec![Method::Tracking, Method::Shaped],
+        methods: Some(vec![Method::Tracking, Method::Shaped]),
         perturbation: PerturbationSpec {
             attachment,
             ..PerturbationSpec::default()

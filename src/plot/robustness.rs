@@ -563,6 +563,7 @@ mod tests {
         });
         MethodStudy {
             tension: [50.0; 6],
+            simulated: errors.len() as u32,
             convergence_rate: 0.0,
             final_error,
             max_deviation: None,

@@ -9,7 +9,8 @@ use musculoplan_api::robustness::{
 use musculoplan_api::{Method, Metrics, PlanRequest, PlanResponse, Simulate, SimulateOptions};
 use rayon::prelude::*;
 
-use super::sampling::{Percentiles, Perturbation, Rng, perturbed};
+use super::sampling::{Percentiles, Rng, perturbed};
+use super::scope;
 use crate::cancel::{Cancel, Cancelled, checkpoint};
 use crate::error::{Error, ErrorCode, Num};
 use crate::planner::{self, Model, PlanRun};
@@ -23,11 +24,12 @@ pub const MAX_STUDY_SAMPLES: u32 = 5_000;
 pub const MAX_SIMULATED_SECONDS: f64 = 50_000.0;
 
 /// Runs the study `req.robustness` describes (default: 500 plants, 1 mm
-/// attachment error, both methods). Errors name the request field.
+/// attachment error, the request's method and the default ones; what it
+/// reads and refuses: [`scope`](super::scope)). Errors name the request
+/// field.
 pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     let default_spec = RobustnessSpec::default();
     let spec = req.robustness.as_ref().unwrap_or(&default_spec);
-    let pert = perturbation(spec)?;
     if !(1..=MAX_STUDY_SAMPLES).contains(&spec.samples) {
         return Err(Error::field(
             ErrorCode::OutOfRange,
@@ -35,7 +37,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
             format!("must be in 1..={MAX_STUDY_SAMPLES}, got {}", spec.samples),
         ));
     }
-    let methods = methods(spec)?;
+    let methods = scope::methods(req)?;
     if req.plant.is_some() {
         return Err(Error::field(
             ErrorCode::InvalidRequest,
@@ -43,6 +45,7 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
             "a study draws its own plants around `arm`; send the rig's model as `arm`",
         ));
     }
+    scope::refuse_unused(req)?;
     let simulate = match req.simulate {
         None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
         Some(Simulate::Options(o)) => o,
@@ -66,25 +69,33 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
             ),
         ));
     }
+    let model = Model::from_spec(req.arm.as_ref())?;
+    let pert = scope::perturbation(spec, &model)?;
     let base = PlanRequest {
         robustness: None,
         simulate: Some(Simulate::Options(simulate)),
-        potential: None,
         ..req.clone()
     };
     // The nominal plans: the request's own errors surface here, with their
-    // fields, before any plant is drawn.
+    // fields, before any plant is drawn. The request's method plans the
+    // request as sent, so a field it does not read is refused as by a plan;
+    // the others take the fields they read.
     let nominal: Vec<(Method, PlanResponse)> = methods
         .iter()
         .map(|&m| {
+            let own = if m == req.method {
+                base.clone()
+            } else {
+                planner::for_method(&base, m)
+            };
             planner::plan(&PlanRequest {
                 simulate: Some(Simulate::Enabled(false)),
-                ..planner::for_method(&base, m)
+                ..own
             })
             .map(|r| (m, r))
         })
         .collect::<Result<_, _>>()?;
-    let model = Model::from_spec(req.arm.as_ref())?.to_spec();
+    let model = model.to_spec();
     let mut rng = Rng::new(spec.seed);
     let plants: Vec<_> = (0..spec.samples)
         .map(|_| perturbed(&model, &pert, &mut rng))
@@ -168,62 +179,6 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     })
 }
 
-fn perturbation(spec: &RobustnessSpec) -> Result<Perturbation, Error> {
-    let p = &spec.perturbation;
-    for (name, value) in [
-        ("attachment", p.attachment),
-        ("mass", p.mass),
-        ("inertia", p.inertia),
-        ("viscosity", p.viscosity),
-        ("length", p.length),
-    ] {
-        let field = format!("robustness.perturbation.{name}");
-        if !value.is_finite() {
-            return Err(Error::field(
-                ErrorCode::NotFinite,
-                field,
-                "must be a finite number",
-            ));
-        }
-        if value < 0.0 {
-            return Err(Error::field(
-                ErrorCode::OutOfRange,
-                field,
-                format!("a standard deviation must be ≥ 0, got {}", Num(value)),
-            ));
-        }
-    }
-    Ok(Perturbation {
-        attachment: p.attachment,
-        mass: p.mass,
-        inertia: p.inertia,
-        viscosity: p.viscosity,
-        length: p.length,
-    })
-}
-
-fn methods(spec: &RobustnessSpec) -> Result<Vec<Method>, Error> {
-    let mut out: Vec<Method> = Vec::new();
-    for &m in &spec.methods {
-        if out.contains(&m) {
-            return Err(Error::field(
-                ErrorCode::InvalidRequest,
-                "robustness.methods",
-                "each method at most once",
-            ));
-        }
-        out.push(m);
-    }
-    if out.is_empty() {
-        return Err(Error::field(
-            ErrorCode::InvalidRequest,
-            "robustness.methods",
-            "name at least one method",
-        ));
-    }
-    Ok(out)
-}
-
 fn summarise<'a>(
     plan: &PlanResponse,
     outcomes: impl Iterator<Item = &'a Result<PlanRun, Error>>,
@@ -252,6 +207,7 @@ fn summarise<'a>(
     };
     MethodStudy {
         tension: plan.tension,
+        simulated: ok.len() as u32,
         convergence_rate: if ok.is_empty() {
             0.0
         } else {
