@@ -4303,6 +4303,7 @@ components:
       description: What one method's constant tension does over the random plants.
       required:
       - tension
+      - simulated
       - convergence_rate
       - settled
       - failed
@@ -4324,7 +4325,9 @@ components:
           type: array
           items:
             $ref: '#/components/schemas/FailedSample'
-          description: Plants that could not be simulated, and why.
+          description: |-
+            Plants that could not be simulated (an invalid draw, a start the
+            plant cannot reach, a simulation that failed), each with why.
         final_error:
           oneOf:
           - $ref: '#/components/schemas/Percentiles'
@@ -4359,6 +4362,13 @@ components:
           - $ref: '#/components/schemas/Percentiles'
             description: '`settling_time` over the plants that settled [s].'
           - type: 'null'
+        simulated:
+          type: integer
+          format: int32
+          description: |-
+            Plants simulated: `samples` less the `failed` ones. Every statistic
+            below is over these.
+          minimum: 0
         tension:
           type: array
           items:
@@ -4612,39 +4622,48 @@ components:
           description: 99th percentile.
     PerturbationSpec:
       type: object
-      description: Gaussian errors of a plant against the model, each parameter independent.
+      description: |-
+        Gaussian errors of a plant against the model, each parameter independent,
+        each σ bounded so that a plant stays a physical arm (docs/model.md §20,
+        "Bounds on σ").
       properties:
         attachment:
           type: number
           format: double
-          description: σ of each of the 24 attachment coordinates [m] (default 0.001).
+          description: |-
+            σ of each of the 24 attachment coordinates [m] (default 0.001), at
+            most 5 % of `arm`'s shortest link (0.0117 m on the default arm).
           default: 0.001
           minimum: 0
         inertia:
           type: number
           format: double
-          description: σ of each link inertia, relative (default 0).
+          description: σ of each link inertia, relative (default 0), at most 0.25.
           default: 0.0
+          maximum: 0.25
           minimum: 0
         length:
           type: number
           format: double
           description: |-
-            σ of each link length [m] (default 0); the centre of gravity keeps
-            its fraction of the length.
+            σ of each link length [m] (default 0), at most 5 % of `arm`'s
+            shortest link; the centre of gravity keeps its fraction of the
+            length.
           default: 0.0
           minimum: 0
         mass:
           type: number
           format: double
-          description: σ of each link mass, relative (0.1 = 10 %; default 0).
+          description: σ of each link mass, relative (0.1 = 10 %; default 0), at most 0.25.
           default: 0.0
+          maximum: 0.25
           minimum: 0
         viscosity:
           type: number
           format: double
-          description: σ of each joint viscosity, relative (default 0).
+          description: σ of each joint viscosity, relative (default 0), at most 0.25.
           default: 0.0
+          maximum: 0.25
           minimum: 0
       additionalProperties: false
     Phase:
@@ -5234,10 +5253,16 @@ components:
             and end point, so any sample can be replayed through `POST /v1/plan`
             with `plant`.
         methods:
-          type: array
+          type:
+          - array
+          - 'null'
           items:
             $ref: '#/components/schemas/Method'
-          description: 'Methods to plan and run on every plant (default: both).'
+          description: |-
+            Methods to plan and run on every plant, each at most once; the
+            request's `method` must be among them. Omitted → the request's
+            `method` and the default methods (`conventional`, `shaped`), so a
+            tracking request studies all three.
         perturbation:
           $ref: '#/components/schemas/PerturbationSpec'
           description: Standard deviations of the plant's errors against `arm`.

@@ -58,7 +58,7 @@ impl Default for RobustnessSpec {
 #[serde(deny_unknown_fields, default)]
 pub struct PerturbationSpec {
     /// σ of each of the 24 attachment coordinates [m] (default 0.001), at
-    /// most 5 % of `arm`'s shortest link (0.01575 m on the default arm).
+    /// most 5 % of `arm`'s shortest link (0.0117 m on the default arm).
     #[schema(default = 0.001, minimum = 0.0)]
     pub attachment: f64,
     /// σ of each link mass, relative (0.1 = 10 %; default 0), at most 0.25.

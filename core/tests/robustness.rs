@@ -151,6 +151,34 @@ fn bad_studies_are_refused_naming_the_field() {
             with(|s| s.perturbation.mass = f64::NAN),
             "robustness.perturbation.mass",
         ),
+        (
+            // A unit mistake: 1 m sent for 1 mm.
+            with(|s| s.perturbation.attachment = 1.0),
+            "robustness.perturbation.attachment",
+        ),
+        (
+            with(|s| s.perturbation.inertia = 0.3),
+            "robustness.perturbation.inertia",
+        ),
+        (
+            PlanRequest {
+                potential: Some(musculoplan_api::GridSpec {
+                    x: [-0.3, 0.3],
+                    y: [0.1, 0.5],
+                    resolution: [10, 10],
+                }),
+                ..request(RobustnessSpec::default())
+            },
+            "potential",
+        ),
+        (
+            // The request's method must be among those studied.
+            PlanRequest {
+                method: Method::Tracking,
+                ..with(|s| s.methods = Some(vec![Method::Shaped]))
+            },
+            "robustness.methods",
+        ),
         (with(|s| s.methods = Some(vec![])), "robustness.methods"),
         (
             with(|s| s.methods = Some(vec![Method::Shaped, Method::Shaped])),
@@ -238,4 +266,47 @@ fn a_study_runs_the_tracking_command_on_every_plant() {
         + (shaped_end[1] - tracking_end[1]).powi(2))
     .sqrt();
     assert!(gap < 1e-4, "tracking and shaped rest {gap} m apart");
+}
+
+#[test]
+fn a_tracking_request_is_studied_with_its_command_beside_the_default_methods() {
+    let req = PlanRequest {
+        method: Method::Tracking,
+        command_dt: Some(0.05),
+        ..request(RobustnessSpec {
+            samples: 2,
+            seed: 3,
+            include_samples: true,
+            ..RobustnessSpec::default()
+        })
+    };
+    let report = robustness::study(&req).unwrap();
+    let m = &report.methods;
+    let (conventional, shaped, tracking) = (
+        m.conventional.as_ref().unwrap(),
+        m.shaped.as_ref().unwrap(),
+        m.tracking.as_ref().unwrap(),
+    );
+    for study in [conventional, shaped, tracking] {
+        assert_eq!(study.simulated, 2);
+        assert!(study.failed.is_empty());
+    }
+    // The tracking study runs the request's own command: its plants
+    // replay through a tracking plan with the same `command_dt`.
+    let rec = &report.plants.as_ref().unwrap()[0];
+    let replay = planner::plan(&PlanRequest {
+        robustness: None,
+        plant: Some(rec.plant.clone()),
+        ..req.clone()
+    })
+    .unwrap();
+    assert_eq!(replay.metrics.as_ref(), rec.tracking.as_ref());
+    let coarse = planner::plan(&PlanRequest {
+        robustness: None,
+        plant: Some(rec.plant.clone()),
+        command_dt: Some(0.1),
+        ..req.clone()
+    })
+    .unwrap();
+    assert_ne!(coarse.metrics.as_ref(), rec.tracking.as_ref());
 }

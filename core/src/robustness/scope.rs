@@ -193,7 +193,10 @@ mod tests {
             method: Tracking,
             ..PlanRequest::new([0.2, 0.4], [-0.2, 0.2])
         };
-        assert_eq!(methods(&bare).unwrap(), vec![Tracking, Conventional, Shaped]);
+        assert_eq!(
+            methods(&bare).unwrap(),
+            vec![Tracking, Conventional, Shaped]
+        );
     }
 
     #[test]
@@ -223,7 +226,11 @@ mod tests {
         };
         type Set = fn(&mut PerturbationSpec, f64);
         let cases: [(&str, Set, f64); 5] = [
-            ("attachment", |p, v| p.attachment = v, MAX_LINK_FRACTION * shortest),
+            (
+                "attachment",
+                |p, v| p.attachment = v,
+                MAX_LINK_FRACTION * shortest,
+            ),
             ("mass", |p, v| p.mass = v, MAX_RELATIVE_SIGMA),
             ("inertia", |p, v| p.inertia = v, MAX_RELATIVE_SIGMA),
             ("viscosity", |p, v| p.viscosity = v, MAX_RELATIVE_SIGMA),
