@@ -17,7 +17,7 @@ use super::simplify::simplify;
 use super::{
     Area, Comparison, Frame, PlotError, Span, bounds, check_finite, desc_style, document,
     draw_legend, equal_aspect, heading, input_label, label_style, palette, rgb, simulation,
-    subtitle_style, swatch,
+    subtitle_style, swatch, tick,
 };
 
 /// Size of one method's panel, field and colour bar [px]; the figure is
@@ -199,6 +199,8 @@ fn draw_field(
         .disable_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(label_style())
         .axis_desc_style(desc_style())
         .draw()?;
@@ -321,6 +323,7 @@ fn draw_colour_bar(p: &Panel<'_>, area: &Area<'_>) -> Result<(), PlotError> {
         .disable_mesh()
         .disable_x_axis()
         .y_desc("P [J]")
+        .y_label_formatter(&tick)
         .label_style(label_style())
         .axis_desc_style(desc_style())
         .draw()?;

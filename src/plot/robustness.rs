@@ -38,6 +38,9 @@ const CIRCLE_VERTICES: usize = 144;
 /// Radius of a dot, half the side of a square end-point marker [px].
 const MARKER_PX: i32 = 3;
 
+/// Half the span of a cross marker [px]: past a dot's edge.
+const CROSS_PX: i32 = 5;
+
 /// Opacity of an end-point marker: where hundreds overlap, the dense core
 /// still reads darker than the fringe.
 const MARKER_OPACITY: f64 = 0.55;
@@ -57,12 +60,23 @@ const FRAME: Frame = Frame {
     right: 0,
 };
 
+/// Stroke width of a method's lines (drift circle, distribution) [px].
+const LINE_PX: u32 = 2;
+
+/// Stroke width of the tracking method's lines [px]: drawn first and wide,
+/// so that where its terminal tension is the shaped one (the default) and
+/// its lines run on the shaped method's, both show.
+const WIDE_LINE_PX: u32 = 6;
+
 /// How a method's end points are marked: a shape of its own as well as a
-/// colour, so the two clouds stay apart in grey scale too.
+/// colour, so the clouds stay apart in grey scale too. The tracking
+/// method's cross is an outline: over a shaped dot at the same end point,
+/// both show.
 #[derive(Debug, Clone, Copy)]
 enum Marker {
     Dot,
     Square,
+    Cross,
 }
 
 impl Marker {
@@ -70,6 +84,21 @@ impl Marker {
         match self {
             Marker::Dot => Glyph::Dot(colour),
             Marker::Square => Glyph::Square(colour),
+            Marker::Cross => Glyph::Cross(colour),
+        }
+    }
+
+    /// The attributes of a group of these markers in `colour`: filled
+    /// shapes, or the cross's strokes.
+    fn paint(self, colour: (u8, u8, u8)) -> String {
+        let hex = palette::hex(colour);
+        match self {
+            Marker::Dot | Marker::Square => {
+                format!("fill=\"{hex}\" fill-opacity=\"{MARKER_OPACITY}\"")
+            }
+            Marker::Cross => format!(
+                "fill=\"none\" stroke=\"{hex}\" stroke-width=\"1.5\" stroke-opacity=\"{MARKER_OPACITY}\""
+            ),
         }
     }
 
@@ -85,6 +114,12 @@ impl Marker {
                 y - MARKER_PX,
                 w = 2 * MARKER_PX
             ),
+            Marker::Cross => format!(
+                "<path class=\"end-point\" d=\"M{} {y}h{w}M{x} {}v{w}\"/>\n",
+                x - CROSS_PX,
+                y - CROSS_PX,
+                w = 2 * CROSS_PX
+            ),
         }
     }
 }
@@ -94,6 +129,8 @@ struct Cloud<'a> {
     name: &'static str,
     colour: (u8, u8, u8),
     marker: Marker,
+    /// Stroke width of its lines [px].
+    width: u32,
     study: &'a MethodStudy,
     /// End points of the simulated plants relative to the goal [mm].
     ends: Vec<(f64, f64)>,
@@ -134,23 +171,26 @@ fn clouds<'a>(
             Method::Shaped,
             palette::SHAPED,
             Marker::Dot,
+            LINE_PX,
             &report.methods.shaped,
         ),
         (
             Method::Conventional,
             palette::CONVENTIONAL,
             Marker::Square,
+            LINE_PX,
             &report.methods.conventional,
         ),
         (
             Method::Tracking,
             palette::TRACKING,
-            Marker::Dot,
+            Marker::Cross,
+            WIDE_LINE_PX,
             &report.methods.tracking,
         ),
     ];
     let mut out = Vec::new();
-    for (method, colour, marker, study) in methods {
+    for (method, colour, marker, width, study) in methods {
         let Some(study) = study else { continue };
         let name = method_name(method);
         let (mut ends, mut errors) = (Vec::new(), Vec::new());
@@ -182,6 +222,7 @@ fn clouds<'a>(
             name,
             colour,
             marker,
+            width,
             study,
             ends,
             errors,
@@ -189,6 +230,23 @@ fn clouds<'a>(
         });
     }
     Ok(out)
+}
+
+/// The clouds in drawing order for their lines: the wide ones first, so
+/// that the thin lines over them stay in sight.
+fn beneath_first<'c, 'a>(clouds: &'c [Cloud<'a>]) -> Vec<&'c Cloud<'a>> {
+    let mut order: Vec<&Cloud<'_>> = clouds.iter().collect();
+    order.sort_by_key(|c| std::cmp::Reverse(c.width));
+    order
+}
+
+/// What a key says of a cloud's lines: nothing for the usual width.
+fn line_note(c: &Cloud<'_>) -> &'static str {
+    if c.width > LINE_PX {
+        " (wide line, under any it coincides with)"
+    } else {
+        ""
+    }
 }
 
 /// Half the side of panel (a)'s window [mm], which is centred on the goal
@@ -348,11 +406,12 @@ fn draw_scatter(
             key.push((
                 Glyph::Ring(c.colour),
                 format!(
-                    "{}: linearised 1-σ drift, {:.1} mm/mm × {} mm = {:.2} mm{measured}",
+                    "{}: linearised 1-σ drift, {:.1} mm/mm × {} mm = {:.2} mm{measured}{}",
                     c.name,
                     d * 1e3,
                     short(attachment * 1e3),
-                    r
+                    r,
+                    line_note(c)
                 ),
             ));
         }
@@ -374,7 +433,7 @@ fn draw_scatter(
         .builder(&chart_area)
         .build_cartesian_2d(x.range(), y.range())?;
     draw_grid(&mut chart, "Δx = x(end) − xf [mm]", "Δy = y(end) − yf [mm]")?;
-    for c in clouds {
+    for c in beneath_first(clouds) {
         if let Some(r) = c.ring {
             let circle: Vec<(f64, f64)> = (0..=CIRCLE_VERTICES)
                 .map(|k| {
@@ -384,7 +443,7 @@ fn draw_scatter(
                 .collect();
             chart.draw_series(std::iter::once(PathElement::new(
                 circle,
-                rgb(c.colour).stroke_width(2),
+                rgb(c.colour).stroke_width(c.width),
             )))?;
         }
     }
@@ -400,9 +459,9 @@ fn draw_scatter(
     ));
     for c in clouds {
         overlay.push_str(&format!(
-            "<g class=\"end-points\" data-method=\"{}\" fill=\"{}\" fill-opacity=\"{MARKER_OPACITY}\">\n",
+            "<g class=\"end-points\" data-method=\"{}\" {}>\n",
             c.name,
-            palette::hex(c.colour)
+            c.marker.paint(c.colour)
         ));
         for p in &c.ends {
             overlay.push_str(&c.marker.svg(chart.backend_coord(p)));
@@ -447,10 +506,11 @@ fn draw_distribution(area: &Area<'_>, clouds: &[Cloud<'_>]) -> Result<(), PlotEr
         .map(|c| {
             let text = match (&c.study.final_error, c.errors.len()) {
                 (Some(p), n) if n > 0 => format!(
-                    "{}: p50 = {:.3} mm · p90 = {:.3} mm ({n} plants)",
+                    "{}: p50 = {:.3} mm · p90 = {:.3} mm ({n} plants){}",
                     c.name,
                     p.p50 * 1e3,
-                    p.p90 * 1e3
+                    p.p90 * 1e3,
+                    line_note(c)
                 ),
                 _ => format!("{}: no plant simulated", c.name),
             };
@@ -500,20 +560,23 @@ fn draw_distribution(area: &Area<'_>, clouds: &[Cloud<'_>]) -> Result<(), PlotEr
             guide_label.clone(),
         )))?;
     }
-    for c in clouds.iter().filter(|c| !c.errors.is_empty()) {
+    for c in beneath_first(clouds)
+        .into_iter()
+        .filter(|c| !c.errors.is_empty())
+    {
         chart.draw_series(std::iter::once(PathElement::new(
             simplify(&staircase(&c.errors, x.hi), unit, TOLERANCE_PX),
-            rgb(c.colour).stroke_width(2),
+            rgb(c.colour).stroke_width(c.width),
         )))?;
         if let Some(p) = c.study.final_error {
             for (v, level) in [(p.p50 * 1e3, 0.5), (p.p90 * 1e3, 0.9)] {
                 chart.draw_series(std::iter::once(PathElement::new(
                     vec![(v, 0.0), (v, level)],
-                    rgb(c.colour).mix(0.6).stroke_width(1),
+                    rgb(c.colour).mix(0.6).stroke_width(c.width / 2),
                 )))?;
                 chart.draw_series(std::iter::once(Circle::new(
                     (v, level),
-                    4,
+                    3 + c.width as i32 / 2,
                     rgb(c.colour).filled(),
                 )))?;
             }
@@ -523,298 +586,4 @@ fn draw_distribution(area: &Area<'_>, clouds: &[Cloud<'_>]) -> Result<(), PlotEr
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::planner::Model;
-    use musculoplan_api::robustness::{
-        EndPoints, FailedSample, MethodStudies, Percentiles, RobustnessSpec,
-    };
-
-    const GOAL: [f64; 2] = [-0.2, 0.2];
-
-    fn metrics(final_error: f64) -> Metrics {
-        Metrics {
-            final_error,
-            settling_time: Some(1.0),
-            max_deviation: 0.01,
-            rms_path_error: 0.005,
-            peak_speed: 1.0,
-            final_speed: 0.0,
-            converged: false,
-            max_torque_residual: None,
-            saturated_fraction: None,
-        }
-    }
-
-    /// A study of the given end points (`None`: the plant failed).
-    fn study(ends: &[Option<[f64; 2]>], drift: Option<f64>) -> MethodStudy {
-        let mut errors: Vec<f64> = ends
-            .iter()
-            .flatten()
-            .map(|p| ((p[0] - GOAL[0]).powi(2) + (p[1] - GOAL[1]).powi(2)).sqrt())
-            .collect();
-        errors.sort_by(f64::total_cmp);
-        let rank = |q: f64| errors[((q * errors.len() as f64).ceil() as usize).max(1) - 1];
-        let final_error = (!errors.is_empty()).then(|| Percentiles {
-            p50: rank(0.5),
-            p90: rank(0.9),
-            p99: rank(0.99),
-            max: errors[errors.len() - 1],
-        });
-        MethodStudy {
-            tension: [50.0; 6],
-            convergence_rate: 0.0,
-            final_error,
-            max_deviation: None,
-            rms_path_error: None,
-            settling_time: None,
-            settled: 0,
-            drift_per_mm: drift,
-            final_error_rms_per_mm: None,
-            failed: ends
-                .iter()
-                .enumerate()
-                .filter(|(_, e)| e.is_none())
-                .map(|(i, _)| FailedSample {
-                    sample: i as u32,
-                    code: "simulation_failed".into(),
-                    reason: "simulate: the integrator could not keep the step".into(),
-                })
-                .collect(),
-        }
-    }
-
-    fn report(shaped: &[Option<[f64; 2]>], conventional: &[Option<[f64; 2]>]) -> RobustnessReport {
-        let plant = Model::from_spec(None).unwrap().to_spec();
-        let error = |p: &Option<[f64; 2]>| {
-            p.map(|p| metrics(((p[0] - GOAL[0]).powi(2) + (p[1] - GOAL[1]).powi(2)).sqrt()))
-        };
-        RobustnessReport {
-            samples: shaped.len() as u32,
-            seed: 3,
-            methods: MethodStudies {
-                conventional: Some(study(conventional, Some(0.0294))),
-                shaped: Some(study(shaped, Some(0.0242))),
-                tracking: None,
-            },
-            plants: Some(
-                shaped
-                    .iter()
-                    .zip(conventional)
-                    .map(|(s, c)| SampleRecord {
-                        plant: plant.clone(),
-                        conventional: error(c),
-                        shaped: error(s),
-                        tracking: None,
-                        end_points: EndPoints {
-                            conventional: *c,
-                            shaped: *s,
-                            tracking: None,
-                        },
-                    })
-                    .collect(),
-            ),
-        }
-    }
-
-    fn request(attachment: f64) -> PlanRequest {
-        PlanRequest {
-            robustness: Some(RobustnessSpec {
-                samples: 4,
-                seed: 3,
-                perturbation: PerturbationSpec {
-                    attachment,
-                    ..PerturbationSpec::default()
-                },
-                ..RobustnessSpec::default()
-            }),
-            ..PlanRequest::new([0.2, 0.4], GOAL)
-        }
-    }
-
-    /// End points off to one side of the goal, up to 12 mm away.
-    fn lopsided() -> Vec<Option<[f64; 2]>> {
-        (0..4)
-            .map(|k| Some([GOAL[0] + 0.003 * (k + 1) as f64, GOAL[1] + 0.001 * k as f64]))
-            .collect()
-    }
-
-    fn attr(n: &roxmltree::Node<'_, '_>, name: &str) -> f64 {
-        n.attribute(name).unwrap().parse().unwrap()
-    }
-
-    fn has_class(n: &roxmltree::Node<'_, '_>, class: &str) -> bool {
-        n.attribute("class") == Some(class)
-    }
-
-    /// End-point markers of `method`.
-    fn markers(doc: &roxmltree::Document<'_>, method: &str) -> usize {
-        doc.descendants()
-            .filter(|n| has_class(n, "end-points") && n.attribute("data-method") == Some(method))
-            .flat_map(|g| g.children().filter(|n| has_class(n, "end-point")))
-            .count()
-    }
-
-    fn texts(doc: &roxmltree::Document<'_>) -> Vec<String> {
-        doc.descendants()
-            .filter(|n| n.has_tag_name("text"))
-            .filter_map(|n| n.text().map(|t| t.trim().to_string()))
-            .collect()
-    }
-
-    #[test]
-    fn the_window_is_centred_on_the_goal() {
-        let svg = robustness(&request(0.0005), &report(&lopsided(), &lopsided())).unwrap();
-        let doc = roxmltree::Document::parse(&svg).unwrap();
-        let frame = doc
-            .descendants()
-            .find(|n| has_class(n, "plot-area"))
-            .unwrap();
-        let centre = (
-            attr(&frame, "x") + 0.5 * attr(&frame, "width"),
-            attr(&frame, "y") + 0.5 * attr(&frame, "height"),
-        );
-        let goal = doc.descendants().find(|n| has_class(n, "goal")).unwrap();
-        let ring = goal.children().find(|n| n.has_tag_name("circle")).unwrap();
-        assert!((attr(&ring, "cx") - centre.0).abs() <= 1.0, "{centre:?}");
-        assert!((attr(&ring, "cy") - centre.1).abs() <= 1.0, "{centre:?}");
-        // Every marker inside the frame, and to the right of the goal as
-        // the data is.
-        let inside = |x: f64, y: f64| {
-            x >= attr(&frame, "x")
-                && x <= attr(&frame, "x") + attr(&frame, "width")
-                && y >= attr(&frame, "y")
-                && y <= attr(&frame, "y") + attr(&frame, "height")
-        };
-        for n in doc.descendants().filter(|n| has_class(n, "end-point")) {
-            let (x, y) = if n.has_tag_name("circle") {
-                (attr(&n, "cx"), attr(&n, "cy"))
-            } else {
-                (
-                    attr(&n, "x") + MARKER_PX as f64,
-                    attr(&n, "y") + MARKER_PX as f64,
-                )
-            };
-            assert!(inside(x, y) && x > centre.0, "marker at ({x}, {y})");
-        }
-        assert_eq!(markers(&doc, "shaped"), 4);
-        assert_eq!(markers(&doc, "conventional"), 4);
-    }
-
-    #[test]
-    fn the_drift_circle_is_drawn_with_an_attachment_error_only() {
-        let closed = |svg: &str, colour: (u8, u8, u8)| {
-            let doc = roxmltree::Document::parse(svg).unwrap();
-            doc.descendants()
-                .filter(|n| n.has_tag_name("polyline"))
-                .filter(|n| n.attribute("stroke") == Some(palette::hex(colour).as_str()))
-                .filter(|n| {
-                    let pts: Vec<&str> =
-                        n.attribute("points").unwrap().split_whitespace().collect();
-                    pts.len() > 10 && pts.first() == pts.last()
-                })
-                .count()
-        };
-        let r = report(&lopsided(), &lopsided());
-        let with = robustness(&request(0.0005), &r).unwrap();
-        assert_eq!(closed(&with, palette::SHAPED), 1);
-        assert_eq!(closed(&with, palette::CONVENTIONAL), 1);
-        // 24.2 mm/mm × 0.5 mm.
-        assert!(with.contains("= 12.10 mm"), "shaped circle radius");
-        let without = robustness(&request(0.0), &r).unwrap();
-        assert_eq!(closed(&without, palette::SHAPED), 0);
-        assert_eq!(closed(&without, palette::CONVENTIONAL), 0);
-    }
-
-    #[test]
-    fn a_method_whose_every_plant_failed_is_a_note() {
-        let svg = robustness(&request(0.0005), &report(&[None; 4], &lopsided())).unwrap();
-        let doc = roxmltree::Document::parse(&svg).unwrap();
-        assert_eq!(markers(&doc, "shaped"), 0);
-        assert_eq!(markers(&doc, "conventional"), 4);
-        let shown = texts(&doc);
-        assert!(
-            shown
-                .iter()
-                .any(|t| t.starts_with("shaped: none of the 4 plants could be simulated")),
-            "{shown:?}"
-        );
-        assert!(shown.iter().any(|t| t == "shaped: no plant simulated"));
-
-        // Nothing simulated at all still draws both panels.
-        let svg = robustness(&request(0.0005), &report(&[None; 4], &[None; 4])).unwrap();
-        let doc = roxmltree::Document::parse(&svg).unwrap();
-        assert_eq!(markers(&doc, "shaped") + markers(&doc, "conventional"), 0);
-        assert_eq!(
-            doc.descendants().filter(|n| has_class(n, "goal")).count(),
-            1
-        );
-
-        // Some failed: drawn, and counted in a note.
-        let mut some = lopsided();
-        some[2] = None;
-        let svg = robustness(&request(0.0005), &report(&some, &lopsided())).unwrap();
-        let doc = roxmltree::Document::parse(&svg).unwrap();
-        assert_eq!(markers(&doc, "shaped"), 3);
-        assert!(
-            texts(&doc)
-                .iter()
-                .any(|t| t.starts_with("shaped: 1 of 4 plants could not be simulated"))
-        );
-    }
-
-    #[test]
-    fn the_percentile_labels_are_the_reports() {
-        let r = report(&lopsided(), &lopsided());
-        let svg = robustness(&request(0.0005), &r).unwrap();
-        let doc = roxmltree::Document::parse(&svg).unwrap();
-        let p = r.methods.shaped.as_ref().unwrap().final_error.unwrap();
-        let want = format!(
-            "shaped: p50 = {:.3} mm · p90 = {:.3} mm (4 plants)",
-            p.p50 * 1e3,
-            p.p90 * 1e3
-        );
-        assert!(texts(&doc).contains(&want), "{want}");
-    }
-
-    #[test]
-    fn a_report_it_cannot_draw_is_an_error() {
-        let mut r = report(&lopsided(), &lopsided());
-        r.plants = None;
-        assert_eq!(
-            robustness(&request(0.0005), &r),
-            Err(PlotError::MissingSamples)
-        );
-        let mut r = report(&lopsided(), &lopsided());
-        r.plants.as_mut().unwrap()[1].end_points.shaped = None;
-        assert!(matches!(
-            robustness(&request(0.0005), &r),
-            Err(PlotError::BadData {
-                method: "shaped",
-                ..
-            })
-        ));
-        let mut r = report(&lopsided(), &lopsided());
-        r.plants.as_mut().unwrap()[0].end_points.conventional = Some([f64::NAN, 0.0]);
-        assert!(matches!(
-            robustness(&request(0.0005), &r),
-            Err(PlotError::BadData {
-                method: "conventional",
-                ..
-            })
-        ));
-    }
-
-    #[test]
-    fn numbers_on_the_figure_are_short() {
-        assert_eq!(short(0.00025 * 1e3), "0.25");
-        assert_eq!(short(5.0), "5");
-        assert_eq!(short(-0.00001), "0");
-        let p = PerturbationSpec {
-            attachment: 0.001,
-            mass: 0.1,
-            ..PerturbationSpec::default()
-        };
-        assert_eq!(sigmas(&p), "attachment 1 mm, mass 10 %");
-    }
-}
+mod tests;

@@ -15,7 +15,7 @@ use super::simplify::simplify;
 use super::{
     Area, Comparison, FONT, Frame, Glyph, PlotError, Span, desc_style, document, draw_grid,
     draw_key, draw_legend, heading, input_label, label_style, palette, rgb, subtitle_style, swatch,
-    terminal_label,
+    terminal_label, tick,
 };
 use crate::error::Num;
 use crate::tracking::SATURATION_RESIDUAL;
@@ -126,6 +126,32 @@ fn describe(b: &[f64; 6]) -> String {
     }
 }
 
+/// Height of one entry of plotters' legend at the label font [px].
+const LEGEND_ROW_PX: f64 = 19.0;
+
+/// The legend's padding and its distance from the plot's top edge [px].
+const LEGEND_PAD_PX: f64 = 22.0;
+
+/// Room above a bar for its value label [px].
+const VALUE_LABEL_PX: f64 = 16.0;
+
+/// The top of the bars' axis [N]: 30% above the tallest bound or bar, and
+/// higher where that would put the legend (`rows` entries at the top right
+/// of a plot `height` px tall, from `bottom` N up) over the tallest bound
+/// or over the value label of the tallest bar.
+fn axis_top(bottom: f64, bound: f64, bar: f64, rows: usize, height: f64) -> f64 {
+    let legend = LEGEND_ROW_PX * rows as f64 + LEGEND_PAD_PX;
+    // A value drawn `extra` px tall stays below the legend when the share
+    // of the axis above it, (top − v) / (top − bottom), is at least g.
+    let clear = |v: f64, extra: f64| {
+        let g = ((legend + extra) / height).min(0.9);
+        (v - g * bottom) / (1.0 - g)
+    };
+    (1.3 * bound.max(bar).max(1.0))
+        .max(clear(bound, 0.0))
+        .max(clear(bar, VALUE_LABEL_PX))
+}
+
 /// The bars of the constant tensions with the bounds as step lines.
 fn draw_bars(
     c: &Comparison,
@@ -135,12 +161,6 @@ fn draw_bars(
 ) -> Result<(), PlotError> {
     let lower = c.request.v_min.per_muscle();
     let upper = c.request.v_max.per_muscle();
-    let top = methods
-        .iter()
-        .flat_map(|m| m.1.tension)
-        .chain(upper)
-        .fold(1.0, f64::max)
-        * 1.3;
     let bottom = methods
         .iter()
         .flat_map(|m| m.1.tension)
@@ -159,6 +179,13 @@ fn draw_bars(
         y_labels: 80,
         right: 0,
     };
+    let top = axis_top(
+        bottom,
+        upper.into_iter().fold(0.0, f64::max),
+        methods.iter().flat_map(|m| m.1.tension).fold(0.0, f64::max),
+        methods.len() + 2,
+        frame.plot_span(area.dim_in_pixel()).1,
+    );
     let x = -0.5..5.5;
     let mut chart = frame.builder(&area).build_cartesian_2d(x, bottom..top)?;
     let names = muscle_names(c);
@@ -178,6 +205,7 @@ fn draw_bars(
         .y_desc("tension v [N]")
         .x_labels(7)
         .x_label_formatter(&name_of)
+        .y_label_formatter(&tick)
         .label_style(label_style())
         .axis_desc_style(desc_style())
         .disable_x_mesh()

@@ -34,6 +34,15 @@ fn check_common(svg: &Svg, units: &[&str]) {
     for u in units {
         assert!(svg.has_text(u), "axis label `{u}` missing");
     }
+    // No label reads as a negative zero ("-0.0", "-0"): a tick a rounding
+    // error below zero is zero.
+    for t in &svg.texts {
+        let negative_zero = t
+            .content
+            .strip_prefix('-')
+            .is_some_and(|r| !r.is_empty() && r.chars().all(|c| c == '0' || c == '.'));
+        assert!(!negative_zero, "label {:?}", t.content);
+    }
     // Every element is one plotters writes: no scripts, no foreign objects.
     for e in &svg.elements {
         assert!(

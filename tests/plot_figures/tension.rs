@@ -314,3 +314,57 @@ fn a_long_tracking_command_is_simplified_and_still_passes_every_instant() {
         assert!(dist(hold[0], chart.px((2.0, cmd.terminal[j]))) <= TOL_PX);
     }
 }
+
+#[test]
+fn a_tension_at_v_max_keeps_its_label_and_the_bound_clear_of_the_legend() {
+    let req = scenarios::get("fig4").unwrap();
+    let mut c = Comparison::plan(PlotKind::Tension, &req).unwrap();
+    let upper = req.v_max.per_muscle();
+    // m6, the rightmost slot under the legend, at its bound for both
+    // methods: the tallest bar, its value label and the bound meet there.
+    for r in [c.shaped.as_mut(), c.conventional.as_mut()] {
+        r.unwrap().tension[5] = upper[5];
+    }
+    let svg = Svg::parse(&plot::tension(&c).unwrap());
+    let split = text_y(&svg, "(b) tracking");
+    let legends: Vec<Rect> = svg
+        .rects
+        .iter()
+        .filter(|(b, f)| f == "#FFFFFF" && b.w < 0.9 * svg.width && b.y < split)
+        .map(|(b, _)| *b)
+        .collect();
+    assert_eq!(legends.len(), 1, "panel (a)'s legend");
+    let legend = legends[0];
+    // A value label stands on its bar, 12 px tall, centred on its text (a
+    // y tick may read the same number, right-aligned).
+    let label = format!("{:.1}", upper[5]);
+    let labels: Vec<&Text> = svg
+        .texts
+        .iter()
+        .filter(|t| t.content == label && t.anchor == "middle" && t.y < split)
+        .collect();
+    assert_eq!(labels.len(), 2, "both bars' labels");
+    for t in labels {
+        let half = 0.6 * 12.0 * t.content.len() as f64 / 2.0;
+        let (x0, x1, y0, y1) = (t.x - half, t.x + half, t.y - 14.0, t.y + 2.0);
+        let apart =
+            x1 < legend.x || x0 > legend.x + legend.w || y1 < legend.y || y0 > legend.y + legend.h;
+        assert!(
+            apart,
+            "label at ({}, {}) under the legend {legend:?}",
+            t.x, t.y
+        );
+    }
+    let vmax = svg
+        .lines(palette::LIMIT)
+        .into_iter()
+        .find(|l| l.points.iter().all(|p| p.1 < split))
+        .unwrap();
+    for p in &vmax.points {
+        let under = p.0 > legend.x && p.0 < legend.x + legend.w;
+        assert!(
+            !under || p.1 > legend.y + legend.h,
+            "v_max at {p:?} under the legend"
+        );
+    }
+}
