@@ -20,9 +20,13 @@ use super::{
     subtitle_style, swatch, tick,
 };
 
-/// Size of one method's panel, field and colour bar [px]; the figure is
-/// one panel wide per planned method.
+/// Size of one method's panel, field and colour bar [px].
 const PANEL: (u32, u32) = (700, 660);
+
+/// Panels side by side, at most: three methods take two rows, and the
+/// figure stays two panels (1,400 px) wide, so that on a page about
+/// 1,000 px wide its 15 px labels still show at 10 px or more.
+const COLUMNS: usize = 2;
 
 /// Width of each panel's colour bar, with its labels [px].
 const BAR_WIDTH: u32 = 115;
@@ -118,8 +122,8 @@ fn checked_grid<'r>(
 }
 
 /// The potential field of each method (shaped, conventional, tracking
-/// from left to right; the field of a tracking plan is that of its
-/// terminal tension) with its contour lines, colour bar, the desired path
+/// in reading order, two to a row; the field of a tracking plan is that of
+/// its terminal tension) with its contour lines, colour bar, the desired path
 /// and the method's simulated path.
 pub fn potential(c: &Comparison) -> Result<String, PlotError> {
     let mut panels = Vec::new();
@@ -137,17 +141,19 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
             levels: levels(range.lo, range.hi),
         });
     }
-    let width = PANEL.0 * (panels.len().max(1) as u32);
-    document((width, PANEL.1), |root| {
+    let count = panels.len().max(1);
+    let columns = count.min(COLUMNS);
+    let rows = count.div_ceil(columns);
+    document((PANEL.0 * columns as u32, PANEL.1 * rows as u32), |root| {
         let area = heading(
             root,
             "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14; cf. Figs. 7, 11) · each panel has its own colour scale",
             c,
         )?;
-        let columns = area.split_evenly((1, panels.len().max(1)));
-        for ((panel, column), letter) in panels.iter().zip(columns.iter()).zip('a'..) {
-            let w = column.dim_in_pixel().0;
-            let (main, bar) = column.split_horizontally(w.saturating_sub(BAR_WIDTH));
+        let cells = area.split_evenly((rows, columns));
+        for ((panel, cell), letter) in panels.iter().zip(cells.iter()).zip('a'..) {
+            let w = cell.dim_in_pixel().0;
+            let (main, bar) = cell.split_horizontally(w.saturating_sub(BAR_WIDTH));
             draw_field(c, panel, letter, &main)?;
             draw_colour_bar(panel, &bar)?;
         }

@@ -43,12 +43,15 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
         assert!(svg.has_text(title), "{title}");
     }
 
+    // Two panels to a row: the figure is 1,400 px wide, three methods
+    // take two rows, each with its row of x labels; the y labels of the
+    // field and of the colour bar form one column per column of panels.
+    assert_eq!(svg.width, 1400.0);
     let rows = svg.x_tick_rows();
-    assert_eq!(rows.len(), 1, "one row of x labels across the panels");
+    assert_eq!(rows.len(), 2, "one row of x labels per row of panels");
     let cols = svg.y_tick_columns();
-    assert_eq!(cols.len(), 6, "field and colour bar, per method");
-    // One panel per method, side by side.
-    let panel = svg.width / 3.0;
+    assert_eq!(cols.len(), 4, "field and colour bar, per column of panels");
+    let panel = svg.width / 2.0;
     let band_fills: Vec<String> = (0..plot::BANDS)
         .map(|k| hex(plot::band_colour(k)))
         .collect();
@@ -61,30 +64,39 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
     .into_iter()
     .enumerate()
     {
-        let g = r.potential.as_ref().unwrap();
-        let (lo_px, hi_px) = (panel * k as f64, panel * (k + 1) as f64);
-        let xs: Vec<_> = rows[0]
+        let (column, row) = (k % 2, k / 2);
+        let (lo_px, hi_px) = (panel * column as f64, panel * (column + 1) as f64);
+        // A panel's row reaches from the x labels of the row above to its own.
+        let top_px = if row == 0 { 0.0 } else { rows[row - 1][0].0 };
+        let bottom_px = rows[row][0].0;
+        let in_row = |y: f64| y > top_px && y < bottom_px;
+        let ticks_in_row = |ticks: &[(f64, f64, f64)]| -> Vec<(f64, f64, f64)> {
+            ticks.iter().copied().filter(|t| in_row(t.1)).collect()
+        };
+        let xs: Vec<_> = rows[row]
             .iter()
             .copied()
             .filter(|t| t.1 > lo_px && t.1 < hi_px)
             .collect();
         let chart = Chart {
             x: Axis::fit(&xs),
-            y: Axis::fit(&cols[2 * k]),
+            y: Axis::fit(&ticks_in_row(&cols[2 * column])),
         };
         assert!(
             (chart.x.slope + chart.y.slope).abs() < 0.01 * chart.x.slope,
             "equal aspect"
         );
-        let bar_axis = Axis::fit(&cols[2 * k + 1]);
+        let bar_ticks = ticks_in_row(&cols[2 * column + 1]);
+        let bar_axis = Axis::fit(&bar_ticks);
 
         // The colour bar: BANDS rects right of the bar's labels.
-        let bar_x = cols[2 * k + 1][0].0;
+        let bar_x = bar_ticks[0].0;
         let bar: Vec<_> = svg
             .rects
             .iter()
-            .filter(|(b, _)| b.x > bar_x && b.x < hi_px)
+            .filter(|(b, _)| b.x > bar_x && b.x < hi_px && in_row(b.y))
             .collect();
+        let g = r.potential.as_ref().unwrap();
         assert_eq!(bar.len(), plot::BANDS);
         let band_of = |fill: &str| -> (f64, f64) {
             let (b, _) = bar
@@ -109,7 +121,9 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
         let cells: Vec<_> = svg
             .rects
             .iter()
-            .filter(|(b, f)| b.x >= lo_px && b.x + b.w < bar_x && band_fills.contains(f))
+            .filter(|(b, f)| {
+                b.x >= lo_px && b.x + b.w < bar_x && in_row(b.y) && band_fills.contains(f)
+            })
             .collect();
         assert!(
             cells.len() > 50 && cells.len() < 3000,
@@ -144,7 +158,7 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
         let contours: Vec<_> = svg
             .lines(palette::CONTOUR)
             .into_iter()
-            .filter(|l| l.points[0].0 > lo_px && l.points[0].0 < hi_px)
+            .filter(|l| l.points[0].0 > lo_px && l.points[0].0 < hi_px && in_row(l.points[0].1))
             .collect();
         assert!(!contours.is_empty());
         let mut on_level = 0;
@@ -176,7 +190,7 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
         let desired = svg
             .lines(palette::DESIRED)
             .into_iter()
-            .find(|l| l.points[0].0 > lo_px && l.points[0].0 < hi_px)
+            .find(|l| l.points[0].0 > lo_px && l.points[0].0 < hi_px && in_row(l.points[0].1))
             .unwrap();
         assert!(dist(desired.points[0], chart.px((0.2, 0.4))) <= TOL_PX);
     }
