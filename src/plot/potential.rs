@@ -21,11 +21,12 @@ use super::{
 };
 
 /// Size of one method's panel, field and colour bar [px].
-const PANEL: (u32, u32) = (700, 660);
+const PANEL: (u32, u32) = (580, 550);
 
 /// Panels side by side, at most: three methods take two rows, and the
-/// figure stays two panels (1,400 px) wide, so that on a page about
-/// 1,000 px wide its 15 px labels still show at 10 px or more.
+/// figure stays two panels (1,160 px, as wide as the path figure) wide,
+/// so that on a page about 1,000 px wide its smallest text (plotters'
+/// 15 px label, written as a 12.1 px font) still shows at 10 px or more.
 const COLUMNS: usize = 2;
 
 /// Width of each panel's colour bar, with its labels [px].

@@ -240,10 +240,11 @@ fn beneath_first<'c, 'a>(clouds: &'c [Cloud<'a>]) -> Vec<&'c Cloud<'a>> {
     order
 }
 
-/// What a key says of a cloud's lines: nothing for the usual width.
+/// What a key says of a cloud's lines: nothing for the usual width (short:
+/// the key's longest line is to fit its half of the figure).
 fn line_note(c: &Cloud<'_>) -> &'static str {
     if c.width > LINE_PX {
-        " (wide line, under any it coincides with)"
+        " (wide line)"
     } else {
         ""
     }

@@ -43,10 +43,10 @@ fn potential_figure_cells_contours_and_paths_match_the_grid() {
         assert!(svg.has_text(title), "{title}");
     }
 
-    // Two panels to a row: the figure is 1,400 px wide, three methods
+    // Two panels to a row: the figure is 1,160 px wide, three methods
     // take two rows, each with its row of x labels; the y labels of the
     // field and of the colour bar form one column per column of panels.
-    assert_eq!(svg.width, 1400.0);
+    assert_eq!(svg.width, 1160.0);
     let rows = svg.x_tick_rows();
     assert_eq!(rows.len(), 2, "one row of x labels per row of panels");
     let cols = svg.y_tick_columns();
