@@ -37,8 +37,8 @@ use std::time::Duration;
 
 use bridge_common::{Server, TOKEN};
 use browser::{
-    CHROMIUM, QUIET_FLAGS, Request, attribute, data_value, installed, requests, tag_of, target_dir,
-    text_of,
+    CHROMIUM, QUIET_FLAGS, Request, attribute, base64_decode, data_value, installed, requests,
+    tag_of, target_dir, text_of,
 };
 use futures_util::{SinkExt, StreamExt};
 use musculoplan::equilibrium::rest_point;
@@ -49,6 +49,20 @@ use nalgebra::{Vector2, Vector6};
 use serde_json::{Value, json};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio_tungstenite::tungstenite::Message;
+
+/// The pairs of the calibration drawing's point labels whose rendered
+/// boxes overlap (`["no labels"]` when there are none).
+const LABEL_OVERLAPS: &str = "(() => { \
+    const boxes = [...document.querySelectorAll('#cal-drawing .point-label')] \
+      .map((t) => [t.textContent, t.getBBox()]); \
+    if (boxes.length === 0) return ['no labels']; \
+    const out = []; \
+    for (let i = 0; i < boxes.length; i++) for (let j = i + 1; j < boxes.length; j++) { \
+      const [a, p] = boxes[i], [b, q] = boxes[j]; \
+      if (p.x < q.x + q.width && q.x < p.x + p.width && p.y < q.y + q.height && q.y < p.y + p.height) \
+        out.push(a + ' / ' + b); \
+    } \
+    return out; })()";
 
 /// The drawing's stated exaggeration of offsets and σ (web/calibration.js).
 const EXAGGERATION: f64 = 20.0;
@@ -290,27 +304,6 @@ impl Browser {
     }
 }
 
-/// Standard base64 (the screenshot DevTools sends).
-fn base64_decode(text: &str) -> Vec<u8> {
-    let value = |c: u8| match c {
-        b'A'..=b'Z' => c - b'A',
-        b'a'..=b'z' => c - b'a' + 26,
-        b'0'..=b'9' => c - b'0' + 52,
-        b'+' => 62,
-        b'/' => 63,
-        _ => panic!("not base64: {c}"),
-    };
-    let digits: Vec<u8> = text.bytes().filter(|&c| c != b'=').map(value).collect();
-    digits
-        .chunks(4)
-        .flat_map(|q| {
-            let n = q.iter().fold(0u32, |n, &d| n << 6 | u32::from(d)) << (6 * (4 - q.len()));
-            let bytes = n.to_be_bytes();
-            bytes[1..q.len()].to_vec()
-        })
-        .collect()
-}
-
 /// [`browser::only_this_server`], and no URL names the token.
 fn only_this_server(reqs: &[Request], origin: &str) -> Vec<String> {
     for r in reqs {
@@ -490,6 +483,11 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     assert!(svg.contains("fitted, offset from nominal ×20"));
     assert!(svg.contains("drawn at the goal (-0.2, 0.2) m"), "{svg}");
 
+    // The points' labels (m3i: m3's insertion) keep apart: no two of
+    // their rendered boxes overlap.
+    let overlaps = b.eval(LABEL_OVERLAPS).await;
+    assert_eq!(overlaps, json!([]), "labels that overlap");
+
     b.screenshot("cal-result", &target_dir().join("calibration-panel.png"))
         .await;
 
@@ -508,15 +506,28 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
     let downloaded: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(arm(downloaded), arm(fit["arm"].clone()));
 
-    // Bad pastes: the page shows the field the API names.
-    let mut with_nan = pasted.clone();
-    let at = with_nan.find("\"tension\":[").unwrap() + "\"tension\":[".len();
+    // Bad pastes: the page shows the field the API names. The NaN goes
+    // into the poses as a user pastes them, over several lines; the page
+    // gives its position in that text.
+    let mut with_nan = serde_json::to_string_pretty(&poses).unwrap();
+    let at = with_nan.find("\"tension\": [").unwrap() + "\"tension\": [".len();
+    let at = at + with_nan[at..].find(|c: char| !c.is_whitespace()).unwrap();
     let end = at + with_nan[at..].find(',').unwrap();
     with_nan.replace_range(at..end, "NaN");
+    let before = &with_nan[..at];
+    let nan_at = format!(
+        "at line {} column {} of the pasted measurements",
+        before.matches('\n').count() + 1,
+        before.rsplit('\n').next().unwrap().chars().count() + 1
+    );
     let five = serde_json::to_string(&poses[..5]).unwrap();
-    for (bad, want_field) in [
-        (with_nan.as_str(), "measurements[0].tension[0]"),
-        (five.as_str(), "measurements"),
+    for (bad, want_field, position) in [
+        (
+            with_nan.as_str(),
+            "measurements[0].tension[0]",
+            Some(&nan_at),
+        ),
+        (five.as_str(), "measurements", None),
     ] {
         b.fill("cal-measurements", bad).await;
         b.click("cal-fit").await;
@@ -535,13 +546,18 @@ async fn the_panel_fits_pasted_rest_poses_and_draws_the_fit() {
         assert_eq!(error["error"]["field"], want_field, "{error}");
         assert_eq!(text_of(&dom, "cal-error-field"), want_field);
         assert_eq!(text_of(&dom, "cal-error-code"), error["error"]["code"]);
-        // The page's body has its arm before the measurements: a syntax
-        // error's column differs, not its message.
+        // The page's body has its arm before the measurements: the message
+        // is the API's up to the position, which the page tells in the
+        // pasted text.
         let at_line = |m: &str| m.split(" at line ").next().unwrap().to_string();
         assert_eq!(
             at_line(&text_of(&dom, "cal-error-message")),
             at_line(error["error"]["message"].as_str().unwrap())
         );
+        if let Some(position) = position {
+            let shown = text_of(&dom, "cal-error-message");
+            assert!(shown.contains(position.as_str()), "{shown} vs {position}");
+        }
         assert!(attribute(tag_of(&dom, "cal-error"), "hidden").is_none());
     }
 

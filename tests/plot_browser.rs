@@ -3,14 +3,14 @@
 //! from a server on a loopback port; the page plans the three methods
 //! (tracking asked for, with a 20 ms command step), draws the four figures,
 //! then runs its robustness panel with the panel's defaults (σ = 0.25 mm,
-//! 200 plants, seed 1); the test reads the DOM Chromium dumps and checks
+//! 200 plants, seed 1, every method the plan shows); the test reads the DOM Chromium dumps and checks
 //! that the k_e, tensions, tracking metrics and study numbers shown are the
 //! API's, that the figures draw every method (the tension figure the
 //! tracking command), that the study figure has a marker per plant, that
 //! the page reported no error (it writes
 //! every failure into `#errors`) and logged nothing to the console, and,
 //! from Chromium's network log, that the page requested nothing outside the
-//! server. A screenshot lands in `target/planner.png`.
+//! server. A screenshot at 1,400 px lands in `target/planner.png`.
 //!
 //! The arm editor is driven through WebDriver (`chromedriver`, Debian's
 //! `chromium-driver`), as a user types: one attachment point edited in the
@@ -18,7 +18,10 @@
 //! for the arm the page sent and for the API's numbers with that arm; the
 //! figure's point moved by the edit; an invalid value shown with the
 //! server's field and message; the URL, a downloaded file and a loaded one
-//! reproducing the arm.
+//! reproducing the arm. At a 1,400 px window it checks that no control cuts
+//! its text off and that every figure's text shows at 10 px or more (the
+//! plan's figures without scrolling sideways), and saves the potential
+//! figure as shown in `target/planner-potential.png`.
 //!
 //! Runs when `/usr/bin/chromium` (and, for the editor, `chromedriver`)
 //! exists (`.ci/run` installs both); with `MUSCULOPLAN_REQUIRE_BROWSER=1` a
@@ -52,6 +55,10 @@ const PAGE: &str = "/?scenario=fig4&method=tracking&command_dt=0.02&robustness";
 /// The tracking command step the page is given [s].
 const COMMAND_DT: f64 = 0.02;
 
+/// The methods the robustness panel studies by default: every method the
+/// plan shows.
+const STUDIED: [&str; 3] = ["shaped", "conventional", "tracking"];
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
     if !installed(&[CHROMIUM]) {
@@ -71,9 +78,9 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
         // Virtual time stands still while requests are in flight, so the
         // dump waits for every plan and figure, however slow the machine.
         .arg("--virtual-time-budget=120000")
-        // Tall enough for the screenshot to show the results under the
-        // arm editor.
-        .arg("--window-size=1280,1600")
+        // The width the page is checked at; tall enough for the
+        // screenshot to show the results and figures under the arm editor.
+        .arg("--window-size=1400,3200")
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("--log-net-log={}", net_log.display()))
         .arg(format!("--screenshot={}", screenshot.display()))
@@ -214,16 +221,19 @@ async fn the_planner_page_runs_fig4_and_shows_the_apis_numbers() {
 
     // The study panel: the figure has a marker per plant and method, and
     // the table shows the API's numbers for the same study.
+    // The page's request: tracking asked for, with its command step.
     let mut study = fig4.clone();
-    study["robustness"] =
-        json!({"samples": 200, "seed": 1, "perturbation": {"attachment": 0.00025}});
+    study["method"] = json!("tracking");
+    study["command_dt"] = json!(COMMAND_DT);
+    study["robustness"] = json!({"samples": 200, "seed": 1,
+        "perturbation": {"attachment": 0.00025}, "methods": STUDIED});
     let report = post_json(&server, "/v1/robustness", &study).await;
     let figure = dom
         .split("id=\"plot-robustness\"")
         .nth(1)
         .expect("the robustness figure's container");
     let figure = &figure[..figure.find("</svg>").expect("the robustness figure")];
-    for method in ["shaped", "conventional"] {
+    for method in STUDIED {
         let s = &report["methods"][method];
         let group = figure
             .split(&format!("data-method=\"{method}\""))
@@ -327,6 +337,44 @@ const RECORD: &str = "if (!window.sent) { const original = window.fetch; \
     body: init && init.body ? JSON.parse(init.body) : null}); return original(url, init); }; } \
     window.sent = [];";
 
+/// The page's visible controls whose text does not fit: an input, select
+/// or button that scrolls (`scrollWidth > clientWidth`), or a select with
+/// an option wider than its box less its padding and its arrow (20 px),
+/// measured in the select's own font.
+const CUT_OFF_CONTROLS: &str = "const cut = []; \
+    const ctx = document.createElement('canvas').getContext('2d'); \
+    for (const e of document.querySelectorAll('input, select, button')) { \
+      if (e.offsetParent === null || e.type === 'checkbox' || e.type === 'file') continue; \
+      const name = e.id || e.textContent.trim(); \
+      if (e.scrollWidth > e.clientWidth) cut.push(name + ': scrollWidth ' + e.scrollWidth + ' > ' + e.clientWidth); \
+      if (e.tagName !== 'SELECT') continue; \
+      const s = getComputedStyle(e); ctx.font = s.font; \
+      const room = e.clientWidth - parseFloat(s.paddingLeft) - parseFloat(s.paddingRight) - 20; \
+      for (const o of e.options) { const w = ctx.measureText(o.text).width; \
+        if (w > room) cut.push(name + ': \"' + o.text + '\" ' + w.toFixed(1) + ' px in ' + room + ' px'); } \
+    } \
+    return cut;";
+
+/// Per figure container (`.plot` with an SVG): the smallest text as shown
+/// [CSS px] (computed font size × the text's screen scale, rotated text
+/// too), the figure's
+/// shown and intrinsic widths and its container's width.
+const FIGURE_TEXT: &str = "const out = {}; \
+    for (const box of document.querySelectorAll('.plot')) { \
+      const svg = box.querySelector('svg'); \
+      if (!svg || box.offsetParent === null) continue; \
+      let smallest = null; \
+      for (const t of svg.querySelectorAll('text')) { \
+        if (t.textContent.trim() === '') continue; \
+        const m = t.getScreenCTM(); \
+        const px = parseFloat(getComputedStyle(t).fontSize) * Math.hypot(m.a, m.b); \
+        if (smallest === null || px < smallest) smallest = px; \
+      } \
+      out[box.id] = { smallest, shown: svg.getBoundingClientRect().width, \
+        intrinsic: svg.viewBox.baseVal.width, box: box.clientWidth }; \
+    } \
+    return out;";
+
 /// The JSON view's arm.
 const JSON_VIEW: &str = "return JSON.parse(document.getElementById('arm-json').value);";
 
@@ -405,7 +453,7 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     let _ = std::fs::remove_dir_all(&files);
     std::fs::create_dir_all(&files).unwrap();
     let mut flags = [&QUIET_FLAGS[..], &LOGGING].concat();
-    flags.push("--window-size=1280,900");
+    flags.push("--window-size=1400,1200");
     let browser = Browser::start(&flags, &files).await;
     let valid = state_is("arm-status", "valid");
 
@@ -498,8 +546,8 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
     let studies = sent(&browser, &origin, "/v1/robustness?figure=true").await;
     assert_eq!(studies.len(), 1);
     let mut study = fig4.clone();
-    study["robustness"] =
-        json!({"samples": 20, "seed": 1, "perturbation": {"attachment": 0.00025}});
+    study["robustness"] = json!({"samples": 20, "seed": 1,
+        "perturbation": {"attachment": 0.00025}, "methods": STUDIED});
     assert_eq!(floats(&studies[0]), floats(&study));
     let report = post_json(&server, "/v1/robustness", &study).await;
     assert_eq!(
@@ -508,6 +556,47 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
             .as_f64()
             .unwrap()
     );
+    assert_eq!(
+        shown(&browser, "study-tracking-p50").await,
+        report["methods"]["tracking"]["final_error"]["p50"]
+            .as_f64()
+            .unwrap()
+    );
+
+    // At 1,400 px, with the plan's results, figures and study shown: no
+    // control cuts its text off, and every figure's text shows at 10 px or
+    // more (its font size times the figure's displayed / intrinsic scale).
+    let cut = browser.eval(CUT_OFF_CONTROLS, json!([])).await;
+    assert_eq!(cut, json!([]), "controls whose text is cut off");
+    let sizes = browser.eval(FIGURE_TEXT, json!([])).await;
+    for id in [
+        "plot-path",
+        "plot-timeseries",
+        "plot-tension",
+        "plot-potential",
+        "plot-robustness",
+    ] {
+        let size = &sizes[id];
+        let smallest = size["smallest"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("#{id} shows no text: {sizes}"));
+        // The page widens a figure to exactly 10 px text where it must:
+        // a rounding error's margin.
+        assert!(smallest >= 10.0 - 1e-6, "#{id}: {size}");
+        // The figures of a plan show whole, without scrolling sideways.
+        if id != "plot-robustness" {
+            let (shown, room) = (size["shown"].as_f64(), size["box"].as_f64());
+            // The box's width is whole pixels.
+            assert!(
+                shown.unwrap() <= room.unwrap() + 1.0,
+                "#{id} scrolls: {size}"
+            );
+        }
+    }
+    // The potential figure as the page shows it at this width.
+    let png = browser.screenshot_of("plot-potential").await;
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    std::fs::write(target_dir().join("planner-potential.png"), png).unwrap();
 
     // The URL carries the arm compactly; a fresh load of it restores the
     // edit in both views and in the figure.

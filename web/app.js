@@ -227,9 +227,10 @@ async function run() {
     setStatus("running", "Drawing…");
     await Promise.all(KINDS.map(async (kind) => {
       const svg = await post("/v1/plot/" + kind, req, "image/svg+xml");
-      $("plot-" + kind).innerHTML = svg;
+      showFigure("plot-" + kind, svg);
     }));
     const planned = METHODS.filter((m) => plans[m]);
+    offerStudyMethods(planned);
     setStatus("done", planned.length === METHODS.length
       ? "Done: all three methods planned, four figures drawn."
       : "Done: " + planned.join(", ") + " planned, four figures drawn (the others could not be planned: see above).");
@@ -259,7 +260,8 @@ function showStudy(report) {
 }
 
 // The robustness panel: the form's request with a study of seeded random
-// plants whose attachments err by σ. One request, /v1/robustness?figure=true,
+// plants whose attachments err by σ, of the methods ticked (every method
+// the plan shows, by default). One request, /v1/robustness?figure=true,
 // answers the study's numbers and its figure, drawn from the same plants.
 async function runStudy() {
   $("errors").replaceChildren();
@@ -270,6 +272,7 @@ async function runStudy() {
         samples: Math.round(number("study-samples")),
         seed: Math.round(number("study-seed")),
         perturbation: { attachment: number("study-sigma") / 1000 },
+        methods: studyMethods(),
       },
     });
   } catch (e) {
@@ -281,11 +284,52 @@ async function runStudy() {
   try {
     const study = await post("/v1/robustness?figure=true", body, "application/json");
     showStudy(study);
-    $("plot-robustness").innerHTML = study.figure;
+    showFigure("plot-robustness", study.figure);
     setStatus("done", "Done: " + n + " plants per method.", "study-status");
   } catch (e) {
     showError(e.message, "study-status");
   }
+}
+
+// The smallest text a figure may be shown at [CSS px].
+const MIN_TEXT_PX = 10;
+
+// Puts figure `svg` (SVG text) into the container with `id`, as wide as
+// the container but never so narrow that its smallest text falls below
+// MIN_TEXT_PX: a wider figure scrolls sideways instead of shrinking its
+// text past reading.
+function showFigure(id, svg) {
+  const box = $(id);
+  box.innerHTML = svg;
+  const figure = box.querySelector("svg");
+  if (!figure) return;
+  const sizes = [...figure.querySelectorAll("text")]
+    .filter((t) => t.textContent.trim() !== "")
+    .map((t) => parseFloat(getComputedStyle(t).fontSize));
+  const smallest = Math.min(...sizes.filter((s) => s > 0));
+  if (Number.isFinite(smallest)) {
+    // Whole pixels, rounded up: a layout rounded down would show the text
+    // a fraction below MIN_TEXT_PX.
+    figure.style.minWidth = Math.ceil((figure.width.baseVal.value * MIN_TEXT_PX) / smallest) + "px";
+  }
+}
+
+// The robustness panel offers the methods the plan shows: a method that
+// could not be planned cannot be studied. One offered again is ticked again.
+function offerStudyMethods(planned) {
+  for (const box of $("study-methods").querySelectorAll("input")) {
+    const shown = planned.includes(box.value);
+    if (shown && box.disabled) box.checked = true;
+    if (!shown) box.checked = false;
+    box.disabled = !shown;
+  }
+}
+
+// The methods the robustness panel studies, in METHODS' order.
+function studyMethods() {
+  const chosen = [...$("study-methods").querySelectorAll("input:checked")].map((c) => c.value);
+  if (chosen.length === 0) throw new Error("choose at least one method to study");
+  return METHODS.filter((m) => chosen.includes(m));
 }
 
 function download() {

@@ -119,21 +119,51 @@
     return noise;
   }
 
+  // A position the server gives as "line L column C" of the body it read
+  // (C counted in UTF-8 bytes from 1), told instead as the line and column
+  // (in characters) of the pasted `text`, which the body holds after
+  // `prefix` (one line); null for a position outside the text.
+  function pastedPosition(prefix, text, line, column) {
+    const bytes = (s) => new TextEncoder().encode(s);
+    const lines = text.split("\n");
+    const at = line === 1 ? column - bytes(prefix).length : column;
+    const own = lines[line - 1];
+    if (own === undefined || at < 1 || at > bytes(own).length + 1) return null;
+    const before = new TextDecoder().decode(bytes(own).slice(0, at - 1));
+    return { line, column: [...before].length + 1 };
+  }
+
+  // `e` with a syntax error's position moved from the body the page built
+  // to the pasted text.
+  function inPasted(e, prefix, text) {
+    const api = e.api;
+    const m = api && /at line (\d+) column (\d+)/.exec(api.message || "");
+    const p = m && pastedPosition(prefix, text, Number(m[1]), Number(m[2]));
+    if (p) {
+      const where = "at line " + p.line + " column " + p.column + " of the pasted measurements";
+      api.message = api.message.replace(m[0], where);
+      e.message = e.message.replace(m[0], where);
+    }
+    return e;
+  }
+
   // (a) Fit pasted measurements. The pasted text goes into the body as it
   // is: the server is the one judge of it (NaN, too few poses, a pose out
-  // of reach), and its error names the field.
+  // of reach), and its error names the field, and for a syntax error the
+  // line and column of the pasted text.
   async function fitPasted() {
     clearError();
     setStatus("running", "Fitting…");
-    let body;
+    const text = $("cal-measurements").value;
+    let prefix = "";
     try {
-      const text = $("cal-measurements").value.trim();
       const arm = await currentArm();
       const head = JSON.stringify({ arm, prior_sigma: number("cal-prior-sigma"), noise: noiseFor(text) });
-      body = head.slice(0, -1) + ',"measurements":' + text + "}";
+      prefix = head.slice(0, -1) + ',"measurements":';
+      const body = prefix + text + "}";
       await showResult(await request("POST", "/v1/calibrate", body), arm, "pasted rest poses");
     } catch (e) {
-      showError(e);
+      showError(inPasted(e, prefix, text));
     }
   }
 
@@ -421,13 +451,51 @@
         x: q.fitted[0] - size / 3, y: q.fitted[1] - size / 3, width: (2 * size) / 3, height: (2 * size) / 3,
         fill: "#d62728", class: "fitted-point",
       }, common)));
-      if (q.end === "origin" || q.body === 2) {
-        svg.appendChild(el("text", {
-          x: q.nominal[0] + size, y: q.nominal[1] - size, "font-size": size * 1.6, fill: "#5a5a60",
-        }, q.name + (q.end === "origin" ? "o" : "i")));
-      }
+    }
+    const marks = points.flatMap((q) => [q.nominal, q.fitted]).map((c) => box(c, [0.6 * size, 0.6 * size]));
+    const labelled = points.filter((q) => q.end === "origin" || q.body === 2);
+    for (const { at, text } of placeLabels(labelled, marks, size)) {
+      svg.appendChild(el("text", { x: at[0], y: at[1], "font-size": size * 1.6, fill: "#5a5a60", class: "point-label" }, text));
     }
     legend(svg, x0 + size, top + size, size, p.label);
+  }
+
+  // The box of half-extents `half` around `centre` (SVG units).
+  function box(centre, half) {
+    return { x0: centre[0] - half[0], x1: centre[0] + half[0], y0: centre[1] - half[1], y1: centre[1] + half[1] };
+  }
+
+  function overlap(a, b) {
+    const w = Math.min(a.x1, b.x1) - Math.max(a.x0, b.x0);
+    const h = Math.min(a.y1, b.y1) - Math.max(a.y0, b.y0);
+    return w > 0 && h > 0 ? w * h : 0;
+  }
+
+  // A label (m3i: muscle m3's insertion) beside each point's nominal
+  // marker, each at the first of eight places around it whose text box
+  // (a generous 0.62 em per character) meets no marker and no label placed
+  // before it; where every place meets one, the place of least overlap.
+  function placeLabels(points, marks, size) {
+    const font = size * 1.6;
+    const placed = [];
+    return points.map((q) => {
+      const text = q.name + (q.end === "origin" ? "o" : "i");
+      const half = [(0.62 * font * text.length) / 2, font / 2];
+      const gap = 0.7 * size;
+      const [x, y] = q.nominal;
+      const around = [[1, -1], [1, 1], [-1, -1], [-1, 1], [0, -1], [0, 1], [1, 0], [-1, 0]];
+      let best = null;
+      for (const [dx, dy] of around) {
+        const centre = [x + dx * (gap + half[0]), y + dy * (gap + half[1])];
+        const b = box(centre, half);
+        const cost = marks.concat(placed).reduce((sum, o) => sum + overlap(b, o), 0);
+        if (!best || cost < best.cost) best = { b, centre, cost };
+        if (cost === 0) break;
+      }
+      placed.push(best.b);
+      // The text's start and baseline for its box.
+      return { text, at: [best.b.x0, best.centre[1] + 0.35 * font] };
+    });
   }
 
   function legend(svg, x, y, size, label) {

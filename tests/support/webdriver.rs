@@ -172,6 +172,15 @@ impl Browser {
         }
     }
 
+    /// A PNG of the element with `id` as the page shows it (scrolled into
+    /// view).
+    pub async fn screenshot_of(&self, id: &str) -> Vec<u8> {
+        let el = self.element(id).await;
+        let path = format!("/element/{el}/screenshot");
+        let v = self.call(reqwest::Method::GET, &path, Value::Null).await;
+        crate::browser::base64_decode(v.as_str().expect("a base64 PNG"))
+    }
+
     /// Ends the session and the driver (and with them the browser).
     pub async fn stop(mut self) {
         self.call(reqwest::Method::DELETE, "", Value::Null).await;
