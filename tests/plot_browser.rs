@@ -19,8 +19,8 @@
 //! figure's point moved by the edit; an invalid value shown with the
 //! server's field and message; the URL, a downloaded file and a loaded one
 //! reproducing the arm. At a 1,400 px window it checks that no control cuts
-//! its text off and that every figure's text shows at 10 px or more (the
-//! plan's figures without scrolling sideways), and saves the potential
+//! its text off and that every figure's text shows at 10 px or more
+//! without scrolling sideways, and saves the potential
 //! figure as shown in `target/planner-potential.png`.
 //!
 //! Runs when `/usr/bin/chromium` (and, for the editor, `chromedriver`)
@@ -580,18 +580,14 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
         let smallest = size["smallest"]
             .as_f64()
             .unwrap_or_else(|| panic!("#{id} shows no text: {sizes}"));
-        // The page widens a figure to exactly 10 px text where it must:
-        // a rounding error's margin.
-        assert!(smallest >= 10.0 - 1e-6, "#{id}: {size}");
-        // The figures of a plan show whole, without scrolling sideways.
-        if id != "plot-robustness" {
-            let (shown, room) = (size["shown"].as_f64(), size["box"].as_f64());
-            // The box's width is whole pixels.
-            assert!(
-                shown.unwrap() <= room.unwrap() + 1.0,
-                "#{id} scrolls: {size}"
-            );
-        }
+        assert!(smallest >= 10.0, "#{id}: {size}");
+        // Each figure shows whole, without scrolling sideways (the box's
+        // width is whole pixels).
+        let (shown, room) = (size["shown"].as_f64(), size["box"].as_f64());
+        assert!(
+            shown.unwrap() <= room.unwrap() + 1.0,
+            "#{id} scrolls: {size}"
+        );
     }
     // The potential figure as the page shows it at this width.
     let png = browser.screenshot_of("plot-potential").await;

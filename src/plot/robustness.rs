@@ -26,8 +26,10 @@ use super::{
     key_height, method_name, palette, request_line, rgb, subtitle_style, titled,
 };
 
-/// Figure size [px].
-const SIZE: (u32, u32) = (1400, 860);
+/// Figure size [px]: as wide as the path figure, so that on a page about
+/// 1,000 px wide its smallest text (the 15 px label, a 12.1 px font) shows
+/// at 10 px or more.
+const SIZE: (u32, u32) = (1160, 780);
 
 /// Simplification tolerance of the distribution curves [px].
 const TOLERANCE_PX: f64 = 0.3;
@@ -240,8 +242,8 @@ fn beneath_first<'c, 'a>(clouds: &'c [Cloud<'a>]) -> Vec<&'c Cloud<'a>> {
     order
 }
 
-/// What a key says of a cloud's lines: nothing for the usual width (short:
-/// the key's longest line is to fit its half of the figure).
+/// What the distribution's key says of a cloud's lines: nothing for the
+/// usual width.
 fn line_note(c: &Cloud<'_>) -> &'static str {
     if c.width > LINE_PX {
         " (wide line)"
@@ -402,17 +404,16 @@ fn draw_scatter(
         if let (Some(r), Some(d)) = (c.ring, c.study.drift_per_mm) {
             // Both per mm of σ [m per mm]: times σ in mm, in mm.
             let measured = c.study.final_error_rms_per_mm.map_or(String::new(), |m| {
-                format!(" (Monte Carlo RMS {:.2} mm)", m * attachment * 1e6)
+                format!(" (Monte Carlo {:.2} mm)", m * attachment * 1e6)
             });
             key.push((
                 Glyph::Ring(c.colour),
                 format!(
-                    "{}: linearised 1-σ drift, {:.1} mm/mm × {} mm = {:.2} mm{measured}{}",
+                    "{}: linearised 1-σ drift {:.1} mm/mm × {} mm = {:.2} mm{measured}",
                     c.name,
                     d * 1e3,
                     short(attachment * 1e3),
-                    r,
-                    line_note(c)
+                    r
                 ),
             ));
         }
@@ -547,7 +548,7 @@ fn draw_distribution(area: &Area<'_>, clouds: &[Cloud<'_>]) -> Result<(), PlotEr
     )?;
     let guide = BLACK.mix(0.35).stroke_width(1);
     let grey = BLACK.mix(0.6);
-    let guide_label = TextStyle::from((FONT, 14).into_font())
+    let guide_label = TextStyle::from((FONT, 15).into_font())
         .pos(Pos::new(HPos::Right, VPos::Bottom))
         .color(&grey);
     for (level, label) in [(0.5, "p50"), (0.9, "p90")] {
