@@ -17,12 +17,17 @@ use super::simplify::simplify;
 use super::{
     Area, Comparison, Frame, PlotError, Span, bounds, check_finite, desc_style, document,
     draw_legend, equal_aspect, heading, input_label, label_style, palette, rgb, simulation,
-    subtitle_style, swatch,
+    subtitle_style, swatch, tick,
 };
 
-/// Size of one method's panel, field and colour bar [px]; the figure is
-/// one panel wide per planned method.
-const PANEL: (u32, u32) = (700, 660);
+/// Size of one method's panel, field and colour bar [px].
+const PANEL: (u32, u32) = (580, 550);
+
+/// Panels side by side, at most: three methods take two rows, and the
+/// figure stays two panels (1,160 px, as wide as the path figure) wide,
+/// so that on a page about 1,000 px wide its smallest text (plotters'
+/// 15 px label, written as a 12.1 px font) still shows at 10 px or more.
+const COLUMNS: usize = 2;
 
 /// Width of each panel's colour bar, with its labels [px].
 const BAR_WIDTH: u32 = 115;
@@ -118,8 +123,8 @@ fn checked_grid<'r>(
 }
 
 /// The potential field of each method (shaped, conventional, tracking
-/// from left to right; the field of a tracking plan is that of its
-/// terminal tension) with its contour lines, colour bar, the desired path
+/// in reading order, two to a row; the field of a tracking plan is that of
+/// its terminal tension) with its contour lines, colour bar, the desired path
 /// and the method's simulated path.
 pub fn potential(c: &Comparison) -> Result<String, PlotError> {
     let mut panels = Vec::new();
@@ -137,17 +142,19 @@ pub fn potential(c: &Comparison) -> Result<String, PlotError> {
             levels: levels(range.lo, range.hi),
         });
     }
-    let width = PANEL.0 * (panels.len().max(1) as u32);
-    document((width, PANEL.1), |root| {
+    let count = panels.len().max(1);
+    let columns = count.min(COLUMNS);
+    let rows = count.div_ceil(columns);
+    document((PANEL.0 * columns as u32, PANEL.1 * rows as u32), |root| {
         let area = heading(
             root,
             "Potential field P(θ) = (q(θ) − q(θd))ᵀ v over the task space (Eq. 14; cf. Figs. 7, 11) · each panel has its own colour scale",
             c,
         )?;
-        let columns = area.split_evenly((1, panels.len().max(1)));
-        for ((panel, column), letter) in panels.iter().zip(columns.iter()).zip('a'..) {
-            let w = column.dim_in_pixel().0;
-            let (main, bar) = column.split_horizontally(w.saturating_sub(BAR_WIDTH));
+        let cells = area.split_evenly((rows, columns));
+        for ((panel, cell), letter) in panels.iter().zip(cells.iter()).zip('a'..) {
+            let w = cell.dim_in_pixel().0;
+            let (main, bar) = cell.split_horizontally(w.saturating_sub(BAR_WIDTH));
             draw_field(c, panel, letter, &main)?;
             draw_colour_bar(panel, &bar)?;
         }
@@ -199,6 +206,8 @@ fn draw_field(
         .disable_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(label_style())
         .axis_desc_style(desc_style())
         .draw()?;
@@ -321,6 +330,7 @@ fn draw_colour_bar(p: &Panel<'_>, area: &Area<'_>) -> Result<(), PlotError> {
         .disable_mesh()
         .disable_x_axis()
         .y_desc("P [J]")
+        .y_label_formatter(&tick)
         .label_style(label_style())
         .axis_desc_style(desc_style())
         .draw()?;
