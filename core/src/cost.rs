@@ -25,11 +25,13 @@
 //! refused by that limit's own, more specific error.
 
 use musculoplan_api::calibration::{CalibrateRequest, ExperimentRequest};
-use musculoplan_api::{IntegratorKind, Method, PlanRequest, Simulate, SimulateOptions};
+use musculoplan_api::{IntegratorKind, Method, PlanRequest, Simulate};
 
 use crate::calibration::{MAX_CANDIDATES, MAX_COUNT, MAX_MEASUREMENTS, experiment, fit};
 use crate::error::{Error, ErrorCode};
-use crate::planner::{MAX_ARRIVAL_TIME, MAX_SAMPLES, MIN_ARRIVAL_TIME, RK4_STEP};
+use crate::planner::{
+    MAX_ARRIVAL_TIME, MAX_SAMPLES, MIN_ARRIVAL_TIME, RK4_STEP, simulation_options,
+};
 use crate::potential::MAX_GRID_CELLS;
 use crate::robustness::MAX_STUDY_SAMPLES;
 use crate::simulation::{Integrator, MAX_DURATION};
@@ -199,15 +201,6 @@ pub fn simulation_steps(duration: f64, integrator: &Integrator, pieces: usize) -
         .saturating_add(STARTUP_STEPS)
 }
 
-/// The simulation a request asks for, as the planner reads it.
-fn simulation(spec: Option<&Simulate>) -> Option<SimulateOptions> {
-    match spec {
-        None | Some(Simulate::Enabled(true)) => Some(SimulateOptions::default()),
-        Some(Simulate::Enabled(false)) => None,
-        Some(Simulate::Options(o)) => Some(*o),
-    }
-}
-
 fn integrator(kind: IntegratorKind) -> Integrator {
     match kind {
         IntegratorKind::Dp45 => Integrator::default(),
@@ -234,7 +227,7 @@ fn instants(req: &PlanRequest) -> u64 {
 /// The cost of one simulation of `req`'s input, charged to
 /// `simulate.duration` (None without a simulation).
 fn simulation_cost(req: &PlanRequest) -> Option<u64> {
-    let o = simulation(req.simulate.as_ref())?;
+    let o = simulation_options(req)?;
     let duration = if o.duration.is_finite() {
         o.duration
     } else {
@@ -302,7 +295,8 @@ pub fn comparison(reqs: &[PlanRequest]) -> Cost {
 }
 
 /// `POST /v1/robustness`: one plan per method, then every plant runs every
-/// method's input for the request's simulation (default 5 s), charged to
+/// method's input for the request's simulation (by default the planner's
+/// horizon, [`default_duration`](crate::planner::default_duration)), charged to
 /// `robustness.samples`.
 pub fn study(req: &PlanRequest) -> Cost {
     let spec = req.robustness.clone().unwrap_or_default();
@@ -351,6 +345,7 @@ pub fn experiment(req: &ExperimentRequest) -> Cost {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use musculoplan_api::SimulateOptions;
     use musculoplan_api::robustness::RobustnessSpec;
 
     fn plan_request(simulate: Option<Simulate>) -> PlanRequest {
@@ -368,6 +363,27 @@ mod tests {
         assert!(c.units() > sim && c.units() < sim + 10_000, "{c:?}");
         let off = plan(&plan_request(Some(Simulate::Enabled(false))));
         assert!(off.units() < 10_000);
+    }
+
+    #[test]
+    fn a_default_simulation_costs_the_horizon_the_planner_runs() {
+        // A 60 s tracking motion runs the 60 s horizon (T + settling,
+        // capped), not the paper's 5 s.
+        let mut req = plan_request(None);
+        req.method = Method::Tracking;
+        req.arrival_time = 60.0;
+        let steps = simulation_cost(&req).unwrap();
+        let pieces = instants(&req) as usize;
+        let horizon = crate::planner::default_duration(60.0);
+        assert_eq!(horizon, MAX_DURATION);
+        assert_eq!(
+            steps,
+            simulation_steps(horizon, &Integrator::default(), pieces)
+        );
+        // 60 s at the 0.1 ms reference step, 6,001 command pieces and the
+        // startup allowance (the paper's 5 s horizon charged 56,017).
+        assert_eq!(steps, 600_000 + 6_001 + STARTUP_STEPS);
+        assert_eq!(STARTUP_STEPS, 16);
     }
 
     #[test]

@@ -84,7 +84,9 @@ proptest! {
     fn predicted_cost_bounds_the_measured_integrator_steps(
         preset in 0usize..9,
         method in method(),
-        duration in 0.05f64..4.0,
+        // The horizon covers the motion (docs/model.md §14): T plus up to
+        // 2.5 s.
+        past_arrival in 0.0f64..2.5,
         dt_ms in 1u32..20,
         rk4 in any::<bool>(),
         arrival_time in 0.2f64..1.5,
@@ -92,6 +94,7 @@ proptest! {
         v_max in 150.0f64..900.0,
     ) {
         let (_, base) = scenarios::all().swap_remove(preset);
+        let duration = arrival_time + past_arrival;
         let o = SimulateOptions {
             duration,
             dt: (f64::from(dt_ms) * 1e-3).min(duration),

@@ -5,7 +5,7 @@
 -- two-request batch; plus /healthz and /readyz.
 local routes = {
   {"POST", "/v1/plan", '{"start":[0.2,0.4],"goal":[-0.2,0.2],"method":"conventional","simulate":{"duration":0.5,"dt":0.01}}'},
-  {"POST", "/v1/plan", '{"start":[-0.2,0.3],"goal":[-0.094,0.406],"arrival_time":1.0,"simulate":{"duration":0.5,"dt":0.01}}'},
+  {"POST", "/v1/plan", '{"start":[-0.2,0.3],"goal":[-0.094,0.406],"arrival_time":1.0,"simulate":{"duration":1.0,"dt":0.01}}'},
   {"POST", "/v1/plan", '{"start":[-0.2,0.3],"goal":[-0.306,0.194],"solver":"nelder_mead","simulate":false}'},
   {"POST", "/v1/plan", '{"start":[0.2,0.4],"goal":[0.9,0.0]}'},
   {"POST", "/v1/plan", '{"start":[0.2,0.4],"goal":'},

@@ -10,7 +10,8 @@
 //! controller and the cells of its potential grid, each against a
 //! documented threshold.
 
-use musculoplan_api::{IntegratorKind, Method, PlanRequest, Simulate, SimulateOptions};
+use musculoplan_api::{IntegratorKind, Method, PlanRequest, Simulate};
+use musculoplan_core::planner;
 use serde::Serialize;
 use utoipa::ToSchema;
 
@@ -74,12 +75,12 @@ impl Lane {
     pub fn of(work: Work<'_>) -> Lane {
         let small = match work {
             Work::Plan(r) => {
-                steps(r.simulate, false) <= SMALL_STEPS
+                steps(r, false) <= SMALL_STEPS
                     && (r.method != Method::Tracking || instants(r) <= SMALL_INSTANTS)
                     && cells(r) <= SMALL_CELLS
             }
             Work::Figure(r) => {
-                steps(r.simulate, true) <= SMALL_STEPS
+                steps(r, true) <= SMALL_STEPS
                     && instants(r) <= SMALL_INSTANTS
                     && cells(r) <= SMALL_CELLS
             }
@@ -98,15 +99,21 @@ impl Lane {
     }
 }
 
-/// Integrator steps of a simulation: its output samples (`duration / dt`),
-/// or RK4's fixed steps when more. `always` simulates with the defaults
-/// even when the request says `false` (a figure does).
-fn steps(simulate: Option<Simulate>, always: bool) -> u64 {
-    let options = match simulate {
-        None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
-        Some(Simulate::Enabled(false)) if always => SimulateOptions::default(),
-        Some(Simulate::Enabled(false)) => return 0,
-        Some(Simulate::Options(o)) => o,
+/// Integrator steps of `r`'s simulation: its output samples
+/// (`duration / dt`), or RK4's fixed steps when more. The default horizon
+/// is the planner's (`T` plus the settling time, docs/model.md §14).
+/// `always` simulates with the defaults even when the request says `false`
+/// (a figure does).
+fn steps(r: &PlanRequest, always: bool) -> u64 {
+    let simulated = PlanRequest {
+        simulate: match r.simulate {
+            Some(Simulate::Enabled(false)) if always => None,
+            s => s,
+        },
+        ..r.clone()
+    };
+    let Some(options) = planner::simulation_options(&simulated) else {
+        return 0;
     };
     let samples = ratio(options.duration, options.dt);
     match options.integrator {
@@ -183,7 +190,7 @@ impl Lanes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use musculoplan_api::GridSpec;
+    use musculoplan_api::{GridSpec, SimulateOptions};
 
     fn plan() -> PlanRequest {
         PlanRequest::new([0.2, 0.4], [-0.2, 0.2])
@@ -223,7 +230,7 @@ mod tests {
         assert_eq!(Lane::of(Work::Plan(&r)), Lane::Small);
         // At the threshold exactly: still small.
         let r = simulating(20.0, 0.001, IntegratorKind::Dp45);
-        assert_eq!(steps(r.simulate, false), SMALL_STEPS);
+        assert_eq!(steps(&r, false), SMALL_STEPS);
         assert_eq!(Lane::of(Work::Plan(&r)), Lane::Small);
     }
 

@@ -16,7 +16,7 @@
 use musculoplan_api::robustness::{
     MethodStudy, PerturbationSpec, RobustnessReport, RobustnessSpec, SampleRecord,
 };
-use musculoplan_api::{Method, Metrics, PlanRequest, Simulate, SimulateOptions, Solver};
+use musculoplan_api::{Method, Metrics, PlanRequest, Solver};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -274,10 +274,9 @@ pub fn robustness(req: &PlanRequest, report: &RobustnessReport) -> Result<String
         report.seed,
         sigmas(&spec.perturbation)
     );
-    let duration = match req.simulate {
-        Some(Simulate::Options(o)) => o.duration,
-        _ => SimulateOptions::default().duration,
-    };
+    let duration = musculoplan_core::planner::simulation_options(req)
+        .unwrap_or_default()
+        .duration;
     let solver = match req.solver {
         Solver::Socp => "socp",
         Solver::NelderMead => "nelder_mead",

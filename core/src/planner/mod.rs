@@ -9,6 +9,8 @@
 //! layer share it unchanged. [`plan`] runs, in order:
 //! - `validate`: the request checked field by field (every error names its
 //!   field), then the model, plant, poses and null space it describes;
+//!   `horizon` reads the simulation's options (its default horizon covers
+//!   the motion);
 //! - `method`: the tension of the request's method, conventional or
 //!   shaped (Eqs. 12, 17–21);
 //! - `tracking`: for the tracking method, the command that follows the
@@ -33,6 +35,7 @@ use crate::optimizer::{ShapingProblem, Stiffness};
 use crate::potential::PotentialField;
 
 mod batch;
+mod horizon;
 mod method;
 mod model;
 mod simulate;
@@ -40,16 +43,18 @@ mod tracking;
 mod validate;
 
 pub use batch::{batch, for_method, potential};
+pub use horizon::{RK4_STEP, SETTLING_TIME, default_duration, simulation_options};
 pub use model::{Model, defaults};
 pub use simulate::{CONVERGENCE_TOLERANCE, METRIC_DT, PlanRun, REST_SPEED, run_plan};
 use simulate::{Input, simulate};
 pub use validate::{
     MAX_ARRIVAL_TIME, MAX_SAMPLES, MAX_SENSITIVITY_ABSOLUTE, MAX_SENSITIVITY_RELATIVE,
-    MAX_STIFFNESS, MAX_TENSION, MIN_ARRIVAL_TIME, RK4_STEP,
+    MAX_STIFFNESS, MAX_TENSION, MIN_ARRIVAL_TIME,
 };
 // The field checks the calibration requests share.
+use horizon::sim_options;
 pub(crate) use validate::{finite, out_of_range, span, tension_bounds};
-use validate::{grid_axes, optimised, setup, sim_options};
+use validate::{grid_axes, optimised, setup};
 
 /// A 2-vector as the wire writes it.
 fn pair(v: &Vector2<f64>) -> [f64; 2] {
@@ -66,7 +71,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanResponse, Error> {
     let s = setup(req)?;
     let (arm, muscles) = (&s.model.arm, &s.model.muscles);
     let grid = req.potential.as_ref().map(grid_axes).transpose()?;
-    let sim = sim_options(req.simulate.as_ref())?;
+    let sim = sim_options(req)?;
     let samples = s
         .path
         .samples(arm, s.model.branch, req.samples as usize)

@@ -6,7 +6,8 @@
 use musculoplan_api::{Metrics, PlanRequest, PlanResponse, SimulationReport};
 use nalgebra::{Vector2, Vector6};
 
-use super::validate::{Setup, setup, sim_options};
+use super::horizon::sim_options;
+use super::validate::{Setup, setup};
 use super::{pair, tracking};
 use crate::arm::Pose;
 use crate::cancel::Cancelled;
@@ -154,7 +155,7 @@ pub struct PlanRun {
 /// point the last of `planned.simulation.x`, bit for bit.
 pub fn run_plan(req: &PlanRequest, planned: &PlanResponse) -> Result<PlanRun, Error> {
     let s = setup(req)?;
-    let opts = sim_options(req.simulate.as_ref())?.ok_or_else(|| {
+    let opts = sim_options(req)?.ok_or_else(|| {
         Error::field(
             ErrorCode::InvalidRequest,
             "simulate",

@@ -7,8 +7,7 @@
 //! [`span`]) are shared with the calibration requests.
 
 use musculoplan_api::{
-    ArmSpec, Bound, GridSpec, IntegratorKind, Method, PlanRequest, SensitivityBound, Simulate,
-    SimulateOptions, Terminal, TerminalMethod,
+    ArmSpec, Bound, GridSpec, Method, PlanRequest, SensitivityBound, Terminal, TerminalMethod,
 };
 use nalgebra::{Vector2, Vector6};
 
@@ -18,7 +17,6 @@ use crate::arm::ElbowBranch;
 use crate::error::{Error, ErrorCode, Num};
 use crate::internal_force::NullSpace;
 use crate::potential::{MAX_GRID_CELLS, linspace};
-use crate::simulation::{self, IntegrationError, Integrator, SimOptions};
 use crate::trajectory::DesiredPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
@@ -338,46 +336,4 @@ pub(super) fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> 
         linspace(spec.x[0], spec.x[1], nx as usize),
         linspace(spec.y[0], spec.y[1], ny as usize),
     ))
-}
-
-/// Fixed RK4 step \[s\] of `"integrator": "rk4"` (docs/model.md §14's comparison).
-pub const RK4_STEP: f64 = 1e-4;
-
-/// The simulation a request asks for: omitted or `true` → defaults,
-/// `false` → none.
-pub(super) fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
-    let o = match spec {
-        None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
-        Some(Simulate::Enabled(false)) => return Ok(None),
-        Some(Simulate::Options(o)) => *o,
-    };
-    finite("simulate.duration", &[o.duration])?;
-    finite("simulate.dt", &[o.dt])?;
-    let integrator = match o.integrator {
-        IntegratorKind::Dp45 => Integrator::default(),
-        IntegratorKind::Rk4 => Integrator::Rk4 { step: RK4_STEP },
-    };
-    let opts = SimOptions {
-        duration: o.duration,
-        dt: o.dt,
-        integrator,
-        ..SimOptions::default()
-    };
-    // Refuse before any work, by the integrator's own grid rule (a float
-    // count here once refused 60 s at 0.6 ms, exactly 100,001 samples).
-    if let Err(e) = simulation::output_samples(o.duration, o.dt) {
-        let field = match e {
-            IntegrationError::Duration { .. } => "simulate.duration",
-            _ => "simulate.dt",
-        };
-        return Err(out_of_range(
-            field,
-            format!(
-                "{e} (dt ≥ {} s, at most {} output samples)",
-                simulation::MIN_DT,
-                simulation::MAX_SAMPLES
-            ),
-        ));
-    }
-    Ok(Some(opts))
 }

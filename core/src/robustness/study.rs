@@ -6,7 +6,7 @@ use musculoplan_api::robustness::{
     EndPoints, FailedSample, MethodStudies, MethodStudy, Percentiles as WirePercentiles,
     RobustnessReport, RobustnessSpec, SampleRecord,
 };
-use musculoplan_api::{Method, Metrics, PlanRequest, PlanResponse, Simulate, SimulateOptions};
+use musculoplan_api::{Method, Metrics, PlanRequest, PlanResponse, Simulate};
 use rayon::prelude::*;
 
 use super::sampling::{Percentiles, Perturbation, Rng, perturbed};
@@ -43,16 +43,13 @@ pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
             "a study draws its own plants around `arm`; send the rig's model as `arm`",
         ));
     }
-    let simulate = match req.simulate {
-        None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
-        Some(Simulate::Options(o)) => o,
-        Some(Simulate::Enabled(false)) => {
-            return Err(Error::field(
-                ErrorCode::InvalidRequest,
-                "simulate",
-                "a study simulates every plant: omit simulate or give its options",
-            ));
-        }
+    // The planner's horizon: by default `T` plus the settling time.
+    let Some(simulate) = planner::simulation_options(req) else {
+        return Err(Error::field(
+            ErrorCode::InvalidRequest,
+            "simulate",
+            "a study simulates every plant: omit simulate or give its options",
+        ));
     };
     let seconds = f64::from(spec.samples) * methods.len() as f64 * simulate.duration;
     if seconds > MAX_SIMULATED_SECONDS {
