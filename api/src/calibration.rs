@@ -243,8 +243,11 @@ fn default_candidates() -> u32 {
     2000
 }
 
+/// The default `min_stiffness` of an experiment design [N m/rad].
+pub const DEFAULT_MIN_STIFFNESS: f64 = 0.5;
+
 fn default_min_stiffness() -> f64 {
-    0.5
+    DEFAULT_MIN_STIFFNESS
 }
 
 /// A task-space box.

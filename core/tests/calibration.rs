@@ -634,3 +634,51 @@ fn bad_experiment_requests_are_refused_naming_the_field() {
         assert_refused(cal::design_experiment(&req).unwrap_err(), field, code);
     }
 }
+
+#[test]
+fn an_empty_experiment_names_the_constraint_that_empties_it() {
+    // Each request differs from a designable one in one field; the error
+    // names that field, and restoring it alone gives a design.
+    type Patch = fn(&mut ExperimentRequest);
+    let cases: Vec<(Patch, Patch, &str, &str)> = vec![
+        (
+            |r| r.min_stiffness = 1000.0,
+            |r| r.min_stiffness = 0.5,
+            "min_stiffness",
+            "min_stiffness 1000 N·m/rad",
+        ),
+        (
+            |r| r.v_max = Bound::Scalar(11.0),
+            |r| r.v_max = Bound::Scalar(300.0),
+            "v_max",
+            "v_max [10, 11]",
+        ),
+        (
+            |r| {
+                r.region = Some(musculoplan_api::calibration::RegionSpec {
+                    x: [0.7, 0.8],
+                    y: [0.7, 0.8],
+                });
+                // A floor no pose could meet either: the region, checked
+                // first, is what leaves nothing to check it on.
+                r.min_stiffness = 1000.0;
+            },
+            |r| {
+                r.region = None;
+                r.min_stiffness = 0.5;
+            },
+            "region",
+            "goals drawn in the region",
+        ),
+    ];
+    for (patch, restore, field, says) in cases {
+        let mut req = experiment_request();
+        patch(&mut req);
+        let e = cal::design_experiment(&req).unwrap_err();
+        assert_refused(e.clone(), field, "infeasible");
+        assert!(e.message.contains(says), "{}", e.message);
+        restore(&mut req);
+        let design = cal::design_experiment(&req).unwrap();
+        assert_eq!(design.tensions.len(), req.count as usize);
+    }
+}

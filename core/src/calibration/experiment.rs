@@ -11,6 +11,7 @@
 //! `log det(Σ J_mᵀ J_m + I/σ_p²)`, the information of the whitened
 //! residuals of [`residual`](super::residual) with the prior.
 
+use musculoplan_api::calibration::DEFAULT_MIN_STIFFNESS;
 use nalgebra::{Matrix2, SMatrix, Vector2, Vector6};
 
 use super::CalibrationError;
@@ -18,6 +19,7 @@ use super::information::{posterior_std, stack};
 use super::residual::{Balance, PoseNoise};
 use crate::cancel::{Cancelled, checkpoint};
 use crate::equilibrium::{least_eigenvalue, stiffness};
+use crate::error::Num;
 use crate::internal_force::NullSpace;
 use crate::muscles::{ATTACHMENT_COORDINATES, Coordinates};
 use crate::planner::Model;
@@ -106,9 +108,16 @@ pub struct Design {
 /// with `options.seed`, so the same options give the same candidates. The
 /// computation's token is checked once per draw.
 pub fn candidates(model: &Model, options: &DesignOptions) -> Result<Vec<Candidate>, Cancelled> {
+    draw(model, options).map(|(pool, _)| pool)
+}
+
+/// [`candidates`], with how far the draws got through the checks of
+/// [`candidate`].
+fn draw(model: &Model, options: &DesignOptions) -> Result<(Vec<Candidate>, Tally), Cancelled> {
     let mut rng = Rng::new(options.seed);
     let lerp = |[lo, hi]: [f64; 2], u: f64| lo + (hi - lo) * u;
     let mut out = Vec::with_capacity(options.candidates);
+    let mut tally = Tally::default();
     for _ in 0..DRAWS_PER_CANDIDATE * options.candidates {
         if out.len() == options.candidates {
             break;
@@ -119,9 +128,232 @@ pub fn candidates(model: &Model, options: &DesignOptions) -> Result<Vec<Candidat
             lerp(options.region.y, rng.uniform()),
         );
         let k = Vector6::from_fn(|j, _| lerp([options.lower[j], options.upper[j]], rng.uniform()));
-        out.extend(candidate(model, &x, &k, options));
+        tally.draws += 1;
+        match candidate(model, &x, &k, options) {
+            Ok(c) => {
+                tally.passed(Check::Stiffness);
+                tally.stiffest = tally.stiffest.max(c.stiffness);
+                out.push(c.candidate);
+            }
+            Err(Rejected::Workspace) => {}
+            Err(Rejected::Bounds) => tally.passed(Check::Workspace),
+            Err(Rejected::Stiffness(eigenvalue)) => {
+                tally.passed(Check::Bounds);
+                tally.stiffest = tally.stiffest.max(eigenvalue);
+            }
+        }
     }
-    Ok(out)
+    Ok((out, tally))
+}
+
+/// The checks of [`candidate`], in the order it makes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Check {
+    /// The goal reachable, clear of the rim, with no collapsed wire and a
+    /// null space.
+    Workspace,
+    /// `v = N k` within the bounds.
+    Bounds,
+    /// The rest pose stable and at least `min_stiffness` stiff.
+    Stiffness,
+}
+
+/// Why a draw is no candidate: the first check it fails.
+enum Rejected {
+    Workspace,
+    Bounds,
+    /// With the least eigenvalue of its stiffness [N m/rad].
+    Stiffness(f64),
+}
+
+/// A valid candidate and its stiffness.
+struct Accepted {
+    candidate: Candidate,
+    /// Least eigenvalue of `K` at its rest pose [N m/rad].
+    stiffness: f64,
+}
+
+/// How many draws passed each check, and the stiffest rest pose within
+/// the bounds.
+#[derive(Debug, Clone, Copy)]
+struct Tally {
+    draws: usize,
+    /// Draws past [`Check::Workspace`], [`Check::Bounds`] and
+    /// [`Check::Stiffness`].
+    past: [usize; 3],
+    /// Largest least eigenvalue of `K` of a draw within the bounds [N m/rad].
+    stiffest: f64,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Tally {
+            draws: 0,
+            past: [0; 3],
+            stiffest: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl Tally {
+    /// A draw passed `check` and every check before it.
+    fn passed(&mut self, check: Check) {
+        for n in &mut self.past[..=check as usize] {
+            *n += 1;
+        }
+    }
+
+    /// The constraint that leaves fewer than `needed` candidates: the first
+    /// check fewer than `needed` draws pass. Each check only sees the draws
+    /// the earlier ones let through, so relaxing an earlier constraint could
+    /// not help without this one also passing more. Where too few rest
+    /// poses are stiff enough, two fields could be changed: a floor above
+    /// the default [`DEFAULT_MIN_STIFFNESS`] is the request's own demand and
+    /// is named; at or below it, the floor is what any design needs, and the
+    /// tensions the band allows are too weak to meet it, so `v_max` is named
+    /// (a rest pose's stiffness grows with its tensions, §8).
+    fn emptied(&self, needed: usize, options: &DesignOptions) -> Emptied {
+        let [inside, within, stiff] = self.past;
+        if inside < needed {
+            Emptied::Region {
+                inside,
+                draws: self.draws,
+            }
+        } else if within < needed {
+            Emptied::Bounds {
+                within,
+                inside,
+                lower: options.lower.into(),
+                upper: options.upper.into(),
+            }
+        } else {
+            Emptied::Stiffness {
+                field: if options.min_stiffness > DEFAULT_MIN_STIFFNESS {
+                    "min_stiffness"
+                } else {
+                    "v_max"
+                },
+                stiff,
+                within,
+                min_stiffness: options.min_stiffness,
+                stiffest: self.stiffest,
+                lower: options.lower.into(),
+                upper: options.upper.into(),
+            }
+        }
+    }
+}
+
+/// The constraint of a design that admits too few candidates, with the
+/// numbers that show it; [`Emptied::field`] names its request field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Emptied {
+    /// Too few goals drawn in the region are poses of the arm.
+    #[error(
+        "only {inside} of the {draws} goals drawn in the region are rest poses the arm can take \
+         (reachable {RIM_CLEARANCE} m clear of the workspace's rim, no wire collapsed): move the \
+         region into the workspace"
+    )]
+    Region {
+        /// Draws that are.
+        inside: usize,
+        /// Draws made.
+        draws: usize,
+    },
+    /// Too few internal forces keep within the bounds.
+    #[error(
+        "v_max {}: only {within} of the {inside} internal forces N(θ) k drawn (k within the \
+         bounds) keep every tension within [v_min, v_max]; the band is too narrow for the \
+         tensions that hold a pose (raise v_max, or lower v_min)",
+        Band(.lower, .upper)
+    )]
+    Bounds {
+        /// Internal forces within the bounds.
+        within: usize,
+        /// Draws in the workspace.
+        inside: usize,
+        /// `v_min` \[N\].
+        lower: [f64; 6],
+        /// `v_max` \[N\].
+        upper: [f64; 6],
+    },
+    /// Too few rest poses within the bounds are stiff enough.
+    #[error(
+        "{}",
+        stiffness_message(field, *stiff, *within, *min_stiffness, *stiffest, Band(lower, upper))
+    )]
+    Stiffness {
+        /// The field to change: `min_stiffness` or `v_max` ([`Tally`]'s rule).
+        field: &'static str,
+        /// Rest poses that do.
+        stiff: usize,
+        /// Rest poses within the bounds.
+        within: usize,
+        /// The floor asked for \[N m/rad\].
+        min_stiffness: f64,
+        /// The largest least eigenvalue of `K` among them \[N m/rad\].
+        stiffest: f64,
+        /// `v_min` \[N\].
+        lower: [f64; 6],
+        /// `v_max` \[N\].
+        upper: [f64; 6],
+    },
+}
+
+/// The message of [`Emptied::Stiffness`], led by the field it names.
+fn stiffness_message(
+    field: &str,
+    stiff: usize,
+    within: usize,
+    min_stiffness: f64,
+    stiffest: f64,
+    band: Band<'_>,
+) -> String {
+    let shortfall = format!(
+        "only {stiff} of the {within} rest poses with tensions within {band} N reach \
+         min_stiffness {} N·m/rad (a stable rest pose needs more than 0); the most found is {} \
+         N·m/rad",
+        Num(min_stiffness),
+        Num(stiffest)
+    );
+    if field == "v_max" {
+        format!(
+            "v_max {band}: {shortfall}, and a rest pose's stiffness grows with its tensions \
+             (raise v_max, or lower min_stiffness)"
+        )
+    } else {
+        format!(
+            "min_stiffness {} N·m/rad: {shortfall} (lower min_stiffness, or raise v_max)",
+            Num(min_stiffness)
+        )
+    }
+}
+
+impl Emptied {
+    /// The request field to change: `region`, `v_max` or `min_stiffness`.
+    pub fn field(&self) -> &'static str {
+        match self {
+            Emptied::Region { .. } => "region",
+            Emptied::Bounds { .. } => "v_max",
+            Emptied::Stiffness { field, .. } => field,
+        }
+    }
+}
+
+/// Tension bounds for a message: `[10, 300]` when every muscle has the
+/// same, else both six-vectors.
+struct Band<'a>(&'a [f64; 6], &'a [f64; 6]);
+
+impl std::fmt::Display for Band<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (lo, hi) = (self.0, self.1);
+        if lo.iter().all(|&v| v == lo[0]) && hi.iter().all(|&v| v == hi[0]) {
+            write!(f, "[{}, {}]", Num(lo[0]), Num(hi[0]))
+        } else {
+            write!(f, "[{lo:?}, {hi:?}]")
+        }
+    }
 }
 
 /// The candidate of goal `x` and arbitrary vector `k`, if it is valid.
@@ -130,29 +362,40 @@ fn candidate(
     x: &Vector2<f64>,
     k: &Vector6<f64>,
     options: &DesignOptions,
-) -> Option<Candidate> {
+) -> Result<Accepted, Rejected> {
     let (arm, muscles) = (&model.arm, &model.muscles);
     let (l1, l2) = (arm.links[0].length, arm.links[1].length);
     let r = x.norm();
     if r < (l1 - l2).abs() + RIM_CLEARANCE || r > l1 + l2 - RIM_CLEARANCE {
-        return None;
+        return Err(Rejected::Workspace);
     }
-    let theta = arm.inverse(x, model.branch).ok()?;
-    muscles.check_pose(arm, &theta).ok()?;
-    let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta), &theta).ok()?;
+    let theta = arm
+        .inverse(x, model.branch)
+        .map_err(|_| Rejected::Workspace)?;
+    muscles
+        .check_pose(arm, &theta)
+        .map_err(|_| Rejected::Workspace)?;
+    let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta), &theta)
+        .map_err(|_| Rejected::Workspace)?;
     let v = null_space.internal_force(k);
     let within = (0..6).all(|j| {
         v[j] >= options.lower[j] - BOUND_TOLERANCE && v[j] <= options.upper[j] + BOUND_TOLERANCE
     });
     if !within {
-        return None;
+        return Err(Rejected::Bounds);
     }
     let tension = v.zip_zip_map(&options.lower, &options.upper, |v, lo, hi| v.clamp(lo, hi));
     let eigenvalue = least_eigenvalue(&stiffness(arm, muscles, &theta, &tension));
-    (eigenvalue > 0.0 && eigenvalue >= options.min_stiffness).then_some(Candidate {
-        tension,
-        theta,
-        point: *x,
+    if !(eigenvalue > 0.0 && eigenvalue >= options.min_stiffness) {
+        return Err(Rejected::Stiffness(eigenvalue));
+    }
+    Ok(Accepted {
+        candidate: Candidate {
+            tension,
+            theta,
+            point: *x,
+        },
+        stiffness: eigenvalue,
     })
 }
 
@@ -187,12 +430,13 @@ pub fn predicted_std(
 /// Chooses `options.count` of the candidates by greedy D-optimal design.
 /// Errors when fewer valid candidates than `count` exist.
 pub fn design(model: &Model, options: &DesignOptions) -> Result<Design, CalibrationError> {
-    let pool = candidates(model, options)?;
+    let (pool, tally) = draw(model, options)?;
     if pool.len() < options.count {
         return Err(CalibrationError::TooFewCandidates {
             found: pool.len(),
             needed: options.count,
-            draws: DRAWS_PER_CANDIDATE * options.candidates,
+            draws: tally.draws,
+            emptied: Box::new(tally.emptied(options.count, options)),
         });
     }
     let rows = rows(model, &pool, options.noise);

@@ -118,9 +118,9 @@ pub enum CalibrationError {
         /// Coordinates whose posterior σ stayed near the prior's.
         unobserved: Vec<usize>,
     },
-    /// The region and bounds admit too few candidates.
+    /// The region, bounds and stiffness floor admit too few candidates.
     #[error(
-        "only {found} of {draws} random goals and tensions give a stable rest pose in the region within the bounds; {needed} are needed"
+        "{emptied}; {found} of {draws} random goals and tensions are candidates, {needed} are needed"
     )]
     TooFewCandidates {
         /// Valid candidates found.
@@ -129,6 +129,8 @@ pub enum CalibrationError {
         needed: usize,
         /// Draws made.
         draws: usize,
+        /// The constraint that leaves too few.
+        emptied: Box<experiment::Emptied>,
     },
     /// The computation's token was set (checked once per candidate, per
     /// greedy pick and per fit iteration).

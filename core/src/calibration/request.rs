@@ -131,10 +131,8 @@ fn calibration_error(e: CalibrationError, measurements: &[Measurement]) -> Error
         | CalibrationError::Unobservable { .. } => {
             Error::field(ErrorCode::OutOfRange, "measurements", e.to_string())
         }
-        // The region is what most often holds no stable rest pose within
-        // the bounds; the message names the bounds too.
-        CalibrationError::TooFewCandidates { .. } => {
-            Error::field(ErrorCode::Infeasible, "region", e.to_string())
+        CalibrationError::TooFewCandidates { emptied, .. } => {
+            Error::field(ErrorCode::Infeasible, emptied.field(), e.to_string())
         }
         CalibrationError::Cancelled(c) => Error::cancelled(*c),
     }
