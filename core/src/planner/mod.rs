@@ -9,8 +9,9 @@
 //! layer share it unchanged. [`plan`] runs, in order:
 //! - `validate`: the request checked field by field (every error names its
 //!   field), then the model, plant, poses and null space it describes;
-//!   `horizon` reads the simulation's options (its default horizon covers
-//!   the motion);
+//!   `leverage` refuses an arm or plant with a muscle that has no hold on
+//!   a joint it crosses, and `horizon` reads the simulation's options (its
+//!   default horizon covers the motion);
 //! - `method`: the tension of the request's method, conventional or
 //!   shaped (Eqs. 12, 17–21);
 //! - `tracking`: for the tracking method, the command that follows the
@@ -36,6 +37,7 @@ use crate::potential::PotentialField;
 
 mod batch;
 mod horizon;
+mod leverage;
 mod method;
 mod model;
 mod simulate;
@@ -44,6 +46,7 @@ mod validate;
 
 pub use batch::{batch, for_method, potential};
 pub use horizon::{RK4_STEP, SETTLING_TIME, default_duration, simulation_options};
+pub use leverage::{MIN_CAPACITY_FRACTION, MIN_LEVER_FRACTION};
 pub use model::{Model, defaults};
 pub use simulate::{CONVERGENCE_TOLERANCE, METRIC_DT, PlanRun, REST_SPEED, run_plan};
 use simulate::{Input, simulate};

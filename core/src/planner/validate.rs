@@ -12,7 +12,7 @@ use musculoplan_api::{
 use nalgebra::{Vector2, Vector6};
 
 use super::model::{Model, muscle_error};
-use super::tracking;
+use super::{leverage, tracking};
 use crate::arm::ElbowBranch;
 use crate::error::{Error, ErrorCode, Num};
 use crate::internal_force::NullSpace;
@@ -205,12 +205,13 @@ pub(super) fn setup(req: &PlanRequest) -> Result<Setup, Error> {
     muscles
         .check_pose(arm, &theta_d)
         .map_err(|e| muscle_error("arm", "goal", &e))?;
+    leverage::check(&model, &theta_d, &upper, "arm", "the goal")?;
     let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta_d), &theta_d)
         .map_err(|e| Error::model("goal", &e))?;
     let plant = req
         .plant
         .as_ref()
-        .map(|spec| plant_setup(spec, model.branch, &start))
+        .map(|spec| plant_setup(spec, model.branch, &start, &goal, &upper))
         .transpose()?;
     Ok(Setup {
         plant,
@@ -277,11 +278,15 @@ fn check_sensitivity_bound(optimised: bool, bound: &SensitivityBound) -> Result<
 }
 
 /// The plant of a request and its start pose: the plant's inverse
-/// kinematics of `start` on the planning model's elbow branch.
+/// kinematics of `start` on the planning model's elbow branch. Its muscles
+/// must hold their joints ([`leverage`]) at the goal, or at the start
+/// where the plant cannot reach the goal.
 fn plant_setup(
     spec: &ArmSpec,
     branch: ElbowBranch,
     start: &Vector2<f64>,
+    goal: &Vector2<f64>,
+    upper: &[f64; 6],
 ) -> Result<(Model, Vector2<f64>), Error> {
     let mut plant = Model::from_spec_at(Some(spec), "plant")?;
     if spec.elbow.is_some() && plant.branch != branch {
@@ -301,6 +306,10 @@ fn plant_setup(
         .muscles
         .check_pose(&plant.arm, &theta0)
         .map_err(|e| muscle_error("plant", "plant", &e).with_context("at the start"))?;
+    match plant.arm.inverse(goal, branch) {
+        Ok(theta_d) => leverage::check(&plant, &theta_d, upper, "plant", "the goal")?,
+        Err(_) => leverage::check(&plant, &theta0, upper, "plant", "the start")?,
+    }
     Ok((plant, theta0))
 }
 
