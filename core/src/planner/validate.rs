@@ -7,18 +7,16 @@
 //! [`span`]) are shared with the calibration requests.
 
 use musculoplan_api::{
-    ArmSpec, Bound, GridSpec, IntegratorKind, Method, PlanRequest, SensitivityBound, Simulate,
-    SimulateOptions, Terminal, TerminalMethod,
+    ArmSpec, Bound, GridSpec, Method, PlanRequest, SensitivityBound, Terminal, TerminalMethod,
 };
 use nalgebra::{Vector2, Vector6};
 
 use super::model::{Model, muscle_error};
-use super::tracking;
+use super::{leverage, tracking};
 use crate::arm::ElbowBranch;
 use crate::error::{Error, ErrorCode, Num};
 use crate::internal_force::NullSpace;
 use crate::potential::{MAX_GRID_CELLS, linspace};
-use crate::simulation::{self, IntegrationError, Integrator, SimOptions};
 use crate::trajectory::DesiredPath;
 
 /// Largest `samples` (`n` of Eq. 23) a request may ask for.
@@ -207,12 +205,13 @@ pub(super) fn setup(req: &PlanRequest) -> Result<Setup, Error> {
     muscles
         .check_pose(arm, &theta_d)
         .map_err(|e| muscle_error("arm", "goal", &e))?;
+    leverage::check(&model, &theta_d, &upper, "arm", "the goal")?;
     let null_space = NullSpace::at(&muscles.moment_arms(arm, &theta_d), &theta_d)
         .map_err(|e| Error::model("goal", &e))?;
     let plant = req
         .plant
         .as_ref()
-        .map(|spec| plant_setup(spec, model.branch, &start))
+        .map(|spec| plant_setup(spec, model.branch, &start, &goal, &upper))
         .transpose()?;
     Ok(Setup {
         plant,
@@ -279,11 +278,15 @@ fn check_sensitivity_bound(optimised: bool, bound: &SensitivityBound) -> Result<
 }
 
 /// The plant of a request and its start pose: the plant's inverse
-/// kinematics of `start` on the planning model's elbow branch.
+/// kinematics of `start` on the planning model's elbow branch. Its muscles
+/// must hold their joints ([`leverage`]) at the goal, or at the start
+/// where the plant cannot reach the goal.
 fn plant_setup(
     spec: &ArmSpec,
     branch: ElbowBranch,
     start: &Vector2<f64>,
+    goal: &Vector2<f64>,
+    upper: &[f64; 6],
 ) -> Result<(Model, Vector2<f64>), Error> {
     let mut plant = Model::from_spec_at(Some(spec), "plant")?;
     if spec.elbow.is_some() && plant.branch != branch {
@@ -303,6 +306,10 @@ fn plant_setup(
         .muscles
         .check_pose(&plant.arm, &theta0)
         .map_err(|e| muscle_error("plant", "plant", &e).with_context("at the start"))?;
+    match plant.arm.inverse(goal, branch) {
+        Ok(theta_d) => leverage::check(&plant, &theta_d, upper, "plant", "the goal")?,
+        Err(_) => leverage::check(&plant, &theta0, upper, "plant", "the start")?,
+    }
     Ok((plant, theta0))
 }
 
@@ -338,46 +345,4 @@ pub(super) fn grid_axes(spec: &GridSpec) -> Result<(Vec<f64>, Vec<f64>), Error> 
         linspace(spec.x[0], spec.x[1], nx as usize),
         linspace(spec.y[0], spec.y[1], ny as usize),
     ))
-}
-
-/// Fixed RK4 step \[s\] of `"integrator": "rk4"` (docs/model.md §14's comparison).
-pub const RK4_STEP: f64 = 1e-4;
-
-/// The simulation a request asks for: omitted or `true` → defaults,
-/// `false` → none.
-pub(super) fn sim_options(spec: Option<&Simulate>) -> Result<Option<SimOptions>, Error> {
-    let o = match spec {
-        None | Some(Simulate::Enabled(true)) => SimulateOptions::default(),
-        Some(Simulate::Enabled(false)) => return Ok(None),
-        Some(Simulate::Options(o)) => *o,
-    };
-    finite("simulate.duration", &[o.duration])?;
-    finite("simulate.dt", &[o.dt])?;
-    let integrator = match o.integrator {
-        IntegratorKind::Dp45 => Integrator::default(),
-        IntegratorKind::Rk4 => Integrator::Rk4 { step: RK4_STEP },
-    };
-    let opts = SimOptions {
-        duration: o.duration,
-        dt: o.dt,
-        integrator,
-        ..SimOptions::default()
-    };
-    // Refuse before any work, by the integrator's own grid rule (a float
-    // count here once refused 60 s at 0.6 ms, exactly 100,001 samples).
-    if let Err(e) = simulation::output_samples(o.duration, o.dt) {
-        let field = match e {
-            IntegrationError::Duration { .. } => "simulate.duration",
-            _ => "simulate.dt",
-        };
-        return Err(out_of_range(
-            field,
-            format!(
-                "{e} (dt ≥ {} s, at most {} output samples)",
-                simulation::MIN_DT,
-                simulation::MAX_SAMPLES
-            ),
-        ));
-    }
-    Ok(Some(opts))
 }
