@@ -25,7 +25,8 @@
 //!   (the Monte Carlo study over random plants), [`calibration`] (the
 //!   arrangement fitted to measured rest poses), [`scenarios`] (the
 //!   paper's presets), [`cancel`] (the token every long loop checks),
-//!   [`cost`] (a request's predicted work, in integrator steps) and
+//!   [`cost`] (a request's predicted work, in integrator steps),
+//!   [`answer_size`] (the size of its answer) and
 //!   [`error`] (model errors with structured fields, and
 //!   the one client-facing error with its wire code). They are re-exported
 //!   here under the same names;
@@ -57,8 +58,9 @@
 #![warn(missing_docs)]
 
 pub use musculoplan_core::{
-    arm, calibration, cancel, cost, equilibrium, error, internal_force, muscles, optimizer,
-    path_metrics, planner, potential, robustness, scenarios, simulation, tracking, trajectory,
+    answer_size, arm, calibration, cancel, cost, equilibrium, error, internal_force, muscles,
+    optimizer, path_metrics, planner, potential, robustness, scenarios, simulation, tracking,
+    trajectory,
 };
 
 pub mod bridge;

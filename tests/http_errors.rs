@@ -215,6 +215,16 @@ async fn batch_length_is_bounded() {
         let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "out_of_range").await;
         assert_eq!(e["error"]["field"], "requests", "{n}");
     }
+    // Answers too large together: 64 plans of 100,001 samples (about
+    // 640 MB) are refused before any is planned, naming the first.
+    let fine = json!({"start": [0.2, 0.4], "goal": [-0.2, 0.2],
+        "simulate": {"duration": 10, "dt": 0.0001}});
+    let body = json!({ "requests": vec![fine; musculoplan::http::batch::MAX_BATCH] });
+    let r = post_json(&server, "/v1/batch", &body.to_string()).await;
+    let e = error_of(r, StatusCode::UNPROCESSABLE_ENTITY, "out_of_range").await;
+    assert_eq!(e["error"]["field"], "requests[0].simulate.dt");
+    let message = e["error"]["message"].as_str().unwrap();
+    assert!(message.contains("about 640 MB"), "{message}");
     // A malformed item names its index.
     let body = json!({"requests": [one, {"start": [0.2, 0.4], "goal": [0, 0.3], "bogus": 1}]});
     let r = post_json(&server, "/v1/batch", &body.to_string()).await;

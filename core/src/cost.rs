@@ -223,7 +223,7 @@ fn integrator(kind: IntegratorKind) -> Integrator {
 }
 
 /// Command instants of a tracking request: `⌈T / Δ⌉ + 1`.
-fn instants(req: &PlanRequest) -> u64 {
+pub(crate) fn instants(req: &PlanRequest) -> u64 {
     let arrival = if req.arrival_time.is_finite() {
         req.arrival_time.clamp(MIN_ARRIVAL_TIME, MAX_ARRIVAL_TIME)
     } else {

@@ -37,7 +37,7 @@
 //!
 //! [`cancel`] is the token every long loop checks, so that a computation
 //! nobody waits for stops; [`cost`] predicts a request's work, in integrator
-//! steps, before it runs.
+//! steps, before it runs, and [`answer_size`] the size of its answer.
 //!
 //! [`planner`] is the request → response pipeline (validation naming the
 //! request field, the method's tension, the tracking command, the
@@ -54,6 +54,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod answer_size;
 pub mod arm;
 pub mod calibration;
 pub mod cancel;

@@ -115,6 +115,8 @@ pub async fn batch(
         )
         .into());
     }
+    // Its answers are held until the last is sent: bounded in sum.
+    crate::answer_size::check_batch(&batch.requests)?;
     // The batch is spread over the cores: it occupies up to `n` workers.
     let cost = crate::cost::batch(&batch.requests);
     let parts = budget::run(&state, state.pool_for(Work::Study), n, cost, move |_| {
