@@ -3,6 +3,7 @@
 //! failures sorted into the wire's codes (docs/model.md §17), with the path
 //! of the field at fault.
 
+use crate::objects::ObjectsOnly;
 use crate::{ErrorCode, ErrorDetail};
 
 /// Decodes a JSON document into a wire type, reporting the field path of a
@@ -12,13 +13,22 @@ use crate::{ErrorCode, ErrorDetail};
 /// with no field; well-formed JSON of the wrong shape (unknown field, wrong
 /// type, missing field) is [`ErrorCode::InvalidRequest`] with the path.
 ///
+/// A struct is read from a JSON object only, at every depth (never from
+/// an array of its fields in order, which serde would accept): an array
+/// there is [`ErrorCode::InvalidRequest`] at the struct's path, "must be an
+/// object".
+///
 /// A leading UTF-8 byte-order mark (which some Windows editors write) is
 /// skipped. An array longer than its schema allows (`start: [x, y, z]`) is a
 /// shape error too, not the syntax error serde_json classes it as.
 pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ErrorDetail> {
     let bytes = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let result: Result<T, _> = serde_path_to_error::deserialize(&mut de);
+    let mut track = serde_path_to_error::Track::new();
+    let result = T::deserialize(ObjectsOnly(serde_path_to_error::Deserializer::new(
+        &mut de, &mut track,
+    )))
+    .map_err(|e| serde_path_to_error::Error::new(track.path(), e));
     let value = result.map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();

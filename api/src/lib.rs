@@ -19,7 +19,10 @@
 //!   the frames a rig's sink receives;
 //! - [`error`]: the error object of every refusal and its [`ErrorCode`]s;
 //! - [`decode`]: the request decoders that sort serde's failures into
-//!   those codes, with the path of the field at fault;
+//!   those codes, with the path of the field at fault; with them `objects`
+//!   (a struct is read from a JSON object only, at any depth) and `unions`
+//!   (the decoders of the unions `Bound`, `Terminal`, `Simulate` and
+//!   `SensitivityBound`, whose refusals list the allowed forms);
 //! - `client` (feature `client`): a typed async client of every route.
 //!
 //! Every type of [`plan`] and [`error`] is re-exported at the crate root
@@ -61,9 +64,11 @@ pub mod calibration_run;
 pub mod client;
 pub mod decode;
 pub mod error;
+mod objects;
 pub mod plan;
 pub mod robustness;
 mod tagged;
+mod unions;
 
 pub use error::{ErrorBody, ErrorCode, ErrorDetail};
 pub use plan::{

@@ -193,11 +193,8 @@ pub enum PathShape {
 }
 
 /// The terminal tension of a tracking plan.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(
-    untagged,
-    expecting = "\"shaped\", \"conventional\", or an array of six numbers (a k_e)"
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
 pub enum Terminal {
     /// The tension of another method for the same request.
     Method(TerminalMethod),
@@ -216,8 +213,8 @@ pub enum TerminalMethod {
 }
 
 /// A bound on the certified rest-point drift of a shaped plan.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum SensitivityBound {
     /// At most this certified drift [m of end point per mm of error in
     /// every attachment coordinate].
@@ -242,11 +239,8 @@ pub enum Solver {
 }
 
 /// A tension bound: the same for every muscle, or one per muscle (m1..m6).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(
-    untagged,
-    expecting = "a number of newtons, or an array of six (m1..m6)"
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
 pub enum Bound {
     /// The same bound for all six muscles [N].
     Scalar(f64),
@@ -330,11 +324,8 @@ pub enum Elbow {
 }
 
 /// `simulate`: `true`/`false`, or options.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(
-    untagged,
-    expecting = "true, false, or an object with only the fields duration, dt and integrator (dp45|rk4)"
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
 pub enum Simulate {
     /// `true` → default options; `false` → no simulation.
     Enabled(bool),
