@@ -2903,10 +2903,11 @@ components:
           format: double
           description: |-
             Standard deviation of the prior on every attachment coordinate
-            about its nominal value [m]: how well the rig was built to its model.
+            about its nominal value [m], in [1e-6, 0.1]: how well the rig was
+            built to its model.
           default: 0.002
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-6
       additionalProperties: false
     CalibrateResponse:
       type: object
@@ -3019,10 +3020,10 @@ components:
         prior_sigma:
           type: number
           format: double
-          description: σ of the prior on every attachment coordinate [m].
+          description: σ of the prior on every attachment coordinate [m], in [1e-6, 0.1].
           default: 0.002
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-6
         ramp:
           type: number
           format: double
@@ -3889,10 +3890,10 @@ components:
         prior_sigma:
           type: number
           format: double
-          description: σ of the prior on every attachment coordinate [m].
+          description: σ of the prior on every attachment coordinate [m], in [1e-6, 0.1].
           default: 0.002
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-6
         region:
           oneOf:
           - $ref: '#/components/schemas/RegionSpec'
@@ -4454,17 +4455,17 @@ components:
           - number
           - 'null'
           format: double
-          description: σ of each measured joint angle [rad], in (0, 0.1].
+          description: σ of each measured joint angle [rad], in [1e-7, 0.1].
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-7
         point:
           type:
           - number
           - 'null'
           format: double
-          description: σ of each measured end-point coordinate [m], in (0, 0.05].
+          description: σ of each measured end-point coordinate [m], in [1e-7, 0.05].
           maximum: 0.05
-          exclusiveMinimum: 0
+          minimum: 1e-7
       additionalProperties: false
     Observability:
       type: object

@@ -1,6 +1,9 @@
-//! The wire's shapes over HTTP (docs/model.md §17, "Shapes"): a union given a value of no allowed form, or a struct given
+//! The wire's shapes over HTTP (docs/model.md §17, "Shapes and finite
+//! answers"): a union given a value of no allowed form, or a struct given
 //! as an array, is 422 `invalid_request` naming the field (malformed JSON
-//! stays 400).
+//! stays 400); a standard deviation small enough to make an answer
+//! non-finite is refused naming it, and the answers at the accepted
+//! extremes hold only finite numbers.
 
 #[path = "support/post.rs"]
 mod post;
@@ -201,6 +204,90 @@ async fn every_struct_given_as_an_array_is_422_naming_it() {
         let body = with(&experiment, patch);
         let path = "/v1/calibrate/experiment";
         assert_refused(&server, path, &body, "invalid_request", field, &words).await;
+    }
+    server.stop().await;
+}
+
+/// Every number under `value`, with its path; `null` is collected as NaN
+/// so that an answer's non-finite number (which serde_json writes as
+/// `null`) is caught where a number belongs.
+fn numbers(value: &Value, path: &str, out: &mut Vec<(String, f64)>) {
+    match value {
+        Value::Number(n) => out.push((path.into(), n.as_f64().unwrap())),
+        Value::Null => out.push((path.into(), f64::NAN)),
+        Value::Array(a) => {
+            for (i, v) in a.iter().enumerate() {
+                numbers(v, &format!("{path}[{i}]"), out);
+            }
+        }
+        Value::Object(o) => {
+            for (k, v) in o {
+                numbers(v, &format!("{path}.{k}"), out);
+            }
+        }
+        Value::Bool(_) | Value::String(_) => {}
+    }
+}
+
+/// Asserts the listed arrays of numbers in `body` are all finite.
+fn assert_finite(body: &Value, fields: &[&str]) {
+    for field in fields {
+        let mut found = Vec::new();
+        numbers(&body[field], field, &mut found);
+        assert!(!found.is_empty(), "{field}: {body}");
+        for (path, v) in found {
+            assert!(v.is_finite(), "{path} = {v}");
+        }
+    }
+}
+
+#[tokio::test]
+async fn a_prior_or_noise_sigma_too_small_is_refused_and_the_extremes_answer_finite_numbers() {
+    let server = Server::start(config(2, 8)).await;
+    let experiment =
+        json!({"count": 12, "v_min": 10.0, "v_max": 300.0, "seed": 3, "candidates": 400});
+    let path = "/v1/calibrate/experiment";
+    for (patch, field) in [
+        (json!({"prior_sigma": 5e-324}), "prior_sigma"),
+        (json!({"prior_sigma": 1e-7}), "prior_sigma"),
+        (json!({"noise": {"joints": 5e-324}}), "noise.joints"),
+        (json!({"noise": {"point": 1e-9}}), "noise.point"),
+    ] {
+        let body = with(&experiment, patch);
+        let words = ["must be in [1e-"];
+        assert_refused(&server, path, &body, "out_of_range", field, &words).await;
+    }
+    // At the least prior σ with the most noise, and the most prior σ with
+    // the least noise: every σ a number.
+    for patch in [
+        json!({"prior_sigma": 1e-6, "noise": {"joints": 0.1}}),
+        json!({"prior_sigma": 0.1, "noise": {"joints": 1e-7}}),
+    ] {
+        let body = with(&experiment, patch.clone());
+        let r = post_json(&server, path, &body.to_string()).await;
+        assert_eq!(r.status(), StatusCode::OK, "{patch}");
+        let design: Value = r.json().await.unwrap();
+        assert_finite(&design, &["predicted_std", "tensions", "rest_poses"]);
+        let measurements: Vec<Value> = design["tensions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(design["rest_poses"].as_array().unwrap())
+            .map(|(v, pose)| json!({"tension": v, "joints": pose["joints"]}))
+            .collect();
+        let calibration = json!({
+            "measurements": measurements,
+            "noise": patch["noise"],
+            "prior_sigma": patch["prior_sigma"],
+        });
+        let r = post_json(&server, "/v1/calibrate", &calibration.to_string()).await;
+        assert_eq!(r.status(), StatusCode::OK, "{patch}");
+        let fit: Value = r.json().await.unwrap();
+        assert_finite(&fit, &["std", "arm", "observability"]);
+        let too_small = with(&calibration, json!({"prior_sigma": 5e-324}));
+        let words = ["must be in [1e-6, 0.1] m"];
+        let (path, code) = ("/v1/calibrate", "out_of_range");
+        assert_refused(&server, path, &too_small, code, "prior_sigma", &words).await;
     }
     server.stop().await;
 }

@@ -19,9 +19,10 @@ pub struct CalibrateRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arm: Option<ArmSpec>,
     /// Standard deviation of the prior on every attachment coordinate
-    /// about its nominal value [m]: how well the rig was built to its model.
+    /// about its nominal value [m], in [1e-6, 0.1]: how well the rig was
+    /// built to its model.
     #[serde(default = "default_prior_sigma")]
-    #[schema(default = 0.002, exclusive_minimum = 0.0, maximum = 0.1)]
+    #[schema(default = 0.002, minimum = 1e-6, maximum = 0.1)]
     pub prior_sigma: f64,
     /// The rest poses, 10 to 1,000: each a tension and the pose it came to
     /// rest at, measured once.
@@ -59,13 +60,13 @@ pub struct Measurement {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseSpec {
-    /// σ of each measured joint angle [rad], in (0, 0.1].
+    /// σ of each measured joint angle [rad], in [1e-7, 0.1].
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(exclusive_minimum = 0.0, maximum = 0.1)]
+    #[schema(minimum = 1e-7, maximum = 0.1)]
     pub joints: Option<f64>,
-    /// σ of each measured end-point coordinate [m], in (0, 0.05].
+    /// σ of each measured end-point coordinate [m], in [1e-7, 0.05].
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(exclusive_minimum = 0.0, maximum = 0.05)]
+    #[schema(minimum = 1e-7, maximum = 0.05)]
     pub point: Option<f64>,
 }
 
@@ -228,9 +229,9 @@ pub struct ExperimentRequest {
     /// and `point`; omitted → `{"joints": 0.0017453292519943296}` (0.1°).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<NoiseSpec>,
-    /// σ of the prior on every attachment coordinate [m].
+    /// σ of the prior on every attachment coordinate [m], in [1e-6, 0.1].
     #[serde(default = "default_prior_sigma")]
-    #[schema(default = 0.002, exclusive_minimum = 0.0, maximum = 0.1)]
+    #[schema(default = 0.002, minimum = 1e-6, maximum = 0.1)]
     pub prior_sigma: f64,
     /// Least stiffness of every rest pose, `λ_min(K)` [N m/rad], so that it
     /// stays a stable rest pose on a rig that differs from the model.

@@ -52,9 +52,9 @@ pub struct CalibrationRunRequest {
     /// reported end point); the fit divides it by √`samples_per_pose`.
     #[serde(default = "default_noise")]
     pub noise: NoiseSpec,
-    /// σ of the prior on every attachment coordinate [m].
+    /// σ of the prior on every attachment coordinate [m], in [1e-6, 0.1].
     #[serde(default = "default_prior_sigma")]
-    #[schema(default = 0.002, exclusive_minimum = 0.0, maximum = 0.1)]
+    #[schema(default = 0.002, minimum = 1e-6, maximum = 0.1)]
     pub prior_sigma: f64,
     /// What to fit.
     #[serde(default)]

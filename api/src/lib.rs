@@ -23,6 +23,8 @@
 //!   (a struct is read from a JSON object only, at any depth) and `unions`
 //!   (the decoders of the unions `Bound`, `Terminal`, `Simulate` and
 //!   `SensitivityBound`, whose refusals list the allowed forms);
+//! - [`finite`]: the check that an answer holds only finite numbers
+//!   (serde_json would write NaN and ±∞ as `null`);
 //! - `client` (feature `client`): a typed async client of every route.
 //!
 //! Every type of [`plan`] and [`error`] is re-exported at the crate root
@@ -64,6 +66,7 @@ pub mod calibration_run;
 pub mod client;
 pub mod decode;
 pub mod error;
+pub mod finite;
 mod objects;
 pub mod plan;
 pub mod robustness;

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use musculoplan::error::{Error, ErrorCode};
 use musculoplan_api::decode::decode_object;
+use musculoplan_api::finite::non_finite;
 
 /// The request bytes of `file`, or of standard input. A file that cannot be
 /// read is a failed request like any other: the JSON error object, exit 2.
@@ -46,7 +47,14 @@ pub fn emit(text: &str) -> ExitCode {
     }
 }
 
+/// Prints `value` as JSON. An answer holding a NaN or an infinity (which
+/// serde_json would print as `null`) is not printed: it is a fault, said on
+/// standard error with the path of the number, exit 1.
 pub fn print_json<T: serde::Serialize>(value: &T) -> ExitCode {
+    if let Some(at) = non_finite(value) {
+        eprintln!("musculoplan: the answer has a non-finite number at `{at}`");
+        return ExitCode::FAILURE;
+    }
     match serde_json::to_string_pretty(value) {
         Ok(s) => emit(&(s + "\n")),
         Err(e) => {

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use super::error::ApiError;
 use super::error_catalogue::JsonBodyErrors;
-use super::json::ApiJson;
+use super::json::{ApiJson, finite_answer};
 use super::lane::Work;
 use super::{AppState, budget};
 use crate::cancel::{Cancel, Cancelled, checkpoint};
@@ -20,11 +20,16 @@ use crate::error::{Error, ErrorCode};
 /// Most plan requests one batch may hold.
 pub const MAX_BATCH: usize = 64;
 
-/// The outcome of one plan of a batch, as its slot of the response.
+/// The outcome of one plan of a batch, as its slot of the response; a plan
+/// holding a NaN or an infinity is an `internal` error in its slot
+/// ([`finite_answer`]).
 fn result_of(r: Result<PlanResponse, Error>) -> BatchResult {
-    match r {
+    match r
+        .map_err(ApiError::from)
+        .and_then(|plan| finite_answer(&plan).map(|()| plan))
+    {
         Ok(plan) => BatchResult::Plan(Box::new(plan)),
-        Err(e) => BatchResult::Error(e.to_body()),
+        Err(e) => BatchResult::Error(e.0.to_body()),
     }
 }
 

@@ -25,6 +25,7 @@ use serde::de::DeserializeOwned;
 use super::error::ApiError;
 use musculoplan_api::ErrorCode;
 use musculoplan_api::decode::decode_object;
+use musculoplan_api::finite::non_finite;
 
 use crate::error::Error;
 
@@ -141,11 +142,26 @@ fn gunzip(bytes: &[u8], limit: usize) -> Result<Vec<u8>, ApiError> {
 pub struct JsonBody(Vec<u8>);
 
 impl JsonBody {
-    /// Serialise `value`; a failure is a server fault (logged, not shown).
+    /// Serialise `value`; a failure is a server fault (logged, not shown),
+    /// and so is an answer holding a NaN or an infinity ([`finite_answer`]).
     pub fn encode<T: Serialize>(value: &T) -> Result<Self, ApiError> {
+        finite_answer(value)?;
         serde_json::to_vec(value)
             .map(JsonBody)
             .map_err(|e| ApiError::internal(format_args!("cannot encode the response: {e}")))
+    }
+}
+
+/// Checks that `value` holds only finite numbers. serde_json would write a
+/// NaN or an infinity as `null`; validation keeps every accepted request's
+/// answer finite, so one is a server fault: logged with its path in the
+/// answer, and answered 500 `internal`.
+pub fn finite_answer<T: Serialize + ?Sized>(value: &T) -> Result<(), ApiError> {
+    match non_finite(value) {
+        None => Ok(()),
+        Some(at) => Err(ApiError::internal(format_args!(
+            "the answer has a non-finite number at `{at}`"
+        ))),
     }
 }
 

@@ -22,21 +22,51 @@ use crate::planner::{
 
 /// Largest prior σ accepted [m]: a wider prior is no model of the rig.
 pub const MAX_PRIOR_SIGMA: f64 = 0.1;
+/// Least prior σ accepted [m], 1 µm: no rig is built closer to its model,
+/// and a smaller σ weighs the prior rows `I/σ_p` of the fit (and of its
+/// posterior σ) towards overflow — `5e-324` made them infinite and the
+/// posterior σ NaN.
+pub const MIN_PRIOR_SIGMA: f64 = 1e-6;
+/// Least measurement noise accepted, of joint angles [rad] and end points
+/// [m] alike: 0.1 µrad / 0.1 µm, below any encoder's or tracker's
+/// resolution; the whitened residuals and Jacobian scale with `1/σ`, which
+/// must stay finite.
+pub const MIN_NOISE: f64 = 1e-7;
 /// Largest joint-angle noise accepted [rad]: beyond, the linearised
 /// weighting of the residual does not hold.
 pub const MAX_JOINT_NOISE: f64 = 0.1;
 /// Largest end-point noise accepted [m].
 pub const MAX_POINT_NOISE: f64 = 0.05;
+/// The accepted range of `prior_sigma` [m].
+const PRIOR_SIGMA: (f64, f64) = (MIN_PRIOR_SIGMA, MAX_PRIOR_SIGMA);
 /// The joint noise a design assumes when the request gives none: 0.1° [rad].
 pub const DEFAULT_JOINT_NOISE: f64 = 0.1 * std::f64::consts::PI / 180.0;
 
-/// A positive, finite standard deviation no larger than `max`.
-fn sigma(field: &str, value: f64, max: f64, unit: &str) -> Result<f64, Error> {
+/// A finite, positive value no larger than `max`.
+fn positive(field: &str, value: f64, max: f64, unit: &str) -> Result<f64, Error> {
     finite(field, &[value])?;
     if !(value > 0.0 && value <= max) {
         return Err(out_of_range(
             field,
             format!("must be in (0, {}] {unit}, got {}", Num(max), Num(value)),
+        ));
+    }
+    Ok(value)
+}
+
+/// A finite standard deviation in `[min, max]` (`min > 0`: the fit divides
+/// by it).
+fn sigma(field: &str, value: f64, (min, max): (f64, f64), unit: &str) -> Result<f64, Error> {
+    finite(field, &[value])?;
+    if !(min..=max).contains(&value) {
+        return Err(out_of_range(
+            field,
+            format!(
+                "must be in [{}, {}] {unit}, got {}",
+                Num(min),
+                Num(max),
+                Num(value)
+            ),
         ));
     }
     Ok(value)
@@ -91,7 +121,7 @@ fn noise(spec: &NoiseSpec, measurements: &[Measurement]) -> Result<Noise, Error>
     let kind = |name: &str, value: Option<f64>, used: bool, max: f64, unit: &str| {
         let field = format!("noise.{name}");
         match (value, used) {
-            (Some(v), true) => sigma(&field, v, max, unit).map(Some),
+            (Some(v), true) => sigma(&field, v, (MIN_NOISE, max), unit).map(Some),
             (None, false) => Ok(None),
             (None, true) => Err(Error::field(
                 ErrorCode::InvalidRequest,
@@ -225,7 +255,7 @@ pub fn check_run(req: &CalibrationRunRequest) -> Result<(), Error> {
             ));
         }
     }
-    sigma("settle", req.settle, MAX_SETTLE, "s")?;
+    positive("settle", req.settle, MAX_SETTLE, "s")?;
     if !(1..=MAX_SAMPLES_PER_POSE).contains(&req.samples_per_pose) {
         return Err(out_of_range(
             "samples_per_pose",
@@ -235,7 +265,7 @@ pub fn check_run(req: &CalibrationRunRequest) -> Result<(), Error> {
             ),
         ));
     }
-    sigma("rest_speed", req.rest_speed, 1.0, "rad/s")?;
+    positive("rest_speed", req.rest_speed, 1.0, "rad/s")?;
     for (field, value) in [("ramp", req.ramp), ("release", req.release)] {
         finite(field, &[value])?;
         if !(0.0..=60.0).contains(&value) {
@@ -253,7 +283,7 @@ pub fn check_run(req: &CalibrationRunRequest) -> Result<(), Error> {
         ));
     }
     fit_spec(&req.fit)?;
-    sigma("prior_sigma", req.prior_sigma, MAX_PRIOR_SIGMA, "m")?;
+    sigma("prior_sigma", req.prior_sigma, PRIOR_SIGMA, "m")?;
     Model::from_spec(req.arm.as_ref())?;
     design_noise(Some(&req.noise))?;
     Ok(())
@@ -263,7 +293,7 @@ pub fn check_run(req: &CalibrationRunRequest) -> Result<(), Error> {
 /// measured rest poses (docs/calibration.md). Errors name the field.
 pub fn calibrate(req: &CalibrateRequest) -> Result<CalibrateResponse, Error> {
     fit_spec(&req.fit)?;
-    let prior_sigma = sigma("prior_sigma", req.prior_sigma, MAX_PRIOR_SIGMA, "m")?;
+    let prior_sigma = sigma("prior_sigma", req.prior_sigma, PRIOR_SIGMA, "m")?;
     let model = Model::from_spec(req.arm.as_ref())?;
     let n = req.measurements.len();
     if !(MIN_MEASUREMENTS..=MAX_MEASUREMENTS).contains(&n) {
@@ -343,11 +373,11 @@ fn design_noise(spec: Option<&NoiseSpec>) -> Result<PoseNoise, Error> {
         Some(NoiseSpec {
             joints: Some(s),
             point: None,
-        }) => sigma("noise.joints", *s, MAX_JOINT_NOISE, "rad").map(PoseNoise::Joints),
+        }) => sigma("noise.joints", *s, (MIN_NOISE, MAX_JOINT_NOISE), "rad").map(PoseNoise::Joints),
         Some(NoiseSpec {
             joints: None,
             point: Some(s),
-        }) => sigma("noise.point", *s, MAX_POINT_NOISE, "m").map(PoseNoise::Point),
+        }) => sigma("noise.point", *s, (MIN_NOISE, MAX_POINT_NOISE), "m").map(PoseNoise::Point),
         Some(_) => Err(Error::field(
             ErrorCode::InvalidRequest,
             "noise",
@@ -408,7 +438,7 @@ pub fn design_experiment(req: &ExperimentRequest) -> Result<ExperimentResponse, 
         seed: req.seed,
         min_stiffness: req.min_stiffness,
         noise: design_noise(req.noise.as_ref())?,
-        prior_sigma: sigma("prior_sigma", req.prior_sigma, MAX_PRIOR_SIGMA, "m")?,
+        prior_sigma: sigma("prior_sigma", req.prior_sigma, PRIOR_SIGMA, "m")?,
     };
     let model = Model::from_spec(req.arm.as_ref())?;
     let design = experiment::design(&model, &options).map_err(|e| calibration_error(e, &[]))?;
