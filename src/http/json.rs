@@ -201,6 +201,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_answer_with_a_non_finite_number_is_an_internal_error_never_a_null() {
+        let answer = serde_json::json!({"std": [0.001, 0.002]});
+        assert_eq!(finite_answer(&answer), Ok(()));
+        assert!(JsonBody::encode(&answer).is_ok());
+        let nan = vec![[0.001, f64::NAN]];
+        let e = JsonBody::encode(&nan).unwrap_err();
+        assert_eq!(e.0.code, ErrorCode::Internal);
+        assert_eq!(e.0.field, None);
+        // What serde_json alone would have sent.
+        assert_eq!(serde_json::to_string(&nan).unwrap(), "[[0.001,null]]");
+        let infinite = (1.0, f64::INFINITY);
+        assert_eq!(
+            finite_answer(&infinite).unwrap_err().0.code,
+            ErrorCode::Internal
+        );
+    }
+
+    #[test]
     fn content_types() {
         let mut h = axum::http::HeaderMap::new();
         assert!(!is_json(&h));
