@@ -64,6 +64,10 @@ async fn every_union_of_the_wrong_shape_is_422_at_its_field_listing_the_forms() 
     let terminal = ["\"shaped\"", "\"conventional\"", "six numbers"];
     let simulate = ["true, false, or an object", "duration"];
     let bound = ["a number of newtons", "an array of six"];
+    // Every enum, given anything but its name, lists the names.
+    let methods = ["one of `shaped`, `conventional`, `tracking`"];
+    let elbows = ["one of `positive`, `negative`"];
+    let integrators = ["one of `dp45`, `rk4`"];
     let cases: Vec<(Value, &str, &[&str])> = vec![
         (
             json!({"max_sensitivity": {}}),
@@ -118,6 +122,19 @@ async fn every_union_of_the_wrong_shape_is_422_at_its_field_listing_the_forms() 
             &simulate,
         ),
         (json!({"simulate": {"dt": "x"}}), "simulate.dt", &["f64"]),
+        (json!({"method": {}}), "method", &methods),
+        (json!({"method": 1}), "method", &methods),
+        (
+            json!({"method": {"shaped": null, "tracking": null}}),
+            "method",
+            &["exactly one field"],
+        ),
+        (json!({"arm": {"elbow": {}}}), "arm.elbow", &elbows),
+        (
+            json!({"simulate": {"integrator": ["rk4"]}}),
+            "simulate.integrator",
+            &integrators,
+        ),
         (json!({"v_max": {}}), "v_max", &bound),
         (json!({"v_max": "500"}), "v_max", &bound),
         (json!({"v_max": [1, 2, 3]}), "v_max", &bound),

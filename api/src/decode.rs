@@ -50,6 +50,16 @@ pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Er
                 message = format!("must be a finite number ({message})");
                 ErrorCode::NotFinite
             }
+            // Any other syntax error of a document that parses as JSON
+            // is the decoder meeting a value it cannot read there: the
+            // field's shape, not the document's syntax, is at fault.
+            serde_json::error::Category::Syntax
+                if path != "."
+                    && serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok() =>
+            {
+                message = format!("not of this field's form ({message})");
+                ErrorCode::InvalidRequest
+            }
             _ => ErrorCode::InvalidJson,
         };
         // serde reports a missing field at its parent's path; name the
@@ -134,6 +144,37 @@ mod tests {
             (e.code, e.field.as_deref()),
             (ErrorCode::NotFinite, Some("goal[0]"))
         );
+    }
+
+    #[test]
+    fn an_enum_of_the_wrong_shape_is_invalid_request_listing_its_names() {
+        let plan = |method: &str| {
+            format!(r#"{{"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": {method}}}"#)
+        };
+        let names = "one of `shaped`, `conventional`, `tracking`";
+        for method in [
+            "{}",
+            "5",
+            "[\"shaped\"]",
+            "null",
+            r#"{"shaped": null, "x": 1}"#,
+        ] {
+            let e = refusal(&plan(method));
+            assert_eq!(e.code, ErrorCode::InvalidRequest, "{method}: {e:?}");
+            assert_eq!(e.field.as_deref(), Some("method"), "{method}: {e:?}");
+            if method != r#"{"shaped": null, "x": 1}"# {
+                assert!(e.message.contains(names), "{method}: {e:?}");
+            }
+        }
+        let e = refusal(&plan(r#""fast""#));
+        assert!(e.message.contains("unknown variant `fast`"), "{e:?}");
+        for (method, expected) in [
+            (r#""tracking""#, crate::Method::Tracking),
+            (r#"{"conventional": null}"#, crate::Method::Conventional),
+        ] {
+            let request: PlanRequest = decode_object(plan(method).as_bytes()).unwrap();
+            assert_eq!(request.method, expected);
+        }
     }
 
     #[test]

@@ -85,13 +85,17 @@ impl<'de, D: Deserializer<'de>> Deserializer<'de> for ObjectsOnly<D> {
         self.0.deserialize_struct(name, fields, Struct(visitor))
     }
 
+    /// An enum is its variant's name (`"shaped"`) or an object of exactly
+    /// one field, the name and its payload; any other value, `{}` included
+    /// (which serde_json would class as a syntax error of valid JSON), is
+    /// refused listing the names.
     fn deserialize_enum<V: Visitor<'de>>(
         self,
-        name: &'static str,
+        _: &'static str,
         variants: &'static [&'static str],
         visitor: V,
     ) -> Result<V::Value, D::Error> {
-        self.0.deserialize_enum(name, variants, Wrap(visitor))
+        self.0.deserialize_any(Variants { visitor, variants })
     }
 
     fn is_human_readable(&self) -> bool {
@@ -222,6 +226,141 @@ impl<'de, A: MapAccess<'de>> MapAccess<'de> for Map<A> {
 
     fn size_hint(&self) -> Option<usize> {
         self.0.size_hint()
+    }
+}
+
+/// The names of an enum's variants, for a refusal: "one of `a`, `b`".
+struct Names(&'static [&'static str]);
+
+impl fmt::Display for Names {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("one of ")?;
+        for (i, name) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "`{name}`")?;
+        }
+        Ok(())
+    }
+}
+
+/// An enum's visitor over any JSON value: a string names a unit variant,
+/// an object of one field a variant and its payload.
+struct Variants<V> {
+    visitor: V,
+    variants: &'static [&'static str],
+}
+
+impl<'de, V: Visitor<'de>> Visitor<'de> for Variants<V> {
+    type Value = V::Value;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", Names(self.variants))
+    }
+
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<V::Value, E> {
+        self.visitor
+            .visit_enum(de::value::StrDeserializer::<E>::new(v))
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<V::Value, A::Error> {
+        self.visitor.visit_enum(OneField {
+            map,
+            variants: self.variants,
+        })
+    }
+}
+
+/// An enum given as an object: its one key names the variant.
+struct OneField<A> {
+    map: A,
+    variants: &'static [&'static str],
+}
+
+impl<'de, A: MapAccess<'de>> EnumAccess<'de> for OneField<A> {
+    type Error = A::Error;
+    type Variant = Payload<A>;
+
+    fn variant_seed<T: DeserializeSeed<'de>>(
+        mut self,
+        seed: T,
+    ) -> Result<(T::Value, Payload<A>), A::Error> {
+        match self.map.next_key_seed(Seed(seed))? {
+            Some(variant) => Ok((variant, Payload(self.map))),
+            None => Err(de::Error::custom(format_args!(
+                "expected {}, got an empty object",
+                Names(self.variants)
+            ))),
+        }
+    }
+}
+
+/// The payload of an enum given as an object, the object's only field.
+struct Payload<A>(A);
+
+impl<'de, A: MapAccess<'de>> Payload<A> {
+    /// Reads the payload with `seed` and checks that no field follows.
+    fn only<T: DeserializeSeed<'de>>(mut self, seed: T) -> Result<T::Value, A::Error> {
+        let value = self.0.next_value_seed(Seed(seed))?;
+        if self.0.next_key::<de::IgnoredAny>()?.is_some() {
+            return Err(de::Error::custom(
+                "an enum given as an object has exactly one field, the variant's name",
+            ));
+        }
+        Ok(value)
+    }
+}
+
+impl<'de, A: MapAccess<'de>> VariantAccess<'de> for Payload<A> {
+    type Error = A::Error;
+
+    fn unit_variant(self) -> Result<(), A::Error> {
+        self.only(std::marker::PhantomData::<()>)
+    }
+
+    fn newtype_variant_seed<T: DeserializeSeed<'de>>(self, seed: T) -> Result<T::Value, A::Error> {
+        self.only(seed)
+    }
+
+    fn tuple_variant<V: Visitor<'de>>(self, len: usize, visitor: V) -> Result<V::Value, A::Error> {
+        self.only(TupleSeed { len, visitor })
+    }
+
+    fn struct_variant<V: Visitor<'de>>(
+        self,
+        fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, A::Error> {
+        self.only(StructSeed { fields, visitor })
+    }
+}
+
+/// A tuple variant's payload.
+struct TupleSeed<V> {
+    len: usize,
+    visitor: V,
+}
+
+impl<'de, V: Visitor<'de>> DeserializeSeed<'de> for TupleSeed<V> {
+    type Value = V::Value;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<V::Value, D::Error> {
+        d.deserialize_tuple(self.len, self.visitor)
+    }
+}
+
+/// A struct variant's payload (an object, as every struct).
+struct StructSeed<V> {
+    fields: &'static [&'static str],
+    visitor: V,
+}
+
+impl<'de, V: Visitor<'de>> DeserializeSeed<'de> for StructSeed<V> {
+    type Value = V::Value;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<V::Value, D::Error> {
+        d.deserialize_struct("", self.fields, self.visitor)
     }
 }
 
