@@ -2745,6 +2745,8 @@ components:
           items:
             $ref: '#/components/schemas/LinkSpec'
           description: Link 1 and link 2 (Table 1); omitted → the paper's.
+          maxItems: 2
+          minItems: 2
         muscles:
           type:
           - array
@@ -2766,6 +2768,8 @@ components:
             type: number
             format: double
           description: '`[along, perpendicular]` in the body''s frame [m].'
+          maxItems: 2
+          minItems: 2
         body:
           type: integer
           format: int32
@@ -4069,12 +4073,16 @@ components:
             type: number
             format: double
           description: '`[x_min, x_max]` [m].'
+          maxItems: 2
+          minItems: 2
         y:
           type: array
           items:
             type: number
             format: double
           description: '`[y_min, y_max]` [m].'
+          maxItems: 2
+          minItems: 2
       additionalProperties: false
     Health:
       type: object
@@ -4256,6 +4264,8 @@ components:
             type: number
             format: double
           description: Measured joint angles `[θ1, θ2]` [rad].
+          maxItems: 2
+          minItems: 2
         point:
           type:
           - array
@@ -4266,12 +4276,16 @@ components:
           description: |-
             Measured end point `[x, y]` [m], converted to joints by the inverse
             kinematics of `arm` on its elbow branch.
+          maxItems: 2
+          minItems: 2
         tension:
           type: array
           items:
             type: number
             format: double
           description: The tension applied, m1..m6 [N], each in [0, 1e6].
+          maxItems: 6
+          minItems: 6
       additionalProperties: false
     Method:
       type: string
@@ -4694,6 +4708,8 @@ components:
             type: number
             format: double
           description: Desired end-point position `xf` [m].
+          maxItems: 2
+          minItems: 2
         k_e:
           type:
           - array
@@ -4702,6 +4718,8 @@ components:
             type: number
             format: double
           description: Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
+          maxItems: 6
+          minItems: 6
         max_sensitivity:
           oneOf:
           - $ref: '#/components/schemas/SensitivityBound'
@@ -4782,6 +4800,8 @@ components:
             type: number
             format: double
           description: Initial end-point position `x0` [m].
+          maxItems: 2
+          minItems: 2
         terminal:
           oneOf:
           - $ref: '#/components/schemas/Terminal'
@@ -5011,12 +5031,16 @@ components:
             type: number
             format: double
           description: '`[x_min, x_max]` [m].'
+          maxItems: 2
+          minItems: 2
         y:
           type: array
           items:
             type: number
             format: double
           description: '`[y_min, y_max]` [m].'
+          maxItems: 2
+          minItems: 2
       additionalProperties: false
     Rejected:
       type: object

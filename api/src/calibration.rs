@@ -45,13 +45,16 @@ fn default_prior_sigma() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct Measurement {
     /// The tension applied, m1..m6 [N], each in [0, 1e6].
+    #[schema(min_items = 6, max_items = 6)]
     pub tension: [f64; 6],
     /// Measured joint angles `[θ1, θ2]` [rad].
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 2, max_items = 2)]
     pub joints: Option<[f64; 2]>,
     /// Measured end point `[x, y]` [m], converted to joints by the inverse
     /// kinematics of `arm` on its elbow branch.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 2, max_items = 2)]
     pub point: Option<[f64; 2]>,
 }
 
@@ -253,8 +256,10 @@ fn default_min_stiffness() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct RegionSpec {
     /// `[x_min, x_max]` [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub x: [f64; 2],
     /// `[y_min, y_max]` [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub y: [f64; 2],
 }
 

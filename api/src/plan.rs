@@ -36,8 +36,10 @@ pub struct PlanRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robustness: Option<robustness::RobustnessSpec>,
     /// Initial end-point position `x0` [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub start: [f64; 2],
     /// Desired end-point position `xf` [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub goal: [f64; 2],
     /// `shaped` (the paper's proposed method), `conventional` (PTP, Eq. 28)
     /// or `tracking` (a time-varying tension that follows the desired path,
@@ -94,6 +96,7 @@ pub struct PlanRequest {
     pub max_sensitivity: Option<SensitivityBound>,
     /// Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 6, max_items = 6)]
     pub k_e: Option<[f64; 6]>,
     /// Forward simulation: omitted → defaults (5 s, 1 ms), `false` → none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -264,6 +267,7 @@ impl Bound {
 pub struct ArmSpec {
     /// Link 1 and link 2 (Table 1); omitted → the paper's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 2, max_items = 2)]
     pub links: Option<[LinkSpec; 2]>,
     /// Exactly six muscles m1..m6; omitted → the default arrangement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -309,6 +313,7 @@ pub struct AttachmentSpec {
     #[schema(minimum = 0, maximum = 2)]
     pub body: u8,
     /// `[along, perpendicular]` in the body's frame [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub at: [f64; 2],
 }
 
@@ -383,8 +388,10 @@ pub enum IntegratorKind {
 #[serde(deny_unknown_fields)]
 pub struct GridSpec {
     /// `[x_min, x_max]` [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub x: [f64; 2],
     /// `[y_min, y_max]` [m].
+    #[schema(min_items = 2, max_items = 2)]
     pub y: [f64; 2],
     /// `[nx, ny]` points, each at least 2; `nx·ny` ≤ 1 000 000.
     #[schema(schema_with = resolution_schema)]
