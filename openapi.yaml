@@ -2853,6 +2853,8 @@ components:
           type: number
           format: double
         description: One bound per muscle, m1..m6 [N].
+        maxItems: 6
+        minItems: 6
       description: 'A tension bound: the same for every muscle, or one per muscle (m1..m6).'
     BridgeStatus:
       type: object
@@ -5664,6 +5666,8 @@ components:
           type: number
           format: double
         description: '`N(θd) k_e` of this arbitrary vector [N].'
+        maxItems: 6
+        minItems: 6
       description: The terminal tension of a tracking plan.
     TerminalMethod:
       type: string

@@ -82,7 +82,32 @@ pub fn routes() -> OpenApiRouter<AppState> {
 
 /// The document.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    routes().split_for_parts().1
+    let mut doc = routes().split_for_parts().1;
+    per_muscle_arrays(&mut doc);
+    doc
+}
+
+/// States the length of the per-muscle alternative of the unions `Bound`
+/// (`v_max`, `v_min`) and `Terminal` (a `k_e`): six numbers, m1..m6, as
+/// their decoders require. utoipa writes `[f64; 6]` as an array of any
+/// length and takes no length on an enum variant's field.
+fn per_muscle_arrays(doc: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::RefOr;
+    use utoipa::openapi::schema::Schema;
+    let Some(components) = doc.components.as_mut() else {
+        return;
+    };
+    for name in ["Bound", "Terminal"] {
+        let Some(RefOr::T(Schema::OneOf(union))) = components.schemas.get_mut(name) else {
+            continue;
+        };
+        for form in &mut union.items {
+            if let RefOr::T(Schema::Array(six)) = form {
+                six.min_items = Some(6);
+                six.max_items = Some(6);
+            }
+        }
+    }
 }
 
 /// The document as YAML: the content of the committed `openapi.yaml`.
