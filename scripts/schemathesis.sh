@@ -10,7 +10,8 @@
 # fresh journal) and a simulated rig `lab-arm-1` connected (`musculoplan
 # bridge --sink sim`, the rig id of the document's examples), runs every
 # phase (the document's examples, the coverage phase's boundary and
-# negative values, then random fuzzing) with a bounded number of examples
+# negative values, random fuzzing, and stateful sequences along the
+# document's links) with a bounded number of examples
 # per operation and phase and the bearer token, stops both, and
 # fails on any check failure (a 5xx of any kind included: the pool is sized
 # for one client), any panic in the server log, or a non-zero exit of the
@@ -65,8 +66,8 @@ done
 grep -q '"event":"connected"' "$BRIDGE_LOG" || { cat "$BRIDGE_LOG"; echo "bridge did not connect" >&2; exit 1; }
 
 set +e
-# What a run reports (debug, 50 examples, seed 20261201: 6,731 cases over
-# the three phases, 0 failures, no 5xx) besides passing: the warning
+# What a run reports (debug, 50 examples, seed 20261201: 7,085 cases over
+# the four phases, 0 failures, no 5xx) besides passing: the warning
 # "Schema validation mismatch: 6 operations mostly rejected generated
 # data", each for a rule the document does not state:
 # - POST /v1/robustness and /v1/calibrate/experiment: most generated
@@ -90,7 +91,7 @@ set +e
 # Run from $OUT: schemathesis keeps its cache in ./.schemathesis.
 (cd "$OUT" && timeout 1800 "../../$VENV/bin/st" run "$BASE/openapi.json" \
   --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance \
-  --phases examples,coverage,fuzzing \
+  --phases examples,coverage,fuzzing,stateful \
   --max-examples "$MAX_EXAMPLES" \
   --seed "$SEED" \
   --header "Authorization: Bearer $MUSCULOPLAN_BRIDGE_TOKEN" \
