@@ -28,6 +28,7 @@ use musculoplan::error::Error;
 use musculoplan::plot::{self, PlotKind};
 use musculoplan::{calibration, planner, scenarios};
 use musculoplan_api::PlanRequest;
+use musculoplan_api::batch::BatchResult;
 use musculoplan_api::decode::decode_json;
 #[cfg(feature = "server")]
 use musculoplan_api::decode::decode_object;
@@ -209,14 +210,14 @@ fn main() -> ExitCode {
                 Ok(r) => r,
                 Err(e) => return fail(&Error::from_detail(e)),
             };
-            let results: Vec<serde_json::Value> = planner::batch(&requests)
+            // Typed to the end, so that `print_json` sees every number.
+            let results: Vec<BatchResult> = planner::batch(&requests)
                 .into_iter()
                 .map(|r| match r {
-                    Ok(resp) => serde_json::to_value(resp),
-                    Err(e) => serde_json::to_value(e.to_body()),
+                    Ok(resp) => BatchResult::Plan(Box::new(resp)),
+                    Err(e) => BatchResult::Error(e.to_body()),
                 })
-                .collect::<Result<_, _>>()
-                .unwrap_or_default();
+                .collect();
             print_json(&results)
         }
         Command::Scenario { name, json } => match scenarios::compare(&name) {
