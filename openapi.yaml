@@ -2745,6 +2745,8 @@ components:
           items:
             $ref: '#/components/schemas/LinkSpec'
           description: Link 1 and link 2 (Table 1); omitted → the paper's.
+          maxItems: 2
+          minItems: 2
         muscles:
           type:
           - array
@@ -2766,6 +2768,8 @@ components:
             type: number
             format: double
           description: '`[along, perpendicular]` in the body''s frame [m].'
+          maxItems: 2
+          minItems: 2
         body:
           type: integer
           format: int32
@@ -2849,6 +2853,8 @@ components:
           type: number
           format: double
         description: One bound per muscle, m1..m6 [N].
+        maxItems: 6
+        minItems: 6
       description: 'A tension bound: the same for every muscle, or one per muscle (m1..m6).'
     BridgeStatus:
       type: object
@@ -2903,10 +2909,11 @@ components:
           format: double
           description: |-
             Standard deviation of the prior on every attachment coordinate
-            about its nominal value [m]: how well the rig was built to its model.
+            about its nominal value [m], in [1e-6, 0.1]: how well the rig was
+            built to its model.
           default: 0.002
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-6
       additionalProperties: false
     CalibrateResponse:
       type: object
@@ -3019,10 +3026,10 @@ components:
         prior_sigma:
           type: number
           format: double
-          description: σ of the prior on every attachment coordinate [m].
+          description: σ of the prior on every attachment coordinate [m], in [1e-6, 0.1].
           default: 0.002
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-6
         ramp:
           type: number
           format: double
@@ -3889,10 +3896,10 @@ components:
         prior_sigma:
           type: number
           format: double
-          description: σ of the prior on every attachment coordinate [m].
+          description: σ of the prior on every attachment coordinate [m], in [1e-6, 0.1].
           default: 0.002
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-6
         region:
           oneOf:
           - $ref: '#/components/schemas/RegionSpec'
@@ -4068,12 +4075,16 @@ components:
             type: number
             format: double
           description: '`[x_min, x_max]` [m].'
+          maxItems: 2
+          minItems: 2
         y:
           type: array
           items:
             type: number
             format: double
           description: '`[y_min, y_max]` [m].'
+          maxItems: 2
+          minItems: 2
       additionalProperties: false
     Health:
       type: object
@@ -4255,6 +4266,8 @@ components:
             type: number
             format: double
           description: Measured joint angles `[θ1, θ2]` [rad].
+          maxItems: 2
+          minItems: 2
         point:
           type:
           - array
@@ -4265,12 +4278,16 @@ components:
           description: |-
             Measured end point `[x, y]` [m], converted to joints by the inverse
             kinematics of `arm` on its elbow branch.
+          maxItems: 2
+          minItems: 2
         tension:
           type: array
           items:
             type: number
             format: double
           description: The tension applied, m1..m6 [N], each in [0, 1e6].
+          maxItems: 6
+          minItems: 6
       additionalProperties: false
     Method:
       type: string
@@ -4464,17 +4481,17 @@ components:
           - number
           - 'null'
           format: double
-          description: σ of each measured joint angle [rad], in (0, 0.1].
+          description: σ of each measured joint angle [rad], in [1e-7, 0.1].
           maximum: 0.1
-          exclusiveMinimum: 0
+          minimum: 1e-7
         point:
           type:
           - number
           - 'null'
           format: double
-          description: σ of each measured end-point coordinate [m], in (0, 0.05].
+          description: σ of each measured end-point coordinate [m], in [1e-7, 0.05].
           maximum: 0.05
-          exclusiveMinimum: 0
+          minimum: 1e-7
       additionalProperties: false
     Observability:
       type: object
@@ -4712,6 +4729,8 @@ components:
             type: number
             format: double
           description: Desired end-point position `xf` [m].
+          maxItems: 2
+          minItems: 2
         k_e:
           type:
           - array
@@ -4720,6 +4739,8 @@ components:
             type: number
             format: double
           description: Arbitrary vector `k_e` for the conventional method; default `50·1` (Eq. 28).
+          maxItems: 6
+          minItems: 6
         max_sensitivity:
           oneOf:
           - $ref: '#/components/schemas/SensitivityBound'
@@ -4800,6 +4821,8 @@ components:
             type: number
             format: double
           description: Initial end-point position `x0` [m].
+          maxItems: 2
+          minItems: 2
         terminal:
           oneOf:
           - $ref: '#/components/schemas/Terminal'
@@ -5029,12 +5052,16 @@ components:
             type: number
             format: double
           description: '`[x_min, x_max]` [m].'
+          maxItems: 2
+          minItems: 2
         y:
           type: array
           items:
             type: number
             format: double
           description: '`[y_min, y_max]` [m].'
+          maxItems: 2
+          minItems: 2
       additionalProperties: false
     Rejected:
       type: object
@@ -5664,6 +5691,8 @@ components:
           type: number
           format: double
         description: '`N(θd) k_e` of this arbitrary vector [N].'
+        maxItems: 6
+        minItems: 6
       description: The terminal tension of a tracking plan.
     TerminalMethod:
       type: string

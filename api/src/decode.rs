@@ -3,6 +3,7 @@
 //! failures sorted into the wire's codes (docs/model.md §17), with the path
 //! of the field at fault.
 
+use crate::objects::ObjectsOnly;
 use crate::{ErrorCode, ErrorDetail};
 
 /// Decodes a JSON document into a wire type, reporting the field path of a
@@ -12,13 +13,22 @@ use crate::{ErrorCode, ErrorDetail};
 /// with no field; well-formed JSON of the wrong shape (unknown field, wrong
 /// type, missing field) is [`ErrorCode::InvalidRequest`] with the path.
 ///
+/// A struct is read from a JSON object only, at every depth (never from
+/// an array of its fields in order, which serde would accept): an array
+/// there is [`ErrorCode::InvalidRequest`] at the struct's path, "must be an
+/// object".
+///
 /// A leading UTF-8 byte-order mark (which some Windows editors write) is
 /// skipped. An array longer than its schema allows (`start: [x, y, z]`) is a
 /// shape error too, not the syntax error serde_json classes it as.
 pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ErrorDetail> {
     let bytes = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let result: Result<T, _> = serde_path_to_error::deserialize(&mut de);
+    let mut track = serde_path_to_error::Track::new();
+    let result = T::deserialize(ObjectsOnly(serde_path_to_error::Deserializer::new(
+        &mut de, &mut track,
+    )))
+    .map_err(|e| serde_path_to_error::Error::new(track.path(), e));
     let value = result.map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -39,6 +49,16 @@ pub fn decode_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Er
             serde_json::error::Category::Syntax if message.starts_with("number out of range") => {
                 message = format!("must be a finite number ({message})");
                 ErrorCode::NotFinite
+            }
+            // Any other syntax error of a document that parses as JSON
+            // is the decoder meeting a value it cannot read there: the
+            // field's shape, not the document's syntax, is at fault.
+            serde_json::error::Category::Syntax
+                if path != "."
+                    && serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok() =>
+            {
+                message = format!("not of this field's form ({message})");
+                ErrorCode::InvalidRequest
             }
             _ => ErrorCode::InvalidJson,
         };
@@ -124,6 +144,37 @@ mod tests {
             (e.code, e.field.as_deref()),
             (ErrorCode::NotFinite, Some("goal[0]"))
         );
+    }
+
+    #[test]
+    fn an_enum_of_the_wrong_shape_is_invalid_request_listing_its_names() {
+        let plan = |method: &str| {
+            format!(r#"{{"start": [0.2, 0.4], "goal": [-0.2, 0.2], "method": {method}}}"#)
+        };
+        let names = "one of `shaped`, `conventional`, `tracking`";
+        for method in [
+            "{}",
+            "5",
+            "[\"shaped\"]",
+            "null",
+            r#"{"shaped": null, "x": 1}"#,
+        ] {
+            let e = refusal(&plan(method));
+            assert_eq!(e.code, ErrorCode::InvalidRequest, "{method}: {e:?}");
+            assert_eq!(e.field.as_deref(), Some("method"), "{method}: {e:?}");
+            if method != r#"{"shaped": null, "x": 1}"# {
+                assert!(e.message.contains(names), "{method}: {e:?}");
+            }
+        }
+        let e = refusal(&plan(r#""fast""#));
+        assert!(e.message.contains("unknown variant `fast`"), "{e:?}");
+        for (method, expected) in [
+            (r#""tracking""#, crate::Method::Tracking),
+            (r#"{"conventional": null}"#, crate::Method::Conventional),
+        ] {
+            let request: PlanRequest = decode_object(plan(method).as_bytes()).unwrap();
+            assert_eq!(request.method, expected);
+        }
     }
 
     #[test]
