@@ -4151,6 +4151,24 @@ components:
           description: |-
             The study lane (studies, batches, experiments, calibrations, long
             simulations, dense grids).
+    LeastTension:
+      type: string
+      description: |-
+        What the least-tension stage (the tension of least norm within the cap
+        `f*·(1 + 1e-3) + 1e-6` N·m of the Eq. (17) optimum `f*`) did with a
+        shaped plan's first-stage answer.
+      enum:
+      - applied
+      - not_needed
+      - skipped
+    LeastTensionSkip:
+      type: string
+      description: Why the least-tension stage was skipped.
+      enum:
+      - disabled
+      - first_stage_not_optimal
+      - solver_failed
+      - rejected
     LinkSpec:
       type: object
       description: One link (Table 1).
@@ -4537,6 +4555,21 @@ components:
           format: int32
           description: Solver iterations.
           minimum: 0
+        least_tension:
+          oneOf:
+          - $ref: '#/components/schemas/LeastTension'
+            description: |-
+              What the least-tension stage did: `applied` (the tension returned is
+              the least one within the cap), `not_needed` (the first stage's
+              tension was already the least) or `skipped` (the first stage's
+              tension is returned untested; `least_tension_skipped` says why).
+              Absent for the conventional method.
+          - type: 'null'
+        least_tension_skipped:
+          oneOf:
+          - $ref: '#/components/schemas/LeastTensionSkip'
+            description: Why the least-tension stage was skipped; present only then.
+          - type: 'null'
         max_violation:
           type: number
           format: double

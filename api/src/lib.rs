@@ -68,8 +68,8 @@ mod tagged;
 pub use error::{ErrorBody, ErrorCode, ErrorDetail};
 pub use plan::{
     ArmSpec, AttachmentSpec, Backend, Bound, CommandReport, DesiredReport, Elbow, GridSpec,
-    IntegratorKind, LinkSpec, Method, Metrics, MuscleSpec, OMITTED_METHOD_HEADER, OptimizerReport,
-    PathShape, PlanRequest, PlanResponse, PlantEquilibrium, PotentialGrid, Sensitivity,
-    SensitivityBound, Simulate, SimulateOptions, SimulationReport, Solver, StabilityReport,
-    Terminal, TerminalMethod,
+    IntegratorKind, LeastTension, LeastTensionSkip, LinkSpec, Method, Metrics, MuscleSpec,
+    OMITTED_METHOD_HEADER, OptimizerReport, PathShape, PlanRequest, PlanResponse, PlantEquilibrium,
+    PotentialGrid, Sensitivity, SensitivityBound, Simulate, SimulateOptions, SimulationReport,
+    Solver, StabilityReport, Terminal, TerminalMethod,
 };

@@ -485,6 +485,16 @@ pub struct OptimizerReport {
     pub first_stage_objective: Option<f64>,
     /// Solver status (`optimal`, ...; `given` for the conventional method).
     pub status: String,
+    /// What the least-tension stage did: `applied` (the tension returned is
+    /// the least one within the cap), `not_needed` (the first stage's
+    /// tension was already the least) or `skipped` (the first stage's
+    /// tension is returned untested; `least_tension_skipped` says why).
+    /// Absent for the conventional method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub least_tension: Option<LeastTension>,
+    /// Why the least-tension stage was skipped; present only then.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub least_tension_skipped: Option<LeastTensionSkip>,
     /// Solver iterations.
     pub iterations: u32,
     /// Objective evaluations (Nelder–Mead).
@@ -513,6 +523,38 @@ pub enum Backend {
     Clarabel,
     /// The paper's augmented Lagrangian with Nelder–Mead.
     NelderMead,
+}
+
+/// What the least-tension stage (the tension of least norm within the cap
+/// `f*·(1 + 1e-3) + 1e-6` N·m of the Eq. (17) optimum `f*`) did with a
+/// shaped plan's first-stage answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LeastTension {
+    /// Its answer, of smaller norm, replaced the first stage's.
+    Applied,
+    /// It found no tension of smaller norm: the first stage's is the least.
+    NotNeeded,
+    /// It gave no answer to compare (see [`LeastTensionSkip`]); the first
+    /// stage's tension is returned.
+    Skipped,
+}
+
+/// Why the least-tension stage was skipped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LeastTensionSkip {
+    /// The solver's options switch the stage off.
+    Disabled,
+    /// The first stage ended without an optimum (iteration, time or
+    /// evaluation cap), so there is no `f*` to cap the objective at.
+    FirstStageNotOptimal,
+    /// The stage's solver stopped without an answer (iteration or time
+    /// cap, numerical failure).
+    SolverFailed,
+    /// The stage's answer broke the bounds, the stiffness floor, the drift
+    /// bound or the cap beyond their round-off slack.
+    Rejected,
 }
 
 /// The desired path samples (Eq. 23) and torques (Eq. 26).

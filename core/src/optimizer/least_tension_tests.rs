@@ -8,10 +8,22 @@ use nalgebra::Vector6;
 use super::testkit::*;
 use super::*;
 
-/// Independent reference: `min ‖v‖` over `v ∈ R⁶` with `W(θd) v = 0`,
-/// the box and the stiffness cone, assembled here from scratch (the variables
-/// are `[v; s]`, not the null-space coordinates the solvers use).
-fn least_norm_reference(p: &ShapingProblem, wd: &Matrix2x6) -> Vector6<f64> {
+/// What the independent reference minimises.
+#[derive(Clone, Copy)]
+enum Aim {
+    /// Eq. (17): the first stage.
+    Fit,
+    /// `‖v‖`, with Eq. (17) at most the cap when one is given.
+    LeastNorm(Option<f64>),
+}
+
+/// Independent reference of both stages over `v ∈ R⁶` with `W(θd) v = 0`,
+/// the box and the stiffness cone, assembled here from scratch (the
+/// variables are `[v; t; s]`, not the null-space coordinates the solvers
+/// use; `‖τ_d,i − W(θ_i) v‖ ≤ t_i` per sample, `‖v‖ ≤ s`). Returns `v`.
+fn reference(p: &ShapingProblem, wd: &Matrix2x6, aim: Aim) -> Vector6<f64> {
+    let n = p.w_samples.len();
+    let (col_t, col_s) = (6, 6 + n);
     let (mut rows, mut cols, mut vals, mut b) = (vec![], vec![], vec![], vec![]);
     let mut push = |r: usize, c: usize, x: f64| {
         rows.push(r);
@@ -35,6 +47,26 @@ fn least_norm_reference(p: &ShapingProblem, wd: &Matrix2x6) -> Vector6<f64> {
         SupportedConeT::NonnegativeConeT(12),
     ];
     let mut r0 = 14;
+    if let Aim::LeastNorm(Some(cap)) = aim {
+        for i in 0..n {
+            push(r0, col_t + i, 1.0);
+        }
+        b.push(cap);
+        cones.push(SupportedConeT::NonnegativeConeT(1));
+        r0 += 1;
+    }
+    for (i, (w, tau)) in p.w_samples.iter().zip(&p.tau_d).enumerate() {
+        // [t_i; τ_i − W_i v] ∈ SOC(3).
+        push(r0, col_t + i, -1.0);
+        for r in 0..2 {
+            for c in 0..6 {
+                push(r0 + 1 + r, c, w[(r, c)]);
+            }
+        }
+        b.extend([0.0, tau[0], tau[1]]);
+        cones.push(SupportedConeT::SecondOrderConeT(3));
+        r0 += 3;
+    }
     if let Some(st) = &p.stiffness {
         // [a + c − 2k; 2b; a − c] ∈ SOC(3), H(v) = [[a, b], [b, c]].
         for (j, h) in st.hessians.iter().enumerate() {
@@ -46,14 +78,19 @@ fn least_norm_reference(p: &ShapingProblem, wd: &Matrix2x6) -> Vector6<f64> {
         cones.push(SupportedConeT::SecondOrderConeT(3));
         r0 += 3;
     }
-    push(r0, 6, -1.0);
+    push(r0, col_s, -1.0);
     for j in 0..6 {
         push(r0 + 1 + j, j, -1.0);
     }
     b.extend([0.0; 7]);
     cones.push(SupportedConeT::SecondOrderConeT(7));
-    let a = CscMatrix::new_from_triplets(b.len(), 7, rows, cols, vals);
-    let q = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    let nx = col_s + 1;
+    let a = CscMatrix::new_from_triplets(b.len(), nx, rows, cols, vals);
+    let mut q = vec![0.0; nx];
+    match aim {
+        Aim::Fit => q[col_t..col_s].fill(1.0),
+        Aim::LeastNorm(_) => q[col_s] = 1.0,
+    }
     let settings = DefaultSettings {
         verbose: false,
         tol_gap_abs: 1e-10,
@@ -62,10 +99,23 @@ fn least_norm_reference(p: &ShapingProblem, wd: &Matrix2x6) -> Vector6<f64> {
         ..DefaultSettings::default()
     };
     let mut solver =
-        DefaultSolver::new(&CscMatrix::zeros((7, 7)), &q, &a, &b, &cones, settings).unwrap();
+        DefaultSolver::new(&CscMatrix::zeros((nx, nx)), &q, &a, &b, &cones, settings).unwrap();
     solver.solve();
-    assert_eq!(solver.solution.status, SolverStatus::Solved);
+    assert!(
+        matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ),
+        "reference: {:?}",
+        solver.solution.status
+    );
     Vector6::from_column_slice(&solver.solution.x[..6])
+}
+
+/// [`reference`] of the least norm alone (no cap): where Eq. (17) is the
+/// same for every feasible tension.
+fn least_norm_reference(p: &ShapingProblem, wd: &Matrix2x6) -> Vector6<f64> {
+    reference(p, wd, Aim::LeastNorm(None))
 }
 
 fn lambda(p: &ShapingProblem, v: &Vector6<f64>) -> f64 {
@@ -132,7 +182,11 @@ fn check_preset(name: &str, sol: &Solution, p: &ShapingProblem, rel: f64, abs: f
         sol.objective
     );
     assert!(sol.v.norm() <= sol.first_stage_v.norm() + 1e-12, "{name}");
-    assert_eq!(sol.least_tension, sol.v != sol.first_stage_v, "{name}");
+    assert_eq!(
+        sol.least_tension == LeastTensionOutcome::Applied,
+        sol.v != sol.first_stage_v,
+        "{name}"
+    );
     assert!(max_violation(p, &sol.v) <= 1e-6, "{name}");
     if let Some(st) = &p.stiffness {
         assert!(lambda(p, &sol.v) >= st.min_eigenvalue - 1e-6, "{name}");
@@ -208,4 +262,92 @@ fn nelder_mead_presets_keep_the_optimum_within_the_slack() {
             socp.v.norm()
         );
     }
+}
+
+/// `W(θd)` of a request's arm at its goal, for [`reference`].
+fn goal_moment_arms(req: &PlanRequest) -> Matrix2x6 {
+    let model = crate::planner::Model::from_spec(req.arm.as_ref()).unwrap();
+    let theta_d = model
+        .arm
+        .inverse(&nalgebra::Vector2::from(req.goal), model.branch)
+        .unwrap();
+    model.muscles.moment_arms(&model.arm, &theta_d)
+}
+
+/// A seeded random shaped request: the paper's arm with every attachment
+/// moved by up to ±5 mm per coordinate, start and goal in the arm's
+/// working region, `T`, `n` and the box at random, the stiffness floor off,
+/// the default or random; no simulation.
+fn random_request(rng: &mut Rng, k: usize) -> PlanRequest {
+    let mut arm = crate::planner::Model::paper().to_spec();
+    for m in arm.muscles.as_mut().unwrap() {
+        for at in [&mut m.origin.at, &mut m.insertion.at] {
+            for x in at.iter_mut() {
+                *x += rng.uniform(-0.005, 0.005);
+            }
+        }
+    }
+    let point = |rng: &mut Rng| [rng.uniform(-0.35, 0.25), rng.uniform(0.15, 0.45)];
+    let mut req = PlanRequest::new(point(rng), point(rng));
+    req.arm = Some(arm);
+    req.arrival_time = rng.uniform(0.1, 2.0);
+    req.samples = 2 + (rng.next_u64() % 23) as u32;
+    req.v_max = musculoplan_api::Bound::Scalar(rng.uniform(300.0, 800.0));
+    if k % 5 == 4 {
+        req.v_min = musculoplan_api::Bound::Scalar(rng.uniform(0.0, 20.0));
+    }
+    req.min_stiffness = match k % 3 {
+        0 => None,
+        1 => req.min_stiffness,
+        _ => Some(rng.uniform(0.1, 2.0)),
+    };
+    req.simulate = Some(musculoplan_api::Simulate::Enabled(false));
+    req
+}
+
+#[test]
+fn random_requests_get_the_least_tension_of_an_independent_solve() {
+    let mut rng = Rng::new(28);
+    let (mut planned, mut applied, mut worst) = (0, 0, 0.0_f64);
+    let mut skipped = std::collections::BTreeMap::new();
+    for k in 0..1200 {
+        let req = random_request(&mut rng, k);
+        let Ok(resp) = crate::planner::plan(&req) else {
+            continue;
+        };
+        planned += 1;
+        let p = preset_problem(&req);
+        let sol = solve_socp(&p, &SocpOptions::default()).unwrap();
+        let v = Vector6::from(resp.tension);
+        assert!((v - sol.v).amax() < 1e-9, "case {k}: the planner's problem");
+        let report = &resp.optimizer;
+        assert_eq!(report.least_tension, Some(sol.least_tension.stage()));
+        assert_eq!(
+            report.least_tension_skipped,
+            sol.least_tension.skip_reason()
+        );
+        if let Some(reason) = report.least_tension_skipped {
+            *skipped.entry(format!("{reason:?}")).or_insert(0) += 1;
+        }
+        applied += usize::from(sol.least_tension == LeastTensionOutcome::Applied);
+
+        let wd = goal_moment_arms(&req);
+        let f_ref = objective(&p, &reference(&p, &wd, Aim::Fit));
+        let v_ref = reference(&p, &wd, Aim::LeastNorm(Some(least_tension_cap(f_ref))));
+        let (norm, norm_ref) = (v.norm(), v_ref.norm());
+        let rel = (norm - norm_ref).abs() / norm_ref.max(1.0);
+        worst = worst.max(rel);
+        assert!(
+            rel <= 1e-3,
+            "case {k}: ‖v‖ {norm} vs the reference's {norm_ref} ({:?}, {req:?})",
+            sol.least_tension
+        );
+        assert!(report.objective <= least_tension_cap(sol.first_stage_objective) + 1e-9);
+        if sol.first_stage_v.norm() - norm_ref > 1e-3 * norm_ref.max(1.0) {
+            assert_eq!(sol.least_tension, LeastTensionOutcome::Applied, "case {k}");
+        }
+    }
+    println!("{planned} planned, {applied} applied, skipped {skipped:?}, worst {worst:.2e}");
+    assert!(planned >= 500, "{planned}");
+    assert!(skipped.values().sum::<usize>() == 0, "{skipped:?}");
 }

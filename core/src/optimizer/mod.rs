@@ -65,11 +65,11 @@ pub(crate) mod triplets;
 
 pub use drift::{DriftBound, certified_ratio, drift_report};
 pub use error::OptimizerError;
-pub use musculoplan_api::Backend;
+pub use musculoplan_api::{Backend, LeastTension, LeastTensionSkip};
 pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
 use reduced::{Reduced, ReducedStiffness, check_finite, reduce};
 pub use socp::{IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp};
-pub use solution::{Solution, Status};
+pub use solution::{LeastTensionOutcome, Solution, Status};
 
 /// `W(θ) ∈ R^{2×6}`: joint torques per unit muscle tension (Eq. 3).
 pub type Matrix2x6 = SMatrix<f64, 2, 6>;
@@ -106,10 +106,12 @@ pub fn least_tension_cap(first_stage_objective: f64) -> f64 {
 }
 
 /// What the least-tension stage's solvers are given as their cap: the cap
-/// less `δ/2`, so that their round-off cannot end just outside the
-/// advertised one.
+/// less `δ/100`, so that their round-off rarely ends outside the advertised
+/// one ([`Solution::pulled_into_cap`] moves an answer that does back). Not
+/// more: where `f*` is small the least norm falls steeply with the cap
+/// (10⁵ N per N·m is seen), so that `δ/2` would cost up to 0.1 % of `‖v‖`.
 fn least_tension_aim(cap: f64) -> f64 {
-    cap - 0.5 * LEAST_TENSION_ABS
+    cap - 0.01 * LEAST_TENSION_ABS
 }
 
 /// Bound violation (N) and stiffness shortfall (N·m/rad) a least-tension

@@ -1,11 +1,12 @@
-//! What a shaping solve returns: the [`Solution`] and its [`Status`], and
-//! the acceptance rule of the least-tension stage both solvers share.
+//! What a shaping solve returns: the [`Solution`], its [`Status`] and
+//! [`LeastTensionOutcome`], and the acceptance rule of the least-tension
+//! stage both solvers share.
 
 use nalgebra::Vector6;
 
 use super::{
-    Backend, LEAST_TENSION_SLACK, ShapingProblem, drift_report, least_tension_cap, max_violation,
-    objective, stiffness_report,
+    Backend, LEAST_TENSION_SLACK, LeastTension, LeastTensionSkip, ShapingProblem, drift_report,
+    least_tension_aim, least_tension_cap, max_violation, objective, stiffness_report,
 };
 
 /// Termination status of a solve, with stable wire strings ([`Status::as_str`]).
@@ -49,6 +50,37 @@ impl std::fmt::Display for Status {
     }
 }
 
+/// What the least-tension stage did with a first-stage answer; its wire
+/// form is [`LeastTension`] and, when skipped, [`LeastTensionSkip`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LeastTensionOutcome {
+    /// Its answer, of smaller norm, replaced the first stage's.
+    Applied,
+    /// Its answer passed the acceptance rule but was not smaller in norm.
+    NotNeeded,
+    /// No answer to compare, for this reason.
+    Skipped(LeastTensionSkip),
+}
+
+impl LeastTensionOutcome {
+    /// The wire value of the optimiser report's `least_tension`.
+    pub fn stage(self) -> LeastTension {
+        match self {
+            LeastTensionOutcome::Applied => LeastTension::Applied,
+            LeastTensionOutcome::NotNeeded => LeastTension::NotNeeded,
+            LeastTensionOutcome::Skipped(_) => LeastTension::Skipped,
+        }
+    }
+
+    /// The reason of a skip (the report's `least_tension_skipped`).
+    pub fn skip_reason(self) -> Option<LeastTensionSkip> {
+        match self {
+            LeastTensionOutcome::Skipped(reason) => Some(reason),
+            _ => None,
+        }
+    }
+}
+
 /// Result of a shaping solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
@@ -66,10 +98,11 @@ pub struct Solution {
     /// The first-stage answer (N); equal to `v` unless the least-tension stage
     /// found a feasible tension of smaller norm (`least_tension`).
     pub first_stage_v: Vector6<f64>,
-    /// `true` when the least-tension stage replaced the first-stage answer
-    /// (it is kept when the second stage fails, is infeasible, or is not
-    /// smaller in norm).
-    pub least_tension: bool,
+    /// What the least-tension stage did: [`LeastTensionOutcome::Applied`]
+    /// when its answer replaced the first stage's, `NotNeeded` when it found
+    /// no smaller norm, `Skipped` (with the reason) when it gave no answer
+    /// to compare.
+    pub least_tension: LeastTensionOutcome,
     /// How the solve ended.
     pub status: Status,
     /// SOCP: interior-point iterations of the first-stage backend (see
@@ -113,18 +146,24 @@ pub struct Solution {
 
 impl Solution {
     /// Takes `v`, the least-tension stage's answer, in place of this
-    /// first-stage answer when it keeps the bounds, the stiffness floor and
+    /// first-stage answer (after [`Solution::pulled_into_cap`], which
+    /// moves a `v` just over the cap back under it) when it keeps the
+    /// bounds, the stiffness floor and
     /// the drift bound to [`LEAST_TENSION_SLACK`] (the drift bound
     /// relatively; or no worse than the first stage), stays
     /// within [`least_tension_cap`] of `first_stage_objective` (recomputed
     /// with [`objective`], 1e-9 N·m of round-off) and carries less tension.
     /// The status, certificate, backend and counts stay the first stage's.
-    /// Returns whether `v` was taken. Both solvers' second stages end here.
+    /// Records and returns the outcome: `Applied` when `v` was taken,
+    /// `NotNeeded` when it keeps the rule but is not smaller in norm,
+    /// `Skipped(Rejected)` when it breaks the rule. Both solvers' second
+    /// stages end here.
     pub(super) fn adopt_least_tension(
         &mut self,
         problem: &ShapingProblem,
         v: Vector6<f64>,
-    ) -> bool {
+    ) -> LeastTensionOutcome {
+        let v = self.pulled_into_cap(problem, v);
         let violation = max_violation(problem, &v);
         let (min_eigenvalue, shortfall) = stiffness_report(problem, &v);
         let (drift_ratio, drift_excess) = drift_report(problem, &v);
@@ -132,12 +171,18 @@ impl Solution {
             .drift
             .map_or(0.0, |d| LEAST_TENSION_SLACK * d.max_ratio);
         let f = objective(problem, &v);
-        let taken = violation <= LEAST_TENSION_SLACK.max(self.max_violation)
+        let admissible = violation <= LEAST_TENSION_SLACK.max(self.max_violation)
             && shortfall <= LEAST_TENSION_SLACK.max(self.stiffness_shortfall)
             && drift_excess <= drift_slack.max(self.drift_excess)
-            && f <= least_tension_cap(self.first_stage_objective) + 1e-9
-            && v.norm() < self.v.norm();
-        if taken {
+            && f <= least_tension_cap(self.first_stage_objective) + 1e-9;
+        self.least_tension = if !admissible {
+            LeastTensionOutcome::Skipped(LeastTensionSkip::Rejected)
+        } else if v.norm() < self.v.norm() {
+            LeastTensionOutcome::Applied
+        } else {
+            LeastTensionOutcome::NotNeeded
+        };
+        if self.least_tension == LeastTensionOutcome::Applied {
             self.v = v;
             self.k_e = v;
             self.objective = f;
@@ -146,9 +191,34 @@ impl Solution {
             self.stiffness_shortfall = shortfall;
             self.drift_ratio = drift_ratio;
             self.drift_excess = drift_excess;
-            self.least_tension = true;
         }
-        taken
+        self.least_tension
+    }
+
+    /// `v` moved along the segment to the first-stage answer `v₁` until
+    /// Eq. (17) is at most [`least_tension_aim`] of the cap (unchanged if
+    /// it already is). A solver's round-off on the cap row is absolute
+    /// while `f*` may be hundreds of N·m, so a stage-2 answer can end a
+    /// few 1e-8 N·m over the cap. `f` is convex, so at `v₁ + λ(v − v₁)` it
+    /// is at most `(1 − λ) f* + λ f(v)`, which `λ = (aim − f*)/(f(v) − f*)`
+    /// brings to the aim; the box, the stiffness floor and the drift bound
+    /// are convex sets holding both ends, and `‖·‖` is convex, so the
+    /// point keeps them and gives up only the fraction `1 − λ` of the
+    /// norm's reduction.
+    fn pulled_into_cap(&self, problem: &ShapingProblem, v: Vector6<f64>) -> Vector6<f64> {
+        let (f_star, v1) = (self.first_stage_objective, self.first_stage_v);
+        let aim = least_tension_aim(least_tension_cap(f_star));
+        let f = objective(problem, &v);
+        if f <= aim || !f.is_finite() {
+            return v;
+        }
+        let lambda = (aim - f_star) / (f - f_star);
+        v1 + (v - v1) * lambda
+    }
+
+    /// Records that the least-tension stage gave no answer, and why.
+    pub(super) fn skip_least_tension(&mut self, reason: LeastTensionSkip) {
+        self.least_tension = LeastTensionOutcome::Skipped(reason);
     }
 }
 

@@ -230,29 +230,29 @@ pub fn cross_check_problem(rng: &mut Rng, k: usize) -> ShapingProblem {
     p
 }
 
-/// The paper's nine presets (docs/model.md §16, `crate::scenarios`), built as
-/// the planner builds them.
+/// The shaping problem of a shaped request (the paper's nine presets,
+/// docs/model.md §16, `crate::scenarios`, or any request with scalar
+/// bounds and the request's arm, by default the paper's), built as the
+/// planner builds it.
 pub fn preset_problem(req: &musculoplan_api::PlanRequest) -> ShapingProblem {
-    use crate::arm::{Arm, ElbowBranch};
     use crate::internal_force::NullSpace;
-    use crate::muscles::Arrangement;
+    use crate::planner::Model;
     use crate::trajectory::DesiredPath;
     use musculoplan_api::Bound;
-    let arm = Arm::paper();
-    let muscles = Arrangement::paper(arm.links[0].length);
-    let branch = ElbowBranch::Positive;
+    let model = Model::from_spec(req.arm.as_ref()).expect("a valid arm");
+    let (arm, muscles, branch) = (&model.arm, &model.muscles, model.branch);
     let goal = Vector2::from(req.goal);
     let theta_d = arm.inverse(&goal, branch).unwrap();
-    let ns = NullSpace::at(&muscles.moment_arms(&arm, &theta_d), &theta_d).unwrap();
+    let ns = NullSpace::at(&muscles.moment_arms(arm, &theta_d), &theta_d).unwrap();
     let path = DesiredPath::cubic(Vector2::from(req.start), goal, req.arrival_time);
-    let samples = path.samples(&arm, branch, req.samples as usize).unwrap();
+    let samples = path.samples(arm, branch, req.samples as usize).unwrap();
     let (Bound::Scalar(lo), Bound::Scalar(up)) = (&req.v_min, &req.v_max) else {
-        panic!("presets use scalar bounds");
+        panic!("scalar bounds only");
     };
     ShapingProblem {
         w_samples: samples
             .iter()
-            .map(|x| muscles.moment_arms(&arm, &x.theta))
+            .map(|x| muscles.moment_arms(arm, &x.theta))
             .collect(),
         tau_d: samples.iter().map(|x| x.torque).collect(),
         projector: ns.projector,
@@ -260,7 +260,7 @@ pub fn preset_problem(req: &musculoplan_api::PlanRequest) -> ShapingProblem {
         lower: Vector6::repeat(*lo),
         upper: Vector6::repeat(*up),
         stiffness: req.min_stiffness.map(|k| Stiffness {
-            hessians: muscles.length_hessians(&arm, &theta_d),
+            hessians: muscles.length_hessians(arm, &theta_d),
             min_eigenvalue: k,
         }),
         drift: None,

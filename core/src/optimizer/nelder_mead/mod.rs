@@ -32,8 +32,8 @@ use std::time::Instant;
 use nalgebra::Vector4;
 
 use super::{
-    OptimizerError, Reduced, ShapingProblem, Solution, Status, least_tension_aim,
-    least_tension_cap, reduce,
+    LeastTensionOutcome, LeastTensionSkip, OptimizerError, Reduced, ShapingProblem, Solution,
+    Status, least_tension_aim, least_tension_cap, reduce,
 };
 use repair::finish_stage;
 use simplex::{Budget, nelder_mead};
@@ -237,7 +237,7 @@ pub fn solve_nelder_mead(
 /// The least-tension stage of Nelder–Mead: the same augmented Lagrangian
 /// with objective `‖u‖²/‖u₁‖²` (`u₁` the first-stage point, where it starts)
 /// and a fourteenth inequality `(f(Bz) − cap)/f_scale ≤ 0`, `cap =
-/// f*·(1 + ε) + δ` less `δ/2` so the stage ends inside the advertised cap.
+/// f*·(1 + ε) + δ` less `δ/100` so the stage ends inside the advertised cap.
 /// It spends what is left of the first stage's budget, so
 /// `max_evaluations` bounds both stages together. A result that repairs
 /// into the box replaces `first` by the acceptance rule both solvers share
@@ -256,7 +256,20 @@ fn least_tension(
     let cap = least_tension_cap(first.objective);
     let u1 = red.basis.transpose() * first.v / s;
     let norm1 = u1.norm_squared();
-    if !opts.least_tension || norm1 == 0.0 || budget.exhausted() {
+    if !opts.least_tension {
+        return first;
+    }
+    if norm1 == 0.0 {
+        // No tension at all: nothing is smaller.
+        first.least_tension = LeastTensionOutcome::NotNeeded;
+        return first;
+    }
+    if budget.exhausted() {
+        first.skip_least_tension(if first.status == Status::MaxEvaluations {
+            LeastTensionSkip::FirstStageNotOptimal
+        } else {
+            LeastTensionSkip::SolverFailed
+        });
         return first;
     }
     let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
@@ -265,10 +278,13 @@ fn least_tension(
     first.evaluations = budget.used;
     first.iterations += outer;
     // A second stage that cannot be repaired into the box leaves the first.
-    if let Ok(second) = finish_stage(problem, red, u, status, outer, 0, start)
-        && first.adopt_least_tension(problem, second.v)
-    {
-        first.repaired = second.repaired;
+    match finish_stage(problem, red, u, status, outer, 0, start) {
+        Ok(second) => {
+            if first.adopt_least_tension(problem, second.v) == LeastTensionOutcome::Applied {
+                first.repaired = second.repaired;
+            }
+        }
+        Err(_) => first.skip_least_tension(LeastTensionSkip::Rejected),
     }
     first.solve_seconds = start.elapsed().as_secs_f64();
     first

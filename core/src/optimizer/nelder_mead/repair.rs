@@ -8,8 +8,8 @@ use nalgebra::{DMatrix, DVector, Vector4, Vector6};
 
 use super::{DRIFT_ROW, ROWS, STIFFNESS_ROW};
 use crate::optimizer::{
-    Backend, OptimizerError, Reduced, ShapingProblem, Solution, Status, drift_report,
-    max_violation, objective, stiffness_report,
+    Backend, LeastTensionOutcome, LeastTensionSkip, OptimizerError, Reduced, ShapingProblem,
+    Solution, Status, drift_report, max_violation, objective, stiffness_report,
 };
 
 /// A Nelder–Mead result is accepted only if, after repair, no bound is
@@ -69,7 +69,8 @@ pub(super) fn finish_stage(
         objective: f,
         first_stage_objective: f,
         first_stage_v: v,
-        least_tension: false,
+        // The first stage alone: what it is until the second stage runs.
+        least_tension: LeastTensionOutcome::Skipped(LeastTensionSkip::Disabled),
         status,
         iterations: outer,
         evaluations,

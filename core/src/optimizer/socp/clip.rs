@@ -8,8 +8,8 @@ use nalgebra::{Vector4, Vector6};
 
 use super::program::Program;
 use crate::optimizer::{
-    Backend, CLIP_TOLERANCE, Reduced, ShapingProblem, Solution, Status, drift_report,
-    max_violation, objective, stiffness_report,
+    Backend, CLIP_TOLERANCE, LeastTensionOutcome, LeastTensionSkip, Reduced, ShapingProblem,
+    Solution, Status, drift_report, max_violation, objective, stiffness_report,
 };
 
 /// `v` with interior-point round-off (≤ [`CLIP_TOLERANCE`]) clipped into the box.
@@ -52,7 +52,8 @@ pub(super) fn finish(
         objective: f,
         first_stage_objective: f,
         first_stage_v: v,
-        least_tension: false,
+        // The first stage alone: what it is until the second stage runs.
+        least_tension: LeastTensionOutcome::Skipped(LeastTensionSkip::Disabled),
         status,
         iterations,
         evaluations: 0,

@@ -20,7 +20,7 @@ pub(in crate::optimizer) fn clarabel(
     start: Instant,
 ) -> Result<Solution, OptimizerError> {
     let red = program.red;
-    let solver = program.solve(opts)?;
+    let solver = program.solve(opts, true)?;
     let sol = &solver.solution;
     let iterations = sol.iterations;
     let status = match sol.status {

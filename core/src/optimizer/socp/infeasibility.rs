@@ -16,7 +16,7 @@ use crate::optimizer::{OptimizerError, Reduced};
 /// so the box is the answer of last resort.
 pub(super) fn infeasibility(red: &Reduced, opts: &SocpOptions) -> OptimizerError {
     let feasible = |program: Program| {
-        program.solve(opts).is_ok_and(|solver| {
+        program.solve(opts, true).is_ok_and(|solver| {
             matches!(
                 solver.solution.status,
                 SolverStatus::Solved

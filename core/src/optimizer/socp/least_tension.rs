@@ -9,7 +9,9 @@ use nalgebra::Vector4;
 use super::SocpOptions;
 use super::clip::clip;
 use super::program::Program;
-use crate::optimizer::{ShapingProblem, Solution, Status, least_tension_aim, least_tension_cap};
+use crate::optimizer::{
+    LeastTensionSkip, ShapingProblem, Solution, Status, least_tension_aim, least_tension_cap,
+};
 
 /// The least-tension stage: among tensions with Eq. (17) at most
 /// `f*·(1 + ε) + δ` (plus the bounds and the stiffness cone of the first
@@ -19,9 +21,13 @@ use crate::optimizer::{ShapingProblem, Solution, Status, least_tension_aim, leas
 /// min s  s.t.  ‖z‖ ≤ s,  ‖b_i − A_i z‖ ≤ t_i,  Σ t_i ≤ cap,  bounds,  stiffness
 /// ```
 ///
-/// over `[z; t; s]`, with the cap moved inwards by `δ/2`. A solved answer,
-/// after the round-off clip of the first stage, replaces `first` by the
-/// acceptance rule both solvers share ([`Solution::adopt_least_tension`]).
+/// over `[z; t; s]`, with the cap moved inwards by `δ/100`. An answer, after
+/// the round-off clip of the first stage, replaces `first` by the
+/// acceptance rule both solvers share ([`Solution::adopt_least_tension`]),
+/// which checks the bounds, the floor and the cap itself: Clarabel's
+/// `AlmostSolved` is taken to it too (this program's optimum is a single
+/// point on a flat face of Eq. (17), where Clarabel's last digits of the
+/// gap stall; its point is nonetheless feasible and within the cap).
 /// Skipped unless the first stage is (almost) optimal.
 pub(super) fn least_tension(
     problem: &ShapingProblem,
@@ -32,20 +38,33 @@ pub(super) fn least_tension(
 ) -> Solution {
     first.first_stage_objective = first.objective;
     first.first_stage_v = first.v;
-    if !opts.least_tension || !matches!(first.status, Status::Optimal | Status::AlmostOptimal) {
+    if !opts.least_tension {
+        return first;
+    }
+    if !matches!(first.status, Status::Optimal | Status::AlmostOptimal) {
+        first.skip_least_tension(LeastTensionSkip::FirstStageNotOptimal);
         return first;
     }
     let stage = Program {
         cap: Some(least_tension_aim(least_tension_cap(first.objective))),
         ..program.clone()
     };
-    if let Ok(solver) = stage.solve(opts)
-        && solver.solution.status == SolverStatus::Solved
-    {
+    // Clarabel's equilibration can stall this program (a thin sliver of
+    // Eq. 17 values above f*) short of its cap; without it, it converges.
+    let answer = [true, false].into_iter().find_map(|equilibrate| {
+        let solver = stage.solve(opts, equilibrate).ok()?;
+        let solved = matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        );
         let z = Vector4::from_column_slice(&solver.solution.x[..4]);
-        if z.iter().all(|x| x.is_finite()) {
+        (solved && z.iter().all(|x| x.is_finite())).then_some(z)
+    });
+    match answer {
+        Some(z) => {
             first.adopt_least_tension(problem, clip(program.red, &(program.red.basis * z)));
         }
+        None => first.skip_least_tension(LeastTensionSkip::SolverFailed),
     }
     first.solve_seconds = start.elapsed().as_secs_f64();
     first

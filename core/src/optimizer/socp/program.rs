@@ -85,7 +85,7 @@ pub(in crate::optimizer) struct Program<'a> {
     pub(super) drift: Option<DriftCones>,
     pub(in crate::optimizer) bound_rows: Vec<BoundRow>,
     pub(super) equalities: usize,
-    pub(super) cap: Option<f64>,
+    pub(in crate::optimizer) cap: Option<f64>,
 }
 
 impl<'a> Program<'a> {
@@ -248,7 +248,14 @@ impl<'a> Program<'a> {
         (t, b)
     }
 
-    pub(super) fn solve(&self, opts: &SocpOptions) -> Result<DefaultSolver, OptimizerError> {
+    /// Solves the program with Clarabel; `equilibrate` is Clarabel's row
+    /// and column scaling (on for every first stage; see
+    /// `least_tension` for when the second stage goes without).
+    pub(in crate::optimizer) fn solve(
+        &self,
+        opts: &SocpOptions,
+        equilibrate: bool,
+    ) -> Result<DefaultSolver, OptimizerError> {
         let n = self.red.a.len();
         let nx = self.columns();
         let (t, b) = self.clarabel_data();
@@ -290,6 +297,7 @@ impl<'a> Program<'a> {
             tol_gap_abs: opts.tol_gap_abs,
             tol_gap_rel: opts.tol_gap_rel,
             tol_feas: opts.tol_feas,
+            equilibrate_enable: equilibrate,
             ..DefaultSettings::default()
         };
         let mut solver =

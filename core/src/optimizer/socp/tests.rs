@@ -352,8 +352,8 @@ fn stiffness_constraint_is_met_and_optimal_when_active() {
         assert!(sol.max_violation <= 1e-6, "case {k}: {}", sol.max_violation);
         assert!((p.projector * sol.v - sol.v).amax() < 1e-8);
         // A smaller feasible set never does better than the paper's optimum.
-        assert!(sol.objective >= free.objective - 1e-7 * (1.0 + free.objective));
-        if sol.objective > free.objective + 1e-6 * (1.0 + free.objective) {
+        assert!(sol.objective >= free.first_stage_objective - 1e-7 * (1.0 + free.objective));
+        if sol.objective > free.first_stage_objective + 1e-6 * (1.0 + free.objective) {
             costly += 1;
             // The unconstrained optimum is too soft, so the constraint is tight.
             assert!(
