@@ -351,3 +351,62 @@ fn random_requests_get_the_least_tension_of_an_independent_solve() {
     assert!(planned >= 500, "{planned}");
     assert!(skipped.values().sum::<usize>() == 0, "{skipped:?}");
 }
+
+/// The least-tension stage on the dense interior point against Clarabel on
+/// the same program (the cross-check of the fast path): over seeded random
+/// requests it certifies nearly always, and its norm is Clarabel's to
+/// [`LEAST_NORM_TOLERANCE`] (and never below Clarabel's certified bound).
+#[test]
+fn dense_least_tension_agrees_with_clarabel() {
+    let mut rng = Rng::new(29);
+    let (mut compared, mut dense) = (0, 0);
+    let first_only = SocpOptions {
+        least_tension: false,
+        ..SocpOptions::default()
+    };
+    for k in 0..300 {
+        let req = random_request(&mut rng, k);
+        if crate::planner::plan(&req).is_err() {
+            continue;
+        }
+        let p = preset_problem(&req);
+        let Ok(first) = solve_socp(&p, &first_only) else {
+            continue;
+        };
+        let red = reduce(&p).unwrap();
+        let program = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
+        let mut stage = program.clone();
+        stage.cap = Some(least_tension_aim(least_tension_cap(first.objective)));
+        let solver = stage.solve(&SocpOptions::default(), false).unwrap();
+        if solver.solution.status != clarabel::solver::SolverStatus::Solved {
+            continue;
+        }
+        compared += 1;
+        let z1 = red.basis.transpose() * first.v;
+        let Some(z) = socp::dense_least_norm(&stage, &z1, &SocpOptions::default()) else {
+            continue;
+        };
+        dense += 1;
+        let reference = nalgebra::Vector4::from_column_slice(&solver.solution.x[..4]).norm();
+        let bound = stage.least_norm_lower_bound(&solver.solution.z).unwrap();
+        let tol = LEAST_NORM_TOLERANCE * (1.0 + reference);
+        assert!(
+            (z.norm() - reference).abs() <= tol,
+            "case {k}: {} vs {reference}",
+            z.norm()
+        );
+        assert!(
+            z.norm() >= bound - tol,
+            "case {k}: {} under {bound}",
+            z.norm()
+        );
+        let v = red.basis * z;
+        assert!(
+            objective(&p, &v) <= least_tension_cap(first.objective) + 1e-9,
+            "case {k}"
+        );
+    }
+    println!("{dense} of {compared} on the dense interior point");
+    assert!(compared >= 200, "{compared}");
+    assert!(dense * 100 >= compared * 95, "{dense} of {compared}");
+}

@@ -68,7 +68,7 @@ pub use error::OptimizerError;
 pub use musculoplan_api::{Backend, LeastTension, LeastTensionSkip};
 pub use nelder_mead::{NelderMeadOptions, solve_nelder_mead};
 use reduced::{Reduced, ReducedStiffness, check_finite, reduce};
-pub use socp::{IPM_MAX_ITER, IPM_TOLERANCE, SocpOptions, solve_socp};
+pub use socp::{IPM_MAX_ITER, IPM_TOLERANCE, LEAST_NORM_TOLERANCE, SocpOptions, solve_socp};
 pub use solution::{LeastTensionOutcome, Solution, Status};
 
 /// `W(θ) ∈ R^{2×6}`: joint torques per unit muscle tension (Eq. 3).

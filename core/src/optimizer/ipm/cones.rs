@@ -1,12 +1,15 @@
-//! Second-order cone algebra of the dense interior-point method, for SOC(3)
-//! blocks and non-negative rays: the J-norm, the Jordan product and its
-//! inverse, Nesterov–Todd scaling, the largest step that stays in the cone,
-//! and the shift of a point into the cone's interior.
+//! Second-order cone algebra of the dense interior-point method, for
+//! SOC(m) blocks of any fixed dimension `m` and non-negative rays: the
+//! J-norm, the Jordan product and its inverse, Nesterov–Todd scaling, the
+//! largest step that stays in the cone, and the shift of a point into the
+//! cone's interior.
 //!
-//! Every block of the shaping program is three-dimensional, so all of it is
-//! closed form on `Vector3`: no factorisation, no allocation.
+//! Every block of the shaping program has a small fixed dimension (SOC(3)
+//! per sample and for the stiffness floor, SOC(5) for `‖z‖ ≤ s` of the
+//! least-tension stage), so all of it is closed form on `SVector<f64, M>`:
+//! no factorisation, no allocation.
 
-use nalgebra::{Matrix2, Matrix3, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3, Vector5};
 
 /// `√(a² + b²)`: libm's `hypot` (overflow-safe, ~30 ns) dominated the
 /// iteration; the values here are far from overflow, and an overflow would
@@ -15,43 +18,65 @@ pub(super) fn norm2(a: f64, b: f64) -> f64 {
     (a * a + b * b).sqrt()
 }
 
-/// `√(x₀² − ‖x₁‖²)` for `x` in the interior of SOC(3), factored as
+/// `‖x₁‖` of `x = (x₀, x₁)`.
+fn tail_norm<const M: usize>(x: &SVector<f64, M>) -> f64 {
+    x.iter().skip(1).map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// `√(x₀² − ‖x₁‖²)` for `x` in the interior of SOC(m), factored as
 /// `(x₀ − ‖x₁‖)(x₀ + ‖x₁‖)` to limit cancellation; `None` outside.
-pub(super) fn j_norm(x: &Vector3<f64>) -> Option<f64> {
-    let r = norm2(x[1], x[2]);
+pub(super) fn j_norm<const M: usize>(x: &SVector<f64, M>) -> Option<f64> {
+    let r = tail_norm(x);
     let d = (x[0] - r) * (x[0] + r);
     (x[0] > r && d > 0.0).then(|| d.sqrt())
 }
 
-/// `J x` with `J = diag(1, −1, −1)`.
-fn j(x: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(x[0], -x[1], -x[2])
+/// `J x` with `J = diag(1, −1, …, −1)`.
+fn j<const M: usize>(x: &SVector<f64, M>) -> SVector<f64, M> {
+    let mut y = -x;
+    y[0] = x[0];
+    y
 }
 
-/// Nesterov–Todd scaling of one SOC(3) block: the symmetric `W` with
+/// `diag(0, 1, …, 1)`: the projection onto the tail `x₁`.
+fn tail<const M: usize>() -> SMatrix<f64, M, M> {
+    let mut d = SMatrix::<f64, M, M>::identity();
+    d[(0, 0)] = 0.0;
+    d
+}
+
+/// Nesterov–Todd scaling of one SOC(m) block: the symmetric `W` with
 /// `W λ = W⁻¹ s` (`lh`, the scaled point): `W⁻¹`, and what the normal equations
 /// need of `W⁻²` (never formed: its condition number exceeds double
 /// precision near the optimum).
 #[derive(Debug, Clone, Copy)]
-pub(super) struct SocScaling {
-    pub(super) winv: Matrix3<f64>,
-    pub(super) lh: Vector3<f64>,
-    /// `P`, the Schur complement of `(W⁻²)₀₀` in `W⁻²`.
-    pub(super) p: Matrix2<f64>,
+pub(super) struct SocScaling<const M: usize> {
+    pub(super) winv: SMatrix<f64, M, M>,
+    pub(super) lh: SVector<f64, M>,
+    /// `P`, the Schur complement of `(W⁻²)₀₀` in `W⁻²`, embedded in the
+    /// full block (its row and column 0 are zero).
+    pub(super) p: SMatrix<f64, M, M>,
     /// `W⁻²e₀ = W⁻¹(W⁻¹e₀)`.
-    pub(super) v_e0: Vector3<f64>,
+    pub(super) v_e0: SVector<f64, M>,
     /// `(W⁻²)₀₀ = ‖W⁻¹e₀‖²`.
     pub(super) v00: f64,
 }
 
-impl SocScaling {
+/// The scaling of the sample and stiffness cones.
+pub(super) type Soc3Scaling = SocScaling<3>;
+/// The scaling of the least-tension stage's cone `‖z‖ ≤ s`.
+pub(super) type Soc5Scaling = SocScaling<5>;
+
+impl<const M: usize> SocScaling<M> {
     /// `W = I` (the initial-point least-squares problems).
     pub(super) fn identity() -> Self {
+        let mut e0 = SVector::<f64, M>::zeros();
+        e0[0] = 1.0;
         SocScaling {
-            winv: Matrix3::identity(),
-            lh: Vector3::new(1.0, 0.0, 0.0),
-            p: Matrix2::identity(),
-            v_e0: Vector3::new(1.0, 0.0, 0.0),
+            winv: SMatrix::identity(),
+            lh: e0,
+            p: tail(),
+            v_e0: e0,
             v00: 1.0,
         }
     }
@@ -61,8 +86,8 @@ impl SocScaling {
     /// `w̄ = (s̄ + Jλ̄)/(2γ)` (`w̄ᵀJw̄ = 1`) and `β = (‖s‖_J/‖λ‖_J)^{1/2}`:
     /// `W² = β²(2w̄w̄ᵀ − J)` (so `W²λ = s`); its square root is
     /// `W = β(2vvᵀ − J)` with `v = (w̄ + e)/√(2(w̄₀ + 1))`, and
-    /// `W⁻¹ = β⁻¹(2Jvvᵀ J − J)`.
-    pub(super) fn new(s: &Vector3<f64>, l: &Vector3<f64>) -> Option<Self> {
+    /// `W⁻¹ = β⁻¹(2Jvvᵀ J − J)`. None of it depends on the dimension.
+    pub(super) fn new(s: &SVector<f64, M>, l: &SVector<f64, M>) -> Option<Self> {
         let sn = j_norm(s)?;
         let ln = j_norm(l)?;
         let sb = s / sn;
@@ -73,7 +98,8 @@ impl SocScaling {
         let mut v = wb;
         v[0] += 1.0;
         v /= (2.0 * (wb[0] + 1.0)).sqrt();
-        let jm = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+        let mut jm = -SMatrix::<f64, M, M>::identity();
+        jm[(0, 0)] = 1.0;
         let w = (v * v.transpose() * 2.0 - jm) * beta;
         let jv = j(&v);
         let winv = (jv * jv.transpose() * 2.0 - jm) / beta;
@@ -83,15 +109,16 @@ impl SocScaling {
         // the subtraction cancels catastrophically; in closed form
         // (w̄₀² − ‖w̄₁‖² = 1) it is `P = β⁻²((I − ŵŵᵀ) + ŵŵᵀ/(2w̄₀² − 1))`,
         // ŵ = w̄₁/‖w̄₁‖.
-        let w1 = nalgebra::Vector2::new(wb[1], wb[2]);
+        let mut w1 = wb;
+        w1[0] = 0.0;
         let r = w1.norm();
         let along = 1.0 / (2.0 * wb[0] * wb[0] - 1.0);
         let b2 = beta * beta;
         let p = if r > 0.0 {
             let u = w1 / r;
-            (Matrix2::identity() + u * u.transpose() * (along - 1.0)) / b2
+            (tail::<M>() + u * u.transpose() * (along - 1.0)) / b2
         } else {
-            Matrix2::identity() / b2
+            tail::<M>() / b2
         };
         let c = winv.column(0).into_owned();
         Some(SocScaling {
@@ -104,38 +131,41 @@ impl SocScaling {
     }
 }
 
-/// Jordan product of SOC(3): `u ∘ v = (uᵀv, u₀v₁ + v₀u₁)`.
-pub(super) fn jordan(u: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(
-        u.dot(v),
-        u[0] * v[1] + v[0] * u[1],
-        u[0] * v[2] + v[0] * u[2],
-    )
+/// Jordan product of SOC(m): `u ∘ v = (uᵀv, u₀v₁ + v₀u₁)`.
+pub(super) fn jordan<const M: usize>(u: &SVector<f64, M>, v: &SVector<f64, M>) -> SVector<f64, M> {
+    let mut y = v * u[0] + u * v[0];
+    y[0] = u.dot(v);
+    y
 }
 
-/// Solves `λ ∘ q = r` for `λ` in the interior of SOC(3) (the arrow matrix
+/// Solves `λ ∘ q = r` for `λ` in the interior of SOC(m) (the arrow matrix
 /// `[[λ₀, λ₁ᵀ], [λ₁, λ₀I]]` inverted in closed form).
-pub(super) fn jordan_solve(l: &Vector3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
-    let n1 = norm2(l[1], l[2]);
+pub(super) fn jordan_solve<const M: usize>(
+    l: &SVector<f64, M>,
+    r: &SVector<f64, M>,
+) -> SVector<f64, M> {
+    let n1 = tail_norm(l);
     let det = (l[0] - n1) * (l[0] + n1);
-    let q0 = (l[0] * r[0] - l[1] * r[1] - l[2] * r[2]) / det;
-    Vector3::new(q0, (r[1] - q0 * l[1]) / l[0], (r[2] - q0 * l[2]) / l[0])
+    let q0 = l.dot(&j(r)) / det;
+    let mut q = (r - l * q0) / l[0];
+    q[0] = q0;
+    q
 }
 
-/// Largest `α` with `x + α d ∈ SOC(3)` for `x` interior (∞ if every α ≥ 0
+/// Largest `α` with `x + α d ∈ SOC(m)` for `x` interior (∞ if every α ≥ 0
 /// works): `x` is mapped to the identity by a hyperbolic rotation (an
 /// automorphism of the cone), after which the step is limited by
 /// `1 + αρ₀ ≥ α‖ρ₁‖` (the formula of ECOS' line search).
-pub(super) fn soc_max_step(x: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
+pub(super) fn soc_max_step<const M: usize>(x: &SVector<f64, M>, d: &SVector<f64, M>) -> f64 {
     let Some(xn) = j_norm(x) else {
         return 0.0;
     };
     let xb = x / xn;
-    let rho0 = (xb[0] * d[0] - xb[1] * d[1] - xb[2] * d[2]) / xn;
+    let rho0 = xb.dot(&j(d)) / xn;
     let factor = (rho0 + d[0] / xn) / (xb[0] + 1.0);
-    let r1 = d[1] / xn - factor * xb[1];
-    let r2 = d[2] / xn - factor * xb[2];
-    let sigma = norm2(r1, r2) - rho0;
+    let mut r1 = d / xn - xb * factor;
+    r1[0] = 0.0;
+    let sigma = r1.norm() - rho0;
     if sigma > 0.0 {
         1.0 / sigma
     } else {
@@ -150,19 +180,29 @@ pub(super) fn lp_max_step(x: f64, d: f64) -> f64 {
 
 /// Moves a point into the interior of `K` the way CVXOPT's initialisation
 /// does: if `α = max_b(−λ_min(x_b)) ≥ −1e-8·max(1, ‖x‖)`, add `(1 + α) e`.
-pub(super) fn shift_into_cone(lp: &mut [f64], soc: &mut [Vector3<f64>]) {
+/// `soc5` is the least-tension stage's block, if any.
+pub(super) fn shift_into_cone(
+    lp: &mut [f64],
+    soc: &mut [Vector3<f64>],
+    soc5: Option<&mut Vector5<f64>>,
+) {
     let worst = lp
         .iter()
         .map(|&x| -x)
-        .chain(soc.iter().map(|x| norm2(x[1], x[2]) - x[0]))
+        .chain(soc.iter().map(|x| tail_norm(x) - x[0]))
+        .chain(soc5.iter().map(|x| tail_norm(*x) - x[0]))
         .fold(f64::NEG_INFINITY, f64::max);
     let norm = (lp.iter().map(|x| x * x).sum::<f64>()
-        + soc.iter().map(|x| x.norm_squared()).sum::<f64>())
+        + soc.iter().map(|x| x.norm_squared()).sum::<f64>()
+        + soc5.iter().map(|x| x.norm_squared()).sum::<f64>())
     .sqrt();
     if worst >= -1e-8 * norm.max(1.0) {
         let shift = 1.0 + worst;
         lp.iter_mut().for_each(|x| *x += shift);
         soc.iter_mut().for_each(|x| x[0] += shift);
+        if let Some(x) = soc5 {
+            x[0] += shift;
+        }
     }
 }
 
@@ -179,6 +219,24 @@ mod tests {
         Vector3::new(r * (1.0 + depth), a, b) * scale
     }
 
+    /// The scaling of `(s, λ)` and its `W`, checked: `W λ = W⁻¹ s = λ̂`.
+    fn scaled<const M: usize>(
+        s: &SVector<f64, M>,
+        l: &SVector<f64, M>,
+        depth: f64,
+        trial: i32,
+    ) -> (SocScaling<M>, SMatrix<f64, M, M>) {
+        let sc = SocScaling::new(s, l).unwrap();
+        let w = sc.winv.try_inverse().unwrap();
+        let tol = 1e-9 / depth;
+        assert!((w * l - sc.lh).norm() <= tol * sc.lh.norm(), "{trial}");
+        assert!(
+            (sc.winv * s - sc.lh).norm() <= tol * sc.lh.norm(),
+            "{trial}"
+        );
+        (sc, w)
+    }
+
     #[test]
     fn nt_scaling_identities() {
         let mut rng = Rng::new(31);
@@ -187,15 +245,8 @@ mod tests {
             let depth = 10f64.powi(-(trial % 6));
             let s = interior(&mut rng, depth);
             let l = interior(&mut rng, depth);
-            let sc = SocScaling::new(&s, &l).unwrap();
-            let w = sc.winv.try_inverse().unwrap();
+            let (sc, w) = scaled(&s, &l, depth, trial);
             let tol = 1e-9 / depth;
-            // W λ = W⁻¹ s = λ̂, W symmetric.
-            assert!((w * l - sc.lh).norm() <= tol * sc.lh.norm(), "{trial}");
-            assert!(
-                (sc.winv * s - sc.lh).norm() <= tol * sc.lh.norm(),
-                "{trial}"
-            );
             assert!((sc.winv - sc.winv.transpose()).amax() <= 1e-12 * sc.winv.amax());
             // W⁻¹ scales the J-norm uniformly (an automorphism up to β), so
             // it maps the cone onto itself: ‖W⁻¹x‖_J ‖Wx‖_J = ‖x‖_J².
@@ -212,7 +263,11 @@ mod tests {
                 // the one formed by subtraction.
                 let direct = v.fixed_view::<2, 2>(1, 1).into_owned()
                     - v.fixed_view::<2, 1>(1, 0) * v.fixed_view::<1, 2>(0, 1) / v[(0, 0)];
-                assert!((direct - sc.p).amax() <= 1e-9 * v.amax(), "{trial}");
+                assert!(
+                    (direct - sc.p.fixed_view::<2, 2>(1, 1)).amax() <= 1e-9 * v.amax(),
+                    "{trial}"
+                );
+                assert_eq!(sc.p.row(0).amax(), 0.0);
             }
         }
     }
@@ -254,5 +309,43 @@ mod tests {
         assert!(limited > 100);
         assert_eq!(lp_max_step(2.0, -4.0), 0.5);
         assert!(lp_max_step(2.0, 1.0).is_infinite());
+    }
+
+    /// The SOC(5) block of the least-tension stage: the same identities.
+    #[test]
+    fn soc5_scaling_and_jordan_identities() {
+        let mut rng = Rng::new(34);
+        for trial in 0..200 {
+            let depth = 10f64.powi(-(trial % 5));
+            let point = |rng: &mut Rng| {
+                let tail =
+                    Vector5::new(0.0, rng.normal(), rng.normal(), rng.normal(), rng.normal());
+                let mut x = tail * rng.uniform(0.1, 10.0);
+                x[0] = x.norm() * (1.0 + depth);
+                x
+            };
+            let (s, l) = (point(&mut rng), point(&mut rng));
+            let (sc, _) = scaled(&s, &l, depth, trial);
+            let v = sc.winv * sc.winv;
+            assert!((sc.v_e0 - v.column(0)).norm() <= 1e-12 * v.amax());
+            if trial % 5 < 2 {
+                let direct = v - v.column(0) * v.row(0) / v[(0, 0)];
+                assert!((direct - sc.p).amax() <= 1e-9 * v.amax(), "{trial}");
+            }
+            let r = Vector5::new(rng.normal(), rng.normal(), rng.normal(), rng.normal(), 0.5);
+            let q = jordan_solve(&l, &r);
+            assert!((jordan(&l, &q) - r).norm() <= 1e-9 * (1.0 + r.norm()) / depth);
+            let d = point(&mut rng) - s * 3.0;
+            let a = soc_max_step(&s, &d);
+            if a.is_infinite() {
+                continue;
+            }
+            let edge = s + d * a;
+            assert!(j_norm(&(s + d * (0.999 * a))).is_some());
+            assert!(
+                (edge[0] - tail_norm(&edge)).abs() <= 1e-9 * edge.norm(),
+                "{trial}"
+            );
+        }
     }
 }

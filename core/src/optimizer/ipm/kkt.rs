@@ -4,14 +4,16 @@
 //! `Gᵀ W⁻² G Δx = r`. Each epigraph variable `t_k` enters only its own cone,
 //! so that matrix is an arrow: eliminating every `t_k` (a scalar pivot
 //! `(W_k⁻²)₀₀ > 0`) leaves a 4×4 Schur complement in `z`, factored by
-//! Cholesky ([`Normal`]). [`Kkt::direction`] recovers `Δs`, `Δλ` and their
+//! Cholesky ([`Normal`]); the least-tension stage's `s` is eliminated the
+//! same way, and its cap row `Σ t_k ≤ cap` (`ρ 11ᵀ` in the `t` block) by
+//! Sherman–Morrison. [`Kkt::direction`] recovers `Δs`, `Δλ` and their
 //! scaled forms from `Δx`; [`Kkt::max_step`] is the line search.
 
-use nalgebra::{Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix4, Vector3, Vector4, Vector5};
 
 use super::ConeProgram;
-use super::cones::{SocScaling, jordan_solve, lp_max_step, soc_max_step};
-use super::iteration::{Residuals, soc_gx};
+use super::cones::{Soc3Scaling, Soc5Scaling, jordan_solve, lp_max_step, soc_max_step};
+use super::iteration::{Residuals, norm_gtz, norm_gx, soc_gx};
 
 /// A search direction: `Δx`, `Δs`, `Δλ` and the scaled `Δs̃ = W⁻¹Δs`,
 /// `Δλ̃ = WΔλ` (in which the line search and the corrector are computed:
@@ -20,6 +22,11 @@ use super::iteration::{Residuals, soc_gx};
 pub(super) struct Direction {
     pub(super) dz: Vector4<f64>,
     pub(super) dt: Vec<f64>,
+    pub(super) dr: f64,
+    pub(super) ds_norm: Vector5<f64>,
+    pub(super) dl_norm: Vector5<f64>,
+    pub(super) sds_norm: Vector5<f64>,
+    pub(super) sdl_norm: Vector5<f64>,
     pub(super) ds_lp: Vec<f64>,
     pub(super) dl_lp: Vec<f64>,
     pub(super) ds_soc: Vec<Vector3<f64>>,
@@ -36,6 +43,11 @@ impl Direction {
         Direction {
             dz: Vector4::zeros(),
             dt: vec![0.0; p.epigraph],
+            dr: 0.0,
+            ds_norm: Vector5::zeros(),
+            dl_norm: Vector5::zeros(),
+            sds_norm: Vector5::zeros(),
+            sdl_norm: Vector5::zeros(),
             ds_lp: vec![0.0; m],
             dl_lp: vec![0.0; m],
             ds_soc: vec![Vector3::zeros(); k],
@@ -49,18 +61,44 @@ impl Direction {
 }
 
 /// The factored normal matrix `Gᵀ W⁻² G`: per epigraph block the `t_k`
-/// pivot `d_k = (W⁻²)₀₀` and the coupling `m_k = −G_kᵀ W⁻² e₀`, and the
-/// Cholesky factor of the Schur complement
-/// `S = Σ (Gᵀ W⁻² G)|_zz − Σ m_k m_kᵀ / d_k`.
+/// pivot `d_k = (W⁻²)₀₀` and the coupling `m_k = −G_kᵀ W⁻² e₀` (likewise
+/// `d_s`, `m_s` for the least-tension stage's `s`), the cap row's
+/// Sherman–Morrison terms, and the Cholesky factor of the Schur complement
+/// `S = Σ (Gᵀ W⁻² G)|_zz − Σ m_k m_kᵀ / d_k − m_s m_sᵀ / d_s + γ u uᵀ`.
+///
+/// The cap row `Σ t_k ≤ cap` (scaling `w`, `ρ = w⁻²`) makes the `t` block
+/// `A = D + ρ11ᵀ`, `D = diag(d_k)`; with `σ = Σ 1/d_k`,
+/// `A⁻¹ = D⁻¹ − γ D⁻¹11ᵀD⁻¹`, `γ = ρ/(1 + ρσ)`, so eliminating `t` adds
+/// `γ u uᵀ`, `u = Σ m_k/d_k`, to the Schur complement.
 pub(super) struct Normal {
     pub(super) m: Vec<Vector4<f64>>,
     pub(super) d: Vec<f64>,
+    m_s: Vector4<f64>,
+    d_s: f64,
+    gamma: f64,
     /// `None` until a factorisation succeeded.
     pub(super) chol: Option<nalgebra::Cholesky<f64, nalgebra::U4>>,
 }
 
 impl Normal {
-    pub(super) fn factor(&mut self, p: &ConeProgram, lp_w: &[f64], soc: &[SocScaling]) -> bool {
+    pub(super) fn sized(n: usize) -> Self {
+        Normal {
+            m: Vec::with_capacity(n),
+            d: Vec::with_capacity(n),
+            m_s: Vector4::zeros(),
+            d_s: 1.0,
+            gamma: 0.0,
+            chol: None,
+        }
+    }
+
+    pub(super) fn factor(
+        &mut self,
+        p: &ConeProgram,
+        lp_w: &[f64],
+        soc: &[Soc3Scaling],
+        norm: &Soc5Scaling,
+    ) -> bool {
         let mut s = Matrix4::zeros();
         for (c, &w) in p.lp_c.iter().zip(lp_w) {
             s.ger(1.0 / (w * w), c, c, 1.0);
@@ -69,13 +107,12 @@ impl Normal {
         self.d.clear();
         for (k, (g, sc)) in p.soc_g.iter().zip(soc).enumerate() {
             if k < p.epigraph {
-                // Eliminating t_k leaves W⁻² − W⁻²e₀e₀ᵀW⁻²/(W⁻²)₀₀ =
-                // [[0, 0], [0, P]] between G_kᵀ and G_k: row 0 drops out.
+                // Eliminating t_k leaves W⁻² − W⁻²e₀e₀ᵀW⁻²/(W⁻²)₀₀ = P
+                // (row and column 0 zero) between G_kᵀ and G_k.
                 if sc.v00.is_nan() || sc.v00 <= 0.0 {
                     return false;
                 }
-                let g12 = g.fixed_rows::<2>(1);
-                s += g12.transpose() * sc.p * g12;
+                s += g.transpose() * sc.p * g;
                 self.m.push(-(g.transpose() * sc.v_e0));
                 self.d.push(sc.v00);
             } else {
@@ -83,24 +120,56 @@ impl Normal {
                 s += wg.transpose() * wg;
             }
         }
+        if p.least_norm {
+            // `s` is eliminated like a t_k; `G_z = [0; −I]`, so `G_zᵀ P G_z`
+            // is P's trailing 4×4 block.
+            if norm.v00.is_nan() || norm.v00 <= 0.0 {
+                return false;
+            }
+            s += norm.p.fixed_view::<4, 4>(1, 1);
+            self.m_s = -norm_gtz(&norm.v_e0);
+            self.d_s = norm.v00;
+        }
+        self.gamma = 0.0;
+        if let Some(r) = p.cap_row() {
+            let rho = 1.0 / (lp_w[r] * lp_w[r]);
+            let sigma: f64 = self.d.iter().map(|d| 1.0 / d).sum();
+            let u: Vector4<f64> = self.m.iter().zip(&self.d).map(|(m, d)| m / *d).sum();
+            self.gamma = rho / (1.0 + rho * sigma);
+            s.ger(self.gamma, &u, &u, 1.0);
+        }
         self.chol = nalgebra::Cholesky::new(s);
         self.chol.is_some()
     }
 
-    /// Solves `Gᵀ W⁻² G [Δz; Δt] = [rz; rt]` (`rt` overwritten by `Δt`);
-    /// zero without a factorisation (callers check [`Normal::factor`]).
-    pub(super) fn solve(&self, rz: &Vector4<f64>, rt: &mut [f64]) -> Vector4<f64> {
+    /// Solves `Gᵀ W⁻² G [Δz; Δt; Δs] = [rz; rt; rs]` (`rt`, `rs` overwritten
+    /// by `Δt`, `Δs`; `rs` is ignored without the least-tension block); zero
+    /// without a factorisation (callers check [`Normal::factor`]).
+    pub(super) fn solve(&self, rz: &Vector4<f64>, rt: &mut [f64], rs: &mut f64) -> Vector4<f64> {
         let mut rhs = *rz;
+        let mut tilt = 0.0;
         for ((m, d), r) in self.m.iter().zip(&self.d).zip(rt.iter()) {
             rhs -= m * (r / d);
+            tilt += r / d;
         }
+        if self.gamma != 0.0 {
+            let u: Vector4<f64> = self.m.iter().zip(&self.d).map(|(m, d)| m / *d).sum();
+            rhs += u * (self.gamma * tilt);
+        }
+        rhs -= self.m_s * (*rs / self.d_s);
         let dz = self
             .chol
             .as_ref()
             .map_or(Vector4::zeros(), |c| c.solve(&rhs));
+        let mut tilt = 0.0;
         for ((m, d), r) in self.m.iter().zip(&self.d).zip(rt.iter_mut()) {
-            *r = (*r - m.dot(&dz)) / d;
+            *r -= m.dot(&dz);
+            tilt += *r / d;
         }
+        for (d, r) in self.d.iter().zip(rt.iter_mut()) {
+            *r = (*r - self.gamma * tilt) / d;
+        }
+        *rs = (*rs - self.m_s.dot(&dz)) / self.d_s;
         dz
     }
 }
@@ -110,7 +179,8 @@ pub(super) struct Kkt<'a> {
     pub(super) p: &'a ConeProgram,
     pub(super) lp_w: &'a [f64],
     pub(super) lp_lh: &'a [f64],
-    pub(super) soc: &'a [SocScaling],
+    pub(super) soc: &'a [Soc3Scaling],
+    pub(super) norm: &'a Soc5Scaling,
     pub(super) normal: &'a Normal,
     pub(super) res: &'a Residuals,
 }
@@ -124,18 +194,26 @@ impl Kkt<'_> {
         &self,
         rc_lp: &[f64],
         rc_soc: &[Vector3<f64>],
-        u_soc: &mut [Vector3<f64>],
+        rc_norm: &Vector5<f64>,
+        u: &mut (&mut [Vector3<f64>], &mut Vector5<f64>),
         dir: &mut Direction,
     ) {
         let (p, res) = (self.p, self.res);
+        let (u_soc, u_norm) = u;
         let mut rz = -res.rd_z;
+        // The cap row's `Gᵀ W⁻¹(W⁻¹r_p + q)`, on every t_k.
+        let mut cap = 0.0;
         // The scaled complementarity targets q are kept in the scaled-Δλ
         // slots until Δs̃ is known.
         for (r, rc) in rc_lp.iter().enumerate() {
             let w = self.lp_w[r];
             let q = rc / self.lp_lh[r];
             dir.sdl_lp[r] = q;
-            rz -= p.lp_c[r] * ((res.rp_lp[r] / w + q) / w);
+            let e = (res.rp_lp[r] / w + q) / w;
+            rz -= p.lp_c[r] * e;
+            if p.cap_row() == Some(r) {
+                cap = e;
+            }
         }
         for k in 0..p.soc_g.len() {
             let sc = &self.soc[k];
@@ -145,12 +223,25 @@ impl Kkt<'_> {
             rz -= p.soc_g[k].transpose() * u_soc[k];
         }
         for ((dt, rd), u) in dir.dt.iter_mut().zip(&res.rd_t).zip(u_soc.iter()) {
-            *dt = -rd + u[0];
+            *dt = -rd + u[0] - cap;
         }
-        dir.dz = self.normal.solve(&rz, &mut dir.dt);
+        dir.dr = 0.0;
+        if p.least_norm {
+            let sc = self.norm;
+            let q = jordan_solve(&sc.lh, rc_norm);
+            dir.sdl_norm = q;
+            **u_norm = sc.winv * (sc.winv * res.rp_norm + q);
+            rz -= norm_gtz(u_norm);
+            dir.dr = -res.rd_r + u_norm[0];
+        }
+        dir.dz = self.normal.solve(&rz, &mut dir.dt, &mut dir.dr);
+        let dt_sum: f64 = dir.dt.iter().sum();
         for r in 0..p.lp_c.len() {
             let w = self.lp_w[r];
-            let ds = -res.rp_lp[r] - p.lp_c[r].dot(&dir.dz);
+            let mut ds = -res.rp_lp[r] - p.lp_c[r].dot(&dir.dz);
+            if p.cap_row() == Some(r) {
+                ds -= dt_sum;
+            }
             let sds = ds / w;
             let sdl = dir.sdl_lp[r] - sds;
             dir.ds_lp[r] = ds;
@@ -168,6 +259,16 @@ impl Kkt<'_> {
             dir.sdl_soc[k] = sdl;
             dir.dl_soc[k] = sc.winv * sdl;
         }
+        if p.least_norm {
+            let sc = self.norm;
+            let ds = -res.rp_norm - norm_gx(&dir.dz, dir.dr);
+            let sds = sc.winv * ds;
+            let sdl = dir.sdl_norm - sds;
+            dir.ds_norm = ds;
+            dir.sds_norm = sds;
+            dir.sdl_norm = sdl;
+            dir.dl_norm = sc.winv * sdl;
+        }
     }
 
     /// Largest common step keeping `λ̂ + αΔs̃` and `λ̂ + αΔλ̃` in `K` (the
@@ -184,6 +285,11 @@ impl Kkt<'_> {
             a = a
                 .min(soc_max_step(&sc.lh, &dir.sds_soc[k]))
                 .min(soc_max_step(&sc.lh, &dir.sdl_soc[k]));
+        }
+        if self.p.least_norm {
+            a = a
+                .min(soc_max_step(&self.norm.lh, &dir.sds_norm))
+                .min(soc_max_step(&self.norm.lh, &dir.sdl_norm));
         }
         a
     }

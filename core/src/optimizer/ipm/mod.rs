@@ -2,31 +2,36 @@
 //! Eqs. (17)–(21), the fast path of [`solve_socp`](super::solve_socp).
 //!
 //! The program has a fixed, tiny shape: `x = [z; t] ∈ R^{4+n}`, minimise
-//! `1ᵀt` subject to `G x + s = h`, `s ∈ K`, where `K` is a product of
+//! `cᵀx` subject to `G x + s = h`, `s ∈ K`, where `K` is a product of
 //! non-negative rays (the bound rows `c_rᵀ z ≤ d_r`, Eqs. 19–21) and SOC(3)s
 //! (one epigraph cone `‖b_i − A_i z‖ ≤ t_i` per sample, Eq. 17, plus the
-//! optional stiffness cone). A generic sparse solver spends most of its time
-//! on symbolic machinery; here the Newton system is solved in O(n) by hand.
+//! optional stiffness cone). The first stage minimises `1ᵀt`. The
+//! least-tension stage appends a variable `s` (`x = [z; t; s]`), the row
+//! `Σ t_i ≤ cap` and the SOC(5) `‖z‖ ≤ s`, and minimises `s`. A generic
+//! sparse solver spends most of its time on symbolic machinery; here the
+//! Newton system is solved in O(n) by hand.
 //!
 //! Method (L. Vandenberghe, "The CVXOPT linear and quadratic cone program
 //! solvers", 2010, §§ 4–5, without the homogeneous embedding): infeasible-start
 //! path following with Nesterov–Todd scaling per cone and Mehrotra's
 //! predictor–corrector, stepping to 0.99 of the cone boundary. The scaled
 //! Newton equations reduce to the normal equations `Gᵀ W⁻² G Δx = r`. `t_i`
-//! enters only cone `i`, so that matrix is an arrow: eliminating each `t_i`
-//! (a scalar pivot `(W_i⁻²)₀₀ > 0`) leaves a 4×4 Schur complement in `z`,
-//! factored by Cholesky.
+//! enters only cone `i` (and `s` only the SOC(5)), so that matrix is an
+//! arrow: eliminating each `t_i` (a scalar pivot `(W_i⁻²)₀₀ > 0`) leaves a
+//! 4×4 Schur complement in `z`, factored by Cholesky. The cap row adds
+//! `ρ 11ᵀ` to the `t` block, eliminated by Sherman–Morrison as one more
+//! rank-one term of the Schur complement.
 //!
 //! The method never decides infeasibility: without an interior it simply
 //! fails to converge, and the caller falls back to Clarabel, which does.
 //!
 //! Layout: this file holds the program, the settings, the outcome and the
-//! solve loop ([`Ipm`]); [`cones`] the SOC(3) algebra and scaling,
+//! solve loop ([`Ipm`]); [`cones`] the SOC(m) algebra and scaling,
 //! [`kkt`] the Newton system and its 4×4 Schur complement, [`iteration`]
 //! the residuals and the predictor–corrector step, [`polish`](mod@polish) the
 //! active-set Newton polish of the final iterate.
 
-use nalgebra::{Matrix3x4, Vector3, Vector4};
+use nalgebra::{Matrix3x4, Vector3, Vector4, Vector5};
 
 mod cones;
 #[cfg(test)]
@@ -35,8 +40,8 @@ mod iteration;
 mod kkt;
 mod polish;
 
-use cones::{SocScaling, shift_into_cone};
-use iteration::{Point, Residuals, soc_gx};
+use cones::{Soc3Scaling, Soc5Scaling, norm2, shift_into_cone};
+use iteration::{Point, Residuals, norm_gx, soc_gx};
 use kkt::{Direction, Normal};
 pub(super) use polish::polish;
 
@@ -50,13 +55,18 @@ const STALL_STEPS: u32 = 3;
 /// active set is then unambiguous (complementary products ≤ 1e-8 relative).
 pub(super) const POLISH_MERIT: f64 = 1e-8;
 
-/// The cone program `min 1ᵀt s.t. G [z; t] + s = h, s ∈ K` in dense blocks.
+/// The cone program `min cᵀx s.t. G x + s = h, s ∈ K` in dense blocks,
+/// `x = [z; t]` (`c = [0; 1]`) or, with [`ConeProgram::least_norm`],
+/// `x = [z; t; s]` (`c = [0; 0; 1]`).
 ///
-/// Row layout (also of [`Outcome::dual`]): the linear rows first, then
-/// three rows per SOC(3) block, in order.
+/// Row layout (also of [`Outcome::dual`]): the bound rows first, then
+/// three rows per SOC(3) block, in order; with `least_norm` then the cap
+/// row and the five rows of `[s; z] ∈ SOC(5)` (the layout of the caller's
+/// program). Internally the cap row is the last linear row.
 #[derive(Debug, Clone, Default)]
 pub(super) struct ConeProgram {
-    /// Linear rows: `s_r = d_r − c_rᵀ z ≥ 0`.
+    /// Linear rows: `s_r = d_r − c_rᵀ z ≥ 0`; with `least_norm` the last
+    /// is the cap row `s = cap − Σ t_k ≥ 0` (its `c_r` zero, `d_r` the cap).
     pub lp_c: Vec<Vector4<f64>>,
     /// Right-hand sides `d_r`.
     pub lp_d: Vec<f64>,
@@ -65,8 +75,24 @@ pub(super) struct ConeProgram {
     /// Their `h_k`.
     pub soc_h: Vec<Vector3<f64>>,
     /// Number of leading SOC blocks carrying an epigraph variable `t_k` (the
-    /// samples); `t` has this length and the objective is `Σ t_k`.
+    /// samples); `t` has this length.
     pub epigraph: usize,
+    /// The least-tension stage: the last linear row is `Σ t_k ≤ cap`, the
+    /// variable `s` and the cone `‖z‖ ≤ s` are appended and the objective
+    /// is `s`; otherwise it is `Σ t_k`.
+    pub least_norm: bool,
+}
+
+impl ConeProgram {
+    /// The objective's coefficient of each `t_k`.
+    pub(super) fn t_cost(&self) -> f64 {
+        if self.least_norm { 0.0 } else { 1.0 }
+    }
+
+    /// Index of the cap row among the linear rows, with `least_norm`.
+    pub(super) fn cap_row(&self) -> Option<usize> {
+        self.least_norm.then(|| self.lp_c.len() - 1)
+    }
 }
 
 /// Stopping tolerances of [`solve`].
@@ -113,13 +139,16 @@ pub(super) struct Ipm<'a> {
     normal: Normal,
     lp_w: Vec<f64>,
     lp_lh: Vec<f64>,
-    soc_sc: Vec<SocScaling>,
+    soc_sc: Vec<Soc3Scaling>,
+    norm_sc: Soc5Scaling,
     x: Point,
     best: Point,
     res: Residuals,
     rc_lp: Vec<f64>,
     rc_soc: Vec<Vector3<f64>>,
     u_soc: Vec<Vector3<f64>>,
+    rc_norm: Vector5<f64>,
+    u_norm: Vector5<f64>,
     dir: Direction,
     iterations: u32,
     best_merit: f64,
@@ -142,30 +171,29 @@ impl<'a> Ipm<'a> {
         .max(1.0);
         let mut ipm = Ipm {
             p,
-            degree: (m + nk) as f64,
+            degree: (m + nk + usize::from(p.least_norm)) as f64,
             h_norm,
-            c_norm: (n as f64).sqrt().max(1.0),
-            normal: Normal {
-                m: Vec::with_capacity(n),
-                d: Vec::with_capacity(n),
-                chol: None,
-            },
+            c_norm: (p.t_cost() * n as f64).sqrt().max(1.0),
+            normal: Normal::sized(n),
             lp_w: vec![1.0; m],
             lp_lh: vec![1.0; m],
-            soc_sc: vec![SocScaling::identity(); nk],
+            soc_sc: vec![Soc3Scaling::identity(); nk],
+            norm_sc: Soc5Scaling::identity(),
             x: Point::sized(p),
             best: Point::sized(p),
             res: Residuals::sized(p),
             rc_lp: vec![0.0; m],
             rc_soc: vec![Vector3::zeros(); nk],
             u_soc: vec![Vector3::zeros(); nk],
+            rc_norm: Vector5::zeros(),
+            u_norm: Vector5::zeros(),
             dir: Direction::sized(p),
             iterations: 0,
             best_merit: f64::INFINITY,
             merit: f64::INFINITY,
             alive: true,
         };
-        if !ipm.normal.factor(p, &ipm.lp_w, &ipm.soc_sc) {
+        if !ipm.normal.factor(p, &ipm.lp_w, &ipm.soc_sc, &ipm.norm_sc) {
             ipm.alive = false;
             return ipm;
         }
@@ -174,33 +202,105 @@ impl<'a> Ipm<'a> {
         for (c, d) in p.lp_c.iter().zip(&p.lp_d) {
             rz += c * *d;
         }
+        // Gᵀh: the cap row's `d` enters every `t_k`, `[s; z]`'s h is zero.
+        let cap = p.cap_row().map_or(0.0, |r| p.lp_d[r]);
         for (k, (g, h)) in p.soc_g.iter().zip(&p.soc_h).enumerate() {
             rz += g.transpose() * h;
             if k < n {
-                x.t[k] = -h[0];
+                x.t[k] = -h[0] + cap;
             }
         }
-        x.z = ipm.normal.solve(&rz, &mut x.t);
+        x.r = 0.0;
+        x.z = ipm.normal.solve(&rz, &mut x.t, &mut x.r);
+        let t_sum: f64 = x.t.iter().sum();
         for r in 0..m {
             x.s_lp[r] = p.lp_d[r] - p.lp_c[r].dot(&x.z);
+        }
+        if let Some(r) = p.cap_row() {
+            x.s_lp[r] -= t_sum;
         }
         for k in 0..nk {
             x.s_soc[k] = p.soc_h[k] - soc_gx(p, k, &x.z, &x.t);
         }
-        shift_into_cone(&mut x.s_lp, &mut x.s_soc);
-        // The dual least-squares solution reuses the t buffer of `best`.
+        x.s_norm = -norm_gx(&x.z, x.r);
+        let norm = p.least_norm.then_some(&mut x.s_norm);
+        shift_into_cone(&mut x.s_lp, &mut x.s_soc, norm);
+        // The dual least-squares solution `λ = G y`, `GᵀG y = −c`, reuses the
+        // t buffer of `best`.
         let xt = &mut ipm.best.t;
-        xt.fill(-1.0);
-        let xz = ipm.normal.solve(&Vector4::zeros(), xt);
+        xt.fill(-p.t_cost());
+        let mut xr = -1.0;
+        let xz = ipm.normal.solve(&Vector4::zeros(), xt, &mut xr);
+        let xt_sum: f64 = xt.iter().sum();
         for r in 0..m {
             x.l_lp[r] = p.lp_c[r].dot(&xz);
+        }
+        if let Some(r) = p.cap_row() {
+            x.l_lp[r] += xt_sum;
         }
         for k in 0..nk {
             x.l_soc[k] = soc_gx(p, k, &xz, xt);
         }
-        shift_into_cone(&mut x.l_lp, &mut x.l_soc);
+        x.l_norm = norm_gx(&xz, xr);
+        let norm = p.least_norm.then_some(&mut x.l_norm);
+        shift_into_cone(&mut x.l_lp, &mut x.l_soc, norm);
         ipm.evaluate();
         ipm
+    }
+
+    /// Moves the primal iterate to `z0` (the least-tension stage starts
+    /// from the first stage's optimum, inside its thin feasible set, which
+    /// an infeasible start approaches too slowly): each `t_k` a margin `τ`
+    /// above its least value `‖s_k,1‖ − s_k,0` at `t_k = 0`, `τ` taking half
+    /// the cap row's slack, and `s = ‖z0‖ + τ`. A slack left on or outside
+    /// its cone is moved in by `1e-8·‖h‖`; the dual iterate is kept.
+    pub(super) fn warm_start(&mut self, z0: &Vector4<f64>) {
+        let p = self.p;
+        let (m, nk, n) = (p.lp_c.len(), p.soc_g.len(), p.epigraph);
+        let floor = 1e-8 * self.h_norm;
+        let x = &mut self.x;
+        x.z = *z0;
+        let least = |k: usize| {
+            let s = p.soc_h[k] - p.soc_g[k] * z0;
+            norm2(s[1], s[2]) - s[0]
+        };
+        let fit: f64 = (0..n).map(least).sum();
+        let tau = p.cap_row().map_or(floor, |r| {
+            (0.5 * (p.lp_d[r] - fit) / n.max(1) as f64).max(floor)
+        });
+        for k in 0..n {
+            x.t[k] = least(k) + tau;
+        }
+        x.r = z0.norm() + tau;
+        let t_sum: f64 = x.t.iter().sum();
+        for r in 0..m {
+            x.s_lp[r] = p.lp_d[r] - p.lp_c[r].dot(z0);
+            if p.cap_row() == Some(r) {
+                x.s_lp[r] -= t_sum;
+            }
+            x.s_lp[r] = x.s_lp[r].max(floor);
+        }
+        for k in 0..nk {
+            let mut s = p.soc_h[k] - soc_gx(p, k, z0, &x.t);
+            s[0] = s[0].max(norm2(s[1], s[2]) + floor);
+            x.s_soc[k] = s;
+        }
+        x.s_norm = -norm_gx(z0, x.r);
+        self.best_merit = f64::INFINITY;
+        self.evaluate();
+    }
+
+    /// Steps without halving the merit after which a run far from the
+    /// optimum gives up: `3·STALL_STEPS`, except for the least-tension
+    /// stage, whose warm start lies in a thin feasible set off the central
+    /// path, so its first steps are short and the merit may take tens of
+    /// them to halve (only the step cap ends it).
+    fn patience(&self) -> u32 {
+        if self.p.least_norm {
+            u32::MAX
+        } else {
+            3 * STALL_STEPS
+        }
     }
 
     /// Iterates until the tolerances of `settings` are met (returns `true`),
@@ -227,7 +327,7 @@ impl<'a> Ipm<'a> {
                 stalled += 1;
             }
             let stuck = stalled >= STALL_STEPS && self.best_merit <= POLISH_MERIT
-                || stalled >= 3 * STALL_STEPS;
+                || stalled >= self.patience();
             if self.iterations >= settings.max_iter || stuck {
                 return false;
             }
@@ -242,22 +342,24 @@ impl<'a> Ipm<'a> {
     /// The best iterate so far (the current one if it is as good).
     pub(super) fn outcome(&self, converged: bool) -> Outcome {
         let last = if converged { &self.x } else { &self.best };
+        // The row layout of [`ConeProgram`]: the cap row after the SOC(3)s.
+        let bounds = self.p.cap_row().unwrap_or(self.p.lp_c.len());
+        let norm = if self.p.least_norm { 5 } else { 0 };
+        let layout = |lp: &[f64], soc: &[Vector3<f64>], last: &Vector5<f64>| {
+            lp[..bounds]
+                .iter()
+                .chain(soc.iter().flat_map(|v| v.iter()))
+                .chain(&lp[bounds..])
+                .chain(last.iter().take(norm))
+                .copied()
+                .collect()
+        };
         Outcome {
             z: last.z,
             #[cfg(test)]
             t: last.t.clone(),
-            slack: last
-                .s_lp
-                .iter()
-                .copied()
-                .chain(last.s_soc.iter().flat_map(|v| v.iter().copied()))
-                .collect(),
-            dual: last
-                .l_lp
-                .iter()
-                .copied()
-                .chain(last.l_soc.iter().flat_map(|v| v.iter().copied()))
-                .collect(),
+            slack: layout(&last.s_lp, &last.s_soc, &last.s_norm),
+            dual: layout(&last.l_lp, &last.l_soc, &last.l_norm),
             iterations: self.iterations,
             converged,
             merit: if converged {

@@ -31,7 +31,8 @@ const POLISH_STEPS: usize = 8;
 /// Samples the iterate marks as fitted exactly (`s_k` at the apex, `λ_k`
 /// interior) enter as the equalities `A_k z = b_k` instead.
 ///
-/// Returns `(z, λ)` in the row layout of [`ConeProgram`], or `None` when the
+/// Only for the first stage. Returns `(z, λ)` in the row layout of
+/// [`ConeProgram`], or `None` for the least-tension stage, or when the
 /// objective is not smooth at the iterate (a residual `r_k ≈ 0` of a sample
 /// not marked exact), an active
 /// cone sits at its apex, an inactive one is left, or the Newton steps do
@@ -44,7 +45,7 @@ pub(in crate::optimizer) fn polish(
     out: &Outcome,
 ) -> Option<(Vector4<f64>, Vec<f64>)> {
     let (m, nk, n) = (p.lp_c.len(), p.soc_g.len(), p.epigraph);
-    if out.slack.len() != m + 3 * nk || out.dual.len() != m + 3 * nk {
+    if p.least_norm || out.slack.len() != m + 3 * nk || out.dual.len() != m + 3 * nk {
         return None;
     }
     let block =

@@ -33,13 +33,7 @@ impl Program<'_> {
         if self.cap.is_some() || dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite()) {
             return None;
         }
-        let mut value = 0.0;
-        let mut g = Vector4::zeros();
-        for (r, (row, &mu)) in self.bound_rows.iter().zip(dual).enumerate() {
-            let mu = if r < self.equalities { mu } else { mu.max(0.0) };
-            g += self.bound_coefficients(row) * mu;
-            value -= mu * row.rhs;
-        }
+        let (mut value, mut g) = self.bound_terms(dual);
         let offset = self.bound_rows.len();
         for (i, (a, b)) in red.a.iter().zip(&red.b).enumerate() {
             let w = Vector2::new(dual[offset + 3 * i + 1], dual[offset + 3 * i + 2]);
@@ -70,11 +64,81 @@ impl Program<'_> {
             value += mu * d.kappa_min;
             kappa_slack = (d.kappa_min * g_kappa).min(d.kappa_max * g_kappa);
         }
+        Some(value + self.box_minimum(&g) + kappa_slack)
+    }
+    /// Lower bound on the least-tension stage's optimum `min ‖z‖` (`= ‖v‖`,
+    /// `B` orthonormal) from (possibly inexact) duals of either backend in
+    /// the row layout of [`Program`] with `cap` (no drift bound).
+    ///
+    /// For every feasible `x = [z; t; s]` and `λ ∈ K*`,
+    /// `s ≥ s − λᵀ(h − G x) = −λᵀh + (c + Gᵀλ)ᵀx` (`c = e_s`). The duals are
+    /// first made feasible (`μ` and the cap row's `η` clamped at 0, every
+    /// cone block projected onto its cone); the residual `c + Gᵀλ` is then
+    /// bounded below over a range that holds every optimum: `v = B z` in
+    /// the box, `0 ≤ t_k ≤ cap` and `0 ≤ s = ‖z‖ ≤ max_box ‖v‖`.
+    pub(in crate::optimizer) fn least_norm_lower_bound(&self, dual: &[f64]) -> Option<f64> {
+        let red = self.red;
+        let cap = self.cap?;
+        if self.drift.is_some() || dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite())
+        {
+            return None;
+        }
+        let (mut value, mut g) = self.bound_terms(dual);
+        let offset = self.bound_rows.len();
+        let mut r0 = offset + 3 * red.a.len();
+        let cap_row = r0 + if self.stiffness.is_some() { 3 } else { 0 };
+        let eta = dual[cap_row].max(0.0);
+        let mut t_slack = 0.0;
+        for (i, (a, b)) in red.a.iter().zip(&red.b).enumerate() {
+            // Rows [−t_i; A_i z], h = [0; b_i].
+            let r = offset + 3 * i;
+            let lam = project_soc(&Vector3::from_column_slice(&dual[r..r + 3]));
+            let w = Vector2::new(lam[1], lam[2]);
+            value -= w.dot(b);
+            g += a.transpose() * w;
+            t_slack += ((eta - lam[0]) * cap).min(0.0);
+        }
+        if let Some((gs, e)) = &self.stiffness {
+            let sigma = project_soc(&Vector3::from_column_slice(&dual[r0..r0 + 3]));
+            g += gs.transpose() * sigma;
+            value -= e.dot(&sigma);
+            r0 += 3;
+        }
+        // The cap row `Σ t_i ≤ cap`, then `[s; z] ∈ SOC(5)`: rows
+        // `[−s; −z]`, h = 0.
+        value -= eta * cap;
+        r0 += 1;
+        let nu = project_soc(&SVector::<f64, 5>::from_column_slice(&dual[r0..r0 + 5]));
+        g -= nu.fixed_rows::<4>(1);
+        let s_max = (0..6)
+            .map(|j| red.lower[j].abs().max(red.upper[j].abs()).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let s_slack = ((1.0 - nu[0]) * s_max).min(0.0);
+        Some(value + self.box_minimum(&g) + t_slack + s_slack)
+    }
+
+    /// The bound rows' part of either bound: `−μᵀd` and `Cᵀμ`, with `μ`
+    /// clamped at 0 on inequality rows (free on equality rows).
+    fn bound_terms(&self, dual: &[f64]) -> (f64, Vector4<f64>) {
+        let mut value = 0.0;
+        let mut g = Vector4::zeros();
+        for (r, (row, &mu)) in self.bound_rows.iter().zip(dual).enumerate() {
+            let mu = if r < self.equalities { mu } else { mu.max(0.0) };
+            g += self.bound_coefficients(row) * mu;
+            value -= mu * row.rhs;
+        }
+        (value, g)
+    }
+
+    /// `min zᵀg` over `v = B z` in the box: `Σ_j min(lower_j h_j, upper_j h_j)`,
+    /// `h = B g`.
+    fn box_minimum(&self, g: &Vector4<f64>) -> f64 {
+        let red = self.red;
         let h: Vector6<f64> = red.basis * g;
-        let slack: f64 = (0..6)
+        (0..6)
             .map(|j| (red.lower[j] * h[j]).min(red.upper[j] * h[j]))
-            .sum();
-        Some(value + slack + kappa_slack)
+            .sum()
     }
 }
 

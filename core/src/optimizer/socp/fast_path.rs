@@ -1,7 +1,10 @@
 //! The fast path: the dense interior-point method of `ipm`, specialised
-//! to this program, whose answer is kept only with its certificate.
+//! to this program, for both stages; an answer is kept only with its
+//! certificate.
 
 use std::time::Instant;
+
+use nalgebra::Vector4;
 
 use super::SocpOptions;
 use super::clip::finish;
@@ -19,6 +22,45 @@ pub const IPM_TOLERANCE: f64 = 1e-12;
 /// Newton-step cap of the dense interior-point method (the options' cap if
 /// lower); converged solves take about 10–20.
 pub const IPM_MAX_ITER: u32 = 60;
+
+/// Relative gap to which the least-tension stage's norm is certified on
+/// the fast path. Its optimum is one point at the end of a thin sliver of
+/// Eq. (17) values, where the dual residual stalls near 1e-8 and the bound
+/// over the box loses about that much times the tensions; 1e-6 is a
+/// thousand times inside the least-tension slack ε and keeps the fast path.
+pub const LEAST_NORM_TOLERANCE: f64 = 1e-6;
+
+/// The settings of a dense interior-point run to [`IPM_TOLERANCE`] (or the
+/// options, if tighter).
+fn tight(opts: &SocpOptions) -> ipm::Settings {
+    ipm::Settings {
+        max_iter: opts.max_iter.min(IPM_MAX_ITER),
+        gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
+        gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
+        feas: opts.tol_feas.min(IPM_TOLERANCE),
+    }
+}
+
+/// The least-tension stage (`stage`, a program with its cap) on the dense
+/// interior point: its best `z`, kept only when the certificate of its
+/// duals ([`Program::least_norm_lower_bound`]) puts `‖z‖ = ‖Bz‖` within
+/// [`LEAST_NORM_TOLERANCE`]`·(1 + ‖z‖)` of the least norm; `None` to fall
+/// back.
+pub(in crate::optimizer) fn dense_least_norm(
+    stage: &Program,
+    first: &Vector4<f64>,
+    opts: &SocpOptions,
+) -> Option<Vector4<f64>> {
+    let cone = stage.cone_program()?;
+    let mut solver = ipm::Ipm::new(&cone);
+    solver.warm_start(first);
+    let converged = solver.run(&tight(opts));
+    let out = solver.outcome(converged);
+    let lower = stage.least_norm_lower_bound(&out.dual)?;
+    let norm = out.z.norm();
+    let certified = norm - lower <= LEAST_NORM_TOLERANCE * (1.0 + norm);
+    (certified && norm.is_finite()).then_some(out.z)
+}
 
 /// The fast path: the dense interior-point method, or `None` to fall back.
 pub(in crate::optimizer) fn dense_ipm(
@@ -38,12 +80,7 @@ pub(in crate::optimizer) fn dense_ipm(
             gap_rel: IPM_POLISH_TOLERANCE,
             feas: IPM_POLISH_TOLERANCE,
         },
-        ipm::Settings {
-            max_iter,
-            gap_abs: opts.tol_gap_abs.min(IPM_TOLERANCE),
-            gap_rel: opts.tol_gap_rel.min(IPM_TOLERANCE),
-            feas: opts.tol_feas.min(IPM_TOLERANCE),
-        },
+        tight(opts),
     ];
     let mut solver = ipm::Ipm::new(&cone);
     for settings in &stages {

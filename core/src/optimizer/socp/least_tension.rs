@@ -8,6 +8,7 @@ use nalgebra::Vector4;
 
 use super::SocpOptions;
 use super::clip::clip;
+use super::fast_path::dense_least_norm;
 use super::program::Program;
 use crate::optimizer::{
     LeastTensionSkip, ShapingProblem, Solution, Status, least_tension_aim, least_tension_cap,
@@ -15,13 +16,14 @@ use crate::optimizer::{
 
 /// The least-tension stage: among tensions with Eq. (17) at most
 /// `f*·(1 + ε) + δ` (plus the bounds and the stiffness cone of the first
-/// stage), the one of least `‖v‖ = ‖z‖`, solved by Clarabel as
+/// stage), the one of least `‖v‖ = ‖z‖`: the program
 ///
 /// ```text
 /// min s  s.t.  ‖z‖ ≤ s,  ‖b_i − A_i z‖ ≤ t_i,  Σ t_i ≤ cap,  bounds,  stiffness
 /// ```
 ///
-/// over `[z; t; s]`, with the cap moved inwards by `δ/100`. An answer, after
+/// over `[z; t; s]`, with the cap moved inwards by `δ/100`, on the dense
+/// interior point (its answer certified) or else Clarabel. An answer, after
 /// the round-off clip of the first stage, replaces `first` by the
 /// acceptance rule both solvers share ([`Solution::adopt_least_tension`]),
 /// which checks the bounds, the floor and the cap itself: Clarabel's
@@ -49,9 +51,11 @@ pub(super) fn least_tension(
         cap: Some(least_tension_aim(least_tension_cap(first.objective))),
         ..program.clone()
     };
-    // Clarabel's equilibration can stall this program (a thin sliver of
-    // Eq. 17 values above f*) short of its cap; without it, it converges.
-    let answer = [true, false].into_iter().find_map(|equilibrate| {
+    let z1 = program.red.basis.transpose() * first.v;
+    // The dense interior point first (from the first stage's optimum); Clarabel's equilibration can stall
+    // this program (a thin sliver of Eq. 17 values above f*) short of its
+    // cap, and without it, it converges.
+    let clarabel = [true, false].into_iter().map(|equilibrate| {
         let solver = stage.solve(opts, equilibrate).ok()?;
         let solved = matches!(
             solver.solution.status,
@@ -60,6 +64,9 @@ pub(super) fn least_tension(
         let z = Vector4::from_column_slice(&solver.solution.x[..4]);
         (solved && z.iter().all(|x| x.is_finite())).then_some(z)
     });
+    let answer = std::iter::once_with(|| dense_least_norm(&stage, &z1, opts))
+        .chain(clarabel)
+        .find_map(|z| z);
     match answer {
         Some(z) => {
             first.adopt_least_tension(problem, clip(program.red, &(program.red.basis * z)));

@@ -39,7 +39,9 @@ mod tests;
 
 pub(super) use fallback::clarabel;
 pub(super) use fast_path::dense_ipm;
-pub use fast_path::{IPM_MAX_ITER, IPM_TOLERANCE};
+#[cfg(test)]
+pub(super) use fast_path::dense_least_norm;
+pub use fast_path::{IPM_MAX_ITER, IPM_TOLERANCE, LEAST_NORM_TOLERANCE};
 use least_tension::least_tension;
 pub(super) use program::Program;
 

@@ -76,8 +76,8 @@ fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
 ///
 /// With `cap` (the least-tension stage) the variables are `x = [z; t; κ?; s]`,
 /// the objective is `s`, and two cones follow the rows above: one
-/// NonnegativeCone row `cap − Σ t_i ≥ 0` and `[s; z] ∈ SOC(5)`. Only
-/// Clarabel solves that program, and it has no dual bound.
+/// NonnegativeCone row `cap − Σ t_i ≥ 0` and `[s; z] ∈ SOC(5)`; its dual
+/// bound is [`Program::least_norm_lower_bound`].
 #[derive(Clone)]
 pub(in crate::optimizer) struct Program<'a> {
     pub(in crate::optimizer) red: &'a Reduced,
@@ -155,10 +155,10 @@ impl<'a> Program<'a> {
     }
 
     /// The program in the dense IPM's form, same row layout; `None` with
-    /// equality rows, the least-tension cap or a drift bound, which the
-    /// dense method does not handle.
+    /// equality rows or a drift bound, which the dense method does not
+    /// handle.
     pub(in crate::optimizer) fn cone_program(&self) -> Option<ipm::ConeProgram> {
-        if self.equalities > 0 || self.cap.is_some() || self.drift.is_some() {
+        if self.equalities > 0 || self.drift.is_some() {
             return None;
         }
         let red = self.red;
@@ -170,10 +170,15 @@ impl<'a> Program<'a> {
             soc_g: Vec::with_capacity(k),
             soc_h: Vec::with_capacity(k),
             epigraph: n,
+            least_norm: self.cap.is_some(),
         };
         for row in &self.bound_rows {
             cone.lp_c.push(self.bound_coefficients(row));
             cone.lp_d.push(row.rhs);
+        }
+        if let Some(cap) = self.cap {
+            cone.lp_c.push(Vector4::zeros());
+            cone.lp_d.push(cap);
         }
         for (a, b) in red.a.iter().zip(&red.b) {
             let mut g = Matrix3x4::zeros();
