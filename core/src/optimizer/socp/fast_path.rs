@@ -30,6 +30,12 @@ pub const IPM_MAX_ITER: u32 = 60;
 /// thousand times inside the least-tension slack ε and keeps the fast path.
 pub const LEAST_NORM_TOLERANCE: f64 = 1e-6;
 
+/// Where the least-tension stage's dense run stops (relative gap and
+/// residuals): a thousandth of [`LEAST_NORM_TOLERANCE`], which its
+/// certificate then checks; tighter stops are rarely reached (the dual
+/// residual stalls near 1e-8) and cost the step cap.
+const LEAST_NORM_STOP: f64 = 1e-9;
+
 /// The settings of a dense interior-point run to [`IPM_TOLERANCE`] (or the
 /// options, if tighter).
 fn tight(opts: &SocpOptions) -> ipm::Settings {
@@ -54,7 +60,12 @@ pub(in crate::optimizer) fn dense_least_norm(
     let cone = stage.cone_program()?;
     let mut solver = ipm::Ipm::new(&cone);
     solver.warm_start(first);
-    let converged = solver.run(&tight(opts));
+    let converged = solver.run(&ipm::Settings {
+        max_iter: opts.max_iter.min(IPM_MAX_ITER),
+        gap_abs: LEAST_NORM_STOP,
+        gap_rel: LEAST_NORM_STOP,
+        feas: LEAST_NORM_STOP,
+    });
     let out = solver.outcome(converged);
     let lower = stage.least_norm_lower_bound(&out.dual)?;
     let norm = out.z.norm();
