@@ -213,6 +213,17 @@ fn batches(c: &mut Criterion) {
     g.finish();
 }
 
+/// The nine paper presets one by one, shaped SOCP with the least-tension
+/// stage, without simulation: the solve time of each.
+fn presets(c: &mut Criterion) {
+    for (name, mut req) in musculoplan::scenarios::all() {
+        req.simulate = Some(Simulate::Enabled(false));
+        c.bench_function(&format!("plan/preset/{name}/no-sim"), |b| {
+            b.iter(|| planner::plan(black_box(&req)).expect("plan"))
+        });
+    }
+}
+
 fn encoding(c: &mut Criterion) {
     // What the HTTP handler serialises after planning (axum's `Json`).
     for (name, req) in [
@@ -244,6 +255,7 @@ criterion_group!(
     trackings,
     grids,
     batches,
+    presets,
     encoding
 );
 criterion_main!(planner_benches);
