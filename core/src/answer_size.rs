@@ -29,9 +29,10 @@ pub const CELL_BYTES: u64 = 20;
 /// Bytes per tracking-command instant (its time and six tensions).
 pub const INSTANT_BYTES: u64 = 130;
 
-/// Most bytes a batch's answers may hold together, about: ten plans of the
-/// longest output a plan may have, or 200 of the default 5 s at 1 ms.
-pub const MAX_BATCH_BYTES: u64 = 100_000_000;
+/// Most bytes a batch's answers may hold together, about: 25 plans of the
+/// longest simulation output a plan may have, 18 tracking plans of 60 s at
+/// 1 ms (13.5 MB each), or 500 of the default 5 s at 1 ms.
+pub const MAX_BATCH_BYTES: u64 = 256_000_000;
 
 /// One part of an answer's size, with the request field that scales it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -165,15 +166,16 @@ mod tests {
 
     #[test]
     fn a_batch_of_fine_simulations_is_refused_naming_the_largest() {
-        // Ten 10 s plans at 0.1 ms: 10 × 100,001 samples, just over.
-        let mut reqs = vec![fine(10.0); 9];
+        // 25 plans of 10 s at 0.1 ms, 100,001 samples each, fit; two more
+        // are just over.
+        let mut reqs = vec![fine(10.0); 25];
         assert!(check_batch(&reqs).is_ok());
         reqs.push(fine(5.0));
         reqs.push(fine(10.0));
         let e = check_batch(&reqs).unwrap_err();
         assert_eq!(e.code, ErrorCode::OutOfRange);
         assert_eq!(e.field.as_deref(), Some("requests[0].simulate.dt"));
-        assert!(e.message.contains("about 105 MB"), "{}", e.message);
+        assert!(e.message.contains("about 265 MB"), "{}", e.message);
         // 64 default plans are well within.
         let defaults = vec![PlanRequest::new([0.2, 0.4], [-0.2, 0.2]); 64];
         assert!(check_batch(&defaults).is_ok());
