@@ -284,7 +284,7 @@ pub enum Emptied {
         stiffness_message(field, *stiff, *within, *min_stiffness, *stiffest, Band(lower, upper))
     )]
     Stiffness {
-        /// The field to change: `min_stiffness` or `v_max` ([`Tally`]'s rule).
+        /// The field to change: `min_stiffness` or `v_max` (the tally's rule).
         field: &'static str,
         /// Rest poses that do.
         stiff: usize,

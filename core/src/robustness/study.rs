@@ -25,7 +25,7 @@ pub const MAX_SIMULATED_SECONDS: f64 = 50_000.0;
 
 /// Runs the study `req.robustness` describes (default: 500 plants, 1 mm
 /// attachment error, the request's method and the default ones; what it
-/// reads and refuses: [`scope`](super::scope)). Errors name the request
+/// reads and refuses: [`scope`]). Errors name the request
 /// field.
 pub fn study(req: &PlanRequest) -> Result<RobustnessReport, Error> {
     let default_spec = RobustnessSpec::default();
