@@ -56,8 +56,9 @@ pub struct NelderMeadOptions {
     /// Outer augmented-Lagrangian iterations (default 30).
     pub max_outer_iterations: u32,
     /// Hard cap on evaluations of the augmented Lagrangian, summed over all
-    /// inner solves of both stages (default 40 000; the first stage takes
-    /// 5,000–13,000 on the paper's scenarios).
+    /// inner solves of one stage; each of the two stages has its own
+    /// (default 40 000; the first stage takes 5,000–14,000 on the paper's
+    /// scenarios, the second up to 44,000).
     pub max_evaluations: u32,
     /// Restarts of each inner Nelder–Mead from its best vertex with a fresh
     /// simplex, needed because Eq. (17) is non-smooth where a residual vanishes
@@ -81,8 +82,8 @@ pub struct NelderMeadOptions {
     pub penalty_growth: f64,
     /// Upper limit of ρ (default 1e10).
     pub max_penalty: f64,
-    /// Run the least-tension stage after the first (default `true`), on
-    /// what is left of `max_evaluations`.
+    /// Run the least-tension stage after the first (default `true`), with
+    /// a budget of `max_evaluations` of its own.
     pub least_tension: bool,
 }
 
@@ -223,23 +224,18 @@ pub fn solve_nelder_mead(
     let fit = |x: &Vector4<f64>| red.f(&(x * s)) / f_scale;
     let (u, status, outer) = augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget);
     let first = finish_stage(problem, &red, u, status, outer, budget.used, start)?;
-    Ok(least_tension(
-        problem,
-        &red,
-        opts,
-        first,
-        f_scale,
-        &mut budget,
-        start,
-    ))
+    Ok(least_tension(problem, &red, opts, first, f_scale, start))
 }
 
 /// The least-tension stage of Nelder–Mead: the same augmented Lagrangian
 /// with objective `‖u‖²/‖u₁‖²` (`u₁` the first-stage point, where it starts)
 /// and a fourteenth inequality `(f(Bz) − cap)/f_scale ≤ 0`, `cap =
 /// f*·(1 + ε) + δ` less `δ/100` so the stage ends inside the advertised cap.
-/// It spends what is left of the first stage's budget, so
-/// `max_evaluations` bounds both stages together. A result that repairs
+/// It has a budget of `max_evaluations` of its own: from the first-stage
+/// point the cap row is active at once and the augmented Lagrangian needs
+/// more outer iterations than the first stage (44,000 evaluations on
+/// Table 3 D, which the 26,600 a shared budget leaves there cut short at
+/// ‖v‖ = 232.19 N instead of 226.49 N). A result that repairs
 /// into the box replaces `first` by the acceptance rule both solvers share
 /// ([`Solution::adopt_least_tension`]).
 /// `status` stays the first stage's; `iterations` and `evaluations` add both.
@@ -249,7 +245,6 @@ fn least_tension(
     opts: &NelderMeadOptions,
     mut first: Solution,
     f_scale: f64,
-    budget: &mut Budget,
     start: Instant,
 ) -> Solution {
     let s = red.scale;
@@ -264,18 +259,20 @@ fn least_tension(
         first.least_tension = LeastTensionOutcome::NotNeeded;
         return first;
     }
-    if budget.exhausted() {
-        first.skip_least_tension(if first.status == Status::MaxEvaluations {
-            LeastTensionSkip::FirstStageNotOptimal
-        } else {
-            LeastTensionSkip::SolverFailed
-        });
+    if first.status == Status::MaxEvaluations {
+        // `f*` is not an optimum, so neither is the cap derived from it.
+        first.skip_least_tension(LeastTensionSkip::FirstStageNotOptimal);
         return first;
     }
+    let mut budget = Budget {
+        used: 0,
+        cap: opts.max_evaluations,
+    };
     let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
     let extra = (least_tension_aim(cap), f_scale);
-    let (u, status, outer) = augmented_lagrangian(red, opts, u1, &tension, Some(extra), budget);
-    first.evaluations = budget.used;
+    let (u, status, outer) =
+        augmented_lagrangian(red, opts, u1, &tension, Some(extra), &mut budget);
+    first.evaluations += budget.used;
     first.iterations += outer;
     // A second stage that cannot be repaired into the box leaves the first.
     match finish_stage(problem, red, u, status, outer, 0, start) {

@@ -2,7 +2,7 @@
 //! repair and its refusals.
 
 use super::super::testkit::*;
-use super::super::{max_violation, solve_socp};
+use super::super::{SocpOptions, max_violation, objective, solve_socp};
 use super::repair::repair;
 use super::*;
 use nalgebra::Vector2;
@@ -323,4 +323,34 @@ fn unreachable_stiffness_is_refused() {
         ),
         "{err:?}"
     );
+}
+
+/// The least-tension stage has a budget of its own: on the paper's nine
+/// presets Nelder–Mead's second stage ends within 3e-4 relative of the SOCP
+/// least norm (the SOCP's is certified to 1e-6; Nelder–Mead's worst is
+/// 2.2e-4 on Table 3 A, and on Table 3 D, where it needs 44,000
+/// evaluations, the first stage's leftover budget stopped it at 2.5e-2),
+/// below its first-stage tension and within the cap.
+#[test]
+fn least_tension_reaches_the_socp_least_norm_on_the_presets() {
+    let names = [
+        "fig4", "table3-a", "table3-b", "table3-c", "table3-d", "table3-e", "table3-f", "table3-g",
+        "table3-h",
+    ];
+    for name in names {
+        let p = preset_problem(&crate::scenarios::get(name).expect("a preset"));
+        let nm = solve_nelder_mead(&p, &NelderMeadOptions::default()).unwrap();
+        let socp = solve_socp(&p, &SocpOptions::default()).unwrap();
+        assert_eq!(nm.least_tension, LeastTensionOutcome::Applied, "{name}");
+        let ratio = nm.v.norm() / socp.v.norm() - 1.0;
+        assert!(
+            ratio <= 3e-4,
+            "{name}: ‖v‖ {} vs SOCP {}",
+            nm.v.norm(),
+            socp.v.norm()
+        );
+        assert!(nm.v.norm() < nm.first_stage_v.norm(), "{name}");
+        let cap = least_tension_cap(nm.first_stage_objective);
+        assert!(objective(&p, &nm.v) <= cap, "{name}");
+    }
 }
