@@ -222,7 +222,8 @@ pub fn solve_nelder_mead(
         cap: opts.max_evaluations,
     };
     let fit = |x: &Vector4<f64>| red.f(&(x * s)) / f_scale;
-    let (u, status, outer) = augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget);
+    let (u, status, outer) =
+        augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget, &mut |_| {});
     let first = finish_stage(problem, &red, u, status, outer, budget.used, start)?;
     Ok(least_tension(problem, &red, opts, first, f_scale, start))
 }
@@ -235,9 +236,14 @@ pub fn solve_nelder_mead(
 /// point the cap row is active at once and the augmented Lagrangian needs
 /// more outer iterations than the first stage (44,000 evaluations on
 /// Table 3 D, which the 26,600 a shared budget leaves there cut short at
-/// ‖v‖ = 232.19 N instead of 226.49 N). A result that repairs
-/// into the box replaces `first` by the acceptance rule both solvers share
-/// ([`Solution::adopt_least_tension`]).
+/// ‖v‖ = 232.19 N instead of 226.49 N). The iterate at the end of every
+/// outer iteration is offered to the acceptance rule both solvers share
+/// ([`Solution::adopt_least_tension`], after repair into the box), and the
+/// accepted one of least norm replaces `first`: the cap row is often still
+/// violated when the loop stops (by 2e-4 of `f_scale` on Table 3 A, where
+/// the penalty stalls), so its last iterate, pulled back into the cap, need
+/// not be the smallest tension it passed. The outcome reported is the last
+/// iterate's unless an earlier one was applied.
 /// `status` stays the first stage's; `iterations` and `evaluations` add both.
 fn least_tension(
     problem: &ShapingProblem,
@@ -270,28 +276,62 @@ fn least_tension(
     };
     let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
     let extra = (least_tension_aim(cap), f_scale);
-    let (u, status, outer) =
-        augmented_lagrangian(red, opts, u1, &tension, Some(extra), &mut budget);
+    let mut best: Option<Solution> = None;
+    let mut keep = |x: &Vector4<f64>| {
+        let mut candidate = first.clone();
+        if adopt(problem, red, &mut candidate, *x, start) == LeastTensionOutcome::Applied
+            && best
+                .as_ref()
+                .is_none_or(|b| candidate.v.norm() < b.v.norm())
+        {
+            best = Some(candidate);
+        }
+    };
+    let (u, _, outer) =
+        augmented_lagrangian(red, opts, u1, &tension, Some(extra), &mut budget, &mut keep);
+    adopt(problem, red, &mut first, u, start);
+    if let Some(b) = best
+        && b.v.norm() < first.v.norm()
+    {
+        first = b;
+    }
     first.evaluations += budget.used;
     first.iterations += outer;
-    // A second stage that cannot be repaired into the box leaves the first.
-    match finish_stage(problem, red, u, status, outer, 0, start) {
-        Ok(second) => {
-            if first.adopt_least_tension(problem, second.v) == LeastTensionOutcome::Applied {
-                first.repaired = second.repaired;
-            }
-        }
-        Err(_) => first.skip_least_tension(LeastTensionSkip::Rejected),
-    }
     first.solve_seconds = start.elapsed().as_secs_f64();
     first
+}
+
+/// Repairs a second-stage iterate `u` and offers it to `first` under the
+/// shared acceptance rule ([`Solution::adopt_least_tension`]); an iterate
+/// that cannot be repaired into the box is rejected.
+fn adopt(
+    problem: &ShapingProblem,
+    red: &Reduced,
+    first: &mut Solution,
+    u: Vector4<f64>,
+    start: Instant,
+) -> LeastTensionOutcome {
+    match finish_stage(problem, red, u, first.status, 0, 0, start) {
+        Ok(second) => {
+            let outcome = first.adopt_least_tension(problem, second.v);
+            if outcome == LeastTensionOutcome::Applied {
+                first.repaired = second.repaired;
+            }
+            outcome
+        }
+        Err(_) => {
+            first.skip_least_tension(LeastTensionSkip::Rejected);
+            first.least_tension
+        }
+    }
 }
 
 /// The augmented-Lagrangian loop shared by both stages: minimises
 /// `objective(u)` (already normalised) subject to the rows of
 /// [`constraints`] and, with `extra = Some((cap, f_scale))`, the row
-/// `(f(B u s) − cap)/f_scale ≤ 0`. Returns the final `u`, the status and the
-/// outer iterations.
+/// `(f(B u s) − cap)/f_scale ≤ 0`. `outer_end` sees the iterate after
+/// every outer iteration. Returns the final `u`, the status and the outer
+/// iterations.
 fn augmented_lagrangian(
     red: &Reduced,
     opts: &NelderMeadOptions,
@@ -299,6 +339,7 @@ fn augmented_lagrangian(
     objective: &dyn Fn(&Vector4<f64>) -> f64,
     extra: Option<(f64, f64)>,
     budget: &mut Budget,
+    outer_end: &mut dyn FnMut(&Vector4<f64>),
 ) -> (Vector4<f64>, Status, u32) {
     let s = red.scale;
     let rows = |x: &Vector4<f64>| {
@@ -361,6 +402,7 @@ fn augmented_lagrangian(
         for (l, &g) in lambda.iter_mut().zip(&g) {
             *l = (*l + rho * g).max(0.0);
         }
+        outer_end(&u);
         if budget.exhausted() {
             status = Status::MaxEvaluations;
             break;

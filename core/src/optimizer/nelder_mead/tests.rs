@@ -328,7 +328,7 @@ fn unreachable_stiffness_is_refused() {
 /// The least-tension stage has a budget of its own: on the paper's nine
 /// presets Nelder–Mead's second stage ends within 3e-4 relative of the SOCP
 /// least norm (the SOCP's is certified to 1e-6; Nelder–Mead's worst is
-/// 2.2e-4 on Table 3 A, and on Table 3 D, where it needs 44,000
+/// 1.9e-4 on Table 3 A, and on Table 3 D, where it needs 44,000
 /// evaluations, the first stage's leftover budget stopped it at 2.5e-2),
 /// below its first-stage tension and within the cap.
 #[test]
