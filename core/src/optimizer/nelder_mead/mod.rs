@@ -56,8 +56,9 @@ pub struct NelderMeadOptions {
     /// Outer augmented-Lagrangian iterations (default 30).
     pub max_outer_iterations: u32,
     /// Hard cap on evaluations of the augmented Lagrangian, summed over all
-    /// inner solves of both stages (default 40 000; the first stage takes
-    /// 5,000–13,000 on the paper's scenarios).
+    /// inner solves of one stage; each of the two stages has its own
+    /// (default 40 000; the first stage takes 5,000–14,000 on the paper's
+    /// scenarios, the second up to 44,000).
     pub max_evaluations: u32,
     /// Restarts of each inner Nelder–Mead from its best vertex with a fresh
     /// simplex, needed because Eq. (17) is non-smooth where a residual vanishes
@@ -81,8 +82,8 @@ pub struct NelderMeadOptions {
     pub penalty_growth: f64,
     /// Upper limit of ρ (default 1e10).
     pub max_penalty: f64,
-    /// Run the least-tension stage after the first (default `true`), on
-    /// what is left of `max_evaluations`.
+    /// Run the least-tension stage after the first (default `true`), with
+    /// a budget of `max_evaluations` of its own.
     pub least_tension: bool,
 }
 
@@ -221,27 +222,28 @@ pub fn solve_nelder_mead(
         cap: opts.max_evaluations,
     };
     let fit = |x: &Vector4<f64>| red.f(&(x * s)) / f_scale;
-    let (u, status, outer) = augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget);
+    let (u, status, outer) =
+        augmented_lagrangian(&red, opts, u0, &fit, None, &mut budget, &mut |_| {});
     let first = finish_stage(problem, &red, u, status, outer, budget.used, start)?;
-    Ok(least_tension(
-        problem,
-        &red,
-        opts,
-        first,
-        f_scale,
-        &mut budget,
-        start,
-    ))
+    Ok(least_tension(problem, &red, opts, first, f_scale, start))
 }
 
 /// The least-tension stage of Nelder–Mead: the same augmented Lagrangian
 /// with objective `‖u‖²/‖u₁‖²` (`u₁` the first-stage point, where it starts)
 /// and a fourteenth inequality `(f(Bz) − cap)/f_scale ≤ 0`, `cap =
 /// f*·(1 + ε) + δ` less `δ/100` so the stage ends inside the advertised cap.
-/// It spends what is left of the first stage's budget, so
-/// `max_evaluations` bounds both stages together. A result that repairs
-/// into the box replaces `first` by the acceptance rule both solvers share
-/// ([`Solution::adopt_least_tension`]).
+/// It has a budget of `max_evaluations` of its own: from the first-stage
+/// point the cap row is active at once and the augmented Lagrangian needs
+/// more outer iterations than the first stage (44,000 evaluations on
+/// Table 3 D, which the 26,600 a shared budget leaves there cut short at
+/// ‖v‖ = 232.19 N instead of 226.49 N). The iterate at the end of every
+/// outer iteration is offered to the acceptance rule both solvers share
+/// ([`Solution::adopt_least_tension`], after repair into the box), and the
+/// accepted one of least norm replaces `first`: the cap row is often still
+/// violated when the loop stops (by 2e-4 of `f_scale` on Table 3 A, where
+/// the penalty stalls), so its last iterate, pulled back into the cap, need
+/// not be the smallest tension it passed. The outcome reported is the last
+/// iterate's unless an earlier one was applied.
 /// `status` stays the first stage's; `iterations` and `evaluations` add both.
 fn least_tension(
     problem: &ShapingProblem,
@@ -249,7 +251,6 @@ fn least_tension(
     opts: &NelderMeadOptions,
     mut first: Solution,
     f_scale: f64,
-    budget: &mut Budget,
     start: Instant,
 ) -> Solution {
     let s = red.scale;
@@ -264,37 +265,73 @@ fn least_tension(
         first.least_tension = LeastTensionOutcome::NotNeeded;
         return first;
     }
-    if budget.exhausted() {
-        first.skip_least_tension(if first.status == Status::MaxEvaluations {
-            LeastTensionSkip::FirstStageNotOptimal
-        } else {
-            LeastTensionSkip::SolverFailed
-        });
+    if first.status == Status::MaxEvaluations {
+        // `f*` is not an optimum, so neither is the cap derived from it.
+        first.skip_least_tension(LeastTensionSkip::FirstStageNotOptimal);
         return first;
     }
+    let mut budget = Budget {
+        used: 0,
+        cap: opts.max_evaluations,
+    };
     let tension = |x: &Vector4<f64>| x.norm_squared() / norm1;
     let extra = (least_tension_aim(cap), f_scale);
-    let (u, status, outer) = augmented_lagrangian(red, opts, u1, &tension, Some(extra), budget);
-    first.evaluations = budget.used;
-    first.iterations += outer;
-    // A second stage that cannot be repaired into the box leaves the first.
-    match finish_stage(problem, red, u, status, outer, 0, start) {
-        Ok(second) => {
-            if first.adopt_least_tension(problem, second.v) == LeastTensionOutcome::Applied {
-                first.repaired = second.repaired;
-            }
+    let mut best: Option<Solution> = None;
+    let mut keep = |x: &Vector4<f64>| {
+        let mut candidate = first.clone();
+        if adopt(problem, red, &mut candidate, *x, start) == LeastTensionOutcome::Applied
+            && best
+                .as_ref()
+                .is_none_or(|b| candidate.v.norm() < b.v.norm())
+        {
+            best = Some(candidate);
         }
-        Err(_) => first.skip_least_tension(LeastTensionSkip::Rejected),
+    };
+    let (u, _, outer) =
+        augmented_lagrangian(red, opts, u1, &tension, Some(extra), &mut budget, &mut keep);
+    adopt(problem, red, &mut first, u, start);
+    if let Some(b) = best
+        && b.v.norm() < first.v.norm()
+    {
+        first = b;
     }
+    first.evaluations += budget.used;
+    first.iterations += outer;
     first.solve_seconds = start.elapsed().as_secs_f64();
     first
+}
+
+/// Repairs a second-stage iterate `u` and offers it to `first` under the
+/// shared acceptance rule ([`Solution::adopt_least_tension`]); an iterate
+/// that cannot be repaired into the box is rejected.
+fn adopt(
+    problem: &ShapingProblem,
+    red: &Reduced,
+    first: &mut Solution,
+    u: Vector4<f64>,
+    start: Instant,
+) -> LeastTensionOutcome {
+    match finish_stage(problem, red, u, first.status, 0, 0, start) {
+        Ok(second) => {
+            let outcome = first.adopt_least_tension(problem, second.v);
+            if outcome == LeastTensionOutcome::Applied {
+                first.repaired = second.repaired;
+            }
+            outcome
+        }
+        Err(_) => {
+            first.skip_least_tension(LeastTensionSkip::Rejected);
+            first.least_tension
+        }
+    }
 }
 
 /// The augmented-Lagrangian loop shared by both stages: minimises
 /// `objective(u)` (already normalised) subject to the rows of
 /// [`constraints`] and, with `extra = Some((cap, f_scale))`, the row
-/// `(f(B u s) − cap)/f_scale ≤ 0`. Returns the final `u`, the status and the
-/// outer iterations.
+/// `(f(B u s) − cap)/f_scale ≤ 0`. `outer_end` sees the iterate after
+/// every outer iteration. Returns the final `u`, the status and the outer
+/// iterations.
 fn augmented_lagrangian(
     red: &Reduced,
     opts: &NelderMeadOptions,
@@ -302,6 +339,7 @@ fn augmented_lagrangian(
     objective: &dyn Fn(&Vector4<f64>) -> f64,
     extra: Option<(f64, f64)>,
     budget: &mut Budget,
+    outer_end: &mut dyn FnMut(&Vector4<f64>),
 ) -> (Vector4<f64>, Status, u32) {
     let s = red.scale;
     let rows = |x: &Vector4<f64>| {
@@ -364,6 +402,7 @@ fn augmented_lagrangian(
         for (l, &g) in lambda.iter_mut().zip(&g) {
             *l = (*l + rho * g).max(0.0);
         }
+        outer_end(&u);
         if budget.exhausted() {
             status = Status::MaxEvaluations;
             break;
