@@ -92,14 +92,14 @@ struct Run {
 }
 
 impl Run {
-    /// Changes the live status and journals the result.
+    /// Changes the live status and journals the result, under the status
+    /// lock: whoever sees the change and then flushes the journal finds it.
     fn set(&self, f: impl FnOnce(&mut CalibrationRunStatus)) -> CalibrationRunStatus {
-        let s = self.shared.update(|s| {
+        self.shared.update(|s| {
             f(s);
+            self.journal.update(&*s);
             s.clone()
-        });
-        self.journal.update(&s);
-        s
+        })
     }
 }
 

@@ -235,9 +235,9 @@ impl Hub {
                 s.state = ExecutionState::Aborted;
                 s.reason = Some("rig disconnected before the start".into());
                 s.ended = Some(unix_now());
+                self.journal().update(&*s);
                 s.clone()
             });
-            self.journal().update(&s);
             unbusy();
             return Ok(s);
         }

@@ -185,6 +185,9 @@ impl SessionCore {
             i.busy = false;
             i.execution = None;
         }
+        // The end is queued to the journal under the status lock: whoever
+        // sees the terminal state and then flushes the journal finds the
+        // abort event and the final row in it.
         let status = run.shared.update(|s| {
             s.state = state;
             s.reason = reason.clone();
@@ -193,18 +196,18 @@ impl SessionCore {
             s.hold = run.profile.hold();
             s.release = run.profile.release();
             s.timing = run.sends.summary(run.skipped);
+            if state == ExecutionState::Aborted {
+                journal.event(
+                    run.id,
+                    unix_now(),
+                    "abort",
+                    reason.clone().unwrap_or_default(),
+                    by,
+                );
+            }
+            journal.update(&*s);
             s.clone()
         });
-        if state == ExecutionState::Aborted {
-            journal.event(
-                run.id,
-                unix_now(),
-                "abort",
-                reason.clone().unwrap_or_default(),
-                by,
-            );
-        }
-        journal.update(&status);
         tracing::info!(rig = %self.rig, id = run.id, state = state.as_str(), ?reason, frames = status.frames_sent, "execution ended");
         Some(Self::notice(run.id, state, reason))
     }
@@ -220,13 +223,12 @@ impl SessionCore {
                     } else {
                         "rig busy"
                     };
-                    let s = shared.update(|s| {
+                    shared.update(|s| {
                         s.state = ExecutionState::Aborted;
                         s.reason = Some(reason.into());
                         s.ended = Some(unix_now());
-                        s.clone()
+                        self.hub.journal().update(&*s);
                     });
-                    self.hub.journal().update(&s);
                     if self.current.is_none() {
                         let mut i = lock(&self.info);
                         i.busy = false;
@@ -234,11 +236,10 @@ impl SessionCore {
                     }
                     return Replies::default();
                 }
-                let s = shared.update(|s| {
+                shared.update(|s| {
                     s.state = ExecutionState::Running;
-                    s.clone()
+                    self.hub.journal().update(&*s);
                 });
-                self.hub.journal().update(&s);
                 self.current = Some(Running {
                     shared,
                     id,
