@@ -13,17 +13,17 @@
 
 use musculoplan_api::{Method, PlanRequest};
 
-use crate::cost::instants;
+use crate::cost::{cells, instants};
 use crate::error::{Error, ErrorCode, Num};
 use crate::planner::simulation_options;
-use crate::potential::MAX_GRID_CELLS;
 use crate::simulation::{MAX_SAMPLES, output_samples};
 
 /// Bytes of compact JSON per simulation sample (time, joint angles and
 /// speeds, end point: 90 bytes measured on Fig. 4), rounded up.
 pub const SAMPLE_BYTES: u64 = 100;
 
-/// Bytes per potential-grid cell (one number or `null`: 16 measured).
+/// Bytes per potential-grid cell (one number or `null`: 16 measured); a
+/// grid counts at most its limit of cells.
 pub const CELL_BYTES: u64 = 20;
 
 /// Bytes per tracking-command instant (its time and six tensions).
@@ -58,10 +58,9 @@ pub fn parts(req: &PlanRequest) -> Vec<Part> {
         });
     }
     if let Some(g) = &req.potential {
-        let cells = u64::from(g.resolution[0]).saturating_mul(u64::from(g.resolution[1]));
         parts.push(Part {
             field: "potential.resolution",
-            bytes: cells.min(MAX_GRID_CELLS as u64) * CELL_BYTES,
+            bytes: cells(g) * CELL_BYTES,
         });
     }
     if req.method == Method::Tracking {

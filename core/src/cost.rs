@@ -25,7 +25,7 @@
 //! refused by that limit's own, more specific error.
 
 use musculoplan_api::calibration::{CalibrateRequest, ExperimentRequest};
-use musculoplan_api::{IntegratorKind, Method, PlanRequest, Simulate};
+use musculoplan_api::{GridSpec, IntegratorKind, Method, PlanRequest, Simulate};
 
 use crate::calibration::{MAX_CANDIDATES, MAX_COUNT, MAX_MEASUREMENTS, experiment, fit};
 use crate::error::{Error, ErrorCode};
@@ -238,6 +238,12 @@ pub(crate) fn instants(req: &PlanRequest) -> u64 {
     intervals(arrival, dt) + 1
 }
 
+/// Cells of a potential grid, clamped to [`MAX_GRID_CELLS`].
+pub(crate) fn cells(g: &GridSpec) -> u64 {
+    let cells = u64::from(g.resolution[0]).saturating_mul(u64::from(g.resolution[1]));
+    cells.min(MAX_GRID_CELLS as u64)
+}
+
 /// The cost of one simulation of `req`'s input, charged to
 /// `simulate.duration` (None without a simulation).
 fn simulation_cost(req: &PlanRequest) -> Option<u64> {
@@ -270,11 +276,7 @@ fn planning(req: &PlanRequest) -> Cost {
         cost.add("command_dt", instants(req) * INSTANT_UNITS);
     }
     if let Some(g) = &req.potential {
-        let cells = u64::from(g.resolution[0]).saturating_mul(u64::from(g.resolution[1]));
-        cost.add(
-            "potential.resolution",
-            cells.min(MAX_GRID_CELLS as u64) * CELL_UNITS,
-        );
+        cost.add("potential.resolution", cells(g) * CELL_UNITS);
     }
     cost
 }
