@@ -352,14 +352,15 @@ fn random_requests_get_the_least_tension_of_an_independent_solve() {
     assert!(skipped.values().sum::<usize>() == 0, "{skipped:?}");
 }
 
-/// The least-tension stage on the dense interior point against Clarabel on
-/// the same program (the cross-check of the fast path): over seeded random
-/// requests it certifies nearly always, and its norm is Clarabel's to
+/// The least-tension stage's fast backends (the active-set method and the
+/// dense interior point) against Clarabel on the same program (the
+/// cross-check of the fast path): over seeded random requests each
+/// certifies nearly always, and its norm is Clarabel's to
 /// [`LEAST_NORM_TOLERANCE`] (and never below Clarabel's certified bound).
 #[test]
-fn dense_least_tension_agrees_with_clarabel() {
+fn fast_least_tension_backends_agree_with_clarabel() {
     let mut rng = Rng::new(29);
-    let (mut compared, mut dense) = (0, 0);
+    let (mut compared, mut dense, mut active) = (0, 0, 0);
     let first_only = SocpOptions {
         least_tension: false,
         ..SocpOptions::default()
@@ -382,31 +383,81 @@ fn dense_least_tension_agrees_with_clarabel() {
             continue;
         }
         compared += 1;
-        let z1 = red.basis.transpose() * first.v;
-        let Some(z) = socp::dense_least_norm(&stage, &z1, &SocpOptions::default()) else {
-            continue;
-        };
-        dense += 1;
         let reference = nalgebra::Vector4::from_column_slice(&solver.solution.x[..4]).norm();
         let bound = stage.least_norm_lower_bound(&solver.solution.z).unwrap();
         let tol = LEAST_NORM_TOLERANCE * (1.0 + reference);
-        assert!(
-            (z.norm() - reference).abs() <= tol,
-            "case {k}: {} vs {reference}",
-            z.norm()
-        );
-        assert!(
-            z.norm() >= bound - tol,
-            "case {k}: {} under {bound}",
-            z.norm()
-        );
-        let v = red.basis * z;
-        assert!(
-            objective(&p, &v) <= least_tension_cap(first.objective) + 1e-9,
-            "case {k}"
-        );
+        let z1 = red.basis.transpose() * first.v;
+        let answers = [
+            (
+                "dense",
+                socp::dense_least_norm(&stage, &z1, &SocpOptions::default()),
+            ),
+            ("active set", socp::active_set_least_norm(&stage, &z1)),
+        ];
+        for (backend, z) in answers {
+            let Some(z) = z else { continue };
+            match backend {
+                "dense" => dense += 1,
+                _ => active += 1,
+            }
+            assert!(
+                (z.norm() - reference).abs() <= tol,
+                "case {k}, {backend}: {} vs {reference}",
+                z.norm()
+            );
+            assert!(
+                z.norm() >= bound - tol,
+                "case {k}, {backend}: {} under {bound}",
+                z.norm()
+            );
+            let v = red.basis * z;
+            assert!(
+                objective(&p, &v) <= least_tension_cap(first.objective) + 1e-9,
+                "case {k}, {backend}"
+            );
+            assert!(max_violation(&p, &v) <= 1e-6, "case {k}, {backend}");
+            if let Some(st) = &p.stiffness {
+                assert!(
+                    lambda(&p, &v) >= st.min_eigenvalue - 1e-9,
+                    "case {k}, {backend}"
+                );
+            }
+        }
     }
-    println!("{dense} of {compared} on the dense interior point");
+    println!("of {compared}: {dense} on the dense interior point, {active} by the active set");
     assert!(compared >= 200, "{compared}");
     assert!(dense * 100 >= compared * 95, "{dense} of {compared}");
+    // The active set leaves to the interior point mainly the stages whose
+    // answer lies on the stiffness floor as well as on the cap (169 of 235).
+    assert!(active * 3 >= compared * 2, "{active} of {compared}");
+}
+
+/// The presets' least-tension stages on the active set, the fast path's
+/// first try: it answers Fig. 4 (the benchmark) and all but one of Table 3
+/// (table3-c meets a kink whose face is a single point over the cap, and
+/// goes to the interior point), each with the dense interior point's norm.
+#[test]
+fn the_active_set_answers_the_presets() {
+    let mut unanswered = vec![];
+    for (name, req) in crate::scenarios::all() {
+        let p = preset_problem(&req);
+        let first = solve_socp(&p, &testkit::first_stage_socp()).unwrap();
+        let red = reduce(&p).unwrap();
+        let mut stage = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
+        stage.cap = Some(least_tension_aim(least_tension_cap(first.objective)));
+        let z1 = red.basis.transpose() * first.v;
+        let Some(active) = socp::active_set_least_norm(&stage, &z1) else {
+            unanswered.push(name);
+            continue;
+        };
+        let dense = socp::dense_least_norm(&stage, &z1, &SocpOptions::default()).unwrap();
+        let tol = LEAST_NORM_TOLERANCE * (1.0 + dense.norm());
+        assert!(
+            (active.norm() - dense.norm()).abs() <= tol,
+            "{name}: {} vs {}",
+            active.norm(),
+            dense.norm()
+        );
+    }
+    assert_eq!(unanswered, ["table3-c"]);
 }

@@ -138,7 +138,8 @@ pub struct Solution {
     /// Which solver produced the first-stage answer: [`Backend::DenseIpm`]
     /// (the SOCP's specialised interior-point fast path), [`Backend::Clarabel`]
     /// (the SOCP's general fallback) or [`Backend::NelderMead`]. The SOCP's
-    /// least-tension stage always runs on Clarabel.
+    /// least-tension stage has its own order: the active set, the dense
+    /// interior point, then Clarabel.
     pub backend: Backend,
     /// Wall-clock time of the solve, both stages (s).
     pub solve_seconds: f64,

@@ -7,6 +7,7 @@ use clarabel::solver::SolverStatus;
 use nalgebra::Vector4;
 
 use super::SocpOptions;
+use super::active_set::active_set_least_norm;
 use super::clip::clip;
 use super::fast_path::dense_least_norm;
 use super::program::Program;
@@ -22,8 +23,9 @@ use crate::optimizer::{
 /// min s  s.t.  ‖z‖ ≤ s,  ‖b_i − A_i z‖ ≤ t_i,  Σ t_i ≤ cap,  bounds,  stiffness
 /// ```
 ///
-/// over `[z; t; s]`, with the cap moved inwards by `δ/100`, on the dense
-/// interior point (its answer certified) or else Clarabel. An answer, after
+/// over `[z; t; s]`, with the cap moved inwards by `δ/100`: by the active
+/// set from the first stage's answer, else the dense interior point, each
+/// answer certified, else Clarabel. An answer, after
 /// the round-off clip of the first stage, replaces `first` by the
 /// acceptance rule both solvers share ([`Solution::adopt_least_tension`]),
 /// which checks the bounds, the floor and the cap itself: Clarabel's
@@ -52,7 +54,7 @@ pub(super) fn least_tension(
         ..program.clone()
     };
     let z1 = program.red.basis.transpose() * first.v;
-    // The dense interior point first (from the first stage's optimum); Clarabel's equilibration can stall
+    // The fast path first (from the first stage's optimum); Clarabel's equilibration can stall
     // this program (a thin sliver of Eq. 17 values above f*) short of its
     // cap, and without it, it converges.
     let clarabel = [true, false].into_iter().map(|equilibrate| {
@@ -64,7 +66,8 @@ pub(super) fn least_tension(
         let z = Vector4::from_column_slice(&solver.solution.x[..4]);
         (solved && z.iter().all(|x| x.is_finite())).then_some(z)
     });
-    let answer = std::iter::once_with(|| dense_least_norm(&stage, &z1, opts))
+    let answer = std::iter::once_with(|| active_set_least_norm(&stage, &z1))
+        .chain(std::iter::once_with(|| dense_least_norm(&stage, &z1, opts)))
         .chain(clarabel)
         .find_map(|z| z);
     match answer {

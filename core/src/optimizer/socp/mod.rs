@@ -23,10 +23,12 @@
 //! `fallback` Clarabel, `clip` turns either backend's `z` into the
 //! [`Solution`] (round-off clipped into the box), `dual_bound` certifies
 //! the gap, `infeasibility` names the constraint that made a program
-//! infeasible and `least_tension` is the second stage.
+//! infeasible, `least_tension` is the second stage and `active_set` its
+//! first try, a primal active-set method from the first stage's answer.
 
 use std::time::Instant;
 
+mod active_set;
 mod clip;
 mod dual_bound;
 mod fallback;
@@ -37,6 +39,8 @@ mod program;
 #[cfg(test)]
 mod tests;
 
+#[cfg(test)]
+pub(super) use active_set::active_set_least_norm;
 pub(super) use fallback::clarabel;
 pub(super) use fast_path::dense_ipm;
 #[cfg(test)]
