@@ -428,7 +428,7 @@ fn fast_least_tension_backends_agree_with_clarabel() {
     assert!(compared >= 200, "{compared}");
     assert!(dense * 100 >= compared * 95, "{dense} of {compared}");
     // The active set leaves to the interior point mainly the stages whose
-    // answer lies on the stiffness floor as well as on the cap (169 of 235).
+    // answer lies on the stiffness floor as well as on the cap (175 of 235).
     assert!(active * 3 >= compared * 2, "{active} of {compared}");
 }
 

@@ -48,9 +48,20 @@ pub(super) struct Stage<'p, 'a> {
     /// there and records the sample in `met`, for the working set.
     pub(super) kink_floor: f64,
     pub(super) met: Cell<Option<usize>>,
+    /// Newton steps left to the whole method (each costs `O(n)`), so that
+    /// a stage it cannot answer costs a bounded detour before the interior
+    /// point.
+    pub(super) budget: Cell<u32>,
 }
 
 impl Stage<'_, '_> {
+    /// Takes one Newton step from the budget; `None` once it is spent.
+    pub(super) fn spend(&self) -> Option<()> {
+        let left = self.budget.get().checked_sub(1)?;
+        self.budget.set(left);
+        Some(())
+    }
+
     /// `c(z)` of a nonlinear member, kinks and all: `F(z) − a` for the cap,
     /// `k_min − λ_min(H(z))` for the floor.
     pub(super) fn violation(&self, member: Member, z: &Vector4<f64>) -> f64 {

@@ -140,6 +140,7 @@ impl Stage<'_, '_> {
         let (mut m, mut r1, mut r2, mut l) = merit(&y, &p)?;
         let mut converged = false;
         for _ in 0..MAX_NEWTON {
+            self.spend()?;
             if m <= NEWTON_STOP {
                 converged = true;
                 break;
@@ -222,6 +223,7 @@ impl Stage<'_, '_> {
                 |y: &Vector4<f64>| self.program.red.f(&at(y)) + 0.5 * w * y.norm_squared();
             let mut previous = f64::INFINITY;
             for _ in 0..MAX_NEWTON {
+                self.spend()?;
                 let Local {
                     value,
                     gradient: g,

@@ -41,6 +41,11 @@ use super::program::Program;
 use constraints::Stage;
 use face::Face;
 
+/// Newton steps the whole method may take (face solves and their inner
+/// minimisations): Fig. 4 takes 20 and the other presets 1–42; seeded
+/// random stages a median of 24, nine in ten at most 67.
+const NEWTON_BUDGET: u32 = 200;
+
 /// Working-set changes after which the method gives up (each is one face
 /// solve; the presets need two or three).
 const MAX_FACES: usize = 24;
@@ -109,6 +114,7 @@ pub(in crate::optimizer) fn active_set_least_norm(
         cap,
         kink_floor: KINK_RESIDUAL * red.b.iter().map(|b| b.norm()).fold(1.0, f64::max),
         met: std::cell::Cell::new(None),
+        budget: std::cell::Cell::new(NEWTON_BUDGET),
     };
     // The working set at `z1`: its active bound rows and matched samples,
     // the cap (the answer lies on it unless its multiplier says otherwise)
