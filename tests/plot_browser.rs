@@ -533,11 +533,13 @@ async fn the_arm_editor_sends_draws_checks_and_links_the_edited_arm() {
             }
         }
     }
-    assert_ne!(
-        shown(&browser, "shaped-tension-0").await,
-        default_plan["tension"][0].as_f64().unwrap(),
-        "the edit changes the plan"
-    );
+    // Some muscle's tension moves (several sit on a bound in both plans).
+    let mut moved = false;
+    for j in 0..6 {
+        let id = format!("shaped-tension-{j}");
+        moved |= shown(&browser, &id).await != default_plan["tension"][j].as_f64().unwrap();
+    }
+    assert!(moved, "the edit changes the plan");
 
     // A robustness study of 20 plants: sent with the arm, the API's numbers.
     browser.type_into("study-samples", "20").await;
