@@ -1,6 +1,8 @@
 //! Tests of the drift bound (`super::drift`) in both solvers, on synthetic
 //! problems whose bound is active at the optimum.
 
+use std::time::Instant;
+
 use nalgebra::{Vector4, Vector6};
 
 use super::testkit::*;
@@ -54,6 +56,21 @@ fn active_drift_problem(
     Some((p, free, points))
 }
 
+/// The first `count` problems [`active_drift_problem`] finds from `seed`
+/// (in at most 400 attempts), each with its attempt's number from 1.
+fn active_drift_problems(
+    seed: u64,
+    count: usize,
+) -> Vec<(usize, ShapingProblem, Solution, Vec<Vector6<f64>>)> {
+    let mut rng = Rng::new(seed);
+    let found: Vec<_> = (0..400)
+        .filter_map(|k| active_drift_problem(&mut rng, k).map(|(p, f, v)| (k + 1, p, f, v)))
+        .take(count)
+        .collect();
+    assert_eq!(found.len(), count, "active drift problems from seed {seed}");
+    found
+}
+
 /// No point that keeps the box, the floor and the drift bound, among the
 /// samples (stiff enough by construction) and
 /// on the segments from `sol` towards them (feasible by convexity), beats
@@ -83,16 +100,7 @@ fn never_beaten(p: &ShapingProblem, sol: &Solution, points: &[Vector6<f64>]) -> 
 
 #[test]
 fn both_solvers_keep_the_bound_and_the_socp_is_certified() {
-    let mut rng = Rng::new(2024);
-    let (mut cases, mut k) = (0, 0);
-    while cases < 12 {
-        assert!(k < 200, "only {cases} active drift problems in {k}");
-        let Some((p, free, points)) = active_drift_problem(&mut rng, k) else {
-            k += 1;
-            continue;
-        };
-        k += 1;
-        cases += 1;
+    for (k, p, free, points) in active_drift_problems(2024, 12) {
         let c = p.drift.unwrap().max_ratio;
         let socp = solve_socp(&p, &first_stage_socp()).unwrap();
         assert!(
@@ -153,7 +161,7 @@ fn an_inactive_bound_changes_nothing() {
         max_ratio: 10.0 * certified_ratio(&hessians, &gains, &free.v),
     });
     let bound = solve_socp(&p, &first_stage_socp()).unwrap();
-    assert_eq!(bound.backend, Backend::Clarabel);
+    assert_eq!(bound.backend, Backend::DenseIpm);
     assert!((bound.objective - free.objective).abs() <= 1e-7 * (1.0 + free.objective));
     assert_eq!(bound.drift_excess, 0.0);
 }
@@ -307,4 +315,127 @@ fn the_reduced_excess_is_convex_and_its_gradient_matches_finite_differences() {
             assert_eq!(d.excess(&z) <= 0.0, ratio <= bound.max_ratio);
         }
     }
+}
+
+/// The dense interior point against Clarabel on the same drift-bounded
+/// program: over seeded problems whose bound is active, the fast path
+/// certifies every one, its Eq. (17) optimum is Clarabel's to 1e-8
+/// relative (and neither solver beats the other's certified bound), and
+/// its tension keeps the bound.
+#[test]
+fn the_dense_ipm_agrees_with_clarabel_under_a_drift_bound() {
+    let opts = first_stage_socp();
+    let mut steps = Vec::new();
+    for (k, p, _, _) in active_drift_problems(2026, 24) {
+        let red = reduce(&p).unwrap();
+        let program = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
+        let fast = socp::dense_ipm(&p, &program, &opts, Instant::now())
+            .unwrap_or_else(|| panic!("case {k}: the fast path declined"));
+        let slow = socp::clarabel(&p, &program, &opts, Instant::now()).unwrap();
+        assert_eq!(
+            (fast.backend, slow.backend),
+            (Backend::DenseIpm, Backend::Clarabel)
+        );
+        let scale = slow.objective.abs().max(1.0);
+        let rel = (fast.objective - slow.objective).abs() / scale;
+        assert!(
+            rel <= 1e-8,
+            "case {k}: {} vs {}",
+            fast.objective,
+            slow.objective
+        );
+        let (gf, gs) = (fast.gap.unwrap(), slow.gap.unwrap());
+        assert!(gf <= opts.tol_gap_abs + opts.tol_gap_rel * fast.objective);
+        assert!(
+            fast.objective >= slow.objective - gs - 1e-10 * scale,
+            "case {k}"
+        );
+        assert!(
+            slow.objective >= fast.objective - gf - 1e-10 * scale,
+            "case {k}"
+        );
+        let c = p.drift.unwrap().max_ratio;
+        assert!(
+            fast.drift_excess <= 1e-9 * c,
+            "case {k}: {}",
+            fast.drift_excess
+        );
+        assert_eq!(fast.max_violation, 0.0);
+        // The public entry point takes the fast path and returns it.
+        let public = solve_socp(&p, &opts).unwrap();
+        assert_eq!((public.backend, public.v), (fast.backend, fast.v));
+        steps.push(fast.iterations);
+    }
+    eprintln!("dense IPM Newton steps under a drift bound: {steps:?}");
+}
+
+/// The least-tension stage of drift-bounded programs on the dense interior
+/// point against Clarabel on the same program (cap, SOC(5) and the drift
+/// cones): it certifies, its norm is Clarabel's to
+/// [`LEAST_NORM_TOLERANCE`], never below Clarabel's certified bound, and
+/// its tension keeps the cap and the bound.
+#[test]
+fn the_dense_least_tension_stage_agrees_with_clarabel_under_a_drift_bound() {
+    let opts = SocpOptions::default();
+    let mut compared = 0;
+    for (k, p, _, _) in active_drift_problems(2027, 20) {
+        let first = solve_socp(&p, &first_stage_socp()).unwrap();
+        let red = reduce(&p).unwrap();
+        let program = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
+        let mut stage = program.clone();
+        stage.cap = Some(least_tension_aim(least_tension_cap(first.objective)));
+        let solver = stage.solve(&opts, false).unwrap();
+        if solver.solution.status != clarabel::solver::SolverStatus::Solved {
+            continue;
+        }
+        compared += 1;
+        let z1 = red.basis.transpose() * first.v;
+        let z = socp::dense_least_norm(&stage, &z1, &opts)
+            .unwrap_or_else(|| panic!("case {k}: the dense stage was not certified"));
+        let (norm, reference) = (
+            z.norm(),
+            Vector4::from_column_slice(&solver.solution.x[..4]).norm(),
+        );
+        let bound = stage.least_norm_lower_bound(&solver.solution.z).unwrap();
+        let tol = LEAST_NORM_TOLERANCE * (1.0 + reference);
+        assert!(
+            (norm - reference).abs() <= tol && norm >= bound - tol,
+            "case {k}: ‖z‖ = {norm}, Clarabel's {reference}, its bound {bound}"
+        );
+        let v = red.basis * z;
+        assert!(objective(&p, &v) <= least_tension_cap(first.objective) + 1e-9);
+        let d = p.drift.unwrap();
+        let hessians = &p.stiffness.as_ref().unwrap().hessians;
+        let ratio = certified_ratio(hessians, &d.gains, &v);
+        assert!(ratio <= d.max_ratio * (1.0 + 1e-9), "case {k}: {ratio}");
+    }
+    assert!(compared >= 15, "{compared} of 20 solved by Clarabel");
+}
+
+/// Every preset, drift-bounded as the planner's benchmark asks (1.2 times
+/// the conventional tension's certified drift), is planned on the dense
+/// interior point, and its least-tension stage applies or is not needed.
+#[test]
+fn drift_bounded_presets_take_the_fast_path() {
+    use musculoplan_api::{SensitivityBound, Simulate};
+    let mut planned = 0;
+    for (name, mut req) in crate::scenarios::all() {
+        req.simulate = Some(Simulate::Enabled(false));
+        req.max_sensitivity = Some(SensitivityBound::Relative(1.2));
+        let Ok(plan) = crate::planner::plan(&req) else {
+            continue;
+        };
+        planned += 1;
+        let report = &plan.optimizer;
+        assert_eq!(report.backend, Some(Backend::DenseIpm), "{name}");
+        assert!(
+            matches!(
+                report.least_tension,
+                Some(LeastTension::Applied | LeastTension::NotNeeded)
+            ),
+            "{name}: {:?}",
+            report.least_tension
+        );
+    }
+    assert!(planned >= 5, "{planned}");
 }

@@ -146,7 +146,7 @@ fn dense_ipm_satisfies_the_kkt_conditions() {
     for (k, p) in families().iter().enumerate() {
         let red = reduce(p).unwrap();
         let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
-        let cone = program.cone_program().unwrap();
+        let cone = program.cone_program::<4>().unwrap();
         let mut solver = Ipm::new(&cone);
         let settings = Settings {
             max_iter: IPM_MAX_ITER,
@@ -249,7 +249,7 @@ fn declined_cases_keep_clarabels_answer() {
     p.upper[2] = vf[2];
     let red = reduce(&p).unwrap();
     let program = Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
-    assert!(program.cone_program().is_none());
+    assert!(program.cone_program::<4>().is_none());
     assert!(dense_ipm(&p, &program, &opts, Instant::now()).is_none());
     let sol = solve_socp(&p, &opts).unwrap();
     let reference = clarabel(&p, &program, &opts, Instant::now()).unwrap();

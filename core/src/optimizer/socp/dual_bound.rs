@@ -3,7 +3,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3, Vector4, Vector6};
 
-use super::program::Program;
+use super::program::{DRIFT_ROWS, Program};
 
 impl Program<'_> {
     /// Lower bound on the optimum from (possibly inexact) dual variables of
@@ -52,41 +52,58 @@ impl Program<'_> {
             value -= e.dot(&sigma);
             r0 += 3;
         }
-        let mut kappa_slack = 0.0;
-        if let Some(d) = &self.drift {
-            let sigma_k = project_soc(&Vector3::from_column_slice(&dual[r0..r0 + 3]));
-            let sigma_d = project_soc(&SVector::<f64, 7>::from_column_slice(
-                &dual[r0 + 3..r0 + 10],
-            ));
-            let mu = dual[r0 + 10].max(0.0);
-            g += d.k_z.transpose() * sigma_k + d.d_z.transpose() * sigma_d;
-            let g_kappa = 2.0 * sigma_k[0] - d.ratio * sigma_d[0] - mu;
-            value += mu * d.kappa_min;
-            kappa_slack = (d.kappa_min * g_kappa).min(d.kappa_max * g_kappa);
-        }
+        let (_, kappa_slack) = self.drift_terms(dual, r0, &mut value, &mut g);
         Some(value + self.box_minimum(&g) + kappa_slack)
+    }
+
+    /// The drift bound's part of either bound, from its rows at `r0`
+    /// (SOC(3), SOC(7), then `κ ≥ k_min`): adds `−λᵀh` to `value` and the
+    /// `z` part of `Gᵀλ` to `g`, and returns the row after them and the
+    /// least of `κ g_κ` over `k_min ≤ κ ≤ κ_max` (every feasible `z` has a
+    /// feasible `κ` there); `(r0, 0)` without a drift bound.
+    fn drift_terms(
+        &self,
+        dual: &[f64],
+        r0: usize,
+        value: &mut f64,
+        g: &mut Vector4<f64>,
+    ) -> (usize, f64) {
+        let Some(d) = &self.drift else {
+            return (r0, 0.0);
+        };
+        let sigma_k = project_soc(&Vector3::from_column_slice(&dual[r0..r0 + 3]));
+        let sigma_d = project_soc(&SVector::<f64, 7>::from_column_slice(
+            &dual[r0 + 3..r0 + 10],
+        ));
+        let mu = dual[r0 + 10].max(0.0);
+        *g += d.k_z.transpose() * sigma_k + d.d_z.transpose() * sigma_d;
+        let g_kappa = 2.0 * sigma_k[0] - d.ratio * sigma_d[0] - mu;
+        *value += mu * d.kappa_min;
+        let slack = (d.kappa_min * g_kappa).min(d.kappa_max * g_kappa);
+        (r0 + DRIFT_ROWS, slack)
     }
     /// Lower bound on the least-tension stage's optimum `min ‖z‖` (`= ‖v‖`,
     /// `B` orthonormal) from (possibly inexact) duals of either backend in
-    /// the row layout of [`Program`] with `cap` (no drift bound).
+    /// the row layout of [`Program`] with `cap`.
     ///
     /// For every feasible `x = [z; t; s]` and `λ ∈ K*`,
     /// `s ≥ s − λᵀ(h − G x) = −λᵀh + (c + Gᵀλ)ᵀx` (`c = e_s`). The duals are
     /// first made feasible (`μ` and the cap row's `η` clamped at 0, every
     /// cone block projected onto its cone); the residual `c + Gᵀλ` is then
     /// bounded below over a range that holds every optimum: `v = B z` in
-    /// the box, `0 ≤ t_k ≤ cap` and `0 ≤ s = ‖z‖ ≤ max_box ‖v‖`.
+    /// the box, `0 ≤ t_k ≤ cap`, `0 ≤ s = ‖z‖ ≤ max_box ‖v‖` and, with a
+    /// drift bound, `k_min ≤ κ ≤ κ_max` (as in [`Program::dual_lower_bound`]).
     pub(in crate::optimizer) fn least_norm_lower_bound(&self, dual: &[f64]) -> Option<f64> {
         let red = self.red;
         let cap = self.cap?;
-        if self.drift.is_some() || dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite())
-        {
+        if dual.len() != self.rows() || !dual.iter().all(|x| x.is_finite()) {
             return None;
         }
         let (mut value, mut g) = self.bound_terms(dual);
         let offset = self.bound_rows.len();
         let mut r0 = offset + 3 * red.a.len();
-        let cap_row = r0 + if self.stiffness.is_some() { 3 } else { 0 };
+        let drift_rows = if self.drift.is_some() { DRIFT_ROWS } else { 0 };
+        let cap_row = r0 + if self.stiffness.is_some() { 3 } else { 0 } + drift_rows;
         let eta = dual[cap_row].max(0.0);
         let mut t_slack = 0.0;
         for (i, (a, b)) in red.a.iter().zip(&red.b).enumerate() {
@@ -104,10 +121,11 @@ impl Program<'_> {
             value -= e.dot(&sigma);
             r0 += 3;
         }
+        let (r0, kappa_slack) = self.drift_terms(dual, r0, &mut value, &mut g);
         // The cap row `Σ t_i ≤ cap`, then `[s; z] ∈ SOC(5)`: rows
         // `[−s; −z]`, h = 0.
         value -= eta * cap;
-        r0 += 1;
+        let r0 = r0 + 1;
         let nu = project_soc(&SVector::<f64, 5>::from_column_slice(&dual[r0..r0 + 5]));
         g -= nu.fixed_rows::<4>(1);
         let s_max = (0..6)
@@ -115,7 +133,7 @@ impl Program<'_> {
             .sum::<f64>()
             .sqrt();
         let s_slack = ((1.0 - nu[0]) * s_max).min(0.0);
-        Some(value + self.box_minimum(&g) + t_slack + s_slack)
+        Some(value + self.box_minimum(&g) + t_slack + s_slack + kappa_slack)
     }
 
     /// The bound rows' part of either bound: `−μᵀd` and `Cᵀμ`, with `μ`

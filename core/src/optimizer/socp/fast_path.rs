@@ -57,20 +57,35 @@ pub(in crate::optimizer) fn dense_least_norm(
     first: &Vector4<f64>,
     opts: &SocpOptions,
 ) -> Option<Vector4<f64>> {
-    let cone = stage.cone_program()?;
-    let mut solver = ipm::Ipm::new(&cone);
-    solver.warm_start(first);
-    let converged = solver.run(&ipm::Settings {
+    let settings = ipm::Settings {
         max_iter: opts.max_iter.min(IPM_MAX_ITER),
         gap_abs: LEAST_NORM_STOP,
         gap_rel: LEAST_NORM_STOP,
         feas: LEAST_NORM_STOP,
-    });
-    let out = solver.outcome(converged);
+    };
+    let out = if stage.drift.is_some() {
+        least_norm_run::<5>(stage, first, &settings)
+    } else {
+        least_norm_run::<4>(stage, first, &settings)
+    }?;
     let lower = stage.least_norm_lower_bound(&out.dual)?;
     let norm = out.z.norm();
     let certified = norm - lower <= LEAST_NORM_TOLERANCE * (1.0 + norm);
     (certified && norm.is_finite()).then_some(out.z)
+}
+
+/// The least-tension stage's dense run over `D` free coordinates, from the
+/// first stage's `z`.
+fn least_norm_run<const D: usize>(
+    stage: &Program,
+    first: &Vector4<f64>,
+    settings: &ipm::Settings,
+) -> Option<ipm::Outcome> {
+    let cone = stage.cone_program::<D>()?;
+    let mut solver = ipm::Ipm::new(&cone);
+    solver.warm_start(&stage.free_point::<D>(first));
+    let converged = solver.run(settings);
+    Some(solver.outcome(converged))
 }
 
 /// The fast path: the dense interior-point method, or `None` to fall back.
@@ -80,7 +95,22 @@ pub(in crate::optimizer) fn dense_ipm(
     opts: &SocpOptions,
     start: Instant,
 ) -> Option<Solution> {
-    let cone = program.cone_program()?;
+    if program.drift.is_some() {
+        dense_run::<5>(problem, program, opts, start)
+    } else {
+        dense_run::<4>(problem, program, opts, start)
+    }
+}
+
+/// [`dense_ipm`] over `D` free coordinates (`z`, then `κ` with a drift
+/// bound).
+fn dense_run<const D: usize>(
+    problem: &ShapingProblem,
+    program: &Program,
+    opts: &SocpOptions,
+    start: Instant,
+) -> Option<Solution> {
+    let cone = program.cone_program::<D>()?;
     let max_iter = opts.max_iter.min(IPM_MAX_ITER);
     // Stage 1 stops early and polishes; stage 2 resumes to the tight
     // tolerance if no polished point was certified.

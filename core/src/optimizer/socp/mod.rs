@@ -16,7 +16,8 @@
 //! (`λ_min(H) ≥ k_min` ⇔ `√((a − c)² + 4b²) ≤ a + c − 2k_min`). An optional
 //! drift bound (`super::drift`) adds a variable `κ` after `t`, the cones
 //! `[a + c − 2κ; 2b; a − c] ∈ SOC(3)` and `[c κ; diag(g) B z] ∈ SOC(7)` and
-//! the row `κ ≥ k_min`; those programs go to Clarabel.
+//! the row `κ ≥ k_min`; the dense method then carries `κ` as a fifth free
+//! coordinate.
 //!
 //! One file per stage of a solve: `program` assembles the conic program
 //! (both backends' forms), `fast_path` runs the dense interior point,

@@ -4,7 +4,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
-use nalgebra::{Matrix3x4, SMatrix, Vector3, Vector4};
+use nalgebra::{Matrix3x4, SMatrix, SVector, Vector3, Vector4};
 
 use super::SocpOptions;
 use crate::optimizer::drift::ReducedDrift;
@@ -38,7 +38,7 @@ pub(super) struct DriftCones {
 }
 
 /// Constraint rows of [`DriftCones`]: SOC(3), SOC(7) and one nonnegative row.
-const DRIFT_ROWS: usize = 11;
+pub(super) const DRIFT_ROWS: usize = 11;
 
 impl DriftCones {
     fn new(d: &ReducedDrift) -> Self {
@@ -63,6 +63,20 @@ fn stiffness_cone(st: &ReducedStiffness) -> (Matrix3x4<f64>, Vector3<f64>) {
         (-(st.alpha - st.gamma)).transpose(),
     ]);
     (g, Vector3::new(-2.0 * st.k_min, 0.0, 0.0))
+}
+
+/// `g` with zero columns appended: a block of `z` as a block of `y = [z; κ]`.
+fn widen<const R: usize, const D: usize>(g: &SMatrix<f64, R, 4>) -> SMatrix<f64, R, D> {
+    let mut w = SMatrix::<f64, R, D>::zeros();
+    w.fixed_view_mut::<R, 4>(0, 0).copy_from(g);
+    w
+}
+
+/// `z` with zeros appended (a point or row of `y = [z; κ]`).
+fn pad<const D: usize>(z: &Vector4<f64>) -> SVector<f64, D> {
+    let mut y = SVector::<f64, D>::zeros();
+    y.fixed_rows_mut::<4>(0).copy_from(z);
+    y
 }
 
 /// The conic program of one solve, shared by both backends and the dual bound.
@@ -154,43 +168,81 @@ impl<'a> Program<'a> {
         self.red.basis.row(row.muscle).transpose() * row.sign
     }
 
-    /// The program in the dense IPM's form, same row layout; `None` with
-    /// equality rows or a drift bound, which the dense method does not
-    /// handle.
-    pub(in crate::optimizer) fn cone_program(&self) -> Option<ipm::ConeProgram> {
-        if self.equalities > 0 || self.drift.is_some() {
+    /// The program in the dense IPM's form, same row layout, over the free
+    /// coordinates `y = z` (`D = 4`) or, with a drift bound, `y = [z; κ]`
+    /// (`D = 5`): its SOC(3) `K(Bz) ⪰ κ I` after the stiffness cone, its
+    /// SOC(7) and its row `κ ≥ k_min` (see [`DriftCones`]). `None` with
+    /// equality rows, which the dense method does not handle, or when `D`
+    /// is not this program's.
+    pub(in crate::optimizer) fn cone_program<const D: usize>(&self) -> Option<ipm::ConeProgram<D>> {
+        if self.equalities > 0 || D != 4 + usize::from(self.drift.is_some()) {
             return None;
         }
         let red = self.red;
         let n = red.a.len();
-        let k = n + usize::from(self.stiffness.is_some());
+        let k = n + usize::from(self.stiffness.is_some()) + usize::from(self.drift.is_some());
         let mut cone = ipm::ConeProgram {
-            lp_c: Vec::with_capacity(self.bound_rows.len()),
-            lp_d: Vec::with_capacity(self.bound_rows.len()),
+            lp_c: Vec::with_capacity(self.bound_rows.len() + 2),
+            lp_d: Vec::with_capacity(self.bound_rows.len() + 2),
             soc_g: Vec::with_capacity(k),
             soc_h: Vec::with_capacity(k),
+            drift_g: None,
             epigraph: n,
             least_norm: self.cap.is_some(),
         };
         for row in &self.bound_rows {
-            cone.lp_c.push(self.bound_coefficients(row));
+            cone.lp_c.push(pad(&self.bound_coefficients(row)));
             cone.lp_d.push(row.rhs);
         }
-        if let Some(cap) = self.cap {
-            cone.lp_c.push(Vector4::zeros());
-            cone.lp_d.push(cap);
-        }
         for (a, b) in red.a.iter().zip(&red.b) {
-            let mut g = Matrix3x4::zeros();
-            g.fixed_rows_mut::<2>(1).copy_from(a);
+            let mut g = SMatrix::<f64, 3, D>::zeros();
+            g.fixed_view_mut::<2, 4>(1, 0).copy_from(a);
             cone.soc_g.push(g);
             cone.soc_h.push(Vector3::new(0.0, b[0], b[1]));
         }
         if let Some((g, e)) = self.stiffness {
-            cone.soc_g.push(g);
+            cone.soc_g.push(widen(&g));
             cone.soc_h.push(e);
         }
+        if let Some(d) = &self.drift {
+            // κ is the fifth coordinate: `+2κ` in the first row of
+            // `G x = −[a + c − 2κ; …]`, `−c κ` in the SOC(7)'s, and the row
+            // `−κ ≤ −k_min`.
+            let mut g = widen(&d.k_z);
+            g[(0, 4)] = 2.0;
+            cone.soc_g.push(g);
+            cone.soc_h.push(Vector3::zeros());
+            let mut g7 = widen(&d.d_z);
+            g7[(0, 4)] = -d.ratio;
+            cone.drift_g = Some(g7);
+            let mut c = SVector::<f64, D>::zeros();
+            c[4] = -1.0;
+            cone.lp_c.push(c);
+            cone.lp_d.push(-d.kappa_min);
+        }
+        if let Some(cap) = self.cap {
+            cone.lp_c.push(SVector::zeros());
+            cone.lp_d.push(cap);
+        }
         Some(cone)
+    }
+
+    /// `z` as a point of [`Program::cone_program`]'s free coordinates: with
+    /// a drift bound `κ` is appended, midway between its least value
+    /// `max(k_min, ‖diag(g) B z‖ / c)` and its greatest, `λ_min(K(Bz))`
+    /// (the middle of its feasible interval when it has one).
+    pub(in crate::optimizer) fn free_point<const D: usize>(
+        &self,
+        z: &Vector4<f64>,
+    ) -> SVector<f64, D> {
+        let mut y = pad(z);
+        if let Some(d) = &self.drift {
+            let k = -(d.k_z * z);
+            let lambda = 0.5 * (k[0] - k.fixed_rows::<2>(1).norm());
+            let least = d.kappa_min.max((d.d_z * z).norm() / d.ratio);
+            y[4] = 0.5 * (least + lambda);
+        }
+        y
     }
 
     /// Clarabel's `A` (as triplets, in the row layout of [`Program`]) and `b`.
