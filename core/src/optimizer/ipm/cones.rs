@@ -6,13 +6,11 @@
 //!
 //! Every block of the shaping program has a small fixed dimension (SOC(3)
 //! per sample and for the stiffness floor, SOC(5) for `‖z‖ ≤ s` of the
-//! least-tension stage, SOC(7) for the drift bound's `‖diag(g) B z‖ ≤ c κ`), so all of it is closed form on `SVector<f64, M>`:
+//! least-tension stage and for the drift bound's `‖R z‖ ≤ c κ`), so all of
+//! it is closed form on `SVector<f64, M>`:
 //! no factorisation, no allocation.
 
 use nalgebra::{SMatrix, SVector, Vector3, Vector5};
-
-/// A vector of the drift bound's SOC(7) block.
-pub(super) type Vector7 = SVector<f64, 7>;
 
 /// `√(a² + b²)`: libm's `hypot` (overflow-safe, ~30 ns) dominated the
 /// iteration; the values here are far from overflow, and an overflow would
@@ -67,10 +65,9 @@ pub(super) struct SocScaling<const M: usize> {
 
 /// The scaling of the sample and stiffness cones.
 pub(super) type Soc3Scaling = SocScaling<3>;
-/// The scaling of the least-tension stage's cone `‖z‖ ≤ s`.
+/// The scaling of the least-tension stage's cone `‖z‖ ≤ s` and of the
+/// drift bound's `‖R z‖ ≤ c κ`.
 pub(super) type Soc5Scaling = SocScaling<5>;
-/// The scaling of the drift bound's cone `‖diag(g) B z‖ ≤ c κ`.
-pub(super) type Soc7Scaling = SocScaling<7>;
 
 impl<const M: usize> SocScaling<M> {
     /// `W = I` (the initial-point least-squares problems).
@@ -185,25 +182,25 @@ pub(super) fn lp_max_step(x: f64, d: f64) -> f64 {
 
 /// Moves a point into the interior of `K` the way CVXOPT's initialisation
 /// does: if `α = max_b(−λ_min(x_b)) ≥ −1e-8·max(1, ‖x‖)`, add `(1 + α) e`.
-/// `soc5` is the least-tension stage's block, `soc7` the drift bound's,
+/// `soc5` is the least-tension stage's block, `drift` the drift bound's,
 /// if any.
 pub(super) fn shift_into_cone(
     lp: &mut [f64],
     soc: &mut [Vector3<f64>],
     soc5: Option<&mut Vector5<f64>>,
-    soc7: Option<&mut Vector7>,
+    drift: Option<&mut Vector5<f64>>,
 ) {
     let worst = lp
         .iter()
         .map(|&x| -x)
         .chain(soc.iter().map(|x| tail_norm(x) - x[0]))
         .chain(soc5.iter().map(|x| tail_norm(*x) - x[0]))
-        .chain(soc7.iter().map(|x| tail_norm(*x) - x[0]))
+        .chain(drift.iter().map(|x| tail_norm(*x) - x[0]))
         .fold(f64::NEG_INFINITY, f64::max);
     let norm = (lp.iter().map(|x| x * x).sum::<f64>()
         + soc.iter().map(|x| x.norm_squared()).sum::<f64>()
         + soc5.iter().map(|x| x.norm_squared()).sum::<f64>()
-        + soc7.iter().map(|x| x.norm_squared()).sum::<f64>())
+        + drift.iter().map(|x| x.norm_squared()).sum::<f64>())
     .sqrt();
     if worst >= -1e-8 * norm.max(1.0) {
         let shift = 1.0 + worst;
@@ -212,7 +209,7 @@ pub(super) fn shift_into_cone(
         if let Some(x) = soc5 {
             x[0] += shift;
         }
-        if let Some(x) = soc7 {
+        if let Some(x) = drift {
             x[0] += shift;
         }
     }

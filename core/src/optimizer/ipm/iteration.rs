@@ -8,7 +8,7 @@
 
 use nalgebra::{SVector, Vector3, Vector5};
 
-use super::cones::{Soc3Scaling, Soc5Scaling, Soc7Scaling, Vector7, jordan};
+use super::cones::{Soc3Scaling, Soc5Scaling, jordan};
 use super::kkt::{Kkt, Targets};
 use super::{ConeProgram, Ipm};
 
@@ -24,8 +24,8 @@ pub(super) struct Point<const D: usize> {
     pub(super) r: f64,
     pub(super) s_norm: Vector5<f64>,
     pub(super) l_norm: Vector5<f64>,
-    pub(super) s_drift: Vector7,
-    pub(super) l_drift: Vector7,
+    pub(super) s_drift: Vector5<f64>,
+    pub(super) l_drift: Vector5<f64>,
     pub(super) s_lp: Vec<f64>,
     pub(super) l_lp: Vec<f64>,
     pub(super) s_soc: Vec<Vector3<f64>>,
@@ -41,8 +41,8 @@ impl<const D: usize> Point<D> {
             r: 0.0,
             s_norm: Vector5::zeros(),
             l_norm: Vector5::zeros(),
-            s_drift: Vector7::zeros(),
-            l_drift: Vector7::zeros(),
+            s_drift: Vector5::zeros(),
+            l_drift: Vector5::zeros(),
             s_lp: vec![0.0; m],
             l_lp: vec![0.0; m],
             s_soc: vec![Vector3::zeros(); k],
@@ -101,7 +101,7 @@ pub(super) struct Residuals<const D: usize> {
     pub(super) rd_t: Vec<f64>,
     pub(super) rd_r: f64,
     pub(super) rp_norm: Vector5<f64>,
-    pub(super) rp_drift: Vector7,
+    pub(super) rp_drift: Vector5<f64>,
     pub(super) rp_lp: Vec<f64>,
     pub(super) rp_soc: Vec<Vector3<f64>>,
 }
@@ -113,7 +113,7 @@ impl<const D: usize> Residuals<D> {
             rd_t: vec![0.0; p.epigraph],
             rd_r: 0.0,
             rp_norm: Vector5::zeros(),
-            rp_drift: Vector7::zeros(),
+            rp_drift: Vector5::zeros(),
             rp_lp: vec![0.0; p.lp_c.len()],
             rp_soc: vec![Vector3::zeros(); p.soc_g.len()],
         }
@@ -209,7 +209,7 @@ impl<const D: usize> Ipm<'_, D> {
             }
         }
         if p.drift_g.is_some() {
-            match Soc7Scaling::new(&x.s_drift, &x.l_drift) {
+            match Soc5Scaling::new(&x.s_drift, &x.l_drift) {
                 Some(sc) => self.drift_sc = sc,
                 None => return false,
             }

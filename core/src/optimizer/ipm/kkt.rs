@@ -13,10 +13,7 @@
 use nalgebra::{Const, SMatrix, SVector, Vector3, Vector5};
 
 use super::ConeProgram;
-use super::cones::{
-    Soc3Scaling, Soc5Scaling, Soc7Scaling, SocScaling, Vector7, jordan_solve, lp_max_step,
-    soc_max_step,
-};
+use super::cones::{Soc3Scaling, Soc5Scaling, SocScaling, jordan_solve, lp_max_step, soc_max_step};
 use super::iteration::{Residuals, norm_gtz, norm_gx, soc_gx};
 
 /// A search direction: `Δx`, `Δs`, `Δλ` and the scaled `Δs̃ = W⁻¹Δs`,
@@ -31,10 +28,10 @@ pub(super) struct Direction<const D: usize> {
     pub(super) dl_norm: Vector5<f64>,
     pub(super) sds_norm: Vector5<f64>,
     pub(super) sdl_norm: Vector5<f64>,
-    pub(super) ds_drift: Vector7,
-    pub(super) dl_drift: Vector7,
-    pub(super) sds_drift: Vector7,
-    pub(super) sdl_drift: Vector7,
+    pub(super) ds_drift: Vector5<f64>,
+    pub(super) dl_drift: Vector5<f64>,
+    pub(super) sds_drift: Vector5<f64>,
+    pub(super) sdl_drift: Vector5<f64>,
     pub(super) ds_lp: Vec<f64>,
     pub(super) dl_lp: Vec<f64>,
     pub(super) ds_soc: Vec<Vector3<f64>>,
@@ -56,10 +53,10 @@ impl<const D: usize> Direction<D> {
             dl_norm: Vector5::zeros(),
             sds_norm: Vector5::zeros(),
             sdl_norm: Vector5::zeros(),
-            ds_drift: Vector7::zeros(),
-            dl_drift: Vector7::zeros(),
-            sds_drift: Vector7::zeros(),
-            sdl_drift: Vector7::zeros(),
+            ds_drift: Vector5::zeros(),
+            dl_drift: Vector5::zeros(),
+            sds_drift: Vector5::zeros(),
+            sdl_drift: Vector5::zeros(),
             ds_lp: vec![0.0; m],
             dl_lp: vec![0.0; m],
             ds_soc: vec![Vector3::zeros(); k],
@@ -77,7 +74,7 @@ pub(super) struct Targets<'a> {
     pub(super) lp: &'a mut [f64],
     pub(super) soc: &'a mut [Vector3<f64>],
     pub(super) norm: &'a mut Vector5<f64>,
-    pub(super) drift: &'a mut Vector7,
+    pub(super) drift: &'a mut Vector5<f64>,
 }
 
 /// The factored normal matrix `Gᵀ W⁻² G`: per epigraph block the `t_k`
@@ -118,7 +115,7 @@ impl<const D: usize> Normal<D> {
         lp_w: &[f64],
         soc: &[Soc3Scaling],
         norm: &Soc5Scaling,
-        drift: &Soc7Scaling,
+        drift: &Soc5Scaling,
     ) -> bool {
         let mut s = SMatrix::<f64, D, D>::zeros();
         for (c, &w) in p.lp_c.iter().zip(lp_w) {
@@ -224,7 +221,7 @@ pub(super) struct Kkt<'a, const D: usize> {
     pub(super) lp_lh: &'a [f64],
     pub(super) soc: &'a [Soc3Scaling],
     pub(super) norm: &'a Soc5Scaling,
-    pub(super) drift: &'a Soc7Scaling,
+    pub(super) drift: &'a Soc5Scaling,
     pub(super) normal: &'a Normal<D>,
     pub(super) res: &'a Residuals<D>,
 }
@@ -234,11 +231,11 @@ impl<const D: usize> Kkt<'_, D> {
     /// `λ̂ ∘ (W⁻¹Δs + WΔλ) = r_c`. With `q = λ̂ \ r_c` the last is
     /// `Δλ̃ = q − Δs̃`, so `Δλ = W⁻²(GΔx + r_p) + W⁻¹q` and
     /// `Gᵀ W⁻² G Δx = −r_d − Gᵀ W⁻¹(W⁻¹r_p + q)`; `Δs = −r_p − GΔx`.
-    /// `u` holds `W⁻¹(W⁻¹r_p + q)` of the SOC(3), SOC(5) and SOC(7) blocks.
+    /// `u` holds `W⁻¹(W⁻¹r_p + q)` of the SOC(3) and SOC(5) blocks.
     pub(super) fn direction(
         &self,
         rc: &Targets,
-        u: &mut (&mut [Vector3<f64>], &mut Vector5<f64>, &mut Vector7),
+        u: &mut (&mut [Vector3<f64>], &mut Vector5<f64>, &mut Vector5<f64>),
         dir: &mut Direction<D>,
     ) {
         let (p, res) = (self.p, self.res);

@@ -7,10 +7,10 @@
 //! (one epigraph cone `‖b_i − A_i z‖ ≤ t_i` per sample, Eq. 17, plus the
 //! optional stiffness cone). `y` are the free coordinates: `y = z ∈ R⁴`,
 //! or with the drift bound (docs/model.md §21) `y = [z; κ] ∈ R⁵`, whose
-//! cones are one more SOC(3) `K(Bz) ⪰ κ I`, an SOC(7)
-//! `‖diag(g) B z‖ ≤ c κ` and the linear row `κ ≥ k_min`; `D` is a const
-//! generic, so the plain program keeps its 4×4 algebra. The first stage minimises `1ᵀt`. The
-//! least-tension stage appends a variable `s` (`x = [z; t; s]`), the row
+//! cones are one more SOC(3) `K(Bz) ⪰ κ I`, an SOC(5) `‖R z‖ ≤ c κ`
+//! (`‖diag(g) B z‖ ≤ c κ` with `diag(g) B = Q R`) and the linear row
+//! `κ ≥ k_min`; `D` is a const generic, so the plain program keeps its 4×4
+//! algebra. The first stage minimises `1ᵀt`. The least-tension stage appends a variable `s` (`x = [z; t; s]`), the row
 //! `Σ t_i ≤ cap` and the SOC(5) `‖z‖ ≤ s`, and minimises `s`. A generic
 //! sparse solver spends most of its time on symbolic machinery; here the
 //! Newton system is solved in O(n) by hand.
@@ -44,7 +44,7 @@ mod iteration;
 mod kkt;
 mod polish;
 
-use cones::{Soc3Scaling, Soc5Scaling, Soc7Scaling, Vector7, norm2, shift_into_cone};
+use cones::{Soc3Scaling, Soc5Scaling, norm2, shift_into_cone};
 use iteration::{Point, Residuals, norm_gx, soc_gx};
 use kkt::{Direction, Normal};
 pub(super) use polish::polish;
@@ -65,8 +65,10 @@ pub(super) const POLISH_MERIT: f64 = 1e-8;
 /// (`z`, then `κ` with the drift bound).
 ///
 /// Row layout (also of [`Outcome::dual`]): the bound rows first, then
-/// three rows per SOC(3) block, in order, then the drift bound's SOC(7)
-/// and its `κ` row; with `least_norm` then the cap row and the five rows of
+/// three rows per SOC(3) block, in order, then the drift bound's SOC(5)
+/// and its `κ` row (the caller's program has the SOC(7)
+/// `[c κ; diag(g) B z]` there, whose rows are `[s₀; Q s₁]` with
+/// `diag(g) B = Q R`); with `least_norm` then the cap row and the five rows of
 /// `[s; z] ∈ SOC(5)` (the layout of the caller's program). Internally the
 /// `κ` row and the cap row are the last linear rows, in this order.
 #[derive(Debug, Clone)]
@@ -80,10 +82,11 @@ pub(super) struct ConeProgram<const D: usize> {
     pub soc_g: Vec<SMatrix<f64, 3, D>>,
     /// Their `h_k`.
     pub soc_h: Vec<Vector3<f64>>,
-    /// The drift bound's SOC(7) block `s = −G y ∈ SOC(7)` (`h = 0`); with
-    /// it, the linear row before the cap row (the last without one) is
-    /// `κ ≥ k_min`.
-    pub drift_g: Option<SMatrix<f64, 7, D>>,
+    /// The drift bound's block `s = −G y = [c κ; R z] ∈ SOC(5)` (`h = 0`,
+    /// `R` the triangular factor of `diag(g) B`, so `‖R z‖ = ‖diag(g) B z‖`);
+    /// with it, the linear row before the cap row (the last without one)
+    /// is `κ ≥ k_min`.
+    pub drift_g: Option<SMatrix<f64, 5, D>>,
     /// Number of leading SOC blocks carrying an epigraph variable `t_k` (the
     /// samples); `t` has this length.
     pub epigraph: usize,
@@ -158,7 +161,7 @@ pub(super) struct Ipm<'a, const D: usize> {
     lp_lh: Vec<f64>,
     soc_sc: Vec<Soc3Scaling>,
     norm_sc: Soc5Scaling,
-    drift_sc: Soc7Scaling,
+    drift_sc: Soc5Scaling,
     x: Point<D>,
     best: Point<D>,
     res: Residuals<D>,
@@ -167,8 +170,8 @@ pub(super) struct Ipm<'a, const D: usize> {
     u_soc: Vec<Vector3<f64>>,
     rc_norm: Vector5<f64>,
     u_norm: Vector5<f64>,
-    rc_drift: Vector7,
-    u_drift: Vector7,
+    rc_drift: Vector5<f64>,
+    u_drift: Vector5<f64>,
     dir: Direction<D>,
     iterations: u32,
     best_merit: f64,
@@ -200,7 +203,7 @@ impl<'a, const D: usize> Ipm<'a, D> {
             lp_lh: vec![1.0; m],
             soc_sc: vec![Soc3Scaling::identity(); nk],
             norm_sc: Soc5Scaling::identity(),
-            drift_sc: Soc7Scaling::identity(),
+            drift_sc: Soc5Scaling::identity(),
             x: Point::sized(p),
             best: Point::sized(p),
             res: Residuals::sized(p),
@@ -209,8 +212,8 @@ impl<'a, const D: usize> Ipm<'a, D> {
             u_soc: vec![Vector3::zeros(); nk],
             rc_norm: Vector5::zeros(),
             u_norm: Vector5::zeros(),
-            rc_drift: Vector7::zeros(),
-            u_drift: Vector7::zeros(),
+            rc_drift: Vector5::zeros(),
+            u_drift: Vector5::zeros(),
             dir: Direction::sized(p),
             iterations: 0,
             best_merit: f64::INFINITY,
@@ -230,7 +233,7 @@ impl<'a, const D: usize> Ipm<'a, D> {
             ry += c * *d;
         }
         // Gᵀh: the cap row's `d` enters every `t_k`; `[s; z]`'s and the
-        // SOC(7)'s h are zero.
+        // drift SOC(5)'s h are zero.
         let cap = p.cap_row().map_or(0.0, |r| p.lp_d[r]);
         for (k, (g, h)) in p.soc_g.iter().zip(&p.soc_h).enumerate() {
             ry += g.transpose() * h;
@@ -324,7 +327,7 @@ impl<'a, const D: usize> Ipm<'a, D> {
         x.s_norm = -norm_gx(y0, x.r);
         if let Some(g) = &p.drift_g {
             let mut s = -(g * y0);
-            s[0] = s[0].max(s.rows(1, 6).norm() + floor);
+            s[0] = s[0].max(s.rows(1, 4).norm() + floor);
             x.s_drift = s;
         }
         self.best_merit = f64::INFINITY;
@@ -386,17 +389,18 @@ impl<'a, const D: usize> Ipm<'a, D> {
         // the cones.
         let bounds = self.p.lp_c.len() - self.p.trailing_rows();
         let norm = if self.p.least_norm { 5 } else { 0 };
-        let drift = if self.p.drift_g.is_some() { 7 } else { 0 };
-        let layout = |lp: &[f64], soc: &[Vector3<f64>], wide: &Vector7, last: &Vector5<f64>| {
-            lp[..bounds]
-                .iter()
-                .chain(soc.iter().flat_map(|v| v.iter()))
-                .chain(wide.iter().take(drift))
-                .chain(&lp[bounds..])
-                .chain(last.iter().take(norm))
-                .copied()
-                .collect()
-        };
+        let drift = if self.p.drift_g.is_some() { 5 } else { 0 };
+        let layout =
+            |lp: &[f64], soc: &[Vector3<f64>], wide: &Vector5<f64>, last: &Vector5<f64>| {
+                lp[..bounds]
+                    .iter()
+                    .chain(soc.iter().flat_map(|v| v.iter()))
+                    .chain(wide.iter().take(drift))
+                    .chain(&lp[bounds..])
+                    .chain(last.iter().take(norm))
+                    .copied()
+                    .collect()
+            };
         Outcome {
             z: last.y.fixed_rows::<4>(0).into_owned(),
             #[cfg(test)]

@@ -4,7 +4,7 @@
 //! as equalities and the KKT conditions on them are solved by Newton's
 //! method, with the duals in closed form.
 
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix3x4, Matrix4, SMatrix, SVector, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3x4, Matrix4, SMatrix, Vector3, Vector4, Vector5};
 
 use super::cones::norm2;
 use super::{ConeProgram, Outcome};
@@ -30,7 +30,7 @@ const POLISH_STEPS: usize = 8;
 ///
 /// Samples the iterate marks as fitted exactly (`s_k` at the apex, `λ_k`
 /// interior) enter as the equalities `A_k z = b_k` instead. The drift
-/// bound's two cones (docs/model.md §21), active when its SOC(7) is, enter
+/// bound's two cones (docs/model.md §21), active when its SOC(5) is, enter
 /// as one smooth convex equality in `z`, `κ` eliminated ([`DriftPair`]);
 /// its `κ ≥ k_min` row is never active here (`None` when it is).
 ///
@@ -50,11 +50,11 @@ pub(in crate::optimizer) fn polish<const D: usize>(
     // With the drift bound the last linear row is `κ ≥ k_min` and the last
     // SOC(3) block the bound's (see [`DriftPair`]): `m` and `plain` count
     // the rest.
-    let drift = p.drift_g.map(|g7| DriftPair::new(p, &g7));
+    let drift = p.drift_g.map(|g5| DriftPair::new(p, &g5));
     let m = p.lp_c.len() - usize::from(drift.is_some());
     let (nk, n) = (p.soc_g.len(), p.epigraph);
     let plain = nk - usize::from(drift.is_some());
-    let rows = m + 3 * nk + if drift.is_some() { 8 } else { 0 };
+    let rows = m + 3 * nk + if drift.is_some() { 6 } else { 0 };
     if p.least_norm || out.slack.len() != rows || out.dual.len() != rows {
         return None;
     }
@@ -88,16 +88,16 @@ pub(in crate::optimizer) fn polish<const D: usize>(
         (s[0] - norm2(s[1], s[2])) * (l_scale / g) < l[0] * sk
     };
     let active_cones: Vec<usize> = (n..plain).filter(|&k| cone_active(k)).collect();
-    // The drift bound's cones, active when its SOC(7) is (relatively
+    // The drift bound's cones, active when its SOC(5) is (relatively
     // less slack than multiplier). Its `κ ≥ k_min` row active as well
     // would pin `κ` apart from the cones: not handled.
     let at = m + 3 * nk;
     let drift_active = match &drift {
-        Some(_) if out.slack[at + 7] * l_scale < out.dual[at + 7] * s_scale => return None,
+        Some(_) if out.slack[at + 5] * l_scale < out.dual[at + 5] * s_scale => return None,
         Some(_) => {
-            let s7 = SVector::<f64, 7>::from_column_slice(&out.slack[at..at + 7]);
-            let gap = s7[0] - s7.rows(1, 6).norm();
-            gap * l_scale < out.dual[at] * s7[0]
+            let s5 = Vector5::from_column_slice(&out.slack[at..at + 5]);
+            let gap = s5[0] - s5.rows(1, 4).norm();
+            gap * l_scale < out.dual[at] * s5[0]
         }
         None => false,
     };
@@ -124,7 +124,7 @@ pub(in crate::optimizer) fn polish<const D: usize>(
         .iter()
         .map(|&k| block(&out.dual, k)[0])
         .collect();
-    // The drift bound's multiplier ω (its SOC(7) dual is `ω(1, −u₇)`).
+    // The drift bound's multiplier ω (its SOC(5) dual is `ω(1, −u₅)`).
     let mut omega: Vec<f64> = (0..nd).map(|_| out.dual[at]).collect();
     let mut kkt = DMatrix::<f64>::zeros(dim, dim);
     let mut rhs = DVector::<f64>::zeros(dim);
@@ -300,7 +300,7 @@ pub(in crate::optimizer) fn polish<const D: usize>(
     if let Some(pair) = &drift {
         let (psi, _, _) = pair.excess(&z)?;
         match omega.first() {
-            Some(&w) => pair.duals(&z, w, &mut dual[m + 3 * plain..at + 8]),
+            Some(&w) => pair.duals(&z, w, &mut dual[m + 3 * plain..at + 6]),
             // An inactive bound must still hold.
             None if psi > 0.0 => return None,
             None => {}
@@ -310,54 +310,54 @@ pub(in crate::optimizer) fn polish<const D: usize>(
 }
 
 /// The drift bound's two cones in `z` alone: `s₃ = −G₃ z − a₃ κ e₀ ∈ SOC(3)`
-/// (`a₃ = 2`: `[a + c − 2κ; 2b; a − c]`) and `s₇ = a₇ κ e₀ − G₇ z ∈ SOC(7)`
-/// (`a₇ = c`: `[c κ; diag(g) B z]`). Both on their boundary, `κ` is
-/// eliminated: `κ = ‖s₇,₁‖ / a₇` and `ψ(z) = φ₇(z) + (a₇/a₃) φ₃(z) = 0`, with
+/// (`a₃ = 2`: `[a + c − 2κ; 2b; a − c]`) and `s₅ = a₅ κ e₀ − G₅ z ∈ SOC(5)`
+/// (`a₅ = c`: `[c κ; R z]`). Both on their boundary, `κ` is eliminated:
+/// `κ = ‖s₅,₁‖ / a₅` and `ψ(z) = φ₅(z) + (a₅/a₃) φ₃(z) = 0`, with
 /// `φ(z) = ‖s₁(z)‖ − s₀(z)` of each block's `z` part (`ψ = ‖diag(g) B z‖ −
 /// c λ_min(K(Bz))`, convex). With multiplier `ω` of `ψ`, stationarity in
-/// `κ` gives the cones' duals `ω(1, −u₇)` and `ω (a₇/a₃)(1, −u₃)`, `u` the
+/// `κ` gives the cones' duals `ω(1, −u₅)` and `ω (a₅/a₃)(1, −u₃)`, `u` the
 /// unit tails of the slacks, and `0` on the `κ` row.
 struct DriftPair {
     g3: Matrix3x4<f64>,
-    g7: SMatrix<f64, 7, 4>,
-    /// `a₇ / a₃`.
+    g5: SMatrix<f64, 5, 4>,
+    /// `a₅ / a₃`.
     weight: f64,
 }
 
 impl DriftPair {
-    fn new<const D: usize>(p: &ConeProgram<D>, g7: &SMatrix<f64, 7, D>) -> Self {
+    fn new<const D: usize>(p: &ConeProgram<D>, g5: &SMatrix<f64, 5, D>) -> Self {
         let g3 = &p.soc_g[p.soc_g.len() - 1];
         DriftPair {
             g3: g3.fixed_columns::<4>(0).into_owned(),
-            g7: g7.fixed_columns::<4>(0).into_owned(),
-            weight: -g7[(0, 4)] / g3[(0, 4)],
+            g5: g5.fixed_columns::<4>(0).into_owned(),
+            weight: -g5[(0, 4)] / g3[(0, 4)],
         }
     }
 
     /// `ψ(z)`, its gradient and Hessian; `None` where it is not smooth.
     fn excess(&self, z: &Vector4<f64>) -> Option<(f64, Vector4<f64>, Matrix4<f64>)> {
-        let (f7, d7, h7) = boundary(&self.g7, z)?;
+        let (f5, d5, h5) = boundary(&self.g5, z)?;
         let (f3, d3, h3) = boundary(&self.g3, z)?;
         let w = self.weight;
-        Some((f7 + w * f3, d7 + d3 * w, h7 + h3 * w))
+        Some((f5 + w * f3, d5 + d3 * w, h5 + h3 * w))
     }
 
-    /// Writes the duals of the SOC(3), the SOC(7) and the `κ` row (in this
-    /// order, 11 entries) for multiplier `ω`.
+    /// Writes the duals of the SOC(3), the SOC(5) and the `κ` row (in this
+    /// order, 9 entries) for multiplier `ω`.
     fn duals(&self, z: &Vector4<f64>, omega: f64, out: &mut [f64]) {
         let s3 = -(self.g3 * z);
-        let s7 = -(self.g7 * z);
-        let (r3, r7) = (s3.rows(1, 2).norm(), s7.rows(1, 6).norm());
+        let s5 = -(self.g5 * z);
+        let (r3, r5) = (s3.rows(1, 2).norm(), s5.rows(1, 4).norm());
         let w3 = omega * self.weight;
         out[0] = w3;
         for i in 1..3 {
             out[i] = -w3 * s3[i] / r3;
         }
         out[3] = omega;
-        for i in 1..7 {
-            out[3 + i] = -omega * s7[i] / r7;
+        for i in 1..5 {
+            out[3 + i] = -omega * s5[i] / r5;
         }
-        out[10] = 0.0;
+        out[8] = 0.0;
     }
 }
 

@@ -68,7 +68,7 @@ pub(in crate::optimizer) fn dense_least_norm(
     } else {
         least_norm_run::<4>(stage, first, &settings)
     }?;
-    let lower = stage.least_norm_lower_bound(&out.dual)?;
+    let lower = stage.least_norm_lower_bound(&stage.drift_layout(&out.dual))?;
     let norm = out.z.norm();
     let certified = norm - lower <= LEAST_NORM_TOLERANCE * (1.0 + norm);
     (certified && norm.is_finite()).then_some(out.z)
@@ -145,7 +145,7 @@ fn dense_run<const D: usize>(
                 problem,
                 program,
                 z,
-                dual,
+                &program.drift_layout(dual),
                 Status::Optimal,
                 out.iterations,
                 Backend::DenseIpm,

@@ -4,13 +4,15 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
-use nalgebra::{Matrix3x4, SMatrix, SVector, Vector3, Vector4};
+use std::borrow::Cow;
+
+use nalgebra::{Matrix3x4, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
 use super::SocpOptions;
 use crate::optimizer::drift::ReducedDrift;
 use crate::optimizer::ipm;
 use crate::optimizer::triplets::{Sparsity, Triplets};
-use crate::optimizer::{OptimizerError, Reduced, ReducedStiffness};
+use crate::optimizer::{Matrix6x4, OptimizerError, Reduced, ReducedStiffness};
 
 /// One bound row of the conic program: `c_jᵀ z ≤ d` (or `= d`).
 #[derive(Debug, Clone, Copy)]
@@ -28,10 +30,18 @@ pub(in crate::optimizer) struct BoundRow {
 /// `−diag(g) B` and `κ` coefficient `−c` in its first row; then the
 /// NonnegativeCone row `κ − k_min ≥ 0` (`κ` coefficient `−1`, `h = −k_min`),
 /// without which `z = 0, κ = 0` would meet both cones.
+///
+/// `diag(g) B` (6×4) has rank at most 4: with its factorisation `Q R`
+/// (`Q` orthonormal columns, `R` 4×4), `‖diag(g) B z‖ = ‖R z‖`, so the
+/// dense method carries the SOC(7) as the SOC(5) `[c κ; R z]`; its slack
+/// and dual `[x₀; x₁]` are the SOC(7)'s `[x₀; Q x₁]` (the same norms, and
+/// `(diag(g) B)ᵀ Q x₁ = Rᵀ x₁`).
 #[derive(Clone, Copy)]
 pub(super) struct DriftCones {
     pub(super) k_z: Matrix3x4<f64>,
     pub(super) d_z: SMatrix<f64, 7, 4>,
+    pub(super) q: Matrix6x4,
+    pub(super) r: Matrix4<f64>,
     pub(super) ratio: f64,
     pub(super) kappa_min: f64,
     pub(super) kappa_max: f64,
@@ -44,9 +54,12 @@ impl DriftCones {
     fn new(d: &ReducedDrift) -> Self {
         let mut d_z = SMatrix::<f64, 7, 4>::zeros();
         d_z.fixed_rows_mut::<6>(1).copy_from(&(-d.gains));
+        let qr = d.gains.qr();
         DriftCones {
             k_z: stiffness_cone(&d.stiffness).0,
             d_z,
+            q: qr.q(),
+            r: qr.r(),
             ratio: d.max_ratio,
             kappa_min: d.stiffness.k_min,
             kappa_max: d.kappa_max,
@@ -171,7 +184,9 @@ impl<'a> Program<'a> {
     /// The program in the dense IPM's form, same row layout, over the free
     /// coordinates `y = z` (`D = 4`) or, with a drift bound, `y = [z; κ]`
     /// (`D = 5`): its SOC(3) `K(Bz) ⪰ κ I` after the stiffness cone, its
-    /// SOC(7) and its row `κ ≥ k_min` (see [`DriftCones`]). `None` with
+    /// SOC(7) as the SOC(5) `[c κ; R z]` and its row `κ ≥ k_min` (see
+    /// [`DriftCones`]; [`Program::drift_layout`] maps the dense slacks and
+    /// duals back). `None` with
     /// equality rows, which the dense method does not handle, or when `D`
     /// is not this program's.
     pub(in crate::optimizer) fn cone_program<const D: usize>(&self) -> Option<ipm::ConeProgram<D>> {
@@ -206,15 +221,16 @@ impl<'a> Program<'a> {
         }
         if let Some(d) = &self.drift {
             // κ is the fifth coordinate: `+2κ` in the first row of
-            // `G x = −[a + c − 2κ; …]`, `−c κ` in the SOC(7)'s, and the row
+            // `G x = −[a + c − 2κ; …]`, `−c κ` in the SOC(5)'s, and the row
             // `−κ ≤ −k_min`.
             let mut g = widen(&d.k_z);
             g[(0, 4)] = 2.0;
             cone.soc_g.push(g);
             cone.soc_h.push(Vector3::zeros());
-            let mut g7 = widen(&d.d_z);
-            g7[(0, 4)] = -d.ratio;
-            cone.drift_g = Some(g7);
+            let mut g5 = SMatrix::<f64, 5, D>::zeros();
+            g5.fixed_view_mut::<4, 4>(1, 0).copy_from(&(-d.r));
+            g5[(0, 4)] = -d.ratio;
+            cone.drift_g = Some(g5);
             let mut c = SVector::<f64, D>::zeros();
             c[4] = -1.0;
             cone.lp_c.push(c);
@@ -243,6 +259,23 @@ impl<'a> Program<'a> {
             y[4] = 0.5 * (least + lambda);
         }
         y
+    }
+
+    /// Slacks or duals of [`Program::cone_program`] in the row layout of
+    /// [`Program`]: its SOC(5) `[x₀; x₁]` becomes the SOC(7) `[x₀; Q x₁]`
+    /// (see [`DriftCones`]); borrowed as they are without a drift bound.
+    pub(in crate::optimizer) fn drift_layout<'v>(&self, dense: &'v [f64]) -> Cow<'v, [f64]> {
+        let Some(d) = &self.drift else {
+            return Cow::Borrowed(dense);
+        };
+        let at = self.bound_rows.len()
+            + 3 * (self.red.a.len() + usize::from(self.stiffness.is_some()) + 1);
+        let tail = d.q * Vector4::from_column_slice(&dense[at + 1..at + 5]);
+        let mut out = Vec::with_capacity(dense.len() + 2);
+        out.extend_from_slice(&dense[..=at]);
+        out.extend(tail.iter());
+        out.extend_from_slice(&dense[at + 5..]);
+        Cow::Owned(out)
     }
 
     /// Clarabel's `A` (as triplets, in the row layout of [`Program`]) and `b`.
