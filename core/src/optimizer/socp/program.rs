@@ -183,10 +183,10 @@ impl<'a> Program<'a> {
 
     /// The program in the dense IPM's form, same row layout, over the free
     /// coordinates `y = z` (`D = 4`) or, with a drift bound, `y = [z; κ]`
-    /// (`D = 5`): its SOC(3) `K(Bz) ⪰ κ I` after the stiffness cone, its
-    /// SOC(7) as the SOC(5) `[c κ; R z]` and its row `κ ≥ k_min` (see
-    /// [`DriftCones`]; [`Program::drift_layout`] maps the dense slacks and
-    /// duals back). `None` with
+    /// (`D = 5`): its SOC(3) `K(Bz) ⪰ κ I` in place of the stiffness cone
+    /// (which it implies with `κ ≥ k_min`), its SOC(7) as the SOC(5)
+    /// `[c κ; R z]` and its row `κ ≥ k_min` (see [`DriftCones`];
+    /// [`Program::drift_layout`] maps the dense duals back). `None` with
     /// equality rows, which the dense method does not handle, or when `D`
     /// is not this program's.
     pub(in crate::optimizer) fn cone_program<const D: usize>(&self) -> Option<ipm::ConeProgram<D>> {
@@ -195,7 +195,7 @@ impl<'a> Program<'a> {
         }
         let red = self.red;
         let n = red.a.len();
-        let k = n + usize::from(self.stiffness.is_some()) + usize::from(self.drift.is_some());
+        let k = n + 1;
         let mut cone = ipm::ConeProgram {
             lp_c: Vec::with_capacity(self.bound_rows.len() + 2),
             lp_d: Vec::with_capacity(self.bound_rows.len() + 2),
@@ -215,7 +215,9 @@ impl<'a> Program<'a> {
             cone.soc_g.push(g);
             cone.soc_h.push(Vector3::new(0.0, b[0], b[1]));
         }
-        if let Some((g, e)) = self.stiffness {
+        // With a drift bound the stiffness cone is implied (`λ_min ≥ κ ≥
+        // k_min`) and left out.
+        if let (Some((g, e)), None) = (self.stiffness, &self.drift) {
             cone.soc_g.push(widen(&g));
             cone.soc_h.push(e);
         }
@@ -261,20 +263,26 @@ impl<'a> Program<'a> {
         y
     }
 
-    /// Slacks or duals of [`Program::cone_program`] in the row layout of
-    /// [`Program`]: its SOC(5) `[x₀; x₁]` becomes the SOC(7) `[x₀; Q x₁]`
-    /// (see [`DriftCones`]); borrowed as they are without a drift bound.
+    /// Duals of [`Program::cone_program`] in the row layout of [`Program`]:
+    /// with a drift bound the stiffness cone's are zero (the dense program
+    /// leaves it out) and the SOC(5) `[λ₀; λ₁]` becomes the SOC(7)
+    /// `[λ₀; Q λ₁]` (see [`DriftCones`]); borrowed as they are without one.
     pub(in crate::optimizer) fn drift_layout<'v>(&self, dense: &'v [f64]) -> Cow<'v, [f64]> {
         let Some(d) = &self.drift else {
             return Cow::Borrowed(dense);
         };
-        let at = self.bound_rows.len()
-            + 3 * (self.red.a.len() + usize::from(self.stiffness.is_some()) + 1);
-        let tail = d.q * Vector4::from_column_slice(&dense[at + 1..at + 5]);
-        let mut out = Vec::with_capacity(dense.len() + 2);
-        out.extend_from_slice(&dense[..=at]);
+        // The samples' cones end at `at`; the bound's SOC(3) follows, then
+        // its SOC(5).
+        let at = self.bound_rows.len() + 3 * self.red.a.len();
+        let tail = d.q * Vector4::from_column_slice(&dense[at + 4..at + 8]);
+        let mut out = Vec::with_capacity(dense.len() + 5);
+        out.extend_from_slice(&dense[..at]);
+        if self.stiffness.is_some() {
+            out.extend([0.0; 3]);
+        }
+        out.extend_from_slice(&dense[at..at + 4]);
         out.extend(tail.iter());
-        out.extend_from_slice(&dense[at + 5..]);
+        out.extend_from_slice(&dense[at + 8..]);
         Cow::Owned(out)
     }
 
