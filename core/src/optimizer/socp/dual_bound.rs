@@ -82,6 +82,7 @@ impl Program<'_> {
         let slack = (d.kappa_min * g_kappa).min(d.kappa_max * g_kappa);
         (r0 + DRIFT_ROWS, slack)
     }
+
     /// Lower bound on the least-tension stage's optimum `min ‖z‖` (`= ‖v‖`,
     /// `B` orthonormal) from (possibly inexact) duals of either backend in
     /// the row layout of [`Program`] with `cap`.
