@@ -6,7 +6,8 @@
 //!
 //! Every block of the shaping program has a small fixed dimension (SOC(3)
 //! per sample and for the stiffness floor, SOC(5) for `‖z‖ ≤ s` of the
-//! least-tension stage), so all of it is closed form on `SVector<f64, M>`:
+//! least-tension stage and for the drift bound's `‖R z‖ ≤ c κ`), so all of
+//! it is closed form on `SVector<f64, M>`:
 //! no factorisation, no allocation.
 
 use nalgebra::{SMatrix, SVector, Vector3, Vector5};
@@ -64,7 +65,8 @@ pub(super) struct SocScaling<const M: usize> {
 
 /// The scaling of the sample and stiffness cones.
 pub(super) type Soc3Scaling = SocScaling<3>;
-/// The scaling of the least-tension stage's cone `‖z‖ ≤ s`.
+/// The scaling of the least-tension stage's cone `‖z‖ ≤ s` and of the
+/// drift bound's `‖R z‖ ≤ c κ`.
 pub(super) type Soc5Scaling = SocScaling<5>;
 
 impl<const M: usize> SocScaling<M> {
@@ -180,27 +182,34 @@ pub(super) fn lp_max_step(x: f64, d: f64) -> f64 {
 
 /// Moves a point into the interior of `K` the way CVXOPT's initialisation
 /// does: if `α = max_b(−λ_min(x_b)) ≥ −1e-8·max(1, ‖x‖)`, add `(1 + α) e`.
-/// `soc5` is the least-tension stage's block, if any.
+/// `soc5` is the least-tension stage's block, `drift` the drift bound's,
+/// if any.
 pub(super) fn shift_into_cone(
     lp: &mut [f64],
     soc: &mut [Vector3<f64>],
     soc5: Option<&mut Vector5<f64>>,
+    drift: Option<&mut Vector5<f64>>,
 ) {
     let worst = lp
         .iter()
         .map(|&x| -x)
         .chain(soc.iter().map(|x| tail_norm(x) - x[0]))
         .chain(soc5.iter().map(|x| tail_norm(*x) - x[0]))
+        .chain(drift.iter().map(|x| tail_norm(*x) - x[0]))
         .fold(f64::NEG_INFINITY, f64::max);
     let norm = (lp.iter().map(|x| x * x).sum::<f64>()
         + soc.iter().map(|x| x.norm_squared()).sum::<f64>()
-        + soc5.iter().map(|x| x.norm_squared()).sum::<f64>())
+        + soc5.iter().map(|x| x.norm_squared()).sum::<f64>()
+        + drift.iter().map(|x| x.norm_squared()).sum::<f64>())
     .sqrt();
     if worst >= -1e-8 * norm.max(1.0) {
         let shift = 1.0 + worst;
         lp.iter_mut().for_each(|x| *x += shift);
         soc.iter_mut().for_each(|x| x[0] += shift);
         if let Some(x) = soc5 {
+            x[0] += shift;
+        }
+        if let Some(x) = drift {
             x[0] += shift;
         }
     }
