@@ -369,15 +369,16 @@ fn the_dense_ipm_agrees_with_clarabel_under_a_drift_bound() {
     eprintln!("dense IPM Newton steps under a drift bound: {steps:?}");
 }
 
-/// The least-tension stage of drift-bounded programs on the dense interior
-/// point against Clarabel on the same program (cap, SOC(5) and the drift
-/// cones): it certifies, its norm is Clarabel's to
-/// [`LEAST_NORM_TOLERANCE`], never below Clarabel's certified bound, and
-/// its tension keeps the cap and the bound.
+/// The least-tension stage of drift-bounded programs on the fast path (the
+/// dense interior point, and the active set where it answers: these
+/// problems have the bound active, so rarely) against Clarabel on the same
+/// program (cap, SOC(5) and the drift cones): the dense stage certifies,
+/// each norm is Clarabel's to [`LEAST_NORM_TOLERANCE`], never below
+/// Clarabel's certified bound, and each tension keeps the cap and the bound.
 #[test]
-fn the_dense_least_tension_stage_agrees_with_clarabel_under_a_drift_bound() {
+fn the_fast_least_tension_stage_agrees_with_clarabel_under_a_drift_bound() {
     let opts = SocpOptions::default();
-    let mut compared = 0;
+    let (mut compared, mut answered) = (0, 0);
     for (k, p, _, _) in active_drift_problems(2027, 20) {
         let first = solve_socp(&p, &first_stage_socp()).unwrap();
         let red = reduce(&p).unwrap();
@@ -390,25 +391,38 @@ fn the_dense_least_tension_stage_agrees_with_clarabel_under_a_drift_bound() {
         }
         compared += 1;
         let z1 = red.basis.transpose() * first.v;
-        let z = socp::dense_least_norm(&stage, &z1, &opts)
+        let dense = socp::dense_least_norm(&stage, &z1, &opts)
             .unwrap_or_else(|| panic!("case {k}: the dense stage was not certified"));
-        let (norm, reference) = (
-            z.norm(),
-            Vector4::from_column_slice(&solver.solution.x[..4]).norm(),
-        );
-        let bound = stage.least_norm_lower_bound(&solver.solution.z).unwrap();
-        let tol = LEAST_NORM_TOLERANCE * (1.0 + reference);
-        assert!(
-            (norm - reference).abs() <= tol && norm >= bound - tol,
-            "case {k}: ‖z‖ = {norm}, Clarabel's {reference}, its bound {bound}"
-        );
-        let v = red.basis * z;
-        assert!(objective(&p, &v) <= least_tension_cap(first.objective) + 1e-9);
-        let d = p.drift.unwrap();
-        let hessians = &p.stiffness.as_ref().unwrap().hessians;
-        let ratio = certified_ratio(hessians, &d.gains, &v);
-        assert!(ratio <= d.max_ratio * (1.0 + 1e-9), "case {k}: {ratio}");
+        // The active set leaves the drift bound out of its working set: an
+        // answer it gives keeps the bound and is the stage's.
+        let active = socp::active_set_least_norm(&stage, &z1);
+        answered += usize::from(active.is_some());
+        for (backend, z) in [("dense", dense)]
+            .into_iter()
+            .chain(active.map(|z| ("active set", z)))
+        {
+            let (norm, reference) = (
+                z.norm(),
+                Vector4::from_column_slice(&solver.solution.x[..4]).norm(),
+            );
+            let bound = stage.least_norm_lower_bound(&solver.solution.z).unwrap();
+            let tol = LEAST_NORM_TOLERANCE * (1.0 + reference);
+            assert!(
+                (norm - reference).abs() <= tol && norm >= bound - tol,
+                "case {k}, {backend}: ‖z‖ = {norm}, Clarabel's {reference}, its bound {bound}"
+            );
+            let v = red.basis * z;
+            assert!(objective(&p, &v) <= least_tension_cap(first.objective) + 1e-9);
+            let d = p.drift.unwrap();
+            let hessians = &p.stiffness.as_ref().unwrap().hessians;
+            let ratio = certified_ratio(hessians, &d.gains, &v);
+            assert!(
+                ratio <= d.max_ratio * (1.0 + 1e-9),
+                "case {k}, {backend}: {ratio}"
+            );
+        }
     }
+    println!("{answered} of {compared} answered by the active set");
     assert!(compared >= 15, "{compared} of 20 solved by Clarabel");
 }
 

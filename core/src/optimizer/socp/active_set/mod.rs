@@ -22,6 +22,9 @@
 //! for a kink, `μ < 0` or `ν < 0`). Every point it steps to is feasible:
 //! the feasible set is convex. A kink met on the way joins `𝒲`.
 //!
+//! A drift bound stays out of the working set: an answer that keeps it is
+//! the stage's answer too (its duals zero in the certificate).
+//!
 //! An answer is kept only if it is feasible and the duals built from its
 //! multipliers pass the certificate of [`Program::least_norm_lower_bound`];
 //! anything else (no convergence, a degenerate face, a cycle) returns
@@ -37,7 +40,7 @@ mod face_solve;
 use nalgebra::{Vector2, Vector4};
 
 use super::fast_path::LEAST_NORM_TOLERANCE;
-use super::program::Program;
+use super::program::{DRIFT_ROWS, Program};
 use constraints::Stage;
 use face::Face;
 
@@ -97,9 +100,8 @@ pub(in crate::optimizer) fn active_set_least_norm(
     z1: &Vector4<f64>,
 ) -> Option<Vector4<f64>> {
     let cap = stage.cap?;
-    // Equality rows and the drift bound (whose certificate the stage's
-    // dual bound does not cover) are left to the other backends.
-    if stage.equalities > 0 || stage.drift.is_some() {
+    // Equality rows are left to the other backends.
+    if stage.equalities > 0 {
         return None;
     }
     let red = stage.red;
@@ -271,6 +273,9 @@ fn certified(
 ) -> Option<Vector4<f64>> {
     let red = stage.red;
     let cap = stage.cap?;
+    // The drift bound is left out of the working set: an answer that keeps
+    // it answers the stage with it (its duals zero in the certificate).
+    let drift_kept = red.drift.as_ref().is_none_or(|d| d.excess(z) <= 0.0);
     let floor_kept = red
         .stiffness
         .as_ref()
@@ -279,7 +284,7 @@ fn certified(
         .bound_rows
         .iter()
         .all(|row| stage.bound_coefficients(row).dot(z) <= row.rhs + ACTIVE_SLACK);
-    if !(floor_kept && in_box && red.f(z) <= cap + NEWTON_ACCEPT * cap.max(1.0)) {
+    if !(drift_kept && floor_kept && in_box && red.f(z) <= cap + NEWTON_ACCEPT * cap.max(1.0)) {
         return None;
     }
     let norm = z.norm();
@@ -321,6 +326,9 @@ fn certified(
             dual[cap_row + 2] = -tau * tail[1] / tail.norm();
         }
         cap_row += 3;
+    }
+    if red.drift.is_some() {
+        cap_row += DRIFT_ROWS;
     }
     dual[cap_row] = mult.cap / norm;
     dual[cap_row + 1] = 1.0;
