@@ -382,9 +382,8 @@ fn the_fast_least_tension_stage_agrees_with_clarabel_under_a_drift_bound() {
     for (k, p, _, _) in active_drift_problems(2027, 20) {
         let first = solve_socp(&p, &first_stage_socp()).unwrap();
         let red = reduce(&p).unwrap();
-        let program = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
-        let mut stage = program.clone();
-        stage.cap = Some(least_tension_aim(least_tension_cap(first.objective)));
+        let stage = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref())
+            .least_tension_stage(first.objective);
         let solver = stage.solve(&opts, false).unwrap();
         if solver.solution.status != clarabel::solver::SolverStatus::Solved {
             continue;

@@ -375,9 +375,8 @@ fn fast_least_tension_backends_agree_with_clarabel() {
             continue;
         };
         let red = reduce(&p).unwrap();
-        let program = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
-        let mut stage = program.clone();
-        stage.cap = Some(least_tension_aim(least_tension_cap(first.objective)));
+        let stage = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref())
+            .least_tension_stage(first.objective);
         let solver = stage.solve(&SocpOptions::default(), false).unwrap();
         if solver.solution.status != clarabel::solver::SolverStatus::Solved {
             continue;
@@ -443,8 +442,8 @@ fn the_active_set_answers_the_presets() {
         let p = preset_problem(&req);
         let first = solve_socp(&p, &testkit::first_stage_socp()).unwrap();
         let red = reduce(&p).unwrap();
-        let mut stage = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref());
-        stage.cap = Some(least_tension_aim(least_tension_cap(first.objective)));
+        let stage = socp::Program::new(&red, red.stiffness.as_ref(), red.drift.as_ref())
+            .least_tension_stage(first.objective);
         let z1 = red.basis.transpose() * first.v;
         let Some(active) = socp::active_set_least_norm(&stage, &z1) else {
             unanswered.push(name);

@@ -11,9 +11,7 @@ use super::active_set::active_set_least_norm;
 use super::clip::clip;
 use super::fast_path::dense_least_norm;
 use super::program::Program;
-use crate::optimizer::{
-    LeastTensionSkip, ShapingProblem, Solution, Status, least_tension_aim, least_tension_cap,
-};
+use crate::optimizer::{LeastTensionSkip, ShapingProblem, Solution, Status};
 
 /// The least-tension stage: among tensions with Eq. (17) at most
 /// `f*·(1 + ε) + δ` (plus the bounds and the stiffness cone of the first
@@ -49,10 +47,7 @@ pub(super) fn least_tension(
         first.skip_least_tension(LeastTensionSkip::FirstStageNotOptimal);
         return first;
     }
-    let stage = Program {
-        cap: Some(least_tension_aim(least_tension_cap(first.objective))),
-        ..program.clone()
-    };
+    let stage = program.least_tension_stage(first.objective);
     let z1 = program.red.basis.transpose() * first.v;
     // The fast path first (from the first stage's optimum); Clarabel's equilibration can stall
     // this program (a thin sliver of Eq. 17 values above f*) short of its

@@ -12,7 +12,9 @@ use super::SocpOptions;
 use crate::optimizer::drift::ReducedDrift;
 use crate::optimizer::ipm;
 use crate::optimizer::triplets::{Sparsity, Triplets};
-use crate::optimizer::{Matrix6x4, OptimizerError, Reduced, ReducedStiffness};
+use crate::optimizer::{
+    Matrix6x4, OptimizerError, Reduced, ReducedStiffness, least_tension_aim, least_tension_cap,
+};
 
 /// One bound row of the conic program: `c_jᵀ z ≤ d` (or `= d`).
 #[derive(Debug, Clone, Copy)]
@@ -154,6 +156,16 @@ impl<'a> Program<'a> {
             bound_rows: equalities.into_iter().chain(inequalities).collect(),
             equalities: n_eq,
             cap: None,
+        }
+    }
+
+    /// The least-tension stage after a first stage that reached `f_star`:
+    /// these rows with the cap row and `‖z‖ ≤ s`, the cap given to the
+    /// solvers `least_tension_aim(least_tension_cap(f_star))`.
+    pub(in crate::optimizer) fn least_tension_stage(&self, f_star: f64) -> Program<'a> {
+        Program {
+            cap: Some(least_tension_aim(least_tension_cap(f_star))),
+            ..self.clone()
         }
     }
 
